@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.16)
+# C is needed too: PCL's config pulls VTK, whose MPI component wants MPI::MPI_C.
+project(pomona VERSION 0.1.0 LANGUAGES C CXX)
+
+option(POMONA_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(POMONA_BUILD_APPS "Build the pomona command-line program" ON)
+option(POMONA_BUILD_BENCH "Build the benchmarks in bench/" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d dnn)
+find_package(PCL 1.10 REQUIRED COMPONENTS common io sample_consensus segmentation kdtree)
+find_package(Ceres 2 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+add_subdirectory(src)
+
+if(POMONA_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(POMONA_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(POMONA_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# ---- install + export so that find_package(pomona) works -------------------
+install(DIRECTORY include/pomona DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY calib/ DESTINATION ${CMAKE_INSTALL_DATADIR}/pomona/calib)
+install(EXPORT pomonaTargets NAMESPACE pomona::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pomona)
+configure_package_config_file(cmake/pomonaConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/pomonaConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pomona)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pomonaConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pomonaConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/pomonaConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pomona)

@@ -1,0 +1,6 @@
+find_package(CLI11 REQUIRED)
+add_executable(pomona_cli main.cpp synth.cpp analyze.cpp)
+set_target_properties(pomona_cli PROPERTIES OUTPUT_NAME pomona)
+target_compile_options(pomona_cli PRIVATE -Wall -Wextra)
+target_link_libraries(pomona_cli PRIVATE pomona::pomona CLI11::CLI11)
+install(TARGETS pomona_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,14 @@
+#pragma once
+// Each subcommand registers itself on the app and sets `run` when selected.
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace pomona::app {
+
+using Runner = std::function<int()>;
+
+void addSynth(CLI::App& app, Runner& run);
+void addAnalyze(CLI::App& app, Runner& run);
+
+}  // namespace pomona::app

@@ -1,0 +1,40 @@
+#pragma once
+// Detections JSON and results JSON (docs/formats.md). Readers throw pomona::Error naming
+// the file and the JSON path of the first field of the wrong shape.
+#include <string>
+#include <vector>
+
+#include "pomona/types.hpp"
+
+namespace pomona::io {
+
+// {"detections": [{"box_xyxy_px": [x0,y0,x1,y1], "score": s, "id": "…", "class": "apple"}]}
+std::vector<Detection2D> readDetectionsJson(const std::string& path);
+void writeDetectionsJson(const std::string& path, const std::vector<Detection2D>& detections);
+
+// Several images' detections: {"images": [{"file": "a.jpg", "detections": [...]}]}.
+struct ImageDetections {
+  std::string file;
+  std::vector<Detection2D> detections;
+};
+void writeDetectionsJson(const std::string& path, const std::vector<ImageDetections>& images);
+
+struct Cluster {
+  int id = 0;
+  std::vector<std::string> fruit_ids;
+};
+
+struct FrameResult {
+  std::string source;
+  Intrinsics camera;
+  std::vector<Fruit> fruits;
+  std::vector<Cluster> clusters;
+  std::vector<std::string> pick_order;
+};
+
+// {"frames": [{"source", "camera", "fruits", "clusters", "pick_order"}]}
+void writeResultsJson(const std::string& path, const std::vector<FrameResult>& frames);
+std::string resultsJsonString(const std::vector<FrameResult>& frames);
+std::vector<FrameResult> readResultsJson(const std::string& path);
+
+}  // namespace pomona::io

@@ -1,0 +1,20 @@
+#pragma once
+// Organized PCD files (ZED-style XYZRGB / XYZRGBA, metres, NaN where no depth).
+// Reading validates the header and the payload size before PCL parses it, so a truncated
+// or non-organized file gives a pomona::Error naming the file, never a crash.
+#include <string>
+
+#include "pomona/types.hpp"
+
+namespace pomona::io {
+
+enum class PcdEncoding { ascii, binary, binary_compressed };
+
+// Requires height > 1 (organized) and x, y, z fields; rgb/rgba is optional (black if absent).
+OrganizedCloud readOrganizedPcd(const std::string& path);
+// Reads any PCD with x y z (organized or not) into a 1-row cloud when unorganized.
+OrganizedCloud readPcd(const std::string& path);
+void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud,
+                       PcdEncoding encoding = PcdEncoding::binary);
+
+}  // namespace pomona::io

@@ -1,0 +1,30 @@
+add_library(pomona SHARED
+  types.cpp
+  io/rgbd_frame.cpp
+  io/pcd.cpp
+  io/pcl_adapter.cpp
+  io/json.cpp
+  cloud/organized_cloud.cpp
+  sim/camera_model.cpp
+  sim/scene.cpp
+  sim/render.cpp
+  sim/scene_io.cpp
+)
+add_library(pomona::pomona ALIAS pomona)
+set_target_properties(pomona PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+                                        EXPORT_NAME pomona)
+target_compile_features(pomona PUBLIC cxx_std_17)
+target_compile_options(pomona PRIVATE -Wall -Wextra)
+target_include_directories(pomona
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(pomona
+  PUBLIC Eigen3::Eigen
+  PRIVATE ${OpenCV_LIBS} ${PCL_LIBRARIES} Ceres::ceres nlohmann_json::nlohmann_json)
+target_compile_definitions(pomona PRIVATE ${PCL_DEFINITIONS})
+
+install(TARGETS pomona EXPORT pomonaTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

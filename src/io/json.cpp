@@ -1,0 +1,226 @@
+#include "pomona/io/json.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "pomona/error.hpp"
+
+using nlohmann::json;
+
+namespace pomona::io {
+namespace {
+
+json parseFile(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw Error(path + ": JSON file not found");
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open JSON file");
+  try {
+    return json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw Error(path + ": invalid JSON (" + std::string(e.what()) + ")");
+  }
+}
+
+void writeFile(const std::string& path, const json& j) {
+  std::ofstream out(path);
+  if (!out) throw Error(path + ": cannot open for writing");
+  out << j.dump(2) << "\n";
+  if (!out) throw Error(path + ": write failed");
+}
+
+// Field access that names the JSON path on failure.
+struct Ctx {
+  const std::string& file;
+  std::string where;
+  [[noreturn]] void fail(const std::string& what) const { throw Error(file + ": " + where + ": " + what); }
+};
+
+double number(const Ctx& c, const json& j) {
+  if (!j.is_number()) c.fail("expected a number");
+  const double v = j.get<double>();
+  if (!std::isfinite(v)) c.fail("expected a finite number");
+  return v;
+}
+
+Detection2D parseDetection(const Ctx& c, const json& j) {
+  if (!j.is_object()) c.fail("expected an object");
+  Detection2D d;
+  auto box = j.find("box_xyxy_px");
+  if (box == j.end()) c.fail("missing 'box_xyxy_px' ([x0, y0, x1, y1] in pixels)");
+  if (!box->is_array() || box->size() != 4) Ctx{c.file, c.where + ".box_xyxy_px"}.fail("expected [x0, y0, x1, y1]");
+  double v[4];
+  for (int i = 0; i < 4; ++i) v[i] = number(Ctx{c.file, c.where + ".box_xyxy_px[" + std::to_string(i) + "]"}, (*box)[i]);
+  d.box_px = {v[0], v[1], v[2], v[3]};
+  if (auto s = j.find("score"); s != j.end()) d.score = number(Ctx{c.file, c.where + ".score"}, *s);
+  if (auto s = j.find("id"); s != j.end()) {
+    if (s->is_string()) d.id = s->get<std::string>();
+    else if (s->is_number_integer()) d.id = std::to_string(s->get<long long>());
+    else Ctx{c.file, c.where + ".id"}.fail("expected a string");
+  }
+  if (auto s = j.find("class"); s != j.end()) {
+    if (!s->is_string()) Ctx{c.file, c.where + ".class"}.fail("expected a string");
+    d.class_name = s->get<std::string>();
+  }
+  if (auto s = j.find("class_id"); s != j.end()) {
+    if (!s->is_number_integer()) Ctx{c.file, c.where + ".class_id"}.fail("expected an integer");
+    d.class_id = s->get<int>();
+  }
+  return d;
+}
+
+json detectionJson(const Detection2D& d) {
+  json j = {{"box_xyxy_px", {d.box_px.x0, d.box_px.y0, d.box_px.x1, d.box_px.y1}},
+            {"score", d.score},
+            {"class", d.class_name},
+            {"class_id", d.class_id}};
+  if (!d.id.empty()) j["id"] = d.id;
+  return j;
+}
+
+json vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+json fruitJson(const Fruit& f) {
+  json j = {{"id", f.id},
+            {"box_xyxy_px", {f.detection.box_px.x0, f.detection.box_px.y0, f.detection.box_px.x1, f.detection.box_px.y1}},
+            {"score", f.detection.score},
+            {"status", f.status},
+            {"visible_fraction", f.visible_fraction},
+            {"n_points", f.n_points}};
+  if (f.center_m) {
+    j["center_m"] = vec3(*f.center_m);
+    j["radius_m"] = f.radius_m;
+    j["diameter_mm"] = 2000.0 * f.radius_m;
+    j["center_sigma_m"] = vec3(f.center_sigma_m);
+    j["radius_sigma_m"] = f.radius_sigma_m;
+  }
+  if (f.center_base_m) j["center_base_m"] = vec3(*f.center_base_m);
+  if (f.cluster >= 0) j["cluster"] = f.cluster;
+  if (f.pick_rank >= 0) j["pick_rank"] = f.pick_rank;
+  if (f.approach_clear) j["approach_clear"] = *f.approach_clear;
+  return j;
+}
+
+json resultsJson(const std::vector<FrameResult>& frames) {
+  json out = {{"frames", json::array()}};
+  for (const auto& fr : frames) {
+    json jf = {{"source", fr.source},
+               {"camera",
+                {{"fx", fr.camera.fx}, {"fy", fr.camera.fy}, {"cx", fr.camera.cx}, {"cy", fr.camera.cy},
+                 {"width", fr.camera.width}, {"height", fr.camera.height}}},
+               {"fruits", json::array()},
+               {"clusters", json::array()},
+               {"pick_order", fr.pick_order}};
+    for (const auto& f : fr.fruits) jf["fruits"].push_back(fruitJson(f));
+    for (const auto& c : fr.clusters) jf["clusters"].push_back({{"id", c.id}, {"fruit_ids", c.fruit_ids}});
+    out["frames"].push_back(jf);
+  }
+  return out;
+}
+
+std::optional<Eigen::Vector3d> optVec3(const Ctx& c, const json& j, const char* key) {
+  auto it = j.find(key);
+  if (it == j.end()) return std::nullopt;
+  Ctx k{c.file, c.where + "." + key};
+  if (!it->is_array() || it->size() != 3) k.fail("expected [x, y, z]");
+  return Eigen::Vector3d(number(k, (*it)[0]), number(k, (*it)[1]), number(k, (*it)[2]));
+}
+
+}  // namespace
+
+std::vector<FrameResult> parseResults(const std::string& path, const json& j);
+
+std::vector<Detection2D> readDetectionsJson(const std::string& path) {
+  const json j = parseFile(path);
+  const Ctx root{path, "$"};
+  const json* list = nullptr;
+  if (j.is_object() && j.contains("detections")) list = &j["detections"];
+  else if (j.is_array()) list = &j;
+  else root.fail("expected {\"detections\": [...]}");
+  if (!list->is_array()) Ctx{path, "$.detections"}.fail("expected an array");
+  std::vector<Detection2D> out;
+  for (size_t i = 0; i < list->size(); ++i)
+    out.push_back(parseDetection(Ctx{path, "$.detections[" + std::to_string(i) + "]"}, (*list)[i]));
+  return out;
+}
+
+void writeDetectionsJson(const std::string& path, const std::vector<Detection2D>& detections) {
+  json j = {{"detections", json::array()}};
+  for (const auto& d : detections) j["detections"].push_back(detectionJson(d));
+  writeFile(path, j);
+}
+
+void writeDetectionsJson(const std::string& path, const std::vector<ImageDetections>& images) {
+  json j = {{"images", json::array()}};
+  for (const auto& im : images) {
+    json ji = {{"file", im.file}, {"detections", json::array()}};
+    for (const auto& d : im.detections) ji["detections"].push_back(detectionJson(d));
+    j["images"].push_back(ji);
+  }
+  writeFile(path, j);
+}
+
+std::string resultsJsonString(const std::vector<FrameResult>& frames) { return resultsJson(frames).dump(2); }
+
+void writeResultsJson(const std::string& path, const std::vector<FrameResult>& frames) {
+  writeFile(path, resultsJson(frames));
+}
+
+std::vector<FrameResult> readResultsJson(const std::string& path) {
+  try {
+    return parseResults(path, parseFile(path));
+  } catch (const json::exception& e) {
+    throw Error(path + ": results JSON has a field of the wrong type (" + std::string(e.what()) + ")");
+  }
+}
+
+std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
+  if (!j.is_object() || !j.contains("frames") || !j["frames"].is_array())
+    Ctx{path, "$"}.fail("expected {\"frames\": [...]}");
+  std::vector<FrameResult> out;
+  for (size_t i = 0; i < j["frames"].size(); ++i) {
+    const json& jf = j["frames"][i];
+    const Ctx c{path, "$.frames[" + std::to_string(i) + "]"};
+    if (!jf.is_object()) c.fail("expected an object");
+    FrameResult fr;
+    fr.source = jf.value("source", "");
+    if (auto cam = jf.find("camera"); cam != jf.end() && cam->is_object()) {
+      fr.camera.fx = cam->value("fx", 0.0);
+      fr.camera.fy = cam->value("fy", 0.0);
+      fr.camera.cx = cam->value("cx", 0.0);
+      fr.camera.cy = cam->value("cy", 0.0);
+      fr.camera.width = cam->value("width", 0);
+      fr.camera.height = cam->value("height", 0);
+    }
+    const json& fruits = jf.contains("fruits") ? jf["fruits"] : json::array();
+    if (!fruits.is_array()) Ctx{path, c.where + ".fruits"}.fail("expected an array");
+    for (size_t k = 0; k < fruits.size(); ++k) {
+      const Ctx cf{path, c.where + ".fruits[" + std::to_string(k) + "]"};
+      Fruit f;
+      f.detection = parseDetection(cf, fruits[k]);
+      f.id = fruits[k].value("id", "");
+      f.detection.id = f.id;
+      f.status = fruits[k].value("status", "");
+      f.center_m = optVec3(cf, fruits[k], "center_m");
+      f.center_base_m = optVec3(cf, fruits[k], "center_base_m");
+      if (auto s = optVec3(cf, fruits[k], "center_sigma_m")) f.center_sigma_m = *s;
+      f.radius_m = fruits[k].value("radius_m", 0.0);
+      f.radius_sigma_m = fruits[k].value("radius_sigma_m", 0.0);
+      f.visible_fraction = fruits[k].value("visible_fraction", 0.0);
+      f.n_points = fruits[k].value("n_points", 0);
+      f.cluster = fruits[k].value("cluster", -1);
+      f.pick_rank = fruits[k].value("pick_rank", -1);
+      if (fruits[k].contains("approach_clear")) f.approach_clear = fruits[k]["approach_clear"].get<bool>();
+      fr.fruits.push_back(f);
+    }
+    if (jf.contains("clusters"))
+      for (const auto& jc : jf["clusters"]) fr.clusters.push_back({jc.value("id", 0), jc.value("fruit_ids", std::vector<std::string>{})});
+    if (jf.contains("pick_order")) fr.pick_order = jf["pick_order"].get<std::vector<std::string>>();
+    out.push_back(fr);
+  }
+  return out;
+}
+
+}  // namespace pomona::io

@@ -1,0 +1,307 @@
+#include "pomona/sim/render.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "pomona/cloud/organized_cloud.hpp"
+#include "rng.hpp"
+
+namespace pomona::sim {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct PixelBox {
+  int x0, y0, x1, y1;  // inclusive-exclusive
+};
+
+// Conservative pixel box of an axis-aligned 3D box; the whole image when it reaches behind the camera.
+PixelBox project(const Intrinsics& K, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d p((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(), (c & 4) ? hi.z() : lo.z());
+    if (p.z() < 0.05) return {0, 0, K.width, K.height};
+    const Eigen::Vector2d q = K.project(p);
+    u0 = std::min(u0, q.x()), v0 = std::min(v0, q.y()), u1 = std::max(u1, q.x()), v1 = std::max(v1, q.y());
+  }
+  auto clampi = [](double v, int hi) { return static_cast<int>(std::clamp(v, 0.0, static_cast<double>(hi))); };
+  return {clampi(std::floor(u0) - 2, K.width), clampi(std::floor(v0) - 2, K.height), clampi(std::ceil(u1) + 3, K.width),
+          clampi(std::ceil(v1) + 3, K.height)};
+}
+
+// Ray points are z * d with d = (x/z, y/z, 1): every solver returns the hit's depth z directly.
+bool hitSphere(const Eigen::Vector3d& d, const Eigen::Vector3d& c, double r, double* z) {
+  const double a = d.squaredNorm(), b = d.dot(c), cc = c.squaredNorm() - r * r;
+  const double disc = b * b - a * cc;
+  if (disc < 0) return false;
+  const double s = (b - std::sqrt(disc)) / a;
+  if (s <= 0) return false;
+  *z = s;
+  return true;
+}
+
+bool hitLeaf(const Eigen::Vector3d& d, const SimLeaf& l, const Eigen::Vector3d& n, double* z) {
+  const double den = n.dot(d);
+  if (std::abs(den) < 1e-9) return false;
+  const double s = n.dot(l.center_m) / den;
+  if (s <= 0) return false;
+  const Eigen::Vector3d q = s * d - l.center_m;
+  const double a = q.dot(l.axis_u) / l.semi_u_m, b = q.dot(l.axis_v) / l.semi_v_m;
+  if (a * a + b * b > 1) return false;
+  *z = s;
+  return true;
+}
+
+bool hitCylinder(const Eigen::Vector3d& d, const SimCylinder& c, double* z, Eigen::Vector3d* normal) {
+  const Eigen::Vector3d axis = c.p1_m - c.p0_m;
+  const double len = axis.norm();
+  const Eigen::Vector3d a = axis / len;
+  const Eigen::Vector3d dp = d - d.dot(a) * a, q = -c.p0_m, qp = q - q.dot(a) * a;
+  const double A = dp.squaredNorm(), B = dp.dot(qp), C = qp.squaredNorm() - c.radius_m * c.radius_m;
+  const double disc = B * B - A * C;
+  if (A < 1e-12 || disc < 0) return false;
+  for (double s : {(-B - std::sqrt(disc)) / A, (-B + std::sqrt(disc)) / A}) {
+    if (s <= 0) continue;
+    const Eigen::Vector3d w = s * d - c.p0_m;
+    const double t = w.dot(a);
+    if (t < 0 || t > len) continue;
+    *z = s;
+    *normal = (w - t * a).normalized();
+    if (normal->dot(d) > 0) *normal = -*normal;  // inside face seen through an open end
+    return true;
+  }
+  return false;
+}
+
+double smoothstep(double e0, double e1, double x) {
+  const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
+  return t * t * (3 - 2 * t);
+}
+
+Eigen::Vector3d appleColour(const SimApple& a, const Eigen::Vector3d& n, const Eigen::Vector3d& p, std::uint64_t seed) {
+  const Eigen::Vector3d red(38, 36, 168), green(70, 182, 150), yellow(62, 170, 185);
+  Eigen::Vector3d base = red;
+  switch (a.variety) {
+    case Variety::red: break;
+    case Variety::green: base = green; break;
+    case Variety::bicolour: base = yellow + (red - yellow) * smoothstep(-0.3, 0.4, n.dot(a.blush_dir)); break;
+  }
+  // Streaks and lenticels: anisotropic value noise on the skin.
+  const Eigen::Vector3d q = (p - a.center_m) / a.radius_m;
+  const double streak = valueNoise(q.x() * 9, q.y() * 3, q.z() * 9, seed);
+  const double speck = valueNoise(q.x() * 40, q.y() * 40, q.z() * 40, seed + 7);
+  return base * (0.82 + 0.3 * streak) + Eigen::Vector3d::Constant(speck > 0.85 ? 25.0 : 0.0);
+}
+
+}  // namespace
+
+Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noise_seed) {
+  const Intrinsics& K = camera.intrinsics;
+  const int W = K.width, H = K.height;
+  const size_t N = static_cast<size_t>(W) * H;
+  std::vector<Eigen::Vector3d> ray(N);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) ray[static_cast<size_t>(y) * W + x] = K.ray({x, y});
+
+  Rendered r;
+  std::vector<double> zbuf(N, kInf);
+  std::vector<Eigen::Vector3d> normal(N, Eigen::Vector3d::Zero());
+  r.surface.assign(N, Surface::none);
+  r.object.assign(N, -1);
+  auto put = [&](size_t i, double z, Surface s, int obj, const Eigen::Vector3d& n) {
+    if (z >= zbuf[i]) return;
+    zbuf[i] = z, r.surface[i] = s, r.object[i] = obj, normal[i] = n;
+  };
+
+  r.truth.resize(scene.apples.size());
+  for (size_t k = 0; k < scene.apples.size(); ++k) {
+    const SimApple& a = scene.apples[k];
+    AppleTruth& t = r.truth[k];
+    t.id = a.id, t.center_m = a.center_m, t.radius_m = a.radius_m, t.variety = a.variety;
+    const Eigen::Vector3d e = Eigen::Vector3d::Constant(a.radius_m);
+    const PixelBox b = project(K, a.center_m - e, a.center_m + e);
+    for (int y = b.y0; y < b.y1; ++y)
+      for (int x = b.x0; x < b.x1; ++x) {
+        const size_t i = static_cast<size_t>(y) * W + x;
+        double z;
+        if (!hitSphere(ray[i], a.center_m, a.radius_m, &z)) continue;
+        ++t.silhouette_px;
+        put(i, z, Surface::apple, static_cast<int>(k), (z * ray[i] - a.center_m) / a.radius_m);
+      }
+  }
+  for (size_t k = 0; k < scene.leaves.size(); ++k) {
+    const SimLeaf& l = scene.leaves[k];
+    const Eigen::Vector3d n = l.axis_u.cross(l.axis_v).normalized();
+    const Eigen::Vector3d e = l.axis_u.cwiseAbs() * l.semi_u_m + l.axis_v.cwiseAbs() * l.semi_v_m;
+    const PixelBox b = project(K, l.center_m - e, l.center_m + e);
+    for (int y = b.y0; y < b.y1; ++y)
+      for (int x = b.x0; x < b.x1; ++x) {
+        const size_t i = static_cast<size_t>(y) * W + x;
+        double z;
+        if (hitLeaf(ray[i], l, n, &z)) put(i, z, Surface::leaf, static_cast<int>(k), n.dot(ray[i]) < 0 ? n : Eigen::Vector3d(-n));
+      }
+  }
+  for (size_t k = 0; k < scene.branches.size(); ++k) {
+    const SimCylinder& c = scene.branches[k];
+    const Eigen::Vector3d lo = c.p0_m.cwiseMin(c.p1_m).array() - c.radius_m, hi = c.p0_m.cwiseMax(c.p1_m).array() + c.radius_m;
+    const PixelBox b = project(K, lo, hi);
+    for (int y = b.y0; y < b.y1; ++y)
+      for (int x = b.x0; x < b.x1; ++x) {
+        const size_t i = static_cast<size_t>(y) * W + x;
+        double z;
+        Eigen::Vector3d n;
+        if (hitCylinder(ray[i], c, &z, &n)) put(i, z, Surface::branch, static_cast<int>(k), n);
+      }
+  }
+  // Background: ground plane y = ground_y (y down) and, optionally, a hedge row.
+  for (size_t i = 0; i < N; ++i) {
+    if (r.surface[i] != Surface::none || scene.background == Background::none) continue;
+    const Eigen::Vector3d& d = ray[i];
+    const double z_ground = d.y() > 1e-6 ? scene.ground_y_m / d.y() : kInf;
+    const double z_hedge = scene.background == Background::hedge ? scene.hedge_z_m : kInf;
+    if (z_ground < std::min(z_hedge, 40.0)) put(i, z_ground, Surface::ground, 0, Eigen::Vector3d(0, -1, 0));
+    else if (z_hedge < kInf) put(i, z_hedge, Surface::hedge, 0, Eigen::Vector3d(0, 0, -1));
+  }
+
+  // ---- colour ---------------------------------------------------------------------------
+  Rng noise(noise_seed * 0x2545F4914F6CDD1Dull + 17);
+  ColorImage& img = r.frame.color;
+  img.width = W, img.height = H;
+  img.bgr.resize(3 * N);
+  const Eigen::Vector3d L = scene.light_dir.normalized();
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t i = static_cast<size_t>(y) * W + x;
+      const Eigen::Vector3d& d = ray[i];
+      const Eigen::Vector3d p = zbuf[i] < kInf ? Eigen::Vector3d(zbuf[i] * d) : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d& n = normal[i];
+      const double diffuse = std::max(0.0, n.dot(L));
+      Eigen::Vector3d c;
+      switch (r.surface[i]) {
+        case Surface::apple: {
+          const SimApple& a = scene.apples[static_cast<size_t>(r.object[i])];
+          const Eigen::Vector3d v = -d.normalized(), refl = 2 * n.dot(L) * n - L;
+          const double spec = diffuse > 0 ? std::pow(std::max(0.0, refl.dot(v)), 40.0) : 0.0;
+          c = appleColour(a, n, p, scene.seed + static_cast<std::uint64_t>(r.object[i])) * (0.32 + 0.68 * diffuse) +
+              Eigen::Vector3d::Constant(190.0 * spec);
+          break;
+        }
+        case Surface::leaf: {
+          const SimLeaf& l = scene.leaves[static_cast<size_t>(r.object[i])];
+          const double vein = valueNoise(p.x() * 120, p.y() * 120, p.z() * 120, scene.seed + 99);
+          c = l.bgr * (0.85 + 0.25 * vein) * (0.35 + 0.65 * std::abs(n.dot(L)));
+          break;
+        }
+        case Surface::branch: {
+          const double bark = valueNoise(p.x() * 60, p.y() * 15, p.z() * 60, scene.seed + 5);
+          c = Eigen::Vector3d(48, 68, 96) * (0.7 + 0.5 * bark) * (0.35 + 0.65 * diffuse);
+          break;
+        }
+        case Surface::ground: {
+          const double g = valueNoise(p.x() * 8, 0, p.z() * 8, scene.seed + 3);
+          c = Eigen::Vector3d(62, 105, 112) * (0.7 + 0.5 * g) * (0.4 + 0.6 * diffuse);
+          break;
+        }
+        case Surface::hedge: {
+          const double g = valueNoise(p.x() * 12, p.y() * 12, 0, scene.seed + 4);
+          c = Eigen::Vector3d(35, 85, 45) * (0.6 + 0.6 * g);
+          break;
+        }
+        case Surface::none:
+          c = scene.background == Background::none ? Eigen::Vector3d(18, 18, 18)
+                                                   : Eigen::Vector3d(240, 205, 165) + (y / double(H)) * Eigen::Vector3d(10, 25, 45);
+          break;
+      }
+      std::uint8_t* px = img.at(x, y);
+      for (int k = 0; k < 3; ++k) px[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k] + 2.0 * noise.normal()), 0L, 255L));
+    }
+
+  // ---- depth ----------------------------------------------------------------------------
+  r.true_depth_m.assign(N, 0.0f);
+  for (size_t i = 0; i < N; ++i)
+    if (zbuf[i] < kInf) r.true_depth_m[i] = static_cast<float>(zbuf[i]);
+  std::vector<double> z(zbuf);
+  for (auto& v : z) if (v == kInf) v = 0;
+  const double fB = K.fx * camera.baseline_m;
+  std::vector<bool> invalid(N, false);
+  const bool stereo = camera.sensor != DepthSensor::time_of_flight;
+  if (stereo && camera.occlusion_shadow) {
+    // The left imager is the reference; a surface whose match in the right imager is hidden
+    // behind something nearer gets no depth (the band left of foreground edges).
+    for (int y = 0; y < H; ++y) {
+      double min_right = kInf;  // min over x' > x of (x' - disparity(x'))
+      for (int x = W - 1; x >= 0; --x) {
+        const size_t i = static_cast<size_t>(y) * W + x;
+        if (z[i] <= 0) continue;
+        const double xr = x - fB / z[i];
+        if (min_right < xr - 0.5) invalid[i] = true;
+        min_right = std::min(min_right, xr);
+      }
+    }
+  }
+  if (camera.sensor == DepthSensor::time_of_flight && camera.flying_pixel_prob > 0) {
+    // Mixed pixels: a pixel on a depth edge returns a blend of both surfaces.
+    std::vector<double> mixed(z);
+    for (int y = 1; y < H - 1; ++y)
+      for (int x = 1; x < W - 1; ++x) {
+        const size_t i = static_cast<size_t>(y) * W + x;
+        if (z[i] <= 0) continue;
+        double farthest = z[i];
+        for (size_t j : {i - 1, i + 1, i - W, i + W}) farthest = std::max(farthest, z[j] > 0 ? z[j] : z[i]);
+        if (farthest - z[i] > 0.05 && noise.chance(camera.flying_pixel_prob)) mixed[i] = z[i] + noise.uniform(0.15, 0.85) * (farthest - z[i]);
+      }
+    z.swap(mixed);
+  }
+  // Spatially smooth noise component on an 8-px grid (block matching and ToF filtering correlate errors).
+  const int cell = 8, gw = W / cell + 2, gh = H / cell + 2;
+  std::vector<double> grid(static_cast<size_t>(gw) * gh);
+  for (auto& g : grid) g = noise.normal();
+  const double cf = std::sqrt(std::clamp(camera.correlated_fraction, 0.0, 1.0)), wf = std::sqrt(1 - cf * cf);
+  DepthImage& depth = r.frame.depth;
+  depth.width = W, depth.height = H, depth.scale_m = camera.depth_scale_m;
+  depth.raw.assign(N, 0);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t i = static_cast<size_t>(y) * W + x;
+      const double white = noise.normal();
+      const bool drop = noise.chance(camera.dropout_prob);
+      if (z[i] <= 0 || invalid[i] || drop) continue;
+      const double gx = x / double(cell), gy = y / double(cell);
+      const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);
+      const double tx = gx - ix, ty = gy - iy;
+      auto g = [&](int a, int b) { return grid[static_cast<size_t>(iy + b) * gw + ix + a]; };
+      const double smooth = 1.5 * ((1 - tx) * (1 - ty) * g(0, 0) + tx * (1 - ty) * g(1, 0) + (1 - tx) * ty * g(0, 1) + tx * ty * g(1, 1));
+      double zn = z[i] + depthSigma(camera, z[i]) * (wf * white + cf * smooth);
+      if (stereo && camera.disparity_step_px > 0 && zn > 0) {
+        const double disp = std::round(fB / zn / camera.disparity_step_px) * camera.disparity_step_px;
+        zn = disp > 0 ? fB / disp : 0;
+      }
+      if (zn < camera.min_range_m || zn > camera.max_range_m) continue;
+      const double raw = std::round(zn / camera.depth_scale_m);
+      if (raw >= 1 && raw <= 65535) depth.raw[i] = static_cast<std::uint16_t>(raw);
+    }
+
+  r.frame.intrinsics = K;
+  r.frame.source = "synthetic:" + camera.name;
+  r.frame.cloud = cloud::cloudFromDepth(depth, img, K);
+
+  // ---- truth from the rendered labels -----------------------------------------------------
+  std::vector<int> x0(scene.apples.size(), W), y0(scene.apples.size(), H), x1(scene.apples.size(), -1), y1(scene.apples.size(), -1);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t i = static_cast<size_t>(y) * W + x;
+      if (r.surface[i] != Surface::apple) continue;
+      const auto k = static_cast<size_t>(r.object[i]);
+      ++r.truth[k].visible_px;
+      x0[k] = std::min(x0[k], x), y0[k] = std::min(y0[k], y), x1[k] = std::max(x1[k], x), y1[k] = std::max(y1[k], y);
+    }
+  for (size_t k = 0; k < r.truth.size(); ++k) {
+    AppleTruth& t = r.truth[k];
+    t.visible_fraction = t.silhouette_px > 0 ? double(t.visible_px) / t.silhouette_px : 0.0;
+    if (t.visible_px > 0) t.box_px = {double(x0[k]), double(y0[k]), double(x1[k] + 1), double(y1[k] + 1)};
+  }
+  return r;
+}
+
+}  // namespace pomona::sim

@@ -1,0 +1,186 @@
+#include "pomona/sim/scene.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "pomona/error.hpp"
+#include "rng.hpp"
+
+namespace pomona::sim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+double segmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double t = std::clamp((p - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+  return (a + t * ab - p).norm();
+}
+
+// Area of intersection of two circles (radii r1, r2, centre distance d) over pi*r1^2.
+double coveredFraction(double r1, double r2, double d) {
+  if (d >= r1 + r2) return 0.0;
+  if (d <= std::abs(r1 - r2)) return r2 >= r1 ? 1.0 : (r2 * r2) / (r1 * r1);
+  const double a1 = std::acos(std::clamp((d * d + r1 * r1 - r2 * r2) / (2 * d * r1), -1.0, 1.0));
+  const double a2 = std::acos(std::clamp((d * d + r2 * r2 - r1 * r1) / (2 * d * r2), -1.0, 1.0));
+  const double area = r1 * r1 * (a1 - std::sin(2 * a1) / 2) + r2 * r2 * (a2 - std::sin(2 * a2) / 2);
+  return area / (kPi * r1 * r1);
+}
+
+// Orthonormal pair spanning the plane with normal n, rotated by angle.
+void planeAxes(const Eigen::Vector3d& n, double angle, Eigen::Vector3d* u, Eigen::Vector3d* v) {
+  const Eigen::Vector3d helper = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d a = n.cross(helper).normalized(), b = n.cross(a);
+  *u = std::cos(angle) * a + std::sin(angle) * b;
+  *v = n.cross(*u);
+}
+
+Eigen::Vector3d leafColour(Rng& rng) {
+  return {rng.uniform(25, 70), rng.uniform(100, 165), rng.uniform(35, 90)};
+}
+
+// A leaf disc, facing the camera within tilt_max, at centre c.
+SimLeaf makeLeaf(Rng& rng, const Eigen::Vector3d& c, double semi_u, double semi_v, double tilt_max) {
+  SimLeaf leaf;
+  leaf.center_m = c;
+  const Eigen::Vector3d to_cam = -c.normalized();
+  const double tilt = rng.uniform(0, tilt_max), az = rng.uniform(0, 2 * kPi);
+  Eigen::Vector3d a, b;
+  planeAxes(to_cam, 0, &a, &b);
+  const Eigen::Vector3d n = (std::cos(tilt) * to_cam + std::sin(tilt) * (std::cos(az) * a + std::sin(az) * b)).normalized();
+  planeAxes(n, rng.uniform(0, kPi), &leaf.axis_u, &leaf.axis_v);
+  leaf.semi_u_m = semi_u;
+  leaf.semi_v_m = semi_v;
+  leaf.bgr = leafColour(rng);
+  return leaf;
+}
+
+}  // namespace
+
+bool SceneOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (n_apples < 0 || n_apples > 200) return fail("apples must be in 0..200");
+  if (!(min_distance_m >= 0.2 && max_distance_m > min_distance_m && max_distance_m <= 5.0))
+    return fail("distance range must satisfy 0.2 <= min < max <= 5 m");
+  if (!(max_occlusion >= 0 && max_occlusion <= 0.9)) return fail("occlusion must be in 0..0.9");
+  if (!(min_radius_m > 0.005 && max_radius_m >= min_radius_m && max_radius_m < 0.2))
+    return fail("radius range must satisfy 0.005 < min <= max < 0.2 m");
+  if (!(leaves_per_apple >= 0 && leaves_per_apple <= 50)) return fail("leaves per apple must be in 0..50");
+  if (n_branches < 0 || n_branches > 50) return fail("branches must be in 0..50");
+  return true;
+}
+
+Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("scene options: " + why);
+  Rng rng(o.seed);
+  Scene s;
+  s.seed = o.seed;
+  s.background = o.background;
+  s.ground_y_m = rng.uniform(1.0, 1.4);
+  s.hedge_z_m = o.max_distance_m + rng.uniform(1.5, 2.5);
+  const Intrinsics& K = camera.intrinsics;
+  const double zmid = 0.5 * (o.min_distance_m + o.max_distance_m);
+
+  // Trunk behind the canopy, vertical, from above the image to the ground.
+  const double trunk_z = o.max_distance_m + rng.uniform(0.12, 0.25);
+  const double trunk_x = rng.uniform(-0.25, 0.25) * trunk_z * K.width / K.fx;
+  s.branches.push_back({"trunk", {trunk_x, -2.0, trunk_z}, {trunk_x, s.ground_y_m, trunk_z}, rng.uniform(0.05, 0.08)});
+  // Branches from the trunk outwards into the canopy.
+  for (int i = 0; i < o.n_branches; ++i) {
+    const double y0 = rng.uniform(-0.6, 0.5) * zmid;
+    const Eigen::Vector3d p0(trunk_x, y0, trunk_z);
+    const double side = rng.chance(0.5) ? -1 : 1;
+    const Eigen::Vector3d p1(trunk_x + side * rng.uniform(0.3, 0.8), y0 + rng.uniform(-0.25, 0.1),
+                             rng.uniform(o.min_distance_m, o.max_distance_m));
+    s.branches.push_back({"branch", p0, p1, rng.uniform(0.008, 0.025)});
+  }
+
+  // Apples: centre pixel inside the image with a margin, depth uniform in range,
+  // no overlap with each other or with the wood.
+  const double margin = 0.06;
+  int attempts = 0;
+  while (static_cast<int>(s.apples.size()) < o.n_apples && attempts < 200 * (o.n_apples + 1)) {
+    ++attempts;
+    SimApple a;
+    a.radius_m = rng.uniform(o.min_radius_m, o.max_radius_m);
+    const double z = rng.uniform(o.min_distance_m, o.max_distance_m);
+    const double u = rng.uniform(margin, 1 - margin) * K.width, v = rng.uniform(margin, 1 - margin) * K.height;
+    a.center_m = K.unproject({u, v}, z);
+    if (a.center_m.y() + a.radius_m > s.ground_y_m - 0.05) continue;
+    bool clash = false;
+    for (const auto& b : s.apples) clash |= (b.center_m - a.center_m).norm() < a.radius_m + b.radius_m + 0.004;
+    for (const auto& c : s.branches) clash |= segmentDistance(a.center_m, c.p0_m, c.p1_m) < a.radius_m + c.radius_m + 0.005;
+    if (clash) continue;
+    const double pick = rng.uniform();
+    a.variety = pick < 0.45 ? Variety::red : (pick < 0.7 ? Variety::green : Variety::bicolour);
+    a.blush_dir = Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal() - 1.0).normalized();
+    a.id = "a" + std::to_string(s.apples.size());
+    s.apples.push_back(a);
+  }
+
+  // Occluding leaves: in front of an apple, offset so they cover about the drawn fraction.
+  for (const auto& a : s.apples) {
+    const double target = rng.uniform(0, o.max_occlusion);
+    if (target < 0.03) continue;
+    const double semi_u = a.radius_m * rng.uniform(1.0, 1.5), semi_v = semi_u * rng.uniform(0.5, 0.8);
+    const double tilt = 0.5;
+    const double gap = semi_u * std::sin(tilt) + rng.uniform(0.008, 0.05);
+    const double dist = a.center_m.norm() - a.radius_m - gap;
+    const Eigen::Vector3d dir = a.center_m.normalized();
+    const Eigen::Vector3d on_ray = dir * dist;
+    // Solve the image-plane offset (in the leaf's plane, metres at its depth) for the target cover,
+    // treating the leaf as a disc of its mean radius and the apple as a disc scaled to that depth.
+    const double r_apple = a.radius_m * dist / a.center_m.norm(), r_leaf = std::sqrt(semi_u * semi_v);
+    double lo = 0, hi = r_apple + r_leaf;
+    for (int it = 0; it < 40; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (coveredFraction(r_apple, r_leaf, mid) > target ? lo : hi) = mid;
+    }
+    Eigen::Vector3d e1, e2;
+    planeAxes(dir, rng.uniform(0, 2 * kPi), &e1, &e2);
+    s.leaves.push_back(makeLeaf(rng, on_ray + 0.5 * (lo + hi) * e1, semi_u, semi_v, tilt));
+  }
+  // Scattered leaves through the canopy volume (some behind apples, some in front of wood).
+  const int n_extra = static_cast<int>(std::round(o.leaves_per_apple * std::max(o.n_apples, 4)));
+  for (int i = 0; i < n_extra; ++i) {
+    const double z = rng.uniform(o.min_distance_m - 0.05, o.max_distance_m + 0.15);
+    const Eigen::Vector3d c = K.unproject({rng.uniform(-0.05, 1.05) * K.width, rng.uniform(-0.05, 1.05) * K.height}, z);
+    const double semi_u = rng.uniform(0.03, 0.06), semi_v = semi_u * rng.uniform(0.35, 0.6);
+    SimLeaf leaf = makeLeaf(rng, c, semi_u, semi_v, 1.2);
+    bool clash = false;
+    for (const auto& a : s.apples) clash |= (a.center_m - c).norm() < a.radius_m + semi_u + 0.003;
+    if (!clash) s.leaves.push_back(leaf);
+  }
+  return s;
+}
+
+Background parseBackground(const std::string& name) {
+  if (name == "sky" || name == "sky_ground") return Background::sky_ground;
+  if (name == "hedge") return Background::hedge;
+  if (name == "none") return Background::none;
+  throw Error("unknown background '" + name + "' (expected sky, hedge or none)");
+}
+
+std::string toString(Background b) {
+  switch (b) {
+    case Background::sky_ground: return "sky";
+    case Background::hedge: return "hedge";
+    case Background::none: return "none";
+  }
+  return "?";
+}
+
+std::string toString(Variety v) {
+  switch (v) {
+    case Variety::red: return "red";
+    case Variety::green: return "green";
+    case Variety::bicolour: return "bicolour";
+  }
+  return "?";
+}
+
+}  // namespace pomona::sim

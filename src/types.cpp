@@ -1,0 +1,72 @@
+#include "pomona/types.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace pomona {
+
+bool Intrinsics::hasDistortion() const {
+  return std::any_of(distortion.begin(), distortion.end(), [](double k) { return k != 0.0; });
+}
+
+bool Intrinsics::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& msg) {
+    if (why) *why = msg;
+    return false;
+  };
+  if (width <= 0 || height <= 0)
+    return fail("width and height must be positive (got " + std::to_string(width) + "x" +
+                std::to_string(height) + ")");
+  if (!(std::isfinite(fx) && fx > 0)) return fail("fx must be positive and finite (got " + std::to_string(fx) + ")");
+  if (!(std::isfinite(fy) && fy > 0)) return fail("fy must be positive and finite (got " + std::to_string(fy) + ")");
+  if (!std::isfinite(cx) || !std::isfinite(cy)) return fail("cx and cy must be finite");
+  for (double k : distortion)
+    if (!std::isfinite(k)) return fail("distortion coefficients must be finite");
+  return true;
+}
+
+namespace {
+// OpenCV's radial-tangential model on normalised coordinates.
+Eigen::Vector2d distort(const std::array<double, 5>& d, const Eigen::Vector2d& n) {
+  const double x = n.x(), y = n.y();
+  const double r2 = x * x + y * y;
+  const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
+  return {x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x),
+          y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y};
+}
+}  // namespace
+
+Eigen::Vector2d Intrinsics::project(const Eigen::Vector3d& p) const {
+  Eigen::Vector2d n(p.x() / p.z(), p.y() / p.z());
+  if (hasDistortion()) n = distort(distortion, n);
+  return {fx * n.x() + cx, fy * n.y() + cy};
+}
+
+Eigen::Vector3d Intrinsics::ray(const Eigen::Vector2d& px) const {
+  const Eigen::Vector2d distorted((px.x() - cx) / fx, (px.y() - cy) / fy);
+  Eigen::Vector2d n = distorted;
+  if (hasDistortion()) {
+    // Fixed-point inversion, as cv::undistortPoints does; converges for moderate lens distortion.
+    for (int it = 0; it < 20; ++it) n -= distort(distortion, n) - distorted;
+  }
+  return {n.x(), n.y(), 1.0};
+}
+
+Eigen::Vector3d Intrinsics::unproject(const Eigen::Vector2d& px, double z) const { return ray(px) * z; }
+
+double iou(const Box& a, const Box& b) {
+  const double ix = std::min(a.x1, b.x1) - std::max(a.x0, b.x0);
+  const double iy = std::min(a.y1, b.y1) - std::max(a.y0, b.y0);
+  if (ix <= 0 || iy <= 0) return 0.0;
+  const double inter = ix * iy;
+  const double uni = a.area() + b.area() - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
+size_t OrganizedCloud::countValid() const {
+  size_t n = 0;
+  for (size_t i = 0; i < xyz.size(); ++i) n += valid(i) ? 1 : 0;
+  return n;
+}
+
+}  // namespace pomona

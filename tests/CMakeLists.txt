@@ -1,0 +1,40 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One executable per module test file.
+function(pomona_test name)
+  add_executable(${name} ${name}.cpp ${ARGN})
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  target_link_libraries(${name} PRIVATE pomona::pomona GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    POMONA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    POMONA_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+    POMONA_CLI="$<$<TARGET_EXISTS:pomona_cli>:$<TARGET_FILE:pomona_cli>>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+pomona_test(test_types)
+pomona_test(test_io_frame)
+target_link_libraries(test_io_frame PRIVATE ${OpenCV_LIBS})  # writes malformed images
+pomona_test(test_io_pcd)
+target_include_directories(test_io_pcd PRIVATE ${PCL_INCLUDE_DIRS})  # io/pcl_adapter.hpp
+target_link_libraries(test_io_pcd PRIVATE ${PCL_LIBRARIES})
+pomona_test(test_io_json)
+pomona_test(test_cloud)
+pomona_test(test_sim)
+if(TARGET pomona_cli)
+  pomona_test(test_cli)
+  add_dependencies(test_cli pomona_cli)
+endif()
+
+# The installed package works for an outside project: install into a scratch prefix,
+# then configure, build and run tests/consumer against it.
+set(_prefix ${CMAKE_CURRENT_BINARY_DIR}/install_check)
+add_test(NAME install_tree_consumer
+  COMMAND ${CMAKE_COMMAND}
+    -DBUILD_DIR=${PROJECT_BINARY_DIR} -DPREFIX=${_prefix}
+    -DCONSUMER_SRC=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DCONSUMER_BUILD=${CMAKE_CURRENT_BINARY_DIR}/consumer_build
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+set_tests_properties(install_tree_consumer PROPERTIES TIMEOUT 600)

@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.16)
+project(pomona_consumer CXX)
+find_package(pomona REQUIRED)
+add_executable(consumer main.cpp)
+target_link_libraries(consumer PRIVATE pomona::pomona)

@@ -1,0 +1,101 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "pomona/cloud/organized_cloud.hpp"
+#include "pomona/error.hpp"
+#include "pomona/io/pcd.hpp"
+#include "pomona/io/rgbd_frame.hpp"
+#include "pomona/sim/render.hpp"
+#include "test_util.hpp"
+
+using namespace pomona;
+
+namespace {
+const sim::Rendered& scene() {
+  static const sim::Rendered r = [] {
+    const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+    sim::SceneOptions o;
+    o.seed = 3;
+    return sim::render(sim::generateScene(o, cam), cam, 3);
+  }();
+  return r;
+}
+}  // namespace
+
+TEST(OrganizedCloud, DepthCloudDepthIsBitExact) {
+  const Frame& f = scene().frame;
+  const OrganizedCloud c = cloud::cloudFromDepth(f.depth, f.color, f.intrinsics);
+  EXPECT_EQ(c.width, 640);
+  EXPECT_EQ(c.height, 480);
+  const DepthImage d = cloud::depthFromCloud(c, f.depth.scale_m);
+  EXPECT_EQ(d.raw, f.depth.raw);
+  EXPECT_EQ(cloud::colorFromCloud(c).bgr, f.color.bgr);
+  size_t zeros = std::count(f.depth.raw.begin(), f.depth.raw.end(), 0);
+  EXPECT_EQ(c.countValid(), c.xyz.size() - zeros);
+}
+
+TEST(OrganizedCloud, FrameDirToPcdToFrameIsBitExact) {
+  const Frame& f = scene().frame;
+  const std::string dir = test::scratch("cloud_rt");
+  io::writeFrameDir(dir, f);
+  Frame g = io::readFrameDir(dir);
+  const OrganizedCloud& c = cloud::ensureCloud(g);
+  for (auto enc : {io::PcdEncoding::binary, io::PcdEncoding::binary_compressed}) {
+    io::writeOrganizedPcd(dir + "/c.pcd", c, enc);
+    const OrganizedCloud back = io::readOrganizedPcd(dir + "/c.pcd");
+    EXPECT_EQ(cloud::depthFromCloud(back, 0.001).raw, f.depth.raw);
+    EXPECT_EQ(cloud::colorFromCloud(back).bgr, f.color.bgr);
+    const auto rec = cloud::recoverIntrinsics(back);
+    ASSERT_TRUE(rec.ok) << rec.reason;
+    EXPECT_NEAR(rec.intrinsics.fx, f.intrinsics.fx, 1e-3);
+    EXPECT_NEAR(rec.intrinsics.fy, f.intrinsics.fy, 1e-3);
+    EXPECT_NEAR(rec.intrinsics.cx, f.intrinsics.cx, 1e-3);
+    EXPECT_NEAR(rec.intrinsics.cy, f.intrinsics.cy, 1e-3);
+    EXPECT_LT(rec.rms_px, 0.01);
+  }
+}
+
+TEST(OrganizedCloud, SizeMismatchAndBadIntrinsics) {
+  const Frame& f = scene().frame;
+  ColorImage small;
+  small.width = 10, small.height = 10;
+  small.bgr.resize(300);
+  EXPECT_THROW(cloud::cloudFromDepth(f.depth, small, f.intrinsics), Error);
+  Intrinsics K = f.intrinsics;
+  K.fx = 0;
+  EXPECT_THROW(cloud::cloudFromDepth(f.depth, f.color, K), Error);
+  K = f.intrinsics;
+  K.width = 320;
+  EXPECT_THROW(cloud::cloudFromDepth(f.depth, f.color, K), Error);
+}
+
+TEST(IntrinsicsRecovery, FailsClearlyOnNonPinholeGrids) {
+  OrganizedCloud c = *scene().frame.cloud;
+  // Reordered rows: still a valid cloud, no longer a pinhole grid.
+  std::reverse(c.xyz.begin(), c.xyz.begin() + c.xyz.size() / 2);
+  auto rec = cloud::recoverIntrinsics(c);
+  EXPECT_FALSE(rec.ok);
+  EXPECT_NE(rec.reason.find("pinhole"), std::string::npos) << rec.reason;
+
+  OrganizedCloud empty = *scene().frame.cloud;
+  for (auto& p : empty.xyz) p.setConstant(NAN);
+  rec = cloud::recoverIntrinsics(empty);
+  EXPECT_FALSE(rec.ok);
+  EXPECT_NE(rec.reason.find("valid points"), std::string::npos);
+
+  OrganizedCloud row = *scene().frame.cloud;
+  row.width = row.width * row.height;
+  row.height = 1;
+  EXPECT_FALSE(cloud::recoverIntrinsics(row).ok);
+}
+
+TEST(IntrinsicsRecovery, DistortedGridIsRejected) {
+  const Frame& f = scene().frame;
+  Intrinsics K = f.intrinsics;
+  K.distortion = {-0.25, 0.08, 0, 0, 0};
+  const OrganizedCloud c = cloud::cloudFromDepth(f.depth, f.color, K);
+  const auto rec = cloud::recoverIntrinsics(c);
+  EXPECT_FALSE(rec.ok);
+  EXPECT_GT(rec.rms_px, 0.5);
+}

@@ -1,0 +1,127 @@
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "pomona/error.hpp"
+#include "pomona/io/rgbd_frame.hpp"
+#include "test_util.hpp"
+
+using namespace pomona;
+
+namespace {
+
+Frame smallFrame() {
+  Frame f;
+  f.intrinsics.width = 32, f.intrinsics.height = 24;
+  f.intrinsics.fx = 30, f.intrinsics.fy = 31, f.intrinsics.cx = 15.5, f.intrinsics.cy = 11.5;
+  f.color.width = 32, f.color.height = 24;
+  f.color.bgr.resize(32 * 24 * 3);
+  for (size_t i = 0; i < f.color.bgr.size(); ++i) f.color.bgr[i] = static_cast<std::uint8_t>(i * 7);
+  f.depth.width = 32, f.depth.height = 24;
+  f.depth.raw.resize(32 * 24);
+  for (size_t i = 0; i < f.depth.raw.size(); ++i) f.depth.raw[i] = static_cast<std::uint16_t>(i % 5 == 0 ? 0 : 500 + 37 * i);
+  return f;
+}
+
+// Expects an Error whose message contains every fragment.
+template <typename F>
+void expectError(F&& f, std::initializer_list<std::string> fragments) {
+  try {
+    f();
+    FAIL() << "expected pomona::Error";
+  } catch (const Error& e) {
+    for (const auto& s : fragments) EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+
+TEST(FrameDir, RoundTripIsBitExact) {
+  const std::string dir = test::scratch("frame_rt");
+  const Frame f = smallFrame();
+  io::writeFrameDir(dir, f);
+  const Frame g = io::readFrameDir(dir);
+  EXPECT_EQ(g.color.bgr, f.color.bgr);
+  EXPECT_EQ(g.depth.raw, f.depth.raw);
+  EXPECT_DOUBLE_EQ(g.depth.scale_m, 0.001);
+  EXPECT_DOUBLE_EQ(g.intrinsics.fx, 30);
+  EXPECT_DOUBLE_EQ(g.intrinsics.cy, 11.5);
+  EXPECT_EQ(g.intrinsics.width, 32);
+}
+
+TEST(FrameDir, DistortionAndScaleSurvive) {
+  const std::string dir = test::scratch("frame_dist");
+  Frame f = smallFrame();
+  f.intrinsics.distortion = {0.1, -0.2, 0.001, 0.002, 0.03};
+  f.depth.scale_m = 0.0001;
+  io::writeFrameDir(dir, f);
+  const Frame g = io::readFrameDir(dir);
+  EXPECT_DOUBLE_EQ(g.depth.scale_m, 0.0001);
+  EXPECT_DOUBLE_EQ(g.intrinsics.distortion[1], -0.2);
+  EXPECT_DOUBLE_EQ(g.intrinsics.distortion[4], 0.03);
+}
+
+TEST(FrameDir, MissingDirectoryAndFiles) {
+  expectError([] { io::readFrameDir("/nonexistent/pomona"); }, {"/nonexistent/pomona", "not a directory"});
+  const std::string dir = test::scratch("frame_missing");
+  expectError([&] { io::readFrameDir(dir); }, {"intrinsics.yaml", "not found"});
+  io::writeFrameDir(dir, smallFrame());
+  std::filesystem::remove(dir + "/depth.png");
+  expectError([&] { io::readFrameDir(dir); }, {"depth.png", "not found"});
+}
+
+TEST(FrameDir, UnreadableImage) {
+  const std::string dir = test::scratch("frame_garbage");
+  io::writeFrameDir(dir, smallFrame());
+  test::writeBytes(dir + "/color.png", "this is not a png");
+  expectError([&] { io::readFrameDir(dir); }, {"color.png", "cannot be decoded"});
+  // A truncated PNG.
+  io::writeFrameDir(dir, smallFrame());
+  const std::string bytes = test::readBytes(dir + "/depth.png");
+  test::writeBytes(dir + "/depth.png", bytes.substr(0, bytes.size() / 3));
+  expectError([&] { io::readFrameDir(dir); }, {"depth.png"});
+}
+
+TEST(FrameDir, DepthMustBe16Bit) {
+  const std::string dir = test::scratch("frame_8bit");
+  io::writeFrameDir(dir, smallFrame());
+  cv::imwrite(dir + "/depth.png", cv::Mat(24, 32, CV_8UC1, cv::Scalar(9)));
+  expectError([&] { io::readFrameDir(dir); }, {"depth.png", "16-bit"});
+}
+
+TEST(FrameDir, SizeMismatch) {
+  const std::string dir = test::scratch("frame_size");
+  io::writeFrameDir(dir, smallFrame());
+  cv::imwrite(dir + "/color.png", cv::Mat(20, 32, CV_8UC3, cv::Scalar(1, 2, 3)));
+  expectError([&] { io::readFrameDir(dir); }, {"color.png", "32x20", "32x24"});
+  io::writeFrameDir(dir, smallFrame());
+  cv::imwrite(dir + "/depth.png", cv::Mat(24, 30, CV_16UC1, cv::Scalar(900)));
+  expectError([&] { io::readFrameDir(dir); }, {"depth.png", "30x24"});
+}
+
+TEST(FrameDir, BadIntrinsics) {
+  const std::string dir = test::scratch("frame_intr");
+  io::writeFrameDir(dir, smallFrame());
+  const std::string y = dir + "/intrinsics.yaml";
+  test::writeBytes(y, "%YAML:1.0\n---\nwidth: 32\nheight: 24\nfx: -3\nfy: 31\ncx: 15\ncy: 11\n");
+  expectError([&] { io::readFrameDir(dir); }, {"intrinsics.yaml", "fx"});
+  test::writeBytes(y, "%YAML:1.0\n---\nwidth: 32\nheight: 24\nfx: 30\ncx: 15\ncy: 11\n");
+  expectError([&] { io::readFrameDir(dir); }, {"intrinsics.yaml", "'fy'", "missing"});
+  test::writeBytes(y, "%YAML:1.0\n---\nwidth: 32\nheight: 24\nfx: thirty\nfy: 31\ncx: 15\ncy: 11\n");
+  expectError([&] { io::readFrameDir(dir); }, {"intrinsics.yaml", "'fx'", "number"});
+  test::writeBytes(y, "\x01\x02 not yaml {{{");
+  expectError([&] { io::readFrameDir(dir); }, {"intrinsics.yaml"});
+  test::writeBytes(y, "%YAML:1.0\n---\nwidth: 32\nheight: 24\nfx: 30\nfy: 31\ncx: 15\ncy: 11\ndepth_scale: 0\n");
+  expectError([&] { io::readFrameDir(dir); }, {"depth_scale"});
+  test::writeBytes(y, "%YAML:1.0\n---\nwidth: 32\nheight: 24\nfx: 30\nfy: 31\ncx: 15\ncy: 11\ndistortion: [1, 2]\n");
+  expectError([&] { io::readFrameDir(dir); }, {"distortion"});
+}
+
+TEST(FrameDir, ShippedCameraFilesParse) {
+  for (const char* name : {"realsense-d415", "azure-kinect", "zed2"}) {
+    const io::CameraFile c = io::readIntrinsicsYaml(test::sourcePath(std::string("calib/") + name + ".yaml"));
+    EXPECT_EQ(c.model, name);
+    EXPECT_TRUE(c.intrinsics.IsValid());
+  }
+}

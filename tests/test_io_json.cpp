@@ -1,0 +1,99 @@
+#include <gtest/gtest.h>
+
+#include "pomona/error.hpp"
+#include "pomona/io/json.hpp"
+#include "test_util.hpp"
+
+using namespace pomona;
+
+namespace {
+std::string errorOf(const std::string& path) {
+  try {
+    io::readDetectionsJson(path);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(DetectionsJson, RoundTrip) {
+  const std::string dir = test::scratch("json_det");
+  std::vector<Detection2D> d(2);
+  d[0].box_px = {10, 20, 60.5, 80};
+  d[0].score = 0.93;
+  d[0].id = "a7";
+  d[1].box_px = {100, 120, 140, 170};
+  d[1].score = 0.5;
+  io::writeDetectionsJson(dir + "/d.json", d);
+  const auto r = io::readDetectionsJson(dir + "/d.json");
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_EQ(r[0].id, "a7");
+  EXPECT_DOUBLE_EQ(r[0].box_px.x1, 60.5);
+  EXPECT_DOUBLE_EQ(r[1].score, 0.5);
+  EXPECT_EQ(r[1].class_name, "apple");
+}
+
+TEST(DetectionsJson, AcceptsContractMinimum) {
+  const std::string dir = test::scratch("json_min");
+  test::writeBytes(dir + "/d.json", R"({"detections": [{"box_xyxy_px": [1, 2, 3, 4]}]})");
+  const auto r = io::readDetectionsJson(dir + "/d.json");
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_DOUBLE_EQ(r[0].score, 1.0);
+  EXPECT_TRUE(r[0].id.empty());
+}
+
+TEST(DetectionsJson, WrongShapesNameThePath) {
+  const std::string dir = test::scratch("json_bad");
+  const std::string p = dir + "/d.json";
+  test::writeBytes(p, "{\"detections\": [");
+  EXPECT_NE(errorOf(p).find("invalid JSON"), std::string::npos);
+  test::writeBytes(p, R"({"boxes": []})");
+  EXPECT_NE(errorOf(p).find("detections"), std::string::npos);
+  test::writeBytes(p, R"({"detections": {"a": 1}})");
+  EXPECT_NE(errorOf(p).find("$.detections"), std::string::npos);
+  test::writeBytes(p, R"({"detections": [{"box_xyxy_px": [1, 2, 3, 4]}, {"box_xyxy_px": [1, 2, 3]}]})");
+  EXPECT_NE(errorOf(p).find("$.detections[1].box_xyxy_px"), std::string::npos) << errorOf(p);
+  test::writeBytes(p, R"({"detections": [{"box_xyxy_px": [1, "2", 3, 4]}]})");
+  EXPECT_NE(errorOf(p).find("box_xyxy_px[1]"), std::string::npos);
+  test::writeBytes(p, R"({"detections": [{"box_xyxy_px": [1, 2, 3, 4], "score": "high"}]})");
+  EXPECT_NE(errorOf(p).find("score"), std::string::npos);
+  test::writeBytes(p, R"({"detections": [{"score": 0.3}]})");
+  EXPECT_NE(errorOf(p).find("missing 'box_xyxy_px'"), std::string::npos);
+  EXPECT_NE(errorOf(dir + "/none.json").find("not found"), std::string::npos);
+}
+
+TEST(ResultsJson, RoundTripKeepsContractFields) {
+  const std::string dir = test::scratch("json_res");
+  io::FrameResult fr;
+  fr.source = "scene";
+  fr.camera.fx = 600, fr.camera.width = 640, fr.camera.height = 480;
+  Fruit ok;
+  ok.id = "a0";
+  ok.detection.box_px = {1, 2, 30, 40};
+  ok.status = "ok";
+  ok.center_m = Eigen::Vector3d(0.1, -0.2, 0.9);
+  ok.radius_m = 0.036;
+  ok.center_sigma_m = {0.001, 0.001, 0.002};
+  ok.n_points = 812;
+  ok.cluster = 0;
+  ok.pick_rank = 1;
+  ok.approach_clear = true;
+  Fruit bad;
+  bad.id = "a1";
+  bad.status = "too_few_points";
+  fr.fruits = {ok, bad};
+  fr.clusters = {{0, {"a0"}}};
+  fr.pick_order = {"a0"};
+  io::writeResultsJson(dir + "/r.json", {fr});
+  const std::string text = test::readBytes(dir + "/r.json");
+  EXPECT_NE(text.find("\"diameter_mm\": 72.0"), std::string::npos);
+  const auto back = io::readResultsJson(dir + "/r.json");
+  ASSERT_EQ(back.size(), 1u);
+  ASSERT_EQ(back[0].fruits.size(), 2u);
+  EXPECT_TRUE(back[0].fruits[0].center_m->isApprox(*ok.center_m));
+  EXPECT_FALSE(back[0].fruits[1].center_m.has_value());
+  EXPECT_EQ(back[0].fruits[1].status, "too_few_points");
+  EXPECT_EQ(back[0].pick_order, std::vector<std::string>{"a0"});
+  EXPECT_EQ(back[0].clusters[0].fruit_ids, std::vector<std::string>{"a0"});
+}

@@ -1,0 +1,118 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "pomona/error.hpp"
+#include "pomona/io/pcd.hpp"
+#include "pomona/io/pcl_adapter.hpp"
+#include "test_util.hpp"
+
+using namespace pomona;
+
+namespace {
+
+OrganizedCloud smallCloud(int w = 16, int h = 12) {
+  OrganizedCloud c;
+  c.width = w, c.height = h;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float z = 0.5f + 0.01f * static_cast<float>(x + y);
+      if ((x + 3 * y) % 7 == 0) {
+        c.xyz.emplace_back(NAN, NAN, NAN);
+      } else {
+        c.xyz.emplace_back((x - 8) * z / 20.0f, (y - 6) * z / 20.0f, z);
+      }
+      c.bgr.push_back({static_cast<std::uint8_t>(x * 9), static_cast<std::uint8_t>(y * 17), 200});
+    }
+  return c;
+}
+
+void expectSame(const OrganizedCloud& a, const OrganizedCloud& b, float tol) {
+  ASSERT_EQ(a.width, b.width);
+  ASSERT_EQ(a.height, b.height);
+  for (size_t i = 0; i < a.xyz.size(); ++i) {
+    ASSERT_EQ(a.valid(i), b.valid(i)) << i;
+    if (a.valid(i)) {
+      EXPECT_LE((a.xyz[i] - b.xyz[i]).norm(), tol) << i;
+    }
+    EXPECT_EQ(a.bgr[i], b.bgr[i]) << i;
+  }
+}
+
+std::string errorOf(const std::string& path) {
+  try {
+    io::readOrganizedPcd(path);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Pcd, RoundTripAllEncodings) {
+  const std::string dir = test::scratch("pcd_rt");
+  const OrganizedCloud c = smallCloud();
+  for (auto enc : {io::PcdEncoding::binary, io::PcdEncoding::binary_compressed, io::PcdEncoding::ascii}) {
+    const std::string p = dir + "/c" + std::to_string(static_cast<int>(enc)) + ".pcd";
+    io::writeOrganizedPcd(p, c, enc);
+    expectSame(c, io::readOrganizedPcd(p), enc == io::PcdEncoding::ascii ? 1e-6f : 0.0f);
+  }
+}
+
+TEST(Pcd, PclAdapterRoundTrip) {
+  const OrganizedCloud c = smallCloud();
+  const auto pc = io::toPcl(c);
+  EXPECT_EQ(pc.width, 16u);
+  EXPECT_EQ(pc.height, 12u);
+  EXPECT_FALSE(pc.is_dense);
+  expectSame(c, io::fromPcl(pc), 0.0f);
+}
+
+TEST(Pcd, MissingAndGarbage) {
+  EXPECT_NE(errorOf("/nonexistent/x.pcd").find("not found"), std::string::npos);
+  const std::string dir = test::scratch("pcd_bad");
+  test::writeBytes(dir + "/g.pcd", "hello world\nthis is not a pcd\n");
+  EXPECT_NE(errorOf(dir + "/g.pcd").find("g.pcd"), std::string::npos);
+}
+
+TEST(Pcd, TruncatedFilesAreRejected) {
+  const std::string dir = test::scratch("pcd_trunc");
+  const OrganizedCloud c = smallCloud();
+  for (auto enc : {io::PcdEncoding::binary, io::PcdEncoding::binary_compressed, io::PcdEncoding::ascii}) {
+    const std::string p = dir + "/t.pcd";
+    io::writeOrganizedPcd(p, c, enc);
+    const std::string bytes = test::readBytes(p);
+    test::writeBytes(p, bytes.substr(0, bytes.size() - bytes.size() / 4));
+    const std::string e = errorOf(p);
+    EXPECT_NE(e.find("truncated"), std::string::npos) << static_cast<int>(enc) << ": " << e;
+    EXPECT_NE(e.find("t.pcd"), std::string::npos);
+  }
+}
+
+TEST(Pcd, UnorganizedRejectedWhereOrganizedRequired) {
+  const std::string dir = test::scratch("pcd_unorg");
+  OrganizedCloud c = smallCloud();
+  c.width = c.width * c.height;
+  c.height = 1;
+  io::writeOrganizedPcd(dir + "/u.pcd", c);
+  const std::string e = errorOf(dir + "/u.pcd");
+  EXPECT_NE(e.find("not organized"), std::string::npos) << e;
+  EXPECT_EQ(io::readPcd(dir + "/u.pcd").xyz.size(), c.xyz.size());
+}
+
+TEST(Pcd, HeaderInconsistencies) {
+  const std::string dir = test::scratch("pcd_hdr");
+  const std::string head = "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n";
+  test::writeBytes(dir + "/a.pcd", head + "WIDTH 2\nHEIGHT 2\nPOINTS 5\nDATA ascii\n1 2 3\n1 2 3\n1 2 3\n1 2 3\n1 2 3\n");
+  EXPECT_NE(errorOf(dir + "/a.pcd").find("POINTS"), std::string::npos);
+  test::writeBytes(dir + "/b.pcd", head + "WIDTH 2\nHEIGHT 2\nPOINTS 4\nDATA ascii\n1 2 3\n1 2\n1 2 3\n1 2 3\n");
+  EXPECT_NE(errorOf(dir + "/b.pcd").find("row 2"), std::string::npos);
+  test::writeBytes(dir + "/c.pcd", "VERSION .7\nFIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 2\nPOINTS 2\nDATA ascii\n1 2 3\n1 2 3\n");
+  EXPECT_NE(errorOf(dir + "/c.pcd").find("x y z"), std::string::npos);
+  // XYZ only (no colour) organized: readable, black colour.
+  test::writeBytes(dir + "/d.pcd", head + "WIDTH 2\nHEIGHT 2\nPOINTS 4\nDATA ascii\n1 2 3\nnan nan nan\n1 2 3\n1 2 4\n");
+  const OrganizedCloud d = io::readOrganizedPcd(dir + "/d.pcd");
+  EXPECT_EQ(d.countValid(), 3u);
+  EXPECT_EQ(d.bgr[0][0], 0);
+}

@@ -1,0 +1,173 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "pomona/error.hpp"
+#include "pomona/io/rgbd_frame.hpp"
+#include "pomona/sim/render.hpp"
+#include "test_util.hpp"
+
+using namespace pomona;
+
+namespace {
+
+sim::Rendered renderWith(const std::string& camera, std::uint64_t seed, double max_occ = 0.6, int apples = 14) {
+  const sim::CameraModel cam = sim::cameraModel(camera);
+  sim::SceneOptions o;
+  o.seed = seed;
+  o.n_apples = apples;
+  o.max_occlusion = max_occ;
+  return sim::render(sim::generateScene(o, cam), cam, seed);
+}
+
+// Depth at which the pixel's ray meets the sphere (0 if it misses): recomputed here from
+// geometry, independently of the renderer's bookkeeping.
+double sphereDepth(const Intrinsics& K, int x, int y, const Eigen::Vector3d& c, double r) {
+  const Eigen::Vector3d d = K.ray({x, y});
+  const double a = d.squaredNorm(), b = d.dot(c), disc = b * b - a * (c.squaredNorm() - r * r);
+  return disc < 0 ? 0.0 : (b - std::sqrt(disc)) / a;
+}
+
+}  // namespace
+
+TEST(Sim, SameSeedSameBytes) {
+  const std::string a = test::scratch("sim_det_a"), b = test::scratch("sim_det_b"), c = test::scratch("sim_det_c");
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions o;
+  o.seed = 11;
+  for (const auto& dir : {a, b}) {
+    const sim::Scene s = sim::generateScene(o, cam);
+    sim::writeSceneDir(dir, s, cam, sim::render(s, cam, o.seed));
+  }
+  for (const char* f : {"color.png", "depth.png", "intrinsics.yaml", "cloud.pcd", "truth.json"})
+    EXPECT_EQ(test::readBytes(a + "/" + f), test::readBytes(b + "/" + f)) << f;
+  o.seed = 12;
+  const sim::Scene s = sim::generateScene(o, cam);
+  sim::writeSceneDir(c, s, cam, sim::render(s, cam, o.seed));
+  EXPECT_NE(test::readBytes(a + "/depth.png"), test::readBytes(c + "/depth.png"));
+}
+
+TEST(Sim, TruthBoxesMatchVisibleSpherePixels) {
+  for (const char* camera : {"realsense-d415", "azure-kinect", "zed2"}) {
+    const sim::Rendered r = renderWith(camera, 5);
+    const Intrinsics& K = r.frame.intrinsics;
+    ASSERT_FALSE(r.truth.empty());
+    int occluded = 0;
+    for (const auto& t : r.truth) {
+      // A pixel shows this apple when the noise-free depth equals the sphere's depth there.
+      int x0 = K.width, y0 = K.height, x1 = -1, y1 = -1, visible = 0, silhouette = 0;
+      for (int y = 0; y < K.height; ++y)
+        for (int x = 0; x < K.width; ++x) {
+          const double z = sphereDepth(K, x, y, t.center_m, t.radius_m);
+          if (z <= 0) continue;
+          ++silhouette;
+          if (std::abs(r.true_depth_m[static_cast<size_t>(y) * K.width + x] - z) > 1e-5) continue;
+          ++visible;
+          x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+        }
+      EXPECT_EQ(visible, t.visible_px) << camera << " " << t.id;
+      EXPECT_EQ(silhouette, t.silhouette_px) << camera << " " << t.id;
+      if (visible == 0) continue;
+      EXPECT_EQ(t.box_px.x0, x0) << camera << " " << t.id;
+      EXPECT_EQ(t.box_px.y0, y0);
+      EXPECT_EQ(t.box_px.x1, x1 + 1);
+      EXPECT_EQ(t.box_px.y1, y1 + 1);
+      EXPECT_NEAR(t.visible_fraction, double(visible) / silhouette, 1e-12);
+      occluded += t.visible_fraction < 0.8;
+    }
+    EXPECT_GT(occluded, 0) << camera << ": occlusion option had no effect";
+  }
+}
+
+TEST(Sim, UnoccludedCentreDepthIsZMinusRadiusWithinNoise) {
+  for (const char* camera : {"realsense-d415", "azure-kinect", "zed2"}) {
+    const sim::CameraModel cam = sim::cameraModel(camera);
+    const sim::Rendered r = renderWith(camera, 21, 0.0);
+    const Intrinsics& K = r.frame.intrinsics;
+    int checked = 0;
+    for (const auto& t : r.truth) {
+      if (t.visible_fraction < 0.999) continue;
+      const Eigen::Vector2d c = K.project(t.center_m);
+      const int x = static_cast<int>(std::lround(c.x())), y = static_cast<int>(std::lround(c.y()));
+      const std::uint16_t raw = r.frame.depth.at(x, y);
+      if (raw == 0) continue;  // a dropout hole
+      // The centre ray meets the sphere at |c| - r along the ray; in z that is z - r*cos(angle),
+      // which is z - r up to r * (1 - cos(angle)) off the optical axis.
+      const double cos_angle = t.center_m.z() / t.center_m.norm();
+      const double expected = t.center_m.z() - t.radius_m * cos_angle;
+      const double sigma = sim::depthSigma(cam, expected);
+      EXPECT_NEAR(raw * r.frame.depth.scale_m, expected, 5 * sigma + 0.0015 + (cam.disparity_step_px > 0 ? 0.004 : 0))
+          << camera << " " << t.id;
+      EXPECT_NEAR(raw * r.frame.depth.scale_m, t.center_m.z() - t.radius_m, 5 * sigma + 0.0015 + t.radius_m * (1 - cos_angle) + 0.004);
+      ++checked;
+    }
+    EXPECT_GE(checked, 3) << camera;
+  }
+}
+
+TEST(Sim, DepthNoiseMatchesTheDocumentedModel) {
+  for (const char* camera : {"realsense-d415", "azure-kinect", "zed2"}) {
+    const sim::CameraModel cam = sim::cameraModel(camera);
+    const sim::Rendered r = renderWith(camera, 8, 0.3);
+    double sum_sq_norm = 0;
+    size_t n = 0, valid = 0, apple_px = 0;
+    for (size_t i = 0; i < r.true_depth_m.size(); ++i) {
+      if (r.surface[i] != sim::Surface::apple) continue;
+      ++apple_px;
+      if (r.frame.depth.raw[i] == 0) continue;
+      ++valid;
+      const double zt = r.true_depth_m[i], zn = r.frame.depth.raw[i] * cam.depth_scale_m;
+      const double e = zn - zt;
+      if (std::abs(e) > 0.03) continue;  // flying pixels at apple edges (ToF)
+      sum_sq_norm += e * e / (std::pow(sim::depthSigma(cam, zt), 2) + cam.depth_scale_m * cam.depth_scale_m / 12);
+      ++n;
+    }
+    ASSERT_GT(n, 1000u);
+    const double ratio = std::sqrt(sum_sq_norm / n);  // ~1 when the noise follows depthSigma
+    EXPECT_GT(ratio, 0.6) << camera;
+    EXPECT_LT(ratio, 1.6) << camera;
+    EXPECT_GT(double(valid) / apple_px, 0.8) << camera;
+  }
+}
+
+TEST(Sim, CalibFilesMatchCameraModels) {
+  for (const auto& name : sim::cameraModelNames()) {
+    const io::CameraFile f = io::readIntrinsicsYaml(test::sourcePath("calib/" + name + ".yaml"));
+    const Intrinsics& K = sim::cameraModel(name).intrinsics;
+    EXPECT_EQ(f.intrinsics.width, K.width) << name;
+    EXPECT_EQ(f.intrinsics.height, K.height) << name;
+    EXPECT_DOUBLE_EQ(f.intrinsics.fx, K.fx) << name;
+    EXPECT_DOUBLE_EQ(f.intrinsics.fy, K.fy) << name;
+    EXPECT_DOUBLE_EQ(f.intrinsics.cx, K.cx) << name;
+    EXPECT_DOUBLE_EQ(f.intrinsics.cy, K.cy) << name;
+  }
+}
+
+TEST(Sim, BadOptionsAreRejected) {
+  EXPECT_THROW(sim::cameraModel("kinect-v1"), Error);
+  EXPECT_THROW(sim::parseBackground("forest"), Error);
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions o;
+  o.min_distance_m = 1.5, o.max_distance_m = 1.0;
+  EXPECT_THROW(sim::generateScene(o, cam), Error);
+  o = {};
+  o.max_occlusion = 1.5;
+  EXPECT_THROW(sim::generateScene(o, cam), Error);
+  o = {};
+  o.n_apples = -1;
+  EXPECT_THROW(sim::generateScene(o, cam), Error);
+}
+
+TEST(Sim, BackgroundsBehave) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions o;
+  o.n_apples = 4;
+  for (auto bg : {sim::Background::sky_ground, sim::Background::hedge, sim::Background::none}) {
+    o.background = bg;
+    const sim::Rendered r = sim::render(sim::generateScene(o, cam), cam, 1);
+    size_t ground = 0, hedge = 0;
+    for (auto s : r.surface) ground += s == sim::Surface::ground, hedge += s == sim::Surface::hedge;
+    EXPECT_EQ(ground > 0, bg != sim::Background::none);
+    EXPECT_EQ(hedge > 0, bg == sim::Background::hedge);
+  }
+}
