@@ -1,4 +1,5 @@
-// pomona analyze: summary of an RGB-D frame directory or an organized PCD.
+// pomona analyze: lift and fit every detected apple in an RGB-D frame directory or an
+// organized PCD, and write the results JSON (docs/formats.md).
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -6,33 +7,88 @@
 #include "commands.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
 #include "pomona/error.hpp"
+#include "pomona/io/json.hpp"
 #include "pomona/io/pcd.hpp"
 #include "pomona/io/rgbd_frame.hpp"
+#include "pomona/pipeline.hpp"
 
 namespace pomona::app {
 
+namespace {
+
+struct AnalyzeArgs {
+  std::string input, detections, out, intrinsics;
+  double min_radius = 0.025, max_radius = 0.055;
+};
+
+// A frame directory, or an organized PCD with intrinsics given or recovered from the grid.
+Frame loadInput(const AnalyzeArgs& a) {
+  Frame f;
+  if (std::filesystem::is_directory(a.input)) {
+    f = io::readFrameDir(a.input);
+    if (!a.intrinsics.empty()) throw Error("--intrinsics applies to a PCD input only (a frame directory has its own)");
+    cloud::ensureCloud(f);
+    return f;
+  }
+  f.source = a.input;
+  f.cloud = io::readOrganizedPcd(a.input);
+  if (!a.intrinsics.empty()) {
+    f.intrinsics = io::readIntrinsicsYaml(a.intrinsics).intrinsics;
+    if (f.intrinsics.width != f.cloud->width || f.intrinsics.height != f.cloud->height)
+      throw Error(a.intrinsics + ": intrinsics are " + std::to_string(f.intrinsics.width) + "x" +
+                  std::to_string(f.intrinsics.height) + " but " + a.input + " is " + std::to_string(f.cloud->width) +
+                  "x" + std::to_string(f.cloud->height));
+  } else {
+    const auto rec = cloud::recoverIntrinsics(*f.cloud);
+    if (!rec.ok) throw Error(a.input + ": cannot recover intrinsics from the organized grid (" + rec.reason + "); pass --intrinsics");
+    f.intrinsics = rec.intrinsics;
+  }
+  f.color = cloud::colorFromCloud(*f.cloud);
+  return f;
+}
+
+}  // namespace
+
 void addAnalyze(CLI::App& app, Runner& run) {
-  auto input = std::make_shared<std::string>();
-  CLI::App* cmd = app.add_subcommand("analyze", "Analyse an RGB-D frame directory or an organized PCD");
-  cmd->add_option("input", *input, "Frame directory or organized .pcd")->required();
-  cmd->callback([input, &run] {
-    run = [input] {
-      Frame f;
-      if (std::filesystem::is_directory(*input)) {
-        f = io::readFrameDir(*input);
-        cloud::ensureCloud(f);
-      } else {
-        f.source = *input;
-        f.cloud = io::readOrganizedPcd(*input);
-        const auto rec = cloud::recoverIntrinsics(*f.cloud);
-        if (!rec.ok) throw Error(*input + ": cannot recover intrinsics: " + rec.reason);
-        f.intrinsics = rec.intrinsics;
+  auto a = std::make_shared<AnalyzeArgs>();
+  CLI::App* cmd = app.add_subcommand("analyze", "Locate and size every detected apple in a frame directory or organized PCD");
+  cmd->add_option("input", a->input, "RGB-D frame directory or organized .pcd")->required();
+  cmd->add_option("--detections", a->detections, "Detections JSON (box_xyxy_px per apple)")->required();
+  cmd->add_option("--out", a->out, "Results JSON to write");
+  cmd->add_option("--intrinsics", a->intrinsics, "Intrinsics YAML for a PCD input (default: recovered from the grid)");
+  cmd->add_option("--min-radius", a->min_radius, "Smallest plausible apple radius, metres")->capture_default_str();
+  cmd->add_option("--max-radius", a->max_radius, "Largest plausible apple radius, metres")->capture_default_str();
+  cmd->callback([a, &run] {
+    run = [a] {
+      Frame f = loadInput(*a);
+      const std::vector<Detection2D> dets = io::readDetectionsJson(a->detections);
+      LocalizeOptions o;
+      o.fit.min_radius_m = a->min_radius;
+      o.fit.max_radius_m = a->max_radius;
+      o.lift.max_radius_m = a->max_radius;
+      io::FrameResult fr;
+      fr.source = f.source;
+      fr.camera = f.intrinsics;
+      fr.fruits = localizeFruits(*f.cloud, f.intrinsics, dets, o);
+      if (!a->out.empty()) io::writeResultsJson(a->out, {fr});
+
+      int ok = 0;
+      for (const auto& fruit : fr.fruits) ok += fruit.status == "ok";
+      std::cout << f.source << ": " << f.intrinsics.width << "x" << f.intrinsics.height << ", " << dets.size()
+                << " detections, " << ok << " apples located\n";
+      std::cout << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible\n";
+      for (const auto& fruit : fr.fruits) {
+        std::cout << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << fruit.status << std::right;
+        if (fruit.center_m) {
+          const Eigen::Vector3d& c = *fruit.center_m;
+          std::cout << std::fixed << std::setprecision(3) << std::setw(8) << c.x() << std::setw(8) << c.y()
+                    << std::setw(8) << c.z() << std::setprecision(1) << std::setw(9) << 2000 * fruit.radius_m
+                    << std::setw(9) << 1000 * fruit.center_sigma_m.norm() << std::setprecision(2) << std::setw(9)
+                    << fruit.visible_fraction;
+        }
+        std::cout << "\n";
       }
-      const OrganizedCloud& c = *f.cloud;
-      const size_t valid = c.countValid();
-      std::cout << std::fixed << std::setprecision(2) << f.source << ": " << c.width << "x" << c.height << ", fx "
-                << f.intrinsics.fx << " fy " << f.intrinsics.fy << " cx " << f.intrinsics.cx << " cy "
-                << f.intrinsics.cy << ", valid depth " << 100.0 * valid / c.xyz.size() << " %\n";
+      if (!a->out.empty()) std::cout << "results: " << a->out << "\n";
       return 0;
     };
   });

@@ -5,6 +5,12 @@ add_library(pomona SHARED
   io/pcl_adapter.cpp
   io/json.cpp
   cloud/organized_cloud.cpp
+  cloud/lift.cpp
+  cloud/visibility_check.cpp
+  fit/sphere_fit.cpp
+  fit/baselines.cpp
+  fit/pcl_ransac_sphere.cpp
+  pipeline.cpp
   sim/camera_model.cpp
   sim/scene.cpp
   sim/render.cpp
@@ -17,7 +23,7 @@ target_compile_features(pomona PUBLIC cxx_std_17)
 target_compile_options(pomona PRIVATE -Wall -Wextra)
 target_include_directories(pomona
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE ${PCL_INCLUDE_DIRS})
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PCL_INCLUDE_DIRS})
 target_link_libraries(pomona
   PUBLIC Eigen3::Eigen
   PRIVATE ${OpenCV_LIBS} ${PCL_LIBRARIES} Ceres::ceres nlohmann_json::nlohmann_json)

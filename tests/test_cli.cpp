@@ -1,6 +1,7 @@
 // The `pomona` program end to end: exit codes, one-line reasons, determinism.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <sys/wait.h>
@@ -51,7 +52,8 @@ TEST(Cli, BadInputGivesNonZeroExitAndOneLineReason) {
   r = cli("synth --occlusion 3 --out " + pomona::test::scratch("cli_bad2"));
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("occlusion"), std::string::npos) << r.out;
-  r = cli("analyze /nonexistent/frame");
+  r = cli("analyze /nonexistent/frame --detections " +
+          pomona::test::sourcePath("data/samples/d415_orchard/detections.json"));
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("/nonexistent/frame"), std::string::npos) << r.out;
   r = cli("frobnicate");
@@ -59,8 +61,11 @@ TEST(Cli, BadInputGivesNonZeroExitAndOneLineReason) {
 }
 
 TEST(Cli, AnalyzeReadsBundledSamples) {
-  const CliRun r = cli("analyze " + pomona::test::sourcePath("data/samples/d415_orchard"));
+  const std::string d415 = pomona::test::sourcePath("data/samples/d415_orchard");
+  const CliRun r = cli("analyze " + d415 + " --detections " + d415 + "/detections.json");
   EXPECT_EQ(r.code, 0) << r.out;
-  const CliRun p = cli("analyze " + pomona::test::sourcePath("data/samples/zed2_orchard.pcd"));
+  EXPECT_NE(r.out.find("apples located"), std::string::npos) << r.out;
+  const std::string zed = pomona::test::sourcePath("data/samples/zed2_orchard");
+  const CliRun p = cli("analyze " + zed + ".pcd --detections " + zed + ".detections.json");
   EXPECT_EQ(p.code, 0) << p.out;
 }

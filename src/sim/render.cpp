@@ -5,7 +5,7 @@
 #include <limits>
 
 #include "pomona/cloud/organized_cloud.hpp"
-#include "rng.hpp"
+#include "util/rng.hpp"
 
 namespace pomona::sim {
 namespace {

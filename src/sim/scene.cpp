@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "pomona/error.hpp"
-#include "rng.hpp"
+#include "util/rng.hpp"
 
 namespace pomona::sim {
 namespace {

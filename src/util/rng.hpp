@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdint>
 
-namespace pomona::sim {
+namespace pomona {
 
 class Rng {
  public:
@@ -55,4 +55,4 @@ inline double valueNoise(double x, double y, double z, std::uint64_t seed) {
   return acc;
 }
 
-}  // namespace pomona::sim
+}  // namespace pomona

@@ -1,0 +1,198 @@
+// Localisation benchmark: Pomona's lift + sphere fit against the papers' methods (s000 Hu et
+// al., s001 Andriyanov et al.) and PCL's sphere RANSAC, on generated scenes with truth boxes
+// as detections, per camera model, distance bin and occlusion bin. Prints markdown.
+//
+//   bench_localize [--scenes N] [--apples N] [--seed S]
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "pomona/fit/baselines.hpp"
+#include "pomona/pipeline.hpp"
+#include "pomona/sim/render.hpp"
+
+using namespace pomona;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct Sample {
+  bool ok = false;
+  Eigen::Vector3d err = Eigen::Vector3d::Zero();  // estimate - truth, metres
+  double diam_err = 0;                            // metres
+  Eigen::Vector3d sigma = Eigen::Vector3d::Zero();
+  double ms = 0;
+};
+
+struct Stats {
+  std::vector<Sample> s;
+  void add(const Sample& x) { s.push_back(x); }
+  int n() const { return static_cast<int>(s.size()); }
+  int ok() const {
+    int k = 0;
+    for (const auto& x : s) k += x.ok;
+    return k;
+  }
+  double rmse(int axis) const {
+    double a = 0;
+    int k = 0;
+    for (const auto& x : s)
+      if (x.ok) a += x.err[axis] * x.err[axis], ++k;
+    return k ? std::sqrt(a / k) : NAN;
+  }
+  double maxAbs() const {
+    double m = 0;
+    for (const auto& x : s)
+      if (x.ok) m = std::max(m, x.err.cwiseAbs().maxCoeff());
+    return m;
+  }
+  double diamMae() const {
+    double a = 0;
+    int k = 0;
+    for (const auto& x : s)
+      if (x.ok) a += std::abs(x.diam_err), ++k;
+    return k ? a / k : NAN;
+  }
+  double failPct() const { return n() ? 100.0 * (n() - ok()) / n() : NAN; }
+  double msPer() const {
+    double a = 0;
+    for (const auto& x : s) a += x.ms;
+    return n() ? a / n() : NAN;
+  }
+  double coverage3() const {  // share of fitted apples with every axis inside 3 sigma
+    int in = 0, k = 0;
+    for (const auto& x : s) {
+      if (!x.ok) continue;
+      ++k;
+      in += (x.err.cwiseAbs().array() <= 3 * x.sigma.array()).all();
+    }
+    return k ? 100.0 * in / k : NAN;
+  }
+  double rmse3() const { return std::sqrt((std::pow(rmse(0), 2) + std::pow(rmse(1), 2) + std::pow(rmse(2), 2)) / 3); }
+};
+
+const char* kMethods[] = {"pomona", "hu2023 (s000)", "andriyanov2023 (s001)", "pcl-ransac"};
+const char* kDist[] = {"0.4-0.8", "0.8-1.2", "1.2-2.0"};
+const char* kOcc[] = {"0-30", "30-60", "60-80"};
+
+int distBin(double z) { return z < 0.8 ? 0 : (z < 1.2 ? 1 : (z <= 2.0 ? 2 : -1)); }
+int occBin(double occ) { return occ < 0.3 ? 0 : (occ < 0.6 ? 1 : (occ <= 0.8 ? 2 : -1)); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int scenes = 10, apples = 20;
+  std::uint64_t seed = 1000;
+  bool dump = false;  // one line per Pomona fit on stderr (diagnosis)
+  for (int i = 1; i < argc; ++i)
+    if (!std::strcmp(argv[i], "--dump")) dump = true;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--scenes")) scenes = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--apples")) apples = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--seed")) seed = std::strtoull(argv[i + 1], nullptr, 10);
+  }
+  std::printf("# Localisation benchmark\n\n%d scenes x %d apples per camera and distance bin, seeds %llu.., "
+              "leaf cover up to 80 %%; truth boxes (visible part) as detections.\n\n",
+              scenes, apples, static_cast<unsigned long long>(seed));
+  // [camera][dist][occ][method]
+  std::map<std::string, std::vector<std::vector<std::vector<Stats>>>> all;
+  for (const std::string cam_name : {"realsense-d415", "azure-kinect", "zed2"}) {
+    const sim::CameraModel cam = sim::cameraModel(cam_name);
+    auto& table = all[cam_name];
+    table.assign(3, std::vector<std::vector<Stats>>(3, std::vector<Stats>(4)));
+    LocalizeOptions lo;
+    // The fitter's noise model follows the sensor (a user sets it from the camera's datasheet).
+    const double s1 = sim::depthSigma(cam, 1.0);
+    lo.fit.noise_sigma0_m = 0.0008;
+    lo.fit.noise_sigma_per_m2 = cam.sensor == sim::DepthSensor::time_of_flight ? 0.0012 : s1;
+    const double bin_lo[] = {0.4, 0.8, 1.2}, bin_hi[] = {0.8, 1.2, 2.0};
+    for (int k = 0; k < 3 * scenes; ++k) {
+      sim::SceneOptions so;  // scenes per distance bin, so that every bin is filled alike
+      so.seed = seed + static_cast<std::uint64_t>(k);
+      so.n_apples = apples;
+      so.min_distance_m = bin_lo[k % 3], so.max_distance_m = bin_hi[k % 3];
+      so.max_occlusion = 0.8;
+      const sim::Scene scene = sim::generateScene(so, cam);
+      const sim::Rendered r = sim::render(scene, cam, so.seed);
+      const OrganizedCloud& cloud = *r.frame.cloud;
+      const Intrinsics& K = r.frame.intrinsics;
+      for (const auto& t : r.truth) {
+        if (t.visible_px < 20) continue;
+        const int db = distBin(t.center_m.z()), ob = occBin(1 - t.visible_fraction);
+        if (db < 0 || ob < 0) continue;
+        Detection2D det;
+        det.box_px = t.box_px;
+        det.id = t.id;
+        auto& cell = table[static_cast<size_t>(db)][static_cast<size_t>(ob)];
+        auto record = [&](int m, bool ok, const Eigen::Vector3d& c, double radius, const Eigen::Vector3d& sigma, double ms) {
+          Sample s;
+          s.ok = ok;
+          s.ms = ms;
+          if (ok) s.err = c - t.center_m, s.diam_err = 2 * (radius - t.radius_m), s.sigma = sigma;
+          cell[static_cast<size_t>(m)].add(s);
+        };
+        cloud::FruitPoints pts;
+        auto t0 = Clock::now();
+        const Fruit f = localizeFruit(cloud, K, det, lo, &pts);
+        double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        record(0, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m, ms);
+        if (dump && f.center_m) {
+          const Eigen::Vector3d e = (*f.center_m - t.center_m) * 1e3, sg = f.center_sigma_m * 1e3;
+          std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f err %.1f %.1f %.1f sig %.2f %.2f %.2f dr %.1f n %d\n",
+                       cam_name.c_str(), static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(),
+                       1 - t.visible_fraction, e.x(), e.y(), e.z(), sg.x(), sg.y(), sg.z(), 1e3 * (f.radius_m - t.radius_m), f.n_points);
+        }
+        t0 = Clock::now();
+        auto b = fit::baselineHu2023(cloud, K, det.box_px);
+        ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        record(1, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), ms);
+        t0 = Clock::now();
+        b = fit::baselineAndriyanov2023(cloud, K, det.box_px);
+        ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        record(2, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), ms);
+        t0 = Clock::now();
+        // PCL's RANSAC on the same lifted points (every depth window).
+        b = !pts.surfaces.empty() ? fit::baselinePclRansacSphere(pts.allPoints(), lo.fit.min_radius_m, lo.fit.max_radius_m,
+                                                                    3 * sim::depthSigma(cam, t.center_m.z()) + 0.001)
+                                   : fit::BaselineResult{};
+        ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        record(3, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), ms);
+      }
+    }
+  }
+
+  std::printf("Errors in mm; time per apple in ms on one core (Pomona: lift + fit; PCL RANSAC: fit on Pomona's lifted points).\n\n");
+  for (const auto& [cam, table] : all) {
+    std::printf("## %s\n\n| distance m | leaf cover %% | method | n | RMSE x | RMSE y | RMSE z | max | diam MAE | fail %% | ms | 3σ cover %% |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|\n", cam.c_str());
+    for (int d = 0; d < 3; ++d)
+      for (int o = 0; o < 3; ++o)
+        for (int m = 0; m < 4; ++m) {
+          const Stats& s = table[static_cast<size_t>(d)][static_cast<size_t>(o)][static_cast<size_t>(m)];
+          if (s.n() == 0) continue;
+          std::printf("| %s | %s | %s | %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.3f | %s |\n", kDist[d], kOcc[o], kMethods[m],
+                      s.n(), 1e3 * s.rmse(0), 1e3 * s.rmse(1), 1e3 * s.rmse(2), 1e3 * s.maxAbs(), 1e3 * s.diamMae(),
+                      s.failPct(), s.msPer(), m == 0 ? std::to_string(static_cast<int>(std::round(s.coverage3()))).c_str() : "-");
+        }
+    std::printf("\n");
+  }
+  // Target summary: RealSense, 0.4-1.2 m, up to 60 % leaf cover.
+  std::printf("## Target check: realsense-d415, 0.4-1.2 m, up to 60 %% leaf cover\n\n| method | n | RMSE x | RMSE y | RMSE z | diam MAE | fail %% | ms | 3σ cover %% |\n|---|---|---|---|---|---|---|---|---|\n");
+  Stats pooled[4];
+  for (int d = 0; d < 2; ++d)
+    for (int o = 0; o < 2; ++o)
+      for (int m = 0; m < 4; ++m)
+        for (const auto& x : all["realsense-d415"][static_cast<size_t>(d)][static_cast<size_t>(o)][static_cast<size_t>(m)].s) pooled[m].add(x);
+  for (int m = 0; m < 4; ++m)
+    std::printf("| %s | %d | %.2f | %.2f | %.2f | %.2f | %.1f | %.3f | %s |\n", kMethods[m], pooled[m].n(), 1e3 * pooled[m].rmse(0),
+                1e3 * pooled[m].rmse(1), 1e3 * pooled[m].rmse(2), 1e3 * pooled[m].diamMae(), pooled[m].failPct(), pooled[m].msPer(),
+                m == 0 ? std::to_string(pooled[m].coverage3()).substr(0, 4).c_str() : "-");
+  std::printf("\nCentre RMSE (mean over axes) ratio baseline / Pomona: hu2023 %.1fx, andriyanov2023 %.1fx, pcl-ransac %.1fx\n",
+              pooled[1].rmse3() / pooled[0].rmse3(), pooled[2].rmse3() / pooled[0].rmse3(), pooled[3].rmse3() / pooled[0].rmse3());
+  return 0;
+}

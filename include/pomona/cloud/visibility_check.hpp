@@ -1,0 +1,60 @@
+#pragma once
+// Free-space test for an apple hypothesis: a sphere at c with radius r hides whatever lies
+// behind it, so inside its projected disc the depth image may show the sphere itself or
+// something in front of it (a leaf), never a surface clearly behind it. A leaf or a bigger
+// "sphere" through leaf and apple fails this test; the true apple passes it however much of
+// it is covered. And the sphere's own visible surface must lie inside the detection box,
+// which rejects a nearer apple overlapping the box. Combined with the box test
+// (fit::SilhouetteConstraint).
+#include <vector>
+
+#include "pomona/fit/sphere_fit.hpp"
+#include "pomona/types.hpp"
+
+namespace pomona::cloud {
+
+struct VisibilityCheckOptions {
+  double inner_disc = 0.85;          // test only inside this share of the disc radius (edges are noisy)
+  double margin_m = 0.01;            // "clearly behind": more than margin + noise_sigmas * sigma(z)
+  double noise_sigmas = 3.0;
+  double noise_sigma0_m = 0.001;     // sigma(z) = sigma0 + per_m2 * z^2, as in SphereFitOptions
+  double noise_sigma_per_m2 = 0.0025;
+  double max_see_through = 0.15;     // largest share of tested pixels allowed behind the sphere
+  // The box bounds the detected apple's visible part: a sphere whose own surface shows
+  // (depth matches its front) well outside the box is some other object, such as a nearer
+  // apple overlapping the box. Largest share of the sphere's surface pixels allowed outside
+  // the box grown by box_grow (of its size, each side).
+  double max_outside_box = 0.25;
+  double box_grow = 0.15;
+  int max_samples = 400;             // pixels sampled (a regular grid) around the box
+};
+
+class VisibilityCheck : public fit::SphereHypothesisCheck {
+ public:
+  // Samples the cloud on a regular grid over the box grown by the largest disc a plausible
+  // sphere (max_radius_m) at the box's nearest depth could project to.
+  VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z_m,
+                  double max_radius_m, const VisibilityCheckOptions& options = {});
+  bool admits(const fit::Sphere& sphere) const override;
+  struct Evidence {
+    int tested = 0;        // sampled pixels inside the inner disc
+    int behind = 0;        // ... clearly behind the sphere's front
+    int on_surface = 0;    // ... at the sphere's front, within noise
+    int outside_box = 0;   // on_surface pixels outside the grown box
+    double seeThrough() const { return tested ? double(behind) / tested : 0.0; }
+    double outsideBox() const { return on_surface ? double(outside_box) / on_surface : 0.0; }
+  };
+  Evidence evidence(const fit::Sphere& sphere) const;
+
+ private:
+  struct Sample {
+    Eigen::Vector2d px;
+    Eigen::Vector3d ray;  // (x/z, y/z, 1)
+    double z;
+  };
+  std::vector<Sample> samples_;
+  fit::SilhouetteConstraint box_;
+  VisibilityCheckOptions o_;
+};
+
+}  // namespace pomona::cloud

@@ -1,0 +1,102 @@
+#pragma once
+// Sphere fit to an apple's visible surface points: constrained RANSAC on minimal 4-point
+// spheres, an algebraic (Kasa) fit on the consensus set, then a Ceres geometric refinement
+// (robust loss, radius bounds and a weak radius prior) alternated with inlier re-selection.
+//
+// Why geometric: only the camera-facing cap is seen, so the centroid sits ~r/2 in front of
+// the centre, and algebraic fits on a small cap are biased. The residual is each point's
+// depth error along its own viewing ray (where depth noise acts), whitened by the depth
+// noise at that point: the maximum-likelihood fit. The orthogonal distance |p - c| - r
+// would bias the centre towards the camera by ~sigma^2 / r on a cap.
+// Covariance comes from Ceres at the solution, scaled by the observed residual variance
+// and by a design effect for spatially correlated depth noise (see sphere_fit.cpp).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pomona/types.hpp"
+
+namespace pomona::fit {
+
+struct Sphere {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double radius = 0;
+};
+
+struct SphereFitOptions {
+  double min_radius_m = 0.025;      // hard bounds on the radius
+  double max_radius_m = 0.055;
+  double prior_radius_m = 0.037;    // weak prior that steadies small caps (0 sigma = off)
+  double prior_sigma_m = 0.010;
+  // Per-point depth noise sigma(z) = noise_sigma0_m + noise_sigma_per_m2 * z^2 (RealSense-like
+  // defaults); residuals are whitened by it.
+  double noise_sigma0_m = 0.001;
+  double noise_sigma_per_m2 = 0.0025;
+  double inlier_sigmas = 3.0;       // inlier when |residual| < this * sigma(z) + inlier_floor_m
+  double inlier_floor_m = 0.001;
+  double huber_sigmas = 1.5;        // robust loss scale, in sigmas
+  int ransac_iterations = 120;
+  int ransac_score_points = 200;    // RANSAC scores on a fixed subsample
+  int max_solver_points = 400;      // Ceres sees at most this many inliers (evenly strided)
+  int refine_rounds = 3;            // fit / re-select inliers rounds
+  int min_points = 20;
+  int max_solver_iterations = 25;
+  // Sigma floor for error shared by all of a fruit's points (correlated stereo noise, depth
+  // bias): this share of sigma(z) at the centre is added to every axis and to the radius.
+  // Chosen so that 3 sigma covers >= 95 % of errors in bench_localize (docs/benchmarks.md).
+  double common_error_fraction = 0.5;
+  std::uint64_t seed = 1;           // RANSAC sampling (deterministic)
+  bool IsValid(std::string* why) const;
+};
+
+enum class SphereFitStatus { ok, too_few_points, degenerate, not_converged, radius_out_of_bounds };
+std::string toString(SphereFitStatus s);
+
+struct SphereFitResult {
+  SphereFitStatus status = SphereFitStatus::too_few_points;
+  std::string reason;                 // why, when not ok
+  Sphere sphere;
+  Eigen::Vector3d center_sigma_m = Eigen::Vector3d::Zero();
+  double radius_sigma_m = 0;
+  Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  // (cx, cy, cz, r), metres^2
+  double rms_residual_m = 0;          // over inliers
+  double inlier_ratio = 0;
+  int n_points = 0, n_inliers = 0;
+  std::vector<int> inliers;           // indices into the input points
+  int solver_iterations = 0;
+  double design_effect = 1;           // covariance inflation for correlated noise
+};
+
+// Kasa algebraic fit: least squares on |p|^2 = 2 c.p + (r^2 - |c|^2). Fails on < 4 points or
+// coplanar/collinear points.
+bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& indices, Sphere* out);
+
+// A test every sphere hypothesis must pass (RANSAC candidates and the algebraic refit), for
+// evidence the points alone do not carry: the detection box, the rest of the depth image.
+class SphereHypothesisCheck {
+ public:
+  virtual ~SphereHypothesisCheck() = default;
+  virtual bool admits(const Sphere& sphere) const = 0;
+};
+
+// The detection box (of the visible part, or amodal) lies inside the bounding box of the
+// apple's projected disc. Spheres that break this, such as a neighbouring apple in front
+// whose surface fills a corner of the box, are not accepted.
+struct SilhouetteConstraint : SphereHypothesisCheck {
+  Intrinsics K;
+  Box box_px;
+  double tolerance_fraction = 0.15;  // of the box size, for loose detector boxes
+  double tolerance_px = 3.0;
+  bool admits(const Sphere& sphere) const override;
+};
+
+// pixels (optional, same size as points) enable the design-effect estimate for correlated
+// depth noise; without them the covariance assumes independent points. check (optional)
+// vets every hypothesis. sample_from (optional) restricts RANSAC's samples to these indices
+// (one depth window, say) while inliers are still chosen from all points.
+SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& points, const SphereFitOptions& options = {},
+                          const std::vector<Eigen::Vector2i>* pixels = nullptr,
+                          const SphereHypothesisCheck* check = nullptr,
+                          const std::vector<int>* sample_from = nullptr);
+
+}  // namespace pomona::fit

@@ -1,0 +1,394 @@
+#!/usr/bin/env python3
+"""Train Pomona's built-in apple detector from scratch on AppleBBCH81 (CPU, Debian's torch).
+
+    /usr/bin/python3 scripts/train_detector.py --data ../shared/data/applebbch81 \
+        --out data/models --minutes 75
+
+The network is a small anchor-free single-class detector (one stride-16 head, FCOS-style
+box distances, IoU-aware score). The exported ONNX decodes boxes in-graph and emits the
+YOLOv8 layout 1 x (4 + 1) x N (cx, cy, w, h in input pixels, then the class score), so the
+C++ runtime reads it with the same decoder as any YOLOv8 export.
+
+The split is by source photo (crop names are <photo>_<n>): crops of one photo overlap, so a
+split by crop would leak. Validation AP50 is measured on the held-out photos every epoch and
+the best epoch is exported.
+"""
+import argparse
+import json
+import math
+import os
+import random
+import time
+
+import cv2
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+INPUT = 416          # network input (square, letterboxed)
+STRIDE = 16
+GRID = INPUT // STRIDE
+
+
+def conv(ci, co, s=1, k=3):
+    return nn.Sequential(nn.Conv2d(ci, co, k, s, k // 2, bias=False), nn.BatchNorm2d(co), nn.ReLU(inplace=True))
+
+
+class AppleNet(nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.stem = nn.Sequential(conv(3, 16, 2), conv(16, 32, 2), conv(32, 32))          # /4
+        self.s8 = nn.Sequential(conv(32, 64, 2), conv(64, 64))                            # /8
+        self.s16 = nn.Sequential(conv(64, 128, 2), conv(128, 128))                        # /16
+        self.s32 = nn.Sequential(conv(128, 192, 2), conv(192, 192))                       # /32
+        self.reduce = conv(192 + 128, 128, k=1)
+        self.fuse = conv(128, 128)
+        self.head = conv(128, 128)
+        self.box = nn.Conv2d(128, 4, 1)
+        self.cls = nn.Conv2d(128, 1, 1)
+        nn.init.constant_(self.cls.bias, -4.0)
+
+    def forward(self, x):
+        f16 = self.s16(self.s8(self.stem(x)))
+        f32 = self.s32(f16)
+        up = F.interpolate(f32, scale_factor=2.0, mode="nearest")
+        h = self.head(self.fuse(self.reduce(torch.cat([up, f16], 1))))
+        return self.box(h), self.cls(h)   # raw ltrb (stride units, pre-softplus), logits
+
+
+class Exported(nn.Module):
+    """Decodes in-graph: YOLOv8 layout (1, 5, N) with cx, cy, w, h in input pixels and a score."""
+
+    def __init__(self, net):
+        super().__init__()
+        self.net = net
+        ys, xs = torch.meshgrid(torch.arange(GRID), torch.arange(GRID), indexing="ij")
+        grid = torch.stack([(xs + 0.5) * STRIDE, (ys + 0.5) * STRIDE, torch.zeros_like(xs), torch.zeros_like(ys)], 0)
+        self.register_buffer("grid", grid.float().unsqueeze(0))
+        # ltrb (stride units) -> (cx - gx, cy - gy, w, h) in pixels, as a fixed 1x1 convolution.
+        m = torch.tensor([[-0.5, 0, 0.5, 0], [0, -0.5, 0, 0.5], [1, 0, 1, 0], [0, 1, 0, 1]]) * STRIDE
+        self.mix = nn.Conv2d(4, 4, 1, bias=False)
+        self.mix.weight.data.copy_(m.view(4, 4, 1, 1))
+
+    def forward(self, x):
+        box, cls = self.net(x)
+        xywh = self.mix(F.softplus(box)) + self.grid
+        out = torch.cat([xywh, torch.sigmoid(cls)], 1)
+        return out.reshape(1, 5, GRID * GRID)
+
+
+def load_split(data, val_fraction, seed):
+    names = sorted(f[:-4] for f in os.listdir(os.path.join(data, "images")) if f.endswith(".jpg"))
+    photos = sorted({n.rsplit("_", 1)[0] for n in names})
+    rng = random.Random(seed)
+    rng.shuffle(photos)
+    n_val = max(1, int(round(val_fraction * len(photos))))
+    val_photos = set(photos[:n_val])
+    train = [n for n in names if n.rsplit("_", 1)[0] not in val_photos]
+    val = [n for n in names if n.rsplit("_", 1)[0] in val_photos]
+    return train, val, sorted(val_photos)
+
+
+def read_labels(path, w, h):
+    boxes = []
+    if os.path.exists(path):
+        for line in open(path):
+            p = line.split()
+            if len(p) != 5:
+                continue
+            cx, cy, bw, bh = (float(v) for v in p[1:])
+            boxes.append([(cx - bw / 2) * w, (cy - bh / 2) * h, (cx + bw / 2) * w, (cy + bh / 2) * h])
+    return np.array(boxes, np.float32).reshape(-1, 4)
+
+
+def letterbox(img, size=INPUT):
+    h, w = img.shape[:2]
+    s = size / max(h, w)
+    nw, nh = int(round(w * s)), int(round(h * s))
+    out = np.full((size, size, 3), 114, np.uint8)
+    px, py = (size - nw) // 2, (size - nh) // 2
+    out[py:py + nh, px:px + nw] = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_AREA)
+    return out, s, px, py
+
+
+def load_set(data, names):
+    imgs, boxes = [], []
+    for n in names:
+        img = cv2.imread(os.path.join(data, "images", n + ".jpg"))
+        b = read_labels(os.path.join(data, "labels", n + ".txt"), img.shape[1], img.shape[0])
+        lb, s, px, py = letterbox(img)
+        imgs.append(lb)
+        boxes.append(b * s + np.array([px, py, px, py], np.float32))
+    return imgs, boxes
+
+
+def augment(img, boxes, rng):
+    """Scale jitter, translation, flips and HSV jitter; boxes clipped, tiny remnants dropped."""
+    s = rng.uniform(0.75, 1.3)
+    tx, ty = rng.uniform(-0.15, 0.15) * INPUT, rng.uniform(-0.15, 0.15) * INPUT
+    c = INPUT / 2
+    m = np.array([[s, 0, c - s * c + tx], [0, s, c - s * c + ty]], np.float32)
+    out = cv2.warpAffine(img, m, (INPUT, INPUT), borderValue=(114, 114, 114))
+    b = boxes.copy()
+    if len(b):
+        b[:, [0, 2]] = b[:, [0, 2]] * s + m[0, 2]
+        b[:, [1, 3]] = b[:, [1, 3]] * s + m[1, 2]
+    if rng.random() < 0.5:
+        out = out[:, ::-1]
+        if len(b):
+            b[:, [0, 2]] = INPUT - b[:, [2, 0]]
+    if rng.random() < 0.2:
+        out = out[::-1]
+        if len(b):
+            b[:, [1, 3]] = INPUT - b[:, [3, 1]]
+    hsv = cv2.cvtColor(np.ascontiguousarray(out), cv2.COLOR_BGR2HSV).astype(np.float32)
+    hsv[..., 0] = (hsv[..., 0] + rng.uniform(-6, 6)) % 180
+    hsv[..., 1] *= rng.uniform(0.6, 1.4)
+    hsv[..., 2] *= rng.uniform(0.6, 1.4)
+    out = cv2.cvtColor(np.clip(hsv, 0, 255).astype(np.uint8), cv2.COLOR_HSV2BGR)
+    if len(b):
+        area0 = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+        b = np.clip(b, 0, INPUT)
+        area1 = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+        b = b[(area1 > 0.35 * area0) & (b[:, 2] - b[:, 0] > 3) & (b[:, 3] - b[:, 1] > 3)]
+    return out, b
+
+
+def targets(boxes):
+    """Per cell: assigned box (x0 y0 x1 y1) or none. A cell is positive when its centre lies in
+    the central 60 % of a box, or it holds the box centre; ties go to the smallest box."""
+    tgt = np.zeros((GRID * GRID, 4), np.float32)
+    pos = np.zeros(GRID * GRID, bool)
+    best = np.full(GRID * GRID, np.inf)
+    g = (np.arange(GRID) + 0.5) * STRIDE
+    for x0, y0, x1, y1 in boxes:
+        w, h = x1 - x0, y1 - y0
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        inx = np.abs(g - cx) <= max(0.3 * w, STRIDE * 0.5)
+        iny = np.abs(g - cy) <= max(0.3 * h, STRIDE * 0.5)
+        inx &= (g > x0) & (g < x1)
+        iny &= (g > y0) & (g < y1)
+        cells = (np.where(iny)[0][:, None] * GRID + np.where(inx)[0][None, :]).ravel()
+        ci = min(int(cy // STRIDE), GRID - 1) * GRID + min(int(cx // STRIDE), GRID - 1)
+        cells = np.unique(np.append(cells, ci))
+        area = w * h
+        sel = cells[area < best[cells]]
+        best[sel] = area
+        tgt[sel] = [x0, y0, x1, y1]
+        pos[sel] = True
+    return tgt, pos
+
+
+def decode(box_raw):
+    """ltrb raw (B,4,G,G) -> boxes (B,G*G,4) x0 y0 x1 y1 in input pixels."""
+    d = F.softplus(box_raw) * STRIDE
+    g = (torch.arange(GRID, dtype=torch.float32) + 0.5) * STRIDE
+    gy, gx = torch.meshgrid(g, g, indexing="ij")
+    x0 = gx - d[:, 0]
+    y0 = gy - d[:, 1]
+    x1 = gx + d[:, 2]
+    y1 = gy + d[:, 3]
+    return torch.stack([x0, y0, x1, y1], -1).reshape(d.shape[0], -1, 4)
+
+
+def giou(a, b):
+    ix0, iy0 = torch.max(a[:, 0], b[:, 0]), torch.max(a[:, 1], b[:, 1])
+    ix1, iy1 = torch.min(a[:, 2], b[:, 2]), torch.min(a[:, 3], b[:, 3])
+    inter = (ix1 - ix0).clamp(0) * (iy1 - iy0).clamp(0)
+    aa = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
+    ab = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    union = aa + ab - inter + 1e-9
+    iou = inter / union
+    cx0, cy0 = torch.min(a[:, 0], b[:, 0]), torch.min(a[:, 1], b[:, 1])
+    cx1, cy1 = torch.max(a[:, 2], b[:, 2]), torch.max(a[:, 3], b[:, 3])
+    hull = (cx1 - cx0) * (cy1 - cy0) + 1e-9
+    return iou - (hull - union) / hull, iou
+
+
+def nms(boxes, scores, thr=0.5):
+    order = np.argsort(-scores)
+    keep = []
+    while len(order):
+        i = order[0]
+        keep.append(i)
+        if len(order) == 1:
+            break
+        r = order[1:]
+        ix0 = np.maximum(boxes[i, 0], boxes[r, 0]); iy0 = np.maximum(boxes[i, 1], boxes[r, 1])
+        ix1 = np.minimum(boxes[i, 2], boxes[r, 2]); iy1 = np.minimum(boxes[i, 3], boxes[r, 3])
+        inter = np.clip(ix1 - ix0, 0, None) * np.clip(iy1 - iy0, 0, None)
+        a = (boxes[i, 2] - boxes[i, 0]) * (boxes[i, 3] - boxes[i, 1])
+        b = (boxes[r, 2] - boxes[r, 0]) * (boxes[r, 3] - boxes[r, 1])
+        order = r[inter / (a + b - inter + 1e-9) < thr]
+    return keep
+
+
+def iou_matrix(a, b):
+    ix0 = np.maximum(a[:, None, 0], b[None, :, 0]); iy0 = np.maximum(a[:, None, 1], b[None, :, 1])
+    ix1 = np.minimum(a[:, None, 2], b[None, :, 2]); iy1 = np.minimum(a[:, None, 3], b[None, :, 3])
+    inter = np.clip(ix1 - ix0, 0, None) * np.clip(iy1 - iy0, 0, None)
+    aa = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]); ab = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    return inter / (aa[:, None] + ab[None, :] - inter + 1e-9)
+
+
+def evaluate(net, imgs, gts, conf=0.001):
+    """AP50 (all-point interpolation), and P/R/F1 at the best-F1 score threshold."""
+    net.eval()
+    records, n_gt = [], 0
+    with torch.no_grad():
+        for i in range(0, len(imgs), 16):
+            x = to_tensor(imgs[i:i + 16])
+            box_raw, logit = net(x)
+            boxes = decode(box_raw).numpy()
+            scores = torch.sigmoid(logit).reshape(len(x), -1).numpy()
+            for k in range(len(x)):
+                gt = gts[i + k]
+                n_gt += len(gt)
+                m = scores[k] > conf
+                b, s = boxes[k][m], scores[k][m]
+                keep = nms(b, s, 0.5)[:300]
+                b, s = b[keep], s[keep]
+                matched = np.zeros(len(gt), bool)
+                if len(gt) and len(b):
+                    ious = iou_matrix(b, gt)
+                for j in np.argsort(-s):
+                    tp = False
+                    if len(gt):
+                        cand = np.where((ious[j] >= 0.5) & ~matched)[0]
+                        if len(cand):
+                            matched[cand[np.argmax(ious[j][cand])]] = True
+                            tp = True
+                    records.append((s[j], tp))
+    net.train()
+    if not records or n_gt == 0:
+        return dict(ap50=0.0, precision=0.0, recall=0.0, f1=0.0, threshold=0.5)
+    records.sort(key=lambda r: -r[0])
+    tp = np.cumsum([r[1] for r in records])
+    fp = np.cumsum([not r[1] for r in records])
+    recall = tp / n_gt
+    precision = tp / np.maximum(tp + fp, 1)
+    mrec = np.concatenate([[0], recall, [1]])
+    mpre = np.concatenate([[1], precision, [0]])
+    for i in range(len(mpre) - 2, -1, -1):
+        mpre[i] = max(mpre[i], mpre[i + 1])
+    idx = np.where(mrec[1:] != mrec[:-1])[0]
+    ap = float(np.sum((mrec[idx + 1] - mrec[idx]) * mpre[idx + 1]))
+    f1 = 2 * precision * recall / np.maximum(precision + recall, 1e-9)
+    b = int(np.argmax(f1))
+    return dict(ap50=ap, precision=float(precision[b]), recall=float(recall[b]), f1=float(f1[b]),
+                threshold=float(records[b][0]))
+
+
+def to_tensor(imgs):
+    x = np.stack(imgs).astype(np.float32) / 255.0
+    return torch.from_numpy(x[..., ::-1].copy()).permute(0, 3, 1, 2).contiguous()  # BGR -> RGB, NCHW
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data", default="../shared/data/applebbch81")
+    ap.add_argument("--out", default="data/models")
+    ap.add_argument("--minutes", type=float, default=75.0, help="training time budget")
+    ap.add_argument("--epochs", type=int, default=30, help="planned epochs (cosine schedule)")
+    ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--lr", type=float, default=0.004)
+    ap.add_argument("--val-fraction", type=float, default=0.15)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--limit", type=int, default=0, help="use only this many crops per split (smoke test)")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    rng = random.Random(args.seed)
+    os.makedirs(args.out, exist_ok=True)
+
+    train_names, val_names, val_photos = load_split(args.data, args.val_fraction, args.seed)
+    if args.limit:
+        train_names, val_names = train_names[:args.limit], val_names[:args.limit]
+    print(f"train {len(train_names)} crops, val {len(val_names)} crops from {len(val_photos)} photos", flush=True)
+    tr_imgs, tr_boxes = load_set(args.data, train_names)
+    va_imgs, va_boxes = load_set(args.data, val_names)
+
+    net = AppleNet()
+    opt = torch.optim.AdamW(net.parameters(), lr=args.lr, weight_decay=5e-4)
+    steps_per_epoch = math.ceil(len(tr_imgs) / args.batch)
+    total = steps_per_epoch * args.epochs
+    warm = steps_per_epoch
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda s: min(1.0, (s + 1) / warm) * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * min(s, total) / total))))
+    start = time.time()
+    best = dict(ap50=-1)
+    history = []
+    for epoch in range(args.epochs):
+        order = list(range(len(tr_imgs)))
+        rng.shuffle(order)
+        t0, loss_sum = time.time(), 0.0
+        for bi in range(steps_per_epoch):
+            idx = order[bi * args.batch:(bi + 1) * args.batch]
+            ims, tg, ps = [], [], []
+            for i in idx:
+                im, b = augment(tr_imgs[i], tr_boxes[i], rng)
+                t, p = targets(b)
+                ims.append(im); tg.append(t); ps.append(p)
+            x = to_tensor(ims)
+            tgt = torch.from_numpy(np.stack(tg)).reshape(-1, 4)
+            pos = torch.from_numpy(np.stack(ps)).reshape(-1)
+            box_raw, logit = net(x)
+            pred = decode(box_raw).reshape(-1, 4)
+            logit = logit.reshape(-1)
+            score_t = torch.zeros_like(logit)
+            n_pos = max(int(pos.sum()), 1)
+            if pos.any():
+                g, iou = giou(pred[pos], tgt[pos])
+                box_loss = (1 - g).sum() / n_pos
+                score_t[pos] = iou.detach().clamp(0.05)
+            else:
+                box_loss = pred.sum() * 0
+            # IoU-aware score with a focal weight on the negatives (quality focal loss, gamma 2).
+            p = torch.sigmoid(logit)
+            w = (p - score_t).abs().pow(2.0)
+            cls_loss = (F.binary_cross_entropy_with_logits(logit, score_t, reduction="none") * w).sum() / n_pos
+            loss = cls_loss + 2.0 * box_loss
+            opt.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
+            opt.step()
+            sched.step()
+            loss_sum += float(loss)
+        m = evaluate(net, va_imgs, va_boxes)
+        m.update(epoch=epoch + 1, loss=loss_sum / steps_per_epoch, epoch_s=time.time() - t0)
+        history.append(m)
+        print(json.dumps(m), flush=True)
+        if m["ap50"] > best["ap50"]:
+            best = dict(m)
+            torch.save(net.state_dict(), os.path.join(args.out, "applenet_best.pt"))
+        if (time.time() - start) / 60 > args.minutes:
+            print(f"time budget reached after epoch {epoch + 1}", flush=True)
+            break
+
+    net.load_state_dict(torch.load(os.path.join(args.out, "applenet_best.pt")))
+    net.eval()
+    onnx_path = os.path.join(args.out, "applenet.onnx")
+    exported = Exported(net).eval()  # eval() on the wrapper: export restores the wrapper's mode afterwards
+    torch.onnx.export(exported, torch.zeros(1, 3, INPUT, INPUT), onnx_path, opset_version=11,
+                      input_names=["images"], output_names=["output0"])
+    # OpenCV 4.6 must load it and agree with torch.
+    cvnet = cv2.dnn.readNetFromONNX(onnx_path)
+    probe = to_tensor(va_imgs[:1])
+    cvnet.setInput(probe.numpy())
+    out_cv = cvnet.forward()
+    with torch.no_grad():
+        out_t = exported(probe).numpy()
+    diff = float(np.abs(out_cv - out_t).max())
+    print(f"exported {onnx_path}: OpenCV/torch max difference {diff:.2e}", flush=True)
+    meta = dict(input_size=INPUT, stride=STRIDE, layout="yolov8", classes=["apple"], input="RGB, 0..1, letterbox 114",
+                val_photos=val_photos, n_train=len(train_names), n_val=len(val_names), best=best,
+                history=history, args=vars(args), opencv_torch_max_diff=diff,
+                train_minutes=(time.time() - start) / 60)
+    json.dump(meta, open(os.path.join(args.out, "applenet.train.json"), "w"), indent=1)
+    os.remove(os.path.join(args.out, "applenet_best.pt"))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,148 @@
+#include "pomona/cloud/lift.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace pomona::cloud {
+
+bool LiftOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(box_inflate >= 0.5 && box_inflate <= 2.0)) return fail("box_inflate must be in 0.5..2");
+  if (!(max_depth_m > 0)) return fail("max_depth_m must be positive");
+  if (!(max_radius_m > 0 && max_radius_m < 0.5)) return fail("max_radius_m must be in (0, 0.5) m");
+  if (!(window_margin_m >= 0)) return fail("window_margin_m must be >= 0");
+  if (max_surfaces < 1 || max_surfaces > 8) return fail("max_surfaces must be in 1..8");
+  if (!(continuity_step_m > 0 && continuity_step_per_m2 >= 0)) return fail("continuity steps must be positive");
+  if (min_neighbours < 0 || min_neighbours > 8) return fail("min_neighbours must be in 0..8");
+  if (min_points < 4) return fail("min_points must be at least 4");
+  if (max_candidates != 0 && max_candidates < 4 * min_points) return fail("max_candidates must be 0 or >= 4 * min_points");
+  return true;
+}
+
+std::string toString(LiftStatus s) {
+  switch (s) {
+    case LiftStatus::ok: return "ok";
+    case LiftStatus::invalid_box: return "invalid_box";
+    case LiftStatus::out_of_image: return "out_of_image";
+    case LiftStatus::no_valid_depth: return "no_valid_depth";
+    case LiftStatus::too_few_points: return "too_few_points";
+  }
+  return "?";
+}
+
+FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, const LiftOptions& o) {
+  FruitPoints out;
+  const Box& b = det.box_px;
+  if (!(std::isfinite(b.x0) && std::isfinite(b.y0) && std::isfinite(b.x1) && std::isfinite(b.y1)) || b.x1 <= b.x0 ||
+      b.y1 <= b.y0) {
+    out.status = LiftStatus::invalid_box;
+    out.reason = "box must be finite with x1 > x0 and y1 > y0";
+    return out;
+  }
+  out.box_clipped = {std::max(b.x0, 0.0), std::max(b.y0, 0.0), std::min(b.x1, double(cloud.width)),
+                     std::min(b.y1, double(cloud.height))};
+  const Box& c = out.box_clipped;
+  if (c.x1 - c.x0 < 1 || c.y1 - c.y0 < 1) {
+    out.status = LiftStatus::out_of_image;
+    out.reason = "box lies outside the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " image";
+    return out;
+  }
+
+  // Candidate pixels: inside the inflated inscribed ellipse of the (unclipped) box.
+  const double ex = 0.5 * b.width() * o.box_inflate, ey = 0.5 * b.height() * o.box_inflate;
+  const Eigen::Vector2d ctr = b.center();
+  const int x0 = static_cast<int>(std::floor(c.x0)), x1 = static_cast<int>(std::ceil(c.x1));
+  const int y0 = static_cast<int>(std::floor(c.y0)), y1 = static_cast<int>(std::ceil(c.y1));
+  // Work on a grid of stride k: cell (gx, gy) is pixel (x0 + k gx, y0 + k gy).
+  const double ellipse_px = 3.14159 * ex * ey;
+  const int k = o.max_candidates > 0 ? std::max(1, static_cast<int>(std::ceil(std::sqrt(ellipse_px / o.max_candidates)))) : 1;
+  out.stride = k;
+  const int bw = (x1 - x0 + k - 1) / k, bh = (y1 - y0 + k - 1) / k;
+  std::vector<float> z(static_cast<size_t>(bw) * bh, 0.0f);  // 0 = not a candidate
+  std::vector<float> zs;
+  for (int gy = 0; gy < bh; ++gy)
+    for (int gx = 0; gx < bw; ++gx) {
+      const int x = x0 + k * gx, y = y0 + k * gy;
+      const double dx = (x + 0.5 - ctr.x()) / ex, dy = (y + 0.5 - ctr.y()) / ey;
+      if (dx * dx + dy * dy > 1) continue;
+      ++out.n_box_pixels;
+      const size_t i = cloud.index(x, y);
+      if (!cloud.valid(i) || cloud.xyz[i].z() > o.max_depth_m) continue;
+      ++out.n_valid;
+      z[static_cast<size_t>(gy) * bw + gx] = cloud.xyz[i].z();
+      zs.push_back(cloud.xyz[i].z());
+    }
+  if (out.n_valid == 0) {
+    out.status = LiftStatus::no_valid_depth;
+    out.reason = "no valid depth inside the box";
+    return out;
+  }
+
+  // Depth windows: each spans the depth an apple can (max radius plus noise). Greedy: the
+  // window holding the most not-yet-covered points, then the next, up to max_surfaces.
+  std::sort(zs.begin(), zs.end());
+  const size_t n = zs.size();
+  auto windowLength = [&](double z0) { return o.max_radius_m + o.window_margin_m + o.continuity_step_per_m2 * z0 * z0; };
+  std::vector<bool> covered(n, false);
+  std::vector<std::pair<double, double>> windows;
+  for (int w = 0; w < o.max_surfaces; ++w) {
+    std::vector<size_t> uncovered_before(n + 1, 0);  // prefix counts of uncovered points
+    for (size_t k = 0; k < n; ++k) uncovered_before[k + 1] = uncovered_before[k] + (covered[k] ? 0 : 1);
+    size_t best = 0, best_start = n;
+    for (size_t i = 0, j = 0; i < n; ++i) {  // window ends grow with i, so j only moves forward
+      const double end = zs[i] + windowLength(zs[i]);
+      while (j < n && zs[j] <= end) ++j;
+      const size_t c = uncovered_before[j] - uncovered_before[i];
+      if (!covered[i] && c > best) best = c, best_start = i;
+    }
+    if (best_start == n || static_cast<int>(best) < o.min_points) break;
+    const double lo = zs[best_start], hi = lo + windowLength(lo);
+    windows.emplace_back(lo, hi);
+    for (size_t k = best_start; k < n && zs[k] <= hi; ++k) covered[k] = true;
+  }
+  auto windowOf = [&](float v) {
+    for (size_t w = 0; w < windows.size(); ++w)
+      if (v >= windows[w].first && v <= windows[w].second) return static_cast<int>(w);
+    return -1;
+  };
+
+  // Continuity: keep a pixel with >= min_neighbours of its 8 neighbours at a similar depth.
+  out.surfaces.resize(windows.size());
+  for (size_t w = 0; w < windows.size(); ++w) out.surfaces[w].near_m = windows[w].first, out.surfaces[w].far_m = windows[w].second;
+  for (int y = 0; y < bh; ++y)
+    for (int x = 0; x < bw; ++x) {
+      const float v = z[static_cast<size_t>(y) * bw + x];
+      if (v <= 0) continue;
+      const int w = windowOf(v);
+      if (w < 0) continue;
+      const double step = k * (o.continuity_step_m + o.continuity_step_per_m2 * v * v);  // neighbours are k px away
+      int near = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= bw || y + dy >= bh) continue;
+          const float u = z[static_cast<size_t>(y + dy) * bw + x + dx];
+          near += u > 0 && std::abs(u - v) < step;
+        }
+      if (near < o.min_neighbours) continue;
+      const size_t i = cloud.index(x0 + k * x, y0 + k * y);
+      out.surfaces[static_cast<size_t>(w)].points.push_back(cloud.xyz[i].cast<double>());
+      out.surfaces[static_cast<size_t>(w)].pixels.emplace_back(x0 + k * x, y0 + k * y);
+    }
+  const size_t total = out.n_points();
+  out.surfaces.erase(std::remove_if(out.surfaces.begin(), out.surfaces.end(),
+                                    [&](const SurfacePoints& sp) { return static_cast<int>(sp.points.size()) < o.min_points; }),
+                     out.surfaces.end());
+  std::stable_sort(out.surfaces.begin(), out.surfaces.end(),
+                   [](const SurfacePoints& a, const SurfacePoints& b) { return a.points.size() > b.points.size(); });
+  if (out.surfaces.empty()) {
+    out.status = LiftStatus::too_few_points;
+    out.reason = std::to_string(total) + " surface points after filtering, no depth window with " +
+                 std::to_string(o.min_points) + " or more";
+  }
+  return out;
+}
+
+}  // namespace pomona::cloud

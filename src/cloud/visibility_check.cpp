@@ -1,0 +1,62 @@
+#include "pomona/cloud/visibility_check.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace pomona::cloud {
+
+VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z,
+                                 double max_radius, const VisibilityCheckOptions& o)
+    : o_(o) {
+  box_.K = K;
+  box_.box_px = box;
+  const double grow = nearest_z > 0 ? 2.2 * std::max(K.fx, K.fy) * max_radius / nearest_z : 0.0;
+  const int x0 = std::max(0, static_cast<int>(box.x0 - grow)), x1 = std::min(cloud.width, static_cast<int>(box.x1 + grow) + 1);
+  const int y0 = std::max(0, static_cast<int>(box.y0 - grow)), y1 = std::min(cloud.height, static_cast<int>(box.y1 + grow) + 1);
+  if (x1 <= x0 || y1 <= y0) return;
+  const double area = double(x1 - x0) * (y1 - y0);
+  const int step = std::max(1, static_cast<int>(std::ceil(std::sqrt(area / std::max(1, o.max_samples)))));
+  for (int y = y0; y < y1; y += step)
+    for (int x = x0; x < x1; x += step) {
+      const size_t i = cloud.index(x, y);
+      if (!cloud.valid(i)) continue;
+      samples_.push_back({{double(x), double(y)}, K.ray({double(x), double(y)}), double(cloud.xyz[i].z())});
+    }
+}
+
+VisibilityCheck::Evidence VisibilityCheck::evidence(const fit::Sphere& s) const {
+  Evidence ev;
+  const double d2 = s.center.squaredNorm() - s.radius * s.radius;
+  if (!(d2 > 0)) {
+    ev.tested = ev.behind = 1;
+    return ev;
+  }
+  const Eigen::Vector2d c = box_.K.project(s.center);
+  const double rho = o_.inner_disc * std::max(box_.K.fx, box_.K.fy) * s.radius / std::sqrt(d2);
+  const Box& b = box_.box_px;
+  const double gx = o_.box_grow * b.width(), gy = o_.box_grow * b.height();
+  for (const Sample& p : samples_) {
+    if ((p.px - c).squaredNorm() > rho * rho) continue;
+    // Depth where this pixel's ray meets the sphere's front (points are z * ray).
+    const double a = p.ray.squaredNorm(), bb = p.ray.dot(s.center), disc = bb * bb - a * d2;
+    if (disc < 0) continue;
+    const double z_front = (bb - std::sqrt(disc)) / a;
+    ++ev.tested;
+    const double tol = o_.margin_m + o_.noise_sigmas * (o_.noise_sigma0_m + o_.noise_sigma_per_m2 * p.z * p.z);
+    if (p.z > z_front + tol) {
+      ++ev.behind;
+    } else if (p.z > z_front - tol) {
+      ++ev.on_surface;
+      ev.outside_box += p.px.x() < b.x0 - gx || p.px.x() > b.x1 + gx || p.px.y() < b.y0 - gy || p.px.y() > b.y1 + gy;
+    }
+  }
+  return ev;
+}
+
+bool VisibilityCheck::admits(const fit::Sphere& s) const {
+  if (!box_.admits(s)) return false;
+  const Evidence ev = evidence(s);
+  return ev.seeThrough() <= o_.max_see_through && ev.outsideBox() <= o_.max_outside_box;
+}
+
+}  // namespace pomona::cloud

@@ -1,0 +1,416 @@
+#include "pomona/fit/sphere_fit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include <ceres/ceres.h>
+#include <Eigen/Dense>
+
+#include "util/rng.hpp"
+
+namespace pomona::fit {
+
+bool SphereFitOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(min_radius_m > 0 && max_radius_m > min_radius_m)) return fail("radius bounds must satisfy 0 < min < max");
+  if (!(prior_sigma_m >= 0)) return fail("prior_sigma_m must be >= 0 (0 = no prior)");
+  if (prior_sigma_m > 0 && !(prior_radius_m > 0)) return fail("prior_radius_m must be positive");
+  if (!(noise_sigma0_m > 0 && noise_sigma_per_m2 >= 0)) return fail("noise model: sigma0 > 0, per_m2 >= 0");
+  if (!(inlier_sigmas > 0 && inlier_floor_m >= 0)) return fail("inlier threshold must be positive");
+  if (!(huber_sigmas > 0)) return fail("huber_sigmas must be positive");
+  if (ransac_iterations < 1 || ransac_score_points < 10) return fail("RANSAC needs >= 1 iteration and >= 10 points");
+  if (max_solver_points < 10) return fail("max_solver_points must be >= 10");
+  if (refine_rounds < 1 || max_solver_iterations < 1) return fail("refine_rounds and max_solver_iterations >= 1");
+  if (min_points < 4) return fail("min_points must be >= 4");
+  if (!(common_error_fraction >= 0)) return fail("common_error_fraction must be >= 0");
+  return true;
+}
+
+std::string toString(SphereFitStatus s) {
+  switch (s) {
+    case SphereFitStatus::ok: return "ok";
+    case SphereFitStatus::too_few_points: return "too_few_points";
+    case SphereFitStatus::degenerate: return "degenerate";
+    case SphereFitStatus::not_converged: return "not_converged";
+    case SphereFitStatus::radius_out_of_bounds: return "radius_out_of_bounds";
+  }
+  return "?";
+}
+
+bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& idx, Sphere* out) {
+  if (idx.size() < 4) return false;
+  // Centre the data for conditioning, then solve [2p 1] [c; k] = |p|^2 in the normal equations.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int i : idx) mean += pts[static_cast<size_t>(i)];
+  mean /= static_cast<double>(idx.size());
+  Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d b = Eigen::Vector4d::Zero();
+  for (int i : idx) {
+    const Eigen::Vector3d q = pts[static_cast<size_t>(i)] - mean;
+    const Eigen::Vector4d row(2 * q.x(), 2 * q.y(), 2 * q.z(), 1.0);
+    A += row * row.transpose();
+    b += row * q.squaredNorm();
+  }
+  const Eigen::FullPivLU<Eigen::Matrix4d> lu(A);
+  if (lu.rank() < 4) return false;
+  const Eigen::Vector4d x = lu.solve(b);
+  const double r2 = x[3] + x.head<3>().squaredNorm();
+  if (!(r2 > 0) || !x.allFinite()) return false;
+  out->center = x.head<3>() + mean;
+  out->radius = std::sqrt(r2);
+  return true;
+}
+
+namespace {
+
+// Depth residual along the point's viewing ray, in metres, with its Jacobian w.r.t. (c, r).
+// Depth noise moves a point along its ray, not along the surface normal, so the orthogonal
+// distance |p - c| - r is an errors-in-variables residual: on a camera-facing cap it biases
+// the centre towards the camera by ~sigma^2 / r (1.5 mm at 3.6 mm noise, measured). The
+// ray residual z_i - z_front(c, r) is linear in the noise. Points whose ray grazes or misses
+// the sphere (incidence cosine below kMinCos) use the orthogonal distance divided by
+// kMinCos, its first-order equivalent there, so the residual stays finite and continuous.
+constexpr double kMinCos = 0.3;
+double rayResidual(const Eigen::Vector3d& p, const double* x, double* J) {
+  const Eigen::Vector3d c(x[0], x[1], x[2]);
+  const double r = x[3];
+  const Eigen::Vector3d v = p / p.z();  // ray with unit z: points are z * v
+  const double a = v.squaredNorm(), b = v.dot(c), D = b * b - a * (c.squaredNorm() - r * r);
+  const double sqrtD = D > 0 ? std::sqrt(D) : 0.0;
+  if (sqrtD >= kMinCos * r * std::sqrt(a)) {  // sqrt(D / a) = r * cos(incidence)
+    const double z_front = (b - sqrtD) / a;
+    if (J) {
+      const Eigen::Vector3d dz_dc = (v - (b * v - a * c) / sqrtD) / a;
+      J[0] = -dz_dc.x(), J[1] = -dz_dc.y(), J[2] = -dz_dc.z();
+      J[3] = r / sqrtD;
+    }
+    return p.z() - z_front;
+  }
+  const Eigen::Vector3d d = p - c;
+  const double n = std::max(d.norm(), 1e-12);
+  if (J) {
+    for (int k = 0; k < 3; ++k) J[k] = -d[k] / n / kMinCos;
+    J[3] = -1.0 / kMinCos;
+  }
+  return (n - r) / kMinCos;
+}
+
+// Whitened ray residual as a Ceres cost with the analytic Jacobian.
+class PointResidual : public ceres::SizedCostFunction<1, 4> {
+ public:
+  PointResidual(const Eigen::Vector3d& p, double sigma) : p_(p), w_(1.0 / sigma) {}
+  bool Evaluate(double const* const* x, double* residual, double** jacobian) const override {
+    double J[4];
+    residual[0] = rayResidual(p_, x[0], jacobian && jacobian[0] ? J : nullptr) * w_;
+    if (jacobian && jacobian[0])
+      for (int k = 0; k < 4; ++k) jacobian[0][k] = J[k] * w_;
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d p_;
+  double w_;
+};
+
+class RadiusPrior : public ceres::SizedCostFunction<1, 4> {
+ public:
+  RadiusPrior(double r0, double sigma) : r0_(r0), w_(1.0 / sigma) {}
+  bool Evaluate(double const* const* x, double* residual, double** jacobian) const override {
+    residual[0] = (x[0][3] - r0_) * w_;
+    if (jacobian && jacobian[0]) {
+      jacobian[0][0] = jacobian[0][1] = jacobian[0][2] = 0;
+      jacobian[0][3] = w_;
+    }
+    return true;
+  }
+
+ private:
+  double r0_, w_;
+};
+
+// The visible cap faces the camera: the centre lies beyond the surface points along their rays.
+bool facesCamera(const Sphere& s, const Eigen::Vector3d& p) { return (p - s.center).dot(p) < 0; }
+
+// Design effect of spatially correlated noise: variance of tile means of the whitened
+// residuals against what independent points would give (1 = independent). The largest over
+// three tile sizes is taken, since the sensor's correlation length is not known here.
+double designEffect(const std::vector<double>& e, const std::vector<Eigen::Vector2i>& px) {
+  const size_t n = e.size();
+  if (n < 24) return 1.0;
+  double mean = 0;
+  for (double v : e) mean += v;
+  mean /= static_cast<double>(n);
+  double var = 0;
+  for (double v : e) var += (v - mean) * (v - mean);
+  var /= static_cast<double>(n - 1);
+  if (!(var > 0)) return 1.0;
+  double worst = 1.0;
+  for (int tile : {4, 8, 16}) {
+    std::map<std::pair<int, int>, std::pair<double, int>> tiles;
+    for (size_t i = 0; i < n; ++i) {
+      auto& t = tiles[{px[i].x() / tile, px[i].y() / tile}];
+      t.first += e[i] - mean;
+      t.second += 1;
+    }
+    double acc = 0;
+    int used = 0;
+    double m_sum = 0;
+    for (const auto& [key, t] : tiles) {
+      if (t.second < 2) continue;
+      const double tm = t.first / t.second;
+      acc += t.second * tm * tm;  // E = var under independence
+      m_sum += t.second;
+      ++used;
+    }
+    if (used < 6) continue;
+    const double vif = acc / (used * var);
+    worst = std::max(worst, std::min(vif, m_sum / used));
+  }
+  return worst;
+}
+
+}  // namespace
+
+bool SilhouetteConstraint::admits(const Sphere& s) const {
+  const double d2 = s.center.squaredNorm() - s.radius * s.radius;
+  if (!(d2 > 0) || s.center.z() <= 0) return false;
+  const Eigen::Vector2d c = K.project(s.center);
+  const double rx = K.fx * s.radius / std::sqrt(d2), ry = K.fy * s.radius / std::sqrt(d2);
+  const double tx = tolerance_fraction * box_px.width() + tolerance_px;
+  const double ty = tolerance_fraction * box_px.height() + tolerance_px;
+  return box_px.x0 >= c.x() - rx - tx && box_px.x1 <= c.x() + rx + tx && box_px.y0 >= c.y() - ry - ty &&
+         box_px.y1 <= c.y() + ry + ty;
+}
+
+SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereFitOptions& o,
+                          const std::vector<Eigen::Vector2i>* pixels, const SphereHypothesisCheck* check,
+                          const std::vector<int>* sample_from) {
+  SphereFitResult res;
+  res.n_points = static_cast<int>(pts.size());
+  std::string why;
+  if (!o.IsValid(&why)) {
+    res.status = SphereFitStatus::degenerate;
+    res.reason = "options: " + why;
+    return res;
+  }
+  std::vector<int> finite;
+  for (size_t i = 0; i < pts.size(); ++i)
+    if (pts[i].allFinite() && pts[i].z() > 0) finite.push_back(static_cast<int>(i));
+  if (static_cast<int>(finite.size()) < o.min_points) {
+    res.status = SphereFitStatus::too_few_points;
+    res.reason = std::to_string(finite.size()) + " valid points (need " + std::to_string(o.min_points) + ")";
+    return res;
+  }
+  std::vector<double> sigma(pts.size(), 1.0), thr(pts.size(), 0.0);
+  for (int i : finite) {
+    const double z = pts[static_cast<size_t>(i)].z();
+    sigma[static_cast<size_t>(i)] = o.noise_sigma0_m + o.noise_sigma_per_m2 * z * z;
+    thr[static_cast<size_t>(i)] = o.inlier_sigmas * sigma[static_cast<size_t>(i)] + o.inlier_floor_m;
+  }
+  auto residual = [&](const Sphere& s, int i) {
+    const double x[4] = {s.center.x(), s.center.y(), s.center.z(), s.radius};
+    return rayResidual(pts[static_cast<size_t>(i)], x, nullptr);
+  };
+  auto selectInliers = [&](const Sphere& s) {
+    std::vector<int> in;
+    for (int i : finite)
+      if (std::abs(residual(s, i)) < thr[static_cast<size_t>(i)] && facesCamera(s, pts[static_cast<size_t>(i)])) in.push_back(i);
+    return in;
+  };
+
+  // ---- RANSAC over minimal spheres, radius-constrained, scored (MSAC) on a fixed subsample.
+  std::vector<int> pool;  // where RANSAC samples and scores
+  if (sample_from) {
+    for (int i : *sample_from)
+      if (i >= 0 && static_cast<size_t>(i) < pts.size() && pts[static_cast<size_t>(i)].allFinite() && pts[static_cast<size_t>(i)].z() > 0)
+        pool.push_back(i);
+  } else {
+    pool = finite;
+  }
+  if (static_cast<int>(pool.size()) < o.min_points) {
+    res.status = SphereFitStatus::too_few_points;
+    res.reason = std::to_string(pool.size()) + " points to sample from (need " + std::to_string(o.min_points) + ")";
+    return res;
+  }
+  std::vector<int> score_set;
+  const size_t stride = std::max<size_t>(1, pool.size() / static_cast<size_t>(o.ransac_score_points));
+  for (size_t k = 0; k < pool.size(); k += stride) score_set.push_back(pool[k]);
+  Rng rng(o.seed);
+  Sphere best;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < o.ransac_iterations; ++it) {
+    std::vector<int> sample;
+    while (sample.size() < 4) {
+      const int i = pool[static_cast<size_t>(rng.uniform() * pool.size())];
+      if (std::find(sample.begin(), sample.end(), i) == sample.end()) sample.push_back(i);
+    }
+    Sphere s;
+    if (!fitSphereAlgebraic(pts, sample, &s)) continue;
+    if (s.radius < 0.9 * o.min_radius_m || s.radius > 1.1 * o.max_radius_m) continue;
+    bool faces = true;
+    for (int i : sample) faces &= facesCamera(s, pts[static_cast<size_t>(i)]);
+    if (!faces) continue;
+    double cost = 0;
+    for (int i : score_set) {
+      const double r = residual(s, i), t = thr[static_cast<size_t>(i)];
+      cost += std::min(r * r, t * t) / (t * t);
+      if (cost >= best_cost) break;
+    }
+    // The image check costs more than scoring: only a would-be winner is vetted.
+    if (cost < best_cost && (!check || check->admits(s))) best_cost = cost, best = s;
+  }
+  if (!std::isfinite(best_cost)) {
+    res.status = SphereFitStatus::degenerate;
+    res.reason = check ? "no sphere with a plausible radius, facing the camera and passing the image checks, fits the points"
+                            : "no sphere with a plausible radius facing the camera fits the points";
+    return res;
+  }
+  std::vector<int> inliers = selectInliers(best);
+  Sphere alg;
+  if (fitSphereAlgebraic(pts, inliers, &alg) && alg.radius > 0.9 * o.min_radius_m && alg.radius < 1.1 * o.max_radius_m &&
+      (!check || check->admits(alg))) {
+    const std::vector<int> alg_in = selectInliers(alg);
+    if (alg_in.size() >= inliers.size()) best = alg, inliers = alg_in;
+  }
+
+  // ---- Inlier re-selection alternated with a fast robust Gauss-Newton (IRLS, Huber weights,
+  // radius clamped to its bounds); Ceres then polishes the last set and gives the covariance.
+  auto strided = [&](const std::vector<int>& in) {
+    std::vector<int> u;
+    const size_t step = std::max<size_t>(1, (in.size() + o.max_solver_points - 1) / o.max_solver_points);
+    for (size_t k = 0; k < in.size(); k += step) u.push_back(in[k]);
+    return u;
+  };
+  Eigen::Vector4d x(best.center.x(), best.center.y(), best.center.z(), std::clamp(best.radius, o.min_radius_m, o.max_radius_m));
+  for (int round = 0; round < o.refine_rounds && static_cast<int>(inliers.size()) >= o.min_points; ++round) {
+    const std::vector<int> u = strided(inliers);
+    for (int it = 0; it < 6; ++it) {
+      Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
+      Eigen::Vector4d g = Eigen::Vector4d::Zero();
+      for (int i : u) {
+        const double w = 1.0 / sigma[static_cast<size_t>(i)];
+        Eigen::Vector4d J;
+        const double r = rayResidual(pts[static_cast<size_t>(i)], x.data(), J.data()) * w;
+        J *= w;
+        const double hw = std::abs(r) <= o.huber_sigmas ? 1.0 : o.huber_sigmas / std::abs(r);
+        H += hw * J * J.transpose();
+        g += hw * J * r;
+      }
+      if (o.prior_sigma_m > 0) {
+        const double w = 1.0 / o.prior_sigma_m;
+        H(3, 3) += w * w;
+        g[3] += w * w * (x[3] - o.prior_radius_m);
+      }
+      const Eigen::Vector4d dx = H.ldlt().solve(-g);
+      if (!dx.allFinite()) break;
+      x += dx;
+      x[3] = std::clamp(x[3], o.min_radius_m, o.max_radius_m);
+      if (dx.head<3>().norm() < 1e-6 && std::abs(dx[3]) < 1e-6) break;
+    }
+    std::vector<int> next = selectInliers({x.head<3>(), x[3]});
+    const bool same = next == inliers;
+    inliers.swap(next);
+    if (same) break;
+  }
+  if (static_cast<int>(inliers.size()) < o.min_points) {
+    res.status = SphereFitStatus::too_few_points;
+    res.sphere = {x.head<3>(), x[3]};
+    res.n_inliers = static_cast<int>(inliers.size());
+    res.reason = std::to_string(res.n_inliers) + " points agree with the best sphere (need " +
+                 std::to_string(o.min_points) + ")";
+    return res;
+  }
+
+  // Ceres: geometric refinement on the final inliers, then the covariance of the same problem.
+  double xc[4] = {x[0], x[1], x[2], x[3]};
+  const std::vector<int> used = strided(inliers);
+  ceres::Problem problem;
+  for (int i : used)
+    problem.AddResidualBlock(new PointResidual(pts[static_cast<size_t>(i)], sigma[static_cast<size_t>(i)]),
+                             new ceres::HuberLoss(o.huber_sigmas), xc);
+  if (o.prior_sigma_m > 0) problem.AddResidualBlock(new RadiusPrior(o.prior_radius_m, o.prior_sigma_m), nullptr, xc);
+  problem.SetParameterLowerBound(xc, 3, o.min_radius_m);
+  problem.SetParameterUpperBound(xc, 3, o.max_radius_m);
+  ceres::Solver::Options sopts;
+  sopts.linear_solver_type = ceres::DENSE_QR;
+  sopts.max_num_iterations = o.max_solver_iterations;
+  sopts.logging_type = ceres::SILENT;
+  sopts.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(sopts, &problem, &summary);
+  res.solver_iterations = static_cast<int>(summary.iterations.size());
+  res.sphere = {{xc[0], xc[1], xc[2]}, xc[3]};
+  res.inliers = selectInliers(res.sphere);
+  res.n_inliers = static_cast<int>(res.inliers.size());
+  res.inlier_ratio = static_cast<double>(res.n_inliers) / static_cast<double>(finite.size());
+  if (!summary.IsSolutionUsable()) {
+    res.status = SphereFitStatus::not_converged;
+    res.reason = "Ceres: " + summary.message;
+    return res;
+  }
+  if (res.n_inliers < o.min_points) {
+    res.status = SphereFitStatus::too_few_points;
+    res.reason = std::to_string(res.n_inliers) + " points agree with the refined sphere (need " +
+                 std::to_string(o.min_points) + ")";
+    return res;
+  }
+  std::vector<double> e;
+  double sq = 0;
+  for (int i : res.inliers) {
+    const double r = residual(res.sphere, i);
+    sq += r * r;
+    e.push_back(r / sigma[static_cast<size_t>(i)]);
+  }
+  res.rms_residual_m = std::sqrt(sq / res.n_inliers);
+
+  ceres::Covariance::Options copts;
+  copts.algorithm_type = ceres::DENSE_SVD;
+  copts.null_space_rank = -1;
+  ceres::Covariance cov(copts);
+  const std::vector<std::pair<const double*, const double*>> blocks = {{xc, xc}};
+  if (cov.Compute(blocks, &problem)) {
+    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> C;
+    cov.GetCovarianceBlock(xc, xc, C.data());
+    // Residual scale: robust (MAD) spread of the whitened residuals, since the noise model may
+    // not match this sensor; then the design effect of spatially correlated noise, and the
+    // ratio of solver points to inliers (Ceres saw a strided subset).
+    std::vector<double> a(e.size());
+    for (size_t k = 0; k < e.size(); ++k) a[k] = std::abs(e[k]);
+    std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+    const double scale = 1.4826 * a[a.size() / 2];
+    if (pixels && pixels->size() == pts.size()) {
+      std::vector<Eigen::Vector2i> px;
+      for (int i : res.inliers) px.push_back((*pixels)[static_cast<size_t>(i)]);
+      res.design_effect = designEffect(e, px);
+    }
+    const double subsample = static_cast<double>(used.size()) / res.n_inliers;
+    res.covariance = C * (scale * scale * subsample * res.design_effect);
+    // Error common to the whole fruit (correlated stereo matching error, depth bias, lens
+    // model error) does not average out over its points: a floor of common_error_fraction
+    // times the depth noise at the centre, on every axis and on the radius.
+    const double zc = std::max(res.sphere.center.z(), 0.0);
+    const double floor_sigma = o.common_error_fraction * (o.noise_sigma0_m + o.noise_sigma_per_m2 * zc * zc);
+    res.covariance.diagonal().array() += floor_sigma * floor_sigma;
+    res.center_sigma_m = res.covariance.diagonal().head<3>().cwiseSqrt();
+    res.radius_sigma_m = std::sqrt(res.covariance(3, 3));
+  } else {
+    res.status = SphereFitStatus::degenerate;
+    res.reason = "the points do not determine the sphere (rank-deficient covariance)";
+    return res;
+  }
+  const double eps = 1e-5;
+  if (res.sphere.radius <= o.min_radius_m + eps || res.sphere.radius >= o.max_radius_m - eps) {
+    res.status = SphereFitStatus::radius_out_of_bounds;
+    res.reason = "best radius is at the bound (" + std::to_string(res.sphere.radius * 1000) + " mm; bounds " +
+                 std::to_string(o.min_radius_m * 1000) + ".." + std::to_string(o.max_radius_m * 1000) + " mm)";
+    return res;
+  }
+  res.status = SphereFitStatus::ok;
+  return res;
+}
+
+}  // namespace pomona::fit

@@ -1,0 +1,185 @@
+// fit/: the sphere fitter (accuracy on caps, outliers, honest sigmas, every status) and the
+// papers' baselines on exact geometry.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "pomona/fit/baselines.hpp"
+#include "pomona/fit/sphere_fit.hpp"
+#include "scene_util.hpp"
+
+using namespace pomona;
+using pomona::test::sphereDepth;
+
+namespace {
+
+// Camera-facing surface points of a sphere, sampled on the pixel grid of K, keeping pixels
+// whose disc coordinate u (-1..1, left to right) is <= keep_u_max; depth noise along rays.
+std::vector<Eigen::Vector3d> capPoints(const Eigen::Vector3d& c, double r, double sigma, unsigned seed,
+                                       double keep_u_max = 1.0, std::vector<Eigen::Vector2i>* px = nullptr,
+                                       double* visible_share = nullptr) {
+  const Intrinsics K = test::testIntrinsics(640, 480, 600);
+  const Box box = test::sphereBox(K, c, r);
+  std::mt19937 g(seed);
+  std::normal_distribution<double> n(0, 1);
+  std::vector<Eigen::Vector3d> pts;
+  int total = 0;
+  for (int y = static_cast<int>(box.y0); y <= static_cast<int>(box.y1); ++y)
+    for (int x = static_cast<int>(box.x0); x <= static_cast<int>(box.x1); ++x) {
+      const Eigen::Vector3d v = K.ray({double(x), double(y)});
+      const double z = sphereDepth(v, c, r);
+      if (!std::isfinite(z)) continue;
+      ++total;
+      if ((x - box.x0) / box.width() * 2 - 1 > keep_u_max) continue;
+      pts.push_back(v * (z + sigma * n(g)));
+      if (px) px->emplace_back(x, y);
+    }
+  if (visible_share) *visible_share = double(pts.size()) / total;
+  return pts;
+}
+
+}  // namespace
+
+TEST(SphereFit, AlgebraicIsExactOnNoiseFreePoints) {
+  const Eigen::Vector3d c(0.1, -0.05, 0.9);
+  const auto pts = capPoints(c, 0.04, 0, 1);
+  std::vector<int> idx(pts.size());
+  for (size_t i = 0; i < idx.size(); ++i) idx[i] = static_cast<int>(i);
+  fit::Sphere s;
+  ASSERT_TRUE(fit::fitSphereAlgebraic(pts, idx, &s));
+  EXPECT_LT((s.center - c).norm(), 1e-6);
+  EXPECT_NEAR(s.radius, 0.04, 1e-6);
+  // Coplanar points have no sphere.
+  std::vector<Eigen::Vector3d> plane;
+  for (int i = 0; i < 10; ++i) plane.emplace_back(0.01 * i, 0.003 * i * i, 1.0);
+  EXPECT_FALSE(fit::fitSphereAlgebraic(plane, {0, 1, 2, 3, 4, 5}, &s));
+}
+
+TEST(SphereFit, NoisyFullCapIsCentredWithinAMillimetre) {
+  const Eigen::Vector3d c(0.05, 0.02, 0.8);
+  std::vector<Eigen::Vector2i> px;
+  const auto pts = capPoints(c, 0.038, 0.002, 2, 1.0, &px);
+  const fit::SphereFitResult r = fit::fitSphere(pts, {}, &px);
+  ASSERT_EQ(r.status, fit::SphereFitStatus::ok) << r.reason;
+  EXPECT_LT((r.sphere.center - c).cwiseAbs().maxCoeff(), 0.001);
+  EXPECT_NEAR(r.sphere.radius, 0.038, 0.001);
+  EXPECT_GT(r.inlier_ratio, 0.9);
+  EXPECT_GT(r.center_sigma_m.minCoeff(), 0);
+  EXPECT_NEAR(r.rms_residual_m, 0.002, 0.0007);
+}
+
+TEST(SphereFit, ThirtyPercentCapIsCentredWithinThreeMillimetres) {
+  const Eigen::Vector3d c(-0.04, 0.03, 0.7);
+  std::vector<Eigen::Vector2i> px;
+  double share = 0;
+  const auto pts = capPoints(c, 0.04, 0.0015, 3, -0.3, &px, &share);  // left part of the disc
+  ASSERT_NEAR(share, 0.30, 0.04);
+  const fit::SphereFitResult r = fit::fitSphere(pts, {}, &px);
+  ASSERT_EQ(r.status, fit::SphereFitStatus::ok) << r.reason;
+  EXPECT_LT((r.sphere.center - c).norm(), 0.003);
+  EXPECT_NEAR(r.sphere.radius, 0.04, 0.003);
+}
+
+TEST(SphereFit, TwentyPercentOutliersAreRejected) {
+  const Eigen::Vector3d c(0.0, 0.0, 0.9);
+  auto pts = capPoints(c, 0.035, 0.0015, 4);
+  std::mt19937 g(5);
+  std::uniform_real_distribution<double> u(-0.06, 0.06), dz(-0.15, 0.15);
+  const size_t n_out = pts.size() / 4;  // 20 % of the final set
+  for (size_t k = 0; k < n_out; ++k) pts.emplace_back(u(g), u(g), 0.9 + dz(g));
+  const fit::SphereFitResult r = fit::fitSphere(pts);
+  ASSERT_EQ(r.status, fit::SphereFitStatus::ok) << r.reason;
+  EXPECT_LT((r.sphere.center - c).norm(), 0.0015);
+  EXPECT_NEAR(r.sphere.radius, 0.035, 0.0015);
+  EXPECT_NEAR(r.inlier_ratio, 0.8, 0.05);
+}
+
+TEST(SphereFit, ThreeSigmaCoversTheTrueCentre) {
+  int covered = 0, trials = 60;
+  for (int t = 0; t < trials; ++t) {
+    const Eigen::Vector3d c(0.02 * (t % 5 - 2), 0.01 * (t % 3 - 1), 0.5 + 0.01 * t);
+    std::vector<Eigen::Vector2i> px;
+    const auto pts = capPoints(c, 0.03 + 0.0002 * t, 0.0025, 100 + t, t % 2 ? 1.0 : 0.0, &px);
+    const fit::SphereFitResult r = fit::fitSphere(pts, {}, &px);
+    ASSERT_EQ(r.status, fit::SphereFitStatus::ok) << r.reason;
+    covered += ((r.sphere.center - c).cwiseAbs().array() <= 3 * r.center_sigma_m.array()).all();
+  }
+  EXPECT_GE(covered, trials * 95 / 100);
+}
+
+TEST(SphereFit, StatusPaths) {
+  const Eigen::Vector3d c(0, 0, 0.8);
+  auto pts = capPoints(c, 0.04, 0.001, 6);
+  // too few points
+  std::vector<Eigen::Vector3d> few(pts.begin(), pts.begin() + 10);
+  EXPECT_EQ(fit::fitSphere(few).status, fit::SphereFitStatus::too_few_points);
+  // NaN points do not count
+  std::vector<Eigen::Vector3d> nan(100, Eigen::Vector3d::Constant(std::nan("")));
+  const auto rn = fit::fitSphere(nan);
+  EXPECT_EQ(rn.status, fit::SphereFitStatus::too_few_points);
+  EXPECT_NE(rn.reason.find("0 valid points"), std::string::npos) << rn.reason;
+  // a plane is no apple
+  std::vector<Eigen::Vector3d> plane;
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 30; ++x) plane.emplace_back(0.002 * x, 0.002 * y, 0.8);
+  EXPECT_EQ(fit::fitSphere(plane).status, fit::SphereFitStatus::degenerate);
+  // a sphere larger than the bounds
+  auto big = capPoints(c, 0.08, 0.0005, 7);
+  const auto rb = fit::fitSphere(big);
+  EXPECT_NE(rb.status, fit::SphereFitStatus::ok) << "an 80 mm sphere fitted as an apple";  // a small cap of it may fit
+  EXPECT_FALSE(rb.reason.empty());
+  fit::SphereFitOptions bounds;
+  bounds.max_radius_m = 0.0395;  // just under the truth: the fit ends at the bound
+  bounds.prior_sigma_m = 0;
+  const auto rbound = fit::fitSphere(pts, bounds);
+  EXPECT_EQ(rbound.status, fit::SphereFitStatus::radius_out_of_bounds) << rbound.reason;
+  EXPECT_NE(rbound.reason.find("bound"), std::string::npos);
+  // invalid options are reported, not used
+  fit::SphereFitOptions bad;
+  bad.min_radius_m = 0.06;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  const auto ro = fit::fitSphere(pts, bad);
+  EXPECT_EQ(ro.status, fit::SphereFitStatus::degenerate);
+  EXPECT_NE(ro.reason.find("options"), std::string::npos);
+  EXPECT_EQ(fit::toString(fit::SphereFitStatus::not_converged), "not_converged");
+}
+
+TEST(SphereFit, DeterministicForTheSameSeed) {
+  auto pts = capPoints({0.01, 0, 0.9}, 0.04, 0.003, 8);
+  const auto a = fit::fitSphere(pts), b = fit::fitSphere(pts);
+  EXPECT_EQ(a.sphere.center, b.sphere.center);
+  EXPECT_EQ(a.sphere.radius, b.sphere.radius);
+}
+
+TEST(Baselines, PapersMethodsOnAnExactSphere) {
+  const Intrinsics K = test::testIntrinsics();
+  test::AnalyticScene s;
+  const Eigen::Vector3d c(0, 0, 0.8);
+  s.balls.push_back({c, 0.04});
+  const OrganizedCloud cloud = s.render(K);
+  const Box box = test::sphereBox(K, c, 0.04);
+  // s000: centre-pixel depth (the front, z - r) plus r from the box.
+  const auto hu = fit::baselineHu2023(cloud, K, box);
+  ASSERT_TRUE(hu.ok) << hu.reason;
+  EXPECT_NEAR(hu.center_m.z(), 0.8, 0.003);
+  EXPECT_NEAR(hu.radius_m, 0.04, 0.003);
+  // s001: the surface point itself.
+  const auto an = fit::baselineAndriyanov2023(cloud, K, box);
+  ASSERT_TRUE(an.ok) << an.reason;
+  EXPECT_NEAR(an.center_m.z(), 0.76, 0.002);
+  // Far depths are discarded by s000.
+  test::AnalyticScene far;
+  far.balls.push_back({{0, 0, 2.5}, 0.04});
+  EXPECT_FALSE(fit::baselineHu2023(far.render(K), K, test::sphereBox(K, {0, 0, 2.5}, 0.04)).ok);
+  // Invalid boxes are refused.
+  EXPECT_FALSE(fit::baselineHu2023(cloud, K, {10, 10, 5, 5}).ok);
+  EXPECT_FALSE(fit::baselineAndriyanov2023(cloud, K, {1000, 1000, 1010, 1010}).ok);
+  // PCL RANSAC on the exact points.
+  std::vector<Eigen::Vector3d> pts;
+  for (size_t i = 0; i < cloud.xyz.size(); ++i)
+    if (cloud.valid(i)) pts.push_back(cloud.xyz[i].cast<double>());
+  const auto pr = fit::baselinePclRansacSphere(pts, 0.025, 0.055);
+  ASSERT_TRUE(pr.ok) << pr.reason;
+  EXPECT_LT((pr.center_m - c).norm(), 0.002);
+}
