@@ -39,6 +39,7 @@ endif()
 # ---- install + export so that find_package(pomona) works -------------------
 install(DIRECTORY include/pomona DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY calib/ DESTINATION ${CMAKE_INSTALL_DATADIR}/pomona/calib)
+install(DIRECTORY data/models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/pomona/models FILES_MATCHING PATTERN "*.onnx" PATTERN "*.json" PATTERN "*.md")
 install(EXPORT pomonaTargets NAMESPACE pomona::
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pomona)
 configure_package_config_file(cmake/pomonaConfig.cmake.in

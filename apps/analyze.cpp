@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "detector_args.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/json.hpp"
@@ -19,6 +20,7 @@ namespace {
 struct AnalyzeArgs {
   std::string input, detections, out, intrinsics;
   double min_radius = 0.025, max_radius = 0.055;
+  DetectorArgs det;
 };
 
 // A frame directory, or an organized PCD with intrinsics given or recovered from the grid.
@@ -53,15 +55,25 @@ void addAnalyze(CLI::App& app, Runner& run) {
   auto a = std::make_shared<AnalyzeArgs>();
   CLI::App* cmd = app.add_subcommand("analyze", "Locate and size every detected apple in a frame directory or organized PCD");
   cmd->add_option("input", a->input, "RGB-D frame directory or organized .pcd")->required();
-  cmd->add_option("--detections", a->detections, "Detections JSON (box_xyxy_px per apple)")->required();
+  cmd->add_option("--detections", a->detections, "Detections JSON (box_xyxy_px per apple); default: run --detector");
   cmd->add_option("--out", a->out, "Results JSON to write");
   cmd->add_option("--intrinsics", a->intrinsics, "Intrinsics YAML for a PCD input (default: recovered from the grid)");
   cmd->add_option("--min-radius", a->min_radius, "Smallest plausible apple radius, metres")->capture_default_str();
   cmd->add_option("--max-radius", a->max_radius, "Largest plausible apple radius, metres")->capture_default_str();
+  addDetectorOptions(cmd, a->det);
   cmd->callback([a, &run] {
     run = [a] {
       Frame f = loadInput(*a);
-      const std::vector<Detection2D> dets = io::readDetectionsJson(a->detections);
+      std::vector<Detection2D> dets;
+      std::string det_source = a->detections;
+      if (!a->detections.empty()) {
+        dets = io::readDetectionsJson(a->detections);
+      } else {
+        const auto detector = makeDetector(a->det);
+        dets = detector->detect(f.color, f.depth.empty() ? nullptr : &f.depth, &f.intrinsics);
+        for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
+        det_source = detector->name();
+      }
       LocalizeOptions o;
       o.fit.min_radius_m = a->min_radius;
       o.fit.max_radius_m = a->max_radius;
@@ -75,7 +87,7 @@ void addAnalyze(CLI::App& app, Runner& run) {
       int ok = 0;
       for (const auto& fruit : fr.fruits) ok += fruit.status == "ok";
       std::cout << f.source << ": " << f.intrinsics.width << "x" << f.intrinsics.height << ", " << dets.size()
-                << " detections, " << ok << " apples located\n";
+                << " detections (" << det_source << "), " << ok << " apples located\n";
       std::cout << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible\n";
       for (const auto& fruit : fr.fruits) {
         std::cout << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << fruit.status << std::right;

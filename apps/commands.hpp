@@ -10,5 +10,7 @@ using Runner = std::function<int()>;
 
 void addSynth(CLI::App& app, Runner& run);
 void addAnalyze(CLI::App& app, Runner& run);
+void addDetect(CLI::App& app, Runner& run);
+void addEval(CLI::App& app, Runner& run);
 
 }  // namespace pomona::app

@@ -1,4 +1,4 @@
-// The `pomona` command line: synth, analyze (and, as they land, detect, calibrate, eval).
+// The `pomona` command line: synth, detect, analyze, eval (and, as it lands, calibrate).
 #include <iostream>
 
 #include "commands.hpp"
@@ -10,6 +10,8 @@ int main(int argc, char** argv) {
   pomona::app::Runner run;
   pomona::app::addSynth(app, run);
   pomona::app::addAnalyze(app, run);
+  pomona::app::addDetect(app, run);
+  pomona::app::addEval(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

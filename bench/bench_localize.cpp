@@ -141,6 +141,10 @@ int main(int argc, char** argv) {
         const Fruit f = localizeFruit(cloud, K, det, lo, &pts);
         double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
         record(0, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m, ms);
+        if (dump && !f.center_m)
+          std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f FAIL %s\n", cam_name.c_str(),
+                       static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(), 1 - t.visible_fraction,
+                       f.status.c_str());
         if (dump && f.center_m) {
           const Eigen::Vector3d e = (*f.center_m - t.center_m) * 1e3, sg = f.center_sigma_m * 1e3;
           std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f err %.1f %.1f %.1f sig %.2f %.2f %.2f dr %.1f n %d\n",

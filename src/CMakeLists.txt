@@ -10,6 +10,12 @@ add_library(pomona SHARED
   fit/sphere_fit.cpp
   fit/baselines.cpp
   fit/pcl_ransac_sphere.cpp
+  detect/detector.cpp
+  detect/nms.cpp
+  detect/yolo_decode.cpp
+  detect/metrics.cpp
+  detect/onnx_yolo.cpp
+  detect/colour_detector.cpp
   pipeline.cpp
   sim/camera_model.cpp
   sim/scene.cpp
@@ -27,7 +33,9 @@ target_include_directories(pomona
 target_link_libraries(pomona
   PUBLIC Eigen3::Eigen
   PRIVATE ${OpenCV_LIBS} ${PCL_LIBRARIES} Ceres::ceres nlohmann_json::nlohmann_json)
-target_compile_definitions(pomona PRIVATE ${PCL_DEFINITIONS})
+target_compile_definitions(pomona PRIVATE ${PCL_DEFINITIONS}
+  POMONA_SOURCE_MODEL_DIR="${PROJECT_SOURCE_DIR}/data/models"
+  POMONA_INSTALL_MODEL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/pomona/models")
 
 install(TARGETS pomona EXPORT pomonaTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

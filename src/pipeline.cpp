@@ -23,17 +23,17 @@ bool LocalizeOptions::IsValid(std::string* why) const {
 }
 
 double visibleFraction(const fit::Sphere& s, const Intrinsics& K, size_t n_inlier_pixels) {
-  const double d2 = s.center.squaredNorm() - s.radius * s.radius;
-  if (!(d2 > 0) || s.center.z() <= 0) return 0;
-  // Projected disc: centre pixel and radius f * r / sqrt(|c|^2 - r^2) (exact on the axis).
-  const Eigen::Vector2d c = K.project(s.center);
-  const double rx = K.fx * s.radius / std::sqrt(d2), ry = K.fy * s.radius / std::sqrt(d2);
+  // Expected silhouette: the ellipse inscribed in the sphere's exact image box, inside the image.
+  const Box img = fit::projectedBox(K, s);
+  if (img.area() <= 0) return 0;
+  const Eigen::Vector2d c = img.center();
+  const double rx = img.width() / 2, ry = img.height() / 2;
   long expected = 0;
-  const int x0 = std::max(0, static_cast<int>(std::floor(c.x() - rx))), x1 = std::min(K.width - 1, static_cast<int>(std::ceil(c.x() + rx)));
-  const int y0 = std::max(0, static_cast<int>(std::floor(c.y() - ry))), y1 = std::min(K.height - 1, static_cast<int>(std::ceil(c.y() + ry)));
+  const int x0 = std::max(0, static_cast<int>(std::floor(img.x0))), x1 = std::min(K.width - 1, static_cast<int>(std::ceil(img.x1)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(img.y0))), y1 = std::min(K.height - 1, static_cast<int>(std::ceil(img.y1)));
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x) {
-      const double dx = (x - c.x()) / rx, dy = (y - c.y()) / ry;
+      const double dx = (x - c.x()) / rx, dy = (y - c.y()) / ry;  // pixel (x, y) is the ray K.ray({x, y})
       expected += dx * dx + dy * dy <= 1;
     }
   return expected > 0 ? std::min(1.0, static_cast<double>(n_inlier_pixels) / expected) : 0.0;
@@ -67,6 +67,8 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     }
     nearest = std::min(nearest, sp.near_m);
   }
+  all.insert(all.end(), pts.loose.points.begin(), pts.loose.points.end());
+  all_px.insert(all_px.end(), pts.loose.pixels.begin(), pts.loose.pixels.end());
   cloud::VisibilityCheckOptions vo;
   vo.noise_sigma0_m = o.fit.noise_sigma0_m;
   vo.noise_sigma_per_m2 = o.fit.noise_sigma_per_m2;

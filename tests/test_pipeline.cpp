@@ -77,7 +77,8 @@ TEST(Localize, IdsStatusesAndBadDetections) {
   s.balls.push_back({c, 0.04});
   s.background_z = 1.5;
   const OrganizedCloud cloud = s.render(K, 0.001);
-  std::vector<Detection2D> dets(5);
+  std::vector<Detection2D> dets(6);
+  dets[5].box_px = {10, 10, 40, 40};      // a box on the flat background: no apple there
   dets[0].box_px = test::sphereBox(K, c, 0.04);
   dets[0].id = "apple-7";
   dets[1].box_px = {10, 10, 5, 5};        // inverted
@@ -85,7 +86,7 @@ TEST(Localize, IdsStatusesAndBadDetections) {
   dets[3].box_px = {0, 0, 0, 0};          // empty
   dets[4].box_px = {std::nan(""), 1, 2, 3};
   const std::vector<Fruit> fruits = localizeFruits(cloud, K, dets);
-  ASSERT_EQ(fruits.size(), 5u);
+  ASSERT_EQ(fruits.size(), 6u);
   EXPECT_EQ(fruits[0].id, "apple-7");
   ASSERT_EQ(fruits[0].status, "ok");
   EXPECT_LT((*fruits[0].center_m - c).norm(), 0.002);
@@ -95,6 +96,7 @@ TEST(Localize, IdsStatusesAndBadDetections) {
   EXPECT_EQ(fruits[2].status, "out_of_image");
   EXPECT_EQ(fruits[3].status, "invalid_box");
   EXPECT_EQ(fruits[4].status, "invalid_box");
+  EXPECT_EQ(fruits[5].status, "inconsistent");
   for (size_t i = 1; i < fruits.size(); ++i) EXPECT_FALSE(fruits[i].center_m.has_value());
 }
 

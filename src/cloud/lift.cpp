@@ -117,7 +117,6 @@ FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, c
       const float v = z[static_cast<size_t>(y) * bw + x];
       if (v <= 0) continue;
       const int w = windowOf(v);
-      if (w < 0) continue;
       const double step = k * (o.continuity_step_m + o.continuity_step_per_m2 * v * v);  // neighbours are k px away
       int near = 0;
       for (int dy = -1; dy <= 1; ++dy)
@@ -128,13 +127,20 @@ FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, c
         }
       if (near < o.min_neighbours) continue;
       const size_t i = cloud.index(x0 + k * x, y0 + k * y);
-      out.surfaces[static_cast<size_t>(w)].points.push_back(cloud.xyz[i].cast<double>());
-      out.surfaces[static_cast<size_t>(w)].pixels.emplace_back(x0 + k * x, y0 + k * y);
+      SurfacePoints& dst = w >= 0 ? out.surfaces[static_cast<size_t>(w)] : out.loose;
+      dst.points.push_back(cloud.xyz[i].cast<double>());
+      dst.pixels.emplace_back(x0 + k * x, y0 + k * y);
     }
   const size_t total = out.n_points();
-  out.surfaces.erase(std::remove_if(out.surfaces.begin(), out.surfaces.end(),
-                                    [&](const SurfacePoints& sp) { return static_cast<int>(sp.points.size()) < o.min_points; }),
-                     out.surfaces.end());
+  for (auto it = out.surfaces.begin(); it != out.surfaces.end();) {  // thin windows join the loose points
+    if (static_cast<int>(it->points.size()) >= o.min_points) {
+      ++it;
+      continue;
+    }
+    out.loose.points.insert(out.loose.points.end(), it->points.begin(), it->points.end());
+    out.loose.pixels.insert(out.loose.pixels.end(), it->pixels.begin(), it->pixels.end());
+    it = out.surfaces.erase(it);
+  }
   std::stable_sort(out.surfaces.begin(), out.surfaces.end(),
                    [](const SurfacePoints& a, const SurfacePoints& b) { return a.points.size() > b.points.size(); });
   if (out.surfaces.empty()) {

@@ -31,12 +31,20 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const fit::Sphere& s) const 
     ev.tested = ev.behind = 1;
     return ev;
   }
-  const Eigen::Vector2d c = box_.K.project(s.center);
-  const double rho = o_.inner_disc * std::max(box_.K.fx, box_.K.fy) * s.radius / std::sqrt(d2);
+  // The sphere's image (an ellipse off-axis) approximated by the ellipse inscribed in its
+  // exact bounding box, shrunk to inner_disc.
+  const Box img = fit::projectedBox(box_.K, s);
+  if (img.area() <= 0) {
+    ev.tested = ev.behind = 1;
+    return ev;
+  }
+  const Eigen::Vector2d c = img.center();
+  const double ax = o_.inner_disc * img.width() / 2, ay = o_.inner_disc * img.height() / 2;
   const Box& b = box_.box_px;
   const double gx = o_.box_grow * b.width(), gy = o_.box_grow * b.height();
   for (const Sample& p : samples_) {
-    if ((p.px - c).squaredNorm() > rho * rho) continue;
+    const double ux = (p.px.x() - c.x()) / ax, uy = (p.px.y() - c.y()) / ay;
+    if (ux * ux + uy * uy > 1) continue;
     // Depth where this pixel's ray meets the sphere's front (points are z * ray).
     const double a = p.ray.squaredNorm(), bb = p.ray.dot(s.center), disc = bb * bb - a * d2;
     if (disc < 0) continue;

@@ -35,6 +35,7 @@ std::string toString(SphereFitStatus s) {
     case SphereFitStatus::ok: return "ok";
     case SphereFitStatus::too_few_points: return "too_few_points";
     case SphereFitStatus::degenerate: return "degenerate";
+    case SphereFitStatus::inconsistent: return "inconsistent";
     case SphereFitStatus::not_converged: return "not_converged";
     case SphereFitStatus::radius_out_of_bounds: return "radius_out_of_bounds";
   }
@@ -175,15 +176,28 @@ double designEffect(const std::vector<double>& e, const std::vector<Eigen::Vecto
 
 }  // namespace
 
+Box projectedBox(const Intrinsics& K, const Sphere& s) {
+  // Tangent directions in one plane: the sphere projects to a disc of radius r centred at
+  // (a, z); the tangent lines through the origin make angles atan2(a, z) -/+ asin(r / |(a, z)|).
+  auto extent = [&](double a, double z, double* lo, double* hi) {
+    const double n = std::hypot(a, z);
+    if (!(n > s.radius) || z <= 0) return false;
+    const double mid = std::atan2(a, z), half = std::asin(s.radius / n);
+    if (mid - half <= -M_PI / 2 || mid + half >= M_PI / 2) return false;  // reaches behind the image plane
+    *lo = std::tan(mid - half), *hi = std::tan(mid + half);
+    return true;
+  };
+  double x0, x1, y0, y1;
+  if (!extent(s.center.x(), s.center.z(), &x0, &x1) || !extent(s.center.y(), s.center.z(), &y0, &y1)) return {};
+  return {K.fx * x0 + K.cx, K.fy * y0 + K.cy, K.fx * x1 + K.cx, K.fy * y1 + K.cy};
+}
+
 bool SilhouetteConstraint::admits(const Sphere& s) const {
-  const double d2 = s.center.squaredNorm() - s.radius * s.radius;
-  if (!(d2 > 0) || s.center.z() <= 0) return false;
-  const Eigen::Vector2d c = K.project(s.center);
-  const double rx = K.fx * s.radius / std::sqrt(d2), ry = K.fy * s.radius / std::sqrt(d2);
+  const Box d = projectedBox(K, s);
+  if (d.area() <= 0) return false;
   const double tx = tolerance_fraction * box_px.width() + tolerance_px;
   const double ty = tolerance_fraction * box_px.height() + tolerance_px;
-  return box_px.x0 >= c.x() - rx - tx && box_px.x1 <= c.x() + rx + tx && box_px.y0 >= c.y() - ry - ty &&
-         box_px.y1 <= c.y() + ry + ty;
+  return box_px.x0 >= d.x0 - tx && box_px.x1 <= d.x1 + tx && box_px.y0 >= d.y0 - ty && box_px.y1 <= d.y1 + ty;
 }
 
 SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereFitOptions& o,
@@ -264,7 +278,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     if (cost < best_cost && (!check || check->admits(s))) best_cost = cost, best = s;
   }
   if (!std::isfinite(best_cost)) {
-    res.status = SphereFitStatus::degenerate;
+    res.status = check ? SphereFitStatus::inconsistent : SphereFitStatus::degenerate;
     res.reason = check ? "no sphere with a plausible radius, facing the camera and passing the image checks, fits the points"
                             : "no sphere with a plausible radius facing the camera fits the points";
     return res;
@@ -400,6 +414,11 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   } else {
     res.status = SphereFitStatus::degenerate;
     res.reason = "the points do not determine the sphere (rank-deficient covariance)";
+    return res;
+  }
+  if (check && !check->admits(res.sphere)) {
+    res.status = SphereFitStatus::inconsistent;
+    res.reason = "the refined sphere contradicts the image checks (box or free space)";
     return res;
   }
   const double eps = 1e-5;

@@ -46,6 +46,9 @@ struct FruitPoints {
   LiftStatus status = LiftStatus::ok;
   std::string reason;                    // why, when not ok
   std::vector<SurfacePoints> surfaces;   // best-filled first; those under min_points dropped
+  // Surface points in no kept window (an apple cut by a window edge continues here): the fit
+  // may take them as inliers, never as samples.
+  SurfacePoints loose;
   Box box_clipped;                       // the box clipped to the image
   int stride = 1;                        // pixel grid step used (see max_candidates)
   int n_box_pixels = 0;                  // pixels inside the ellipse (sampled)

@@ -26,7 +26,7 @@ struct VisibilityCheckOptions {
   // the box grown by box_grow (of its size, each side).
   double max_outside_box = 0.25;
   double box_grow = 0.15;
-  int max_samples = 400;             // pixels sampled (a regular grid) around the box
+  int max_samples = 1500;            // pixels sampled (a regular grid) around the box
 };
 
 class VisibilityCheck : public fit::SphereHypothesisCheck {

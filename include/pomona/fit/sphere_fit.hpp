@@ -49,7 +49,10 @@ struct SphereFitOptions {
   bool IsValid(std::string* why) const;
 };
 
-enum class SphereFitStatus { ok, too_few_points, degenerate, not_converged, radius_out_of_bounds };
+// degenerate: the points cannot determine a sphere (options invalid, rank-deficient);
+// inconsistent: no sphere of plausible radius fits the points and passes the image checks
+// (typically the apple has no depth of its own: a stereo shadow, a leaf's surface only).
+enum class SphereFitStatus { ok, too_few_points, degenerate, inconsistent, not_converged, radius_out_of_bounds };
 std::string toString(SphereFitStatus s);
 
 struct SphereFitResult {
@@ -70,6 +73,13 @@ struct SphereFitResult {
 // Kasa algebraic fit: least squares on |p|^2 = 2 c.p + (r^2 - |c|^2). Fails on < 4 points or
 // coplanar/collinear points.
 bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& indices, Sphere* out);
+
+// Exact bounding box of a sphere's perspective image (pinhole, distortion ignored): from the
+// lines through the camera centre tangent to the sphere's projections on the xz and yz
+// planes. Off-axis the image is an ellipse stretched radially (by ~1/cos of the view angle,
+// 27 % at 38 degrees), so f r / d alone would be too small. Empty box when the camera is
+// inside the sphere or it is behind the camera.
+Box projectedBox(const Intrinsics& K, const Sphere& sphere);
 
 // A test every sphere hypothesis must pass (RANSAC candidates and the algebraic refit), for
 // evidence the points alone do not carry: the detection box, the rest of the depth image.

@@ -1,0 +1,36 @@
+#pragma once
+// Decoders for the output tensors of YOLO-family ONNX exports. Pure functions on a float
+// tensor; boxes come out in network-input pixels, before NMS.
+//   yolov5:  1 x N x (5 + C)   rows cx, cy, w, h, objectness, class scores (score = obj * cls)
+//   yolov8:  1 x (4 + C) x N   columns cx, cy, w, h, class scores (also YOLO11)
+//   yolox:   1 x N x (5 + C)   raw grid outputs over strides 8, 16, 32 (decode_in_inference off):
+//            cx = (tx + gx) * s, cy = (ty + gy) * s, w = exp(tw) * s, h = exp(th) * s,
+//            objectness and class scores already sigmoid-ed
+#include <string>
+#include <vector>
+
+#include "pomona/types.hpp"
+
+namespace pomona::detect {
+
+enum class YoloLayout { automatic, yolov5, yolov8, yolox };
+YoloLayout parseYoloLayout(const std::string& name);  // "auto", "yolov5", "yolov8", "yolox"
+std::string toString(YoloLayout l);
+
+struct TensorView {
+  std::vector<int> dims;
+  const float* data = nullptr;
+};
+
+// From the shape: 1 x A x B with A < B is yolov8; otherwise yolov5, unless N equals the
+// anchor-free grid count of input_w x input_h at strides 8/16/32 (then yolox). Throws
+// pomona::Error naming the shape when it fits no layout.
+YoloLayout detectLayout(const TensorView& t, int input_w, int input_h);
+int numClasses(const TensorView& t, YoloLayout layout);
+
+// Every candidate with score >= min_score (best class per candidate). class_id indexes the
+// model's classes.
+std::vector<Detection2D> decodeYolo(const TensorView& t, YoloLayout layout, int input_w, int input_h,
+                                    double min_score);
+
+}  // namespace pomona::detect

@@ -1,0 +1,228 @@
+// detect/: YOLO decoders against exact boxes from tiny generated ONNX models
+// (scripts/make_test_models.py), NMS and Soft-NMS, the colour detector, detection metrics.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "pomona/detect/colour_detector.hpp"
+#include "pomona/detect/metrics.hpp"
+#include "pomona/detect/nms.hpp"
+#include "pomona/detect/onnx_yolo.hpp"
+#include "pomona/error.hpp"
+#include "pomona/sim/render.hpp"
+#include "test_util.hpp"
+
+using namespace pomona;
+using namespace pomona::detect;
+
+namespace {
+
+std::string model(const std::string& name) { return test::sourcePath("tests/data/models/" + name); }
+
+ColorImage grey(int w, int h) {
+  ColorImage im;
+  im.width = w, im.height = h;
+  im.bgr.assign(static_cast<size_t>(w) * h * 3, 90);
+  return im;
+}
+
+Detection2D box(double x0, double y0, double x1, double y1, double score, int cls = 0) {
+  Detection2D d;
+  d.box_px = {x0, y0, x1, y1};
+  d.score = score;
+  d.class_id = cls;
+  return d;
+}
+
+// The boxes every tiny model encodes (cx, cy, w, h in the 64 x 64 input): see the script.
+void expectTinyModelBoxes(const std::vector<Detection2D>& d, double scale = 1, double pad_x = 0, double pad_y = 0) {
+  ASSERT_EQ(d.size(), 2u);
+  auto img = [&](double v, double pad) { return (v - pad) / scale; };
+  EXPECT_NEAR(d[0].score, 0.9, 1e-6);
+  EXPECT_EQ(d[0].class_id, 0);
+  EXPECT_NEAR(d[0].box_px.x0, img(12, pad_x), 1e-4);
+  EXPECT_NEAR(d[0].box_px.y0, img(18, pad_y), 1e-4);
+  EXPECT_NEAR(d[0].box_px.x1, img(28, pad_x), 1e-4);
+  EXPECT_NEAR(d[0].box_px.y1, img(30, pad_y), 1e-4);
+  EXPECT_NEAR(d[1].score, 0.8, 1e-6);
+  EXPECT_EQ(d[1].class_id, 2);
+  EXPECT_NEAR(d[1].box_px.x0, img(30, pad_x), 1e-4);
+  EXPECT_NEAR(d[1].box_px.x1, img(50, pad_x), 1e-4);
+}
+
+OnnxYoloOptions tinyOptions(const std::string& file) {
+  OnnxYoloOptions o;
+  o.model_path = model(file);
+  o.input_width = o.input_height = 64;
+  return o;
+}
+
+}  // namespace
+
+TEST(YoloDecode, EveryLayoutGivesTheExactBoxes) {
+  for (const char* file : {"yolov8_tiny.onnx", "yolov5_tiny.onnx", "yolox_tiny.onnx"}) {
+    SCOPED_TRACE(file);
+    const OnnxYoloDetector det(tinyOptions(file));
+    EXPECT_EQ(det.numClasses(), 3);
+    expectTinyModelBoxes(det.detect(grey(64, 64)));
+  }
+  EXPECT_EQ(OnnxYoloDetector(tinyOptions("yolov8_tiny.onnx")).layout(), YoloLayout::yolov8);
+  EXPECT_EQ(OnnxYoloDetector(tinyOptions("yolov5_tiny.onnx")).layout(), YoloLayout::yolov5);
+  EXPECT_EQ(OnnxYoloDetector(tinyOptions("yolox_tiny.onnx")).layout(), YoloLayout::yolox);
+}
+
+TEST(YoloDecode, LetterboxMapsBackToTheImage) {
+  // 128 x 64 image into 64 x 64: scale 0.5, 16 px bands above and below.
+  const Letterbox lb = letterboxFor(128, 64, 64, 64);
+  EXPECT_DOUBLE_EQ(lb.scale, 0.5);
+  EXPECT_DOUBLE_EQ(lb.pad_x, 0);
+  EXPECT_DOUBLE_EQ(lb.pad_y, 16);
+  expectTinyModelBoxes(OnnxYoloDetector(tinyOptions("yolov8_tiny.onnx")).detect(grey(128, 64)), 0.5, 0, 16);
+}
+
+TEST(YoloDecode, ClassFilterAndSoftNms) {
+  OnnxYoloOptions o = tinyOptions("yolov8_tiny.onnx");
+  o.detect.classes = {2};
+  auto d = OnnxYoloDetector(o).detect(grey(64, 64));
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].class_id, 2);
+  // Soft-NMS keeps the overlapping box with a decayed score: 0.7 * exp(-IoU^2 / 0.5).
+  o = tinyOptions("yolov8_tiny.onnx");
+  o.nms.method = NmsMethod::soft_gaussian;
+  o.detect.score_threshold = 0.15;
+  d = OnnxYoloDetector(o).detect(grey(64, 64));
+  ASSERT_EQ(d.size(), 3u);
+  const double ov = iou({30, 30, 50, 50}, {31, 31, 51, 51});
+  EXPECT_NEAR(d[2].score, 0.7 * std::exp(-ov * ov / 0.5), 1e-5);
+  // Explicit layout that the shape contradicts.
+  o = tinyOptions("yolov8_tiny.onnx");
+  o.layout = YoloLayout::yolox;
+  EXPECT_THROW(OnnxYoloDetector{o}, Error);
+}
+
+TEST(YoloDecode, BadModelsGiveClearErrors) {
+  auto message = [](const OnnxYoloOptions& o) {
+    try {
+      OnnxYoloDetector d(o);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  std::string m = message(tinyOptions("not_a_model.onnx"));
+  EXPECT_NE(m.find("not_a_model.onnx"), std::string::npos) << m;
+  EXPECT_NE(m.find("ONNX"), std::string::npos) << m;
+  m = message(tinyOptions("bad_shape.onnx"));
+  EXPECT_NE(m.find("1x1x7"), std::string::npos) << m;
+  m = message(tinyOptions("missing.onnx"));
+  EXPECT_NE(m.find("not found"), std::string::npos) << m;
+  OnnxYoloOptions o = tinyOptions("yolov5_tiny.onnx");
+  o.detect.classes = {47};  // COCO 'apple' on a 3-class model
+  m = message(o);
+  EXPECT_NE(m.find("class 47"), std::string::npos) << m;
+  EXPECT_NE(m.find("3 classes"), std::string::npos) << m;
+  o = tinyOptions("yolov5_tiny.onnx");
+  o.input_width = 50;
+  EXPECT_NE(message(o).find("multiple of 32"), std::string::npos);
+  // Raw tensors: shapes no layout fits.
+  const float data[12] = {};
+  EXPECT_THROW(detectLayout({{1, 12}, data}, 64, 64), Error);
+  EXPECT_THROW(detectLayout({{2, 6, 2}, data}, 64, 64), Error);
+  EXPECT_THROW(detectLayout({{1, 3, 4}, data}, 64, 64), Error);
+  EXPECT_THROW(parseYoloLayout("yolov9000"), Error);
+}
+
+TEST(Nms, HardLinearGaussian) {
+  const std::vector<Detection2D> d = {box(0, 0, 10, 10, 0.9), box(1, 0, 11, 10, 0.8), box(30, 30, 40, 40, 0.7),
+                                      box(0, 0, 10, 10, 0.6, 1)};
+  auto hard = nonMaximumSuppression(d);
+  ASSERT_EQ(hard.size(), 3u);  // the other class is never suppressed
+  EXPECT_DOUBLE_EQ(hard[0].score, 0.9);
+  EXPECT_DOUBLE_EQ(hard[1].score, 0.7);
+  NmsOptions agnostic;
+  agnostic.class_agnostic = true;
+  EXPECT_EQ(nonMaximumSuppression(d, agnostic).size(), 2u);
+  const double ov = iou(d[0].box_px, d[1].box_px);  // 9/11
+  NmsOptions lin;
+  lin.method = NmsMethod::soft_linear;
+  auto l = nonMaximumSuppression(d, lin);
+  ASSERT_EQ(l.size(), 4u);
+  EXPECT_NEAR(l.back().score, 0.8 * (1 - ov), 1e-12);  // paper s002 eq. 2, linear
+  NmsOptions gau;
+  gau.method = NmsMethod::soft_gaussian;
+  gau.sigma = 0.3;
+  auto g = nonMaximumSuppression(d, gau);
+  ASSERT_EQ(g.size(), 4u);
+  EXPECT_NEAR(g.back().score, 0.8 * std::exp(-ov * ov / 0.3), 1e-12);
+  EXPECT_TRUE(nonMaximumSuppression({}).empty());
+  NmsOptions bad;
+  bad.iou_threshold = 0;
+  EXPECT_THROW(nonMaximumSuppression(d, bad), Error);
+  EXPECT_EQ(parseNmsMethod("soft-gaussian"), NmsMethod::soft_gaussian);
+  EXPECT_THROW(parseNmsMethod("softest"), Error);
+}
+
+TEST(ColourDetector, FindsRedApplesInAGeneratedScene) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions so;
+  so.seed = 77;
+  so.n_apples = 10;
+  so.max_occlusion = 0.3;
+  const sim::Scene scene = sim::generateScene(so, cam);
+  const sim::Rendered r = sim::render(scene, cam, 77);
+  const ColourDetector det;
+  const auto dets = det.detect(r.frame.color, &r.frame.depth, &r.frame.intrinsics);
+  int red_truth = 0, found = 0;
+  for (size_t k = 0; k < r.truth.size(); ++k) {
+    const auto& t = r.truth[k];
+    if (t.variety == sim::Variety::green || t.visible_px < 300 || t.visible_fraction < 0.7) continue;
+    ++red_truth;
+    for (const auto& d : dets) found += iou(d.box_px, t.box_px) > 0.5 ? 1 : 0;
+  }
+  ASSERT_GT(red_truth, 2);
+  EXPECT_GE(found, red_truth * 6 / 10) << found << " of " << red_truth;
+  // Nothing red, nothing found.
+  EXPECT_TRUE(det.detect(grey(320, 240)).empty());
+  // Size mismatch with depth is an error.
+  DepthImage small;
+  small.width = 10, small.height = 10;
+  small.raw.assign(100, 0);
+  EXPECT_THROW(det.detect(r.frame.color, &small, &r.frame.intrinsics), Error);
+}
+
+TEST(Metrics, Ap50PrecisionRecallF1) {
+  // Two images, three truth boxes; predictions: 2 hits, 1 miss (false positive), 1 truth unfound.
+  const std::vector<std::vector<Box>> truth = {{{0, 0, 10, 10}, {20, 20, 30, 30}}, {{0, 0, 10, 10}}};
+  const std::vector<std::vector<Detection2D>> pred = {
+      {box(0, 0, 10, 10, 0.9), box(50, 50, 60, 60, 0.8), box(0, 0, 10, 10, 0.7)},  // duplicate = FP
+      {box(1, 0, 11, 10, 0.6)}};
+  const DetectionMetrics m = evaluateDetections(pred, truth, 0.5);
+  EXPECT_EQ(m.n_truth, 3);
+  EXPECT_EQ(m.n_detections, 4);
+  EXPECT_EQ(m.true_positives, 2);
+  EXPECT_NEAR(m.precision, 0.5, 1e-12);
+  EXPECT_NEAR(m.recall, 2.0 / 3, 1e-12);
+  EXPECT_NEAR(m.f1, 2 * 0.5 * (2.0 / 3) / (0.5 + 2.0 / 3), 1e-12);
+  // Ranked: TP(0.9) FP(0.8) FP(0.7) TP(0.6): precision envelope 1 at r=1/3, 0.5 at r=2/3.
+  EXPECT_NEAR(m.ap50, 1.0 / 3 * 1.0 + 1.0 / 3 * 0.5, 1e-12);
+  EXPECT_THROW(evaluateDetections(pred, {{}}, 0.5), Error);
+}
+
+TEST(Metrics, YoloLabels) {
+  const std::string dir = test::scratch("labels");
+  test::writeBytes(dir + "/a.txt", "0 0.5 0.5 0.2 0.1\n\n0 0.25 0.25 0.5 0.5\n");
+  const auto b = readYoloLabels(dir + "/a.txt", 100, 200);
+  ASSERT_EQ(b.size(), 2u);
+  EXPECT_NEAR(b[0].x0, 40, 1e-9);
+  EXPECT_NEAR(b[0].y1, 110, 1e-9);
+  test::writeBytes(dir + "/empty.txt", "");
+  EXPECT_TRUE(readYoloLabels(dir + "/empty.txt", 10, 10).empty());
+  test::writeBytes(dir + "/bad.txt", "0 0.5 0.5 0.2\n");
+  try {
+    readYoloLabels(dir + "/bad.txt", 10, 10);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.txt:1"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(readYoloLabels(dir + "/none.txt", 10, 10), Error);
+}
