@@ -22,6 +22,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d dnn)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io sample_consensus segmentation kdtree)
 find_package(Ceres 2 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(octomap REQUIRED)
 
 add_subdirectory(src)
 

@@ -11,6 +11,7 @@
 #include "pomona/io/json.hpp"
 #include "pomona/io/pcd.hpp"
 #include "pomona/io/rgbd_frame.hpp"
+#include "pomona/harvest.hpp"
 #include "pomona/pipeline.hpp"
 
 namespace pomona::app {
@@ -20,6 +21,8 @@ namespace {
 struct AnalyzeArgs {
   std::string input, detections, out, intrinsics;
   double min_radius = 0.025, max_radius = 0.055;
+  double map_resolution = 0.01, gripper_radius = 0.03;
+  std::string map_out;
   DetectorArgs det;
 };
 
@@ -60,6 +63,9 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_option("--intrinsics", a->intrinsics, "Intrinsics YAML for a PCD input (default: recovered from the grid)");
   cmd->add_option("--min-radius", a->min_radius, "Smallest plausible apple radius, metres")->capture_default_str();
   cmd->add_option("--max-radius", a->max_radius, "Largest plausible apple radius, metres")->capture_default_str();
+  cmd->add_option("--map-resolution", a->map_resolution, "Obstacle octree voxel edge, metres")->capture_default_str();
+  cmd->add_option("--gripper-radius", a->gripper_radius, "Approach corridor radius, metres")->capture_default_str();
+  cmd->add_option("--map-out", a->map_out, "Write the obstacle octree (.ot)");
   addDetectorOptions(cmd, a->det);
   cmd->callback([a, &run] {
     run = [a] {
@@ -82,13 +88,26 @@ void addAnalyze(CLI::App& app, Runner& run) {
       fr.source = f.source;
       fr.camera = f.intrinsics;
       fr.fruits = localizeFruits(*f.cloud, f.intrinsics, dets, o);
+      HarvestOptions ho;
+      ho.map.resolution_m = a->map_resolution;
+      ho.approach.gripper_radius_m = a->gripper_radius;
+      map::ObstacleMap obstacle_map;
+      const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fr.fruits, ho, &obstacle_map);
+      for (size_t c = 0; c < hp.clusters.size(); ++c) fr.clusters.push_back({static_cast<int>(c), hp.clusters[c]});
+      for (int i : hp.plan.order) fr.pick_order.push_back(fr.fruits[static_cast<size_t>(i)].id);
+      if (!a->map_out.empty()) obstacle_map.save(a->map_out);
       if (!a->out.empty()) io::writeResultsJson(a->out, {fr});
 
       int ok = 0;
       for (const auto& fruit : fr.fruits) ok += fruit.status == "ok";
       std::cout << f.source << ": " << f.intrinsics.width << "x" << f.intrinsics.height << ", " << dets.size()
                 << " detections (" << det_source << "), " << ok << " apples located\n";
-      std::cout << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible\n";
+      std::cout << "  " << fr.clusters.size() << " picking clusters, " << hp.plan.order.size() << " fruits planned ("
+                << hp.plan.method << ", path " << std::fixed << std::setprecision(2) << hp.plan.path_length_m << " m, "
+                << std::setprecision(1) << hp.plan.time_s << " s at " << ho.plan.speed_m_s * 1000 << " mm/s), "
+                << hp.plan.skipped.size() << " skipped\n";
+      for (const auto& s : hp.plan.skipped) std::cout << "  skipped " << s.id << ": " << s.reason << "\n";
+      std::cout << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible  cluster  pick  clear\n";
       for (const auto& fruit : fr.fruits) {
         std::cout << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << fruit.status << std::right;
         if (fruit.center_m) {
@@ -96,7 +115,8 @@ void addAnalyze(CLI::App& app, Runner& run) {
           std::cout << std::fixed << std::setprecision(3) << std::setw(8) << c.x() << std::setw(8) << c.y()
                     << std::setw(8) << c.z() << std::setprecision(1) << std::setw(9) << 2000 * fruit.radius_m
                     << std::setw(9) << 1000 * fruit.center_sigma_m.norm() << std::setprecision(2) << std::setw(9)
-                    << fruit.visible_fraction;
+                    << fruit.visible_fraction << std::setw(9) << fruit.cluster << std::setw(6) << fruit.pick_rank
+                    << std::setw(7) << (fruit.approach_clear ? (*fruit.approach_clear ? "yes" : "no") : "-");
         }
         std::cout << "\n";
       }

@@ -1,3 +1,6 @@
 add_executable(bench_localize bench_localize.cpp)
 target_compile_options(bench_localize PRIVATE -Wall -Wextra)
 target_link_libraries(bench_localize PRIVATE pomona::pomona)
+add_executable(bench_plan bench_plan.cpp)
+target_compile_options(bench_plan PRIVATE -Wall -Wextra)
+target_link_libraries(bench_plan PRIVATE pomona::pomona)

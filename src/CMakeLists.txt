@@ -16,7 +16,13 @@ add_library(pomona SHARED
   detect/metrics.cpp
   detect/onnx_yolo.cpp
   detect/colour_detector.cpp
+  cluster/kdtree.cpp
+  cluster/dbscan.cpp
+  map/obstacle_map.cpp
+  plan/approach.cpp
+  plan/pick_planner.cpp
   pipeline.cpp
+  harvest.cpp
   sim/camera_model.cpp
   sim/scene.cpp
   sim/render.cpp
@@ -29,10 +35,10 @@ target_compile_features(pomona PUBLIC cxx_std_17)
 target_compile_options(pomona PRIVATE -Wall -Wextra)
 target_include_directories(pomona
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PCL_INCLUDE_DIRS})
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PCL_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(pomona
   PUBLIC Eigen3::Eigen
-  PRIVATE ${OpenCV_LIBS} ${PCL_LIBRARIES} Ceres::ceres nlohmann_json::nlohmann_json)
+  PRIVATE ${OpenCV_LIBS} ${PCL_LIBRARIES} Ceres::ceres nlohmann_json::nlohmann_json ${OCTOMAP_LIBRARIES})
 target_compile_definitions(pomona PRIVATE ${PCL_DEFINITIONS}
   POMONA_SOURCE_MODEL_DIR="${PROJECT_SOURCE_DIR}/data/models"
   POMONA_INSTALL_MODEL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/pomona/models")

@@ -1,0 +1,71 @@
+#pragma once
+// Obstacle map: an OctoMap occupancy octree of branches and leaves, in a map frame, built from
+// organized clouds and their camera poses. Ray casting from the sensor clears free space;
+// the points of fitted fruits are carved out (they are targets, not obstacles).
+//
+// Fast insertion (insert): every valid pixel is discretised to its voxel key (runs of pixels
+// in one voxel cost a comparison), each voxel is updated once per frame, points beyond
+// max_range are dropped, and free space is found by projective ray casting: an occupied
+// voxel of the map that projects onto a pixel whose surface lies clearly behind it was seen
+// through, and takes a miss. Unknown space stays unknown (the corridor check needs occupied
+// voxels only). insertPlain is OctoMap's own insertPointCloud of every valid point (ray
+// casting every ray), kept as the baseline.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pomona/fit/sphere_fit.hpp"
+#include "pomona/types.hpp"
+
+namespace pomona::map {
+
+struct ObstacleMapOptions {
+  double resolution_m = 0.01;   // voxel edge
+  double max_range_m = 2.0;     // points farther from the sensor are ignored
+  double fruit_margin_m = 0.01; // points within radius + margin of a fruit's sphere are carved out
+  bool IsValid(std::string* why) const;
+};
+
+struct InsertStats {
+  size_t points_used = 0;       // after sampling, range and fruit carving
+  size_t occupied_updates = 0;  // voxel updates as occupied
+  size_t free_updates = 0;      // voxel updates as free
+  double ms = 0;
+};
+
+// A box query result: occupied voxel centres (map frame) and the voxel edge.
+struct OccupiedVoxels {
+  std::vector<Eigen::Vector3d> centers_m;
+  double resolution_m = 0;
+};
+
+class ObstacleMap {
+ public:
+  explicit ObstacleMap(const ObstacleMapOptions& options = {});  // throws pomona::Error if invalid
+  ~ObstacleMap();
+  ObstacleMap(ObstacleMap&&) noexcept;
+  ObstacleMap& operator=(ObstacleMap&&) noexcept;
+
+  // cloud in the camera frame with its intrinsics K; T_map_camera its pose; fruits (camera
+  // frame) are carved out and their voxels marked free.
+  InsertStats insert(const OrganizedCloud& cloud, const Intrinsics& K, const Pose& T_map_camera,
+                     const std::vector<fit::Sphere>& fruits = {});
+  InsertStats insertPlain(const OrganizedCloud& cloud, const Pose& T_map_camera,
+                          const std::vector<fit::Sphere>& fruits = {});
+
+  bool isOccupied(const Eigen::Vector3d& p_map) const;  // unknown = false
+  size_t numOccupied() const;
+  OccupiedVoxels occupiedIn(const Eigen::Vector3d& min_m, const Eigen::Vector3d& max_m) const;
+  std::vector<Eigen::Vector3d> occupiedCenters() const;
+  double resolution() const;
+
+  void save(const std::string& path) const;          // .ot (full probabilities); throws on failure
+  static ObstacleMap load(const std::string& path);  // throws naming the file
+
+ private:
+  struct Tree;
+  std::unique_ptr<Tree> tree_;
+  ObstacleMapOptions options_;
+};
+
+}  // namespace pomona::map

@@ -1,0 +1,55 @@
+#pragma once
+// Approach check: can the gripper reach a fruit along a straight corridor? The corridor is a
+// cylinder of gripper_radius around the segment from the pre-grasp point (standoff before the
+// fruit's surface) to the surface point, along a direction d (travel direction, towards the
+// fruit). It is clear when no occupied voxel and no other fruit's sphere comes within
+// gripper_radius of the segment. Candidate directions: a cone around the camera ray (or a
+// configured arm-side direction); the clearest one is reported. Pure Eigen: obstacles are
+// voxel centres (map/obstacle_map.hpp supplies them).
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pomona/types.hpp"
+
+namespace pomona::plan {
+
+struct ApproachOptions {
+  double gripper_radius_m = 0.03;   // corridor radius
+  double standoff_m = 0.15;         // pre-grasp distance before the fruit surface
+  double cone_half_angle_rad = 0.6; // candidate directions within this angle of the axis
+  int rings = 3;                    // rings of directions in the cone (0 = the axis only)
+  int per_ring = 8;                 // directions per ring
+  // Cone axis: the camera ray through the fruit (travel from the camera side), unless set.
+  std::optional<Eigen::Vector3d> axis;  // travel direction, same frame as the fruits
+  double voxel_inflation = 0.5;     // voxels count as spheres of this many voxel edges
+  bool IsValid(std::string* why) const;
+};
+
+struct FruitSphere {
+  std::string id;
+  Eigen::Vector3d center_m;
+  double radius_m = 0;
+};
+
+struct ApproachResult {
+  bool clear = false;
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  // travel direction of the chosen corridor
+  Eigen::Vector3d pregrasp_m = Eigen::Vector3d::Zero();
+  double clearance_m = 0;           // free distance beyond the gripper radius (negative = blocked)
+  std::vector<std::string> blocking_fruits;  // of the chosen direction
+  int blocking_voxels = 0;                   // of the chosen direction
+  bool blocked_by_fruits_only = false;       // some direction is blocked by fruits and nothing else
+  std::vector<std::string> fruit_only_blockers;  // ... the fewest such fruits
+};
+
+// camera_origin: where the camera ray starts (frame of the fruits and voxels).
+ApproachResult checkApproach(const FruitSphere& fruit, const std::vector<FruitSphere>& others,
+                             const std::vector<Eigen::Vector3d>& occupied_voxels, double voxel_size_m,
+                             const Eigen::Vector3d& camera_origin, const ApproachOptions& options = {});
+
+// Axis-aligned box holding every candidate corridor of a fruit (for the voxel query).
+void approachBounds(const FruitSphere& fruit, const Eigen::Vector3d& camera_origin, const ApproachOptions& options,
+                    Eigen::Vector3d* min_m, Eigen::Vector3d* max_m);
+
+}  // namespace pomona::plan

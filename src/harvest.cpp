@@ -1,0 +1,118 @@
+#include "pomona/harvest.hpp"
+
+#include "pomona/error.hpp"
+
+namespace pomona {
+
+bool HarvestOptions::IsValid(std::string* why) const {
+  std::string w;
+  const char* stage = nullptr;
+  if (!cluster.IsValid(&w)) stage = "cluster";
+  else if (!map.IsValid(&w)) stage = "map";
+  else if (!approach.IsValid(&w)) stage = "approach";
+  else if (!plan.IsValid(&w)) stage = "plan";
+  if (stage && why) *why = std::string(stage) + ": " + w;
+  return stage == nullptr;
+}
+
+namespace {
+
+plan::ApproachResult approachOf(const plan::FruitSphere& f, const std::vector<plan::FruitSphere>& others,
+                                const map::ObstacleMap& m, const Eigen::Vector3d& cam, const plan::ApproachOptions& o) {
+  Eigen::Vector3d lo, hi;
+  plan::approachBounds(f, cam, o, &lo, &hi);
+  const map::OccupiedVoxels v = m.occupiedIn(lo, hi);
+  return plan::checkApproach(f, others, v.centers_m, v.resolution_m, cam, o);
+}
+
+}  // namespace
+
+std::vector<plan::ApproachResult> replayApproaches(const std::vector<plan::FruitSphere>& fruits, const std::vector<int>& order,
+                                                   const map::ObstacleMap& m, const Eigen::Vector3d& cam,
+                                                   const plan::ApproachOptions& o, int* blocked) {
+  std::vector<bool> picked(fruits.size(), false);
+  std::vector<plan::ApproachResult> out;
+  int n_blocked = 0;
+  for (int i : order) {
+    std::vector<plan::FruitSphere> remaining;
+    for (size_t k = 0; k < fruits.size(); ++k)
+      if (!picked[k] && static_cast<int>(k) != i) remaining.push_back(fruits[k]);
+    out.push_back(approachOf(fruits[static_cast<size_t>(i)], remaining, m, cam, o));
+    n_blocked += !out.back().clear;
+    picked[static_cast<size_t>(i)] = true;
+  }
+  if (blocked) *blocked = n_blocked;
+  return out;
+}
+
+HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Fruit>& fruits, const HarvestOptions& o,
+                        map::ObstacleMap* map_out) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("harvest options: " + why);
+  HarvestPlan h;
+  std::vector<int> located;  // indices of fruits with a centre
+  std::vector<Eigen::Vector3d> centres;
+  std::vector<fit::Sphere> spheres;
+  std::vector<plan::FruitSphere> fs;
+  for (size_t i = 0; i < fruits.size(); ++i) {
+    Fruit& f = fruits[i];
+    f.cluster = -1, f.pick_rank = -1, f.approach_clear.reset();
+    if (!f.center_m || !f.center_m->allFinite() || !(f.radius_m > 0)) continue;
+    located.push_back(static_cast<int>(i));
+    centres.push_back(*f.center_m);
+    spheres.push_back({*f.center_m, f.radius_m});
+    fs.push_back({f.id, *f.center_m, f.radius_m});
+  }
+  // Clusters.
+  const cluster::DbscanResult db = cluster::dbscan(centres, o.cluster);
+  h.clusters.resize(static_cast<size_t>(db.n_clusters));
+  for (size_t k = 0; k < located.size(); ++k) {
+    fruits[static_cast<size_t>(located[k])].cluster = db.labels[k];
+    if (db.labels[k] >= 0) h.clusters[static_cast<size_t>(db.labels[k])].push_back(fruits[static_cast<size_t>(located[k])].id);
+  }
+  // Obstacles, with the fruits carved out.
+  map::ObstacleMap m(o.map);
+  h.map_stats = m.insert(cloud, K, Pose::Identity(), spheres);
+  const Eigen::Vector3d cam = Eigen::Vector3d::Zero();
+  // Corridors with every fruit present; precedence where only fruits block.
+  std::vector<plan::PickTarget> targets(located.size());
+  h.approaches.resize(fruits.size());
+  for (size_t k = 0; k < located.size(); ++k) {
+    std::vector<plan::FruitSphere> others;
+    for (size_t j = 0; j < fs.size(); ++j)
+      if (j != k) others.push_back(fs[j]);
+    const plan::ApproachResult a = approachOf(fs[k], others, m, cam, o.approach);
+    plan::PickTarget& t = targets[k];
+    const Fruit& f = fruits[static_cast<size_t>(located[k])];
+    t.id = f.id;
+    t.position_m = *f.center_m;
+    t.cluster = db.labels[k];
+    t.pixel = f.detection.box_px.center();
+    if (!a.clear && !a.blocked_by_fruits_only) {
+      t.reachable = false;
+      t.reason = "every corridor blocked by branches or leaves (" + std::to_string(a.blocking_voxels) +
+                 " voxels in the clearest)";
+    }
+    if (!a.clear && a.blocked_by_fruits_only)
+      for (const std::string& id : a.fruit_only_blockers)
+        for (size_t j = 0; j < fs.size(); ++j)
+          if (fs[j].id == id) t.pick_after.push_back(static_cast<int>(j));
+    h.approaches[static_cast<size_t>(located[k])] = a;
+    fruits[static_cast<size_t>(located[k])].approach_clear = a.clear;
+  }
+  plan::PlanOptions po = o.plan;
+  h.plan = plan::planPicking(targets, po);
+  // Map plan indices (into located) back to fruit indices; corridors at pick time.
+  const std::vector<plan::ApproachResult> at_pick = replayApproaches(fs, h.plan.order, m, cam, o.approach, &h.blocked_chosen);
+  for (size_t r = 0; r < h.plan.order.size(); ++r) {
+    const int fi = located[static_cast<size_t>(h.plan.order[r])];
+    fruits[static_cast<size_t>(fi)].pick_rank = static_cast<int>(r);
+    fruits[static_cast<size_t>(fi)].approach_clear = at_pick[r].clear;
+    h.approaches[static_cast<size_t>(fi)] = at_pick[r];
+    h.plan.order[r] = fi;
+  }
+  if (map_out) *map_out = std::move(m);
+  return h;
+}
+
+}  // namespace pomona

@@ -1,0 +1,223 @@
+#include "pomona/map/obstacle_map.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <unordered_set>
+
+#include <octomap/OcTree.h>
+
+#include "pomona/error.hpp"
+
+namespace pomona::map {
+
+struct ObstacleMap::Tree {
+  explicit Tree(double res) : t(res) {}
+  octomap::OcTree t;
+};
+
+bool ObstacleMapOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(resolution_m > 0) || !std::isfinite(resolution_m))
+    return fail("resolution_m must be positive (got " + std::to_string(resolution_m) + ")");
+  if (!(max_range_m > resolution_m)) return fail("max_range_m must exceed the resolution");
+  if (!(fruit_margin_m >= 0)) return fail("fruit_margin_m must be >= 0");
+  return true;
+}
+
+ObstacleMap::ObstacleMap(const ObstacleMapOptions& o) : options_(o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("obstacle map options: " + why);
+  tree_ = std::make_unique<Tree>(o.resolution_m);
+}
+ObstacleMap::~ObstacleMap() = default;
+ObstacleMap::ObstacleMap(ObstacleMap&&) noexcept = default;
+ObstacleMap& ObstacleMap::operator=(ObstacleMap&&) noexcept = default;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+bool inFruit(const Eigen::Vector3d& p, const std::vector<fit::Sphere>& fruits, double margin) {
+  for (const auto& f : fruits)
+    if ((p - f.center).squaredNorm() < (f.radius + margin) * (f.radius + margin)) return true;
+  return false;
+}
+
+octomap::point3d toOcto(const Eigen::Vector3d& p) { return {float(p.x()), float(p.y()), float(p.z())}; }
+
+void checkCloud(const OrganizedCloud& c) {
+  if (c.empty() || c.xyz.size() != static_cast<size_t>(c.width) * c.height)
+    throw Error("obstacle map: the cloud is empty or its point count does not match " + std::to_string(c.width) + "x" +
+                std::to_string(c.height));
+}
+
+// Fruit voxels are targets: clear them (after the obstacles, so they win).
+void carveFruits(octomap::OcTree& t, const std::vector<fit::Sphere>& fruits, const Pose& T, double res, InsertStats* s) {
+  for (const auto& f : fruits) {
+    if (!f.center.allFinite() || !(f.radius > 0)) continue;
+    const Eigen::Vector3d c = T * f.center;
+    const int n = static_cast<int>(std::ceil(f.radius / res));
+    for (int i = -n; i <= n; ++i)
+      for (int j = -n; j <= n; ++j)
+        for (int k = -n; k <= n; ++k) {
+          const Eigen::Vector3d p = c + res * Eigen::Vector3d(i, j, k);
+          if ((p - c).norm() > f.radius) continue;
+          if (octomap::OcTreeNode* node = t.search(toOcto(p)); node && t.isNodeOccupied(node)) {
+            t.updateNode(toOcto(p), false, true);
+            ++s->free_updates;
+          }
+        }
+  }
+}
+
+}  // namespace
+
+InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K, const Pose& T,
+                                const std::vector<fit::Sphere>& fruits) {
+  checkCloud(cloud);
+  if (K.width != cloud.width || K.height != cloud.height || !(K.fx > 0 && K.fy > 0))
+    throw Error("obstacle map: intrinsics " + std::to_string(K.width) + "x" + std::to_string(K.height) +
+                " do not match the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " cloud");
+  const auto t0 = Clock::now();
+  InsertStats s;
+  octomap::OcTree& t = tree_->t;
+  const double res = options_.resolution_m, range2 = options_.max_range_m * options_.max_range_m;
+  // Endpoints: every valid pixel, discretised to voxel keys; runs of pixels in one voxel
+  // (most of a row at 1 cm) cost one comparison.
+  std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash> occupied;
+  occupied.reserve(1 << 16);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (int y = 0; y < cloud.height; ++y) {
+    octomap::OcTreeKey last;
+    bool have_last = false;
+    for (int x = 0; x < cloud.width; ++x) {
+      const size_t i = cloud.index(x, y);
+      if (!cloud.valid(i)) continue;
+      const Eigen::Vector3d pc = cloud.xyz[i].cast<double>();
+      if (pc.squaredNorm() > range2 || (!fruits.empty() && inFruit(pc, fruits, options_.fruit_margin_m))) continue;
+      ++s.points_used;
+      const Eigen::Vector3d pm = T * pc;
+      octomap::OcTreeKey key;
+      if (!t.coordToKeyChecked(toOcto(pm), key)) continue;
+      if (have_last && key == last) continue;
+      last = key, have_last = true;
+      occupied.insert(key);
+      lo = lo.cwiseMin(pm), hi = hi.cwiseMax(pm);
+    }
+  }
+  // Free space by projective ray casting: a mapped occupied voxel inside this view whose
+  // pixel shows a surface clearly behind it lies on a ray that passed through it: a miss.
+  // (Unknown space stays unknown: the corridor check needs the occupied voxels only.)
+  const Pose T_camera_map = T.inverse();
+  lo = lo.cwiseMin(T.translation()), hi = hi.cwiseMax(T.translation());
+  if (t.size() > 0 && (lo.array() <= hi.array()).all()) {
+    std::vector<octomap::OcTreeKey> misses;
+    for (auto it = t.begin_leafs_bbx(toOcto(lo), toOcto(hi)), end = t.end_leafs_bbx(); it != end; ++it) {
+      if (!t.isNodeOccupied(*it) || it.getDepth() != t.getTreeDepth()) continue;
+      const Eigen::Vector3d pc = T_camera_map * Eigen::Vector3d(it.getX(), it.getY(), it.getZ());
+      if (pc.z() <= 0 || pc.squaredNorm() > range2) continue;
+      const int u = static_cast<int>(std::lround(K.fx * pc.x() / pc.z() + K.cx));
+      const int v = static_cast<int>(std::lround(K.fy * pc.y() / pc.z() + K.cy));
+      if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
+      const size_t i = cloud.index(u, v);
+      if (!cloud.valid(i)) continue;
+      if (cloud.xyz[i].z() > pc.z() + 1.5 * res + 0.01 * pc.z()) misses.push_back(it.getKey());
+    }
+    for (const auto& k : misses)
+      if (!occupied.count(k)) t.updateNode(k, false, true), ++s.free_updates;
+  }
+  for (const auto& k : occupied) t.updateNode(k, true, true);
+  s.occupied_updates = occupied.size();
+  carveFruits(t, fruits, T, res, &s);
+  t.updateInnerOccupancy();
+  s.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  return s;
+}
+
+InsertStats ObstacleMap::insertPlain(const OrganizedCloud& cloud, const Pose& T, const std::vector<fit::Sphere>& fruits) {
+  checkCloud(cloud);
+  const auto t0 = Clock::now();
+  InsertStats s;
+  octomap::Pointcloud pc;
+  for (size_t i = 0; i < cloud.xyz.size(); ++i) {
+    if (!cloud.valid(i)) continue;
+    const Eigen::Vector3d p = cloud.xyz[i].cast<double>();
+    if (inFruit(p, fruits, options_.fruit_margin_m)) continue;
+    pc.push_back(toOcto(T * p));
+    ++s.points_used;
+  }
+  tree_->t.insertPointCloud(pc, toOcto(T.translation()), options_.max_range_m, false, false);
+  carveFruits(tree_->t, fruits, T, options_.resolution_m, &s);
+  tree_->t.updateInnerOccupancy();
+  s.occupied_updates = s.points_used;
+  s.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  return s;
+}
+
+bool ObstacleMap::isOccupied(const Eigen::Vector3d& p) const {
+  const octomap::OcTreeNode* n = tree_->t.search(toOcto(p));
+  return n && tree_->t.isNodeOccupied(n);
+}
+
+size_t ObstacleMap::numOccupied() const {
+  size_t n = 0;
+  for (auto it = tree_->t.begin_leafs(), end = tree_->t.end_leafs(); it != end; ++it)
+    if (tree_->t.isNodeOccupied(*it)) n += static_cast<size_t>(std::pow(8.0, tree_->t.getTreeDepth() - it.getDepth()));
+  return n;
+}
+
+OccupiedVoxels ObstacleMap::occupiedIn(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const {
+  OccupiedVoxels out;
+  out.resolution_m = resolution();
+  const auto& t = tree_->t;
+  for (auto it = t.begin_leafs_bbx(toOcto(lo), toOcto(hi)), end = t.end_leafs_bbx(); it != end; ++it) {
+    if (!t.isNodeOccupied(*it)) continue;
+    if (it.getDepth() == t.getTreeDepth()) {
+      out.centers_m.emplace_back(it.getX(), it.getY(), it.getZ());
+      continue;
+    }
+    // A pruned inner leaf: expand into voxel centres inside the box.
+    const double size = it.getSize(), r = resolution();
+    const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
+    const int n = static_cast<int>(std::round(size / r));
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k) {
+          const Eigen::Vector3d p = c + r * (Eigen::Vector3d(i, j, k) - Eigen::Vector3d::Constant((n - 1) / 2.0));
+          if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all()) out.centers_m.push_back(p);
+        }
+  }
+  return out;
+}
+
+std::vector<Eigen::Vector3d> ObstacleMap::occupiedCenters() const {
+  double x0, y0, z0, x1, y1, z1;
+  tree_->t.getMetricMin(x0, y0, z0);
+  tree_->t.getMetricMax(x1, y1, z1);
+  return occupiedIn({x0, y0, z0}, {x1, y1, z1}).centers_m;
+}
+
+double ObstacleMap::resolution() const { return tree_->t.getResolution(); }
+
+void ObstacleMap::save(const std::string& path) const {
+  if (!tree_->t.write(path)) throw Error(path + ": cannot write the octree");
+}
+
+ObstacleMap ObstacleMap::load(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw Error(path + ": octree file not found");
+  std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(path));
+  auto* oc = dynamic_cast<octomap::OcTree*>(tree.get());
+  if (!oc) throw Error(path + ": not an OctoMap OcTree (.ot) file");
+  ObstacleMapOptions o;
+  o.resolution_m = oc->getResolution();
+  ObstacleMap m(o);
+  m.tree_->t.swapContent(*oc);
+  return m;
+}
+
+}  // namespace pomona::map

@@ -1,0 +1,183 @@
+// plan/: corridor checks, the picking planner (exact, heuristic, precedence, skips) and the
+// baselines, on hand-made and generated fruit sets.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "pomona/error.hpp"
+#include "pomona/harvest.hpp"
+#include "pomona/plan/approach.hpp"
+#include "pomona/plan/pick_planner.hpp"
+#include "scene_util.hpp"
+
+using namespace pomona;
+using namespace pomona::plan;
+
+namespace {
+
+std::vector<PickTarget> randomTargets(int n, unsigned seed) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<double> u(-0.5, 0.5), z(0.6, 1.2);
+  std::vector<PickTarget> t(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    t[static_cast<size_t>(i)].id = "f" + std::to_string(i);
+    t[static_cast<size_t>(i)].position_m = {u(g), u(g), z(g)};
+    t[static_cast<size_t>(i)].pixel = {300 + 600 * t[static_cast<size_t>(i)].position_m.x(), 240 + 600 * t[static_cast<size_t>(i)].position_m.y()};
+  }
+  return t;
+}
+
+}  // namespace
+
+TEST(Approach, ClearBlockedByVoxelsAndByFruit) {
+  const FruitSphere f{"a", {0, 0, 1}, 0.04};
+  // Nothing around: the camera ray is clear.
+  ApproachResult r = checkApproach(f, {}, {}, 0.01, Eigen::Vector3d::Zero());
+  EXPECT_TRUE(r.clear);
+  EXPECT_NEAR(r.direction.z(), 1, 1e-9);
+  EXPECT_NEAR(r.pregrasp_m.z(), 1 - 0.04 - 0.15, 1e-9);
+  // A branch voxel on the axis: another direction of the cone is clear.
+  std::vector<Eigen::Vector3d> vox = {{0, 0, 0.9}};
+  r = checkApproach(f, {}, vox, 0.01, Eigen::Vector3d::Zero());
+  EXPECT_TRUE(r.clear);
+  EXPECT_GT(1 - r.direction.z(), 1e-3);
+  // A wall of voxels in front: nothing is clear, voxels are reported.
+  vox.clear();
+  for (double x = -0.3; x <= 0.3; x += 0.01)
+    for (double y = -0.3; y <= 0.3; y += 0.01) vox.emplace_back(x, y, 0.9);
+  r = checkApproach(f, {}, vox, 0.01, Eigen::Vector3d::Zero());
+  EXPECT_FALSE(r.clear);
+  EXPECT_GT(r.blocking_voxels, 0);
+  EXPECT_FALSE(r.blocked_by_fruits_only);
+  // Another apple right in front: blocked by that fruit only, it is named.
+  ApproachOptions narrow;
+  narrow.cone_half_angle_rad = 0.05;
+  r = checkApproach(f, {{"b", {0, 0, 0.9}, 0.04}}, {}, 0.01, Eigen::Vector3d::Zero(), narrow);
+  EXPECT_FALSE(r.clear);
+  EXPECT_TRUE(r.blocked_by_fruits_only);
+  ASSERT_EQ(r.fruit_only_blockers.size(), 1u);
+  EXPECT_EQ(r.fruit_only_blockers[0], "b");
+  // An arm-side axis is used instead of the camera ray.
+  ApproachOptions side;
+  side.axis = Eigen::Vector3d(1, 0, 0);
+  side.rings = 0;
+  r = checkApproach(f, {}, {}, 0.01, Eigen::Vector3d::Zero(), side);
+  EXPECT_NEAR(r.direction.x(), 1, 1e-9);
+  EXPECT_THROW(checkApproach({"n", {0, 0, std::nan("")}, 0.04}, {}, {}, 0.01, Eigen::Vector3d::Zero()), Error);
+}
+
+TEST(Planner, HeldKarpIsOptimalAndHeuristicClose) {
+  double gap_sum = 0;
+  for (unsigned s = 0; s < 10; ++s) {
+    const auto t = randomTargets(9, s);
+    const PickPlan exact = planPicking(t);
+    EXPECT_EQ(exact.method, "held-karp");
+    ASSERT_EQ(exact.order.size(), 9u);
+    // Brute force over a smaller set checks exactness.
+    if (s < 3) {
+      auto small = randomTargets(7, 100 + s);
+      std::vector<int> perm = {0, 1, 2, 3, 4, 5, 6};
+      double best = 1e9;
+      do best = std::min(best, pathLength(small, perm, Eigen::Vector3d::Zero()));
+      while (std::next_permutation(perm.begin(), perm.end()));
+      EXPECT_NEAR(planPicking(small).path_length_m, best, 1e-9);
+    }
+    PlanOptions h;
+    h.exact_max_fruits = 0;  // force the heuristic
+    const PickPlan heur = planPicking(t, h);
+    EXPECT_EQ(heur.method, "nn+2opt+oropt");
+    EXPECT_GE(heur.path_length_m, exact.path_length_m - 1e-9);
+    gap_sum += heur.path_length_m / exact.path_length_m - 1;
+  }
+  EXPECT_LT(gap_sum / 10, 0.02);
+}
+
+TEST(Planner, PrecedenceAndSkips) {
+  auto t = randomTargets(6, 5);
+  t[1].pick_after = {4};           // 4 blocks 1's only corridor
+  t[2].reachable = false;
+  t[2].reason = "branch in the way";
+  t[3].pick_after = {2};           // waits on an unreachable fruit
+  t[5].position_m.x() = std::nan("");
+  t[5].reachable = true;
+  const PickPlan p = planPicking(t);
+  EXPECT_TRUE(p.precedence_ok);
+  EXPECT_EQ(p.order.size(), 3u);   // 0, 1, 4
+  ASSERT_EQ(p.skipped.size(), 3u);
+  auto pos = [&](int i) { return std::find(p.order.begin(), p.order.end(), i) - p.order.begin(); };
+  EXPECT_LT(pos(4), pos(1));
+  for (const auto& s : p.skipped) EXPECT_FALSE(s.reason.empty());
+  // A precedence cycle: both skipped with a reason.
+  auto c = randomTargets(3, 6);
+  c[0].pick_after = {1};
+  c[1].pick_after = {0};
+  const PickPlan pc = planPicking(c);
+  EXPECT_EQ(pc.order, std::vector<int>{2});
+  EXPECT_EQ(pc.skipped.size(), 2u);
+  // Heuristic path also keeps precedence.
+  auto big = randomTargets(40, 7);
+  for (int i = 1; i < 40; i += 3) big[static_cast<size_t>(i)].pick_after = {i - 1};
+  EXPECT_TRUE(planPicking(big).precedence_ok);
+}
+
+TEST(Planner, BaselinesAndEdgeCases) {
+  const auto t = randomTargets(30, 8);
+  const PickPlan ours = planPicking(t), s002 = planS002(t), seq = planSequential(t), rnd = planRandom(t);
+  for (const PickPlan* p : {&ours, &s002, &seq, &rnd}) {
+    EXPECT_EQ(p->order.size(), 30u) << p->method;
+    EXPECT_NEAR(p->time_s, p->path_length_m / 0.1, 1e-9);
+  }
+  EXPECT_LT(ours.path_length_m, s002.path_length_m);
+  EXPECT_LT(ours.path_length_m, rnd.path_length_m);
+  EXPECT_TRUE(planPicking({}).order.empty());
+  auto one = randomTargets(1, 9);
+  EXPECT_EQ(planPicking(one).order, std::vector<int>{0});
+  auto dup = randomTargets(2, 9);
+  dup[1].id = dup[0].id;
+  EXPECT_THROW(planPicking(dup), Error);
+  auto bad = randomTargets(2, 9);
+  bad[0].pick_after = {7};
+  EXPECT_THROW(planPicking(bad), Error);
+  PlanOptions slow;
+  slow.speed_m_s = 0;
+  EXPECT_THROW(planPicking(one, slow), Error);
+  auto none = randomTargets(3, 9);
+  for (auto& x : none) x.reachable = false;
+  const PickPlan pn = planPicking(none);
+  EXPECT_TRUE(pn.order.empty());
+  EXPECT_EQ(pn.skipped.size(), 3u);
+}
+
+TEST(Harvest, FillsClustersRanksAndCorridors) {
+  const Intrinsics K = test::testIntrinsics();
+  test::AnalyticScene s;
+  s.background_z = 1.6;
+  std::vector<Fruit> fruits;
+  const std::vector<Eigen::Vector3d> centres = {{0, 0, 0.8}, {0.09, 0, 0.8}, {0, 0.09, 0.8}, {-0.3, -0.2, 1.0}};
+  for (size_t i = 0; i < centres.size(); ++i) {
+    s.balls.push_back({centres[i], 0.04});
+    Fruit f;
+    f.id = "f" + std::to_string(i);
+    f.status = "ok";
+    f.center_m = centres[i];
+    f.radius_m = 0.04;
+    fruits.push_back(f);
+  }
+  Fruit missing;
+  missing.id = "nofit";
+  missing.status = "too_few_points";
+  fruits.push_back(missing);
+  const HarvestPlan h = planHarvest(s.render(K), K, fruits);
+  EXPECT_EQ(h.plan.order.size(), 4u);
+  EXPECT_EQ(h.blocked_chosen, 0);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_GE(fruits[i].pick_rank, 0);
+    ASSERT_TRUE(fruits[i].approach_clear.has_value());
+    EXPECT_TRUE(*fruits[i].approach_clear);
+  }
+  EXPECT_EQ(fruits[4].pick_rank, -1);
+  EXPECT_FALSE(fruits[4].approach_clear.has_value());
+  // No fruits at all: an empty plan, not an error.
+  std::vector<Fruit> empty;
+  EXPECT_TRUE(planHarvest(s.render(K), K, empty).plan.order.empty());
+}
