@@ -16,6 +16,8 @@ add_library(pomona SHARED
   detect/metrics.cpp
   detect/onnx_yolo.cpp
   detect/colour_detector.cpp
+  calib/board.cpp
+  calib/hand_eye.cpp
   cluster/kdtree.cpp
   cluster/dbscan.cpp
   map/obstacle_map.cpp
@@ -27,6 +29,7 @@ add_library(pomona SHARED
   sim/scene.cpp
   sim/render.cpp
   sim/scene_io.cpp
+  sim/calib_set.cpp
 )
 add_library(pomona::pomona ALIAS pomona)
 set_target_properties(pomona PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

@@ -1,0 +1,111 @@
+#include "pomona/calib/board.hpp"
+
+#include <cmath>
+#include <filesystem>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <Eigen/Core>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "pomona/error.hpp"
+
+namespace pomona::calib {
+
+bool BoardDefinition::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (type != "chessboard") return fail("type '" + type + "' is not supported (chessboard)");
+  if (cols < 3 || rows < 3) return fail("cols and rows (inner corners) must be >= 3");
+  if (cols == rows) return fail("cols == rows makes the board's orientation ambiguous");
+  if (!(square_m > 0 && square_m < 1)) return fail("square_m must be in (0, 1) metres");
+  return true;
+}
+
+std::vector<Eigen::Vector3d> BoardDefinition::objectPoints() const {
+  std::vector<Eigen::Vector3d> p;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) p.emplace_back(c * square_m, r * square_m, 0.0);
+  return p;
+}
+
+BoardDefinition readBoardYaml(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw Error(path + ": board file not found");
+  cv::FileStorage fs;
+  try {
+    fs.open(path, cv::FileStorage::READ);
+  } catch (const cv::Exception& e) {
+    throw Error(path + ": not a readable YAML board file (" + std::string(e.err) + ")");
+  }
+  if (!fs.isOpened()) throw Error(path + ": cannot open board file");
+  BoardDefinition b;
+  auto need = [&](const char* key) {
+    if (fs[key].empty()) throw Error(path + ": missing field '" + key + "'");
+    return fs[key];
+  };
+  b.type = static_cast<std::string>(need("type"));
+  if (!need("cols").isInt() || !need("rows").isInt()) throw Error(path + ": cols and rows must be integers (inner corners)");
+  b.cols = static_cast<int>(fs["cols"]);
+  b.rows = static_cast<int>(fs["rows"]);
+  if (!need("square_m").isReal() && !fs["square_m"].isInt()) throw Error(path + ": square_m must be a number (metres)");
+  b.square_m = static_cast<double>(fs["square_m"]);
+  std::string why;
+  if (!b.IsValid(&why)) throw Error(path + ": " + why);
+  return b;
+}
+
+void writeBoardYaml(const std::string& path, const BoardDefinition& b) {
+  cv::FileStorage fs(path, cv::FileStorage::WRITE);
+  if (!fs.isOpened()) throw Error(path + ": cannot write board file");
+  fs << "type" << b.type << "cols" << b.cols << "rows" << b.rows << "square_m" << b.square_m;
+}
+
+Eigen::Vector2d projectPoint(const Intrinsics& K, const Eigen::Vector3d& p) { return K.project(p); }
+
+BoardObservation detectBoard(const ColorImage& image, const BoardDefinition& b, const Intrinsics& K) {
+  BoardObservation o;
+  std::string why;
+  if (!b.IsValid(&why)) throw Error("board: " + why);
+  if (image.empty()) throw Error("detectBoard: empty image");
+  const cv::Mat bgr(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data()));
+  cv::Mat grey;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  std::vector<cv::Point2f> corners;
+  const bool ok = cv::findChessboardCorners(grey, cv::Size(b.cols, b.rows), corners,
+                                            cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+  if (!ok || corners.size() != static_cast<size_t>(b.cols * b.rows)) {
+    o.reason = "no " + std::to_string(b.cols) + "x" + std::to_string(b.rows) + " chessboard found";
+    return o;
+  }
+  cv::cornerSubPix(grey, corners, cv::Size(5, 5), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+  std::vector<cv::Point3f> obj;
+  for (const auto& p : b.objectPoints()) obj.emplace_back(float(p.x()), float(p.y()), float(p.z()));
+  const cv::Matx33d Km(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+  const cv::Mat dist(1, 5, CV_64F, const_cast<double*>(K.distortion.data()));
+  cv::Vec3d rvec, tvec;
+  if (!cv::solvePnP(obj, corners, Km, dist, rvec, tvec, false, cv::SOLVEPNP_ITERATIVE)) {
+    o.reason = "PnP failed";
+    return o;
+  }
+  cv::Matx33d R;
+  cv::Rodrigues(rvec, R);
+  Eigen::Matrix3d Re;
+  cv::cv2eigen(cv::Mat(R), Re);
+  o.T_camera_board.linear() = Re;
+  o.T_camera_board.translation() = Eigen::Vector3d(tvec[0], tvec[1], tvec[2]);
+  double sq = 0;
+  for (size_t i = 0; i < corners.size(); ++i) {
+    o.corners_px.emplace_back(corners[i].x, corners[i].y);
+    const Eigen::Vector2d pr = K.project(o.T_camera_board * Eigen::Vector3d(obj[i].x, obj[i].y, obj[i].z));
+    sq += (pr - o.corners_px.back()).squaredNorm();
+  }
+  o.pnp_rms_px = std::sqrt(sq / corners.size());
+  o.found = true;
+  return o;
+}
+
+}  // namespace pomona::calib

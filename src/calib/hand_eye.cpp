@@ -1,0 +1,342 @@
+#include "pomona/calib/hand_eye.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <opencv2/calib3d.hpp>
+#include <Eigen/Core>
+#include <opencv2/core/eigen.hpp>
+
+#include "pomona/error.hpp"
+
+namespace pomona::calib {
+
+HandEyeMode parseHandEyeMode(const std::string& s) {
+  if (s == "eye-in-hand" || s == "eye_in_hand") return HandEyeMode::eye_in_hand;
+  if (s == "eye-to-hand" || s == "eye_to_hand") return HandEyeMode::eye_to_hand;
+  throw Error("unknown hand-eye mode '" + s + "' (eye-in-hand or eye-to-hand)");
+}
+
+std::string toString(HandEyeMode m) { return m == HandEyeMode::eye_in_hand ? "eye_in_hand" : "eye_to_hand"; }
+
+bool HandEyeOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(huber_px > 0)) return fail("huber_px must be positive");
+  if (!(view_rotation_sigma_rad > 0 && view_translation_sigma_m > 0)) return fail("view sigmas must be positive");
+  if (!(outlier_factor > 1) || !(min_outlier_px >= 0)) return fail("outlier_factor > 1 and min_outlier_px >= 0");
+  if (min_views < 3) return fail("min_views must be >= 3");
+  if (!(min_rotation_rad >= 0 && min_axis_angle_rad >= 0)) return fail("degeneracy thresholds must be >= 0");
+  return true;
+}
+
+double rotationError(const Pose& a, const Pose& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+}
+double translationError(const Pose& a, const Pose& b) { return (a.translation() - b.translation()).norm(); }
+
+Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R) {
+  const Eigen::AngleAxisd aa(R);
+  return aa.angle() * aa.axis();
+}
+
+namespace {
+
+void toParams(const Pose& T, double* p) {
+  const Eigen::Vector3d r = rotationVector(T.linear());
+  for (int k = 0; k < 3; ++k) p[k] = r[k], p[3 + k] = T.translation()[k];
+}
+
+Pose fromParams(const double* p) {
+  Pose T = Pose::Identity();
+  const Eigen::Vector3d r(p[0], p[1], p[2]);
+  if (r.norm() > 1e-15) T.linear() = Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p[3], p[4], p[5]);
+  return T;
+}
+
+// p_camera = X^-1 * A * Y * p_board, with A = T_base_gripper^-1 (eye-in-hand) or T_base_gripper
+// (eye-to-hand); residual = projection - observed corner (pixels).
+struct CornerCost {
+  CornerCost(const Pose& A, const Eigen::Vector3d& P, const Eigen::Vector2d& uv, const Intrinsics& K)
+      : A_(A), P_(P), uv_(uv), d_(K.distortion) {}
+  template <typename T>
+  bool operator()(const T* x, const T* y, const T* k, T* res) const {
+    T P[3] = {T(P_.x()), T(P_.y()), T(P_.z())}, q[3];
+    ceres::AngleAxisRotatePoint(y, P, q);
+    for (int i = 0; i < 3; ++i) q[i] += y[3 + i];
+    T g[3];  // A * q
+    for (int i = 0; i < 3; ++i) g[i] = T(A_.linear()(i, 0)) * q[0] + T(A_.linear()(i, 1)) * q[1] + T(A_.linear()(i, 2)) * q[2] + T(A_.translation()[i]);
+    // X^-1 * g = R_x^T (g - t_x): rotate by -r_x.
+    const T neg[3] = {-x[0], -x[1], -x[2]};
+    T d[3] = {g[0] - x[3], g[1] - x[4], g[2] - x[5]}, c[3];
+    ceres::AngleAxisRotatePoint(neg, d, c);
+    const T xn = c[0] / c[2], yn = c[1] / c[2];
+    const T r2 = xn * xn + yn * yn;
+    const T radial = T(1) + T(d_[0]) * r2 + T(d_[1]) * r2 * r2 + T(d_[4]) * r2 * r2 * r2;
+    const T xd = xn * radial + T(2 * d_[2]) * xn * yn + T(d_[3]) * (r2 + T(2) * xn * xn);
+    const T yd = yn * radial + T(d_[2]) * (r2 + T(2) * yn * yn) + T(2 * d_[3]) * xn * yn;
+    res[0] = k[0] * xd + k[2] - T(uv_.x());
+    res[1] = k[1] * yd + k[3] - T(uv_.y());
+    return true;
+  }
+  Pose A_;
+  Eigen::Vector3d P_;
+  Eigen::Vector2d uv_;
+  std::array<double, 5> d_;
+};
+
+// Pose residual of one view: the board pose predicted by X, A and Y against the observed one
+// (PnP), rotation vector of R_obs^T R_pred over sigma_r and translation difference over sigma_t.
+struct PoseCost {
+  PoseCost(const Pose& A, const Pose& C_obs, double sr, double st) : A_(A), C_(C_obs), sr_(sr), st_(st) {}
+  template <typename T>
+  bool operator()(const T* x, const T* y, T* res) const {
+    // Predicted C = X^-1 A Y as a rotation matrix and translation.
+    T Ry[9], Rx[9];
+    ceres::AngleAxisToRotationMatrix(y, Ry);  // column-major
+    ceres::AngleAxisToRotationMatrix(x, Rx);
+    Eigen::Map<const Eigen::Matrix<T, 3, 3>> RY(Ry), RX(Rx);
+    const Eigen::Matrix<T, 3, 3> RA = A_.linear().cast<T>();
+    const Eigen::Matrix<T, 3, 1> tA = A_.translation().cast<T>();
+    const Eigen::Matrix<T, 3, 1> ty(y[3], y[4], y[5]), tx(x[3], x[4], x[5]);
+    const Eigen::Matrix<T, 3, 3> R = RX.transpose() * RA * RY;
+    const Eigen::Matrix<T, 3, 1> t = RX.transpose() * (RA * ty + tA - tx);
+    const Eigen::Matrix<T, 3, 3> E = C_.linear().transpose().cast<T>() * R;
+    T e[9];
+    Eigen::Map<Eigen::Matrix<T, 3, 3>> em(e);
+    em = E;
+    T r[3];
+    ceres::RotationMatrixToAngleAxis(e, r);
+    for (int k = 0; k < 3; ++k) res[k] = r[k] / T(sr_), res[3 + k] = (t[k] - T(C_.translation()[k])) / T(st_);
+    return true;
+  }
+  Pose A_, C_;
+  double sr_, st_;
+};
+
+Pose gripperMotion(const HandEyeView& v, HandEyeMode m) {
+  return m == HandEyeMode::eye_in_hand ? v.T_base_gripper.inverse() : v.T_base_gripper;
+}
+
+// Closed form: cv::calibrateHandEye (Park) on the PnP poses; eye-to-hand by inverting the
+// robot poses (then "cam2gripper" is T_base_camera).
+Pose closedForm(const std::vector<HandEyeView>& views, HandEyeMode mode) {
+  std::vector<cv::Mat> Rg, tg, Rc, tc;
+  for (const auto& v : views) {
+    const Pose G = mode == HandEyeMode::eye_in_hand ? v.T_base_gripper : v.T_base_gripper.inverse();
+    cv::Mat R, t, R2, t2;
+    cv::eigen2cv(Eigen::Matrix3d(G.linear()), R);
+    cv::eigen2cv(Eigen::Vector3d(G.translation()), t);
+    cv::eigen2cv(Eigen::Matrix3d(v.T_camera_board.linear()), R2);
+    cv::eigen2cv(Eigen::Vector3d(v.T_camera_board.translation()), t2);
+    Rg.push_back(R), tg.push_back(t), Rc.push_back(R2), tc.push_back(t2);
+  }
+  cv::Mat R, t;
+  cv::calibrateHandEye(Rg, tg, Rc, tc, R, t, cv::CALIB_HAND_EYE_PARK);
+  Eigen::Matrix3d Re;
+  Eigen::Vector3d te;
+  cv::cv2eigen(R, Re);
+  cv::cv2eigen(t, te);
+  Pose X = Pose::Identity();
+  X.linear() = Eigen::Quaterniond(Re).normalized().toRotationMatrix();
+  X.translation() = te;
+  return X;
+}
+
+// Degeneracy: relative rotations between views must be large enough and their axes spread.
+std::string degeneracy(const std::vector<HandEyeView>& views, const HandEyeOptions& o) {
+  double max_angle = 0, max_axis_spread = 0;
+  std::vector<Eigen::Vector3d> axes;
+  for (size_t i = 0; i < views.size(); ++i)
+    for (size_t j = i + 1; j < views.size(); ++j) {
+      const Eigen::AngleAxisd aa(views[i].T_base_gripper.linear().transpose() * views[j].T_base_gripper.linear());
+      max_angle = std::max(max_angle, aa.angle());
+      if (aa.angle() > 0.02) axes.push_back(aa.axis());
+    }
+  for (size_t i = 0; i < axes.size(); ++i)
+    for (size_t j = i + 1; j < axes.size(); ++j)
+      max_axis_spread = std::max(max_axis_spread, std::acos(std::min(1.0, std::abs(axes[i].dot(axes[j])))));
+  if (max_angle < o.min_rotation_rad)
+    return "too little rotation between robot poses (largest " + std::to_string(max_angle * 180 / M_PI) + " deg)";
+  if (max_axis_spread < o.min_axis_angle_rad)
+    return "rotation axes too parallel (spread " + std::to_string(max_axis_spread * 180 / M_PI) + " deg): X is not observable";
+  return "";
+}
+
+struct Solve {
+  double x[6], y[6], k[4];
+  std::vector<double> view_rms;
+  double rms = 0;
+  ceres::Solver::Summary summary;
+};
+
+void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
+               const HandEyeOptions& o, Solve* s, Eigen::Matrix<double, 6, 6>* cov) {
+  ceres::Problem problem;
+  std::vector<std::vector<ceres::ResidualBlockId>> blocks(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (!use[v]) continue;
+    const Pose A = gripperMotion(views[v], o.mode);
+    if (o.objective == HandEyeObjective::pose) {
+      auto* cost = new ceres::AutoDiffCostFunction<PoseCost, 6, 6, 6>(
+          new PoseCost(A, views[v].T_camera_board, o.view_rotation_sigma_rad, o.view_translation_sigma_m));
+      blocks[v].push_back(problem.AddResidualBlock(cost, new ceres::HuberLoss(3.0), s->x, s->y));
+      continue;
+    }
+    for (size_t i = 0; i < views[v].corners_px.size(); ++i) {
+      auto* cost = new ceres::AutoDiffCostFunction<CornerCost, 2, 6, 6, 4>(
+          new CornerCost(A, views[v].board_points[i], views[v].corners_px[i], K));
+      blocks[v].push_back(problem.AddResidualBlock(cost, new ceres::HuberLoss(o.huber_px), s->x, s->y, s->k));
+    }
+  }
+  if (!o.refine_intrinsics && problem.HasParameterBlock(s->k)) problem.SetParameterBlockConstant(s->k);
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = 100;
+  so.logging_type = ceres::SILENT;
+  so.num_threads = 1;
+  ceres::Solve(so, &problem, &s->summary);
+  // Reprojection RMS per view (whatever the objective), for the report and outlier rejection.
+  s->view_rms.assign(views.size(), 0);
+  double all = 0;
+  size_t n_all = 0;
+  for (size_t v = 0; v < views.size(); ++v) {
+    double sq = 0;
+    const Pose A = gripperMotion(views[v], o.mode);
+    for (size_t i = 0; i < views[v].corners_px.size(); ++i) {
+      const CornerCost c(A, views[v].board_points[i], views[v].corners_px[i], K);
+      double r[2];
+      c(s->x, s->y, s->k, r);
+      sq += r[0] * r[0] + r[1] * r[1];
+    }
+    s->view_rms[v] = std::sqrt(sq / std::max<size_t>(1, views[v].corners_px.size()));
+    if (use[v]) all += sq, n_all += views[v].corners_px.size();
+  }
+  s->rms = n_all ? std::sqrt(all / n_all) : 0;
+  if (!cov) return;
+  // Cluster-robust covariance of (x, y[, k]) with views as clusters: H^-1 (sum_v g_v g_v^T) H^-1,
+  // g_v = J_v^T r_v, times V / (V - 1).
+  const bool with_k = o.refine_intrinsics && o.objective == HandEyeObjective::reprojection;
+  const int np = with_k ? 16 : 12;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(np, np), M = Eigen::MatrixXd::Zero(np, np);
+  double chi2 = 0;
+  int V = 0;
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (!use[v]) continue;
+    ++V;
+    ceres::Problem::EvaluateOptions eo;
+    eo.residual_blocks = blocks[v];
+    eo.parameter_blocks = {s->x, s->y};
+    if (with_k) eo.parameter_blocks.push_back(s->k);
+    eo.apply_loss_function = false;
+    std::vector<double> r;
+    ceres::CRSMatrix J;
+    problem.Evaluate(eo, nullptr, &r, nullptr, &J);
+    Eigen::MatrixXd Jd = Eigen::MatrixXd::Zero(J.num_rows, J.num_cols);
+    for (int row = 0; row < J.num_rows; ++row)
+      for (int k = J.rows[row]; k < J.rows[row + 1]; ++k) Jd(row, J.cols[k]) = J.values[k];
+    const Eigen::VectorXd rv = Eigen::Map<Eigen::VectorXd>(r.data(), static_cast<Eigen::Index>(r.size()));
+    H += Jd.transpose() * Jd;
+    chi2 += rv.squaredNorm();
+    const Eigen::VectorXd g = Jd.transpose() * rv;
+    M += g * g.transpose();
+  }
+  const Eigen::MatrixXd Hi = H.completeOrthogonalDecomposition().pseudoInverse();
+  Eigen::MatrixXd C;
+  if (o.objective == HandEyeObjective::pose) {
+    // Whitened residuals: the inverse information, inflated when the data scatter more than
+    // the stated view sigmas (reduced chi-square above 1), never deflated.
+    const double dof = std::max(1.0, 6.0 * V - np);
+    C = Hi * std::max(1.0, chi2 / dof);
+  } else {
+    C = Hi * M * Hi * (V > 1 ? double(V) / (V - 1) : 1.0);
+  }
+  *cov = C.topLeftCorner<6, 6>();
+}
+
+}  // namespace
+
+HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsics& K, const HandEyeOptions& o) {
+  HandEyeResult res;
+  res.mode = o.mode;
+  res.intrinsics = K;
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("hand-eye options: " + why);
+  if (!K.IsValid(&why)) throw Error("hand-eye intrinsics: " + why);
+  for (const auto& v : views) {
+    if (v.corners_px.size() != v.board_points.size() || v.corners_px.size() < 4)
+      throw Error("hand-eye view '" + v.name + "': " + std::to_string(v.corners_px.size()) + " corners for " +
+                  std::to_string(v.board_points.size()) + " board points (need >= 4, equal counts)");
+    if (!v.T_base_gripper.matrix().allFinite() || !v.T_camera_board.matrix().allFinite())
+      throw Error("hand-eye view '" + v.name + "': non-finite pose");
+  }
+  for (const auto& v : views) res.views.push_back({v.name, 0, true});
+  if (static_cast<int>(views.size()) < o.min_views) {
+    res.reason = std::to_string(views.size()) + " usable views (need at least " + std::to_string(o.min_views) + ")";
+    return res;
+  }
+  const std::string deg = degeneracy(views, o);
+  if (!deg.empty()) {
+    res.reason = "degenerate motion: " + deg;
+    return res;
+  }
+  // Start: closed form for X; Y from the view whose estimate is the median (in x).
+  res.X_initial = closedForm(views, o.mode);
+  Solve s;
+  toParams(res.X_initial, s.x);
+  {
+    // Y_v = A_v^-1 * X * T_camera_board(v); take the one nearest the translation median.
+    std::vector<Pose> ys;
+    for (const auto& v : views) ys.push_back(gripperMotion(v, o.mode).inverse() * res.X_initial * v.T_camera_board);
+    std::vector<double> tx;
+    for (const auto& y : ys) tx.push_back(y.translation().x());
+    std::vector<double> sorted = tx;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const size_t m = static_cast<size_t>(std::find(tx.begin(), tx.end(), sorted[sorted.size() / 2]) - tx.begin());
+    toParams(ys[m], s.y);
+  }
+  s.k[0] = K.fx, s.k[1] = K.fy, s.k[2] = K.cx, s.k[3] = K.cy;
+  std::vector<bool> use(views.size(), true);
+  solveOnce(views, K, use, o, &s, nullptr);
+  // Outlier views: far above the median RMS; re-solve without them (once).
+  std::vector<double> rms = s.view_rms;
+  std::nth_element(rms.begin(), rms.begin() + rms.size() / 2, rms.end());
+  const double med = rms[rms.size() / 2];
+  int rejected = 0;
+  for (size_t v = 0; v < views.size(); ++v)
+    if (s.view_rms[v] > o.outlier_factor * med && s.view_rms[v] > o.min_outlier_px) use[v] = false, ++rejected;
+  if (static_cast<int>(views.size()) - rejected < o.min_views) {
+    std::fill(use.begin(), use.end(), true);
+    res.warnings.push_back("outlier rejection would leave fewer than " + std::to_string(o.min_views) + " views: kept all");
+    rejected = 0;
+  }
+  Eigen::Matrix<double, 6, 6> cov;
+  solveOnce(views, K, use, o, &s, &cov);
+  res.X = fromParams(s.x);
+  res.Y = fromParams(s.y);
+  res.covariance = cov;
+  res.sigma_rotation_rad = cov.diagonal().head<3>().cwiseMax(0).cwiseSqrt();
+  res.sigma_translation_m = cov.diagonal().tail<3>().cwiseMax(0).cwiseSqrt();
+  res.rms_reprojection_px = s.rms;
+  for (size_t v = 0; v < views.size(); ++v) {
+    res.views[v].rms_px = s.view_rms[v];
+    res.views[v].used = use[v];
+    if (!use[v]) res.warnings.push_back("view '" + views[v].name + "' rejected: RMS " + std::to_string(s.view_rms[v]) + " px");
+  }
+  res.views_used = static_cast<int>(std::count(use.begin(), use.end(), true));
+  if (o.refine_intrinsics) res.intrinsics.fx = s.k[0], res.intrinsics.fy = s.k[1], res.intrinsics.cx = s.k[2], res.intrinsics.cy = s.k[3];
+  if (!s.summary.IsSolutionUsable()) {
+    res.reason = "Ceres: " + s.summary.message;
+    return res;
+  }
+  if (res.views_used < 6) res.warnings.push_back("only " + std::to_string(res.views_used) + " views used: 10 or more give a steadier result");
+  res.ok = true;
+  return res;
+}
+
+}  // namespace pomona::calib
