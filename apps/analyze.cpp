@@ -12,6 +12,7 @@
 #include "pomona/io/pcd.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 #include "pomona/harvest.hpp"
+#include "pomona/io/calib_io.hpp"
 #include "pomona/pipeline.hpp"
 
 namespace pomona::app {
@@ -22,7 +23,8 @@ struct AnalyzeArgs {
   std::string input, detections, out, intrinsics;
   double min_radius = 0.025, max_radius = 0.055;
   double map_resolution = 0.01, gripper_radius = 0.03;
-  std::string map_out;
+  std::string map_out, hand_eye;
+  std::vector<double> gripper_pose;  // tx ty tz qx qy qz qw: T_base_gripper for eye-in-hand
   DetectorArgs det;
 };
 
@@ -66,6 +68,8 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_option("--map-resolution", a->map_resolution, "Obstacle octree voxel edge, metres")->capture_default_str();
   cmd->add_option("--gripper-radius", a->gripper_radius, "Approach corridor radius, metres")->capture_default_str();
   cmd->add_option("--map-out", a->map_out, "Write the obstacle octree (.ot)");
+  cmd->add_option("--hand-eye", a->hand_eye, "Hand-eye result YAML: fruits also in the arm base frame (center_base_m)");
+  cmd->add_option("--gripper-pose", a->gripper_pose, "T_base_gripper at capture, tx ty tz qx qy qz qw (eye-in-hand)")->expected(7);
   addDetectorOptions(cmd, a->det);
   cmd->callback([a, &run] {
     run = [a] {
@@ -88,6 +92,23 @@ void addAnalyze(CLI::App& app, Runner& run) {
       fr.source = f.source;
       fr.camera = f.intrinsics;
       fr.fruits = localizeFruits(*f.cloud, f.intrinsics, dets, o);
+      if (!a->hand_eye.empty()) {
+        const io::HandEyeFile he = io::readHandEyeYaml(a->hand_eye);
+        Pose T_base_camera = he.T;
+        if (he.mode == calib::HandEyeMode::eye_in_hand) {
+          if (a->gripper_pose.size() != 7)
+            throw Error(a->hand_eye + " is eye-in-hand: --gripper-pose tx ty tz qx qy qz qw (T_base_gripper) is required");
+          const auto& g = a->gripper_pose;
+          const Eigen::Quaterniond q(g[6], g[3], g[4], g[5]);
+          if (std::abs(q.norm() - 1) > 1e-3) throw Error("--gripper-pose: quaternion (x y z w) is not unit length");
+          Pose T_base_gripper = Pose::Identity();
+          T_base_gripper.linear() = q.normalized().toRotationMatrix();
+          T_base_gripper.translation() = Eigen::Vector3d(g[0], g[1], g[2]);
+          T_base_camera = T_base_gripper * he.T;
+        }
+        for (auto& fruit : fr.fruits)
+          if (fruit.center_m) fruit.center_base_m = T_base_camera * *fruit.center_m;
+      }
       HarvestOptions ho;
       ho.map.resolution_m = a->map_resolution;
       ho.approach.gripper_radius_m = a->gripper_radius;

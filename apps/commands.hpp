@@ -12,5 +12,6 @@ void addSynth(CLI::App& app, Runner& run);
 void addAnalyze(CLI::App& app, Runner& run);
 void addDetect(CLI::App& app, Runner& run);
 void addEval(CLI::App& app, Runner& run);
+void addCalibrate(CLI::App& app, Runner& run);
 
 }  // namespace pomona::app

@@ -1,4 +1,4 @@
-// The `pomona` command line: synth, detect, analyze, eval (and, as it lands, calibrate).
+// The `pomona` command line: synth, detect, analyze, calibrate, eval.
 #include <iostream>
 
 #include "commands.hpp"
@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   pomona::app::addAnalyze(app, run);
   pomona::app::addDetect(app, run);
   pomona::app::addEval(app, run);
+  pomona::app::addCalibrate(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -3,9 +3,50 @@
 
 #include "commands.hpp"
 #include "pomona/error.hpp"
+#include "pomona/sim/calib_set.hpp"
 #include "pomona/sim/render.hpp"
 
 namespace pomona::app {
+
+namespace {
+
+// pomona synth calib: a hand-eye calibration set (images, poses CSV, board, truth).
+void addSynthCalib(CLI::App* parent, Runner& run) {
+  struct Args {
+    std::string mode = "eye-in-hand", camera = "realsense-d415", out;
+    int views = 10;
+    std::uint64_t seed = 1;
+    double robot_rot = 0.001, robot_trans = 0.001, grey_noise = 3.0;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* cmd = parent->add_subcommand("calib", "Render a synthetic hand-eye calibration set with ground truth");
+  cmd->add_option("--mode", a->mode, "eye-in-hand or eye-to-hand")->capture_default_str();
+  cmd->add_option("--camera", a->camera, "Camera model")->capture_default_str();
+  cmd->add_option("--views", a->views, "Number of robot poses / images")->capture_default_str();
+  cmd->add_option("--seed", a->seed, "Random seed")->capture_default_str();
+  cmd->add_option("--robot-rotation-noise", a->robot_rot, "Robot pose noise, radians per axis (1 sigma)")->capture_default_str();
+  cmd->add_option("--robot-translation-noise", a->robot_trans, "Robot pose noise, metres per axis")->capture_default_str();
+  cmd->add_option("--grey-noise", a->grey_noise, "Image noise, grey levels (1 sigma)")->capture_default_str();
+  cmd->add_option("--out", a->out, "Output directory")->required();
+  cmd->callback([a, &run] {
+    run = [a] {
+      sim::CalibSetOptions o;
+      o.mode = calib::parseHandEyeMode(a->mode);
+      o.camera = a->camera;
+      o.n_views = a->views;
+      o.seed = a->seed;
+      o.robot_rotation_noise_rad = a->robot_rot, o.robot_translation_noise_m = a->robot_trans;
+      o.camera_rotation_noise_rad = o.camera_translation_noise_m = 0;  // the images carry the camera's noise
+      const sim::CalibSet set = sim::generateCalibSet(o);
+      sim::writeCalibSet(a->out, set, a->grey_noise);
+      std::cout << "wrote " << a->out << ": " << set.views.size() << " views, " << calib::toString(set.mode)
+                << ", images/ poses.csv board.yaml intrinsics.yaml truth.yaml\n";
+      return 0;
+    };
+  });
+}
+
+}  // namespace
 
 void addSynth(CLI::App& app, Runner& run) {
   struct Args {
@@ -25,9 +66,12 @@ void addSynth(CLI::App& app, Runner& run) {
   cmd->add_option("--distance", a->distance, "Apple depth range MIN MAX in metres")->expected(2)->capture_default_str();
   cmd->add_option("--occlusion", a->occlusion, "Maximum leaf cover per apple, 0..0.9")->capture_default_str();
   cmd->add_option("--background", a->background, "sky (ground + sky), hedge, none")->capture_default_str();
-  cmd->add_option("--out", a->out, "Output directory")->required();
-  cmd->callback([a, &run] {
+  cmd->add_option("--out", a->out, "Output directory (required)");
+  addSynthCalib(cmd, run);
+  cmd->callback([a, cmd, &run] {
+    if (cmd->got_subcommand("calib")) return;
     run = [a] {
+      if (a->out.empty()) throw Error("synth: --out DIR is required");
       const sim::CameraModel camera = sim::cameraModel(a->camera);
       sim::SceneOptions o;
       o.seed = a->seed;

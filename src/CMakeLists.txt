@@ -4,6 +4,7 @@ add_library(pomona SHARED
   io/pcd.cpp
   io/pcl_adapter.cpp
   io/json.cpp
+  io/calib_io.cpp
   cloud/organized_cloud.cpp
   cloud/lift.cpp
   cloud/visibility_check.cpp

@@ -249,10 +249,10 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
   const Eigen::MatrixXd Hi = H.completeOrthogonalDecomposition().pseudoInverse();
   Eigen::MatrixXd C;
   if (o.objective == HandEyeObjective::pose) {
-    // Whitened residuals: the inverse information, inflated when the data scatter more than
-    // the stated view sigmas (reduced chi-square above 1), never deflated.
+    // Whitened residuals: the inverse information scaled by the reduced chi-square, so the
+    // stated view sigmas set only the balance of rotation and translation, the data the scale.
     const double dof = std::max(1.0, 6.0 * V - np);
-    C = Hi * std::max(1.0, chi2 / dof);
+    C = Hi * (chi2 / dof);
   } else {
     C = Hi * M * Hi * (V > 1 ? double(V) / (V - 1) : 1.0);
   }

@@ -7,8 +7,8 @@
 // Closed-form start (cv::calibrateHandEye, Park-Martin, on the PnP board poses), then a
 // Ceres joint refinement of X and Y over all views (see HandEyeObjective; Huber loss;
 // intrinsics optionally refined with the reprojection objective). Covariance of X: with the
-// pose objective the inverse information of the whitened problem, inflated by the reduced
-// chi-square when above 1; with the reprojection objective the cluster-robust (sandwich)
+// pose objective the inverse information of the whitened problem scaled by the reduced
+// chi-square; with the reprojection objective the cluster-robust (sandwich)
 // estimate with views as clusters, since robot-pose error is shared by a view's corners. Views whose residual RMS is far above the others are rejected and the problem
 // re-solved. A degeneracy check fails or warns when the motions cannot determine X.
 #include <string>

@@ -1,0 +1,141 @@
+// pomona calibrate handeye | camera: install-time calibration from board images.
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <map>
+
+#include <opencv2/calib3d.hpp>
+
+#include "commands.hpp"
+#include "pomona/calib/board.hpp"
+#include "pomona/calib/hand_eye.hpp"
+#include "pomona/error.hpp"
+#include "pomona/io/calib_io.hpp"
+#include "pomona/io/rgbd_frame.hpp"
+
+namespace pomona::app {
+
+std::vector<std::string> listImages(const std::string& dir);
+
+void addCalibrate(CLI::App& app, Runner& run) {
+  CLI::App* cal = app.add_subcommand("calibrate", "Calibrate the camera or the camera-to-arm transform");
+  cal->require_subcommand(1);
+  struct Args {
+    std::string images, poses, board, intrinsics, mode = "eye-in-hand", out;
+    std::string objective = "pose";
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* he = cal->add_subcommand("handeye", "Hand-eye calibration (eye-in-hand or eye-to-hand) from board images and robot poses");
+  he->add_option("--images", a->images, "Directory of board images named in the poses CSV")->required();
+  he->add_option("--poses", a->poses, "Robot poses CSV: image,tx,ty,tz,qx,qy,qz,qw (T_base_gripper, metres)")->required();
+  he->add_option("--board", a->board, "Board YAML: type, cols, rows (inner corners), square_m")->required();
+  he->add_option("--intrinsics", a->intrinsics, "Camera intrinsics YAML")->required();
+  he->add_option("--mode", a->mode, "eye-in-hand or eye-to-hand")->required();
+  he->add_option("--objective", a->objective, "pose (default) or reprojection")->capture_default_str();
+  he->add_option("--out", a->out, "Result YAML")->required();
+  he->callback([a, &run] {
+    run = [a] {
+      namespace fs = std::filesystem;
+      const calib::BoardDefinition board = calib::readBoardYaml(a->board);
+      const Intrinsics K = io::readIntrinsicsYaml(a->intrinsics).intrinsics;
+      const auto poses = io::readPosesCsv(a->poses);
+      if (!fs::is_directory(a->images)) throw Error(a->images + ": not a directory");
+      const auto files = listImages(a->images);
+      if (files.size() != poses.size())
+        throw Error(a->images + " has " + std::to_string(files.size()) + " images but " + a->poses + " has " +
+                    std::to_string(poses.size()) + " pose rows: they must pair one to one");
+      std::vector<calib::HandEyeView> views;
+      int skipped = 0;
+      for (const auto& p : poses) {
+        const fs::path img = fs::path(a->images) / p.image;
+        if (!fs::exists(img))
+          throw Error(a->poses + ":" + std::to_string(p.line) + ": image '" + p.image + "' not found in " + a->images);
+        const ColorImage im = io::readColorImage(img.string());
+        if (im.width != K.width || im.height != K.height)
+          throw Error(img.string() + ": image is " + std::to_string(im.width) + "x" + std::to_string(im.height) +
+                      " but the intrinsics are " + std::to_string(K.width) + "x" + std::to_string(K.height));
+        const calib::BoardObservation ob = calib::detectBoard(im, board, K);
+        if (!ob.found) {
+          std::cout << "  " << p.image << ": skipped (" << ob.reason << ")\n";
+          ++skipped;
+          continue;
+        }
+        calib::HandEyeView v;
+        v.name = p.image;
+        v.T_base_gripper = p.T_base_gripper;
+        v.board_points = board.objectPoints();
+        v.corners_px = ob.corners_px;
+        v.T_camera_board = ob.T_camera_board;
+        views.push_back(v);
+      }
+      if (views.empty())
+        throw Error("the " + std::to_string(board.cols) + "x" + std::to_string(board.rows) + " board was found in none of the " +
+                    std::to_string(poses.size()) + " images (wrong board size in " + a->board + "?)");
+      calib::HandEyeOptions o;
+      o.mode = calib::parseHandEyeMode(a->mode);
+      if (a->objective == "reprojection") o.objective = calib::HandEyeObjective::reprojection;
+      else if (a->objective != "pose") throw Error("--objective must be pose or reprojection");
+      const calib::HandEyeResult r = calib::solveHandEye(views, K, o);
+      std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, " << skipped
+                << " without\n";
+      for (const auto& v : r.views) std::cout << "  " << v.name << ": RMS " << v.rms_px << " px" << (v.used ? "" : "  REJECTED") << "\n";
+      for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
+      if (!r.ok) throw Error("hand-eye calibration failed: " + r.reason);
+      io::writeHandEyeYaml(a->out, r);
+      const Eigen::Vector3d t = r.X.translation() * 1000;
+      std::cout << (o.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera") << ": t = ["
+                << std::setprecision(1) << t.x() << ", " << t.y() << ", " << t.z() << "] mm (sigma "
+                << r.sigma_translation_m.norm() * 1000 << " mm), rotation sigma " << std::setprecision(3)
+                << r.sigma_rotation_rad.norm() * 180 / M_PI << " deg, RMS " << r.rms_reprojection_px << " px, "
+                << r.views_used << " views used\nresult: " << a->out << "\n";
+      return 0;
+    };
+  });
+
+  struct CamArgs {
+    std::string images, board, out;
+  };
+  auto c = std::make_shared<CamArgs>();
+  CLI::App* cam = cal->add_subcommand("camera", "Camera intrinsics (pinhole + k1 k2 p1 p2 k3) from board images");
+  cam->add_option("--images", c->images, "Directory of board images")->required();
+  cam->add_option("--board", c->board, "Board YAML")->required();
+  cam->add_option("--out", c->out, "Intrinsics YAML to write")->required();
+  cam->callback([c, &run] {
+    run = [c] {
+      const calib::BoardDefinition board = calib::readBoardYaml(c->board);
+      std::vector<std::vector<cv::Point3f>> obj;
+      std::vector<std::vector<cv::Point2f>> img;
+      int w = 0, h = 0;
+      for (const auto& f : listImages(c->images)) {
+        const ColorImage im = io::readColorImage(f);
+        if (w && (im.width != w || im.height != h)) throw Error(f + ": image size differs from the first image");
+        w = im.width, h = im.height;
+        Intrinsics guess;
+        guess.width = w, guess.height = h, guess.fx = guess.fy = w, guess.cx = w / 2.0, guess.cy = h / 2.0;
+        const calib::BoardObservation ob = calib::detectBoard(im, board, guess);
+        if (!ob.found) {
+          std::cout << "  " << f << ": skipped (" << ob.reason << ")\n";
+          continue;
+        }
+        obj.emplace_back();
+        img.emplace_back();
+        for (const auto& p : board.objectPoints()) obj.back().emplace_back(float(p.x()), float(p.y()), 0.f);
+        for (const auto& q : ob.corners_px) img.back().emplace_back(float(q.x()), float(q.y()));
+      }
+      if (obj.size() < 3) throw Error(c->images + ": the board was found in " + std::to_string(obj.size()) + " images (need 3 or more)");
+      cv::Mat Km, dist;
+      std::vector<cv::Mat> rv, tv;
+      const double rms = cv::calibrateCamera(obj, img, cv::Size(w, h), Km, dist, rv, tv);
+      Intrinsics K;
+      K.width = w, K.height = h;
+      K.fx = Km.at<double>(0, 0), K.fy = Km.at<double>(1, 1), K.cx = Km.at<double>(0, 2), K.cy = Km.at<double>(1, 2);
+      for (int k = 0; k < 5 && k < dist.cols * dist.rows; ++k) K.distortion[static_cast<size_t>(k)] = dist.at<double>(k);
+      io::writeIntrinsicsYaml(c->out, K, 0.001);
+      std::cout << std::fixed << std::setprecision(2) << obj.size() << " views, RMS " << rms << " px: fx " << K.fx << " fy "
+                << K.fy << " cx " << K.cx << " cy " << K.cy << "\nresult: " << c->out << "\n";
+      return 0;
+    };
+  });
+}
+
+}  // namespace pomona::app

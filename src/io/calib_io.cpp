@@ -1,0 +1,125 @@
+#include "pomona/io/calib_io.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <opencv2/core.hpp>
+
+#include "pomona/error.hpp"
+
+namespace pomona::io {
+
+std::vector<RobotPose> readPosesCsv(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw Error(path + ": poses file not found");
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open poses file");
+  std::string line;
+  if (!std::getline(in, line)) throw Error(path + ": empty file (expected header image,tx,ty,tz,qx,qy,qz,qw)");
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  std::string header;
+  for (char c : line)
+    if (c != ' ') header += c;
+  if (header != "image,tx,ty,tz,qx,qy,qz,qw")
+    throw Error(path + ":1: header is '" + line + "', expected image,tx,ty,tz,qx,qy,qz,qw");
+  std::vector<RobotPose> out;
+  std::set<std::string> names;
+  for (int n = 2; std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
+    const std::string where = path + ":" + std::to_string(n) + ": ";
+    if (f.size() != 8) throw Error(where + "expected 8 fields (image,tx,ty,tz,qx,qy,qz,qw), got " + std::to_string(f.size()));
+    double v[7];
+    for (int k = 0; k < 7; ++k) {
+      try {
+        size_t used = 0;
+        v[k] = std::stod(f[static_cast<size_t>(k + 1)], &used);
+        if (f[static_cast<size_t>(k + 1)].find_first_not_of(" \t", used) != std::string::npos) throw std::invalid_argument("trailing");
+      } catch (const std::exception&) {
+        throw Error(where + "field " + std::to_string(k + 2) + " ('" + f[static_cast<size_t>(k + 1)] + "') is not a number");
+      }
+      if (!std::isfinite(v[k])) throw Error(where + "field " + std::to_string(k + 2) + " is not finite");
+    }
+    const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);  // w, x, y, z
+    if (std::abs(q.norm() - 1) > 1e-3)
+      throw Error(where + "quaternion (x y z w) has norm " + std::to_string(q.norm()) + ", expected 1");
+    RobotPose p;
+    p.image = f[0];
+    p.line = n;
+    p.T_base_gripper.linear() = q.normalized().toRotationMatrix();
+    p.T_base_gripper.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+    if (!names.insert(p.image).second) throw Error(where + "image '" + p.image + "' appears twice");
+    for (const auto& o : out)
+      if ((o.T_base_gripper.matrix() - p.T_base_gripper.matrix()).cwiseAbs().maxCoeff() < 1e-9)
+        throw Error(where + "pose duplicates row " + std::to_string(o.line) + " (" + o.image + ")");
+    out.push_back(p);
+  }
+  if (out.empty()) throw Error(path + ": no pose rows");
+  return out;
+}
+
+namespace {
+
+cv::Mat toMat(const Pose& T) {
+  cv::Mat m(4, 4, CV_64F);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m.at<double>(r, c) = T.matrix()(r, c);
+  return m;
+}
+
+}  // namespace
+
+void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& r) {
+  cv::FileStorage fs(path, cv::FileStorage::WRITE);
+  if (!fs.isOpened()) throw Error(path + ": cannot write");
+  const bool in_hand = r.mode == calib::HandEyeMode::eye_in_hand;
+  fs << "mode" << calib::toString(r.mode);
+  fs << (in_hand ? "T_gripper_camera" : "T_base_camera") << toMat(r.X);
+  fs << (in_hand ? "T_base_board" : "T_gripper_board") << toMat(r.Y);
+  const Eigen::Quaterniond q(r.X.linear());
+  fs << "translation_m" << std::vector<double>{r.X.translation().x(), r.X.translation().y(), r.X.translation().z()};
+  fs << "quaternion_xyzw" << std::vector<double>{q.x(), q.y(), q.z(), q.w()};
+  fs << "sigma_rotation_rad" << std::vector<double>{r.sigma_rotation_rad.x(), r.sigma_rotation_rad.y(), r.sigma_rotation_rad.z()};
+  fs << "sigma_translation_m" << std::vector<double>{r.sigma_translation_m.x(), r.sigma_translation_m.y(), r.sigma_translation_m.z()};
+  fs << "rms_reprojection_px" << r.rms_reprojection_px;
+  fs << "views_used" << r.views_used;
+  fs << "warnings" << "[";
+  for (const auto& w : r.warnings) fs << w;
+  fs << "]";
+  fs << "views" << "[";
+  for (const auto& v : r.views) fs << "{" << "name" << v.name << "rms_px" << v.rms_px << "used" << int(v.used) << "}";
+  fs << "]";
+}
+
+HandEyeFile readHandEyeYaml(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw Error(path + ": hand-eye file not found");
+  cv::FileStorage fs;
+  try {
+    fs.open(path, cv::FileStorage::READ);
+  } catch (const cv::Exception& e) {
+    throw Error(path + ": not a readable hand-eye YAML (" + std::string(e.err) + ")");
+  }
+  if (!fs.isOpened()) throw Error(path + ": cannot open");
+  HandEyeFile h;
+  if (fs["mode"].empty()) throw Error(path + ": missing 'mode' (eye_in_hand | eye_to_hand)");
+  h.mode = calib::parseHandEyeMode(static_cast<std::string>(fs["mode"]));
+  const char* key = h.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera";
+  cv::Mat m;
+  fs[key] >> m;
+  if (m.rows != 4 || m.cols != 4) throw Error(path + ": '" + key + "' must be a 4x4 matrix");
+  m.convertTo(m, CV_64F);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) h.T.matrix()(r, c) = m.at<double>(r, c);
+  const Eigen::Matrix3d R = h.T.linear();
+  if (!h.T.matrix().allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-4 ||
+      R.determinant() < 0.999 || (h.T.matrix().row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
+    throw Error(path + ": '" + key + "' is not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)");
+  return h;
+}
+
+}  // namespace pomona::io

@@ -1,0 +1,177 @@
+// calib/: board detection on rendered images, hand-eye in both setups against truth,
+// covariance, outlier views, degeneracy, and the calibration file formats.
+#include <gtest/gtest.h>
+
+#include "pomona/calib/board.hpp"
+#include "pomona/calib/hand_eye.hpp"
+#include "pomona/error.hpp"
+#include "pomona/io/calib_io.hpp"
+#include "pomona/sim/calib_set.hpp"
+#include "test_util.hpp"
+
+using namespace pomona;
+
+TEST(Board, DetectedCornersAndPoseMatchTheRenderedTruth) {
+  sim::CalibSetOptions o;
+  o.n_views = 3;
+  const sim::CalibSet set = sim::generateCalibSet(o);
+  for (int v = 0; v < 3; ++v) {
+    const ColorImage im = sim::renderBoardImage(set.K, set.board, set.T_camera_board_true[v], 2.0, 7 + v);
+    const calib::BoardObservation ob = calib::detectBoard(im, set.board, set.K);
+    ASSERT_TRUE(ob.found) << ob.reason;
+    ASSERT_EQ(ob.corners_px.size(), 54u);
+    EXPECT_LT(calib::translationError(ob.T_camera_board, set.T_camera_board_true[v]), 0.002);
+    EXPECT_LT(calib::rotationError(ob.T_camera_board, set.T_camera_board_true[v]), 0.005);
+    EXPECT_LT(ob.pnp_rms_px, 0.5);
+  }
+  // A wrong board size is not found, with a reason.
+  calib::BoardDefinition wrong = set.board;
+  wrong.cols = 7;
+  const ColorImage im = sim::renderBoardImage(set.K, set.board, set.T_camera_board_true[0], 2.0, 1);
+  const auto miss = calib::detectBoard(im, wrong, set.K);
+  EXPECT_FALSE(miss.found);
+  EXPECT_NE(miss.reason.find("7x6"), std::string::npos);
+}
+
+class HandEyeBothModes : public ::testing::TestWithParam<calib::HandEyeMode> {};
+
+TEST_P(HandEyeBothModes, RecoversTruthWithHonestSigmas) {
+  int covered = 0;
+  const int trials = 20;
+  for (int t = 0; t < trials; ++t) {
+    sim::CalibSetOptions o;
+    o.mode = GetParam();
+    o.seed = 200 + static_cast<std::uint64_t>(t);
+    const sim::CalibSet set = sim::generateCalibSet(o);
+    calib::HandEyeOptions ho;
+    ho.mode = o.mode;
+    const calib::HandEyeResult r = calib::solveHandEye(set.views, set.K, ho);
+    ASSERT_TRUE(r.ok) << r.reason;
+    EXPECT_LT(calib::rotationError(r.X, set.X_true), 0.015);     // ~0.2 deg median at this noise
+    EXPECT_LT(calib::translationError(r.X, set.X_true), 0.03);
+    const Eigen::Vector3d dr = calib::rotationVector(r.X.linear()) - calib::rotationVector(set.X_true.linear());
+    const Eigen::Vector3d dt = r.X.translation() - set.X_true.translation();
+    covered += (dr.cwiseAbs().array() <= 3 * r.sigma_rotation_rad.array()).all() &&
+               (dt.cwiseAbs().array() <= 3 * r.sigma_translation_m.array()).all();
+  }
+  EXPECT_GE(covered, trials * 8 / 10);
+}
+
+TEST_P(HandEyeBothModes, NoiseFreeIsExact) {
+  sim::CalibSetOptions o;
+  o.mode = GetParam();
+  o.robot_rotation_noise_rad = o.robot_translation_noise_m = o.camera_rotation_noise_rad = o.camera_translation_noise_m = 0;
+  const sim::CalibSet set = sim::generateCalibSet(o);
+  for (auto obj : {calib::HandEyeObjective::pose, calib::HandEyeObjective::reprojection}) {
+    calib::HandEyeOptions ho;
+    ho.mode = o.mode;
+    ho.objective = obj;
+    const auto r = calib::solveHandEye(set.views, set.K, ho);
+    ASSERT_TRUE(r.ok) << r.reason;
+    EXPECT_LT(calib::rotationError(r.X, set.X_true), 1e-6);
+    EXPECT_LT(calib::translationError(r.X, set.X_true), 1e-6);
+    EXPECT_LT(calib::translationError(r.Y, set.Y_true), 1e-6);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, HandEyeBothModes,
+                         ::testing::Values(calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand));
+
+TEST(HandEye, OutlierViewIsRejected) {
+  sim::CalibSetOptions o;
+  o.n_views = 12;
+  sim::CalibSet set = sim::generateCalibSet(o);
+  // A mis-paired pose: view 3 gets view 7's robot pose.
+  set.views[3].T_base_gripper = set.views[7].T_base_gripper;
+  calib::HandEyeOptions ho;
+  const auto r = calib::solveHandEye(set.views, set.K, ho);
+  ASSERT_TRUE(r.ok) << r.reason;
+  EXPECT_FALSE(r.views[3].used);
+  EXPECT_EQ(r.views_used, 11);
+  EXPECT_LT(calib::rotationError(r.X, set.X_true), 0.015);
+  bool warned = false;
+  for (const auto& w : r.warnings) warned |= w.find("view_03") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
+TEST(HandEye, DegenerateSetsAreFlagged) {
+  sim::CalibSetOptions o;
+  const sim::CalibSet set = sim::generateCalibSet(o);
+  // Too few views.
+  std::vector<calib::HandEyeView> two(set.views.begin(), set.views.begin() + 2);
+  auto r = calib::solveHandEye(two, set.K);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.reason.find("views"), std::string::npos);
+  // Pure translations: no rotation between robot poses.
+  std::vector<calib::HandEyeView> flat = set.views;
+  for (auto& v : flat) v.T_base_gripper.linear() = set.views[0].T_base_gripper.linear();
+  r = calib::solveHandEye(flat, set.K);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.reason.find("degenerate"), std::string::npos) << r.reason;
+  // Rotations about one axis only.
+  std::vector<calib::HandEyeView> one_axis = set.views;
+  for (size_t k = 0; k < one_axis.size(); ++k)
+    one_axis[k].T_base_gripper.linear() = Eigen::AngleAxisd(0.2 * k, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  r = calib::solveHandEye(one_axis, set.K);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.reason.find("parallel"), std::string::npos) << r.reason;
+  // Corner count mismatch is an error naming the view.
+  std::vector<calib::HandEyeView> bad = set.views;
+  bad[1].corners_px.pop_back();
+  try {
+    calib::solveHandEye(bad, set.K);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(bad[1].name), std::string::npos);
+  }
+}
+
+TEST(CalibFiles, PosesCsvErrorsNameTheRow) {
+  const std::string dir = test::scratch("calib_io");
+  const std::string head = "image,tx,ty,tz,qx,qy,qz,qw\n";
+  test::writeBytes(dir + "/ok.csv", head + "a.png,0.1,0.2,0.3,0,0,0,1\nb.png,0.1,0.2,0.4,0,0,0.7071068,0.7071068\n");
+  const auto p = io::readPosesCsv(dir + "/ok.csv");
+  ASSERT_EQ(p.size(), 2u);
+  EXPECT_NEAR(p[1].T_base_gripper.translation().z(), 0.4, 1e-12);
+  EXPECT_NEAR(Eigen::AngleAxisd(p[1].T_base_gripper.linear()).angle(), M_PI / 2, 1e-6);
+  auto msg = [&](const std::string& body) {
+    test::writeBytes(dir + "/bad.csv", body);
+    try {
+      io::readPosesCsv(dir + "/bad.csv");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(msg(head + "a.png,0,0,0,0,0,0,2\n").find("bad.csv:2"), std::string::npos);  // non-unit quaternion
+  EXPECT_NE(msg(head + "a.png,0,0,0,0,0,0,2\n").find("norm"), std::string::npos);
+  EXPECT_NE(msg(head + "a.png,0,0,0,0,0,0,1\na.png,1,0,0,0,0,0,1\n").find("twice"), std::string::npos);
+  EXPECT_NE(msg(head + "a.png,0,0,0,0,0,0,1\nb.png,0,0,0,0,0,0,1\n").find("duplicates row 2"), std::string::npos);
+  EXPECT_NE(msg(head + "a.png,0,0,x,0,0,0,1\n").find("not a number"), std::string::npos);
+  EXPECT_NE(msg("name,x\n").find("header"), std::string::npos);
+  EXPECT_NE(msg(head).find("no pose rows"), std::string::npos);
+}
+
+TEST(CalibFiles, BoardAndResultYamlRoundTrip) {
+  const std::string dir = test::scratch("calib_yaml");
+  calib::BoardDefinition b{"chessboard", 8, 5, 0.02};
+  calib::writeBoardYaml(dir + "/board.yaml", b);
+  const auto back = calib::readBoardYaml(dir + "/board.yaml");
+  EXPECT_EQ(back.cols, 8);
+  EXPECT_DOUBLE_EQ(back.square_m, 0.02);
+  test::writeBytes(dir + "/bad_board.yaml", "%YAML:1.0\n---\ntype: chessboard\ncols: 8\nrows: 8\nsquare_m: 0.02\n");
+  EXPECT_THROW(calib::readBoardYaml(dir + "/bad_board.yaml"), Error);  // square board: ambiguous
+  sim::CalibSetOptions o;
+  o.mode = calib::HandEyeMode::eye_to_hand;
+  const auto set = sim::generateCalibSet(o);
+  calib::HandEyeOptions ho;
+  ho.mode = o.mode;
+  const auto r = calib::solveHandEye(set.views, set.K, ho);
+  ASSERT_TRUE(r.ok);
+  io::writeHandEyeYaml(dir + "/he.yaml", r);
+  const auto f = io::readHandEyeYaml(dir + "/he.yaml");
+  EXPECT_EQ(f.mode, calib::HandEyeMode::eye_to_hand);
+  EXPECT_LT((f.T.matrix() - r.X.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  test::writeBytes(dir + "/bad_he.yaml", "%YAML:1.0\n---\nmode: eye_in_hand\n");
+  EXPECT_THROW(io::readHandEyeYaml(dir + "/bad_he.yaml"), Error);
+}
