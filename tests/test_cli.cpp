@@ -29,7 +29,7 @@ CliRun cli(const std::string& args) {
 
 TEST(Cli, HelpForEverySubcommand) {
   EXPECT_EQ(cli("--help").code, 0);
-  for (const char* sub : {"synth", "analyze"}) {
+  for (const char* sub : {"synth", "synth calib", "analyze", "detect", "eval detect", "calibrate handeye", "calibrate camera"}) {
     const CliRun r = cli(std::string(sub) + " --help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_NE(r.out.find("--"), std::string::npos) << sub;
@@ -68,4 +68,62 @@ TEST(Cli, AnalyzeReadsBundledSamples) {
   const std::string zed = pomona::test::sourcePath("data/samples/zed2_orchard");
   const CliRun p = cli("analyze " + zed + ".pcd --detections " + zed + ".detections.json");
   EXPECT_EQ(p.code, 0) << p.out;
+}
+
+TEST(Cli, DetectWithTheColourFallbackAndATinyOnnxModel) {
+  const std::string dir = pomona::test::scratch("cli_detect");
+  const std::string img = pomona::test::sourcePath("data/samples/d415_orchard/color.png");
+  CliRun r = cli("detect " + img + " --detector colour --out " + dir + "/d.json");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(pomona::test::readBytes(dir + "/d.json").find("box_xyxy_px"), std::string::npos);
+  r = cli("detect " + img + " --detector onnx --model " + pomona::test::sourcePath("tests/data/models/yolov8_tiny.onnx") +
+          " --input-size 64 --out " + dir + "/t.json");
+  EXPECT_EQ(r.code, 0) << r.out;
+  r = cli("detect " + img + " --detector onnx --model " + pomona::test::sourcePath("tests/data/models/not_a_model.onnx"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("not_a_model.onnx"), std::string::npos) << r.out;
+  r = cli("detect /nonexistent.png --detector colour");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("/nonexistent.png"), std::string::npos) << r.out;
+  r = cli("detect " + img + " --detector onnx");
+  EXPECT_NE(r.out.find("--model"), std::string::npos) << r.out;
+}
+
+TEST(Cli, SynthCalibThenCalibrateHandEye) {
+  const std::string dir = pomona::test::scratch("cli_calib");
+  CliRun r = cli("synth calib --mode eye-to-hand --views 8 --out " + dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string args = "calibrate handeye --images " + dir + "/images --poses " + dir + "/poses.csv --board " + dir +
+                           "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " + dir + "/he.yaml";
+  r = cli(args);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("T_base_camera"), std::string::npos) << r.out;
+  EXPECT_NE(pomona::test::readBytes(dir + "/he.yaml").find("quaternion_xyzw"), std::string::npos);
+  // A row naming a missing image: the row is named.
+  pomona::test::writeBytes(dir + "/poses_bad.csv", "image,tx,ty,tz,qx,qy,qz,qw\n" + [] {
+    std::string rows;
+    for (int i = 0; i < 7; ++i) rows += "view_0" + std::to_string(i) + ".png,0," + std::to_string(i) + ",0,0,0,0,1\n";
+    return rows + "missing.png,1,1,1,0,0,0,1\n";
+  }());
+  r = cli("calibrate handeye --images " + dir + "/images --poses " + dir + "/poses_bad.csv --board " + dir +
+          "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " + dir + "/x.yaml");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("poses_bad.csv:9"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("missing.png"), std::string::npos) << r.out;
+  // A wrong board size: never found.
+  pomona::test::writeBytes(dir + "/board7.yaml", "%YAML:1.0\n---\ntype: chessboard\ncols: 7\nrows: 5\nsquare_m: 0.03\n");
+  r = cli("calibrate handeye --images " + dir + "/images --poses " + dir + "/poses.csv --board " + dir +
+          "/board7.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " + dir + "/x.yaml");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("found in none"), std::string::npos) << r.out;
+}
+
+TEST(Cli, AnalyzeFillsClustersAndPickOrder) {
+  const std::string d415 = pomona::test::sourcePath("data/samples/d415_orchard");
+  const std::string out = pomona::test::scratch("cli_analyze") + "/r.json";
+  const CliRun r = cli("analyze " + d415 + " --detections " + d415 + "/detections.json --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string j = pomona::test::readBytes(out);
+  for (const char* key : {"\"pick_order\"", "\"pick_rank\"", "\"cluster\"", "\"approach_clear\"", "\"center_sigma_m\""})
+    EXPECT_NE(j.find(key), std::string::npos) << key;
 }
