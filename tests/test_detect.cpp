@@ -226,3 +226,22 @@ TEST(Metrics, YoloLabels) {
   }
   EXPECT_THROW(readYoloLabels(dir + "/none.txt", 10, 10), Error);
 }
+
+TEST(BuiltinModel, LoadsAndFindsNothingInABlankImage) {
+  const OnnxYoloOptions o = builtinModelOptions();
+  const OnnxYoloDetector det(o);
+  EXPECT_EQ(det.layout(), YoloLayout::yolov8);
+  EXPECT_EQ(det.numClasses(), 1);
+  EXPECT_TRUE(det.detect(grey(640, 640)).empty());
+  // On the bundled sample it runs and returns boxes inside the image.
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions so;
+  so.seed = 3;
+  const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, 3);
+  for (const auto& d : det.detect(r.frame.color)) {
+    EXPECT_GE(d.box_px.x0, 0);
+    EXPECT_LE(d.box_px.x1, 640);
+    EXPECT_EQ(d.class_name, "apple");
+    EXPECT_GE(d.score, o.detect.score_threshold);
+  }
+}

@@ -156,12 +156,12 @@ std::string builtinModelPath() {
 OnnxYoloOptions builtinModelOptions() {
   OnnxYoloOptions o;
   o.model_path = builtinModelPath();
-  o.input_width = o.input_height = 416;
+  o.input_width = o.input_height = 384;
   o.layout = YoloLayout::yolov8;
   o.swap_rb = true;
   o.class_names = {"apple"};
   o.nms.iou_threshold = 0.5;
-  o.detect.score_threshold = 0.3;
+  o.detect.score_threshold = 0.35;  // near the best F1 on the validation photos (MODEL_CARD.md)
   return o;
 }
 

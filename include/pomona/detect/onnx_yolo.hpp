@@ -53,7 +53,7 @@ struct Letterbox {
 Letterbox letterboxFor(int image_w, int image_h, int input_w, int input_h);
 
 // The model Pomona ships (data/models/applenet.onnx, docs/model_card.md): single class
-// "apple", 416 x 416 input, YOLOv8 layout. Found in $POMONA_MODEL_DIR, the install's
+// "apple", 384 x 384 input, YOLOv8 layout. Found in $POMONA_MODEL_DIR, the install's
 // share/pomona/models, or the source tree. Throws pomona::Error when not found.
 std::string builtinModelPath();
 OnnxYoloOptions builtinModelOptions();

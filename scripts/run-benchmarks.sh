@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Runs every benchmark in bench/ (Release build) and writes their markdown to out/bench/.
+# docs/benchmarks.md quotes these tables. Needs ../shared/data/applebbch81 for bench_detect.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+"$root/scripts/build.sh"
+out="$root/out/bench"
+mkdir -p "$out"
+b="$root/build/bench"
+"$b/bench_localize" --scenes 12 --apples 20 > "$out/localize.md"
+"$b/bench_plan" --trees 8 > "$out/plan.md"
+"$b/bench_handeye" --trials 100 --image-trials 10 > "$out/handeye.md"
+data="${POMONA_DATA:-$root/../shared/data/applebbch81}"
+if [[ -d "$data" ]]; then "$b/bench_detect" --data "$data" > "$out/detect.md"; fi
+echo "benchmarks written to $out"
