@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 
 #include <ceres/ceres.h>
 #include <Eigen/Dense>
@@ -149,18 +148,21 @@ double designEffect(const std::vector<double>& e, const std::vector<Eigen::Vecto
   for (double v : e) var += (v - mean) * (v - mean);
   var /= static_cast<double>(n - 1);
   if (!(var > 0)) return 1.0;
+  int x0 = px[0].x(), y0 = px[0].y(), x1 = x0, y1 = y0;
+  for (const auto& p : px) x0 = std::min(x0, p.x()), y0 = std::min(y0, p.y()), x1 = std::max(x1, p.x()), y1 = std::max(y1, p.y());
   double worst = 1.0;
+  std::vector<std::pair<double, int>> tiles;
   for (int tile : {4, 8, 16}) {
-    std::map<std::pair<int, int>, std::pair<double, int>> tiles;
+    const int tw = (x1 - x0) / tile + 1, th = (y1 - y0) / tile + 1;
+    tiles.assign(static_cast<size_t>(tw) * th, {0.0, 0});
     for (size_t i = 0; i < n; ++i) {
-      auto& t = tiles[{px[i].x() / tile, px[i].y() / tile}];
+      auto& t = tiles[static_cast<size_t>((px[i].y() - y0) / tile) * tw + (px[i].x() - x0) / tile];
       t.first += e[i] - mean;
       t.second += 1;
     }
-    double acc = 0;
+    double acc = 0, m_sum = 0;
     int used = 0;
-    double m_sum = 0;
-    for (const auto& [key, t] : tiles) {
+    for (const auto& t : tiles) {
       if (t.second < 2) continue;
       const double tm = t.first / t.second;
       acc += t.second * tm * tm;  // E = var under independence

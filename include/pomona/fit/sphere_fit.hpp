@@ -35,9 +35,9 @@ struct SphereFitOptions {
   double inlier_sigmas = 3.0;       // inlier when |residual| < this * sigma(z) + inlier_floor_m
   double inlier_floor_m = 0.001;
   double huber_sigmas = 1.5;        // robust loss scale, in sigmas
-  int ransac_iterations = 120;
-  int ransac_score_points = 200;    // RANSAC scores on a fixed subsample
-  int max_solver_points = 400;      // Ceres sees at most this many inliers (evenly strided)
+  int ransac_iterations = 80;
+  int ransac_score_points = 120;    // RANSAC scores on a fixed subsample
+  int max_solver_points = 250;      // Ceres sees at most this many inliers (evenly strided)
   int refine_rounds = 3;            // fit / re-select inliers rounds
   int min_points = 20;
   int max_solver_iterations = 25;
