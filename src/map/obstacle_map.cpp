@@ -89,6 +89,19 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
   const double res = options_.resolution_m, range2 = options_.max_range_m * options_.max_range_m;
   // Endpoints: every valid pixel, discretised to voxel keys; runs of pixels in one voxel
   // (most of a row at 1 cm) cost one comparison.
+  // Fruit points to carve, found through each fruit's image box (not every pixel x fruit).
+  std::vector<bool> carve(cloud.xyz.size(), false);
+  for (const auto& f : fruits) {
+    if (!f.center.allFinite() || !(f.radius > 0)) continue;
+    const Box b = fit::projectedBox(K, {f.center, f.radius + options_.fruit_margin_m});
+    if (b.area() <= 0) continue;
+    const double r2 = (f.radius + options_.fruit_margin_m) * (f.radius + options_.fruit_margin_m);
+    for (int y = std::max(0, static_cast<int>(b.y0) - 1); y < std::min(cloud.height, static_cast<int>(b.y1) + 2); ++y)
+      for (int x = std::max(0, static_cast<int>(b.x0) - 1); x < std::min(cloud.width, static_cast<int>(b.x1) + 2); ++x) {
+        const size_t i = cloud.index(x, y);
+        if (cloud.valid(i) && (cloud.xyz[i].cast<double>() - f.center).squaredNorm() < r2) carve[i] = true;
+      }
+  }
   std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash> occupied;
   occupied.reserve(1 << 16);
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
@@ -99,7 +112,7 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
       const size_t i = cloud.index(x, y);
       if (!cloud.valid(i)) continue;
       const Eigen::Vector3d pc = cloud.xyz[i].cast<double>();
-      if (pc.squaredNorm() > range2 || (!fruits.empty() && inFruit(pc, fruits, options_.fruit_margin_m))) continue;
+      if (pc.squaredNorm() > range2 || carve[i]) continue;
       ++s.points_used;
       const Eigen::Vector3d pm = T * pc;
       octomap::OcTreeKey key;
