@@ -170,6 +170,8 @@ std::string degeneracy(const std::vector<HandEyeView>& views, const HandEyeOptio
 
 struct Solve {
   double x[6], y[6], k[4];
+  double sigma_r = 0, sigma_t = 0;  // pose objective: per-view noise, re-estimated from the residuals
+  double next_sigma_r = 0, next_sigma_t = 0;
   std::vector<double> view_rms;
   double rms = 0;
   ceres::Solver::Summary summary;
@@ -184,7 +186,7 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
     const Pose A = gripperMotion(views[v], o.mode);
     if (o.objective == HandEyeObjective::pose) {
       auto* cost = new ceres::AutoDiffCostFunction<PoseCost, 6, 6, 6>(
-          new PoseCost(A, views[v].T_camera_board, o.view_rotation_sigma_rad, o.view_translation_sigma_m));
+          new PoseCost(A, views[v].T_camera_board, s->sigma_r, s->sigma_t));
       blocks[v].push_back(problem.AddResidualBlock(cost, new ceres::HuberLoss(3.0), s->x, s->y));
       continue;
     }
@@ -201,6 +203,23 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
   so.logging_type = ceres::SILENT;
   so.num_threads = 1;
   ceres::Solve(so, &problem, &s->summary);
+  if (o.objective == HandEyeObjective::pose) {
+    // Noise levels from the data: RMS of the rotation and translation residuals (in units of
+    // the sigmas used), for the next solve's weights and for the covariance.
+    double cr = 0, ct = 0;
+    int n = 0;
+    for (size_t v = 0; v < views.size(); ++v) {
+      if (!use[v]) continue;
+      const PoseCost c(gripperMotion(views[v], o.mode), views[v].T_camera_board, s->sigma_r, s->sigma_t);
+      double r[6];
+      c(s->x, s->y, r);
+      for (int k = 0; k < 3; ++k) cr += r[k] * r[k], ct += r[3 + k] * r[3 + k];
+      ++n;
+    }
+    const double dof = std::max(1.0, 3.0 * n - 6.0);  // 12 unknowns shared by the two groups
+    s->next_sigma_r = s->sigma_r * std::sqrt(std::max(cr / dof, 1e-12));
+    s->next_sigma_t = s->sigma_t * std::sqrt(std::max(ct / dof, 1e-12));
+  }
   // Reprojection RMS per view (whatever the objective), for the report and outlier rejection.
   s->view_rms.assign(views.size(), 0);
   double all = 0;
@@ -302,7 +321,12 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
   }
   s.k[0] = K.fx, s.k[1] = K.fy, s.k[2] = K.cx, s.k[3] = K.cy;
   std::vector<bool> use(views.size(), true);
+  s.sigma_r = o.view_rotation_sigma_rad, s.sigma_t = o.view_translation_sigma_m;
   solveOnce(views, K, use, o, &s, nullptr);
+  if (o.objective == HandEyeObjective::pose) {  // reweight with the noise the data show, solve again
+    s.sigma_r = s.next_sigma_r, s.sigma_t = s.next_sigma_t;
+    solveOnce(views, K, use, o, &s, nullptr);
+  }
   // Outlier views: far above the median RMS; re-solve without them (once).
   std::vector<double> rms = s.view_rms;
   std::nth_element(rms.begin(), rms.begin() + rms.size() / 2, rms.end());
@@ -316,6 +340,12 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
     rejected = 0;
   }
   Eigen::Matrix<double, 6, 6> cov;
+  if (o.objective == HandEyeObjective::pose && rejected > 0) {  // noise levels without the rejected views
+    solveOnce(views, K, use, o, &s, nullptr);
+    s.sigma_r = s.next_sigma_r, s.sigma_t = s.next_sigma_t;
+    solveOnce(views, K, use, o, &s, nullptr);
+  }
+  if (o.objective == HandEyeObjective::pose) s.sigma_r = s.next_sigma_r, s.sigma_t = s.next_sigma_t;
   solveOnce(views, K, use, o, &s, &cov);
   res.X = fromParams(s.x);
   res.Y = fromParams(s.y);

@@ -42,8 +42,10 @@ enum class HandEyeObjective { pose, reprojection };
 struct HandEyeOptions {
   HandEyeMode mode = HandEyeMode::eye_in_hand;
   HandEyeObjective objective = HandEyeObjective::pose;
-  double view_rotation_sigma_rad = 0.002;   // pose objective: expected per-view rotation error
-  double view_translation_sigma_m = 0.005;  // ... and translation error (OpenCV's test noise)
+  // Pose objective: starting per-view rotation and translation noise (OpenCV's test noise); the
+  // solver re-estimates both from its residuals and solves again with them.
+  double view_rotation_sigma_rad = 0.002;
+  double view_translation_sigma_m = 0.005;
   double huber_px = 1.0;             // robust loss scale on corner residuals
   bool refine_intrinsics = false;    // fx fy cx cy jointly (distortion kept)
   double outlier_factor = 3.0;       // a view with RMS > factor * median RMS (and > min_outlier_px) is rejected
