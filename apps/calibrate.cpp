@@ -5,6 +5,8 @@
 #include <map>
 
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "commands.hpp"
 #include "pomona/calib/board.hpp"
@@ -17,12 +19,38 @@ namespace pomona::app {
 
 std::vector<std::string> listImages(const std::string& dir);
 
+namespace {
+
+// Per-view reprojection RMS as a bar chart (rejected views in red), with the overall RMS line.
+void writeResidualPlot(const std::string& path, const calib::HandEyeResult& r) {
+  const int bar = 36, h = 300, margin = 40, w = margin * 2 + bar * static_cast<int>(r.views.size());
+  cv::Mat img(h, std::max(w, 320), CV_8UC3, cv::Scalar(255, 255, 255));
+  double top = r.rms_reprojection_px;
+  for (const auto& v : r.views) top = std::max(top, v.rms_px);
+  top = std::max(top * 1.15, 1e-6);
+  auto ypx = [&](double v) { return h - margin - static_cast<int>((h - 2 * margin) * v / top); };
+  for (size_t i = 0; i < r.views.size(); ++i) {
+    const int x = margin + bar * static_cast<int>(i);
+    cv::rectangle(img, {x + 4, ypx(r.views[i].rms_px)}, {x + bar - 4, h - margin},
+                  r.views[i].used ? cv::Scalar(180, 120, 40) : cv::Scalar(40, 40, 220), cv::FILLED);
+    cv::putText(img, std::to_string(i), {x + 8, h - margin + 16}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0));
+  }
+  cv::line(img, {margin, ypx(r.rms_reprojection_px)}, {img.cols - margin, ypx(r.rms_reprojection_px)}, cv::Scalar(0, 150, 0), 1);
+  char title[160];
+  std::snprintf(title, sizeof title, "RMS per view, px (line: all, %.2f)", r.rms_reprojection_px);
+  cv::putText(img, title, {margin, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
+  if (!cv::imwrite(path, img)) throw Error(path + ": cannot write the residual plot");
+}
+
+}  // namespace
+
 void addCalibrate(CLI::App& app, Runner& run) {
   CLI::App* cal = app.add_subcommand("calibrate", "Calibrate the camera or the camera-to-arm transform");
   cal->require_subcommand(1);
   struct Args {
     std::string images, poses, board, intrinsics, mode = "eye-in-hand", out;
     std::string objective = "pose";
+    std::string plot;
   };
   auto a = std::make_shared<Args>();
   CLI::App* he = cal->add_subcommand("handeye", "Hand-eye calibration (eye-in-hand or eye-to-hand) from board images and robot poses");
@@ -33,6 +61,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
   he->add_option("--mode", a->mode, "eye-in-hand or eye-to-hand")->required();
   he->add_option("--objective", a->objective, "pose (default) or reprojection")->capture_default_str();
   he->add_option("--out", a->out, "Result YAML")->required();
+  he->add_option("--plot", a->plot, "Write a per-view residual bar chart (PNG)");
   he->callback([a, &run] {
     run = [a] {
       namespace fs = std::filesystem;
@@ -82,6 +111,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
       for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
       if (!r.ok) throw Error("hand-eye calibration failed: " + r.reason);
       io::writeHandEyeYaml(a->out, r);
+      if (!a->plot.empty()) writeResidualPlot(a->plot, r);
       const Eigen::Vector3d t = r.X.translation() * 1000;
       std::cout << (o.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera") << ": t = ["
                 << std::setprecision(1) << t.x() << ", " << t.y() << ", " << t.z() << "] mm (sigma "

@@ -94,11 +94,12 @@ TEST(Cli, SynthCalibThenCalibrateHandEye) {
   CliRun r = cli("synth calib --mode eye-to-hand --views 8 --out " + dir);
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string args = "calibrate handeye --images " + dir + "/images --poses " + dir + "/poses.csv --board " + dir +
-                           "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " + dir + "/he.yaml";
+                           "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " + dir + "/he.yaml --plot " + dir + "/residuals.png";
   r = cli(args);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("T_base_camera"), std::string::npos) << r.out;
   EXPECT_NE(pomona::test::readBytes(dir + "/he.yaml").find("quaternion_xyzw"), std::string::npos);
+  EXPECT_EQ(pomona::test::readBytes(dir + "/residuals.png").substr(1, 3), "PNG");
   // A row naming a missing image: the row is named.
   pomona::test::writeBytes(dir + "/poses_bad.csv", "image,tx,ty,tz,qx,qy,qz,qw\n" + [] {
     std::string rows;
