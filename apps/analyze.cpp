@@ -23,6 +23,7 @@ struct AnalyzeArgs {
   std::string input, detections, out, intrinsics;
   double min_radius = 0.025, max_radius = 0.055;
   double map_resolution = 0.01, gripper_radius = 0.03;
+  std::vector<double> depth_noise;  // sigma0_m per_m2
   std::string map_out, hand_eye;
   std::vector<double> gripper_pose;  // tx ty tz qx qy qz qw: T_base_gripper for eye-in-hand
   DetectorArgs det;
@@ -65,6 +66,9 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_option("--intrinsics", a->intrinsics, "Intrinsics YAML for a PCD input (default: recovered from the grid)");
   cmd->add_option("--min-radius", a->min_radius, "Smallest plausible apple radius, metres")->capture_default_str();
   cmd->add_option("--max-radius", a->max_radius, "Largest plausible apple radius, metres")->capture_default_str();
+  cmd->add_option("--depth-noise", a->depth_noise,
+                  "Depth noise sigma(z) = A + B z^2 (metres): A B; default 0.001 0.0025 (RealSense D415), ZED 2 ~ 0.002 0.011")
+      ->expected(2);
   cmd->add_option("--map-resolution", a->map_resolution, "Obstacle octree voxel edge, metres")->capture_default_str();
   cmd->add_option("--gripper-radius", a->gripper_radius, "Approach corridor radius, metres")->capture_default_str();
   cmd->add_option("--map-out", a->map_out, "Write the obstacle octree (.ot)");
@@ -88,6 +92,11 @@ void addAnalyze(CLI::App& app, Runner& run) {
       o.fit.min_radius_m = a->min_radius;
       o.fit.max_radius_m = a->max_radius;
       o.lift.max_radius_m = a->max_radius;
+      if (!a->depth_noise.empty()) {
+        if (!(a->depth_noise[0] > 0 && a->depth_noise[1] >= 0)) throw Error("--depth-noise: A must be > 0 and B >= 0 (metres)");
+        o.fit.noise_sigma0_m = a->depth_noise[0];
+        o.fit.noise_sigma_per_m2 = a->depth_noise[1];
+      }
       io::FrameResult fr;
       fr.source = f.source;
       fr.camera = f.intrinsics;
@@ -111,6 +120,8 @@ void addAnalyze(CLI::App& app, Runner& run) {
       }
       HarvestOptions ho;
       ho.map.resolution_m = a->map_resolution;
+      ho.map.noise_sigma0_m = o.fit.noise_sigma0_m;
+      ho.map.noise_sigma_per_m2 = o.fit.noise_sigma_per_m2;
       ho.approach.gripper_radius_m = a->gripper_radius;
       map::ObstacleMap obstacle_map;
       const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fr.fruits, ho, &obstacle_map);

@@ -26,6 +26,7 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
     return fail("resolution_m must be positive (got " + std::to_string(resolution_m) + ")");
   if (!(max_range_m > resolution_m)) return fail("max_range_m must exceed the resolution");
   if (!(fruit_margin_m >= 0)) return fail("fruit_margin_m must be >= 0");
+  if (!(noise_sigma0_m >= 0 && noise_sigma_per_m2 >= 0)) return fail("noise_sigma0_m and noise_sigma_per_m2 must be >= 0");
   return true;
 }
 
@@ -93,9 +94,11 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
   std::vector<bool> carve(cloud.xyz.size(), false);
   for (const auto& f : fruits) {
     if (!f.center.allFinite() || !(f.radius > 0)) continue;
-    const Box b = fit::projectedBox(K, {f.center, f.radius + options_.fruit_margin_m});
+    const double z = f.center.z();
+    const double reach = f.radius + options_.fruit_margin_m + 3 * (options_.noise_sigma0_m + options_.noise_sigma_per_m2 * z * z);
+    const Box b = fit::projectedBox(K, {f.center, reach});
     if (b.area() <= 0) continue;
-    const double r2 = (f.radius + options_.fruit_margin_m) * (f.radius + options_.fruit_margin_m);
+    const double r2 = reach * reach;
     for (int y = std::max(0, static_cast<int>(b.y0) - 1); y < std::min(cloud.height, static_cast<int>(b.y1) + 2); ++y)
       for (int x = std::max(0, static_cast<int>(b.x0) - 1); x < std::min(cloud.width, static_cast<int>(b.x1) + 2); ++x) {
         const size_t i = cloud.index(x, y);

@@ -22,7 +22,13 @@ namespace pomona::map {
 struct ObstacleMapOptions {
   double resolution_m = 0.01;   // voxel edge
   double max_range_m = 2.0;     // points farther from the sensor are ignored
-  double fruit_margin_m = 0.01; // points within radius + margin of a fruit's sphere are carved out
+  // Points within radius + fruit_margin_m + 3 sigma(z) of a fruit's sphere are carved out: the
+  // fruit's own noisy surface points must not become obstacles in front of it. sigma(z) =
+  // noise_sigma0_m + noise_sigma_per_m2 * z^2 at the fruit's depth (as in SphereFitOptions;
+  // RealSense-like defaults, a ZED 2 at VGA is about 0.002 + 0.011 z^2).
+  double fruit_margin_m = 0.01;
+  double noise_sigma0_m = 0.001;
+  double noise_sigma_per_m2 = 0.0025;
   bool IsValid(std::string* why) const;
 };
 
