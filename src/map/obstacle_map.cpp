@@ -43,9 +43,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-bool inFruit(const Eigen::Vector3d& p, const std::vector<fit::Sphere>& fruits, double margin) {
-  for (const auto& f : fruits)
-    if ((p - f.center).squaredNorm() < (f.radius + margin) * (f.radius + margin)) return true;
+// Within a fruit's carve reach: radius + margin + 3 sigma(z) (see ObstacleMapOptions).
+bool inFruit(const Eigen::Vector3d& p, const std::vector<fit::Sphere>& fruits, const ObstacleMapOptions& o) {
+  for (const auto& f : fruits) {
+    const double z = f.center.z();
+    const double reach = f.radius + o.fruit_margin_m + 3 * (o.noise_sigma0_m + o.noise_sigma_per_m2 * z * z);
+    if ((p - f.center).squaredNorm() < reach * reach) return true;
+  }
   return false;
 }
 
@@ -163,7 +167,7 @@ InsertStats ObstacleMap::insertPlain(const OrganizedCloud& cloud, const Pose& T,
   for (size_t i = 0; i < cloud.xyz.size(); ++i) {
     if (!cloud.valid(i)) continue;
     const Eigen::Vector3d p = cloud.xyz[i].cast<double>();
-    if (inFruit(p, fruits, options_.fruit_margin_m)) continue;
+    if (inFruit(p, fruits, options_)) continue;
     pc.push_back(toOcto(T * p));
     ++s.points_used;
   }
