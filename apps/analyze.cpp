@@ -114,6 +114,8 @@ void addAnalyze(CLI::App& app, Runner& run) {
           T_base_gripper.linear() = q.normalized().toRotationMatrix();
           T_base_gripper.translation() = Eigen::Vector3d(g[0], g[1], g[2]);
           T_base_camera = T_base_gripper * he.T;
+        } else if (!a->gripper_pose.empty()) {
+          throw Error(a->hand_eye + " is eye-to-hand (a fixed camera): --gripper-pose does not apply");
         }
         for (auto& fruit : fr.fruits)
           if (fruit.center_m) fruit.center_base_m = T_base_camera * *fruit.center_m;

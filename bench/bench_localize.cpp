@@ -89,12 +89,14 @@ int main(int argc, char** argv) {
   int scenes = 10, apples = 20;
   std::uint64_t seed = 1000;
   bool dump = false;  // one line per Pomona fit on stderr (diagnosis)
+  double common_error = fit::SphereFitOptions{}.common_error_fraction;
   for (int i = 1; i < argc; ++i)
     if (!std::strcmp(argv[i], "--dump")) dump = true;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--scenes")) scenes = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--apples")) apples = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--seed")) seed = std::strtoull(argv[i + 1], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--common-error")) common_error = std::atof(argv[i + 1]);
   }
   std::printf("# Localisation benchmark\n\n%d scenes x %d apples per camera and distance bin, seeds %llu.., "
               "leaf cover up to 80 %%; truth boxes (visible part) as detections.\n\n",
@@ -110,6 +112,7 @@ int main(int argc, char** argv) {
     const double s1 = sim::depthSigma(cam, 1.0);
     lo.fit.noise_sigma0_m = 0.0008;
     lo.fit.noise_sigma_per_m2 = cam.sensor == sim::DepthSensor::time_of_flight ? 0.0012 : s1;
+    lo.fit.common_error_fraction = common_error;
     const double bin_lo[] = {0.4, 0.8, 1.2}, bin_hi[] = {0.8, 1.2, 2.0};
     for (int k = 0; k < 3 * scenes; ++k) {
       sim::SceneOptions so;  // scenes per distance bin, so that every bin is filled alike

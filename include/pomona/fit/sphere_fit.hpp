@@ -44,7 +44,7 @@ struct SphereFitOptions {
   // Sigma floor for error shared by all of a fruit's points (correlated stereo noise, depth
   // bias): this share of sigma(z) at the centre is added to every axis and to the radius.
   // Chosen so that 3 sigma covers >= 95 % of errors in bench_localize (docs/benchmarks.md).
-  double common_error_fraction = 0.5;
+  double common_error_fraction = 0.3;
   std::uint64_t seed = 1;           // RANSAC sampling (deterministic)
   bool IsValid(std::string* why) const;
 };
