@@ -92,7 +92,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
         calib::HandEyeView v;
         v.name = p.image;
         v.T_base_gripper = p.T_base_gripper;
-        v.board_points = board.objectPoints();
+        v.board_points = ob.object_points;
         v.corners_px = ob.corners_px;
         v.T_camera_board = ob.T_camera_board;
         views.push_back(v);
@@ -149,7 +149,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
         }
         obj.emplace_back();
         img.emplace_back();
-        for (const auto& p : board.objectPoints()) obj.back().emplace_back(float(p.x()), float(p.y()), 0.f);
+        for (const auto& p : ob.object_points) obj.back().emplace_back(float(p.x()), float(p.y()), 0.f);
         for (const auto& q : ob.corners_px) img.back().emplace_back(float(q.x()), float(q.y()));
       }
       if (obj.size() < 3) throw Error(c->images + ": the board was found in " + std::to_string(obj.size()) + " images (need 3 or more)");

@@ -13,7 +13,7 @@ namespace {
 // pomona synth calib: a hand-eye calibration set (images, poses CSV, board, truth).
 void addSynthCalib(CLI::App* parent, Runner& run) {
   struct Args {
-    std::string mode = "eye-in-hand", camera = "realsense-d415", out;
+    std::string mode = "eye-in-hand", camera = "realsense-d415", out, board = "chessboard";
     int views = 10;
     std::uint64_t seed = 1;
     double robot_rot = 0.001, robot_trans = 0.001, grey_noise = 3.0;
@@ -23,6 +23,9 @@ void addSynthCalib(CLI::App* parent, Runner& run) {
   cmd->add_option("--mode", a->mode, "eye-in-hand or eye-to-hand")->capture_default_str();
   cmd->add_option("--camera", a->camera, "Camera model")->capture_default_str();
   cmd->add_option("--views", a->views, "Number of robot poses / images")->capture_default_str();
+  cmd->add_option("--board", a->board, "chessboard (9x6 inner corners, 30 mm) or charuco (same, 22 mm DICT_4X4_50 markers)")
+      ->check(CLI::IsMember({"chessboard", "charuco"}))
+      ->capture_default_str();
   cmd->add_option("--seed", a->seed, "Random seed")->capture_default_str();
   cmd->add_option("--robot-rotation-noise", a->robot_rot, "Robot pose noise, radians per axis (1 sigma)")->capture_default_str();
   cmd->add_option("--robot-translation-noise", a->robot_trans, "Robot pose noise, metres per axis")->capture_default_str();
@@ -34,6 +37,7 @@ void addSynthCalib(CLI::App* parent, Runner& run) {
       o.mode = calib::parseHandEyeMode(a->mode);
       o.camera = a->camera;
       o.n_views = a->views;
+      if (a->board == "charuco") o.board = {"charuco", 9, 6, 0.03, 0.022, "DICT_4X4_50"};
       o.seed = a->seed;
       o.robot_rotation_noise_rad = a->robot_rot, o.robot_translation_noise_m = a->robot_trans;
       o.camera_rotation_noise_rad = o.camera_translation_noise_m = 0;  // the images carry the camera's noise

@@ -175,3 +175,28 @@ TEST(CalibFiles, BoardAndResultYamlRoundTrip) {
   test::writeBytes(dir + "/bad_he.yaml", "%YAML:1.0\n---\nmode: eye_in_hand\n");
   EXPECT_THROW(io::readHandEyeYaml(dir + "/bad_he.yaml"), Error);
 }
+
+TEST(Board, CharucoCornersAndPose) {
+  sim::CalibSetOptions o;
+  o.n_views = 2;
+  o.board = {"charuco", 9, 6, 0.03, 0.022, "DICT_4X4_50"};
+  const sim::CalibSet set = sim::generateCalibSet(o);
+  for (int v = 0; v < 2; ++v) {
+    const ColorImage im = sim::renderBoardImage(set.K, set.board, set.T_camera_board_true[v], 2.0, 3 + v);
+    const calib::BoardObservation ob = calib::detectBoard(im, set.board, set.K);
+    ASSERT_TRUE(ob.found) << ob.reason;
+    EXPECT_GE(ob.corners_px.size(), 30u);
+    ASSERT_EQ(ob.object_points.size(), ob.corners_px.size());
+    EXPECT_LT(calib::translationError(ob.T_camera_board, set.T_camera_board_true[v]), 0.003);
+    EXPECT_LT(calib::rotationError(ob.T_camera_board, set.T_camera_board_true[v]), 0.01);
+  }
+  const std::string dir = test::scratch("charuco");
+  calib::writeBoardYaml(dir + "/b.yaml", o.board);
+  const auto back = calib::readBoardYaml(dir + "/b.yaml");
+  EXPECT_EQ(back.type, "charuco");
+  EXPECT_DOUBLE_EQ(back.marker_m, 0.022);
+  calib::BoardDefinition bad = o.board;
+  bad.marker_m = 0.04;  // larger than the square
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+}

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <Eigen/Core>
@@ -18,7 +19,8 @@ bool BoardDefinition::IsValid(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  if (type != "chessboard") return fail("type '" + type + "' is not supported (chessboard)");
+  if (type != "chessboard" && type != "charuco") return fail("type '" + type + "' is not supported (chessboard, charuco)");
+  if (type == "charuco" && !(marker_m > 0 && marker_m < square_m)) return fail("charuco: marker_m must be in (0, square_m)");
   if (cols < 3 || rows < 3) return fail("cols and rows (inner corners) must be >= 3");
   if (cols == rows) return fail("cols == rows makes the board's orientation ambiguous");
   if (!(square_m > 0 && square_m < 1)) return fail("square_m must be in (0, 1) metres");
@@ -31,6 +33,37 @@ std::vector<Eigen::Vector3d> BoardDefinition::objectPoints() const {
     for (int c = 0; c < cols; ++c) p.emplace_back(c * square_m, r * square_m, 0.0);
   return p;
 }
+
+}  // namespace pomona::calib
+
+namespace pomona::calib::detail {
+
+cv::Ptr<cv::aruco::CharucoBoard> charucoBoard(const BoardDefinition& b) {
+  static const std::pair<const char*, cv::aruco::PREDEFINED_DICTIONARY_NAME> names[] = {
+      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},     {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},     {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},     {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL}};
+  for (const auto& [name, id] : names)
+    if (b.dictionary == name)
+      return cv::aruco::CharucoBoard::create(b.cols + 1, b.rows + 1, float(b.square_m), float(b.marker_m),
+                                             cv::aruco::getPredefinedDictionary(id));
+  throw Error("unknown ArUco dictionary '" + b.dictionary + "' (DICT_4X4_50, DICT_5X5_100, DICT_6X6_250, ...)");
+}
+
+cv::Mat drawBoardTexture(const BoardDefinition& b, double px_per_m) {
+  cv::Mat img;
+  const auto board = charucoBoard(b);
+  board->draw(cv::Size(static_cast<int>(std::lround((b.cols + 1) * b.square_m * px_per_m)),
+                       static_cast<int>(std::lround((b.rows + 1) * b.square_m * px_per_m))),
+              img, 0, 1);
+  return img;
+}
+
+}  // namespace pomona::calib::detail
+
+namespace pomona::calib {
+using detail::charucoBoard;
 
 BoardDefinition readBoardYaml(const std::string& path) {
   if (!std::filesystem::exists(path)) throw Error(path + ": board file not found");
@@ -52,6 +85,16 @@ BoardDefinition readBoardYaml(const std::string& path) {
   b.rows = static_cast<int>(fs["rows"]);
   if (!need("square_m").isReal() && !fs["square_m"].isInt()) throw Error(path + ": square_m must be a number (metres)");
   b.square_m = static_cast<double>(fs["square_m"]);
+  if (b.type == "charuco") {
+    if (!need("marker_m").isReal() && !fs["marker_m"].isInt()) throw Error(path + ": marker_m must be a number (metres)");
+    b.marker_m = static_cast<double>(fs["marker_m"]);
+    if (!fs["dictionary"].empty()) b.dictionary = static_cast<std::string>(fs["dictionary"]);
+    try {
+      charucoBoard(b);
+    } catch (const Error& e) {
+      throw Error(path + ": " + e.what());
+    }
+  }
   std::string why;
   if (!b.IsValid(&why)) throw Error(path + ": " + why);
   return b;
@@ -61,6 +104,7 @@ void writeBoardYaml(const std::string& path, const BoardDefinition& b) {
   cv::FileStorage fs(path, cv::FileStorage::WRITE);
   if (!fs.isOpened()) throw Error(path + ": cannot write board file");
   fs << "type" << b.type << "cols" << b.cols << "rows" << b.rows << "square_m" << b.square_m;
+  if (b.type == "charuco") fs << "marker_m" << b.marker_m << "dictionary" << b.dictionary;
 }
 
 Eigen::Vector2d projectPoint(const Intrinsics& K, const Eigen::Vector3d& p) { return K.project(p); }
@@ -74,16 +118,39 @@ BoardObservation detectBoard(const ColorImage& image, const BoardDefinition& b, 
   cv::Mat grey;
   cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
   std::vector<cv::Point2f> corners;
-  const bool ok = cv::findChessboardCorners(grey, cv::Size(b.cols, b.rows), corners,
-                                            cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
-  if (!ok || corners.size() != static_cast<size_t>(b.cols * b.rows)) {
-    o.reason = "no " + std::to_string(b.cols) + "x" + std::to_string(b.rows) + " chessboard found";
-    return o;
+  const std::vector<Eigen::Vector3d> all = b.objectPoints();
+  if (b.type == "charuco") {
+    const auto board = charucoBoard(b);
+    std::vector<std::vector<cv::Point2f>> marker_corners;
+    std::vector<int> marker_ids, ids;
+    cv::aruco::detectMarkers(grey, board->dictionary, marker_corners, marker_ids);
+    if (marker_ids.size() < 2) {
+      o.reason = std::to_string(marker_ids.size()) + " ArUco markers of " + b.dictionary + " found (need 2 or more)";
+      return o;
+    }
+    cv::aruco::interpolateCornersCharuco(marker_corners, marker_ids, grey, board, corners, ids);
+    if (corners.size() < 6) {
+      o.reason = std::to_string(corners.size()) + " ChArUco corners found (need 6 or more)";
+      return o;
+    }
+    o.corner_ids = ids;
+  } else {
+    const bool ok = cv::findChessboardCorners(grey, cv::Size(b.cols, b.rows), corners,
+                                              cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+    if (!ok || corners.size() != static_cast<size_t>(b.cols * b.rows)) {
+      o.reason = "no " + std::to_string(b.cols) + "x" + std::to_string(b.rows) + " chessboard found";
+      return o;
+    }
+    cv::cornerSubPix(grey, corners, cv::Size(5, 5), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+    for (int k = 0; k < b.cols * b.rows; ++k) o.corner_ids.push_back(k);
   }
-  cv::cornerSubPix(grey, corners, cv::Size(5, 5), cv::Size(-1, -1),
-                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
   std::vector<cv::Point3f> obj;
-  for (const auto& p : b.objectPoints()) obj.emplace_back(float(p.x()), float(p.y()), float(p.z()));
+  for (int k : o.corner_ids) {
+    const Eigen::Vector3d& p = all[static_cast<size_t>(k)];
+    obj.emplace_back(float(p.x()), float(p.y()), float(p.z()));
+    o.object_points.push_back(p);
+  }
   const cv::Matx33d Km(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
   const cv::Mat dist(1, 5, CV_64F, const_cast<double*>(K.distortion.data()));
   cv::Vec3d rvec, tvec;

@@ -7,6 +7,10 @@
 
 #include <opencv2/core.hpp>
 
+namespace pomona::calib::detail {
+cv::Mat drawBoardTexture(const BoardDefinition& b, double px_per_m);
+}
+
 #include "pomona/error.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 #include "pomona/sim/camera_model.hpp"
@@ -110,6 +114,8 @@ ColorImage renderBoardImage(const Intrinsics& K, const calib::BoardDefinition& b
   const Eigen::Vector3d o = Tinv.translation();  // camera centre in the board frame
   Rng rng(seed);
   const double s = b.square_m;
+  const double ppm = 4.0 / 0.001;  // ChArUco texture: 4 px per mm
+  const cv::Mat tex = b.type == "charuco" ? calib::detail::drawBoardTexture(b, ppm) : cv::Mat();
   for (int y = 0; y < K.height; ++y)
     for (int x = 0; x < K.width; ++x) {
       double acc = 0;
@@ -125,8 +131,15 @@ ColorImage renderBoardImage(const Intrinsics& K, const calib::BoardDefinition& b
               const double u = p.x() / s + 1, v = p.y() / s + 1;
               if (u >= -0.5 && v >= -0.5 && u < b.cols + 1.5 && v < b.rows + 1.5) {
                 g = 235;  // white border
-                if (u >= 0 && v >= 0 && u < b.cols + 1 && v < b.rows + 1)
-                  g = ((static_cast<int>(std::floor(u)) + static_cast<int>(std::floor(v))) % 2 == 0) ? 25 : 235;
+                if (u >= 0 && v >= 0 && u < b.cols + 1 && v < b.rows + 1) {
+                  if (!tex.empty()) {
+                    const int tx = std::min(tex.cols - 1, static_cast<int>(u * s * ppm));
+                    const int ty = std::min(tex.rows - 1, static_cast<int>(v * s * ppm));
+                    g = 25 + (235 - 25) * tex.at<std::uint8_t>(ty, tx) / 255.0;
+                  } else {
+                    g = ((static_cast<int>(std::floor(u)) + static_cast<int>(std::floor(v))) % 2 == 0) ? 25 : 235;
+                  }
+                }
               }
             }
           }

@@ -9,11 +9,14 @@
 namespace pomona::calib {
 
 struct BoardDefinition {
-  std::string type = "chessboard";  // only "chessboard" is detected so far
-  int cols = 9, rows = 6;           // inner corners
+  std::string type = "chessboard";  // "chessboard" or "charuco"
+  int cols = 9, rows = 6;           // inner corners (a ChArUco board has cols+1 x rows+1 squares)
   double square_m = 0.025;
+  double marker_m = 0;              // ChArUco: ArUco marker side, < square_m
+  std::string dictionary = "DICT_4X4_50";  // ChArUco: OpenCV predefined dictionary name
   bool IsValid(std::string* why) const;
-  // Corner positions in the board frame (z = 0), row-major, metres.
+  // Corner positions in the board frame (z = 0), row-major, metres: corner k = (k % cols, k / cols)
+  // squares from the first inner corner. A ChArUco corner id is the same index.
   std::vector<Eigen::Vector3d> objectPoints() const;
 };
 
@@ -23,13 +26,21 @@ void writeBoardYaml(const std::string& path, const BoardDefinition& board);
 struct BoardObservation {
   bool found = false;
   std::string reason;                      // when not found
-  std::vector<Eigen::Vector2d> corners_px; // same order as objectPoints()
+  std::vector<Eigen::Vector2d> corners_px; // detected corners
+  std::vector<int> corner_ids;             // their indices into objectPoints() (all, in order, for a chessboard)
+  std::vector<Eigen::Vector3d> object_points;  // objectPoints()[corner_ids[i]]
   Pose T_camera_board = Pose::Identity();  // by PnP (iterative, distortion applied)
   double pnp_rms_px = 0;
 };
 
-// Chessboard corners with sub-pixel refinement, then the board pose by PnP.
+// Chessboard corners with sub-pixel refinement (ChArUco: markers, then the corners between
+// them, so a partly hidden board still counts), then the board pose by PnP.
 BoardObservation detectBoard(const ColorImage& image, const BoardDefinition& board, const Intrinsics& K);
+
+namespace detail {
+// A ChArUco board's planar image (grey, 8-bit), (cols + 1) x (rows + 1) squares at px_per_m;
+// its top-left pixel is one square up-left of the first inner corner. For the simulator.
+}  // namespace detail
 
 // Pinhole projection with OpenCV's distortion (k1 k2 p1 p2 k3); no checks.
 Eigen::Vector2d projectPoint(const Intrinsics& K, const Eigen::Vector3d& p_camera);
