@@ -51,6 +51,9 @@ cv::Ptr<cv::aruco::CharucoBoard> charucoBoard(const BoardDefinition& b) {
   throw Error("unknown ArUco dictionary '" + b.dictionary + "' (DICT_4X4_50, DICT_5X5_100, DICT_6X6_250, ...)");
 }
 
+// A ChArUco board's planar image (grey, 8-bit), (cols + 1) x (rows + 1) squares at px_per_m;
+// its top-left pixel is one square up-left of the first inner corner. Used by the simulator
+// (sim/calib_set.cpp declares it: OpenCV types stay out of the public headers).
 cv::Mat drawBoardTexture(const BoardDefinition& b, double px_per_m) {
   cv::Mat img;
   const auto board = charucoBoard(b);

@@ -37,11 +37,6 @@ struct BoardObservation {
 // them, so a partly hidden board still counts), then the board pose by PnP.
 BoardObservation detectBoard(const ColorImage& image, const BoardDefinition& board, const Intrinsics& K);
 
-namespace detail {
-// A ChArUco board's planar image (grey, 8-bit), (cols + 1) x (rows + 1) squares at px_per_m;
-// its top-left pixel is one square up-left of the first inner corner. For the simulator.
-}  // namespace detail
-
 // Pinhole projection with OpenCV's distortion (k1 k2 p1 p2 k3); no checks.
 Eigen::Vector2d projectPoint(const Intrinsics& K, const Eigen::Vector3d& p_camera);
 
