@@ -11,4 +11,4 @@ target_compile_definitions(bench_detect PRIVATE POMONA_SOURCE_DIR="${PROJECT_SOU
 target_link_libraries(bench_detect PRIVATE pomona::pomona nlohmann_json::nlohmann_json opencv_core)
 add_executable(bench_handeye bench_handeye.cpp)
 target_compile_options(bench_handeye PRIVATE -Wall -Wextra)
-target_link_libraries(bench_handeye PRIVATE pomona::pomona opencv_core opencv_calib3d)
+target_link_libraries(bench_handeye PRIVATE pomona::pomona)

@@ -12,9 +12,6 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/calib3d.hpp>
-#include <Eigen/Core>
-#include <opencv2/core/eigen.hpp>
 
 #include "pomona/calib/board.hpp"
 #include "pomona/calib/hand_eye.hpp"
@@ -24,32 +21,10 @@ using namespace pomona;
 
 namespace {
 
-const cv::HandEyeCalibrationMethod kCv[] = {cv::CALIB_HAND_EYE_TSAI, cv::CALIB_HAND_EYE_PARK, cv::CALIB_HAND_EYE_HORAUD,
-                                            cv::CALIB_HAND_EYE_ANDREFF, cv::CALIB_HAND_EYE_DANIILIDIS};
+const calib::ClosedFormMethod kCv[] = {calib::ClosedFormMethod::tsai, calib::ClosedFormMethod::park,
+                                       calib::ClosedFormMethod::horaud, calib::ClosedFormMethod::andreff,
+                                       calib::ClosedFormMethod::daniilidis};
 const char* kNames[] = {"pomona", "cv tsai", "cv park", "cv horaud", "cv andreff", "cv daniilidis"};
-
-Pose opencv(const std::vector<calib::HandEyeView>& views, calib::HandEyeMode mode, cv::HandEyeCalibrationMethod m) {
-  std::vector<cv::Mat> Rg, tg, Rc, tc;
-  for (const auto& v : views) {
-    const Pose G = mode == calib::HandEyeMode::eye_in_hand ? v.T_base_gripper : v.T_base_gripper.inverse();
-    cv::Mat a, b, c, d;
-    cv::eigen2cv(Eigen::Matrix3d(G.linear()), a);
-    cv::eigen2cv(Eigen::Vector3d(G.translation()), b);
-    cv::eigen2cv(Eigen::Matrix3d(v.T_camera_board.linear()), c);
-    cv::eigen2cv(Eigen::Vector3d(v.T_camera_board.translation()), d);
-    Rg.push_back(a), tg.push_back(b), Rc.push_back(c), tc.push_back(d);
-  }
-  cv::Mat R, t;
-  cv::calibrateHandEye(Rg, tg, Rc, tc, R, t, m);
-  Eigen::Matrix3d Re;
-  Eigen::Vector3d te;
-  cv::cv2eigen(R, Re);
-  cv::cv2eigen(t, te);
-  Pose X = Pose::Identity();
-  X.linear() = Eigen::Quaterniond(Re).normalized().toRotationMatrix();
-  X.translation() = te;
-  return X;
-}
 
 double pct(std::vector<double> v, double p) {
   if (v.empty()) return NAN;
@@ -78,7 +53,7 @@ void addTrial(const sim::CalibSet& set, Row* row) {
     ++row->n_cov;
   }
   for (int m = 0; m < 5; ++m) {
-    const Pose X = opencv(set.views, set.mode, kCv[m]);
+    const Pose X = calib::closedFormHandEye(set.views, set.mode, kCv[m]);
     row->rot_deg[m + 1].push_back(calib::rotationError(X, set.X_true) * 180 / M_PI);
     row->trans_mm[m + 1].push_back(calib::translationError(X, set.X_true) * 1000);
   }

@@ -123,31 +123,6 @@ Pose gripperMotion(const HandEyeView& v, HandEyeMode m) {
   return m == HandEyeMode::eye_in_hand ? v.T_base_gripper.inverse() : v.T_base_gripper;
 }
 
-// Closed form: cv::calibrateHandEye (Park) on the PnP poses; eye-to-hand by inverting the
-// robot poses (then "cam2gripper" is T_base_camera).
-Pose closedForm(const std::vector<HandEyeView>& views, HandEyeMode mode) {
-  std::vector<cv::Mat> Rg, tg, Rc, tc;
-  for (const auto& v : views) {
-    const Pose G = mode == HandEyeMode::eye_in_hand ? v.T_base_gripper : v.T_base_gripper.inverse();
-    cv::Mat R, t, R2, t2;
-    cv::eigen2cv(Eigen::Matrix3d(G.linear()), R);
-    cv::eigen2cv(Eigen::Vector3d(G.translation()), t);
-    cv::eigen2cv(Eigen::Matrix3d(v.T_camera_board.linear()), R2);
-    cv::eigen2cv(Eigen::Vector3d(v.T_camera_board.translation()), t2);
-    Rg.push_back(R), tg.push_back(t), Rc.push_back(R2), tc.push_back(t2);
-  }
-  cv::Mat R, t;
-  cv::calibrateHandEye(Rg, tg, Rc, tc, R, t, cv::CALIB_HAND_EYE_PARK);
-  Eigen::Matrix3d Re;
-  Eigen::Vector3d te;
-  cv::cv2eigen(R, Re);
-  cv::cv2eigen(t, te);
-  Pose X = Pose::Identity();
-  X.linear() = Eigen::Quaterniond(Re).normalized().toRotationMatrix();
-  X.translation() = te;
-  return X;
-}
-
 // Degeneracy: relative rotations between views must be large enough and their axes spread.
 std::string degeneracy(const std::vector<HandEyeView>& views, const HandEyeOptions& o) {
   double max_angle = 0, max_axis_spread = 0;
@@ -280,6 +255,33 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
 
 }  // namespace
 
+Pose closedFormHandEye(const std::vector<HandEyeView>& views, HandEyeMode mode, ClosedFormMethod method) {
+  static const cv::HandEyeCalibrationMethod kMethods[] = {cv::CALIB_HAND_EYE_TSAI, cv::CALIB_HAND_EYE_PARK,
+                                                          cv::CALIB_HAND_EYE_HORAUD, cv::CALIB_HAND_EYE_ANDREFF,
+                                                          cv::CALIB_HAND_EYE_DANIILIDIS};
+  std::vector<cv::Mat> Rg, tg, Rc, tc;
+  for (const auto& v : views) {
+    // Eye-to-hand: with T_gripper_base as "gripper2base", OpenCV's "cam2gripper" is T_base_camera.
+    const Pose G = mode == HandEyeMode::eye_in_hand ? v.T_base_gripper : v.T_base_gripper.inverse();
+    cv::Mat R, t, R2, t2;
+    cv::eigen2cv(Eigen::Matrix3d(G.linear()), R);
+    cv::eigen2cv(Eigen::Vector3d(G.translation()), t);
+    cv::eigen2cv(Eigen::Matrix3d(v.T_camera_board.linear()), R2);
+    cv::eigen2cv(Eigen::Vector3d(v.T_camera_board.translation()), t2);
+    Rg.push_back(R), tg.push_back(t), Rc.push_back(R2), tc.push_back(t2);
+  }
+  cv::Mat R, t;
+  cv::calibrateHandEye(Rg, tg, Rc, tc, R, t, kMethods[static_cast<int>(method)]);
+  Eigen::Matrix3d Re;
+  Eigen::Vector3d te;
+  cv::cv2eigen(R, Re);
+  cv::cv2eigen(t, te);
+  Pose X = Pose::Identity();
+  X.linear() = Eigen::Quaterniond(Re).normalized().toRotationMatrix();
+  X.translation() = te;
+  return X;
+}
+
 HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsics& K, const HandEyeOptions& o) {
   HandEyeResult res;
   res.mode = o.mode;
@@ -305,7 +307,7 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
     return res;
   }
   // Start: closed form for X; Y from the view whose estimate is the median (in x).
-  res.X_initial = closedForm(views, o.mode);
+  res.X_initial = closedFormHandEye(views, o.mode, ClosedFormMethod::park);
   Solve s;
   toParams(res.X_initial, s.x);
   {

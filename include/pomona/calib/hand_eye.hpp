@@ -79,6 +79,12 @@ struct HandEyeResult {
   Intrinsics intrinsics;                  // refined when asked, else the input
 };
 
+// OpenCV's closed-form solvers (cv::calibrateHandEye) on the views' robot and PnP board poses,
+// for either setup (eye-to-hand by inverting the robot poses). The solver starts from Park;
+// the benchmark compares all five.
+enum class ClosedFormMethod { tsai, park, horaud, andreff, daniilidis };
+Pose closedFormHandEye(const std::vector<HandEyeView>& views, HandEyeMode mode, ClosedFormMethod method);
+
 HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsics& K, const HandEyeOptions& options = {});
 
 // Rotation angle between two poses' rotations and distance between their translations.
