@@ -68,44 +68,15 @@ int main(int argc, char** argv) {
       HarvestOptions ho;
       map::ObstacleMap m;
       const HarvestPlan hp = planHarvest(*r.frame.cloud, r.frame.intrinsics, fruits, ho, &m);
-      // Rebuild the targets as planHarvest saw them, for the baselines (same fruit set, same
-      // precedence and reachability).
+      // Every method plans planHarvest's own targets (same fruits, reachability and
+      // precedence; the baselines ignore precedence in their ordering). Pomona's plan is
+      // timed on its own here, without the map and corridor work. All fruits have a centre,
+      // so target i is fruit i.
       std::vector<plan::FruitSphere> fs;
-      for (size_t i = 0; i < fruits.size(); ++i) fs.push_back({fruits[i].id, *fruits[i].center_m, fruits[i].radius_m});
-      std::vector<plan::PickTarget> targets(fruits.size());
-      const cluster::DbscanResult db = [&] {
-        std::vector<Eigen::Vector3d> c;
-        for (const auto& f : fruits) c.push_back(*f.center_m);
-        return cluster::dbscan(c);
-      }();
-      for (size_t i = 0; i < fruits.size(); ++i) {
-        targets[i].id = fruits[i].id;
-        targets[i].position_m = *fruits[i].center_m;
-        targets[i].pixel = fruits[i].detection.box_px.center();
-        targets[i].cluster = db.labels[i];
-      }
-      for (const auto& s : hp.plan.skipped)
-        for (auto& t : targets)
-          if (t.id == s.id) t.reachable = false, t.reason = s.reason;
-      // Pomona's plan (timed on its own, without map and corridor work), with the precedence
-      // planHarvest derived from the corridors with every fruit present.
+      for (const auto& f : fruits) fs.push_back({f.id, *f.center_m, f.radius_m});
+      const std::vector<plan::PickTarget>& targets = hp.targets;
       {
-        std::vector<plan::PickTarget> tp = targets;
-        // Corridors as planHarvest computed them before picking (with every fruit present).
-        for (size_t i = 0; i < fruits.size(); ++i) {
-          std::vector<plan::FruitSphere> others;
-          for (size_t j = 0; j < fs.size(); ++j)
-            if (j != i) others.push_back(fs[j]);
-          Eigen::Vector3d lo, hi;
-          plan::approachBounds(fs[i], Eigen::Vector3d::Zero(), ho.approach, &lo, &hi);
-          const auto v = m.occupiedIn(lo, hi);
-          const auto a = plan::checkApproach(fs[i], others, v.centers_m, v.resolution_m, Eigen::Vector3d::Zero(), ho.approach);
-          if (!a.clear && a.blocked_by_fruits_only)
-            for (const auto& id : a.fruit_only_blockers)
-              for (size_t j = 0; j < fs.size(); ++j)
-                if (fs[j].id == id) tp[i].pick_after.push_back(static_cast<int>(j));
-        }
-        const plan::PickPlan plans[4] = {plan::planPicking(tp), plan::planS002(targets), plan::planSequential(targets),
+        const plan::PickPlan plans[4] = {plan::planPicking(targets), plan::planS002(targets), plan::planSequential(targets),
                                          plan::planRandom(targets)};
         for (int mth = 0; mth < 4; ++mth) {
           int blocked = 0;
@@ -120,7 +91,7 @@ int main(int argc, char** argv) {
         if (plans[0].method == "held-karp" && plans[0].order.size() >= 3) {
           plan::PlanOptions h;
           h.exact_max_fruits = 0;
-          gap_sum += plan::planPicking(tp, h).path_length_m / plans[0].path_length_m - 1;
+          gap_sum += plan::planPicking(targets, h).path_length_m / plans[0].path_length_m - 1;
           ++gap_n;
         }
       }

@@ -100,8 +100,7 @@ HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::v
     h.approaches[static_cast<size_t>(located[k])] = a;
     fruits[static_cast<size_t>(located[k])].approach_clear = a.clear;
   }
-  plan::PlanOptions po = o.plan;
-  h.plan = plan::planPicking(targets, po);
+  h.plan = plan::planPicking(targets, o.plan);
   // Map plan indices (into located) back to fruit indices; corridors at pick time.
   const std::vector<plan::ApproachResult> at_pick = replayApproaches(fs, h.plan.order, m, cam, o.approach, &h.blocked_chosen);
   for (size_t r = 0; r < h.plan.order.size(); ++r) {
@@ -111,6 +110,8 @@ HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::v
     h.approaches[static_cast<size_t>(fi)] = at_pick[r];
     h.plan.order[r] = fi;
   }
+  h.targets = std::move(targets);
+  h.target_fruit = std::move(located);
   if (map_out) *map_out = std::move(m);
   return h;
 }

@@ -25,6 +25,10 @@ struct HarvestOptions {
 struct HarvestPlan {
   std::vector<std::vector<std::string>> clusters;  // fruit ids per cluster id
   plan::PickPlan plan;                             // indices into the fruits vector
+  // The planner's input: one target per fruit with a centre, in fruit order (pick_after
+  // indices refer to this vector), and the fruit index of each. Baselines plan on the same.
+  std::vector<plan::PickTarget> targets;
+  std::vector<int> target_fruit;
   std::vector<plan::ApproachResult> approaches;    // per fruit (index-aligned); at its pick time when planned
   map::InsertStats map_stats;
   int blocked_chosen = 0;                          // planned picks whose corridor is blocked at pick time
