@@ -43,11 +43,15 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Within a fruit's carve reach: radius + margin + 3 sigma(z) (see ObstacleMapOptions).
+// A fruit's carve reach: radius + margin + 3 sigma(z) at its depth (see ObstacleMapOptions).
+double carveReach(const fit::Sphere& f, const ObstacleMapOptions& o) {
+  const double z = f.center.z();
+  return f.radius + o.fruit_margin_m + 3 * (o.noise_sigma0_m + o.noise_sigma_per_m2 * z * z);
+}
+
 bool inFruit(const Eigen::Vector3d& p, const std::vector<fit::Sphere>& fruits, const ObstacleMapOptions& o) {
   for (const auto& f : fruits) {
-    const double z = f.center.z();
-    const double reach = f.radius + o.fruit_margin_m + 3 * (o.noise_sigma0_m + o.noise_sigma_per_m2 * z * z);
+    const double reach = carveReach(f, o);
     if ((p - f.center).squaredNorm() < reach * reach) return true;
   }
   return false;
@@ -98,8 +102,7 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
   std::vector<bool> carve(cloud.xyz.size(), false);
   for (const auto& f : fruits) {
     if (!f.center.allFinite() || !(f.radius > 0)) continue;
-    const double z = f.center.z();
-    const double reach = f.radius + options_.fruit_margin_m + 3 * (options_.noise_sigma0_m + options_.noise_sigma_per_m2 * z * z);
+    const double reach = carveReach(f, options_);
     const Box b = fit::projectedBox(K, {f.center, reach});
     if (b.area() <= 0) continue;
     const double r2 = reach * reach;
