@@ -17,8 +17,6 @@
 
 namespace pomona::app {
 
-std::vector<std::string> listImages(const std::string& dir);
-
 namespace {
 
 // Per-view reprojection RMS as a bar chart (rejected views in red), with the overall RMS line.

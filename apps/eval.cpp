@@ -16,8 +16,6 @@
 
 namespace pomona::app {
 
-std::vector<std::string> listImages(const std::string& dir);
-
 namespace {
 
 // Validation photos from a training record (applenet.train.json "val_photos"): a crop
