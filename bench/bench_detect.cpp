@@ -53,27 +53,33 @@ int main(int argc, char** argv) {
   size_t n_truth = 0;
   for (const auto& t : truth) n_truth += t.size();
   std::printf("# Detection benchmark\n\n%zu validation crops (640x640) from %zu held-out photos, %zu labelled apples; "
-              "one core (cv::setNumThreads(1)).\n\n| detector | AP50 | precision | recall | F1 | score threshold | ms per image |\n|---|---|---|---|---|---|---|\n",
+              "one core (cv::setNumThreads(1)); latency at the operating score threshold, decoded image in memory to boxes out.\n\n| detector | AP50 | precision | recall | F1 | score threshold | ms per image |\n|---|---|---|---|---|---|---|\n",
               images.size(), val.size(), n_truth);
+  // Two detectors per entry: one at the operating score threshold (timed: what a user runs), one at
+  // 0.001 for AP (which needs the whole ranking; its many low-score candidates make NMS slower).
   struct Entry {
     std::string name;
-    std::unique_ptr<detect::Detector> det;
+    std::unique_ptr<detect::Detector> det;      // score threshold 0.001
+    std::unique_ptr<detect::Detector> timed;    // operating threshold
     double threshold;
   };
   std::vector<Entry> entries;
   detect::OnnxYoloOptions b = detect::builtinModelOptions();
   const double b_thr = b.detect.score_threshold;
-  b.detect.score_threshold = 0.001;  // AP needs the full ranking; P/R/F1 at the operating threshold
-  entries.push_back({"built-in applenet.onnx", std::make_unique<detect::OnnxYoloDetector>(b), b_thr});
+  auto b_timed = std::make_unique<detect::OnnxYoloDetector>(b);
+  b.detect.score_threshold = 0.001;
+  entries.push_back({"built-in applenet.onnx", std::make_unique<detect::OnnxYoloDetector>(b), std::move(b_timed), b_thr});
   detect::ColourDetectorOptions c;
   const double c_thr = c.detect.score_threshold;
+  auto c_timed = std::make_unique<detect::ColourDetector>(c);
   c.detect.score_threshold = 0.001;
-  entries.push_back({"colour fallback (no weights)", std::make_unique<detect::ColourDetector>(c), c_thr});
+  entries.push_back({"colour fallback (no weights)", std::make_unique<detect::ColourDetector>(c), std::move(c_timed), c_thr});
   for (auto& e : entries) {
     std::vector<std::vector<Detection2D>> pred;
-    e.det->detect(images.front());  // warm-up
-    const auto t0 = std::chrono::steady_clock::now();
     for (const auto& im : images) pred.push_back(e.det->detect(im));
+    e.timed->detect(images.front());  // warm-up
+    const auto t0 = std::chrono::steady_clock::now();
+    for (const auto& im : images) e.timed->detect(im);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / images.size();
     const auto m = detect::evaluateDetections(pred, truth, e.threshold);
     std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.2f | %.1f |\n", e.name.c_str(), m.ap50, m.precision, m.recall, m.f1,

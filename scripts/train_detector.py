@@ -79,6 +79,56 @@ class Exported(nn.Module):
         return out.reshape(1, 5, self.cells)
 
 
+def init_from_onnx(net, path, imgs):
+    """Starts from an exported model (fine-tuning). The export folded each BatchNorm into its conv
+    (W' = W g / s, b' = beta - g m / s); the conv takes W' and the BatchNorm is set so that it adds
+    b' in eval mode *and* normalises like a trained layer in train mode: its statistics (mean m,
+    var v of W' x) are measured on training images, then g = sqrt(v), beta = m + b'."""
+    import onnx
+    from onnx import numpy_helper
+    model = onnx.load(path)
+    init = {t.name: numpy_helper.to_array(t) for t in model.graph.initializer}
+    modules = dict(net.named_modules())
+    bns = {}
+    for node in model.graph.node:
+        if node.op_type != "Conv" or not node.name.startswith("/net/"):
+            continue
+        path_parts = node.name[len("/net/"):-len("/Conv")].split("/")[-1]   # e.g. stem.0.0, box
+        conv_m = modules[path_parts]
+        w = torch.from_numpy(init[node.input[1]].copy())
+        b = torch.from_numpy(init[node.input[2]].copy())
+        if tuple(w.shape) != tuple(conv_m.weight.shape):
+            raise SystemExit(f"{path}: {node.name} has weights {tuple(w.shape)}, the net expects {tuple(conv_m.weight.shape)}")
+        conv_m.weight.data.copy_(w)
+        if conv_m.bias is not None:
+            conv_m.bias.data.copy_(b)
+        else:  # conv + BatchNorm: the BatchNorm is the next module
+            bn = modules[path_parts[:-1] + "1"]
+            bn.weight.data.fill_(1.0); bn.bias.data.copy_(b)
+            bn.running_mean.zero_(); bn.running_var.fill_(1.0 - bn.eps)
+            bns[bn] = [b, 0, torch.zeros_like(b), torch.zeros_like(b)]
+    # Measure the conv outputs' statistics with the exact (eval-mode) network.
+    def hook(bn, inp, out):
+        x = inp[0].detach().double()
+        st = bns[bn]
+        st[1] += x.shape[0] * x.shape[2] * x.shape[3]
+        st[2] += x.sum((0, 2, 3)).float(); st[3] += (x * x).sum((0, 2, 3)).float()
+    handles = [bn.register_forward_hook(hook) for bn in bns]
+    net.eval()
+    with torch.no_grad():
+        for i in range(0, min(len(imgs), 256), 16):
+            net(to_tensor(imgs[i:i + 16]))
+    for h in handles:
+        h.remove()
+    for bn, (b, n, s1, s2) in bns.items():
+        m = s1 / n
+        v = (s2 / n - m * m).clamp(min=1e-6)
+        bn.weight.data.copy_(v.sqrt()); bn.bias.data.copy_(m + b)
+        bn.running_mean.copy_(m); bn.running_var.copy_(v - bn.eps)
+    net.train()
+    print(f"initialised from {path} ({len(bns)} conv+BatchNorm layers)", flush=True)
+
+
 def load_split(data, val_fraction, seed):
     names = sorted(f[:-4] for f in os.listdir(os.path.join(data, "images")) if f.endswith(".jpg"))
     photos = sorted({n.rsplit("_", 1)[0] for n in names})
@@ -103,7 +153,7 @@ def read_labels(path, w, h):
     return np.array(boxes, np.float32).reshape(-1, 4)
 
 
-def letterbox(img, size=INPUT):
+def letterbox(img, size):
     h, w = img.shape[:2]
     s = size / max(h, w)
     nw, nh = int(round(w * s)), int(round(h * s))
@@ -118,7 +168,7 @@ def load_set(data, names):
     for n in names:
         img = cv2.imread(os.path.join(data, "images", n + ".jpg"))
         b = read_labels(os.path.join(data, "labels", n + ".txt"), img.shape[1], img.shape[0])
-        lb, s, px, py = letterbox(img)
+        lb, s, px, py = letterbox(img, INPUT)
         imgs.append(lb)
         boxes.append(b * s + np.array([px, py, px, py], np.float32))
     return imgs, boxes
@@ -298,10 +348,15 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--limit", type=int, default=0, help="use only this many crops per split (smoke test)")
+    ap.add_argument("--input", type=int, default=416, help="training input side (multiple of 32)")
+    ap.add_argument("--init", default="", help="start from this exported applenet ONNX (fine-tuning) instead of from scratch")
+    ap.add_argument("--warmup-epochs", type=float, default=1.0)
     ap.add_argument("--export-size", type=int, default=384,
                     help="input side of the exported ONNX (the net is fully convolutional; 384 keeps the 416 "
                          "validation AP50 at 0.7x the compute)")
     args = ap.parse_args()
+    global INPUT, GRID
+    INPUT, GRID = args.input, args.input // STRIDE
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     rng = random.Random(args.seed)
@@ -315,15 +370,29 @@ def main():
     va_imgs, va_boxes = load_set(args.data, val_names)
 
     net = AppleNet()
+    if args.init:
+        init_from_onnx(net, args.init, tr_imgs)
+        m0 = evaluate(net, va_imgs, va_boxes)
+        print(json.dumps(dict(m0, epoch=0)), flush=True)
     opt = torch.optim.AdamW(net.parameters(), lr=args.lr, weight_decay=5e-4)
     steps_per_epoch = math.ceil(len(tr_imgs) / args.batch)
     total = steps_per_epoch * args.epochs
-    warm = steps_per_epoch
-    sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda s: min(1.0, (s + 1) / warm) * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * min(s, total) / total))))
+    warm = max(1, int(args.warmup_epochs * steps_per_epoch))
     start = time.time()
+
+    # Cosine over whichever budget runs out first, steps or minutes, so a slower machine still
+    # anneals to the end instead of being cut off at a high learning rate.
+    def progress(step):
+        return min(1.0, max(step / total, (time.time() - start) / 60 / args.minutes))
+
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda s: min(1.0, (s + 1) / warm) * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * progress(s)))))
+    step = 0
     best = dict(ap50=-1)
     history = []
+    if args.init:
+        best = dict(m0, epoch=0)
+        torch.save(net.state_dict(), os.path.join(args.out, "applenet_best.pt"))
     for epoch in range(args.epochs):
         order = list(range(len(tr_imgs)))
         rng.shuffle(order)
@@ -359,6 +428,7 @@ def main():
             torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
             opt.step()
             sched.step()
+            step += 1
             loss_sum += float(loss)
         m = evaluate(net, va_imgs, va_boxes)
         m.update(epoch=epoch + 1, loss=loss_sum / steps_per_epoch, epoch_s=time.time() - t0)
@@ -367,8 +437,8 @@ def main():
         if m["ap50"] > best["ap50"]:
             best = dict(m)
             torch.save(net.state_dict(), os.path.join(args.out, "applenet_best.pt"))
-        if (time.time() - start) / 60 > args.minutes:
-            print(f"time budget reached after epoch {epoch + 1}", flush=True)
+        if progress(step) >= 1.0:
+            print(f"schedule finished after epoch {epoch + 1}", flush=True)
             break
 
     net.load_state_dict(torch.load(os.path.join(args.out, "applenet_best.pt")))

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <utility>
 
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
@@ -14,7 +16,11 @@
 namespace pomona::detect {
 
 struct OnnxYoloDetector::Net {
-  mutable cv::dnn::Net net;  // forward() is not const in OpenCV
+  cv::dnn::Net net;
+  // Buffers reused across detect() calls: a fresh letterbox canvas and blob per image cost page
+  // faults, and cv::dnn::blobFromImage's generic conversion took ~10 ms of a ~35 ms call here.
+  cv::Mat canvas;  // CV_8UC3, input_height x input_width
+  cv::Mat blob;    // CV_32F, 1 x 3 x input_height x input_width
 };
 
 bool OnnxYoloOptions::IsValid(std::string* why) const {
@@ -45,14 +51,35 @@ Letterbox letterboxFor(int iw, int ih, int nw, int nh) {
 
 namespace {
 
-cv::Mat letterboxImage(const cv::Mat& bgr, const OnnxYoloOptions& o, Letterbox* lb) {
+// Letterboxes bgr into canvas (allocated once, re-padded each call).
+void letterboxInto(const cv::Mat& bgr, const OnnxYoloOptions& o, cv::Mat& canvas, Letterbox* lb) {
   *lb = letterboxFor(bgr.cols, bgr.rows, o.input_width, o.input_height);
   const int w = static_cast<int>(std::round(bgr.cols * lb->scale)), h = static_cast<int>(std::round(bgr.rows * lb->scale));
-  cv::Mat out(o.input_height, o.input_width, CV_8UC3, cv::Scalar::all(o.pad_value));
-  cv::Mat resized;
-  cv::resize(bgr, resized, cv::Size(w, h), 0, 0, lb->scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
-  resized.copyTo(out(cv::Rect(static_cast<int>(lb->pad_x), static_cast<int>(lb->pad_y), w, h)));
-  return out;
+  canvas.create(o.input_height, o.input_width, CV_8UC3);
+  canvas.setTo(cv::Scalar::all(o.pad_value));
+  cv::Mat roi = canvas(cv::Rect(static_cast<int>(lb->pad_x), static_cast<int>(lb->pad_y), w, h));
+  cv::resize(bgr, roi, roi.size(), 0, 0, lb->scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+}
+
+// NCHW float blob of canvas * scale, channels reversed when swap_rb (BGR -> RGB); the same values
+// as cv::dnn::blobFromImage(canvas, scale, size, 0, swap_rb, false).
+void blobInto(const cv::Mat& canvas, double scale, bool swap_rb, cv::Mat& blob) {
+  const int H = canvas.rows, W = canvas.cols;
+  const int shape[4] = {1, 3, H, W};
+  blob.create(4, shape, CV_32F);
+  float* plane[3];
+  for (int c = 0; c < 3; ++c) plane[c] = blob.ptr<float>() + static_cast<size_t>(c) * H * W;
+  if (swap_rb) std::swap(plane[0], plane[2]);
+  const float k = static_cast<float>(scale);
+  for (int y = 0; y < H; ++y) {
+    const std::uint8_t* p = canvas.ptr<std::uint8_t>(y);
+    const size_t row = static_cast<size_t>(y) * W;
+    for (int x = 0; x < W; ++x, p += 3) {
+      plane[0][row + x] = p[0] * k;
+      plane[1][row + x] = p[1] * k;
+      plane[2][row + x] = p[2] * k;
+    }
+  }
 }
 
 TensorView view(const cv::Mat& m) {
@@ -81,7 +108,8 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
   cv::Mat blank(o.input_height, o.input_width, CV_8UC3, cv::Scalar::all(o.pad_value));
   cv::Mat out;
   try {
-    net_->net.setInput(cv::dnn::blobFromImage(blank, o.input_scale, blank.size(), cv::Scalar(), o.swap_rb, false));
+    blobInto(blank, o.input_scale, o.swap_rb, net_->blob);
+    net_->net.setInput(net_->blob);
     out = net_->net.forward();
   } catch (const cv::Exception& e) {
     throw Error(path + ": forward pass at " + std::to_string(o.input_width) + "x" + std::to_string(o.input_height) +
@@ -111,8 +139,9 @@ std::vector<Detection2D> OnnxYoloDetector::detect(const ColorImage& image, const
                 std::to_string(image.height));
   const cv::Mat bgr(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data()));
   Letterbox lb;
-  const cv::Mat input = letterboxImage(bgr, options_, &lb);
-  net_->net.setInput(cv::dnn::blobFromImage(input, options_.input_scale, input.size(), cv::Scalar(), options_.swap_rb, false));
+  letterboxInto(bgr, options_, net_->canvas, &lb);
+  blobInto(net_->canvas, options_.input_scale, options_.swap_rb, net_->blob);
+  net_->net.setInput(net_->blob);
   const cv::Mat out = net_->net.forward();
   std::vector<Detection2D> cand =
       decodeYolo(view(out), layout_, options_.input_width, options_.input_height, options_.detect.score_threshold);

@@ -31,6 +31,8 @@ class OnnxYoloDetector : public Detector {
   // class in options.detect.classes that the model does not have.
   explicit OnnxYoloDetector(const OnnxYoloOptions& options);
   ~OnnxYoloDetector() override;
+  // Not safe to call concurrently on one detector (the OpenCV network and the input buffers are
+  // reused between calls): give each thread its own.
   std::vector<Detection2D> detect(const ColorImage& image, const DepthImage* depth = nullptr,
                                   const Intrinsics* K = nullptr) const override;
   std::string name() const override { return "onnx:" + options_.model_path; }
