@@ -115,7 +115,13 @@ void addCalibrate(CLI::App& app, Runner& run) {
                 << std::setprecision(1) << t.x() << ", " << t.y() << ", " << t.z() << "] mm (sigma "
                 << r.sigma_translation_m.norm() * 1000 << " mm), rotation sigma " << std::setprecision(3)
                 << r.sigma_rotation_rad.norm() * 180 / M_PI << " deg, RMS " << r.rms_reprojection_px << " px, "
-                << r.views_used << " views used\nresult: " << a->out << "\n";
+                << r.views_used << " views used\n";
+      if (o.objective == calib::HandEyeObjective::pose)
+        std::cout << std::setprecision(2) << "noise the residuals show (per axis): robot rotation "
+                  << r.noise.robot_rotation_rad * 180 / M_PI << " deg, board-pose rotation "
+                  << r.noise.camera_rotation_rad * 180 / M_PI << " deg, translation " << r.noise.translation_m * 1000
+                  << " mm, corners " << r.noise.corner_px << " px\n";
+      std::cout << "result: " << a->out << "\n";
       return 0;
     };
   });

@@ -9,13 +9,14 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <random>
 #include <string>
 #include <vector>
-
 
 #include "pomona/calib/board.hpp"
 #include "pomona/calib/hand_eye.hpp"
 #include "pomona/sim/calib_set.hpp"
+#include "handeye_bound.hpp"
 
 using namespace pomona;
 
@@ -24,7 +25,9 @@ namespace {
 const calib::ClosedFormMethod kCv[] = {calib::ClosedFormMethod::tsai, calib::ClosedFormMethod::park,
                                        calib::ClosedFormMethod::horaud, calib::ClosedFormMethod::andreff,
                                        calib::ClosedFormMethod::daniilidis};
-const char* kNames[] = {"pomona", "cv tsai", "cv park", "cv horaud", "cv andreff", "cv daniilidis"};
+const char* kNames[] = {"pomona", "cv tsai", "cv park", "cv horaud", "cv andreff", "cv daniilidis",
+                        "Cramér–Rao bound"};
+constexpr int kRows = 7;  // the bound last
 
 double pct(std::vector<double> v, double p) {
   if (v.empty()) return NAN;
@@ -32,10 +35,32 @@ double pct(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
 }
 
+std::string pctString(int k, int n) {
+  char b[16];
+  std::snprintf(b, sizeof b, "%.1f", n ? 100.0 * k / n : 0.0);
+  return b;
+}
+
 struct Row {
-  std::vector<double> rot_deg[6], trans_mm[6];
+  std::vector<double> rot_deg[kRows], trans_mm[kRows];
   int covered = 0, n_cov = 0, failed = 0;
 };
+
+// Errors an efficient unbiased estimator would make on this set: draws from N(0, bound).
+void addBound(const sim::CalibSet& set, const bench::PoseNoise& noise, std::uint64_t seed, Row* row,
+              const std::vector<Eigen::Matrix<double, 6, 6>>& camera_cov = {}) {
+  const Eigen::Matrix<double, 6, 6> C = bench::handEyeCramerRao(set, noise, camera_cov);
+  const Eigen::Matrix<double, 6, 6> L = C.llt().matrixL();
+  std::mt19937_64 gen(seed);
+  std::normal_distribution<double> z;
+  for (int k = 0; k < 50; ++k) {
+    Eigen::Matrix<double, 6, 1> u;
+    for (int i = 0; i < 6; ++i) u[i] = z(gen);
+    const Eigen::Matrix<double, 6, 1> e = L * u;
+    row->rot_deg[kRows - 1].push_back(e.head<3>().norm() * 180 / M_PI);
+    row->trans_mm[kRows - 1].push_back(e.tail<3>().norm() * 1000);
+  }
+}
 
 void addTrial(const sim::CalibSet& set, Row* row) {
   calib::HandEyeOptions o;
@@ -60,10 +85,12 @@ void addTrial(const sim::CalibSet& set, Row* row) {
 }
 
 void print(const char* label, const char* mode, const Row& row) {
-  for (int m = 0; m < 6; ++m)
+  for (int m = 0; m < kRows; ++m) {
+    if (row.rot_deg[m].empty()) continue;
     std::printf("| %s | %s | %s | %.4f | %.4f | %.2f | %.2f | %s |\n", label, mode, kNames[m], pct(row.rot_deg[m], 0.5),
                 pct(row.rot_deg[m], 0.95), pct(row.trans_mm[m], 0.5), pct(row.trans_mm[m], 0.95),
-                m == 0 ? (std::to_string(row.n_cov ? 100 * row.covered / row.n_cov : 0) + " % (" + std::to_string(row.failed) + " failed)").c_str() : "-");
+                m == 0 ? (pctString(row.covered, row.n_cov) + " % (" + std::to_string(row.failed) + " failed)").c_str() : "-");
+  }
 }
 
 }  // namespace
@@ -87,7 +114,10 @@ int main(int argc, char** argv) {
         o.robot_rotation_noise_rad = 0.001 * scale, o.robot_translation_noise_m = 0.001 * scale;
         o.camera_rotation_noise_rad = 0.002 * scale, o.camera_translation_noise_m = 0.005 * scale;
         o.seed = 5000 + static_cast<std::uint64_t>(t);
-        addTrial(sim::generateCalibSet(o), &row);
+        const sim::CalibSet set = sim::generateCalibSet(o);
+        addTrial(set, &row);
+        addBound(set, {o.robot_rotation_noise_rad, o.robot_translation_noise_m, o.camera_rotation_noise_rad,
+                       o.camera_translation_noise_m}, o.seed, &row);
       }
       const std::string label = std::to_string(scale).substr(0, 3) + "x pose";
       print(label.c_str(), calib::toString(mode).c_str(), row);
@@ -103,6 +133,10 @@ int main(int argc, char** argv) {
       o.seed = 9000 + static_cast<std::uint64_t>(t);
       sim::CalibSet set = sim::generateCalibSet(o);
       std::vector<calib::HandEyeView> views;
+      sim::CalibSet seen = set;  // the views whose board was found, for the bound
+      seen.T_base_gripper_true.clear(), seen.T_camera_board_true.clear();
+      double sq = 0;
+      size_t n_corners = 0;
       for (size_t v = 0; v < set.views.size(); ++v) {
         const ColorImage im = sim::renderBoardImage(set.K, set.board, set.T_camera_board_true[v], 3.0, 100 * t + v);
         const calib::BoardObservation ob = calib::detectBoard(im, set.board, set.K);
@@ -111,12 +145,22 @@ int main(int argc, char** argv) {
           continue;
         }
         calib::HandEyeView view = set.views[v];
+        seen.T_base_gripper_true.push_back(set.T_base_gripper_true[v]);
+        seen.T_camera_board_true.push_back(set.T_camera_board_true[v]);
+        for (size_t i = 0; i < ob.corners_px.size(); ++i)  // detection error against the true projection
+          sq += (ob.corners_px[i] - set.K.project(set.T_camera_board_true[v] * set.board.objectPoints()[i])).squaredNorm(), ++n_corners;
         view.corners_px = ob.corners_px;
         view.T_camera_board = ob.T_camera_board;
         views.push_back(view);
       }
       set.views = views;
       addTrial(set, &row);
+      // Bound: PnP covariance from the measured corner noise (per coordinate) of this trial.
+      const double sigma_px = std::sqrt(sq / std::max<size_t>(1, 2 * n_corners));
+      std::vector<Eigen::Matrix<double, 6, 6>> cam_cov;
+      for (const auto& C : seen.T_camera_board_true)
+        cam_cov.push_back(bench::pnpCovariance(set.K, C, set.board.objectPoints(), sigma_px));
+      addBound(seen, {o.robot_rotation_noise_rad, o.robot_translation_noise_m, 0, 0}, o.seed, &row, cam_cov);
     }
     print("images, grey noise 3", calib::toString(mode).c_str(), row);
     if (lost) std::printf("| | | (%d board views not found) | | | | | |\n", lost);

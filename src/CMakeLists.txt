@@ -19,6 +19,7 @@ add_library(pomona SHARED
   detect/colour_detector.cpp
   calib/board.cpp
   calib/hand_eye.cpp
+  calib/view_noise.cpp
   cluster/kdtree.cpp
   cluster/dbscan.cpp
   map/obstacle_map.cpp

@@ -74,6 +74,29 @@ TEST_P(HandEyeBothModes, NoiseFreeIsExact) {
   }
 }
 
+TEST(HandEye, NoiseModelTellsRobotFromCameraError) {
+  // Eye-in-hand, 40 views: gripper rotation error swings the board through the ~0.5 m lever arm,
+  // which the board pose's own rotation error does not; the fit must tell them apart.
+  struct Case {
+    double robot_r, robot_t, cam_r, cam_t;
+  };
+  for (const Case c : {Case{0.002, 0.001, 0, 0}, Case{0, 0, 0.002, 0.005}}) {
+    sim::CalibSetOptions o;
+    o.n_views = 40;
+    o.seed = 77;
+    o.robot_rotation_noise_rad = c.robot_r, o.robot_translation_noise_m = c.robot_t;
+    o.camera_rotation_noise_rad = c.cam_r, o.camera_translation_noise_m = c.cam_t;
+    const sim::CalibSet set = sim::generateCalibSet(o);
+    const calib::HandEyeResult r = calib::solveHandEye(set.views, set.K, {});
+    ASSERT_TRUE(r.ok) << r.reason;
+    const double trans = std::hypot(c.robot_t, c.cam_t);
+    EXPECT_NEAR(r.noise.robot_rotation_rad, c.robot_r, 0.0007) << "robot " << c.robot_r << " camera " << c.cam_r;
+    EXPECT_NEAR(r.noise.camera_rotation_rad, c.cam_r, 0.0007) << "robot " << c.robot_r << " camera " << c.cam_r;
+    EXPECT_NEAR(r.noise.translation_m, trans, 0.35 * trans);
+    EXPECT_LT(r.noise.corner_px, 1e-3);  // corners projected from the board pose itself
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, HandEyeBothModes,
                          ::testing::Values(calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand));
 

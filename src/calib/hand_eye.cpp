@@ -10,6 +10,7 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "pomona/error.hpp"
+#include "view_noise.hpp"
 
 namespace pomona::calib {
 
@@ -91,9 +92,10 @@ struct CornerCost {
 };
 
 // Pose residual of one view: the board pose predicted by X, A and Y against the observed one
-// (PnP), rotation vector of R_obs^T R_pred over sigma_r and translation difference over sigma_t.
+// (PnP), [rotation vector of R_obs^T R_pred; translation difference], whitened by W (W^T W =
+// the view's residual covariance inverse, view_noise.hpp).
 struct PoseCost {
-  PoseCost(const Pose& A, const Pose& C_obs, double sr, double st) : A_(A), C_(C_obs), sr_(sr), st_(st) {}
+  PoseCost(const Pose& A, const Pose& C_obs, const detail::Mat6& W) : A_(A), C_(C_obs), W_(W) {}
   template <typename T>
   bool operator()(const T* x, const T* y, T* res) const {
     // Predicted C = X^-1 A Y as a rotation matrix and translation.
@@ -112,11 +114,14 @@ struct PoseCost {
     em = E;
     T r[3];
     ceres::RotationMatrixToAngleAxis(e, r);
-    for (int k = 0; k < 3; ++k) res[k] = r[k] / T(sr_), res[3 + k] = (t[k] - T(C_.translation()[k])) / T(st_);
+    Eigen::Matrix<T, 6, 1> raw;
+    for (int k = 0; k < 3; ++k) raw[k] = r[k], raw[3 + k] = t[k] - T(C_.translation()[k]);
+    Eigen::Map<Eigen::Matrix<T, 6, 1>> out(res);
+    out = W_.cast<T>() * raw;
     return true;
   }
   Pose A_, C_;
-  double sr_, st_;
+  detail::Mat6 W_;
 };
 
 Pose gripperMotion(const HandEyeView& v, HandEyeMode m) {
@@ -145,8 +150,8 @@ std::string degeneracy(const std::vector<HandEyeView>& views, const HandEyeOptio
 
 struct Solve {
   double x[6], y[6], k[4];
-  double sigma_r = 0, sigma_t = 0;  // pose objective: per-view noise, re-estimated from the residuals
-  double next_sigma_r = 0, next_sigma_t = 0;
+  std::vector<detail::Mat6> W;     // pose objective: per-view whitening, from the noise model
+  detail::ViewNoiseLevels noise;    // its fitted levels
   std::vector<double> view_rms;
   double rms = 0;
   ceres::Solver::Summary summary;
@@ -161,7 +166,7 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
     const Pose A = gripperMotion(views[v], o.mode);
     if (o.objective == HandEyeObjective::pose) {
       auto* cost = new ceres::AutoDiffCostFunction<PoseCost, 6, 6, 6>(
-          new PoseCost(A, views[v].T_camera_board, s->sigma_r, s->sigma_t));
+          new PoseCost(A, views[v].T_camera_board, s->W[v]));
       blocks[v].push_back(problem.AddResidualBlock(cost, new ceres::HuberLoss(3.0), s->x, s->y));
       continue;
     }
@@ -178,23 +183,6 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
   so.logging_type = ceres::SILENT;
   so.num_threads = 1;
   ceres::Solve(so, &problem, &s->summary);
-  if (o.objective == HandEyeObjective::pose) {
-    // Noise levels from the data: RMS of the rotation and translation residuals (in units of
-    // the sigmas used), for the next solve's weights and for the covariance.
-    double cr = 0, ct = 0;
-    int n = 0;
-    for (size_t v = 0; v < views.size(); ++v) {
-      if (!use[v]) continue;
-      const PoseCost c(gripperMotion(views[v], o.mode), views[v].T_camera_board, s->sigma_r, s->sigma_t);
-      double r[6];
-      c(s->x, s->y, r);
-      for (int k = 0; k < 3; ++k) cr += r[k] * r[k], ct += r[3 + k] * r[3 + k];
-      ++n;
-    }
-    const double dof = std::max(1.0, 3.0 * n - 6.0);  // 12 unknowns shared by the two groups
-    s->next_sigma_r = s->sigma_r * std::sqrt(std::max(cr / dof, 1e-12));
-    s->next_sigma_t = s->sigma_t * std::sqrt(std::max(ct / dof, 1e-12));
-  }
   // Reprojection RMS per view (whatever the objective), for the report and outlier rejection.
   s->view_rms.assign(views.size(), 0);
   double all = 0;
@@ -246,11 +234,47 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
     // Whitened residuals: the inverse information scaled by the reduced chi-square, so the
     // stated view sigmas set only the balance of rotation and translation, the data the scale.
     const double dof = std::max(1.0, 6.0 * V - np);
-    C = Hi * (chi2 / dof);
+    // The rotation and translation sigmas were each estimated from nu = 3V - 6 residual degrees
+    // of freedom, so the standardised error is Student-t, not normal: report the t variance,
+    // nu / (nu - 2) times the plug-in one (1.09 for 10 views), so that 3 sigma keeps its coverage.
+    const double nu = 3.0 * V - 6.0;  // (conservative: three noise levels share 6V - 12)
+    C = Hi * (chi2 / dof) * (nu > 4 ? nu / (nu - 2) : 3.0);
   } else {
     C = Hi * M * Hi * (V > 1 ? double(V) / (V - 1) : 1.0);
   }
   *cov = C.topLeftCorner<6, 6>();
+}
+
+// Pose objective: fits the per-view noise model to the residuals at the current solution and
+// re-derives every used view's whitening. Views not in use keep theirs.
+void reweight(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
+              const HandEyeOptions& o, Solve* s) {
+  const Pose X = fromParams(s->x), Y = fromParams(s->y);
+  std::vector<detail::Vec6> r;
+  std::vector<detail::ViewNoiseShapes> shapes(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (!use[v]) continue;
+    r.push_back(detail::poseResidual(X, gripperMotion(views[v], o.mode), Y, views[v].T_camera_board));
+    shapes[v] = detail::viewNoiseShapes(views[v], o.mode, X, Y, K);
+  }
+  std::vector<detail::ViewNoiseShapes> used;
+  for (size_t v = 0; v < views.size(); ++v)
+    if (use[v]) used.push_back(shapes[v]);
+  s->noise.corner_px = detail::cornerVariance(views, use, K);
+  const double n = 6.0 * static_cast<double>(r.size());
+  detail::fitNoiseLevels(r, used, o.view_rotation_sigma_rad, o.view_translation_sigma_m, std::max(0.1, (n - 12) / n),
+                         &s->noise);
+  // Floor: noise of at least 0.1 % of the starting sigmas keeps the whitening finite on exact data.
+  detail::Vec6 floor;
+  floor << Eigen::Vector3d::Constant(std::pow(1e-3 * o.view_rotation_sigma_rad, 2)),
+      Eigen::Vector3d::Constant(std::pow(1e-3 * o.view_translation_sigma_m, 2));
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (!use[v]) continue;
+    const detail::Mat6 S = s->noise.covariance(shapes[v]) + detail::Mat6(floor.asDiagonal());
+    const Eigen::LLT<detail::Mat6> llt(S);
+    if (llt.info() != Eigen::Success) continue;  // keep the previous whitening
+    s->W[v] = llt.matrixL().solve(detail::Mat6::Identity());
+  }
 }
 
 }  // namespace
@@ -323,12 +347,23 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
   }
   s.k[0] = K.fx, s.k[1] = K.fy, s.k[2] = K.cx, s.k[3] = K.cy;
   std::vector<bool> use(views.size(), true);
-  s.sigma_r = o.view_rotation_sigma_rad, s.sigma_t = o.view_translation_sigma_m;
-  solveOnce(views, K, use, o, &s, nullptr);
-  if (o.objective == HandEyeObjective::pose) {  // reweight with the noise the data show, solve again
-    s.sigma_r = s.next_sigma_r, s.sigma_t = s.next_sigma_t;
-    solveOnce(views, K, use, o, &s, nullptr);
+  const bool pose_objective = o.objective == HandEyeObjective::pose;
+  {  // starting whitening: the options' sigmas, isotropic
+    detail::Vec6 w;
+    w << Eigen::Vector3d::Constant(1 / o.view_rotation_sigma_rad), Eigen::Vector3d::Constant(1 / o.view_translation_sigma_m);
+    s.W.assign(views.size(), detail::Mat6(w.asDiagonal()));
+    s.noise.camera_rotation = std::pow(o.view_rotation_sigma_rad, 2);
+    s.noise.translation = std::pow(o.view_translation_sigma_m, 2);
   }
+  // Pose objective: alternate solving and fitting the noise model to the residuals.
+  auto refine = [&](int rounds) {
+    for (int i = 0; i < rounds && pose_objective; ++i) {
+      reweight(views, K, use, o, &s);
+      solveOnce(views, K, use, o, &s, nullptr);
+    }
+  };
+  solveOnce(views, K, use, o, &s, nullptr);
+  refine(2);
   // Outlier views: far above the median RMS; re-solve without them (once).
   std::vector<double> rms = s.view_rms;
   std::nth_element(rms.begin(), rms.begin() + rms.size() / 2, rms.end());
@@ -342,12 +377,11 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
     rejected = 0;
   }
   Eigen::Matrix<double, 6, 6> cov;
-  if (o.objective == HandEyeObjective::pose && rejected > 0) {  // noise levels without the rejected views
+  if (rejected > 0) {  // re-solve (and re-fit the noise) without the rejected views
     solveOnce(views, K, use, o, &s, nullptr);
-    s.sigma_r = s.next_sigma_r, s.sigma_t = s.next_sigma_t;
-    solveOnce(views, K, use, o, &s, nullptr);
+    refine(2);
   }
-  if (o.objective == HandEyeObjective::pose) s.sigma_r = s.next_sigma_r, s.sigma_t = s.next_sigma_t;
+  if (pose_objective) reweight(views, K, use, o, &s);
   solveOnce(views, K, use, o, &s, &cov);
   res.X = fromParams(s.x);
   res.Y = fromParams(s.y);
@@ -355,6 +389,9 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
   res.sigma_rotation_rad = cov.diagonal().head<3>().cwiseMax(0).cwiseSqrt();
   res.sigma_translation_m = cov.diagonal().tail<3>().cwiseMax(0).cwiseSqrt();
   res.rms_reprojection_px = s.rms;
+  if (pose_objective)
+    res.noise = {std::sqrt(s.noise.robot_rotation), std::sqrt(s.noise.camera_rotation), std::sqrt(s.noise.translation),
+                 std::sqrt(s.noise.corner_px)};
   for (size_t v = 0; v < views.size(); ++v) {
     res.views[v].rms_px = s.view_rms[v];
     res.views[v].used = use[v];

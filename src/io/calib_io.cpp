@@ -88,6 +88,9 @@ void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& r) {
   fs << "sigma_translation_m" << std::vector<double>{r.sigma_translation_m.x(), r.sigma_translation_m.y(), r.sigma_translation_m.z()};
   fs << "rms_reprojection_px" << r.rms_reprojection_px;
   fs << "views_used" << r.views_used;
+  // What the residuals say about the inputs (pose objective): per axis, 1 sigma.
+  fs << "estimated_noise" << "{" << "robot_rotation_rad" << r.noise.robot_rotation_rad << "camera_rotation_rad"
+     << r.noise.camera_rotation_rad << "translation_m" << r.noise.translation_m << "corner_px" << r.noise.corner_px << "}";
   fs << "warnings" << "[";
   for (const auto& w : r.warnings) fs << w;
   fs << "]";

@@ -32,7 +32,9 @@ struct HandEyeView {
 
 // What the joint refinement minimises:
 //   pose:         per view, the board pose predicted by X, the robot pose and Y against the
-//                 PnP pose, whitened by view_*_sigma. Maximum likelihood when the error is in
+//                 PnP pose, whitened by the view's fitted noise covariance (robot rotation
+//                 through the lever arm, board rotation, translation, PnP from the corners).
+//                 Errors-in-variables maximum likelihood when the error is in
 //                 the poses (robot repeatability, PnP), which dominates in practice: a
 //                 robot's 0.001 rad at 0.5 m moves a board by ~1 px, more than corner noise.
 //   reprojection: every corner's reprojection error (Huber). ML for pixel noise only; with
@@ -42,8 +44,9 @@ enum class HandEyeObjective { pose, reprojection };
 struct HandEyeOptions {
   HandEyeMode mode = HandEyeMode::eye_in_hand;
   HandEyeObjective objective = HandEyeObjective::pose;
-  // Pose objective: starting per-view rotation and translation noise (OpenCV's test noise); the
-  // solver re-estimates both from its residuals and solves again with them.
+  // Pose objective: starting per-view rotation and translation noise (OpenCV's test noise), and
+  // the units the noise fit balances; the solver then fits a per-view noise model to its
+  // residuals (HandEyeNoiseEstimate) and solves again with it.
   double view_rotation_sigma_rad = 0.002;
   double view_translation_sigma_m = 0.005;
   double huber_px = 1.0;             // robust loss scale on corner residuals
@@ -62,6 +65,14 @@ struct ViewResidual {
   bool used = true;
 };
 
+// Pose objective: the per-view noise the residuals show (per axis, 1 sigma), fitted with the
+// solution: gripper rotation error (it swings the board through the lever arm), the board
+// pose's own rotation error, translation error (robot and camera together), and the corners'
+// scatter about their PnP pose, which sizes each view's anisotropic PnP term.
+struct HandEyeNoiseEstimate {
+  double robot_rotation_rad = 0, camera_rotation_rad = 0, translation_m = 0, corner_px = 0;
+};
+
 struct HandEyeResult {
   bool ok = false;
   std::string reason;                     // when not ok
@@ -73,6 +84,7 @@ struct HandEyeResult {
   Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Zero();  // of X's translation, 1 sigma
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // (rotation vector, translation)
   double rms_reprojection_px = 0;
+  HandEyeNoiseEstimate noise;             // pose objective only
   std::vector<ViewResidual> views;
   int views_used = 0;
   std::vector<std::string> warnings;

@@ -1,0 +1,55 @@
+#pragma once
+// Per-view noise model of the hand-eye pose objective (private to the solver).
+//
+// A view's residual is r = [log(R_obs^T R_pred); t_pred - t_obs] with C_pred = X^-1 A Y, the
+// board pose predicted from the robot pose, against the board pose the camera measured. Its
+// covariance is a sum of terms whose shapes the geometry fixes and whose sizes the data give:
+//   robot rotation    the gripper turning by Exp(w) swings the board through the lever arm
+//                     (shape J_w J_w^T, numerical, at the current X and Y);
+//   camera rotation   the board pose's own rotation error (rotation block);
+//   translation       robot (base frame) and camera translation error: both isotropic once
+//                     rotated into the camera frame, so one term (translation block);
+//   PnP               sigma_px^2 (J^T J)^-1 of the view's corners: the anisotropic PnP error
+//                     (depth worst), sized by the corners' own reprojection residual.
+// The first three sizes are fitted to the residuals by non-negative least squares on the
+// per-view outer products r r^T (moment matching with the leverage correction); the PnP size
+// is measured from the corners. Whitening each view by its own covariance makes the pose
+// objective the errors-in-variables maximum likelihood, and its inverse information the
+// covariance of X and Y (bench_handeye compares it with the Cramér–Rao bound).
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "pomona/calib/hand_eye.hpp"
+
+namespace pomona::calib::detail {
+
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+Vec6 poseResidual(const Pose& X, const Pose& A, const Pose& Y, const Pose& C_obs);
+
+// Unit-size covariance shapes of one view's residual.
+struct ViewNoiseShapes {
+  Mat6 robot_rotation, camera_rotation, translation, pnp;
+};
+ViewNoiseShapes viewNoiseShapes(const HandEyeView& view, HandEyeMode mode, const Pose& X, const Pose& Y, const Intrinsics& K);
+
+// Variances per axis (rad^2, m^2, px^2).
+struct ViewNoiseLevels {
+  double robot_rotation = 0, camera_rotation = 0, translation = 0, corner_px = 0;
+  Mat6 covariance(const ViewNoiseShapes& s) const;
+};
+
+// Pooled per-coordinate variance of the corners against their own PnP pose (px^2), with the
+// 6 pose parameters per view taken off the degrees of freedom.
+double cornerVariance(const std::vector<HandEyeView>& views, const std::vector<bool>& use, const Intrinsics& K);
+
+// Fits robot_rotation, camera_rotation and translation (>= 0) so that the shapes' sum matches
+// residual outer products; scale_r, scale_t (rad, m) balance the units. dof_fraction: residual
+// degrees of freedom over residual count (leverage). Returns false when nothing could be
+// fitted (noise-free data): then `levels` is left as it was.
+bool fitNoiseLevels(const std::vector<Vec6>& residuals, const std::vector<ViewNoiseShapes>& shapes, double scale_r,
+                    double scale_t, double dof_fraction, ViewNoiseLevels* levels);
+
+}  // namespace pomona::calib::detail
