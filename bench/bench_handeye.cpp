@@ -1,8 +1,9 @@
-// Hand-eye benchmark: Pomona's joint reprojection refinement against cv::calibrateHandEye's
-// five methods on identical synthetic sets (both setups), at OpenCV's own test noise (camera
-// 0.002 rad / 5 mm, robot 0.001 rad / 1 mm, 10 poses) and at 0.5x and 2x that, plus sets
-// rendered as images (corners detected, PnP). Median and 95th percentile errors of X, and the
-// share of trials with the truth inside 3 sigma (every axis). Prints markdown.
+// Hand-eye benchmark: Pomona's joint refinement against cv::calibrateHandEye's five methods
+// on identical synthetic sets (both setups), at OpenCV's own test noise (camera 0.002 rad /
+// 5 mm, robot 0.001 rad / 1 mm, 10 poses) and at 0.5x and 2x that, plus sets rendered as
+// images (corners detected, PnP). Median and 95th percentile errors of X, the share of trials
+// with the truth inside 3 sigma (every axis), and the Cramér–Rao bound of each set
+// (handeye_bound.hpp): what no unbiased method can beat. Prints markdown.
 //
 //   bench_handeye [--trials N] [--image-trials N]
 #include <algorithm>
@@ -101,10 +102,11 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--trials")) trials = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--image-trials")) image_trials = std::atoi(argv[i + 1]);
   }
-  std::printf("# Hand-eye benchmark\n\n%d trials per row, 10 poses, 9x6 board of 30 mm squares, realsense-d415 "
-              "intrinsics. Errors of X (T_gripper_camera or T_base_camera).\n\n"
+  std::printf("# Hand-eye benchmark\n\n%d trials per pose row, %d per image row, 10 poses, 9x6 board of 30 mm squares, "
+              "realsense-d415 intrinsics. Errors of X (T_gripper_camera or T_base_camera). Cramér–Rao bound: 50 draws "
+              "per trial from N(0, bound of that trial's set).\n\n"
               "| noise | mode | method | rot median deg | rot p95 deg | trans median mm | trans p95 mm | 3σ coverage |\n"
-              "|---|---|---|---|---|---|---|---|\n", trials);
+              "|---|---|---|---|---|---|---|---|\n", trials, image_trials);
   for (double scale : {0.5, 1.0, 2.0})
     for (auto mode : {calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand}) {
       Row row;

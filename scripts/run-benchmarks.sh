@@ -9,7 +9,7 @@ mkdir -p "$out"
 b="$root/build/bench"
 "$b/bench_localize" --scenes 12 --apples 20 > "$out/localize.md"
 "$b/bench_plan" --trees 8 > "$out/plan.md"
-"$b/bench_handeye" --trials 100 --image-trials 10 > "$out/handeye.md"
+"$b/bench_handeye" --trials 300 --image-trials 100 > "$out/handeye.md"
 data="${POMONA_DATA:-$root/../shared/data/applebbch81}"
 if [[ -d "$data" ]]; then "$b/bench_detect" --data "$data" > "$out/detect.md"; fi
 echo "benchmarks written to $out"
