@@ -231,13 +231,14 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
   const Eigen::MatrixXd Hi = H.completeOrthogonalDecomposition().pseudoInverse();
   Eigen::MatrixXd C;
   if (o.objective == HandEyeObjective::pose) {
-    // Whitened residuals: the inverse information scaled by the reduced chi-square, so the
-    // stated view sigmas set only the balance of rotation and translation, the data the scale.
+    // Whitened residuals: the inverse information, scaled by the reduced chi-square (about 1
+    // once the noise model is fitted; larger if the model misses something).
     const double dof = std::max(1.0, 6.0 * V - np);
-    // The rotation and translation sigmas were each estimated from nu = 3V - 6 residual degrees
-    // of freedom, so the standardised error is Student-t, not normal: report the t variance,
-    // nu / (nu - 2) times the plug-in one (1.09 for 10 views), so that 3 sigma keeps its coverage.
-    const double nu = 3.0 * V - 6.0;  // (conservative: three noise levels share 6V - 12)
+    // The noise levels behind the whitening were estimated from the same residuals, so the
+    // standardised error is Student-t rather than normal: report the t variance, nu / (nu - 2)
+    // times the plug-in one, with nu = 3V - 6 (conservative: three levels share the 6V - 12
+    // residual degrees of freedom; 1.09 for 10 views), so that 3 sigma keeps its coverage.
+    const double nu = 3.0 * V - 6.0;
     C = Hi * (chi2 / dof) * (nu > 4 ? nu / (nu - 2) : 3.0);
   } else {
     C = Hi * M * Hi * (V > 1 ? double(V) / (V - 1) : 1.0);
