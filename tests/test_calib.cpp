@@ -54,7 +54,7 @@ TEST_P(HandEyeBothModes, RecoversTruthWithHonestSigmas) {
     covered += (dr.cwiseAbs().array() <= 3 * r.sigma_rotation_rad.array()).all() &&
                (dt.cwiseAbs().array() <= 3 * r.sigma_translation_m.array()).all();
   }
-  EXPECT_GE(covered, trials * 8 / 10);
+  EXPECT_GE(covered, trials * 9 / 10);  // 96 % over 300 trials in bench_handeye
 }
 
 TEST_P(HandEyeBothModes, NoiseFreeIsExact) {
