@@ -13,7 +13,7 @@ void addDetectorOptions(CLI::App* cmd, DetectorArgs& a) {
   cmd->add_option("--model", a.model, "YOLO ONNX model for --detector onnx (YOLOv5/v8/11/YOLOX exports)");
   cmd->add_option("--layout", a.layout, "Output layout: auto, yolov5, yolov8, yolo11, yolox")->capture_default_str();
   cmd->add_option("--input-size", a.input_size, "Network input side for --detector onnx, pixels")->capture_default_str();
-  cmd->add_option("--nms", a.nms, "hard, soft-linear or soft-gaussian")->capture_default_str();
+  cmd->add_option("--nms", a.nms, "hard, soft-linear or soft-gaussian (default: builtin soft-gaussian, onnx hard)");
   cmd->add_option("--iou", a.iou, "NMS IoU threshold")->capture_default_str();
   cmd->add_option("--score", a.score, "Score threshold (default: the detector's own)");
   cmd->add_option("--classes", a.classes, "Class ids to keep (e.g. 47 = COCO apple); default all");
@@ -44,7 +44,7 @@ std::unique_ptr<detect::Detector> makeDetector(const DetectorArgs& a) {
     o.layout = detect::parseYoloLayout(a.layout);
     o.nms.iou_threshold = a.iou;
   }
-  o.nms.method = detect::parseNmsMethod(a.nms);
+  if (!a.nms.empty()) o.nms.method = detect::parseNmsMethod(a.nms);
   if (a.score >= 0) o.detect.score_threshold = a.score;
   o.detect.classes = a.classes;
   o.detect.max_detections = a.max_detections;

@@ -14,7 +14,7 @@ struct DetectorArgs {
   std::string detector = "builtin";  // builtin | colour | onnx
   std::string model;                 // --model for onnx
   std::string layout = "auto";
-  std::string nms = "hard";
+  std::string nms;                   // empty: the detector's own (built-in: soft-gaussian; onnx: hard)
   int input_size = 640;
   double score = -1;                 // < 0: the detector's default
   double iou = 0.45;

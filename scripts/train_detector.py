@@ -2,10 +2,13 @@
 """Train Pomona's built-in apple detector from scratch on AppleBBCH81 (CPU, Debian's torch).
 
     /usr/bin/python3 scripts/train_detector.py --data ../shared/data/applebbch81 \
-        --out data/models --minutes 75
+        --out data/models --minutes 80 --epochs 28                      # from scratch
+    /usr/bin/python3 scripts/train_detector.py --init data/models/applenet.onnx \
+        --epochs 60 --minutes 105 --lr 0.002 --warmup-epochs 2 --input 384   # fine-tune
 
-The network is a small anchor-free single-class detector (one stride-16 head, FCOS-style
-box distances, IoU-aware score), trained at 416 x 416 and exported at --export-size (384). The exported ONNX decodes boxes in-graph and emits the
+(the two stages of the shipped model: data/models/MODEL_CARD.md). The network is a small
+anchor-free single-class detector (one stride-16 head, FCOS-style box distances, IoU-aware
+score), trained at --input (416) and exported at --export-size (384). The exported ONNX decodes boxes in-graph and emits the
 YOLOv8 layout 1 x (4 + 1) x N (cx, cy, w, h in input pixels, then the class score), so the
 C++ runtime reads it with the same decoder as any YOLOv8 export.
 
@@ -461,6 +464,10 @@ def main():
                 val_photos=val_photos, n_train=len(train_names), n_val=len(val_names), best=best,
                 history=history, args=vars(args), opencv_torch_max_diff=diff,
                 train_minutes=(time.time() - start) / 60)
+    prev_path = os.path.join(os.path.dirname(args.init), "applenet.train.json") if args.init else ""
+    if prev_path and os.path.exists(prev_path):  # fine-tuning: keep the record of the stage before
+        prev = json.load(open(prev_path))
+        meta["previous_stage"] = {k: prev[k] for k in ("args", "best", "history", "train_minutes", "train_input_size") if k in prev}
     json.dump(meta, open(os.path.join(args.out, "applenet.train.json"), "w"), indent=1)
     os.remove(os.path.join(args.out, "applenet_best.pt"))
 

@@ -189,7 +189,11 @@ OnnxYoloOptions builtinModelOptions() {
   o.layout = YoloLayout::yolov8;
   o.swap_rb = true;
   o.class_names = {"apple"};
-  o.nms.iou_threshold = 0.5;
+  // Soft-NMS, Gaussian (s002 eq. 2): apples in clusters overlap, and decaying a neighbour's
+  // score instead of deleting it measured AP50 0.909 / F1 0.880 against 0.906 / 0.878 for hard
+  // NMS at IoU 0.5 on the validation photos (MODEL_CARD.md).
+  o.nms.method = NmsMethod::soft_gaussian;
+  o.nms.iou_threshold = 0.5;  // used if a caller switches back to hard NMS
   o.detect.score_threshold = 0.35;  // near the best F1 on the validation photos (MODEL_CARD.md)
   return o;
 }
