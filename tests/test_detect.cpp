@@ -233,6 +233,10 @@ TEST(BuiltinModel, LoadsAndFindsNothingInABlankImage) {
   EXPECT_EQ(det.layout(), YoloLayout::yolov8);
   EXPECT_EQ(det.numClasses(), 1);
   EXPECT_TRUE(det.detect(grey(640, 640)).empty());
+  EXPECT_NO_THROW(det.detect(grey(3000, 1)));  // a strip letterboxes to one row, not to an empty resize
+  EXPECT_NO_THROW(det.detect(grey(1, 3000)));
+  // Soft-NMS Gaussian is the built-in's operating point (MODEL_CARD.md).
+  EXPECT_EQ(o.nms.method, NmsMethod::soft_gaussian);
   // On the bundled sample it runs and returns boxes inside the image.
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   sim::SceneOptions so;

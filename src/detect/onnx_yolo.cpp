@@ -54,7 +54,9 @@ namespace {
 // Letterboxes bgr into canvas (allocated once, re-padded each call).
 void letterboxInto(const cv::Mat& bgr, const OnnxYoloOptions& o, cv::Mat& canvas, Letterbox* lb) {
   *lb = letterboxFor(bgr.cols, bgr.rows, o.input_width, o.input_height);
-  const int w = static_cast<int>(std::round(bgr.cols * lb->scale)), h = static_cast<int>(std::round(bgr.rows * lb->scale));
+  // At least one pixel each way: a 10000 x 1 strip must not round to an empty resize.
+  const int w = std::clamp(static_cast<int>(std::round(bgr.cols * lb->scale)), 1, o.input_width);
+  const int h = std::clamp(static_cast<int>(std::round(bgr.rows * lb->scale)), 1, o.input_height);
   canvas.create(o.input_height, o.input_width, CV_8UC3);
   canvas.setTo(cv::Scalar::all(o.pad_value));
   cv::Mat roi = canvas(cv::Rect(static_cast<int>(lb->pad_x), static_cast<int>(lb->pad_y), w, h));
@@ -139,10 +141,16 @@ std::vector<Detection2D> OnnxYoloDetector::detect(const ColorImage& image, const
                 std::to_string(image.height));
   const cv::Mat bgr(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data()));
   Letterbox lb;
-  letterboxInto(bgr, options_, net_->canvas, &lb);
-  blobInto(net_->canvas, options_.input_scale, options_.swap_rb, net_->blob);
-  net_->net.setInput(net_->blob);
-  const cv::Mat out = net_->net.forward();
+  cv::Mat out;
+  try {
+    letterboxInto(bgr, options_, net_->canvas, &lb);
+    blobInto(net_->canvas, options_.input_scale, options_.swap_rb, net_->blob);
+    net_->net.setInput(net_->blob);
+    out = net_->net.forward();
+  } catch (const cv::Exception& e) {
+    throw Error(options_.model_path + ": inference on a " + std::to_string(image.width) + "x" +
+                std::to_string(image.height) + " image failed (" + std::string(e.err) + ")");
+  }
   std::vector<Detection2D> cand =
       decodeYolo(view(out), layout_, options_.input_width, options_.input_height, options_.detect.score_threshold);
   // Class filter before NMS, so other classes cannot suppress the ones kept.
