@@ -23,16 +23,6 @@ struct PoseNoise {
   double robot_rotation_rad, robot_translation_m, camera_rotation_rad, camera_translation_m;  // per axis, 1 sigma
 };
 
-inline Eigen::Matrix3d expSO3(const Eigen::Vector3d& w) {
-  const double a = w.norm();
-  return a < 1e-15 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(a, w / a).toRotationMatrix();
-}
-
-inline Eigen::Vector3d logSO3(const Eigen::Matrix3d& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
 // Covariance of a board pose estimated by PnP from corners with isotropic pixel noise sigma_px:
 // sigma_px^2 (J^T J)^-1, J the corners' projection Jacobian for the perturbation
 // (R Exp(phi), t + tau). Used for image-level sets, where the camera pose noise comes from PnP.
@@ -41,7 +31,7 @@ inline Eigen::Matrix<double, 6, 6> pnpCovariance(const pomona::Intrinsics& K, co
   Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
   for (const auto& P : board_points) {
     auto project = [&](const Eigen::Matrix<double, 6, 1>& p) {
-      const Eigen::Vector3d q = T_camera_board.linear() * expSO3(p.head<3>()) * P + T_camera_board.translation() + p.tail<3>();
+      const Eigen::Vector3d q = T_camera_board.linear() * pomona::calib::rotationFromVector(p.head<3>()) * P + T_camera_board.translation() + p.tail<3>();
       return Eigen::Vector2d(K.fx * q.x() / q.z() + K.cx, K.fy * q.y() / q.z() + K.cy);
     };
     Eigen::Matrix<double, 2, 6> J;
@@ -63,7 +53,7 @@ inline Eigen::Matrix<double, 6, 6> handEyeCramerRao(const pomona::sim::CalibSet&
   using pomona::Pose;
   auto perturbed = [](const Pose& T, const Eigen::Vector3d& w, const Eigen::Vector3d& t) {
     Pose out = T;
-    out.linear() = T.linear() * expSO3(w);
+    out.linear() = T.linear() * pomona::calib::rotationFromVector(w);
     out.translation() += t;
     return out;
   };
@@ -83,7 +73,7 @@ inline Eigen::Matrix<double, 6, 6> handEyeCramerRao(const pomona::sim::CalibSet&
       const Pose A = set.mode == pomona::calib::HandEyeMode::eye_in_hand ? Pose(B.inverse()) : B;
       const Pose C = X.inverse() * A * Y;
       Vec6 r;
-      r << logSO3(C_obs.linear().transpose() * C.linear()), C.translation() - C_obs.translation();
+      r << pomona::calib::rotationVector(C_obs.linear().transpose() * C.linear()), C.translation() - C_obs.translation();
       return r;
     };
     const double h = 1e-6;

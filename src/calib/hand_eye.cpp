@@ -45,6 +45,10 @@ Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R) {
   return aa.angle() * aa.axis();
 }
 
+Eigen::Matrix3d rotationFromVector(const Eigen::Vector3d& r) {
+  return r.norm() < 1e-15 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
+}
+
 namespace {
 
 void toParams(const Pose& T, double* p) {
@@ -54,8 +58,7 @@ void toParams(const Pose& T, double* p) {
 
 Pose fromParams(const double* p) {
   Pose T = Pose::Identity();
-  const Eigen::Vector3d r(p[0], p[1], p[2]);
-  if (r.norm() > 1e-15) T.linear() = Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
+  T.linear() = rotationFromVector(Eigen::Vector3d(p[0], p[1], p[2]));
   T.translation() = Eigen::Vector3d(p[3], p[4], p[5]);
   return T;
 }

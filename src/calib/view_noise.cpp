@@ -1,6 +1,5 @@
 #include "view_noise.hpp"
 
-#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -10,14 +9,9 @@ namespace pomona::calib::detail {
 
 namespace {
 
-Eigen::Matrix3d expSO3(const Eigen::Vector3d& w) {
-  const double a = w.norm();
-  return a < 1e-15 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(a, w / a).toRotationMatrix();
-}
-
 Pose rotatedRight(const Pose& T, const Eigen::Vector3d& w) {
   Pose out = T;
-  out.linear() = T.linear() * expSO3(w);
+  out.linear() = T.linear() * rotationFromVector(w);
   return out;
 }
 
@@ -54,7 +48,7 @@ ViewNoiseShapes viewNoiseShapes(const HandEyeView& view, HandEyeMode mode, const
   Mat6 H = Mat6::Zero();
   for (const Eigen::Vector3d& P : view.board_points) {
     auto project = [&](const Vec6& p) {
-      return K.project(view.T_camera_board.linear() * expSO3(p.head<3>()) * P + view.T_camera_board.translation() + p.tail<3>());
+      return K.project(view.T_camera_board.linear() * rotationFromVector(p.head<3>()) * P + view.T_camera_board.translation() + p.tail<3>());
     };
     Eigen::Matrix<double, 2, 6> Jc;
     for (int k = 0; k < 6; ++k) {

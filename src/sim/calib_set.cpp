@@ -34,13 +34,11 @@ bool CalibSetOptions::IsValid(std::string* why) const {
 
 namespace {
 
-Eigen::Matrix3d rot(const Eigen::Vector3d& v) {
-  return v.norm() < 1e-15 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(v.norm(), v.normalized()).toRotationMatrix();
-}
+using calib::rotationFromVector;
 
 Pose perturb(const Pose& T, double sr, double st, Rng& rng) {
   Pose out = T;
-  out.linear() = T.linear() * rot({sr * rng.normal(), sr * rng.normal(), sr * rng.normal()});
+  out.linear() = T.linear() * rotationFromVector({sr * rng.normal(), sr * rng.normal(), sr * rng.normal()});
   out.translation() += Eigen::Vector3d(st * rng.normal(), st * rng.normal(), st * rng.normal());
   return out;
 }
@@ -59,14 +57,14 @@ CalibSet generateCalibSet(const CalibSetOptions& o) {
   set.X_true = Pose::Identity();
   set.Y_true = Pose::Identity();
   if (o.mode == calib::HandEyeMode::eye_in_hand) {
-    set.X_true.linear() = rot({rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.3, 0.3)});
+    set.X_true.linear() = rotationFromVector({rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.3, 0.3)});
     set.X_true.translation() = Eigen::Vector3d(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(0.05, 0.12));
-    set.Y_true.linear() = rot({M_PI, 0, rng.uniform(-0.5, 0.5)});  // board face up on the table
+    set.Y_true.linear() = rotationFromVector({M_PI, 0, rng.uniform(-0.5, 0.5)});  // board face up on the table
     set.Y_true.translation() = Eigen::Vector3d(rng.uniform(0.4, 0.6), rng.uniform(-0.2, 0.2), 0.0);
   } else {
-    set.X_true.linear() = rot({rng.uniform(-0.3, 0.3), M_PI / 2 + rng.uniform(-0.2, 0.2), 0});
+    set.X_true.linear() = rotationFromVector({rng.uniform(-0.3, 0.3), M_PI / 2 + rng.uniform(-0.2, 0.2), 0});
     set.X_true.translation() = Eigen::Vector3d(rng.uniform(1.0, 1.4), rng.uniform(-0.3, 0.3), rng.uniform(0.3, 0.6));
-    set.Y_true.linear() = rot({rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2)});
+    set.Y_true.linear() = rotationFromVector({rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2)});
     set.Y_true.translation() = Eigen::Vector3d(rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), rng.uniform(0.05, 0.1));
   }
   const std::vector<Eigen::Vector3d> P = o.board.objectPoints();
@@ -76,7 +74,7 @@ CalibSet generateCalibSet(const CalibSetOptions& o) {
     Pose C = Pose::Identity();
     for (int attempt = 0; attempt < 50; ++attempt) {
       const double tilt = rng.uniform(0.17, 0.6), az = rng.uniform(0, 2 * M_PI);
-      C.linear() = rot({tilt * std::cos(az), tilt * std::sin(az), rng.uniform(-0.5, 0.5)});
+      C.linear() = rotationFromVector({tilt * std::cos(az), tilt * std::sin(az), rng.uniform(-0.5, 0.5)});
       const Eigen::Vector3d target(rng.uniform(-0.05, 0.05), rng.uniform(-0.04, 0.04), rng.uniform(0.45, 0.7));
       C.translation() = target - C.linear() * centre;
       bool inside = true;  // every corner in the image with a margin

@@ -104,5 +104,7 @@ double rotationError(const Pose& a, const Pose& b);
 double translationError(const Pose& a, const Pose& b);
 // Rotation vector (angle-axis) of a rotation; the parameterisation of the covariance.
 Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R);
+// Its inverse: the rotation by |r| radians about r (identity for r = 0).
+Eigen::Matrix3d rotationFromVector(const Eigen::Vector3d& r);
 
 }  // namespace pomona::calib
