@@ -5,6 +5,7 @@ add_library(pomona SHARED
   io/pcl_adapter.cpp
   io/json.cpp
   io/calib_io.cpp
+  io/yaml_file.cpp
   cloud/organized_cloud.cpp
   cloud/lift.cpp
   cloud/visibility_check.cpp

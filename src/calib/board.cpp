@@ -1,7 +1,6 @@
 #include "pomona/calib/board.hpp"
 
 #include <cmath>
-#include <filesystem>
 
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
@@ -10,6 +9,7 @@
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "io/yaml_file.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::calib {
@@ -69,14 +69,7 @@ namespace pomona::calib {
 using detail::charucoBoard;
 
 BoardDefinition readBoardYaml(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw Error(path + ": board file not found");
-  cv::FileStorage fs;
-  try {
-    fs.open(path, cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
-    throw Error(path + ": not a readable YAML board file (" + std::string(e.err) + ")");
-  }
-  if (!fs.isOpened()) throw Error(path + ": cannot open board file");
+  cv::FileStorage fs = io::detail::openYamlForReading(path, "board file");
   BoardDefinition b;
   auto need = [&](const char* key) {
     if (fs[key].empty()) throw Error(path + ": missing field '" + key + "'");

@@ -8,6 +8,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "io/yaml_file.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::io {
@@ -100,14 +101,7 @@ void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& r) {
 }
 
 HandEyeFile readHandEyeYaml(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw Error(path + ": hand-eye file not found");
-  cv::FileStorage fs;
-  try {
-    fs.open(path, cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
-    throw Error(path + ": not a readable hand-eye YAML (" + std::string(e.err) + ")");
-  }
-  if (!fs.isOpened()) throw Error(path + ": cannot open");
+  cv::FileStorage fs = detail::openYamlForReading(path, "hand-eye file");
   HandEyeFile h;
   if (fs["mode"].empty()) throw Error(path + ": missing 'mode' (eye_in_hand | eye_to_hand)");
   h.mode = calib::parseHandEyeMode(static_cast<std::string>(fs["mode"]));

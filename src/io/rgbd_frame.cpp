@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "io/yaml_file.hpp"
 #include "pomona/error.hpp"
 
 namespace fs = std::filesystem;
@@ -34,14 +35,7 @@ double readNumber(const cv::FileStorage& fs, const std::string& path, const char
 }  // namespace
 
 CameraFile readIntrinsicsYaml(const std::string& path) {
-  requireFile(path, "intrinsics file");
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_AUTO))
-      throw Error(path + ": cannot be parsed as OpenCV YAML/XML FileStorage");
-  } catch (const cv::Exception& e) {
-    throw Error(path + ": cannot be parsed as OpenCV YAML FileStorage (" + e.msg + ")");
-  }
+  cv::FileStorage fs = detail::openYamlForReading(path, "intrinsics file");
   CameraFile out;
   try {
     Intrinsics& K = out.intrinsics;
