@@ -90,23 +90,23 @@ def init_from_onnx(net, path, imgs):
     import onnx
     from onnx import numpy_helper
     model = onnx.load(path)
-    init = {t.name: numpy_helper.to_array(t) for t in model.graph.initializer}
+    weights = {t.name: numpy_helper.to_array(t) for t in model.graph.initializer}
     modules = dict(net.named_modules())
     bns = {}
     for node in model.graph.node:
         if node.op_type != "Conv" or not node.name.startswith("/net/"):
             continue
-        path_parts = node.name[len("/net/"):-len("/Conv")].split("/")[-1]   # e.g. stem.0.0, box
-        conv_m = modules[path_parts]
-        w = torch.from_numpy(init[node.input[1]].copy())
-        b = torch.from_numpy(init[node.input[2]].copy())
+        name = node.name[len("/net/"):-len("/Conv")].split("/")[-1]   # module name, e.g. stem.0.0, box
+        conv_m = modules[name]
+        w = torch.from_numpy(weights[node.input[1]].copy())
+        b = torch.from_numpy(weights[node.input[2]].copy())
         if tuple(w.shape) != tuple(conv_m.weight.shape):
             raise SystemExit(f"{path}: {node.name} has weights {tuple(w.shape)}, the net expects {tuple(conv_m.weight.shape)}")
         conv_m.weight.data.copy_(w)
         if conv_m.bias is not None:
             conv_m.bias.data.copy_(b)
         else:  # conv + BatchNorm: the BatchNorm is the next module
-            bn = modules[path_parts[:-1] + "1"]
+            bn = modules[name[:-1] + "1"]  # conv stem.0.0 -> its BatchNorm stem.0.1
             bn.weight.data.fill_(1.0); bn.bias.data.copy_(b)
             bn.running_mean.zero_(); bn.running_var.fill_(1.0 - bn.eps)
             bns[bn] = [b, 0, torch.zeros_like(b), torch.zeros_like(b)]

@@ -254,30 +254,28 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
 void reweight(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
               const HandEyeOptions& o, Solve* s) {
   const Pose X = fromParams(s->x), Y = fromParams(s->y);
+  std::vector<size_t> used;  // view index of each residual and shape
   std::vector<detail::Vec6> r;
-  std::vector<detail::ViewNoiseShapes> shapes(views.size());
+  std::vector<detail::ViewNoiseShapes> shapes;
   for (size_t v = 0; v < views.size(); ++v) {
     if (!use[v]) continue;
+    used.push_back(v);
     r.push_back(detail::poseResidual(X, gripperMotion(views[v], o.mode), Y, views[v].T_camera_board));
-    shapes[v] = detail::viewNoiseShapes(views[v], o.mode, X, Y, K);
+    shapes.push_back(detail::viewNoiseShapes(views[v], o.mode, X, Y, K));
   }
-  std::vector<detail::ViewNoiseShapes> used;
-  for (size_t v = 0; v < views.size(); ++v)
-    if (use[v]) used.push_back(shapes[v]);
   s->noise.corner_px = detail::cornerVariance(views, use, K);
   const double n = 6.0 * static_cast<double>(r.size());
-  detail::fitNoiseLevels(r, used, o.view_rotation_sigma_rad, o.view_translation_sigma_m, std::max(0.1, (n - 12) / n),
+  detail::fitNoiseLevels(r, shapes, o.view_rotation_sigma_rad, o.view_translation_sigma_m, std::max(0.1, (n - 12) / n),
                          &s->noise);
   // Floor: noise of at least 0.1 % of the starting sigmas keeps the whitening finite on exact data.
   detail::Vec6 floor;
   floor << Eigen::Vector3d::Constant(std::pow(1e-3 * o.view_rotation_sigma_rad, 2)),
       Eigen::Vector3d::Constant(std::pow(1e-3 * o.view_translation_sigma_m, 2));
-  for (size_t v = 0; v < views.size(); ++v) {
-    if (!use[v]) continue;
-    const detail::Mat6 S = s->noise.covariance(shapes[v]) + detail::Mat6(floor.asDiagonal());
+  for (size_t k = 0; k < used.size(); ++k) {
+    const detail::Mat6 S = s->noise.covariance(shapes[k]) + detail::Mat6(floor.asDiagonal());
     const Eigen::LLT<detail::Mat6> llt(S);
     if (llt.info() != Eigen::Success) continue;  // keep the previous whitening
-    s->W[v] = llt.matrixL().solve(detail::Mat6::Identity());
+    s->W[used[k]] = llt.matrixL().solve(detail::Mat6::Identity());
   }
 }
 
