@@ -1,7 +1,9 @@
 // pomona analyze: lift and fit every detected apple in an RGB-D frame directory or an
 // organized PCD, and write the results JSON (docs/formats.md).
+#include <cmath>
 #include <filesystem>
 #include <iomanip>
+#include <optional>
 #include <iostream>
 
 #include "commands.hpp"
@@ -32,14 +34,14 @@ struct AnalyzeArgs {
 // A frame directory, or an organized PCD with intrinsics given or recovered from the grid.
 Frame loadInput(const AnalyzeArgs& a) {
   Frame f;
-  if (std::filesystem::is_directory(a.input)) {
-    f = io::readFrameDir(a.input);
+  if (isInputDirectory(a.input)) {
+    f = io::readFrameDir(a.input, inputLimits());
     if (!a.intrinsics.empty()) throw Error("--intrinsics applies to a PCD input only (a frame directory has its own)");
     cloud::ensureCloud(f);
     return f;
   }
   f.source = a.input;
-  f.cloud = io::readOrganizedPcd(a.input);
+  f.cloud = io::readOrganizedPcd(a.input, inputLimits());
   if (!a.intrinsics.empty()) {
     f.intrinsics = io::readIntrinsicsYaml(a.intrinsics).intrinsics;
     if (f.intrinsics.width != f.cloud->width || f.intrinsics.height != f.cloud->height)
@@ -53,6 +55,34 @@ Frame loadInput(const AnalyzeArgs& a) {
   }
   f.color = cloud::colorFromCloud(*f.cloud);
   return f;
+}
+
+// What this run reads, so that no output can replace it.
+std::vector<io::NamedPath> inputsOf(const AnalyzeArgs& a) {
+  std::vector<io::NamedPath> in;
+  if (isInputDirectory(a.input)) in = io::frameDirInputs(a.input);
+  else in.push_back({a.input, "input cloud"});
+  in.push_back({a.detections, "--detections file"});
+  in.push_back({a.intrinsics, "--intrinsics file"});
+  in.push_back({a.hand_eye, "--hand-eye file"});
+  return in;
+}
+
+// --gripper-pose tx ty tz qx qy qz qw as T_base_gripper; every value finite, a unit quaternion,
+// a translation within the limits.
+Pose parseGripperPose(const std::vector<double>& g) {
+  for (size_t i = 0; i < g.size(); ++i)
+    if (!std::isfinite(g[i])) throw Error("--gripper-pose: value " + std::to_string(i + 1) + " is not finite");
+  const Eigen::Quaterniond q(g[6], g[3], g[4], g[5]);
+  if (std::abs(q.norm() - 1) > 1e-3) throw Error("--gripper-pose: quaternion (x y z w) is not unit length");
+  const Eigen::Vector3d t(g[0], g[1], g[2]);
+  if (t.norm() > inputLimits().max_pose_translation_m)
+    throw Error("--gripper-pose: translation " + std::to_string(t.norm()) + " m is beyond the limit of " +
+                std::to_string(inputLimits().max_pose_translation_m) + " m (metres expected)");
+  Pose T_base_gripper = Pose::Identity();
+  T_base_gripper.linear() = q.normalized().toRotationMatrix();
+  T_base_gripper.translation() = t;
+  return T_base_gripper;
 }
 
 }  // namespace
@@ -77,11 +107,20 @@ void addAnalyze(CLI::App& app, Runner& run) {
   addDetectorOptions(cmd, a->det);
   cmd->callback([a, &run] {
     run = [a] {
+      io::checkOutputPaths(inputsOf(*a), {{a->out, "--out"}, {a->map_out, "--map-out"}});
+      if (!a->gripper_pose.empty() && a->hand_eye.empty())
+        throw Error("--gripper-pose needs --hand-eye FILE (the pose maps the camera into the base frame through it)");
+      if (!(a->min_radius > 0 && a->min_radius < a->max_radius && a->max_radius < 1))
+        throw Error("--min-radius and --max-radius: need 0 < min < max < 1 (metres)");
+      const std::optional<Pose> T_base_gripper =
+          a->gripper_pose.empty() ? std::nullopt : std::optional<Pose>(parseGripperPose(a->gripper_pose));
       Frame f = loadInput(*a);
+      for (const auto& w : cloud::depthWarnings(*f.cloud, f.depth.empty() ? f.source : f.source + "/depth.png"))
+        std::cerr << "warning: " << w << "\n";
       std::vector<Detection2D> dets;
       std::string det_source = a->detections;
       if (!a->detections.empty()) {
-        dets = io::readDetectionsJson(a->detections);
+        dets = io::readDetectionsJson(a->detections, inputLimits());
       } else {
         const auto detector = makeDetector(a->det);
         dets = detector->detect(f.color, f.depth.empty() ? nullptr : &f.depth, &f.intrinsics);
@@ -105,16 +144,10 @@ void addAnalyze(CLI::App& app, Runner& run) {
         const io::HandEyeFile he = io::readHandEyeYaml(a->hand_eye);
         Pose T_base_camera = he.T;
         if (he.mode == calib::HandEyeMode::eye_in_hand) {
-          if (a->gripper_pose.size() != 7)
+          if (!T_base_gripper)
             throw Error(a->hand_eye + " is eye-in-hand: --gripper-pose tx ty tz qx qy qz qw (T_base_gripper) is required");
-          const auto& g = a->gripper_pose;
-          const Eigen::Quaterniond q(g[6], g[3], g[4], g[5]);
-          if (std::abs(q.norm() - 1) > 1e-3) throw Error("--gripper-pose: quaternion (x y z w) is not unit length");
-          Pose T_base_gripper = Pose::Identity();
-          T_base_gripper.linear() = q.normalized().toRotationMatrix();
-          T_base_gripper.translation() = Eigen::Vector3d(g[0], g[1], g[2]);
-          T_base_camera = T_base_gripper * he.T;
-        } else if (!a->gripper_pose.empty()) {
+          T_base_camera = *T_base_gripper * he.T;
+        } else if (T_base_gripper) {
           throw Error(a->hand_eye + " is eye-to-hand (a fixed camera): --gripper-pose does not apply");
         }
         for (auto& fruit : fr.fruits)

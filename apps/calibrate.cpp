@@ -1,4 +1,5 @@
 // pomona calibrate handeye | camera: install-time calibration from board images.
+#include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -37,8 +38,33 @@ void writeResidualPlot(const std::string& path, const calib::HandEyeResult& r) {
   char title[160];
   std::snprintf(title, sizeof title, "RMS per view, px (line: all, %.2f)", r.rms_reprojection_px);
   cv::putText(img, title, {margin, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
-  if (!cv::imwrite(path, img)) throw Error(path + ": cannot write the residual plot");
+  io::writeFileAtomically(path, [&](const std::string& tmp) {
+    if (!cv::imwrite(tmp, img)) throw Error(path + ": cannot write the residual plot (a .png name?)");
+  });
 }
+
+// Board detection that fails fast: when the first `probe` images all miss the board, the board
+// definition is almost surely wrong (each miss can take seconds), so stop and say so.
+class BoardFinder {
+ public:
+  BoardFinder(const calib::BoardDefinition& board, const std::string& board_path) : board_(board), path_(board_path) {}
+  calib::BoardObservation find(const ColorImage& im, const Intrinsics& K) {
+    calib::BoardObservation ob = calib::detectBoard(im, board_, K);
+    ++tried_;
+    found_ += ob.found;
+    if (!found_ && tried_ == kProbe)
+      throw Error("board " + std::to_string(board_.cols) + "x" + std::to_string(board_.rows) + " (" + board_.type +
+                  ", " + path_ + ") not found in the first " + std::to_string(kProbe) +
+                  " images; is the inner-corner count right? (cols x rows count inner corners, not squares)");
+    return ob;
+  }
+
+ private:
+  static constexpr int kProbe = 3;
+  const calib::BoardDefinition& board_;
+  std::string path_;
+  int tried_ = 0, found_ = 0;
+};
 
 }  // namespace
 
@@ -63,25 +89,29 @@ void addCalibrate(CLI::App& app, Runner& run) {
   he->callback([a, &run] {
     run = [a] {
       namespace fs = std::filesystem;
-      const calib::BoardDefinition board = calib::readBoardYaml(a->board);
-      const Intrinsics K = io::readIntrinsicsYaml(a->intrinsics).intrinsics;
-      const auto poses = io::readPosesCsv(a->poses);
-      if (!fs::is_directory(a->images)) throw Error(a->images + ": not a directory");
       const auto files = listImages(a->images);
+      std::vector<io::NamedPath> inputs = imageInputs(files);
+      inputs.insert(inputs.end(), {{a->poses, "--poses file"}, {a->board, "--board file"}, {a->intrinsics, "--intrinsics file"}});
+      io::checkOutputPaths(inputs, {{a->out, "--out"}, {a->plot, "--plot"}});
+      const calib::BoardDefinition board = calib::readBoardYaml(a->board, inputLimits());
+      const Intrinsics K = io::readIntrinsicsYaml(a->intrinsics).intrinsics;
+      const auto poses = io::readPosesCsv(a->poses, inputLimits());
       if (files.size() != poses.size())
         throw Error(a->images + " has " + std::to_string(files.size()) + " images but " + a->poses + " has " +
                     std::to_string(poses.size()) + " pose rows: they must pair one to one");
       std::vector<calib::HandEyeView> views;
       int skipped = 0;
+      BoardFinder finder(board, a->board);
       for (const auto& p : poses) {
         const fs::path img = fs::path(a->images) / p.image;
-        if (!fs::exists(img))
+        std::error_code ec;
+        if (!fs::exists(img, ec))
           throw Error(a->poses + ":" + std::to_string(p.line) + ": image '" + p.image + "' not found in " + a->images);
-        const ColorImage im = io::readColorImage(img.string());
+        const ColorImage im = io::readColorImage(img.string(), inputLimits());
         if (im.width != K.width || im.height != K.height)
           throw Error(img.string() + ": image is " + std::to_string(im.width) + "x" + std::to_string(im.height) +
                       " but the intrinsics are " + std::to_string(K.width) + "x" + std::to_string(K.height));
-        const calib::BoardObservation ob = calib::detectBoard(im, board, K);
+        const calib::BoardObservation ob = finder.find(im, K);
         if (!ob.found) {
           std::cout << "  " << p.image << ": skipped (" << ob.reason << ")\n";
           ++skipped;
@@ -136,17 +166,22 @@ void addCalibrate(CLI::App& app, Runner& run) {
   cam->add_option("--out", c->out, "Intrinsics YAML to write")->required();
   cam->callback([c, &run] {
     run = [c] {
-      const calib::BoardDefinition board = calib::readBoardYaml(c->board);
+      const auto files = listImages(c->images);
+      std::vector<io::NamedPath> inputs = imageInputs(files);
+      inputs.push_back({c->board, "--board file"});
+      io::checkOutputPaths(inputs, {{c->out, "--out"}});
+      const calib::BoardDefinition board = calib::readBoardYaml(c->board, inputLimits());
       std::vector<std::vector<cv::Point3f>> obj;
       std::vector<std::vector<cv::Point2f>> img;
       int w = 0, h = 0;
-      for (const auto& f : listImages(c->images)) {
-        const ColorImage im = io::readColorImage(f);
+      BoardFinder finder(board, c->board);
+      for (const auto& f : files) {
+        const ColorImage im = io::readColorImage(f, inputLimits());
         if (w && (im.width != w || im.height != h)) throw Error(f + ": image size differs from the first image");
         w = im.width, h = im.height;
         Intrinsics guess;
         guess.width = w, guess.height = h, guess.fx = guess.fy = w, guess.cx = w / 2.0, guess.cy = h / 2.0;
-        const calib::BoardObservation ob = calib::detectBoard(im, board, guess);
+        const calib::BoardObservation ob = finder.find(im, guess);
         if (!ob.found) {
           std::cout << "  " << f << ": skipped (" << ob.reason << ")\n";
           continue;
@@ -164,6 +199,10 @@ void addCalibrate(CLI::App& app, Runner& run) {
       K.width = w, K.height = h;
       K.fx = Km.at<double>(0, 0), K.fy = Km.at<double>(1, 1), K.cx = Km.at<double>(0, 2), K.cy = Km.at<double>(1, 2);
       for (int k = 0; k < 5 && k < dist.cols * dist.rows; ++k) K.distortion[static_cast<size_t>(k)] = dist.at<double>(k);
+      std::string why;
+      if (!K.IsValid(&why) || !std::isfinite(rms))
+        throw Error("camera calibration from " + c->images + " gave no usable intrinsics (" + why +
+                    "): more views, covering the image corners, are needed");
       io::writeIntrinsicsYaml(c->out, K, 0.001);
       std::cout << std::fixed << std::setprecision(2) << obj.size() << " views, RMS " << rms << " px: fx " << K.fx << " fy "
                 << K.fy << " cx " << K.cx << " cy " << K.cy << "\nresult: " << c->out << "\n";

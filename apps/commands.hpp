@@ -6,12 +6,24 @@
 
 #include <CLI/CLI.hpp>
 
+#include "pomona/io/input_limits.hpp"
+#include "pomona/io/safe_output.hpp"
+
 namespace pomona::app {
 
 using Runner = std::function<int()>;
 
-// Image files (.jpg .jpeg .png .bmp) of a directory, sorted by name (detect.cpp).
+// The limits every reader of this run applies (--max-pixels, --max-points, ...; main.cpp).
+io::InputLimits& inputLimits();
+
+// Image files (.jpg .jpeg .png .bmp) of a directory, sorted by name (detect.cpp); a directory
+// that cannot be read is a pomona::Error naming it.
 std::vector<std::string> listImages(const std::string& dir);
+// True for an existing directory, false for anything else; a path that cannot be examined (a
+// link loop, no permission) is a pomona::Error naming it (detect.cpp).
+bool isInputDirectory(const std::string& path);
+// Every image of listImages(dir), as inputs no output may replace.
+std::vector<io::NamedPath> imageInputs(const std::vector<std::string>& files);
 
 void addSynth(CLI::App& app, Runner& run);
 void addAnalyze(CLI::App& app, Runner& run);

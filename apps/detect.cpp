@@ -13,15 +13,33 @@ namespace pomona::app {
 
 std::vector<std::string> listImages(const std::string& dir) {
   namespace fs = std::filesystem;
+  if (!isInputDirectory(dir)) throw Error(dir + ": not a directory (expected a directory of images)");
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    std::string ext = e.path().extension().string();
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    std::string ext = it->path().extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
-    if (e.is_regular_file() && (ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".bmp"))
-      files.push_back(e.path().string());
+    std::error_code ec_file;
+    if (it->is_regular_file(ec_file) && (ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".bmp"))
+      files.push_back(it->path().string());
   }
+  if (ec) throw Error(dir + ": cannot list the directory (" + ec.message() + ")");
   std::sort(files.begin(), files.end());
   return files;
+}
+
+bool isInputDirectory(const std::string& path) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory && ec != std::errc::not_a_directory)
+    throw Error(path + ": cannot examine (" + ec.message() + ")");
+  return std::filesystem::is_directory(st);
+}
+
+std::vector<io::NamedPath> imageInputs(const std::vector<std::string>& files) {
+  std::vector<io::NamedPath> in;
+  for (const auto& f : files) in.push_back({f, "input image"});
+  return in;
 }
 
 void addDetect(CLI::App& app, Runner& run) {
@@ -37,17 +55,19 @@ void addDetect(CLI::App& app, Runner& run) {
   cmd->callback([a, &run] {
     run = [a] {
       namespace fs = std::filesystem;
-      if (!fs::exists(a->input)) throw Error(a->input + ": no such image or directory");
-      const auto detector = makeDetector(a->det);
-      const bool dir = fs::is_directory(a->input);
+      const bool dir = isInputDirectory(a->input);
+      std::error_code ec;
+      if (!dir && !fs::exists(a->input, ec)) throw Error(a->input + ": no such image or directory");
       const std::vector<std::string> files = dir ? listImages(a->input) : std::vector<std::string>{a->input};
       if (files.empty()) throw Error(a->input + ": no .jpg/.jpeg/.png/.bmp images in the directory");
+      io::checkOutputPaths(imageInputs(files), {{a->out, "--out"}});
+      const auto detector = makeDetector(a->det);
       std::vector<io::ImageDetections> all;
       size_t total = 0;
       for (const auto& f : files) {
         io::ImageDetections im;
         im.file = fs::path(f).filename().string();
-        im.detections = detector->detect(io::readColorImage(f));
+        im.detections = detector->detect(io::readColorImage(f, inputLimits()));
         for (size_t i = 0; i < im.detections.size(); ++i) im.detections[i].id = "a" + std::to_string(i);
         total += im.detections.size();
         std::cout << im.file << ": " << im.detections.size() << " apples\n";

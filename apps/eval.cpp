@@ -21,6 +21,8 @@ namespace {
 // Validation photos from a training record (applenet.train.json "val_photos"): a crop
 // NAME = <photo>_<n> belongs to photo <photo>.
 std::set<std::string> readValPhotos(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw Error(path + ": split file not found or not a regular file");
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open split file");
   nlohmann::json j;
@@ -57,9 +59,9 @@ void addEval(CLI::App& app, Runner& run) {
   addDetectorOptions(cmd, a->det);
   cmd->callback([a, &run] {
     run = [a] {
-      namespace fs = std::filesystem;
-      if (!fs::is_directory(a->images)) throw Error(a->images + ": not a directory");
-      if (!fs::is_directory(a->labels)) throw Error(a->labels + ": not a directory");
+      if (!(a->iou > 0 && a->iou <= 1)) throw Error("--match-iou must be in (0, 1] (got " + std::to_string(a->iou) + ")");
+      if (!isInputDirectory(a->images)) throw Error(a->images + ": not a directory");
+      if (!isInputDirectory(a->labels)) throw Error(a->labels + ": not a directory");
       // AP needs the whole ranked list: run at a near-zero threshold, and report P/R/F1 at
       // the detector's operating threshold.
       DetectorArgs low = a->det;
@@ -71,10 +73,11 @@ void addEval(CLI::App& app, Runner& run) {
       std::vector<std::vector<Detection2D>> pred;
       std::vector<std::vector<Box>> truth;
       double ms = 0;
+      namespace fs = std::filesystem;
       for (const auto& f : listImages(a->images)) {
         const std::string stem = fs::path(f).stem().string();
         if (!photos.empty() && !photos.count(stem.substr(0, stem.rfind('_')))) continue;
-        const ColorImage im = io::readColorImage(f);
+        const ColorImage im = io::readColorImage(f, inputLimits());
         truth.push_back(detect::readYoloLabels((fs::path(a->labels) / (stem + ".txt")).string(), im.width, im.height));
         const auto t0 = std::chrono::steady_clock::now();
         pred.push_back(detector->detect(im));

@@ -3,6 +3,7 @@
 
 #include "commands.hpp"
 #include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
 #include "pomona/sim/calib_set.hpp"
 #include "pomona/sim/render.hpp"
 
@@ -17,6 +18,7 @@ void addSynthCalib(CLI::App* parent, Runner& run) {
     int views = 10;
     std::uint64_t seed = 1;
     double robot_rot = 0.001, robot_trans = 0.001, grey_noise = 3.0;
+    bool force = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = parent->add_subcommand("calib", "Render a synthetic hand-eye calibration set with ground truth");
@@ -30,7 +32,8 @@ void addSynthCalib(CLI::App* parent, Runner& run) {
   cmd->add_option("--robot-rotation-noise", a->robot_rot, "Robot pose noise, radians per axis (1 sigma)")->capture_default_str();
   cmd->add_option("--robot-translation-noise", a->robot_trans, "Robot pose noise, metres per axis")->capture_default_str();
   cmd->add_option("--grey-noise", a->grey_noise, "Image noise, grey levels (1 sigma)")->capture_default_str();
-  cmd->add_option("--out", a->out, "Output directory")->required();
+  cmd->add_option("--out", a->out, "Output directory (new or empty, unless --force)")->required();
+  cmd->add_flag("--force", a->force, "Write into a non-empty --out directory, replacing files of the same names");
   cmd->callback([a, &run] {
     run = [a] {
       sim::CalibSetOptions o;
@@ -42,7 +45,8 @@ void addSynthCalib(CLI::App* parent, Runner& run) {
       o.robot_rotation_noise_rad = a->robot_rot, o.robot_translation_noise_m = a->robot_trans;
       o.camera_rotation_noise_rad = o.camera_translation_noise_m = 0;  // the images carry the camera's noise
       const sim::CalibSet set = sim::generateCalibSet(o);
-      sim::writeCalibSet(a->out, set, a->grey_noise);
+      io::writeDirectoryAtomically(a->out, a->force,
+                                   [&](const std::string& tmp) { sim::writeCalibSet(tmp, set, a->grey_noise); });
       std::cout << "wrote " << a->out << ": " << set.views.size() << " views, " << calib::toString(set.mode)
                 << ", images/ poses.csv board.yaml intrinsics.yaml truth.yaml\n";
       return 0;
@@ -61,6 +65,7 @@ void addSynth(CLI::App& app, Runner& run) {
     double occlusion = 0.5;
     std::string background = "sky";
     std::string out;
+    bool force = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("synth", "Render a synthetic orchard scene with ground truth");
@@ -70,7 +75,8 @@ void addSynth(CLI::App& app, Runner& run) {
   cmd->add_option("--distance", a->distance, "Apple depth range MIN MAX in metres")->expected(2)->capture_default_str();
   cmd->add_option("--occlusion", a->occlusion, "Maximum leaf cover per apple, 0..0.9")->capture_default_str();
   cmd->add_option("--background", a->background, "sky (ground + sky), hedge, none")->capture_default_str();
-  cmd->add_option("--out", a->out, "Output directory (required)");
+  cmd->add_option("--out", a->out, "Output directory (required; new or empty, unless --force)");
+  cmd->add_flag("--force", a->force, "Write into a non-empty --out directory, replacing files of the same names");
   addSynthCalib(cmd, run);
   cmd->callback([a, cmd, &run] {
     if (cmd->got_subcommand("calib")) return;
@@ -86,7 +92,8 @@ void addSynth(CLI::App& app, Runner& run) {
       o.background = sim::parseBackground(a->background);
       const sim::Scene scene = sim::generateScene(o, camera);
       const sim::Rendered r = sim::render(scene, camera, a->seed);
-      sim::writeSceneDir(a->out, scene, camera, r);
+      io::writeDirectoryAtomically(a->out, a->force,
+                                   [&](const std::string& tmp) { sim::writeSceneDir(tmp, scene, camera, r); });
       int visible = 0;
       for (const auto& t : r.truth) visible += t.visible_px > 0;
       std::cout << "wrote " << a->out << ": " << camera.name << " " << camera.intrinsics.width << "x"

@@ -133,6 +133,8 @@ def init_from_onnx(net, path, imgs):
 
 
 def load_split(data, val_fraction, seed):
+    """One data set's split by photo (the same seed gives the same split as before: adding a data
+    set never moves a photo of another between train and validation)."""
     names = sorted(f[:-4] for f in os.listdir(os.path.join(data, "images")) if f.endswith(".jpg"))
     photos = sorted({n.rsplit("_", 1)[0] for n in names})
     rng = random.Random(seed)
@@ -177,17 +179,24 @@ def load_set(data, names):
     return imgs, boxes
 
 
-def augment(img, boxes, rng):
-    """Scale jitter, translation, flips and HSV jitter; boxes clipped, tiny remnants dropped."""
-    s = rng.uniform(0.75, 1.3)
+def augment(img, boxes, rng, domain=False):
+    """Scale jitter, translation, flips and HSV jitter; boxes clipped, tiny remnants dropped.
+    With domain=True (aimed at other orchards, cameras and growth stages) also: a wider scale
+    range with aspect jitter (other lenses and distances), white balance, blur and sensor noise."""
+    if domain:
+        s = math.exp(rng.uniform(math.log(0.55), math.log(1.5)))
+        a = math.exp(rng.uniform(-0.15, 0.15))   # aspect: sx / sy
+        sx, sy = s * math.sqrt(a), s / math.sqrt(a)
+    else:
+        sx = sy = rng.uniform(0.75, 1.3)
     tx, ty = rng.uniform(-0.15, 0.15) * INPUT, rng.uniform(-0.15, 0.15) * INPUT
     c = INPUT / 2
-    m = np.array([[s, 0, c - s * c + tx], [0, s, c - s * c + ty]], np.float32)
+    m = np.array([[sx, 0, c - sx * c + tx], [0, sy, c - sy * c + ty]], np.float32)
     out = cv2.warpAffine(img, m, (INPUT, INPUT), borderValue=(114, 114, 114))
     b = boxes.copy()
     if len(b):
-        b[:, [0, 2]] = b[:, [0, 2]] * s + m[0, 2]
-        b[:, [1, 3]] = b[:, [1, 3]] * s + m[1, 2]
+        b[:, [0, 2]] = b[:, [0, 2]] * sx + m[0, 2]
+        b[:, [1, 3]] = b[:, [1, 3]] * sy + m[1, 2]
     if rng.random() < 0.5:
         out = out[:, ::-1]
         if len(b):
@@ -197,10 +206,21 @@ def augment(img, boxes, rng):
         if len(b):
             b[:, [1, 3]] = INPUT - b[:, [3, 1]]
     hsv = cv2.cvtColor(np.ascontiguousarray(out), cv2.COLOR_BGR2HSV).astype(np.float32)
-    hsv[..., 0] = (hsv[..., 0] + rng.uniform(-6, 6)) % 180
-    hsv[..., 1] *= rng.uniform(0.6, 1.4)
-    hsv[..., 2] *= rng.uniform(0.6, 1.4)
+    hue = 10 if domain else 6
+    hsv[..., 0] = (hsv[..., 0] + rng.uniform(-hue, hue)) % 180
+    hsv[..., 1] *= rng.uniform(0.5, 1.5) if domain else rng.uniform(0.6, 1.4)
+    hsv[..., 2] *= rng.uniform(0.5, 1.5) if domain else rng.uniform(0.6, 1.4)
     out = cv2.cvtColor(np.clip(hsv, 0, 255).astype(np.uint8), cv2.COLOR_HSV2BGR)
+    if domain:
+        f = out.astype(np.float32)
+        if rng.random() < 0.5:   # white balance: per-channel gains of another camera / light
+            f *= np.array([rng.uniform(0.8, 1.2) for _ in range(3)], np.float32)
+        if rng.random() < 0.3:   # defocus / motion blur
+            k = rng.choice([3, 5])
+            f = cv2.GaussianBlur(f, (k, k), 0)
+        if rng.random() < 0.3:   # sensor noise
+            f += np.random.default_rng(rng.randrange(1 << 30)).normal(0, rng.uniform(2, 8), f.shape).astype(np.float32)
+        out = np.clip(f, 0, 255).astype(np.uint8)
     if len(b):
         area0 = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
         b = np.clip(b, 0, INPUT)
@@ -341,7 +361,8 @@ def to_tensor(imgs):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--data", default="../shared/data/applebbch81")
+    ap.add_argument("--data", nargs="+", default=["../shared/data/applebbch81"],
+                    help="one or more YOLO data sets (images/, labels/); each is split by photo on its own")
     ap.add_argument("--out", default="data/models")
     ap.add_argument("--minutes", type=float, default=75.0, help="training time budget")
     ap.add_argument("--epochs", type=int, default=30, help="planned epochs (cosine schedule)")
@@ -354,6 +375,8 @@ def main():
     ap.add_argument("--input", type=int, default=416, help="training input side (multiple of 32)")
     ap.add_argument("--init", default="", help="start from this exported applenet ONNX (fine-tuning) instead of from scratch")
     ap.add_argument("--warmup-epochs", type=float, default=1.0)
+    ap.add_argument("--domain-augment", action="store_true",
+                    help="augmentation aimed at other orchards and cameras (wider scale + aspect, white balance, blur, noise)")
     ap.add_argument("--export-size", type=int, default=384,
                     help="input side of the exported ONNX (the net is fully convolutional; 384 keeps the 416 "
                          "validation AP50 at 0.7x the compute)")
@@ -365,17 +388,33 @@ def main():
     rng = random.Random(args.seed)
     os.makedirs(args.out, exist_ok=True)
 
-    train_names, val_names, val_photos = load_split(args.data, args.val_fraction, args.seed)
-    if args.limit:
-        train_names, val_names = train_names[:args.limit], val_names[:args.limit]
-    print(f"train {len(train_names)} crops, val {len(val_names)} crops from {len(val_photos)} photos", flush=True)
-    tr_imgs, tr_boxes = load_set(args.data, train_names)
-    va_imgs, va_boxes = load_set(args.data, val_names)
+    tr_imgs, tr_boxes, val_sets, val_photos, val_by_set = [], [], {}, [], {}
+    n_train = n_val = 0
+    for data in args.data:
+        key = os.path.basename(os.path.normpath(data))
+        train_names, val_names, photos = load_split(data, args.val_fraction, args.seed)
+        if args.limit:
+            train_names, val_names = train_names[:args.limit], val_names[:args.limit]
+        print(f"{key}: train {len(train_names)} crops, val {len(val_names)} crops from {len(photos)} photos", flush=True)
+        ti, tb = load_set(data, train_names)
+        tr_imgs += ti; tr_boxes += tb
+        val_sets[key] = load_set(data, val_names)
+        val_photos += photos; val_by_set[key] = photos
+        n_train += len(train_names); n_val += len(val_names)
+    va_imgs = [im for ims, _ in val_sets.values() for im in ims]
+
+    def evaluate_all(net):
+        """Per data set, and their mean AP50 (which picks the best epoch: no set dominates by size)."""
+        per = {k: evaluate(net, ims, bxs) for k, (ims, bxs) in val_sets.items()}
+        m = dict(per[next(iter(per))]) if len(per) == 1 else dict(ap50=float(np.mean([v["ap50"] for v in per.values()])))
+        if len(per) > 1:
+            m["sets"] = per
+        return m
 
     net = AppleNet()
     if args.init:
         init_from_onnx(net, args.init, tr_imgs)
-        m0 = evaluate(net, va_imgs, va_boxes)
+        m0 = evaluate_all(net)
         print(json.dumps(dict(m0, epoch=0)), flush=True)
     opt = torch.optim.AdamW(net.parameters(), lr=args.lr, weight_decay=5e-4)
     steps_per_epoch = math.ceil(len(tr_imgs) / args.batch)
@@ -404,7 +443,7 @@ def main():
             idx = order[bi * args.batch:(bi + 1) * args.batch]
             ims, tg, ps = [], [], []
             for i in idx:
-                im, b = augment(tr_imgs[i], tr_boxes[i], rng)
+                im, b = augment(tr_imgs[i], tr_boxes[i], rng, args.domain_augment)
                 t, p = targets(b)
                 ims.append(im); tg.append(t); ps.append(p)
             x = to_tensor(ims)
@@ -433,7 +472,7 @@ def main():
             sched.step()
             step += 1
             loss_sum += float(loss)
-        m = evaluate(net, va_imgs, va_boxes)
+        m = evaluate_all(net)
         m.update(epoch=epoch + 1, loss=loss_sum / steps_per_epoch, epoch_s=time.time() - t0)
         history.append(m)
         print(json.dumps(m), flush=True)
@@ -461,7 +500,7 @@ def main():
     diff = float(np.abs(out_cv - out_t).max())
     print(f"exported {onnx_path}: OpenCV/torch max difference {diff:.2e}", flush=True)
     meta = dict(input_size=size, train_input_size=INPUT, stride=STRIDE, layout="yolov8", classes=["apple"], input="RGB, 0..1, letterbox 114",
-                val_photos=val_photos, n_train=len(train_names), n_val=len(val_names), best=best,
+                val_photos=val_photos, val_photos_by_set=val_by_set, n_train=n_train, n_val=n_val, best=best,
                 history=history, args=vars(args), opencv_torch_max_diff=diff,
                 train_minutes=(time.time() - start) / 60)
     prev_path = os.path.join(os.path.dirname(args.init), "applenet.train.json") if args.init else ""

@@ -6,6 +6,9 @@ add_library(pomona SHARED
   io/json.cpp
   io/calib_io.cpp
   io/yaml_file.cpp
+  io/input_file.cpp
+  io/input_limits.cpp
+  io/safe_output.cpp
   cloud/organized_cloud.cpp
   cloud/lift.cpp
   cloud/visibility_check.cpp

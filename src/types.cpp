@@ -22,6 +22,24 @@ bool Intrinsics::IsValid(std::string* why) const {
   if (!std::isfinite(cx) || !std::isfinite(cy)) return fail("cx and cy must be finite");
   for (double k : distortion)
     if (!std::isfinite(k)) return fail("distortion coefficients must be finite");
+  if (hasDistortion()) {
+    // The radial model r_d = r (1 + k1 r^2 + k2 r^4 + k3 r^6) must keep increasing until it
+    // reaches the image corners: where it turns back, two directions map to one pixel and the
+    // inversion in ray() finds the wrong one (every point is then misplaced, silently).
+    double rd_max = 0;
+    for (double u : {0.0, double(width)})
+      for (double v : {0.0, double(height)}) rd_max = std::max(rd_max, std::hypot((u - cx) / fx, (v - cy) / fy));
+    const double k1 = distortion[0], k2 = distortion[1], k3 = distortion[4];
+    for (double r = 0;; r += 1e-3) {
+      const double r2 = r * r;
+      if (r * (1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2) >= rd_max) break;
+      if (1 + 3 * k1 * r2 + 5 * k2 * r2 * r2 + 7 * k3 * r2 * r2 * r2 <= 0 || r > 20)
+        return fail("distortion (k1 " + std::to_string(k1) + ", k2 " + std::to_string(k2) + ", k3 " +
+                    std::to_string(k3) + ") folds the image: the radial mapping stops increasing at normalised radius " +
+                    std::to_string(r) + ", inside the image corners (" + std::to_string(rd_max) +
+                    "); check the coefficients and their order (k1 k2 p1 p2 k3)");
+    }
+  }
   return true;
 }
 

@@ -116,7 +116,7 @@ TEST(Cli, SynthCalibThenCalibrateHandEye) {
   r = cli("calibrate handeye --images " + dir + "/images --poses " + dir + "/poses.csv --board " + dir +
           "/board7.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " + dir + "/x.yaml");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.out.find("found in none"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("not found in the first 3 images; is the inner-corner count right?"), std::string::npos) << r.out;
 }
 
 TEST(Cli, AnalyzeFillsClustersAndPickOrder) {

@@ -63,7 +63,7 @@ TEST(FrameDir, DistortionAndScaleSurvive) {
 }
 
 TEST(FrameDir, MissingDirectoryAndFiles) {
-  expectError([] { io::readFrameDir("/nonexistent/pomona"); }, {"/nonexistent/pomona", "not a directory"});
+  expectError([] { io::readFrameDir("/nonexistent/pomona"); }, {"/nonexistent/pomona", "frame directory not found"});
   const std::string dir = test::scratch("frame_missing");
   expectError([&] { io::readFrameDir(dir); }, {"intrinsics.yaml", "not found"});
   io::writeFrameDir(dir, smallFrame());

@@ -11,6 +11,7 @@
 
 #include "io/yaml_file.hpp"
 #include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
 
 namespace pomona::calib {
 
@@ -22,6 +23,9 @@ bool BoardDefinition::IsValid(std::string* why) const {
   if (type != "chessboard" && type != "charuco") return fail("type '" + type + "' is not supported (chessboard, charuco)");
   if (type == "charuco" && !(marker_m > 0 && marker_m < square_m)) return fail("charuco: marker_m must be in (0, square_m)");
   if (cols < 3 || rows < 3) return fail("cols and rows (inner corners) must be >= 3");
+  if (cols > kMaxBoardSide || rows > kMaxBoardSide)
+    return fail("cols and rows (inner corners) must be <= " + std::to_string(kMaxBoardSide) + " (got " +
+                std::to_string(cols) + "x" + std::to_string(rows) + ")");
   if (cols == rows) return fail("cols == rows makes the board's orientation ambiguous");
   if (!(square_m > 0 && square_m < 1)) return fail("square_m must be in (0, 1) metres");
   return true;
@@ -68,7 +72,7 @@ cv::Mat drawBoardTexture(const BoardDefinition& b, double px_per_m) {
 namespace pomona::calib {
 using detail::charucoBoard;
 
-BoardDefinition readBoardYaml(const std::string& path) {
+BoardDefinition readBoardYaml(const std::string& path, const io::InputLimits& limits) {
   cv::FileStorage fs = io::detail::openYamlForReading(path, "board file");
   BoardDefinition b;
   auto need = [&](const char* key) {
@@ -79,6 +83,10 @@ BoardDefinition readBoardYaml(const std::string& path) {
   if (!need("cols").isInt() || !need("rows").isInt()) throw Error(path + ": cols and rows must be integers (inner corners)");
   b.cols = static_cast<int>(fs["cols"]);
   b.rows = static_cast<int>(fs["rows"]);
+  if (b.cols > limits.max_board_side || b.rows > limits.max_board_side)
+    throw Error(path + ": cols x rows = " + std::to_string(b.cols) + "x" + std::to_string(b.rows) +
+                " inner corners, more than the limit of " + std::to_string(limits.max_board_side) +
+                " per side (cols and rows count inner corners, not millimetres)");
   if (!need("square_m").isReal() && !fs["square_m"].isInt()) throw Error(path + ": square_m must be a number (metres)");
   b.square_m = static_cast<double>(fs["square_m"]);
   if (b.type == "charuco") {
@@ -97,10 +105,13 @@ BoardDefinition readBoardYaml(const std::string& path) {
 }
 
 void writeBoardYaml(const std::string& path, const BoardDefinition& b) {
-  cv::FileStorage fs(path, cv::FileStorage::WRITE);
-  if (!fs.isOpened()) throw Error(path + ": cannot write board file");
-  fs << "type" << b.type << "cols" << b.cols << "rows" << b.rows << "square_m" << b.square_m;
-  if (b.type == "charuco") fs << "marker_m" << b.marker_m << "dictionary" << b.dictionary;
+  io::writeFileAtomically(path, [&](const std::string& tmp) {
+    cv::FileStorage fs(tmp, cv::FileStorage::WRITE);
+    if (!fs.isOpened()) throw Error(path + ": cannot write board file");
+    fs << "type" << b.type << "cols" << b.cols << "rows" << b.rows << "square_m" << b.square_m;
+    if (b.type == "charuco") fs << "marker_m" << b.marker_m << "dictionary" << b.dictionary;
+    fs.release();
+  });
 }
 
 Eigen::Vector2d projectPoint(const Intrinsics& K, const Eigen::Vector3d& p) { return K.project(p); }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -158,6 +159,7 @@ struct Solve {
   std::vector<double> view_rms;
   double rms = 0;
   ceres::Solver::Summary summary;
+  bool covariance_failed = false;  // Evaluate failed (non-finite residuals)
 };
 
 void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
@@ -221,7 +223,13 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
     eo.apply_loss_function = false;
     std::vector<double> r;
     ceres::CRSMatrix J;
-    problem.Evaluate(eo, nullptr, &r, nullptr, &J);
+    // With non-finite residuals Ceres fails and leaves J empty: no covariance can be formed.
+    if (!problem.Evaluate(eo, nullptr, &r, nullptr, &J) || J.num_rows != static_cast<int>(r.size()) ||
+        J.num_cols != np) {
+      s->covariance_failed = true;
+      *cov = Eigen::Matrix<double, 6, 6>::Constant(std::numeric_limits<double>::quiet_NaN());
+      return;
+    }
     Eigen::MatrixXd Jd = Eigen::MatrixXd::Zero(J.num_rows, J.num_cols);
     for (int row = 0; row < J.num_rows; ++row)
       for (int k = J.rows[row]; k < J.rows[row + 1]; ++k) Jd(row, J.cols[k]) = J.values[k];
@@ -321,6 +329,11 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
                   std::to_string(v.board_points.size()) + " board points (need >= 4, equal counts)");
     if (!v.T_base_gripper.matrix().allFinite() || !v.T_camera_board.matrix().allFinite())
       throw Error("hand-eye view '" + v.name + "': non-finite pose");
+    // Beyond a kilometre the squared residuals overflow long before any arm is that large.
+    if (v.T_base_gripper.translation().norm() > 1e3 || v.T_camera_board.translation().norm() > 1e3)
+      throw Error("hand-eye view '" + v.name + "': a pose translation exceeds 1 km (metres expected)");
+    for (const auto& c : v.corners_px)
+      if (!c.allFinite()) throw Error("hand-eye view '" + v.name + "': non-finite corner");
   }
   for (const auto& v : views) res.views.push_back({v.name, 0, true});
   if (static_cast<int>(views.size()) < o.min_views) {
@@ -403,6 +416,10 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
   if (o.refine_intrinsics) res.intrinsics.fx = s.k[0], res.intrinsics.fy = s.k[1], res.intrinsics.cx = s.k[2], res.intrinsics.cy = s.k[3];
   if (!s.summary.IsSolutionUsable()) {
     res.reason = "Ceres: " + s.summary.message;
+    return res;
+  }
+  if (s.covariance_failed || !cov.allFinite() || !res.X.matrix().allFinite() || !std::isfinite(res.rms_reprojection_px)) {
+    res.reason = "the solution or its covariance is not finite (poses or corners with absurd values?)";
     return res;
   }
   if (res.views_used < 6) res.warnings.push_back("only " + std::to_string(res.views_used) + " views used: 10 or more give a steadier result");

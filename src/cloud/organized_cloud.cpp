@@ -1,6 +1,8 @@
 #include "pomona/cloud/organized_cloud.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "pomona/error.hpp"
@@ -162,6 +164,35 @@ IntrinsicsRecovery recoverIntrinsics(const OrganizedCloud& cloud, const Intrinsi
 const OrganizedCloud& ensureCloud(Frame& frame) {
   if (!frame.cloud) frame.cloud = cloudFromDepth(frame.depth, frame.color, frame.intrinsics);
   return *frame.cloud;
+}
+
+std::vector<std::string> depthWarnings(const OrganizedCloud& cloud, const std::string& source) {
+  std::vector<std::string> out;
+  if (cloud.empty()) return {source + ": the cloud is empty"};
+  std::vector<float> z;
+  z.reserve(cloud.xyz.size() / 4);
+  for (size_t i = 0; i < cloud.xyz.size(); ++i)
+    if (cloud.valid(i)) z.push_back(cloud.xyz[i].z());
+  const double fraction = double(z.size()) / double(cloud.xyz.size());
+  char buf[256];
+  if (fraction < 0.01) {
+    std::snprintf(buf, sizeof buf, "%s: only %zu of %zu pixels have depth (%.2f %%): nothing can be located", source.c_str(),
+                  z.size(), cloud.xyz.size(), 100 * fraction);
+    out.push_back(buf);
+  }
+  if (!z.empty()) {
+    std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+    const double median = z[z.size() / 2];
+    // RGB-D cameras measure from ~0.1 m (the closest active stereo) to ~20 m (ZED's far limit).
+    if (!(median >= 0.1 && median <= 20.0)) {
+      std::snprintf(buf, sizeof buf,
+                    "%s: median depth is %.4g m, outside the 0.1-20 m an RGB-D camera measures: is depth_scale "
+                    "(metres per depth unit) right, or the depth in other units?",
+                    source.c_str(), median);
+      out.push_back(buf);
+    }
+  }
+  return out;
 }
 
 }  // namespace pomona::cloud

@@ -32,6 +32,10 @@ bool OnnxYoloOptions::IsValid(std::string* why) const {
   if (input_width < 32 || input_height < 32 || input_width % 32 || input_height % 32)
     return fail("input size must be a positive multiple of 32 (got " + std::to_string(input_width) + "x" +
                 std::to_string(input_height) + ")");
+  // A 4096 x 4096 input already needs ~200 MB per activation layer of a YOLO; larger is a typo.
+  if (input_width > kMaxInputSide || input_height > kMaxInputSide)
+    return fail("input size " + std::to_string(input_width) + "x" + std::to_string(input_height) + " exceeds " +
+                std::to_string(kMaxInputSide) + " px per side");
   if (!(input_scale > 0)) return fail("input_scale must be positive");
   if (pad_value < 0 || pad_value > 255) return fail("pad_value must be in 0..255");
   std::string w;

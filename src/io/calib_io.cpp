@@ -8,13 +8,15 @@
 
 #include <opencv2/core.hpp>
 
+#include "io/input_file.hpp"
 #include "io/yaml_file.hpp"
 #include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
 
 namespace pomona::io {
 
-std::vector<RobotPose> readPosesCsv(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw Error(path + ": poses file not found");
+std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits) {
+  detail::requireInputFile(path, "poses file");
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open poses file");
   std::string line;
@@ -49,6 +51,10 @@ std::vector<RobotPose> readPosesCsv(const std::string& path) {
     const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);  // w, x, y, z
     if (std::abs(q.norm() - 1) > 1e-3)
       throw Error(where + "quaternion (x y z w) has norm " + std::to_string(q.norm()) + ", expected 1");
+    const double t_norm = Eigen::Vector3d(v[0], v[1], v[2]).norm();
+    if (t_norm > limits.max_pose_translation_m)
+      throw Error(where + "translation " + std::to_string(t_norm) + " m is beyond the limit of " +
+                  std::to_string(limits.max_pose_translation_m) + " m (tx ty tz are metres: millimetres given?)");
     RobotPose p;
     p.image = f[0];
     p.line = n;
@@ -61,6 +67,20 @@ std::vector<RobotPose> readPosesCsv(const std::string& path) {
     out.push_back(p);
   }
   if (out.empty()) throw Error(path + ": no pose rows");
+  // One row in other units (millimetres among metres) sits orders of magnitude away from the
+  // others; a real pose set spans at most a few times its typical reach.
+  if (out.size() >= 3) {
+    std::vector<double> norms;
+    for (const auto& p : out) norms.push_back(p.T_base_gripper.translation().norm());
+    std::vector<double> sorted = norms;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double median = sorted[sorted.size() / 2];
+    for (size_t i = 0; i < out.size(); ++i)
+      if (median > 0 && norms[i] > 50 * median && norms[i] > 1.0)
+        throw Error(path + ":" + std::to_string(out[i].line) + ": translation " + std::to_string(norms[i]) + " m is " +
+                    std::to_string(static_cast<int>(norms[i] / median)) + "x the median of the rows (" +
+                    std::to_string(median) + " m): is this row in millimetres?");
+  }
   return out;
 }
 
@@ -73,11 +93,7 @@ cv::Mat toMat(const Pose& T) {
   return m;
 }
 
-}  // namespace
-
-void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& r) {
-  cv::FileStorage fs(path, cv::FileStorage::WRITE);
-  if (!fs.isOpened()) throw Error(path + ": cannot write");
+void writeHandEye(cv::FileStorage& fs, const calib::HandEyeResult& r) {
   const bool in_hand = r.mode == calib::HandEyeMode::eye_in_hand;
   fs << "mode" << calib::toString(r.mode);
   fs << (in_hand ? "T_gripper_camera" : "T_base_camera") << toMat(r.X);
@@ -100,14 +116,33 @@ void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& r) {
   fs << "]";
 }
 
+}  // namespace
+
+void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& r) {
+  if (!r.X.matrix().allFinite() || !r.Y.matrix().allFinite() || !r.covariance.allFinite() ||
+      !std::isfinite(r.rms_reprojection_px))
+    throw Error(path + ": refusing to write a hand-eye result with non-finite values");
+  writeFileAtomically(path, [&](const std::string& tmp) {
+    cv::FileStorage fs(tmp, cv::FileStorage::WRITE);
+    if (!fs.isOpened()) throw Error(path + ": cannot write");
+    writeHandEye(fs, r);
+    fs.release();
+  });
+}
+
 HandEyeFile readHandEyeYaml(const std::string& path) {
   cv::FileStorage fs = detail::openYamlForReading(path, "hand-eye file");
   HandEyeFile h;
-  if (fs["mode"].empty()) throw Error(path + ": missing 'mode' (eye_in_hand | eye_to_hand)");
+  if (fs["mode"].empty() || !fs["mode"].isString()) throw Error(path + ": missing 'mode' (eye_in_hand | eye_to_hand)");
   h.mode = calib::parseHandEyeMode(static_cast<std::string>(fs["mode"]));
   const char* key = h.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera";
   cv::Mat m;
-  fs[key] >> m;
+  try {
+    fs[key] >> m;
+  } catch (const cv::Exception& e) {
+    throw Error(path + ": '" + key + "' is not a matrix (" + e.err + ")");
+  }
+  if (m.channels() != 1) throw Error(path + ": '" + key + "' must be a 4x4 matrix");
   if (m.rows != 4 || m.cols != 4) throw Error(path + ": '" + key + "' must be a 4x4 matrix");
   m.convertTo(m, CV_64F);
   for (int r = 0; r < 4; ++r)

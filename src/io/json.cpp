@@ -3,10 +3,13 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
+#include "io/input_file.hpp"
 #include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
 
 using nlohmann::json;
 
@@ -14,21 +17,36 @@ namespace pomona::io {
 namespace {
 
 json parseFile(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw Error(path + ": JSON file not found");
+  detail::requireInputFile(path, "JSON file");
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open JSON file");
   try {
     return json::parse(in);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // syntax, and numbers out of range such as 1e400
     throw Error(path + ": invalid JSON (" + std::string(e.what()) + ")");
   }
 }
 
+// A NaN or infinity would be written as null and read back as a type error (or, by other
+// tools, as 0): refuse it, naming where it is.
+void requireFinite(const std::string& path, const json& j, const std::string& where) {
+  if (j.is_number_float() && !std::isfinite(j.get<double>()))
+    throw Error(path + ": refusing to write a non-finite number at " + where);
+  if (j.is_array())
+    for (size_t i = 0; i < j.size(); ++i) requireFinite(path, j[i], where + "[" + std::to_string(i) + "]");
+  if (j.is_object())
+    for (auto it = j.begin(); it != j.end(); ++it) requireFinite(path, it.value(), where + "." + it.key());
+}
+
 void writeFile(const std::string& path, const json& j) {
-  std::ofstream out(path);
-  if (!out) throw Error(path + ": cannot open for writing");
-  out << j.dump(2) << "\n";
-  if (!out) throw Error(path + ": write failed");
+  requireFinite(path, j, "$");
+  writeFileAtomically(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp);
+    if (!out) throw Error(path + ": cannot open for writing");
+    out << j.dump(2) << "\n";
+    out.close();
+    if (!out) throw Error(path + ": write failed (disk full?)");
+  });
 }
 
 // Field access that names the JSON path on failure.
@@ -65,8 +83,11 @@ Detection2D parseDetection(const Ctx& c, const json& j) {
     d.class_name = s->get<std::string>();
   }
   if (auto s = j.find("class_id"); s != j.end()) {
-    if (!s->is_number_integer()) Ctx{c.file, c.where + ".class_id"}.fail("expected an integer");
-    d.class_id = s->get<int>();
+    const Ctx k{c.file, c.where + ".class_id"};
+    if (!s->is_number_integer()) k.fail("expected an integer");
+    const double v = s->get<double>();
+    if (v < -1 || v > 1e6) k.fail("expected a class index in [-1, 1000000]");
+    d.class_id = static_cast<int>(v);
   }
   return d;
 }
@@ -132,7 +153,7 @@ std::optional<Eigen::Vector3d> optVec3(const Ctx& c, const json& j, const char* 
 
 std::vector<FrameResult> parseResults(const std::string& path, const json& j);
 
-std::vector<Detection2D> readDetectionsJson(const std::string& path) {
+std::vector<Detection2D> readDetectionsJson(const std::string& path, const InputLimits& limits) {
   const json j = parseFile(path);
   const Ctx root{path, "$"};
   const json* list = nullptr;
@@ -140,6 +161,9 @@ std::vector<Detection2D> readDetectionsJson(const std::string& path) {
   else if (j.is_array()) list = &j;
   else root.fail("expected {\"detections\": [...]}");
   if (!list->is_array()) Ctx{path, "$.detections"}.fail("expected an array");
+  if (list->size() > static_cast<size_t>(limits.max_detections))
+    Ctx{path, "$.detections"}.fail(std::to_string(list->size()) + " detections, more than the limit of " +
+                                   std::to_string(limits.max_detections));
   std::vector<Detection2D> out;
   for (size_t i = 0; i < list->size(); ++i)
     out.push_back(parseDetection(Ctx{path, "$.detections[" + std::to_string(i) + "]"}, (*list)[i]));
@@ -176,9 +200,31 @@ std::vector<FrameResult> readResultsJson(const std::string& path) {
   }
 }
 
+namespace {
+
+// Optional fields of a results file: the type and range are checked (a float that does not fit
+// an int is an error, not undefined behaviour).
+double optNumber(const Ctx& c, const json& j, const char* key, double fallback) {
+  auto it = j.find(key);
+  return it == j.end() ? fallback : number(Ctx{c.file, c.where + "." + key}, *it);
+}
+
+int optInt(const Ctx& c, const json& j, const char* key, int fallback, int lo, int hi) {
+  auto it = j.find(key);
+  if (it == j.end()) return fallback;
+  const Ctx k{c.file, c.where + "." + key};
+  const double v = number(k, *it);
+  if (v != std::floor(v) || v < lo || v > hi)
+    k.fail("expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return static_cast<int>(v);
+}
+
+}  // namespace
+
 std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
   if (!j.is_object() || !j.contains("frames") || !j["frames"].is_array())
     Ctx{path, "$"}.fail("expected {\"frames\": [...]}");
+  constexpr int kMaxInt = std::numeric_limits<int>::max();
   std::vector<FrameResult> out;
   for (size_t i = 0; i < j["frames"].size(); ++i) {
     const json& jf = j["frames"][i];
@@ -187,12 +233,13 @@ std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
     FrameResult fr;
     fr.source = jf.value("source", "");
     if (auto cam = jf.find("camera"); cam != jf.end() && cam->is_object()) {
-      fr.camera.fx = cam->value("fx", 0.0);
-      fr.camera.fy = cam->value("fy", 0.0);
-      fr.camera.cx = cam->value("cx", 0.0);
-      fr.camera.cy = cam->value("cy", 0.0);
-      fr.camera.width = cam->value("width", 0);
-      fr.camera.height = cam->value("height", 0);
+      const Ctx cc{path, c.where + ".camera"};
+      fr.camera.fx = optNumber(cc, *cam, "fx", 0.0);
+      fr.camera.fy = optNumber(cc, *cam, "fy", 0.0);
+      fr.camera.cx = optNumber(cc, *cam, "cx", 0.0);
+      fr.camera.cy = optNumber(cc, *cam, "cy", 0.0);
+      fr.camera.width = optInt(cc, *cam, "width", 0, 0, kMaxInt);
+      fr.camera.height = optInt(cc, *cam, "height", 0, 0, kMaxInt);
     }
     const json& fruits = jf.contains("fruits") ? jf["fruits"] : json::array();
     if (!fruits.is_array()) Ctx{path, c.where + ".fruits"}.fail("expected an array");
@@ -206,17 +253,24 @@ std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
       f.center_m = optVec3(cf, fruits[k], "center_m");
       f.center_base_m = optVec3(cf, fruits[k], "center_base_m");
       if (auto s = optVec3(cf, fruits[k], "center_sigma_m")) f.center_sigma_m = *s;
-      f.radius_m = fruits[k].value("radius_m", 0.0);
-      f.radius_sigma_m = fruits[k].value("radius_sigma_m", 0.0);
-      f.visible_fraction = fruits[k].value("visible_fraction", 0.0);
-      f.n_points = fruits[k].value("n_points", 0);
-      f.cluster = fruits[k].value("cluster", -1);
-      f.pick_rank = fruits[k].value("pick_rank", -1);
+      f.radius_m = optNumber(cf, fruits[k], "radius_m", 0.0);
+      f.radius_sigma_m = optNumber(cf, fruits[k], "radius_sigma_m", 0.0);
+      f.visible_fraction = optNumber(cf, fruits[k], "visible_fraction", 0.0);
+      f.n_points = optInt(cf, fruits[k], "n_points", 0, 0, kMaxInt);
+      f.cluster = optInt(cf, fruits[k], "cluster", -1, -1, kMaxInt);
+      f.pick_rank = optInt(cf, fruits[k], "pick_rank", -1, -1, kMaxInt);
       if (fruits[k].contains("approach_clear")) f.approach_clear = fruits[k]["approach_clear"].get<bool>();
       fr.fruits.push_back(f);
     }
-    if (jf.contains("clusters"))
-      for (const auto& jc : jf["clusters"]) fr.clusters.push_back({jc.value("id", 0), jc.value("fruit_ids", std::vector<std::string>{})});
+    if (jf.contains("clusters")) {
+      if (!jf["clusters"].is_array()) Ctx{path, c.where + ".clusters"}.fail("expected an array");
+      for (size_t k = 0; k < jf["clusters"].size(); ++k) {
+        const json& jc = jf["clusters"][k];
+        const Ctx ck{path, c.where + ".clusters[" + std::to_string(k) + "]"};
+        if (!jc.is_object()) ck.fail("expected an object");
+        fr.clusters.push_back({optInt(ck, jc, "id", 0, -1, kMaxInt), jc.value("fruit_ids", std::vector<std::string>{})});
+      }
+    }
     if (jf.contains("pick_order")) fr.pick_order = jf["pick_order"].get<std::vector<std::string>>();
     out.push_back(fr);
   }

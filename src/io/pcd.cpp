@@ -1,7 +1,10 @@
 #include "pomona/io/pcd.hpp"
 
+#include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <sstream>
 
@@ -9,31 +12,49 @@
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 
+#include "io/input_file.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/pcl_adapter.hpp"
+#include "pomona/io/safe_output.hpp"
 
 namespace pomona::io {
 namespace {
 
 struct PcdHeader {
-  std::vector<std::string> fields;
+  std::vector<std::string> fields, types;
   std::vector<int> sizes, counts;
-  long width = -1, height = -1, points = -1;
+  std::int64_t width = -1, height = -1, points = -1;
   std::string data;
   std::streamoff data_offset = 0;
-  size_t pointStep() const {
-    size_t s = 0;
-    for (size_t i = 0; i < sizes.size(); ++i) s += static_cast<size_t>(sizes[i]) * counts[i];
-    return s;
-  }
+  std::int64_t point_step = 0;  // bytes per point, checked
   bool has(const std::string& f) const { return std::find(fields.begin(), fields.end(), f) != fields.end(); }
+  size_t index(const std::string& f) const { return static_cast<size_t>(std::find(fields.begin(), fields.end(), f) - fields.begin()); }
 };
+
+// One header value: an integer in [lo, hi], or an error naming the line.
+std::int64_t headerInt(const std::string& path, int line_no, const std::string& key, const std::string& token,
+                       std::int64_t lo, std::int64_t hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(token.c_str(), &end, 10);
+  if (token.empty() || *end != '\0' || errno == ERANGE || v < lo || v > hi)
+    throw Error(path + ": line " + std::to_string(line_no) + ": " + key + " '" + token.substr(0, 40) +
+                "' is not an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return v;
+}
+
+// An ASCII data token must be a number (PCL would read junk as 0 and carry on).
+bool isNumberToken(const std::string& t) {
+  if (t == "nan" || t == "NaN" || t == "-nan" || t == "inf" || t == "-inf") return true;
+  char* end = nullptr;
+  std::strtod(t.c_str(), &end);
+  return !t.empty() && *end == '\0';
+}
 
 // Parses and checks the header and the payload size. PCL's own reader would print and
 // sometimes read past a truncated payload; this gives one clear error instead.
-PcdHeader checkPcd(const std::string& path) {
-  namespace fs = std::filesystem;
-  if (!fs::exists(path)) throw Error(path + ": PCD file not found");
+PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
+  detail::requireInputFile(path, "PCD file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open PCD file");
   PcdHeader h;
@@ -45,26 +66,31 @@ PcdHeader checkPcd(const std::string& path) {
     std::istringstream ss(line);
     std::string key;
     ss >> key;
-    auto ints = [&](std::vector<int>& v) {
-      int x;
-      while (ss >> x) v.push_back(x);
+    auto ints = [&](std::vector<int>& v, std::int64_t hi) {
+      for (std::string t; ss >> t;) v.push_back(static_cast<int>(headerInt(path, line_no, key, t, 1, hi)));
+    };
+    auto one = [&](std::int64_t lo, std::int64_t hi) {
+      std::string t;
+      ss >> t;
+      return headerInt(path, line_no, key, t, lo, hi);
     };
     if (key == "VERSION") {
     } else if (key == "FIELDS") {
       std::string f;
       while (ss >> f) h.fields.push_back(f);
     } else if (key == "SIZE") {
-      ints(h.sizes);
+      ints(h.sizes, 8);
     } else if (key == "TYPE") {
+      for (std::string t; ss >> t;) h.types.push_back(t);
     } else if (key == "COUNT") {
-      ints(h.counts);
+      ints(h.counts, 4096);
     } else if (key == "WIDTH") {
-      ss >> h.width;
+      h.width = one(1, limits.max_cloud_points);
     } else if (key == "HEIGHT") {
-      ss >> h.height;
+      h.height = one(1, limits.max_cloud_points);
     } else if (key == "VIEWPOINT") {
     } else if (key == "POINTS") {
-      ss >> h.points;
+      h.points = one(0, limits.max_cloud_points);
     } else if (key == "DATA") {
       ss >> h.data;
       h.data_offset = in.tellg();
@@ -79,17 +105,37 @@ PcdHeader checkPcd(const std::string& path) {
     throw Error(path + ": PCD header FIELDS and SIZE disagree or are missing");
   if (h.counts.empty()) h.counts.assign(h.fields.size(), 1);
   if (h.counts.size() != h.fields.size()) throw Error(path + ": PCD header COUNT does not match FIELDS");
+  if (h.types.empty()) h.types.assign(h.fields.size(), "F");
+  if (h.types.size() != h.fields.size()) throw Error(path + ": PCD header TYPE does not match FIELDS");
   if (h.height < 0) h.height = 1;
-  if (h.width <= 0 || h.height <= 0) throw Error(path + ": PCD header WIDTH/HEIGHT must be positive");
-  if (h.points < 0) h.points = h.width * h.height;
-  if (h.points != h.width * h.height)
+  if (h.width <= 0) throw Error(path + ": PCD header WIDTH is missing");
+  std::int64_t grid = 0;
+  if (!checkedProduct(h.width, h.height, limits.max_cloud_points, &grid))
+    throw Error(path + ": PCD header WIDTH x HEIGHT (" + std::to_string(h.width) + " x " + std::to_string(h.height) +
+                ") exceeds the limit of " + std::to_string(limits.max_cloud_points) +
+                " points (corrupt header? raise --max-points for a genuinely larger cloud)");
+  if (h.points < 0) h.points = grid;
+  if (h.points != grid)
     throw Error(path + ": PCD header POINTS (" + std::to_string(h.points) + ") != WIDTH*HEIGHT (" +
-                std::to_string(h.width * h.height) + ")");
+                std::to_string(grid) + ")");
   if (!h.has("x") || !h.has("y") || !h.has("z")) throw Error(path + ": PCD has no x y z fields");
+  for (const char* f : {"x", "y", "z"}) {
+    const size_t i = h.index(f);
+    if (h.types[i] != "F" || h.sizes[i] != 4 || h.counts[i] != 1)
+      throw Error(path + ": PCD field '" + f + "' is TYPE " + h.types[i] + " SIZE " + std::to_string(h.sizes[i]) +
+                  " COUNT " + std::to_string(h.counts[i]) + "; Pomona reads x y z as 32-bit floats (TYPE F SIZE 4 COUNT 1)");
+  }
+  for (const char* f : {"rgb", "rgba"})
+    if (h.has(f) && h.sizes[h.index(f)] != 4)
+      throw Error(path + ": PCD field '" + f + "' must be 4 bytes (packed colour)");
+  for (size_t i = 0; i < h.fields.size(); ++i) h.point_step += std::int64_t(h.sizes[i]) * h.counts[i];
 
   in.seekg(0, std::ios::end);
   const std::streamoff payload = static_cast<std::streamoff>(in.tellg()) - h.data_offset;
-  const std::streamoff expected = static_cast<std::streamoff>(h.points * h.pointStep());
+  std::int64_t expected64 = 0;
+  if (!checkedProduct(h.points, h.point_step, std::numeric_limits<std::int64_t>::max() / 2, &expected64))
+    throw Error(path + ": PCD header declares more data than can be addressed");
+  const std::streamoff expected = static_cast<std::streamoff>(expected64);
   if (h.data == "binary") {
     if (payload < expected)
       throw Error(path + ": truncated PCD: binary payload is " + std::to_string(payload) + " bytes, expected " +
@@ -105,6 +151,11 @@ PcdHeader checkPcd(const std::string& path) {
     if (static_cast<std::streamoff>(sizes[1]) != expected)
       throw Error(path + ": corrupt PCD: uncompressed size " + std::to_string(sizes[1]) + " != " +
                   std::to_string(expected) + " expected from the header");
+    // LZF expands at most ~100x (a 2-byte back-reference covers 264 bytes): a payload that claims
+    // more is corrupt, and would have PCL decompress for minutes first.
+    if (static_cast<std::int64_t>(sizes[1]) > 128 * static_cast<std::int64_t>(sizes[0]) + 1024)
+      throw Error(path + ": corrupt PCD: " + std::to_string(sizes[0]) + " compressed bytes cannot hold the " +
+                  std::to_string(sizes[1]) + " bytes the header declares");
   } else if (h.data == "ascii") {
     in.seekg(h.data_offset);
     long rows = 0;
@@ -115,7 +166,12 @@ PcdHeader checkPcd(const std::string& path) {
       std::istringstream ss(line);
       size_t n = 0;
       std::string t;
-      while (ss >> t) ++n;
+      while (ss >> t) {
+        if (!isNumberToken(t))
+          throw Error(path + ": corrupt PCD: data row " + std::to_string(rows + 1) + " has a token '" + t.substr(0, 40) +
+                      "' that is not a number");
+        ++n;
+      }
       if (n != tokens_per_row && in.peek() == std::char_traits<char>::eof() && rows + 1 < h.points)
         throw Error(path + ": truncated PCD: ascii data ends inside row " + std::to_string(rows + 1) + " of " +
                     std::to_string(h.points));
@@ -133,14 +189,18 @@ PcdHeader checkPcd(const std::string& path) {
   return h;
 }
 
-OrganizedCloud load(const std::string& path, bool require_organized) {
-  const PcdHeader h = checkPcd(path);
+OrganizedCloud load(const std::string& path, bool require_organized, const InputLimits& limits) {
+  const PcdHeader h = checkPcd(path, limits);
   if (require_organized && h.height <= 1)
     throw Error(path + ": PCD is not organized (HEIGHT=1, WIDTH=" + std::to_string(h.width) +
                 "); an organized cloud with width x height = image size is required");
   pcl::PCLPointCloud2 blob;
   pcl::PCDReader reader;
-  if (reader.read(path, blob) < 0) throw Error(path + ": PCL could not parse the PCD file");
+  try {
+    if (reader.read(path, blob) < 0) throw Error(path + ": PCL could not parse the PCD file");
+  } catch (const pcl::PCLException& e) {
+    throw Error(path + ": PCL could not parse the PCD file (" + e.detailedMessage() + ")");
+  }
   bool has_colour = false;
   for (auto& f : blob.fields) {
     if (f.name == "rgba") f.name = "rgb";
@@ -164,21 +224,27 @@ OrganizedCloud load(const std::string& path, bool require_organized) {
 
 }  // namespace
 
-OrganizedCloud readOrganizedPcd(const std::string& path) { return load(path, true); }
-OrganizedCloud readPcd(const std::string& path) { return load(path, false); }
+OrganizedCloud readOrganizedPcd(const std::string& path, const InputLimits& limits) { return load(path, true, limits); }
+OrganizedCloud readPcd(const std::string& path, const InputLimits& limits) { return load(path, false, limits); }
 
 void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud, PcdEncoding encoding) {
   if (cloud.empty() || cloud.xyz.size() != static_cast<size_t>(cloud.width) * cloud.height)
     throw Error(path + ": refusing to write an empty or inconsistent cloud");
   const pcl::PointCloud<pcl::PointXYZRGB> pc = toPcl(cloud);
-  pcl::PCDWriter writer;
-  int rc = 0;
-  switch (encoding) {
-    case PcdEncoding::ascii: rc = writer.writeASCII(path, pc, 9); break;
-    case PcdEncoding::binary: rc = writer.writeBinary(path, pc); break;
-    case PcdEncoding::binary_compressed: rc = writer.writeBinaryCompressed(path, pc); break;
-  }
-  if (rc < 0) throw Error(path + ": cannot write PCD file");
+  writeFileAtomically(path, [&](const std::string& tmp) {
+    pcl::PCDWriter writer;
+    int rc = 0;
+    try {
+      switch (encoding) {
+        case PcdEncoding::ascii: rc = writer.writeASCII(tmp, pc, 9); break;
+        case PcdEncoding::binary: rc = writer.writeBinary(tmp, pc); break;
+        case PcdEncoding::binary_compressed: rc = writer.writeBinaryCompressed(tmp, pc); break;
+      }
+    } catch (const pcl::PCLException& e) {
+      throw Error(path + ": cannot write PCD file (" + e.detailedMessage() + ")");
+    }
+    if (rc < 0) throw Error(path + ": cannot write PCD file");
+  });
 }
 
 }  // namespace pomona::io

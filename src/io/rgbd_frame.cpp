@@ -1,23 +1,86 @@
 #include "pomona/io/rgbd_frame.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "io/input_file.hpp"
 #include "io/yaml_file.hpp"
 #include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
 
 namespace fs = std::filesystem;
 
 namespace pomona::io {
 namespace {
 
-void requireFile(const std::string& path, const char* what) {
-  if (!fs::exists(path)) throw Error(path + ": " + what + " not found");
-  if (!fs::is_regular_file(path)) throw Error(path + ": " + what + " is not a regular file");
+// The width and height an image file's header declares (PNG, JPEG, BMP), read before decoding so
+// that a header claiming 100000 x 100000 is refused without allocating; false for other formats
+// (they are checked after decoding, behind OpenCV's own limit).
+bool declaredImageSize(const std::string& path, std::int64_t* w, std::int64_t* h) {
+  std::ifstream in(path, std::ios::binary);
+  std::array<unsigned char, 26> b{};
+  if (!in.read(reinterpret_cast<char*>(b.data()), b.size())) return false;
+  auto be32 = [&](size_t i) { return (std::int64_t(b[i]) << 24) | (b[i + 1] << 16) | (b[i + 2] << 8) | b[i + 3]; };
+  auto le32 = [&](size_t i) {
+    return static_cast<std::int32_t>(std::uint32_t(b[i]) | (std::uint32_t(b[i + 1]) << 8) | (std::uint32_t(b[i + 2]) << 16) |
+                                     (std::uint32_t(b[i + 3]) << 24));
+  };
+  static const unsigned char png[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (std::memcmp(b.data(), png, 8) == 0) {
+    *w = be32(16), *h = be32(20);
+    return true;
+  }
+  if (b[0] == 'B' && b[1] == 'M') {
+    *w = std::abs(std::int64_t(le32(18))), *h = std::abs(std::int64_t(le32(22)));
+    return true;
+  }
+  if (b[0] == 0xFF && b[1] == 0xD8) {  // JPEG: walk the segments to the first start-of-frame
+    in.clear();
+    in.seekg(2);
+    for (int segments = 0; segments < 1000; ++segments) {
+      unsigned char m[4];
+      if (!in.read(reinterpret_cast<char*>(m), 4) || m[0] != 0xFF) return false;
+      const int marker = m[1], len = (m[2] << 8) | m[3];
+      const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+      if (sof) {
+        unsigned char f[5];
+        if (!in.read(reinterpret_cast<char*>(f), 5)) return false;
+        *h = (f[1] << 8) | f[2], *w = (f[3] << 8) | f[4];
+        return true;
+      }
+      if (len < 2) return false;
+      in.seekg(len - 2, std::ios::cur);
+    }
+  }
+  return false;
+}
+
+// Decodes an image with every failure as a pomona::Error: missing, a declared size over the
+// limit, undecodable, or OpenCV refusing it.
+cv::Mat decodeImage(const std::string& path, const char* what, const InputLimits& limits) {
+  detail::requireInputFile(path, what);
+  std::int64_t w = 0, h = 0, pixels = 0;
+  if (declaredImageSize(path, &w, &h) && !checkedProduct(w, h, limits.max_image_pixels, &pixels))
+    throw Error(path + ": " + what + " declares " + std::to_string(w) + "x" + std::to_string(h) +
+                " pixels, more than the limit of " + std::to_string(limits.max_image_pixels) +
+                " (corrupt header? raise --max-pixels for a genuinely larger image)");
+  cv::Mat m;
+  try {
+    m = cv::imread(path, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw Error(path + ": cannot be decoded as an image (OpenCV: " + e.err + ")");
+  }
+  if (m.empty()) throw Error(path + ": cannot be decoded as an image");
+  if (!checkedProduct(m.cols, m.rows, limits.max_image_pixels, &pixels))
+    throw Error(path + ": " + what + " is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                " pixels, more than the limit of " + std::to_string(limits.max_image_pixels) + " (--max-pixels)");
+  return m;
 }
 
 double readNumber(const cv::FileStorage& fs, const std::string& path, const char* key, bool required,
@@ -78,23 +141,24 @@ CameraFile readIntrinsicsYaml(const std::string& path) {
 
 void writeIntrinsicsYaml(const std::string& path, const Intrinsics& K, double depth_scale,
                          const std::string& model) {
-  cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-  if (!fs.isOpened()) throw Error(path + ": cannot be opened for writing");
-  if (!model.empty()) fs << "model" << model;
-  fs << "width" << K.width << "height" << K.height;
-  fs << "fx" << K.fx << "fy" << K.fy << "cx" << K.cx << "cy" << K.cy;
-  fs << "depth_scale" << depth_scale;
-  if (K.hasDistortion()) {
-    fs << "distortion" << "[";
-    for (double d : K.distortion) fs << d;
-    fs << "]";
-  }
+  writeFileAtomically(path, [&](const std::string& tmp) {
+    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened()) throw Error(path + ": cannot be opened for writing");
+    if (!model.empty()) fs << "model" << model;
+    fs << "width" << K.width << "height" << K.height;
+    fs << "fx" << K.fx << "fy" << K.fy << "cx" << K.cx << "cy" << K.cy;
+    fs << "depth_scale" << depth_scale;
+    if (K.hasDistortion()) {
+      fs << "distortion" << "[";
+      for (double d : K.distortion) fs << d;
+      fs << "]";
+    }
+    fs.release();
+  });
 }
 
-ColorImage readColorImage(const std::string& path) {
-  requireFile(path, "colour image");
-  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (m.empty()) throw Error(path + ": cannot be decoded as an image");
+ColorImage readColorImage(const std::string& path, const InputLimits& limits) {
+  cv::Mat m = decodeImage(path, "colour image", limits);
   if (m.depth() != CV_8U) throw Error(path + ": colour image must be 8-bit per channel");
   if (m.channels() == 1) {
     cv::Mat c;
@@ -116,16 +180,30 @@ ColorImage readColorImage(const std::string& path) {
   return img;
 }
 
-void writeColorImage(const std::string& path, const ColorImage& image) {
-  if (image.empty()) throw Error(path + ": refusing to write an empty colour image");
-  cv::Mat m(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data()));
-  if (!cv::imwrite(path, m)) throw Error(path + ": cannot write image");
+namespace {
+
+void writeImage(const std::string& path, const cv::Mat& m, const char* what) {
+  writeFileAtomically(path, [&](const std::string& tmp) {
+    bool ok = false;
+    try {
+      ok = cv::imwrite(tmp, m);
+    } catch (const cv::Exception& e) {
+      throw Error(path + ": cannot write " + what + " (OpenCV: " + e.err + ")");
+    }
+    if (!ok) throw Error(path + ": cannot write " + what + " (unknown image extension or unwritable directory)");
+  });
 }
 
-DepthImage readDepthPng(const std::string& path, double scale_m) {
-  requireFile(path, "depth image");
-  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (m.empty()) throw Error(path + ": cannot be decoded as an image");
+}  // namespace
+
+void writeColorImage(const std::string& path, const ColorImage& image) {
+  if (image.empty()) throw Error(path + ": refusing to write an empty colour image");
+  writeImage(path, cv::Mat(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data())),
+             "colour image");
+}
+
+DepthImage readDepthPng(const std::string& path, double scale_m, const InputLimits& limits) {
+  cv::Mat m = decodeImage(path, "depth image", limits);
   if (m.depth() != CV_16U || m.channels() != 1)
     throw Error(path + ": depth image must be 16-bit unsigned single-channel (got " +
                 std::to_string(m.elemSize1() * 8) + "-bit, " + std::to_string(m.channels()) + " channel(s))");
@@ -141,21 +219,22 @@ DepthImage readDepthPng(const std::string& path, double scale_m) {
 
 void writeDepthPng(const std::string& path, const DepthImage& depth) {
   if (depth.empty()) throw Error(path + ": refusing to write an empty depth image");
-  cv::Mat m(depth.height, depth.width, CV_16UC1, const_cast<std::uint16_t*>(depth.raw.data()));
-  if (!cv::imwrite(path, m)) throw Error(path + ": cannot write depth image");
+  writeImage(path, cv::Mat(depth.height, depth.width, CV_16UC1, const_cast<std::uint16_t*>(depth.raw.data())),
+             "depth image");
 }
 
-Frame readFrameDir(const std::string& dir) {
-  if (!fs::is_directory(dir)) throw Error(dir + ": not a directory (expected an RGB-D frame directory)");
+Frame readFrameDir(const std::string& dir, const InputLimits& limits) {
+  detail::requireInputDirectory(dir, "an RGB-D frame directory");
   Frame f;
   f.source = dir;
   const fs::path d(dir);
   std::string color = (d / "color.png").string();
-  if (!fs::exists(color) && fs::exists(d / "color.jpg")) color = (d / "color.jpg").string();
+  std::error_code ec;
+  if (!fs::exists(color, ec) && fs::exists(d / "color.jpg", ec)) color = (d / "color.jpg").string();
   const CameraFile cam = readIntrinsicsYaml((d / "intrinsics.yaml").string());
   f.intrinsics = cam.intrinsics;
-  f.color = readColorImage(color);
-  f.depth = readDepthPng((d / "depth.png").string(), cam.depth_scale);
+  f.color = readColorImage(color, limits);
+  f.depth = readDepthPng((d / "depth.png").string(), cam.depth_scale, limits);
   const Intrinsics& K = f.intrinsics;
   if (f.color.width != K.width || f.color.height != K.height)
     throw Error(color + ": size " + std::to_string(f.color.width) + "x" + std::to_string(f.color.height) +

@@ -1,14 +1,12 @@
 #include "io/yaml_file.hpp"
 
-#include <filesystem>
-
+#include "io/input_file.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::io::detail {
 
 cv::FileStorage openYamlForReading(const std::string& path, const std::string& what) {
-  if (!std::filesystem::exists(path)) throw Error(path + ": " + what + " not found");
-  if (!std::filesystem::is_regular_file(path)) throw Error(path + ": " + what + " is not a regular file");
+  requireInputFile(path, what);
   cv::FileStorage fs;
   try {
     fs.open(path, cv::FileStorage::READ);

@@ -9,6 +9,7 @@
 #include <octomap/OcTree.h>
 
 #include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
 
 namespace pomona::map {
 
@@ -228,7 +229,9 @@ std::vector<Eigen::Vector3d> ObstacleMap::occupiedCenters() const {
 double ObstacleMap::resolution() const { return tree_->t.getResolution(); }
 
 void ObstacleMap::save(const std::string& path) const {
-  if (!tree_->t.write(path)) throw Error(path + ": cannot write the octree");
+  io::writeFileAtomically(path, [&](const std::string& tmp) {
+    if (!tree_->t.write(tmp)) throw Error(path + ": cannot write the octree");
+  });
 }
 
 ObstacleMap ObstacleMap::load(const std::string& path) {

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
 #include "pomona/io/json.hpp"
 #include "pomona/io/pcd.hpp"
 #include "pomona/io/rgbd_frame.hpp"
@@ -61,9 +62,13 @@ void writeSceneDir(const std::string& dir, const Scene& scene, const CameraModel
   io::writeDetectionsJson((std::filesystem::path(dir) / "detections.json").string(), dets);
 
   const std::string path = (std::filesystem::path(dir) / "truth.json").string();
-  std::ofstream out(path);
-  if (!out) throw Error(path + ": cannot open for writing");
-  out << j.dump(1) << "\n";
+  io::writeFileAtomically(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp);
+    if (!out) throw Error(path + ": cannot open for writing");
+    out << j.dump(1) << "\n";
+    out.close();
+    if (!out) throw Error(path + ": write failed (disk full?)");
+  });
 }
 
 std::vector<AppleTruth> readTruthJson(const std::string& path) {

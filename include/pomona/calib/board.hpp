@@ -4,9 +4,13 @@
 #include <string>
 #include <vector>
 
+#include "pomona/io/input_limits.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona::calib {
+
+// Inner corners per side that any board definition may have (readers apply InputLimits first).
+constexpr int kMaxBoardSide = 1000;
 
 struct BoardDefinition {
   std::string type = "chessboard";  // "chessboard" or "charuco"
@@ -20,7 +24,8 @@ struct BoardDefinition {
   std::vector<Eigen::Vector3d> objectPoints() const;
 };
 
-BoardDefinition readBoardYaml(const std::string& path);   // throws naming the file and field
+// Throws naming the file and field; refuses boards larger than limits.max_board_side.
+BoardDefinition readBoardYaml(const std::string& path, const io::InputLimits& limits = {});
 void writeBoardYaml(const std::string& path, const BoardDefinition& board);
 
 struct BoardObservation {

@@ -1,6 +1,7 @@
 #pragma once
 // Organized clouds from depth + intrinsics and back.
 #include <string>
+#include <vector>
 
 #include "pomona/types.hpp"
 
@@ -40,5 +41,10 @@ IntrinsicsRecovery recoverIntrinsics(const OrganizedCloud& cloud,
 
 // The frame's cloud: the stored one or one built from depth (and cached in the frame).
 const OrganizedCloud& ensureCloud(Frame& frame);
+
+// Why a cloud cannot yield apples, as sentences for a user (empty when it looks like depth a
+// camera measures): almost no valid depth, or a median range no RGB-D camera has (a wrong
+// depth_scale, depth stored in other units). `source` names the file in the message.
+std::vector<std::string> depthWarnings(const OrganizedCloud& cloud, const std::string& source);
 
 }  // namespace pomona::cloud

@@ -11,6 +11,9 @@
 
 namespace pomona::detect {
 
+// Largest network input side OnnxYoloOptions accepts, pixels.
+constexpr int kMaxInputSide = 4096;
+
 struct OnnxYoloOptions {
   std::string model_path;
   int input_width = 640, input_height = 640;  // network input (px); the image is letterboxed into it

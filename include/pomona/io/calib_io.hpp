@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "pomona/calib/hand_eye.hpp"
+#include "pomona/io/input_limits.hpp"
 
 namespace pomona::io {
 
@@ -16,7 +17,9 @@ struct RobotPose {
 
 // Throws pomona::Error naming the file and row: wrong header, bad numbers, a quaternion whose
 // norm is not 1 within 1e-3 (normalised when within), duplicate image names or duplicate poses.
-std::vector<RobotPose> readPosesCsv(const std::string& path);
+// Refuses translations beyond limits.max_pose_translation_m, and one row far off the others
+// (millimetres among metres).
+std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits = {});
 
 void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& result);
 // The camera-to-arm transform of a result file: T_gripper_camera (eye-in-hand) or

@@ -1,15 +1,17 @@
 #pragma once
 // Detections JSON and results JSON (docs/formats.md). Readers throw pomona::Error naming
-// the file and the JSON path of the first field of the wrong shape.
+// the file and the JSON path of the first field of the wrong shape. Writers refuse non-finite
+// numbers and write through a temporary file (io/safe_output.hpp).
 #include <string>
 #include <vector>
 
+#include "pomona/io/input_limits.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona::io {
 
 // {"detections": [{"box_xyxy_px": [x0,y0,x1,y1], "score": s, "id": "…", "class": "apple"}]}
-std::vector<Detection2D> readDetectionsJson(const std::string& path);
+std::vector<Detection2D> readDetectionsJson(const std::string& path, const InputLimits& limits = {});
 void writeDetectionsJson(const std::string& path, const std::vector<Detection2D>& detections);
 
 // Several images' detections: {"images": [{"file": "a.jpg", "detections": [...]}]}.

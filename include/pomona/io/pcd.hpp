@@ -4,16 +4,18 @@
 // or non-organized file gives a pomona::Error naming the file, never a crash.
 #include <string>
 
+#include "pomona/io/input_limits.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona::io {
 
 enum class PcdEncoding { ascii, binary, binary_compressed };
 
-// Requires height > 1 (organized) and x, y, z fields; rgb/rgba is optional (black if absent).
-OrganizedCloud readOrganizedPcd(const std::string& path);
+// Requires height > 1 (organized) and x, y, z fields (32-bit float); rgb/rgba is optional (black
+// if absent). Declared sizes are checked against limits.max_cloud_points before any allocation.
+OrganizedCloud readOrganizedPcd(const std::string& path, const InputLimits& limits = {});
 // Reads any PCD with x y z (organized or not) into a 1-row cloud when unorganized.
-OrganizedCloud readPcd(const std::string& path);
+OrganizedCloud readPcd(const std::string& path, const InputLimits& limits = {});
 void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud,
                        PcdEncoding encoding = PcdEncoding::binary);
 

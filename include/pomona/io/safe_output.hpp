@@ -1,0 +1,38 @@
+#pragma once
+// Never lose a user's file: outputs are refused when they are an input (or another output) of
+// the same run, and every file is written through a temporary in its own directory that is
+// renamed over the target only once it is complete, so an error or a crash mid-write leaves
+// the old file (or none), never half a file.
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace pomona::io {
+
+// A path with what it is for, as error messages name it ("--out", "input colour image", ...).
+struct NamedPath {
+  std::string path;
+  std::string role;
+};
+
+// Throws pomona::Error when an output is the same file as an input (after resolving symbolic
+// and hard links) or two outputs are the same file, or an output is an existing directory.
+// Empty paths are ignored.
+void checkOutputPaths(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs);
+
+// The files readFrameDir(dir) reads (colour image, depth image, intrinsics), as inputs.
+std::vector<NamedPath> frameDirInputs(const std::string& dir);
+
+// Calls write(tmp) with a temporary path in path's directory that keeps path's extension (so
+// writers that choose the format by extension still do), then renames it over path. If write
+// throws, the temporary is removed and the exception propagates; path is untouched.
+void writeFileAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);
+
+// A directory of outputs (a synthetic scene, a calibration set): refused when dir exists and is
+// not empty unless overwrite is true. write(tmp_dir) fills a temporary sibling directory, whose
+// entries then replace those of dir (dir is created when missing). On an exception nothing of
+// the run is left behind.
+void writeDirectoryAtomically(const std::string& dir, bool overwrite,
+                              const std::function<void(const std::string& tmp_dir)>& write);
+
+}  // namespace pomona::io

@@ -1,0 +1,18 @@
+#pragma once
+// Checks on an input path before a reader opens it, private to the readers. They never throw
+// std::filesystem errors (a symbolic-link loop, a permission problem): every failure is a
+// pomona::Error that names the path and what it should have been.
+#include <cstdint>
+#include <string>
+
+namespace pomona::io::detail {
+
+// `path` exists and is a regular file (after following links); returns its size in bytes.
+std::uintmax_t requireInputFile(const std::string& path, const std::string& what);
+// `path` exists and is a directory (after following links).
+void requireInputDirectory(const std::string& path, const std::string& what);
+// True when `path` is an existing directory; false when it does not exist or is another kind of
+// file; a path that cannot be examined (a link loop, no permission) throws pomona::Error.
+bool isDirectory(const std::string& path);
+
+}  // namespace pomona::io::detail

@@ -1,0 +1,125 @@
+#include "pomona/io/safe_output.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <system_error>
+
+#include "pomona/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace pomona::io {
+namespace {
+
+// A name no other writer uses: process id plus a per-process counter.
+std::string uniqueSuffix() {
+  static std::atomic<unsigned> counter{0};
+  return ".pomona-tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+}
+
+// Same file: both exist and are equivalent (links resolved), or both resolve to one path.
+bool sameFile(const std::string& a, const std::string& b) {
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec)) {
+    const bool eq = fs::equivalent(a, b, ec);
+    if (!ec) return eq;
+  }
+  const fs::path ca = fs::weakly_canonical(a, ec);
+  if (ec) return false;
+  const fs::path cb = fs::weakly_canonical(b, ec);
+  return !ec && ca == cb;
+}
+
+}  // namespace
+
+void checkOutputPaths(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs) {
+  for (size_t i = 0; i < outputs.size(); ++i) {
+    const NamedPath& out = outputs[i];
+    if (out.path.empty()) continue;
+    std::error_code ec;
+    if (fs::is_directory(out.path, ec))
+      throw Error(out.role + " " + out.path + ": is a directory (expected a file name to write)");
+    for (const auto& in : inputs)
+      if (!in.path.empty() && sameFile(out.path, in.path))
+        throw Error(out.role + " " + out.path + " is the " + in.role + " (" + in.path +
+                    "): refusing to overwrite an input; choose another output path");
+    for (size_t k = 0; k < i; ++k)
+      if (!outputs[k].path.empty() && sameFile(out.path, outputs[k].path))
+        throw Error(out.role + " and " + outputs[k].role + " are the same file (" + out.path + ")");
+  }
+}
+
+std::vector<NamedPath> frameDirInputs(const std::string& dir) {
+  const fs::path d(dir);
+  return {{(d / "color.png").string(), "input colour image"},
+          {(d / "color.jpg").string(), "input colour image"},
+          {(d / "depth.png").string(), "input depth image"},
+          {(d / "intrinsics.yaml").string(), "input intrinsics file"}};
+}
+
+void writeFileAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& write) {
+  if (path.empty()) throw Error("output path is empty");
+  const fs::path target(path);
+  std::error_code ec;
+  if (fs::is_directory(target, ec)) throw Error(path + ": is a directory (expected a file name to write)");
+  const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  if (!fs::is_directory(parent, ec)) throw Error(path + ": directory " + parent.string() + " does not exist");
+  const fs::path tmp = parent / ("." + target.stem().string() + uniqueSuffix() + target.extension().string());
+  try {
+    write(tmp.string());
+  } catch (...) {
+    fs::remove(tmp, ec);
+    throw;
+  }
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    std::error_code ignore;
+    fs::remove(tmp, ignore);
+    throw Error(path + ": cannot replace the file (" + ec.message() + ")");
+  }
+}
+
+void writeDirectoryAtomically(const std::string& dir, bool overwrite,
+                              const std::function<void(const std::string& tmp_dir)>& write) {
+  if (dir.empty()) throw Error("output directory path is empty");
+  fs::path target(dir);
+  if (target.filename().empty()) target = target.parent_path();  // "out/" -> "out"
+  std::error_code ec;
+  const bool exists = fs::exists(target, ec);
+  if (exists) {
+    if (!fs::is_directory(target, ec)) throw Error(dir + ": exists and is not a directory");
+    if (!fs::is_empty(target, ec) && !overwrite)
+      throw Error(dir + ": directory is not empty; refusing to write into it (its files would be replaced: use --force "
+                        "to allow that, or choose a new directory)");
+  }
+  const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  fs::create_directories(parent, ec);
+  if (ec) throw Error(parent.string() + ": cannot create directory (" + ec.message() + ")");
+  const fs::path tmp = parent / ("." + target.filename().string() + uniqueSuffix());
+  fs::create_directory(tmp, ec);
+  if (ec) throw Error(tmp.string() + ": cannot create a temporary directory (" + ec.message() + ")");
+  try {
+    write(tmp.string());
+    if (!exists) {
+      fs::rename(tmp, target, ec);
+      if (ec) throw Error(dir + ": cannot create the directory (" + ec.message() + ")");
+      return;
+    }
+    for (const auto& e : fs::directory_iterator(tmp)) {
+      const fs::path dest = target / e.path().filename();
+      if (fs::is_directory(dest, ec) && !fs::is_directory(e.path(), ec)) fs::remove_all(dest, ec);
+      if (fs::is_directory(e.path(), ec) && fs::exists(dest, ec)) fs::remove_all(dest, ec);
+      fs::rename(e.path(), dest, ec);
+      if (ec) throw Error(dest.string() + ": cannot replace (" + ec.message() + ")");
+    }
+    fs::remove_all(tmp, ec);
+  } catch (...) {
+    std::error_code ignore;
+    fs::remove_all(tmp, ignore);
+    throw;
+  }
+}
+
+}  // namespace pomona::io
