@@ -21,6 +21,7 @@ pomona_test(test_io_pcd)
 target_include_directories(test_io_pcd PRIVATE ${PCL_INCLUDE_DIRS})  # io/pcl_adapter.hpp
 target_link_libraries(test_io_pcd PRIVATE ${PCL_LIBRARIES})
 pomona_test(test_io_json)
+pomona_test(test_io_safe_output)
 pomona_test(test_cloud)
 pomona_test(test_sim)
 pomona_test(test_lift)
@@ -34,6 +35,8 @@ pomona_test(test_calib)
 if(TARGET pomona_cli)
   pomona_test(test_cli)
   add_dependencies(test_cli pomona_cli)
+  pomona_test(test_bad_input)
+  add_dependencies(test_bad_input pomona_cli)
 endif()
 
 # The installed package works for an outside project: install into a scratch prefix,
