@@ -1,5 +1,7 @@
 #include "detector_args.hpp"
 
+#include <cmath>
+
 #include "pomona/detect/colour_detector.hpp"
 #include "pomona/detect/onnx_yolo.hpp"
 #include "pomona/error.hpp"
@@ -27,6 +29,9 @@ double defaultScoreThreshold(const DetectorArgs& a) {
 }
 
 std::unique_ptr<detect::Detector> makeDetector(const DetectorArgs& a) {
+  // --score is -1 when not given; NaN must not fall through to the default silently.
+  if (std::isnan(a.score) || (a.score >= 0 && a.score > 1)) throw Error("--score must be in [0, 1]");
+  if (std::isnan(a.iou)) throw Error("--iou must be in (0, 1]");
   if (a.detector == "colour") {
     detect::ColourDetectorOptions o;
     if (a.score >= 0) o.detect.score_threshold = a.score;

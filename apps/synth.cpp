@@ -36,6 +36,7 @@ void addSynthCalib(CLI::App* parent, Runner& run) {
   cmd->add_flag("--force", a->force, "Write into a non-empty --out directory, replacing files of the same names");
   cmd->callback([a, &run] {
     run = [a] {
+      if (!(a->grey_noise >= 0 && a->grey_noise <= 100)) throw Error("--grey-noise must be in [0, 100] grey levels");
       sim::CalibSetOptions o;
       o.mode = calib::parseHandEyeMode(a->mode);
       o.camera = a->camera;

@@ -2,6 +2,7 @@
 # Installs every Debian package Pomona needs (idempotent: installs only what is missing).
 #   scripts/install-deps.sh           build, run and test
 #   scripts/install-deps.sh --train   also the Python stack that trains the built-in detector
+#   scripts/install-deps.sh --sanitize  also clang + libFuzzer (sanitizer tests, fuzzing)
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config
@@ -10,9 +11,10 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-onnx
 )
-if [[ "${1:-}" == "--train" ]]; then
-  packages+=(python3-torch python3-opencv)
-fi
+case "${1:-}" in
+  --train) packages+=(python3-torch python3-opencv) ;;
+  --sanitize) packages+=(clang libclang-rt-14-dev) ;;
+esac
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

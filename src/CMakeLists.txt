@@ -41,7 +41,6 @@ add_library(pomona::pomona ALIAS pomona)
 set_target_properties(pomona PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
                                         EXPORT_NAME pomona)
 target_compile_features(pomona PUBLIC cxx_std_17)
-target_compile_options(pomona PRIVATE -Wall -Wextra)
 target_include_directories(pomona
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PCL_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})

@@ -4,7 +4,6 @@ include(GoogleTest)
 # One executable per module test file.
 function(pomona_test name)
   add_executable(${name} ${name}.cpp ${ARGN})
-  target_compile_options(${name} PRIVATE -Wall -Wextra)
   target_link_libraries(${name} PRIVATE pomona::pomona GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
@@ -47,5 +46,7 @@ add_test(NAME install_tree_consumer
     -DBUILD_DIR=${PROJECT_BINARY_DIR} -DPREFIX=${_prefix}
     -DCONSUMER_SRC=${CMAKE_CURRENT_SOURCE_DIR}/consumer
     -DCONSUMER_BUILD=${CMAKE_CURRENT_BINARY_DIR}/consumer_build
+    "-DCONSUMER_FLAGS=${POMONA_SANITIZER_FLAGS}"
+    -DCONSUMER_CXX=${CMAKE_CXX_COMPILER}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 set_tests_properties(install_tree_consumer PROPERTIES TIMEOUT 600)

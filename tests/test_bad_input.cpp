@@ -26,6 +26,18 @@ using pomona::test::writeBytes;
 
 namespace {
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+#else
+constexpr bool kSanitized = false;
+#endif
+
 struct CliRun {
   int code = -1;         // exit code; -1 when killed by a signal or the time limit
   std::string out;       // stdout + stderr
@@ -132,7 +144,9 @@ class BadInput : public ::testing::Test {
     EXPECT_EQ(r.code, code) << args << "\n" << r.out;
     EXPECT_NE(r.out.find(fragment), std::string::npos) << args << "\n" << r.out;
     EXPECT_EQ(r.out.find("unexpected error"), std::string::npos) << args << "\n" << r.out;
-    EXPECT_LE(r.max_rss_kb, 2 * good_rss_kb_) << args;
+    if (!kSanitized) {  // ASan's quarantine inflates RSS
+      EXPECT_LE(r.max_rss_kb, 2 * good_rss_kb_) << args;
+    }
     return r;
   }
 
@@ -364,4 +378,10 @@ TEST_F(BadInput, NonFiniteAndOutOfRangeNumbers) {
   const std::string labels = scratch("labels");
   writeBytes(labels + "/color.txt", "0 0.5 0.5 0.1 0.1\n");
   expect("eval detect --images " + fr() + " --labels " + labels + " --detector colour --match-iou 0", 2, "--match-iou");
+  // Flags: a NaN never falls through to a default, a typo never runs for hours.
+  expect("analyze " + fr() + " --score nan", 2, "--score");
+  expect("analyze " + fr() + " --detector colour --map-resolution 1e-9", 2, "resolution_m must be in [0.001, 1]");
+  expect("analyze " + fr() + " --detector colour --min-radius nan", 2, "--min-radius");
+  expect("synth calib --grey-noise nan --out " + scratch("greynan") + "/set", 2, "--grey-noise");
+  expect("--max-pixels -5 detect " + root_ + "/in.png", 2, "max_image_pixels");
 }

@@ -23,8 +23,10 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  if (!(resolution_m > 0) || !std::isfinite(resolution_m))
-    return fail("resolution_m must be positive (got " + std::to_string(resolution_m) + ")");
+  // OctoMap keys are 16 bits per axis: below a millimetre the map spans under 65 m and every
+  // ray costs millions of voxels (a typo such as 1e-9 would run for hours).
+  if (!(resolution_m >= 0.001 && resolution_m <= 1.0))
+    return fail("resolution_m must be in [0.001, 1] metres (got " + std::to_string(resolution_m) + ")");
   if (!(max_range_m > resolution_m)) return fail("max_range_m must exceed the resolution");
   if (!(fruit_margin_m >= 0)) return fail("fruit_margin_m must be >= 0");
   if (!(noise_sigma0_m >= 0 && noise_sigma_per_m2 >= 0)) return fail("noise_sigma0_m and noise_sigma_per_m2 must be >= 0");
