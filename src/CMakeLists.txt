@@ -20,6 +20,7 @@ add_library(pomona SHARED
   detect/yolo_decode.cpp
   detect/metrics.cpp
   detect/onnx_yolo.cpp
+  detect/onnx_model_check.cpp
   detect/colour_detector.cpp
   calib/board.cpp
   calib/hand_eye.cpp

@@ -223,3 +223,25 @@ TEST(Board, CharucoCornersAndPose) {
   std::string why;
   EXPECT_FALSE(bad.IsValid(&why));
 }
+
+// Found by fuzz_board_yaml and fuzz_handeye_yaml (fuzz/regressions/): OpenCV threw past our
+// error path for a marker larger than its square, and a garbled matrix size asked for 64 GB.
+TEST(CalibFiles, HostileYamlGivesErrorsNotCrashes) {
+  const std::string dir = test::scratch("calib_hostile");
+  auto errorOf = [](auto&& f) -> std::string {
+    try {
+      f();
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  test::writeBytes(dir + "/b.yaml", "%YAML:1.0\n---\ntype: charuco\ncols: 9\nrows: 6\nsquare_m: 0.03\nmarker_m: 5.022\n");
+  EXPECT_NE(errorOf([&] { calib::readBoardYaml(dir + "/b.yaml"); }).find("marker_m"), std::string::npos);
+  test::writeBytes(dir + "/big.yaml", "%YAML:1.0\n---\ntype: chessboard\ncols: 5000\nrows: 6\nsquare_m: 0.03\n");
+  EXPECT_NE(errorOf([&] { calib::readBoardYaml(dir + "/big.yaml"); }).find("limit"), std::string::npos);
+  test::writeBytes(dir + "/he.yaml", "%YAML:1.0\n---\nmode: eye_to_hand\nT_base_camera: !!opencv-matrix\n   rows: 4\n"
+                                     "   cols: 4000000000\n   dt: d\n   data: [ 1., 0., 0., 0. ]\n");
+  EXPECT_NE(errorOf([&] { io::readHandEyeYaml(dir + "/he.yaml"); }).find("4x4"), std::string::npos)
+      << errorOf([&] { io::readHandEyeYaml(dir + "/he.yaml"); });
+}

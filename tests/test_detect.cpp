@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "pomona/detect/colour_detector.hpp"
 #include "pomona/detect/metrics.hpp"
@@ -248,4 +249,33 @@ TEST(BuiltinModel, LoadsAndFindsNothingInABlankImage) {
     EXPECT_EQ(d.class_name, "apple");
     EXPECT_GE(d.score, o.detect.score_threshold);
   }
+}
+
+// Found by fuzz_onnx_model (fuzz/regressions/onnx_model/): a tensor whose data is shorter than
+// its dims made OpenCV's importer read past its buffer. The structure check refuses it first.
+TEST(OnnxYolo, MalformedModelFilesAreRefusedBeforeOpenCV) {
+  namespace fs = std::filesystem;
+  const std::string dir = pomona::test::sourcePath("fuzz/regressions/onnx_model");
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    detect::OnnxYoloOptions o;
+    o.model_path = e.path().string();
+    o.input_width = o.input_height = 64;
+    try {
+      detect::OnnxYoloDetector d(o);
+      ADD_FAILURE() << e.path() << " loaded";
+    } catch (const Error& err) {
+      EXPECT_NE(std::string(err.what()).find(e.path().string()), std::string::npos) << err.what();
+    }
+    ++n;
+  }
+  EXPECT_GE(n, 1);
+  // A truncated copy of a real model.
+  const std::string good = pomona::test::readBytes(pomona::test::sourcePath("tests/data/models/yolov8_tiny.onnx"));
+  const std::string cut = pomona::test::scratch("onnx_cut") + "/cut.onnx";
+  pomona::test::writeBytes(cut, good.substr(0, good.size() - 40));
+  detect::OnnxYoloOptions o;
+  o.model_path = cut;
+  o.input_width = o.input_height = 64;
+  EXPECT_THROW(detect::OnnxYoloDetector{o}, Error);
 }

@@ -116,3 +116,20 @@ TEST(Pcd, HeaderInconsistencies) {
   EXPECT_EQ(d.countValid(), 3u);
   EXPECT_EQ(d.bgr[0][0], 0);
 }
+
+// Found by fuzz_pcd (fuzz/regressions/pcd/): a TYPE the format does not define made PCL
+// allocate terabytes; headers that declare more than the limits never reach an allocation.
+TEST(Pcd, HostileHeadersAreRefusedBeforeAllocating) {
+  const std::string dir = test::scratch("pcd_hostile");
+  const std::string head = "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F %U\nCOUNT 1 1 1 1\n";
+  test::writeBytes(dir + "/t.pcd", head + "WIDTH 4\nHEIGHT 3\nPOINTS 12\nDATA binary\n" + std::string(192, '\0'));
+  EXPECT_NE(errorOf(dir + "/t.pcd").find("TYPE '%U'"), std::string::npos) << errorOf(dir + "/t.pcd");
+  const std::string xyz = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n";
+  test::writeBytes(dir + "/big.pcd", xyz + "WIDTH 100000\nHEIGHT 100000\nDATA binary\n");
+  EXPECT_NE(errorOf(dir + "/big.pcd").find("exceeds the limit"), std::string::npos) << errorOf(dir + "/big.pcd");
+  io::InputLimits small;
+  small.max_cloud_points = 10;
+  EXPECT_THROW(io::readPcd(dir + "/t.pcd", small), Error);
+  test::writeBytes(dir + "/neg.pcd", xyz + "WIDTH -4\nHEIGHT 3\nDATA ascii\n");
+  EXPECT_NE(errorOf(dir + "/neg.pcd").find("WIDTH"), std::string::npos) << errorOf(dir + "/neg.pcd");
+}

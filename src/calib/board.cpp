@@ -49,9 +49,14 @@ cv::Ptr<cv::aruco::CharucoBoard> charucoBoard(const BoardDefinition& b) {
       {"DICT_6X6_50", cv::aruco::DICT_6X6_50},     {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
       {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL}};
   for (const auto& [name, id] : names)
-    if (b.dictionary == name)
-      return cv::aruco::CharucoBoard::create(b.cols + 1, b.rows + 1, float(b.square_m), float(b.marker_m),
-                                             cv::aruco::getPredefinedDictionary(id));
+    if (b.dictionary == name) {
+      try {
+        return cv::aruco::CharucoBoard::create(b.cols + 1, b.rows + 1, float(b.square_m), float(b.marker_m),
+                                               cv::aruco::getPredefinedDictionary(id));
+      } catch (const cv::Exception& e) {
+        throw Error("ChArUco board " + std::to_string(b.cols) + "x" + std::to_string(b.rows) + ": " + e.err);
+      }
+    }
   throw Error("unknown ArUco dictionary '" + b.dictionary + "' (DICT_4X4_50, DICT_5X5_100, DICT_6X6_250, ...)");
 }
 
@@ -93,14 +98,16 @@ BoardDefinition readBoardYaml(const std::string& path, const io::InputLimits& li
     if (!need("marker_m").isReal() && !fs["marker_m"].isInt()) throw Error(path + ": marker_m must be a number (metres)");
     b.marker_m = static_cast<double>(fs["marker_m"]);
     if (!fs["dictionary"].empty()) b.dictionary = static_cast<std::string>(fs["dictionary"]);
+  }
+  std::string why;
+  if (!b.IsValid(&why)) throw Error(path + ": " + why);
+  if (b.type == "charuco") {
     try {
-      charucoBoard(b);
+      charucoBoard(b);  // the dictionary exists and holds enough markers
     } catch (const Error& e) {
       throw Error(path + ": " + e.what());
     }
   }
-  std::string why;
-  if (!b.IsValid(&why)) throw Error(path + ": " + why);
   return b;
 }
 

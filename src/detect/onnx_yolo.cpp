@@ -11,6 +11,8 @@
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "detect/onnx_model_check.hpp"
+#include "io/input_file.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::detect {
@@ -54,6 +56,8 @@ Letterbox letterboxFor(int iw, int ih, int nw, int nh) {
 }
 
 namespace {
+
+constexpr std::uintmax_t kMaxModelBytes = 1u << 30;
 
 // Letterboxes bgr into canvas (allocated once, re-padded each call).
 void letterboxInto(const cv::Mat& bgr, const OnnxYoloOptions& o, cv::Mat& canvas, Letterbox* lb) {
@@ -101,9 +105,14 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
   std::string why;
   if (!o.IsValid(&why)) throw Error("ONNX detector options: " + why);
   const std::string& path = o.model_path;
-  if (!std::filesystem::is_regular_file(path)) throw Error(path + ": model file not found");
+  const std::uintmax_t size = io::detail::requireInputFile(path, "model file");
+  if (size > kMaxModelBytes) throw Error(path + ": model file is " + std::to_string(size) + " bytes, more than 1 GB");
+  std::string bytes(static_cast<size_t>(size), '\0');
+  std::ifstream in(path, std::ios::binary);
+  if (!in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) throw Error(path + ": cannot read the model file");
+  detail::checkOnnxModel(bytes, path);
   try {
-    net_->net = cv::dnn::readNetFromONNX(path);
+    net_->net = cv::dnn::readNetFromONNX(bytes.data(), bytes.size());
   } catch (const cv::Exception& e) {
     throw Error(path + ": not a model OpenCV DNN can load as ONNX (" + std::string(e.err) + ")");
   }

@@ -136,15 +136,7 @@ HandEyeFile readHandEyeYaml(const std::string& path) {
   if (fs["mode"].empty() || !fs["mode"].isString()) throw Error(path + ": missing 'mode' (eye_in_hand | eye_to_hand)");
   h.mode = calib::parseHandEyeMode(static_cast<std::string>(fs["mode"]));
   const char* key = h.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera";
-  cv::Mat m;
-  try {
-    fs[key] >> m;
-  } catch (const cv::Exception& e) {
-    throw Error(path + ": '" + key + "' is not a matrix (" + e.err + ")");
-  }
-  if (m.channels() != 1) throw Error(path + ": '" + key + "' must be a 4x4 matrix");
-  if (m.rows != 4 || m.cols != 4) throw Error(path + ": '" + key + "' must be a 4x4 matrix");
-  m.convertTo(m, CV_64F);
+  const cv::Mat m = detail::readSmallMatrix(fs[key], path, key, 4, 4);
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) h.T.matrix()(r, c) = m.at<double>(r, c);
   const Eigen::Matrix3d R = h.T.linear();

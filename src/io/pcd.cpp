@@ -107,6 +107,16 @@ PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
   if (h.counts.size() != h.fields.size()) throw Error(path + ": PCD header COUNT does not match FIELDS");
   if (h.types.empty()) h.types.assign(h.fields.size(), "F");
   if (h.types.size() != h.fields.size()) throw Error(path + ": PCD header TYPE does not match FIELDS");
+  for (size_t i = 0; i < h.fields.size(); ++i) {
+    // Only what the format defines: PCL mis-sizes anything else (a fuzzed TYPE '%U' had it
+    // allocate terabytes).
+    const std::string& t = h.types[i];
+    const int s = h.sizes[i];
+    const bool ok = (t == "F" && (s == 4 || s == 8)) || ((t == "U" || t == "I") && (s == 1 || s == 2 || s == 4 || s == 8));
+    if (!ok)
+      throw Error(path + ": PCD field '" + h.fields[i].substr(0, 40) + "' has TYPE '" + t.substr(0, 8) + "' SIZE " +
+                  std::to_string(s) + " (expected F with 4 or 8, or U/I with 1, 2, 4 or 8)");
+  }
   if (h.height < 0) h.height = 1;
   if (h.width <= 0) throw Error(path + ": PCD header WIDTH is missing");
   std::int64_t grid = 0;

@@ -117,9 +117,8 @@ CameraFile readIntrinsicsYaml(const std::string& path) {
       if (dist.isSeq()) {
         for (const auto& n : dist) d.push_back(static_cast<double>(n));
       } else {
-        cv::Mat m;
-        dist >> m;
-        m.reshape(1, 1).convertTo(m, CV_64F);
+        const int n = dist.isMap() && dist["cols"].isInt() && static_cast<int>(dist["cols"]) == 4 ? 4 : 5;
+        const cv::Mat m = detail::readSmallMatrix(dist, path, "distortion", 1, n);
         d.assign(m.begin<double>(), m.end<double>());
       }
       if (d.size() != 5 && d.size() != 4)

@@ -10,4 +10,9 @@ namespace pomona::io::detail {
 // `what` it should be: missing, not a regular file, or not parseable.
 cv::FileStorage openYamlForReading(const std::string& path, const std::string& what);
 
+// An !!opencv-matrix node of exactly rows x cols (one channel), read as CV_64F. Its declared
+// size is checked before OpenCV allocates it (a corrupt "cols" would ask for gigabytes).
+// Throws pomona::Error naming the file and the key.
+cv::Mat readSmallMatrix(const cv::FileNode& node, const std::string& path, const std::string& key, int rows, int cols);
+
 }  // namespace pomona::io::detail
