@@ -245,3 +245,17 @@ TEST(CalibFiles, HostileYamlGivesErrorsNotCrashes) {
   EXPECT_NE(errorOf([&] { io::readHandEyeYaml(dir + "/he.yaml"); }).find("4x4"), std::string::npos)
       << errorOf([&] { io::readHandEyeYaml(dir + "/he.yaml"); });
 }
+
+// Found by fuzz_handeye_yaml: OpenCV's YAML parser loops forever on an embedded NUL byte and
+// lets std::length_error escape on some malformed headers; both are refused with a reason.
+TEST(CalibFiles, YamlParserHazardsAreRefused) {
+  const std::string dir = pomona::test::sourcePath("fuzz/regressions/handeye_yaml");
+  for (const char* name : {"nul_byte_parser_hang.yaml", "parser_length_error.yaml", "root_is_a_list.yaml"}) {
+    try {
+      io::readHandEyeYaml(dir + "/" + name);
+      ADD_FAILURE() << name << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  }
+}

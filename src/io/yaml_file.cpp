@@ -1,17 +1,32 @@
 #include "io/yaml_file.hpp"
 
+#include <fstream>
+
 #include "io/input_file.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::io::detail {
 
+constexpr std::uintmax_t kMaxYamlBytes = 4u << 20;
+
 cv::FileStorage openYamlForReading(const std::string& path, const std::string& what) {
-  requireInputFile(path, what);
+  const std::uintmax_t size = requireInputFile(path, what);
+  // Text, and small: OpenCV's parser loops forever on an embedded NUL byte (found by
+  // fuzz_handeye_yaml), and no calibration file is megabytes long.
+  if (size > kMaxYamlBytes) throw Error(path + ": " + what + " is " + std::to_string(size) + " bytes; expected a small text file");
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::string text(static_cast<size_t>(size), '\0');
+    if (!in.read(text.data(), static_cast<std::streamsize>(size))) throw Error(path + ": cannot read " + what);
+    if (text.find('\0') != std::string::npos) throw Error(path + ": " + what + " contains a NUL byte (not a text file)");
+  }
   cv::FileStorage fs;
   try {
     fs.open(path, cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
     throw Error(path + ": not a readable " + what + " (OpenCV YAML/XML: " + std::string(e.err) + ")");
+  } catch (const std::exception& e) {  // OpenCV's parser also lets std::length_error through
+    throw Error(path + ": not a readable " + what + " (OpenCV YAML/XML: " + std::string(e.what()) + ")");
   }
   if (!fs.isOpened()) throw Error(path + ": cannot open " + what + " as OpenCV YAML/XML");
   // Keys are looked up on the root: OpenCV asserts (throws past callers) when it is a list.
