@@ -324,6 +324,16 @@ TEST_F(BadInput, UnboundedAllocationsAreRefused) {
   expect("detect " + root_ + "/in.png --detector colour --max-pixels 1000", 2, "--max-pixels");
 }
 
+TEST_F(BadInput, AbsurdDetectionsGetAStatus) {
+  const std::string d = scratch("absurd") + "/d.json";
+  writeBytes(d, "{\"detections\": [{\"box_xyxy_px\": [-1e300, -1e300, 1e300, 1e300]}, {\"box_xyxy_px\": [10, 10, 5, 5]},"
+                " {\"box_xyxy_px\": [700, 500, 900, 900]}, {\"box_xyxy_px\": [100, 100, 100.0000001, 100.0000001]}]}");
+  const CliRun r = expect("analyze " + fr() + " --detections " + d, 0, "invalid_box");
+  EXPECT_NE(r.out.find("out_of_image"), std::string::npos) << r.out;
+  writeBytes(d, "{\"detections\": [{\"box_xyxy_px\": [1, 2, 3]}]}");
+  expect("analyze " + fr() + " --detections " + d, 2, "box_xyxy_px");
+}
+
 // ---- one error path -------------------------------------------------------------------------
 
 TEST_F(BadInput, FilesystemFailuresNameThePath) {

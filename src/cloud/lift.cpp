@@ -42,6 +42,13 @@ FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, c
     out.reason = "box must be finite with x1 > x0 and y1 > y0";
     return out;
   }
+  // Far larger than the image is no detection of this image (and its pixel counts would
+  // overflow): an apple filling the whole view still has a box near the image size.
+  if (b.width() > 4.0 * cloud.width || b.height() > 4.0 * cloud.height) {
+    out.status = LiftStatus::invalid_box;
+    out.reason = "box is more than 4x the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " image";
+    return out;
+  }
   out.box_clipped = {std::max(b.x0, 0.0), std::max(b.y0, 0.0), std::min(b.x1, double(cloud.width)),
                      std::min(b.y1, double(cloud.height))};
   const Box& c = out.box_clipped;

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <set>
 #include <fstream>
 #include <sstream>
 
@@ -60,12 +61,19 @@ PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
   PcdHeader h;
   std::string line;
   int line_no = 0;
+  std::set<std::string> seen;
   while (std::getline(in, line)) {
     ++line_no;
     if (line.empty() || line[0] == '#') continue;
     std::istringstream ss(line);
     std::string key;
     ss >> key;
+    // PCL re-parses this header: each key once, FIELDS before what sizes it, so that both
+    // parsers read the same layout (a second FIELDS line made them disagree).
+    if (!seen.insert(key).second)
+      throw Error(path + ": line " + std::to_string(line_no) + ": PCD header key " + key.substr(0, 40) + " appears twice");
+    if ((key == "SIZE" || key == "TYPE" || key == "COUNT") && !seen.count("FIELDS"))
+      throw Error(path + ": line " + std::to_string(line_no) + ": PCD header " + key + " comes before FIELDS");
     auto ints = [&](std::vector<int>& v, std::int64_t hi) {
       for (std::string t; ss >> t;) v.push_back(static_cast<int>(headerInt(path, line_no, key, t, 1, hi)));
     };
