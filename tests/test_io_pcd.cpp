@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <pcl/io/pcd_io.h>
+
 #include "pomona/error.hpp"
 #include "pomona/io/pcd.hpp"
 #include "pomona/io/pcl_adapter.hpp"
@@ -132,4 +134,41 @@ TEST(Pcd, HostileHeadersAreRefusedBeforeAllocating) {
   EXPECT_THROW(io::readPcd(dir + "/t.pcd", small), Error);
   test::writeBytes(dir + "/neg.pcd", xyz + "WIDTH -4\nHEIGHT 3\nDATA ascii\n");
   EXPECT_NE(errorOf(dir + "/neg.pcd").find("WIDTH"), std::string::npos) << errorOf(dir + "/neg.pcd");
+}
+
+// Pomona reads PCD payloads itself (PCL 1.13 parses header keys inside binary data: a payload
+// line "WIDTH 100000" made it allocate 12 GB). On valid files both readers must agree exactly.
+TEST(Pcd, OwnReaderAgreesWithPclOnValidFiles) {
+  const std::string dir = test::scratch("pcd_agree");
+  const OrganizedCloud c = smallCloud(24, 18);
+  std::vector<std::string> files = {test::sourcePath("data/samples/zed2_orchard.pcd")};
+  for (auto [name, enc] : {std::pair{"a.pcd", io::PcdEncoding::ascii}, std::pair{"b.pcd", io::PcdEncoding::binary},
+                           std::pair{"c.pcd", io::PcdEncoding::binary_compressed}}) {
+    io::writeOrganizedPcd(dir + "/" + name, c, enc);
+    files.push_back(dir + "/" + name);
+  }
+  for (const auto& f : files) {
+    pcl::PointCloud<pcl::PointXYZRGB> pc;
+    ASSERT_EQ(pcl::io::loadPCDFile(f, pc), 0) << f;
+    const OrganizedCloud ours = io::readOrganizedPcd(f);
+    ASSERT_EQ(ours.width, static_cast<int>(pc.width)) << f;
+    ASSERT_EQ(ours.height, static_cast<int>(pc.height)) << f;
+    for (size_t i = 0; i < pc.size(); ++i) {
+      const Eigen::Vector3f p = pc[i].getVector3fMap();
+      ASSERT_EQ(ours.valid(i), std::isfinite(p.z())) << f << " " << i;
+      if (ours.valid(i)) {
+        ASSERT_EQ(ours.xyz[i], p) << f << " " << i;
+      }
+      ASSERT_EQ(ours.bgr[i][0], pc[i].b) << f << " " << i;
+      ASSERT_EQ(ours.bgr[i][2], pc[i].r) << f << " " << i;
+    }
+  }
+  // The payload that misled PCL: header keys inside binary data are data to Pomona.
+  const std::string hdr = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4\nHEIGHT 3\nPOINTS 12\nDATA binary\n";
+  std::string body = "\nWIDTH 100000\nHEIGHT 10000\nPOINTS 1000000000\nFIELDS a b\n";
+  body.resize(144, '\0');
+  test::writeBytes(dir + "/keys_in_data.pcd", hdr + body);
+  const OrganizedCloud k = io::readOrganizedPcd(dir + "/keys_in_data.pcd");
+  EXPECT_EQ(k.width, 4);
+  EXPECT_EQ(k.height, 3);
 }

@@ -1,5 +1,6 @@
 #include "pomona/io/pcd.hpp"
 
+#include <array>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -11,6 +12,7 @@
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/conversions.h>
+#include <pcl/io/lzf.h>
 #include <pcl/io/pcd_io.h>
 
 #include "io/input_file.hpp"
@@ -207,36 +209,111 @@ PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
   return h;
 }
 
+// Where each field's values sit: binary and ascii store points one after another (offset
+// within the point), binary_compressed stores each field for all points in turn.
+struct FieldSlot {
+  std::int64_t offset = -1;  // bytes (binary), field index (ascii)
+  int size = 0;
+  std::string type;
+};
+
+FieldSlot slotOf(const PcdHeader& h, const std::string& name, bool columnar) {
+  FieldSlot s;
+  std::int64_t at = 0;
+  for (size_t i = 0; i < h.fields.size(); ++i) {
+    if (h.fields[i] == name) {
+      s.offset = at, s.size = h.sizes[i], s.type = h.types[i];
+      return s;
+    }
+    at += std::int64_t(h.sizes[i]) * h.counts[i] * (columnar ? h.points : 1);
+  }
+  return s;
+}
+
+// Packed colour (0x00RRGGBB, rgba 0xAARRGGBB) as stored: 4 bytes, any of F/U/I.
+std::array<std::uint8_t, 3> unpack(std::uint32_t v) {
+  return {static_cast<std::uint8_t>(v & 0xff), static_cast<std::uint8_t>((v >> 8) & 0xff),
+          static_cast<std::uint8_t>((v >> 16) & 0xff)};
+}
+
+// The payload is read here from the header checkPcd validated, not by PCL's reader: PCL 1.13
+// keeps parsing header keys inside the binary payload (a line "WIDTH 100000" in the data had
+// it allocate 12 GB, and a "FIELDS" line there misplaced every field: found by fuzz_pcd).
 OrganizedCloud load(const std::string& path, bool require_organized, const InputLimits& limits) {
   const PcdHeader h = checkPcd(path, limits);
   if (require_organized && h.height <= 1)
     throw Error(path + ": PCD is not organized (HEIGHT=1, WIDTH=" + std::to_string(h.width) +
                 "); an organized cloud with width x height = image size is required");
-  pcl::PCLPointCloud2 blob;
-  pcl::PCDReader reader;
-  try {
-    if (reader.read(path, blob) < 0) throw Error(path + ": PCL could not parse the PCD file");
-  } catch (const pcl::PCLException& e) {
-    throw Error(path + ": PCL could not parse the PCD file (" + e.detailedMessage() + ")");
-  }
-  bool has_colour = false;
-  for (auto& f : blob.fields) {
-    if (f.name == "rgba") f.name = "rgb";
-    if (f.name == "rgb") has_colour = true;
-  }
-  if (has_colour) {
-    pcl::PointCloud<pcl::PointXYZRGB> pc;
-    pcl::fromPCLPointCloud2(blob, pc);
-    return fromPcl(pc);
-  }
-  pcl::PointCloud<pcl::PointXYZ> pc;
-  pcl::fromPCLPointCloud2(blob, pc);
+  const size_t n = static_cast<size_t>(h.points);
   OrganizedCloud out;
-  out.width = static_cast<int>(pc.width);
-  out.height = static_cast<int>(pc.height);
-  out.xyz.resize(pc.size());
-  out.bgr.assign(pc.size(), {0, 0, 0});
-  for (size_t i = 0; i < pc.size(); ++i) out.xyz[i] = pc[i].getVector3fMap();
+  out.width = static_cast<int>(h.width);
+  out.height = static_cast<int>(h.height);
+  out.xyz.resize(n);
+  out.bgr.assign(n, {0, 0, 0});
+  const std::string colour = h.has("rgb") ? "rgb" : (h.has("rgba") ? "rgba" : "");
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(h.data_offset);
+  if (h.data == "ascii") {
+    // Token index of each field (COUNT > 1 fields take several tokens); checkPcd has checked
+    // that every row has them all and that each is a number.
+    std::vector<size_t> first_token(h.fields.size());
+    for (size_t i = 1; i < h.fields.size(); ++i) first_token[i] = first_token[i - 1] + static_cast<size_t>(h.counts[i - 1]);
+    const size_t tx = first_token[h.index("x")], ty = first_token[h.index("y")], tz = first_token[h.index("z")];
+    const size_t tc = colour.empty() ? 0 : first_token[h.index(colour)];
+    const std::string ctype = colour.empty() ? "" : h.types[h.index(colour)];
+    std::string line;
+    std::vector<std::string> tok;
+    for (size_t i = 0; i < n && std::getline(in, line);) {
+      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+      std::istringstream ss(line);
+      tok.clear();
+      for (std::string t; ss >> t;) tok.push_back(t);
+      out.xyz[i] = Eigen::Vector3f(std::strtof(tok[tx].c_str(), nullptr), std::strtof(tok[ty].c_str(), nullptr),
+                                   std::strtof(tok[tz].c_str(), nullptr));
+      if (!colour.empty()) {
+        std::uint32_t v = 0;
+        if (ctype == "F") {
+          const float f = std::strtof(tok[tc].c_str(), nullptr);
+          std::memcpy(&v, &f, 4);
+        } else {
+          v = static_cast<std::uint32_t>(std::strtoull(tok[tc].c_str(), nullptr, 10));
+        }
+        out.bgr[i] = unpack(v);
+      }
+      ++i;
+    }
+    return out;
+  }
+  std::vector<std::uint8_t> data(static_cast<size_t>(h.points * h.point_step));
+  const bool columnar = h.data == "binary_compressed";
+  if (columnar) {
+    std::uint32_t sizes[2];
+    in.read(reinterpret_cast<char*>(sizes), 8);
+    std::vector<char> packed(sizes[0]);
+    if (!in.read(packed.data(), static_cast<std::streamsize>(packed.size())))
+      throw Error(path + ": truncated PCD: compressed payload shorter than its size prefix");
+    const unsigned got = pcl::lzfDecompress(packed.data(), sizes[0], data.data(), static_cast<unsigned>(data.size()));
+    if (got != data.size())
+      throw Error(path + ": corrupt PCD: the compressed payload decompresses to " + std::to_string(got) + " bytes, not " +
+                  std::to_string(data.size()));
+  } else if (!in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(data.size()))) {
+    throw Error(path + ": truncated PCD: binary payload shorter than the header declares");
+  }
+  const FieldSlot sx = slotOf(h, "x", columnar), sy = slotOf(h, "y", columnar), sz = slotOf(h, "z", columnar);
+  const FieldSlot sc = colour.empty() ? FieldSlot{} : slotOf(h, colour, columnar);
+  auto at = [&](const FieldSlot& s, size_t i) {
+    return data.data() + s.offset + static_cast<std::int64_t>(i) * (columnar ? s.size : h.point_step);
+  };
+  for (size_t i = 0; i < n; ++i) {
+    float x, y, z;
+    std::memcpy(&x, at(sx, i), 4), std::memcpy(&y, at(sy, i), 4), std::memcpy(&z, at(sz, i), 4);
+    out.xyz[i] = Eigen::Vector3f(x, y, z);
+    if (sc.offset >= 0) {
+      std::uint32_t v;
+      std::memcpy(&v, at(sc, i), 4);
+      out.bgr[i] = unpack(v);
+    }
+  }
   return out;
 }
 
