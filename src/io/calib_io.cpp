@@ -78,7 +78,7 @@ std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& 
     for (size_t i = 0; i < out.size(); ++i)
       if (median > 0 && norms[i] > 50 * median && norms[i] > 1.0)
         throw Error(path + ":" + std::to_string(out[i].line) + ": translation " + std::to_string(norms[i]) + " m is " +
-                    std::to_string(static_cast<int>(norms[i] / median)) + "x the median of the rows (" +
+                    std::to_string(std::lround(std::min(norms[i] / median, 1e9))) + "x the median of the rows (" +
                     std::to_string(median) + " m): is this row in millimetres?");
   }
   return out;

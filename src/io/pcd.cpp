@@ -95,9 +95,9 @@ PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
     } else if (key == "COUNT") {
       ints(h.counts, 4096);
     } else if (key == "WIDTH") {
-      h.width = one(1, limits.max_cloud_points);
+      h.width = one(1, std::min<std::int64_t>(limits.max_cloud_points, std::numeric_limits<int>::max()));
     } else if (key == "HEIGHT") {
-      h.height = one(1, limits.max_cloud_points);
+      h.height = one(1, std::min<std::int64_t>(limits.max_cloud_points, std::numeric_limits<int>::max()));
     } else if (key == "VIEWPOINT") {
     } else if (key == "POINTS") {
       h.points = one(0, limits.max_cloud_points);

@@ -92,7 +92,9 @@ double readNumber(const cv::FileStorage& fs, const std::string& path, const char
   }
   if (!node.isReal() && !node.isInt())
     throw Error(path + ": field '" + key + "' must be a number");
-  return static_cast<double>(node);
+  const double v = static_cast<double>(node);
+  if (!std::isfinite(v)) throw Error(path + ": field '" + key + "' must be a finite number");
+  return v;
 }
 
 }  // namespace
@@ -103,7 +105,8 @@ CameraFile readIntrinsicsYaml(const std::string& path) {
   try {
     Intrinsics& K = out.intrinsics;
     const double w = readNumber(fs, path, "width", true, 0), h = readNumber(fs, path, "height", true, 0);
-    if (w != std::floor(w) || h != std::floor(h)) throw Error(path + ": width/height must be integers");
+    if (w != std::floor(w) || h != std::floor(h) || !(w >= 1 && w <= 1e6 && h >= 1 && h <= 1e6))
+      throw Error(path + ": width/height must be integers in 1..1000000 (pixels)");
     K.width = static_cast<int>(w);
     K.height = static_cast<int>(h);
     K.fx = readNumber(fs, path, "fx", true, 0);
