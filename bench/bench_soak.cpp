@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
   long peak0 = 0, now0 = 0;
   residentMemoryKb(&peak0, &now0);
   std::printf("# Soak\n\n%d frames, %d scenes of 20 apples cycled (%s %dx%d): built-in detector, localizeFruits, planHarvest "
-              "(fresh obstacle map per frame), one thread.\nAfter setup: peak %.1f MB, resident %.1f MB.\n\n"
+              "(fresh obstacle map per frame), OpenCV and Ceres at their default threads.\nAfter setup: peak %.1f MB, resident %.1f MB.\n\n"
               "| frames | peak RSS (MB) | resident (MB) | apples located (total) | ms per frame (since last row) |\n|---|---|---|---|---|\n",
               frames, scenes, camera.name.c_str(), camera.intrinsics.width, camera.intrinsics.height, peak0 / 1024.0,
               now0 / 1024.0);
