@@ -14,7 +14,8 @@ void addDetectorOptions(CLI::App* cmd, DetectorArgs& a) {
       ->capture_default_str();
   cmd->add_option("--model", a.model, "YOLO ONNX model for --detector onnx (YOLOv5/v8/11/YOLOX exports)");
   cmd->add_option("--layout", a.layout, "Output layout: auto, yolov5, yolov8, yolo11, yolox")->capture_default_str();
-  cmd->add_option("--input-size", a.input_size, "Network input side for --detector onnx, pixels")->capture_default_str();
+  cmd->add_option("--input-size", a.input_size,
+                  "Network input side, pixels, a multiple of 32 (default: the built-in model's own 384, onnx 640)");
   cmd->add_option("--nms", a.nms, "hard, soft-linear or soft-gaussian (default: builtin soft-gaussian, onnx hard)");
   cmd->add_option("--iou", a.iou, "NMS IoU threshold")->capture_default_str();
   cmd->add_option("--score", a.score, "Score threshold (default: the detector's own)");
@@ -32,6 +33,7 @@ std::unique_ptr<detect::Detector> makeDetector(const DetectorArgs& a) {
   // --score is -1 when not given; NaN must not fall through to the default silently.
   if (std::isnan(a.score) || (a.score >= 0 && a.score > 1)) throw Error("--score must be in [0, 1]");
   if (std::isnan(a.iou)) throw Error("--iou must be in (0, 1]");
+  if (a.input_size < 0) throw Error("--input-size must be a positive multiple of 32");
   if (a.detector == "colour") {
     detect::ColourDetectorOptions o;
     if (a.score >= 0) o.detect.score_threshold = a.score;
@@ -42,10 +44,11 @@ std::unique_ptr<detect::Detector> makeDetector(const DetectorArgs& a) {
   if (a.detector == "builtin") {
     if (!a.model.empty()) throw Error("--model needs --detector onnx (the built-in model is fixed)");
     o = detect::builtinModelOptions();
+    if (a.input_size > 0) o.input_width = o.input_height = a.input_size;  // the model takes any size
   } else {
     if (a.model.empty()) throw Error("--detector onnx needs --model FILE.onnx");
     o.model_path = a.model;
-    o.input_width = o.input_height = a.input_size;
+    if (a.input_size > 0) o.input_width = o.input_height = a.input_size;
     o.layout = detect::parseYoloLayout(a.layout);
     o.nms.iou_threshold = a.iou;
   }

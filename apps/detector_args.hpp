@@ -15,7 +15,7 @@ struct DetectorArgs {
   std::string model;                 // --model for onnx
   std::string layout = "auto";
   std::string nms;                   // empty: the detector's own (built-in: soft-gaussian; onnx: hard)
-  int input_size = 640;
+  int input_size = 0;  // 0: the detector's own (built-in: its export size; onnx: 640)
   double score = -1;                 // < 0: the detector's default
   double iou = 0.45;
   std::vector<int> classes;

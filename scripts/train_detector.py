@@ -8,9 +8,10 @@
 
 (the two stages of the shipped model: data/models/MODEL_CARD.md). The network is a small
 anchor-free single-class detector (one stride-16 head, FCOS-style box distances, IoU-aware
-score), trained at --input (416) and exported at --export-size (384). The exported ONNX decodes boxes in-graph and emits the
-YOLOv8 layout 1 x (4 + 1) x N (cx, cy, w, h in input pixels, then the class score), so the
-C++ runtime reads it with the same decoder as any YOLOv8 export.
+score), trained at --input (416). The exported ONNX is the raw head with dynamic height and
+width (Pomona's `fcos` layout: 1 x 5 x H/16 x W/16, l t r b distances before softplus and the
+apple logit), so the C++ runtime runs it at any input size and decodes the boxes itself;
+--export-size is the size it is checked and recorded at (the runtime's default).
 
 The split is by source photo (crop names are <photo>_<n>): crops of one photo overlap, so a
 split by crop would leak. Validation AP50 is measured on the held-out photos every epoch and
@@ -60,26 +61,41 @@ class AppleNet(nn.Module):
         return self.box(h), self.cls(h)   # raw ltrb (stride units, pre-softplus), logits
 
 
-class Exported(nn.Module):
-    """Decodes in-graph: YOLOv8 layout (1, 5, N) with cx, cy, w, h in input pixels and a score."""
+class RawHead(nn.Module):
+    """The size-agnostic export (the `fcos` layout of Pomona's decoder): 1 x 5 x H/16 x W/16,
+    raw l t r b distances (softplus x stride gives pixels) and the apple logit."""
 
-    def __init__(self, net, size=INPUT):
+    def __init__(self, net):
         super().__init__()
         self.net = net
-        self.cells = (size // STRIDE) ** 2
-        ys, xs = torch.meshgrid(torch.arange(size // STRIDE), torch.arange(size // STRIDE), indexing="ij")
-        grid = torch.stack([(xs + 0.5) * STRIDE, (ys + 0.5) * STRIDE, torch.zeros_like(xs), torch.zeros_like(ys)], 0)
-        self.register_buffer("grid", grid.float().unsqueeze(0))
-        # ltrb (stride units) -> (cx - gx, cy - gy, w, h) in pixels, as a fixed 1x1 convolution.
-        m = torch.tensor([[-0.5, 0, 0.5, 0], [0, -0.5, 0, 0.5], [1, 0, 1, 0], [0, 1, 0, 1]]) * STRIDE
-        self.mix = nn.Conv2d(4, 4, 1, bias=False)
-        self.mix.weight.data.copy_(m.view(4, 4, 1, 1))
 
     def forward(self, x):
         box, cls = self.net(x)
-        xywh = self.mix(F.softplus(box)) + self.grid
-        out = torch.cat([xywh, torch.sigmoid(cls)], 1)
-        return out.reshape(1, 5, self.cells)
+        return torch.cat([box, cls], 1)
+
+
+def export_raw(raw, path):
+    torch.onnx.export(raw, torch.zeros(1, 3, 384, 384), path, opset_version=11, input_names=["images"],
+                      output_names=["output0"], dynamic_axes={"images": {2: "h", 3: "w"}, "output0": {2: "gh", 3: "gw"}})
+
+
+def check_opencv(raw, path, sizes):
+    """OpenCV 4.6 must load the export and agree with torch at every size; returns the worst gap."""
+    cvnet = cv2.dnn.readNetFromONNX(path)
+    worst = 0.0
+    gen = torch.Generator().manual_seed(0)
+    for h, w in sizes:
+        x = torch.rand(1, 3, h, w, generator=gen)
+        cvnet.setInput(x.numpy())
+        out_cv = cvnet.forward()
+        with torch.no_grad():
+            out_t = raw(x).numpy()
+        if out_cv.shape != out_t.shape:
+            raise SystemExit(f"{path}: OpenCV output {out_cv.shape} != torch {out_t.shape} at {h}x{w}")
+        worst = max(worst, float(np.abs(out_cv - out_t).max()))
+    if worst > 1e-3:
+        raise SystemExit(f"{path}: OpenCV and torch disagree by {worst}")
+    return worst
 
 
 def init_from_onnx(net, path, imgs):
@@ -487,19 +503,11 @@ def main():
     net.eval()
     onnx_path = os.path.join(args.out, "applenet.onnx")
     size = args.export_size
-    exported = Exported(net, size).eval()  # eval() on the wrapper: export restores the wrapper's mode afterwards
-    torch.onnx.export(exported, torch.zeros(1, 3, size, size), onnx_path, opset_version=11,
-                      input_names=["images"], output_names=["output0"])
-    # OpenCV 4.6 must load it and agree with torch.
-    cvnet = cv2.dnn.readNetFromONNX(onnx_path)
-    probe = to_tensor([cv2.resize(va_imgs[0], (size, size), interpolation=cv2.INTER_AREA)])
-    cvnet.setInput(probe.numpy())
-    out_cv = cvnet.forward()
-    with torch.no_grad():
-        out_t = exported(probe).numpy()
-    diff = float(np.abs(out_cv - out_t).max())
-    print(f"exported {onnx_path}: OpenCV/torch max difference {diff:.2e}", flush=True)
-    meta = dict(input_size=size, train_input_size=INPUT, stride=STRIDE, layout="yolov8", classes=["apple"], input="RGB, 0..1, letterbox 114",
+    raw = RawHead(net).eval()  # eval() on the wrapper: export restores the wrapper's mode afterwards
+    export_raw(raw, onnx_path)
+    diff = check_opencv(raw, onnx_path, [(size, size), (448, 448), (640, 640), (size, 640)])
+    print(f"exported {onnx_path} (fcos layout, any input size): OpenCV/torch max difference {diff:.2e}", flush=True)
+    meta = dict(input_size=size, train_input_size=INPUT, stride=STRIDE, layout="fcos", classes=["apple"], input="RGB, 0..1, letterbox 114",
                 val_photos=val_photos, val_photos_by_set=val_by_set, n_train=n_train, n_val=n_val, best=best,
                 history=history, args=vars(args), opencv_torch_max_diff=diff,
                 train_minutes=(time.time() - start) / 60)

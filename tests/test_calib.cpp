@@ -2,6 +2,8 @@
 // covariance, outlier views, degeneracy, and the calibration file formats.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "pomona/calib/board.hpp"
 #include "pomona/calib/hand_eye.hpp"
 #include "pomona/error.hpp"
@@ -246,16 +248,23 @@ TEST(CalibFiles, HostileYamlGivesErrorsNotCrashes) {
       << errorOf([&] { io::readHandEyeYaml(dir + "/he.yaml"); });
 }
 
-// Found by fuzz_handeye_yaml: OpenCV's YAML parser loops forever on an embedded NUL byte and
-// lets std::length_error escape on some malformed headers; both are refused with a reason.
+// Found by fuzz_board_yaml and fuzz_handeye_yaml (every input in fuzz/regressions/): OpenCV's
+// YAML parser loops forever on a NUL byte or a malformed document marker and lets
+// std::length_error escape; each is refused with a reason naming the file.
 TEST(CalibFiles, YamlParserHazardsAreRefused) {
-  const std::string dir = pomona::test::sourcePath("fuzz/regressions/handeye_yaml");
-  for (const char* name : {"nul_byte_parser_hang.yaml", "parser_length_error.yaml", "root_is_a_list.yaml"}) {
-    try {
-      io::readHandEyeYaml(dir + "/" + name);
-      ADD_FAILURE() << name << " was accepted";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+  namespace fs = std::filesystem;
+  int n = 0;
+  for (const char* kind : {"handeye_yaml", "board_yaml"})
+    for (const auto& e : fs::directory_iterator(pomona::test::sourcePath(std::string("fuzz/regressions/") + kind))) {
+      const std::string f = e.path().string();
+      try {
+        if (std::string(kind) == "board_yaml") calib::readBoardYaml(f);
+        else io::readHandEyeYaml(f);
+        ADD_FAILURE() << f << " was accepted";
+      } catch (const Error& err) {
+        EXPECT_NE(std::string(err.what()).find(f), std::string::npos) << err.what();
+      }
+      ++n;
     }
-  }
+  EXPECT_GE(n, 6);
 }

@@ -11,7 +11,8 @@ YoloLayout parseYoloLayout(const std::string& n) {
   if (n == "yolov5") return YoloLayout::yolov5;
   if (n == "yolov8" || n == "yolo11") return YoloLayout::yolov8;
   if (n == "yolox") return YoloLayout::yolox;
-  throw Error("unknown YOLO layout '" + n + "' (known: auto, yolov5, yolov8, yolo11, yolox)");
+  if (n == "fcos") return YoloLayout::fcos;
+  throw Error("unknown YOLO layout '" + n + "' (known: auto, yolov5, yolov8, yolo11, yolox, fcos)");
 }
 
 std::string toString(YoloLayout l) {
@@ -20,6 +21,7 @@ std::string toString(YoloLayout l) {
     case YoloLayout::yolov5: return "yolov5";
     case YoloLayout::yolov8: return "yolov8";
     case YoloLayout::yolox: return "yolox";
+    case YoloLayout::fcos: return "fcos";
   }
   return "?";
 }
@@ -41,6 +43,7 @@ int yoloxGridCount(int w, int h) {
 }  // namespace
 
 YoloLayout detectLayout(const TensorView& t, int input_w, int input_h) {
+  if (t.dims.size() == 4 && t.dims[0] == 1 && t.dims[1] >= 5 && t.dims[2] >= 1 && t.dims[3] >= 1) return YoloLayout::fcos;
   if (t.dims.size() != 3 || t.dims[0] != 1 || t.dims[1] < 1 || t.dims[2] < 1)
     throw Error("YOLO output shape " + shapeString(t) + " is not 1 x N x (5+C) (YOLOv5/YOLOX) or 1 x (4+C) x N (YOLOv8)");
   if (t.dims[1] < t.dims[2]) {
@@ -52,6 +55,10 @@ YoloLayout detectLayout(const TensorView& t, int input_w, int input_h) {
 }
 
 int numClasses(const TensorView& t, YoloLayout l) {
+  if (l == YoloLayout::fcos) {
+    if (t.dims.size() != 4) throw Error("fcos output shape " + shapeString(t) + " is not 1 x (4+C) x GH x GW");
+    return t.dims[1] - 4;
+  }
   if (t.dims.size() != 3) throw Error("YOLO output shape " + shapeString(t) + " is not 3-dimensional");
   return l == YoloLayout::yolov8 ? t.dims[1] - 4 : t.dims[2] - 5;
 }
@@ -69,6 +76,29 @@ std::vector<Detection2D> decodeYolo(const TensorView& t, YoloLayout l, int input
     d.class_id = cls;
     out.push_back(d);
   };
+  if (l == YoloLayout::fcos) {
+    const int GH = t.dims[2], GW = t.dims[3];
+    if (input_w % GW || input_h % GH || input_w / GW != input_h / GH)
+      throw Error("fcos output grid " + std::to_string(GW) + "x" + std::to_string(GH) + " is not a stride of the " +
+                  std::to_string(input_w) + "x" + std::to_string(input_h) + " input");
+    const double s = double(input_w) / GW;
+    const size_t plane = static_cast<size_t>(GH) * GW;
+    auto softplus = [](double v) { return v > 20 ? v : std::log1p(std::exp(v)); };
+    for (int gy = 0; gy < GH; ++gy)
+      for (int gx = 0; gx < GW; ++gx) {
+        const size_t i = static_cast<size_t>(gy) * GW + gx;
+        int best = 0;
+        for (int c = 1; c < C; ++c)
+          if (t.data[(4 + c) * plane + i] > t.data[(4 + best) * plane + i]) best = c;
+        const double score = 1 / (1 + std::exp(-double(t.data[(4 + best) * plane + i])));
+        if (!(score >= min_score)) continue;  // before the exponentials of the box
+        const double cx = (gx + 0.5) * s, cy = (gy + 0.5) * s;
+        const double l_ = softplus(t.data[i]) * s, t_ = softplus(t.data[plane + i]) * s;
+        const double r_ = softplus(t.data[2 * plane + i]) * s, b_ = softplus(t.data[3 * plane + i]) * s;
+        emit(cx + (r_ - l_) / 2, cy + (b_ - t_) / 2, l_ + r_, t_ + b_, score, best);
+      }
+    return out;
+  }
   if (l == YoloLayout::yolov8) {
     const int N = t.dims[2];
     auto at = [&](int row, int n) { return double(t.data[static_cast<size_t>(row) * N + n]); };

@@ -1,5 +1,6 @@
 #include "io/yaml_file.hpp"
 
+#include <cctype>
 #include <fstream>
 
 #include "io/input_file.hpp"
@@ -8,6 +9,139 @@
 namespace pomona::io::detail {
 
 constexpr std::uintmax_t kMaxYamlBytes = 4u << 20;
+
+namespace {
+
+// The YAML Pomona's readers accept, checked line by line before OpenCV parses it: OpenCV 4.6's
+// parser loops forever or throws on malformed text (a NUL byte, a stray "---ML:1.", bytes
+// outside ASCII: found by fuzz_board_yaml and fuzz_handeye_yaml). The subset is what OpenCV
+// writes and what people type: "%YAML:1.0", "---", comments, "key: value", "- item", flow
+// lists of scalars "[ 1, 2 ]" (over several lines too), "!!opencv-matrix" tags, "{}" and "[]".
+class YamlSubset {
+ public:
+  YamlSubset(const std::string& path, const std::string& what) : path_(path), what_(what) {}
+
+  void check(const std::string& text) {
+    size_t start = 0;
+    for (int n = 1; start < text.size(); ++n) {
+      size_t end = text.find('\n', start);
+      if (end == std::string::npos) end = text.size();
+      std::string line = text.substr(start, end - start);
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      checkLine(line, n);
+      start = end + 1;
+    }
+    if (depth_ > 0) fail(0, "a '[' list is never closed");
+  }
+
+ private:
+  [[noreturn]] void fail(int n, const std::string& why) const {
+    throw Error(path_ + ": " + what_ + (n > 0 ? " line " + std::to_string(n) : std::string()) + ": " + why +
+                " (expected OpenCV-style YAML: key: value lines)");
+  }
+
+  static bool keyChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'; }
+  static bool scalarChar(char c) { return keyChar(c) || c == '+' || c == '/' || c == ' '; }
+
+  // A quoted string from s[i] (a quote); returns the index after it.
+  size_t quoted(const std::string& s, size_t i, int n) const {
+    const char q = s[i];
+    for (size_t k = i + 1; k < s.size(); ++k) {
+      if (q == '"' && s[k] == '\\') {
+        ++k;
+        continue;
+      }
+      if (s[k] == q) return k + 1;
+    }
+    fail(n, "unterminated quoted string");
+  }
+
+  // Scalars, quoted strings and commas inside a flow list, up to and including ']'.
+  size_t listItems(const std::string& s, size_t i, int n) {
+    while (i < s.size()) {
+      const char c = s[i];
+      if (c == ']') {
+        --depth_;
+        return i + 1;
+      }
+      if (c == '"' || c == '\'') i = quoted(s, i, n);
+      else if (c == ',' || scalarChar(c)) ++i;
+      else fail(n, std::string("unexpected '") + printable(c) + "' in a list");
+    }
+    return i;  // continues on the next line
+  }
+
+  static std::string printable(char c) {
+    return std::isprint(static_cast<unsigned char>(c)) ? std::string(1, c) : "\\x" + std::to_string(int(static_cast<unsigned char>(c)));
+  }
+
+  // What follows "key:" or "-": empty, a scalar, a quoted string, a tag, a list, "{}".
+  void value(const std::string& s, size_t i, int n) {
+    while (i < s.size() && s[i] == ' ') ++i;
+    if (i >= s.size()) return;
+    if (s[i] == '"' || s[i] == '\'') {
+      i = quoted(s, i, n);
+    } else if (s.compare(i, 2, "!!") == 0) {
+      i += 2;
+      while (i < s.size() && keyChar(s[i])) ++i;
+    } else if (s[i] == '[') {
+      ++depth_;
+      i = listItems(s, i + 1, n);
+    } else if (s.compare(i, 2, "{}") == 0) {
+      i += 2;
+    } else {
+      while (i < s.size() && scalarChar(s[i])) ++i;
+    }
+    while (i < s.size() && s[i] == ' ') ++i;
+    if (i < s.size() && s[i] != '#') fail(n, std::string("unexpected '") + printable(s[i]) + "' after the value");
+  }
+
+  void checkLine(const std::string& line, int n) {
+    size_t i = 0;
+    while (i < line.size() && line[i] == ' ') ++i;
+    if (depth_ > 0) {  // inside a list opened on an earlier line
+      size_t j = listItems(line, i, n);
+      while (j < line.size() && line[j] == ' ') ++j;
+      if (j < line.size() && line[j] != '#') fail(n, std::string("unexpected '") + printable(line[j]) + "' after the list");
+      return;
+    }
+    if (i == line.size() || line[i] == '#') return;
+    if (n == 1 && line.compare(0, 5, "%YAML") == 0) {
+      if (line != "%YAML:1.0" && line != "%YAML 1.0" && line != "%YAML:1.2" && line != "%YAML 1.2")
+        fail(n, "the first line must be %YAML:1.0");
+      return;
+    }
+    if (i == 0 && (line == "---" || line == "...")) return;
+    if (line[i] == '-' && (i + 1 == line.size() || line[i + 1] == ' ')) {  // a list item
+      i += 1;
+      while (i < line.size() && line[i] == ' ') ++i;
+      const size_t colon = line.find(": ", i);
+      if (colon != std::string::npos && line[i] != '"' && line[i] != '\'' && line[i] != '[') i = key(line, i, n);
+      value(line, i, n);
+      return;
+    }
+    // A value on its own line, under the key above ("warnings:" then "   []").
+    if (line[i] == '[' || line[i] == '{' || line[i] == '"' || line[i] == '\'') return value(line, i, n);
+    value(line, key(line, i, n), n);
+  }
+
+  // "key:" from i; returns the index after the colon.
+  size_t key(const std::string& s, size_t i, int n) const {
+    const size_t start = i;
+    if (i < s.size() && (s[i] == '"' || s[i] == '\'')) i = quoted(s, i, n);
+    else
+      while (i < s.size() && keyChar(s[i])) ++i;
+    if (i == start || i >= s.size() || s[i] != ':' || (i + 1 < s.size() && s[i + 1] != ' '))
+      fail(n, "expected 'key: value'");
+    return i + 1;
+  }
+
+  const std::string& path_;
+  const std::string& what_;
+  int depth_ = 0;  // open '[' lists
+};
+
+}  // namespace
 
 cv::FileStorage openYamlForReading(const std::string& path, const std::string& what) {
   const std::uintmax_t size = requireInputFile(path, what);
@@ -19,6 +153,7 @@ cv::FileStorage openYamlForReading(const std::string& path, const std::string& w
     std::string text(static_cast<size_t>(size), '\0');
     if (!in.read(text.data(), static_cast<std::streamsize>(size))) throw Error(path + ": cannot read " + what);
     if (text.find('\0') != std::string::npos) throw Error(path + ": " + what + " contains a NUL byte (not a text file)");
+    YamlSubset(path, what).check(text);
   }
   cv::FileStorage fs;
   try {

@@ -6,6 +6,10 @@
 //   yolox:   1 x N x (5 + C)   raw grid outputs over strides 8, 16, 32 (decode_in_inference off):
 //            cx = (tx + gx) * s, cy = (ty + gy) * s, w = exp(tw) * s, h = exp(th) * s,
 //            objectness and class scores already sigmoid-ed
+//   fcos:    1 x (4 + C) x GH x GW  one anchor-free grid at stride s = input / G (Pomona's built-in
+//            model, exported without in-graph decoding so that any input size works): raw
+//            distances l t r b to the box sides, in strides after softplus, from the cell centre
+//            ((gx + 0.5) s, (gy + 0.5) s); class logits (score = sigmoid)
 #include <string>
 #include <vector>
 
@@ -13,8 +17,8 @@
 
 namespace pomona::detect {
 
-enum class YoloLayout { automatic, yolov5, yolov8, yolox };
-YoloLayout parseYoloLayout(const std::string& name);  // "auto", "yolov5", "yolov8", "yolox"
+enum class YoloLayout { automatic, yolov5, yolov8, yolox, fcos };
+YoloLayout parseYoloLayout(const std::string& name);  // "auto", "yolov5", "yolov8", "yolox", "fcos"
 std::string toString(YoloLayout l);
 
 struct TensorView {
@@ -22,9 +26,9 @@ struct TensorView {
   const float* data = nullptr;
 };
 
-// From the shape: 1 x A x B with A < B is yolov8; otherwise yolov5, unless N equals the
-// anchor-free grid count of input_w x input_h at strides 8/16/32 (then yolox). Throws
-// pomona::Error naming the shape when it fits no layout.
+// From the shape: 4-D 1 x (4+C) x GH x GW is fcos; 1 x A x B with A < B is yolov8; otherwise
+// yolov5, unless N equals the anchor-free grid count of input_w x input_h at strides 8/16/32
+// (then yolox). Throws pomona::Error naming the shape when it fits no layout.
 YoloLayout detectLayout(const TensorView& t, int input_w, int input_h);
 int numClasses(const TensorView& t, YoloLayout layout);
 
