@@ -1,6 +1,9 @@
 #include "detect/onnx_model_check.hpp"
 
 #include <cstdint>
+#include <set>
+#include <string>
+#include <vector>
 
 #include "pomona/error.hpp"
 
@@ -43,6 +46,7 @@ class Message {
     return true;
   }
   size_t size() const { return static_cast<size_t>(end_ - p_); }
+  std::string text() const { return std::string(reinterpret_cast<const char*>(p_), size()); }
   bool skip(int wire) {
     std::uint64_t v;
     Message m(nullptr, nullptr);
@@ -82,7 +86,7 @@ class Checker {
 
   void model(Message m) {
     forEach(m, "model", [&](std::uint64_t field, int wire, Message& msg) {
-      if (field == 7 && wire == kBytes) return sub(msg, [&](Message g) { graph(g, 0); });
+      if (field == 7 && wire == kBytes) return sub(msg, [&](Message g) { graph(g, 0, {}); });
       return msg.skip(wire);
     });
   }
@@ -104,34 +108,70 @@ class Checker {
     return true;
   }
 
-  void graph(Message m, int depth) {
+  // Every node input must be a graph input, an initializer, an outer-scope name (subgraphs) or
+  // an earlier node's output, in order, as ONNX requires: OpenCV dereferenced a missing weight
+  // (found by fuzz_onnx_model).
+  void graph(Message m, int depth, std::set<std::string> visible) {
     if (depth > 16) fail("subgraphs nested deeper than 16");
+    Message first = m;
+    forEach(first, "graph", [&](std::uint64_t field, int wire, Message& msg) {
+      if (field == 5 && wire == kBytes) return sub(msg, [&](Message t) { visible.insert(tensor(t)); });  // initializer
+      if (field == 11 && wire == kBytes) return sub(msg, [&](Message v) { visible.insert(nameOf(v, 1)); });  // input
+      return msg.skip(wire);
+    });
+    std::vector<std::string> outputs;
     forEach(m, "graph", [&](std::uint64_t field, int wire, Message& msg) {
-      if (field == 1 && wire == kBytes) return sub(msg, [&](Message n) { node(n, depth); });      // node
-      if (field == 5 && wire == kBytes) return sub(msg, [&](Message t) { tensor(t); });           // initializer
+      if (field == 1 && wire == kBytes) return sub(msg, [&](Message n) { node(n, depth, visible); });
+      if (field == 12 && wire == kBytes) return sub(msg, [&](Message v) { outputs.push_back(nameOf(v, 1)); });
       return msg.skip(wire);
     });
+    for (const auto& o : outputs)
+      if (!visible.count(o)) fail("graph output '" + o.substr(0, 40) + "' is produced by no node");
   }
 
-  void node(Message m, int depth) {
+  void node(Message m, int depth, std::set<std::string>& visible) {
+    std::vector<std::string> inputs, outputs;
     forEach(m, "node", [&](std::uint64_t field, int wire, Message& msg) {
-      if (field == 5 && wire == kBytes) return sub(msg, [&](Message a) { attribute(a, depth); });
+      if (field == 1 && wire == kBytes) return string(msg, &inputs);
+      if (field == 2 && wire == kBytes) return string(msg, &outputs);
+      if (field == 5 && wire == kBytes) return sub(msg, [&](Message a) { attribute(a, depth, visible); });
       return msg.skip(wire);
     });
+    for (const auto& in : inputs)
+      if (!in.empty() && !visible.count(in)) fail("node input '" + in.substr(0, 40) + "' is defined nowhere before it");
+    visible.insert(outputs.begin(), outputs.end());
   }
 
-  void attribute(Message m, int depth) {
+  void attribute(Message m, int depth, const std::set<std::string>& visible) {
     forEach(m, "attribute", [&](std::uint64_t field, int wire, Message& msg) {
       if ((field == 5 || field == 11) && wire == kBytes) return sub(msg, [&](Message t) { tensor(t); });  // t, tensors
       if ((field == 6 || field == 12) && wire == kBytes)
-        return sub(msg, [&](Message g) { graph(g, depth + 1); });  // g, graphs
+        return sub(msg, [&](Message g) { graph(g, depth + 1, visible); });  // g, graphs
       return msg.skip(wire);
     });
   }
 
+  bool string(Message& m, std::vector<std::string>* out) {
+    Message s(nullptr, nullptr);
+    if (!m.bytes(&s)) return false;
+    out->push_back(s.text());
+    return true;
+  }
+
+  // The string field `number` of a message (a ValueInfoProto's name).
+  std::string nameOf(Message m, std::uint64_t number) {
+    std::vector<std::string> found;
+    forEach(m, "value info", [&](std::uint64_t field, int wire, Message& msg) {
+      if (field == number && wire == kBytes) return string(msg, &found);
+      return msg.skip(wire);
+    });
+    return found.empty() ? std::string() : found.back();
+  }
+
   // Element count from the dims against what the data fields hold.
-  void tensor(Message m) {
+  std::string tensor(Message m) {
     std::uint64_t elements = 1, type = 0, raw = 0, typed = 0;
+    std::vector<std::string> name;
     bool has_raw = false, external = false;
     auto dim = [&](std::uint64_t d) {
       if (d > (1ull << 31) || (d && elements > (1ull << 31) / d)) fail("a tensor declares more than 2^31 elements");
@@ -172,6 +212,7 @@ class Checker {
             return true;
           }
         case 2: return wire == kVarint && msg.varint(&type);
+        case 8: return wire == kBytes && string(msg, &name);
         case 4: return countPacked(msg, wire, 4);   // float_data
         case 5: return countPacked(msg, wire, 0);   // int32_data
         case 6: ++typed; return msg.skip(wire);     // string_data
@@ -202,6 +243,7 @@ class Checker {
     } else if (typed != elements && !(typed == 0 && elements == 0)) {
       fail("a tensor declares " + std::to_string(elements) + " elements but holds " + std::to_string(typed));
     }
+    return name.empty() ? std::string() : name.back();
   }
 
   [[noreturn]] void fail(const std::string& what) const {
