@@ -1,11 +1,13 @@
-// Detection benchmark: AP50, precision, recall and F1 on the validation photos of the
-// built-in model's training split (data/models/applenet.train.json), for the built-in model
-// and the colour fallback; latency per 640x640 image on one core. Prints markdown.
+// Detection benchmark: AP50, precision, recall and F1 on the validation photos of the built-in
+// model's training split (data/models/applenet.train.json), per data set, for the built-in
+// model (at its own input size and at others), any other applenet ONNX given with --compare
+// (e.g. the previous model), and the colour fallback; recall by apple size; latency per
+// 640x640 image on one core. Prints markdown.
 //
-//   bench_detect --data ../shared/data/applebbch81 [--split data/models/applenet.train.json]
+//   bench_detect --data ../shared/data/applebbch81 ../shared/data/applebbch76
+//                [--split data/models/applenet.train.json] [--compare OLD.onnx] [--sizes 384 448]
 #include <chrono>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -13,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
@@ -24,12 +27,80 @@
 using namespace pomona;
 namespace fs = std::filesystem;
 
-int main(int argc, char** argv) {
-  std::string data = "../shared/data/applebbch81", split = std::string(POMONA_SOURCE_DIR) + "/data/models/applenet.train.json";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--data")) data = argv[i + 1];
-    else if (!std::strcmp(argv[i], "--split")) split = argv[i + 1];
+namespace {
+
+struct DataSet {
+  std::string name;
+  std::vector<ColorImage> images;
+  std::vector<std::vector<Box>> truth;
+  size_t n_photos = 0, n_truth = 0;
+};
+
+DataSet loadValidation(const std::string& dir, const std::set<std::string>& val) {
+  DataSet d;
+  d.name = fs::path(dir).filename().string();
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(fs::path(dir) / "images")) names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  std::set<std::string> photos;
+  for (const auto& n : names) {
+    const std::string photo = n.substr(0, n.rfind('_'));
+    if (!val.count(photo)) continue;
+    photos.insert(photo);
+    d.images.push_back(io::readColorImage((fs::path(dir) / "images" / (n + ".jpg")).string()));
+    d.truth.push_back(detect::readYoloLabels((fs::path(dir) / "labels" / (n + ".txt")).string(), d.images.back().width,
+                                             d.images.back().height));
+    d.n_truth += d.truth.back().size();
   }
+  d.n_photos = photos.size();
+  return d;
+}
+
+// Recall at the operating threshold for labelled apples whose longer side is in [lo, hi) px.
+double recallBySize(const std::vector<std::vector<Detection2D>>& pred, const std::vector<std::vector<Box>>& truth,
+                    double threshold, double lo, double hi, size_t* n) {
+  size_t found = 0;
+  *n = 0;
+  for (size_t i = 0; i < truth.size(); ++i)
+    for (const Box& t : truth[i]) {
+      const double side = std::max(t.width(), t.height());
+      if (side < lo || side >= hi) continue;
+      ++*n;
+      for (const auto& d : pred[i])
+        if (d.score >= threshold && iou(d.box_px, t) >= 0.5) {
+          ++found;
+          break;
+        }
+    }
+  return *n ? double(found) / *n : 0.0;
+}
+
+struct Entry {
+  std::string name;
+  std::unique_ptr<detect::Detector> ranked;  // score threshold 0.001, for AP
+  std::unique_ptr<detect::Detector> timed;   // the operating threshold
+  double threshold;
+};
+
+Entry onnxEntry(const std::string& name, detect::OnnxYoloOptions o) {
+  const double thr = o.detect.score_threshold;
+  auto timed = std::make_unique<detect::OnnxYoloDetector>(o);
+  o.detect.score_threshold = 0.001;
+  return {name, std::make_unique<detect::OnnxYoloDetector>(o), std::move(timed), thr};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Detection benchmark on the built-in model's validation photos"};
+  std::vector<std::string> data{"../shared/data/applebbch81"};
+  std::string split = std::string(POMONA_SOURCE_DIR) + "/data/models/applenet.train.json", compare;
+  std::vector<int> sizes;
+  app.add_option("--data", data, "YOLO data set directories (images/, labels/)")->capture_default_str();
+  app.add_option("--split", split, "Training record with val_photos")->capture_default_str();
+  app.add_option("--compare", compare, "Another applenet ONNX to score beside the built-in one (e.g. the previous model)");
+  app.add_option("--sizes", sizes, "Extra input sizes for the built-in model (multiples of 32)");
+  CLI11_PARSE(app, argc, argv);
   cv::setNumThreads(1);  // latency on one core
   std::ifstream in(split);
   if (!in) {
@@ -39,51 +110,60 @@ int main(int argc, char** argv) {
   const nlohmann::json meta = nlohmann::json::parse(in);
   std::set<std::string> val;
   for (const auto& p : meta["val_photos"]) val.insert(p.get<std::string>());
-  std::vector<ColorImage> images;
-  std::vector<std::vector<Box>> truth;
-  std::vector<std::string> names;
-  for (const auto& e : fs::directory_iterator(fs::path(data) / "images")) names.push_back(e.path().stem().string());
-  std::sort(names.begin(), names.end());
-  for (const auto& n : names) {
-    if (!val.count(n.substr(0, n.rfind('_')))) continue;
-    images.push_back(io::readColorImage((fs::path(data) / "images" / (n + ".jpg")).string()));
-    truth.push_back(detect::readYoloLabels((fs::path(data) / "labels" / (n + ".txt")).string(), images.back().width,
-                                           images.back().height));
-  }
-  size_t n_truth = 0;
-  for (const auto& t : truth) n_truth += t.size();
-  std::printf("# Detection benchmark\n\n%zu validation crops (640x640) from %zu held-out photos, %zu labelled apples; "
-              "one core (cv::setNumThreads(1)); latency at the operating score threshold, decoded image in memory to boxes out.\n\n| detector | AP50 | precision | recall | F1 | score threshold | ms per image |\n|---|---|---|---|---|---|---|\n",
-              images.size(), val.size(), n_truth);
-  // Two detectors per entry: one at the operating score threshold (timed: what a user runs), one at
-  // 0.001 for AP (which needs the whole ranking; its many low-score candidates make NMS slower).
-  struct Entry {
-    std::string name;
-    std::unique_ptr<detect::Detector> det;      // score threshold 0.001
-    std::unique_ptr<detect::Detector> timed;    // operating threshold
-    double threshold;
-  };
+
   std::vector<Entry> entries;
-  detect::OnnxYoloOptions b = detect::builtinModelOptions();
-  const double b_thr = b.detect.score_threshold;
-  auto b_timed = std::make_unique<detect::OnnxYoloDetector>(b);
-  b.detect.score_threshold = 0.001;
-  entries.push_back({"built-in applenet.onnx", std::make_unique<detect::OnnxYoloDetector>(b), std::move(b_timed), b_thr});
+  const detect::OnnxYoloOptions builtin = detect::builtinModelOptions();
+  entries.push_back(onnxEntry("built-in applenet.onnx, " + std::to_string(builtin.input_width) + " px", builtin));
+  for (int s : sizes) {
+    detect::OnnxYoloOptions o = builtin;
+    o.input_width = o.input_height = s;
+    entries.push_back(onnxEntry("built-in applenet.onnx, " + std::to_string(s) + " px", o));
+  }
+  if (!compare.empty()) {
+    detect::OnnxYoloOptions o = builtin;
+    o.model_path = compare;
+    o.layout = detect::YoloLayout::automatic;
+    entries.push_back(onnxEntry(fs::path(compare).filename().string() + ", " + std::to_string(o.input_width) + " px", o));
+  }
   detect::ColourDetectorOptions c;
   const double c_thr = c.detect.score_threshold;
   auto c_timed = std::make_unique<detect::ColourDetector>(c);
   c.detect.score_threshold = 0.001;
   entries.push_back({"colour fallback (no weights)", std::make_unique<detect::ColourDetector>(c), std::move(c_timed), c_thr});
-  for (auto& e : entries) {
-    std::vector<std::vector<Detection2D>> pred;
-    for (const auto& im : images) pred.push_back(e.det->detect(im));
-    e.timed->detect(images.front());  // warm-up
-    const auto t0 = std::chrono::steady_clock::now();
-    for (const auto& im : images) e.timed->detect(im);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / images.size();
-    const auto m = detect::evaluateDetections(pred, truth, e.threshold);
-    std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.2f | %.1f |\n", e.name.c_str(), m.ap50, m.precision, m.recall, m.f1,
-                e.threshold, ms);
+
+  std::printf("# Detection benchmark\n\nValidation crops (640x640) of the held-out photos in %s; one core "
+              "(cv::setNumThreads(1)); latency at the operating score threshold, decoded image in memory to boxes out; "
+              "recall by the labelled apple's longer side at the operating threshold, IoU 0.5.\n",
+              fs::path(split).filename().string().c_str());
+  for (const auto& dir : data) {
+    const DataSet d = loadValidation(dir, val);
+    if (d.images.empty()) {
+      std::printf("\n## %s: no validation crops (none of its photos is in the split)\n", d.name.c_str());
+      continue;
+    }
+    std::printf("\n## %s: %zu crops from %zu photos, %zu labelled apples\n\n| detector | AP50 | precision | recall | F1 | "
+                "score threshold | recall < 24 px | 24-32 px | 32-64 px | >= 64 px | ms per image |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|\n",
+                d.name.c_str(), d.images.size(), d.n_photos, d.n_truth);
+    for (auto& e : entries) {
+      std::vector<std::vector<Detection2D>> pred;
+      for (const auto& im : d.images) pred.push_back(e.ranked->detect(im));
+      e.timed->detect(d.images.front());  // warm-up
+      const auto t0 = std::chrono::steady_clock::now();
+      for (const auto& im : d.images) e.timed->detect(im);
+      const double ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / d.images.size();
+      const auto m = detect::evaluateDetections(pred, d.truth, e.threshold);
+      std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.2f", e.name.c_str(), m.ap50, m.precision, m.recall, m.f1,
+                  e.threshold);
+      const double edges[] = {0, 24, 32, 64, 1e9};
+      for (int k = 0; k < 4; ++k) {
+        size_t n = 0;
+        const double r = recallBySize(pred, d.truth, e.threshold, edges[k], edges[k + 1], &n);
+        std::printf(" | %.3f (%zu)", r, n);
+      }
+      std::printf(" | %.1f |\n", ms);
+    }
   }
   return 0;
 }

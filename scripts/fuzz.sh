@@ -6,7 +6,7 @@
 # fuzz/regressions/<target>/ once fixed: ctest replays those). Prints runs per target.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-seconds=${FUZZ_SECONDS:-60}
+seconds=${FUZZ_SECONDS:-60}   # FUZZ_SUMMARY=FILE: where the table goes (default out/fuzz-summary.md)
 targets=("$@")
 [[ ${#targets[@]} -eq 0 ]] && targets=(pcd frame_dir detections_json results_json poses_csv board_yaml handeye_yaml onnx_model pipeline)
 if [[ ! -x "$root/build-asan/fuzz/fuzz_pcd" ]]; then
@@ -17,7 +17,9 @@ export ASAN_OPTIONS="detect_leaks=1"
 export LSAN_OPTIONS="suppressions=$root/fuzz/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 status=0
-printf '| target | seconds | runs | result |\n|---|---|---|---|\n' > "$root/out/fuzz-summary.md" 2>/dev/null || { mkdir -p "$root/out"; printf '| target | seconds | runs | result |\n|---|---|---|---|\n' > "$root/out/fuzz-summary.md"; }
+summary="${FUZZ_SUMMARY:-$root/out/fuzz-summary.md}"
+mkdir -p "$(dirname "$summary")"
+printf '| target | seconds | runs | result |\n|---|---|---|---|\n' > "$summary"
 for t in "${targets[@]}"; do
   work="$root/out/fuzz/$t"; findings="$root/out/fuzz/findings/$t"
   mkdir -p "$work" "$findings"
@@ -30,6 +32,6 @@ for t in "${targets[@]}"; do
     result="FINDING (see $log)"; status=1
   fi
   runs=$(grep -oE 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -oE '[0-9]+$' || echo "?")
-  printf '| %s | %s | %s | %s |\n' "$t" "$seconds" "$runs" "$result" | tee -a "$root/out/fuzz-summary.md"
+  printf '| %s | %s | %s | %s |\n' "$t" "$seconds" "$runs" "$result" | tee -a "$summary"
 done
 exit $status

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs every benchmark in bench/ (Release build) and writes their markdown to out/bench/.
-# docs/benchmarks.md quotes these tables (the soak takes ~10 minutes). Needs ../shared/data/applebbch81 for bench_detect.
+# docs/benchmarks.md quotes these tables (the soak takes ~10 minutes). Needs ../shared/data/applebbch81 (and 76) for bench_detect.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/build.sh"
@@ -11,6 +11,9 @@ b="$root/build/bench"
 "$b/bench_plan" --trees 8 > "$out/plan.md"
 "$b/bench_handeye" --trials 300 --image-trials 100 > "$out/handeye.md"
 "$b/bench_soak" --frames 10000 > "$out/soak.md"
-data="${POMONA_DATA:-$root/../shared/data/applebbch81}"
-if [[ -d "$data" ]]; then "$b/bench_detect" --data "$data" > "$out/detect.md"; fi
+data="${POMONA_DATA:-$root/../shared/data}"
+if [[ -d "$data/applebbch81" ]]; then
+  sets=("$data/applebbch81"); [[ -d "$data/applebbch76" ]] && sets+=("$data/applebbch76")
+  "$b/bench_detect" --data "${sets[@]}" --sizes 448 > "$out/detect.md"
+fi
 echo "benchmarks written to $out"
