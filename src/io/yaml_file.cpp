@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <fstream>
+#include <vector>
 
 #include "io/input_file.hpp"
 #include "pomona/error.hpp"
@@ -41,6 +42,7 @@ class YamlSubset {
   }
 
   static bool keyChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'; }
+  static bool keyStart(char c) { return std::isalpha(static_cast<unsigned char>(c)) || c == '_'; }
   static bool scalarChar(char c) { return keyChar(c) || c == '+' || c == '/' || c == ' '; }
 
   // A quoted string from s[i] (a quote); returns the index after it.
@@ -75,15 +77,18 @@ class YamlSubset {
     return std::isprint(static_cast<unsigned char>(c)) ? std::string(1, c) : "\\x" + std::to_string(int(static_cast<unsigned char>(c)));
   }
 
-  // What follows "key:" or "-": empty, a scalar, a quoted string, a tag, a list, "{}".
-  void value(const std::string& s, size_t i, int n) {
+  // What follows "key:" or "-": empty, a scalar, a quoted string, a tag, a list, "{}". True
+  // when it opens a block on the following, deeper lines (nothing, or only a tag).
+  bool value(const std::string& s, size_t i, int n) {
     while (i < s.size() && s[i] == ' ') ++i;
-    if (i >= s.size()) return;
+    if (i >= s.size() || s[i] == '#') return true;
+    bool opens = false;
     if (s[i] == '"' || s[i] == '\'') {
       i = quoted(s, i, n);
     } else if (s.compare(i, 2, "!!") == 0) {
       i += 2;
       while (i < s.size() && keyChar(s[i])) ++i;
+      opens = true;
     } else if (s[i] == '[') {
       ++depth_;
       i = listItems(s, i + 1, n);
@@ -94,6 +99,7 @@ class YamlSubset {
     }
     while (i < s.size() && s[i] == ' ') ++i;
     if (i < s.size() && s[i] != '#') fail(n, std::string("unexpected '") + printable(s[i]) + "' after the value");
+    return opens;
   }
 
   void checkLine(const std::string& line, int n) {
@@ -112,24 +118,62 @@ class YamlSubset {
       return;
     }
     if (i == 0 && (line == "---" || line == "...")) return;
-    if (line[i] == '-' && (i + 1 == line.size() || line[i + 1] == ' ')) {  // a list item
-      i += 1;
-      while (i < line.size() && line[i] == ' ') ++i;
-      const size_t colon = line.find(": ", i);
-      if (colon != std::string::npos && line[i] != '"' && line[i] != '\'' && line[i] != '[') i = key(line, i, n);
+    // A value on its own line, under the key above ("warnings:" then "   []").
+    if (line[i] == '[' || line[i] == '{' || line[i] == '"' || line[i] == '\'') {
+      if (!opened_ || (!blocks_.empty() && static_cast<int>(i) <= blocks_.back().indent))
+        fail(n, "a value on its own line must follow a 'key:' and be indented under it");
+      opened_ = false;
       value(line, i, n);
       return;
     }
-    // A value on its own line, under the key above ("warnings:" then "   []").
-    if (line[i] == '[' || line[i] == '{' || line[i] == '"' || line[i] == '\'') return value(line, i, n);
-    value(line, key(line, i, n), n);
+    const bool item = line[i] == '-' && (i + 1 == line.size() || line[i + 1] == ' ');
+    enter(static_cast<int>(i), item ? Kind::seq : Kind::map, n);
+    if (item) {
+      size_t k = i + 1;
+      while (k < line.size() && line[k] == ' ') ++k;
+      const bool has_key = line.find(": ", k) != std::string::npos || (!line.empty() && line.back() == ':');
+      if (k < line.size() && has_key && line[k] != '"' && line[k] != '\'' && line[k] != '[') {
+        enter(static_cast<int>(k), Kind::map, n, true);  // "- key: value": a map inside the item
+        opened_ = value(line, key(line, k, n), n);
+      } else {
+        opened_ = value(line, k, n);
+      }
+      return;
+    }
+    opened_ = value(line, key(line, i, n), n);
+  }
+
+  // Block structure: every line at one indentation is of one kind (map keys or list items); a
+  // deeper line must follow a line that opened a block. OpenCV's parser is not safe otherwise.
+  enum class Kind { map, seq };
+  struct Block {
+    int indent;
+    Kind kind;
+  };
+  void enter(int indent, Kind kind, int n, bool inside_item = false) {
+    // A deeper line after one that opened a block starts that block; a line that is not deeper
+    // leaves the opener's value empty (null), as YAML allows.
+    if (inside_item || (opened_ && (blocks_.empty() || indent > blocks_.back().indent))) {
+      blocks_.push_back({indent, kind});
+      opened_ = false;
+      return;
+    }
+    opened_ = false;
+    while (!blocks_.empty() && blocks_.back().indent > indent) blocks_.pop_back();
+    if (blocks_.empty()) {
+      if (indent != 0 || kind != Kind::map) fail(n, "the document must start with 'key: value' at column 1");
+      blocks_.push_back({indent, kind});
+      return;
+    }
+    if (blocks_.back().indent != indent) fail(n, "indentation does not match any enclosing block");
+    if (blocks_.back().kind != kind) fail(n, "list items and 'key: value' lines mixed at one indentation");
   }
 
   // "key:" from i; returns the index after the colon.
   size_t key(const std::string& s, size_t i, int n) const {
     const size_t start = i;
     if (i < s.size() && (s[i] == '"' || s[i] == '\'')) i = quoted(s, i, n);
-    else
+    else if (i < s.size() && keyStart(s[i]))
       while (i < s.size() && keyChar(s[i])) ++i;
     if (i == start || i >= s.size() || s[i] != ':' || (i + 1 < s.size() && s[i + 1] != ' '))
       fail(n, "expected 'key: value'");
@@ -138,7 +182,9 @@ class YamlSubset {
 
   const std::string& path_;
   const std::string& what_;
-  int depth_ = 0;  // open '[' lists
+  int depth_ = 0;          // open '[' lists
+  bool opened_ = false;    // the previous line opened a block
+  std::vector<Block> blocks_;
 };
 
 }  // namespace
