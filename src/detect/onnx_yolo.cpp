@@ -115,6 +115,8 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
     net_->net = cv::dnn::readNetFromONNX(bytes.data(), bytes.size());
   } catch (const cv::Exception& e) {
     throw Error(path + ": not a model OpenCV DNN can load as ONNX (" + std::string(e.err) + ")");
+  } catch (const std::exception& e) {  // its importer also lets std::length_error through (fuzz_onnx_model)
+    throw Error(path + ": not a model OpenCV DNN can load as ONNX (" + std::string(e.what()) + ")");
   }
   if (net_->net.empty()) throw Error(path + ": not a model OpenCV DNN can load as ONNX");
   net_->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
@@ -129,6 +131,9 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
   } catch (const cv::Exception& e) {
     throw Error(path + ": forward pass at " + std::to_string(o.input_width) + "x" + std::to_string(o.input_height) +
                 " failed (" + std::string(e.err) + "); is the input size right?");
+  } catch (const std::exception& e) {
+    throw Error(path + ": forward pass at " + std::to_string(o.input_width) + "x" + std::to_string(o.input_height) +
+                " failed (" + std::string(e.what()) + ")");
   }
   if (out.type() != CV_32F) throw Error(path + ": output is not float32");
   try {
@@ -163,6 +168,9 @@ std::vector<Detection2D> OnnxYoloDetector::detect(const ColorImage& image, const
   } catch (const cv::Exception& e) {
     throw Error(options_.model_path + ": inference on a " + std::to_string(image.width) + "x" +
                 std::to_string(image.height) + " image failed (" + std::string(e.err) + ")");
+  } catch (const std::exception& e) {
+    throw Error(options_.model_path + ": inference on a " + std::to_string(image.width) + "x" +
+                std::to_string(image.height) + " image failed (" + std::string(e.what()) + ")");
   }
   std::vector<Detection2D> cand =
       decodeYolo(view(out), layout_, options_.input_width, options_.input_height, options_.detect.score_threshold);
