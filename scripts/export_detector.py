@@ -38,6 +38,7 @@ def main():
     try:
         td.export_raw(raw, tmp)
         worst = td.check_opencv(raw, tmp, [(384, 384), (448, 448), (640, 640), (384, 640)])
+        os.chmod(tmp, 0o644)  # mkstemp makes it private
         os.replace(tmp, args.out)
     finally:
         if os.path.exists(tmp):

@@ -231,9 +231,15 @@ TEST(Metrics, YoloLabels) {
 TEST(BuiltinModel, LoadsAndFindsNothingInABlankImage) {
   const OnnxYoloOptions o = builtinModelOptions();
   const OnnxYoloDetector det(o);
-  EXPECT_EQ(det.layout(), YoloLayout::yolov8);
+  EXPECT_EQ(det.layout(), YoloLayout::fcos);
   EXPECT_EQ(det.numClasses(), 1);
   EXPECT_TRUE(det.detect(grey(640, 640)).empty());
+  // The exported graph has dynamic height and width: other input sizes load and run.
+  for (int size : {320, 448, 640}) {
+    OnnxYoloOptions other = o;
+    other.input_width = other.input_height = size;
+    EXPECT_NO_THROW(OnnxYoloDetector(other).detect(grey(640, 480))) << size;
+  }
   EXPECT_NO_THROW(det.detect(grey(3000, 1)));  // a strip letterboxes to one row, not to an empty resize
   EXPECT_NO_THROW(det.detect(grey(1, 3000)));
   // Soft-NMS Gaussian is the built-in's operating point (MODEL_CARD.md).
@@ -278,4 +284,31 @@ TEST(OnnxYolo, MalformedModelFilesAreRefusedBeforeOpenCV) {
   o.model_path = cut;
   o.input_width = o.input_height = 64;
   EXPECT_THROW(detect::OnnxYoloDetector{o}, Error);
+}
+
+// The fcos layout (the built-in model's raw head): softplus distances in strides from the cell
+// centre and a logit; checked against a hand-made tensor.
+TEST(YoloDecode, FcosGridDecodesExactBoxes) {
+  const int GW = 4, GH = 3, S = 16;  // a 64 x 48 input
+  std::vector<float> t(5 * GW * GH, -10.0f);  // all logits very low
+  auto set = [&](int ch, int gx, int gy, float v) { t[static_cast<size_t>(ch) * GW * GH + gy * GW + gx] = v; };
+  const auto inv_softplus = [](double y) { return static_cast<float>(std::log(std::expm1(y))); };
+  // Cell (2, 1), centre (40, 24): l t r b = 1, 0.5, 2, 1.5 strides -> box [24, 16, 72, 48].
+  set(0, 2, 1, inv_softplus(1.0));
+  set(1, 2, 1, inv_softplus(0.5));
+  set(2, 2, 1, inv_softplus(2.0));
+  set(3, 2, 1, inv_softplus(1.5));
+  set(4, 2, 1, 2.0f);  // score sigmoid(2) = 0.881
+  TensorView v;
+  v.dims = {1, 5, GH, GW};
+  v.data = t.data();
+  ASSERT_EQ(detectLayout(v, GW * S, GH * S), YoloLayout::fcos);
+  const auto d = decodeYolo(v, YoloLayout::fcos, GW * S, GH * S, 0.5);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_NEAR(d[0].box_px.x0, 24, 1e-4);
+  EXPECT_NEAR(d[0].box_px.y0, 16, 1e-4);
+  EXPECT_NEAR(d[0].box_px.x1, 72, 1e-4);
+  EXPECT_NEAR(d[0].box_px.y1, 48, 1e-4);
+  EXPECT_NEAR(d[0].score, 1 / (1 + std::exp(-2.0)), 1e-6);
+  EXPECT_THROW(decodeYolo(v, YoloLayout::fcos, 60, 48, 0.5), Error);  // 60 is no stride multiple of 4 cells
 }

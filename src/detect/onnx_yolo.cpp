@@ -214,8 +214,8 @@ std::string builtinModelPath() {
 OnnxYoloOptions builtinModelOptions() {
   OnnxYoloOptions o;
   o.model_path = builtinModelPath();
-  o.input_width = o.input_height = 384;
-  o.layout = YoloLayout::yolov8;
+  o.input_width = o.input_height = 384;  // the size it was trained at; any multiple of 32 works (fcos layout)
+  o.layout = YoloLayout::fcos;
   o.swap_rb = true;
   o.class_names = {"apple"};
   // Soft-NMS, Gaussian (s002 eq. 2): apples in clusters overlap, and decaying a neighbour's
