@@ -101,6 +101,21 @@ TEST(SafeOutput, DirectoryIsAllOrNothing) {
   EXPECT_EQ(readBytes(out + "/a.txt"), "1");
   EXPECT_EQ(readBytes(out + "/b.txt"), "2");
   EXPECT_EQ(entries(parent), 1u);
+  // --force merges subdirectories: a user's other files in images/ survive.
+  fs::create_directories(out + "/images");
+  writeBytes(out + "/images/mine.png", "user");
+  io::writeDirectoryAtomically(out, true, [](const std::string& tmp) {
+    fs::create_directories(tmp + "/images");
+    writeBytes(tmp + "/images/view_00.png", "new");
+  });
+  EXPECT_EQ(readBytes(out + "/images/mine.png"), "user");
+  EXPECT_EQ(readBytes(out + "/images/view_00.png"), "new");
+  // A file where the user has a directory is refused, not deleted.
+  fs::create_directories(out + "/truth.json");
+  EXPECT_THROW(io::writeDirectoryAtomically(out, true, [](const std::string& tmp) { writeBytes(tmp + "/truth.json", "{}"); }),
+               Error);
+  EXPECT_TRUE(fs::is_directory(out + "/truth.json"));
+  EXPECT_EQ(entries(parent), 1u);
 }
 
 TEST(InputLimits, CheckedProductAndValidation) {

@@ -32,6 +32,34 @@ bool sameFile(const std::string& a, const std::string& b) {
   return !ec && ca == cb;
 }
 
+// A file of `from` where `to` has a directory (or the reverse) is refused before anything moves.
+void checkMergeable(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(from)) {
+    const fs::path dest = to / e.path().filename();
+    const bool src_dir = fs::is_directory(e.path(), ec);
+    if (!fs::exists(dest, ec)) continue;
+    if (fs::is_directory(dest, ec) != src_dir)
+      throw Error(dest.string() + ": exists as a " + (src_dir ? "file" : "directory") + "; refusing to replace it");
+    if (src_dir) checkMergeable(e.path(), dest);
+  }
+}
+
+// Moves every entry of `from` into `to`: files replace files of the same name, directories are
+// merged entry by entry (never deleted: --force must not lose a user's other files in them).
+void mergeInto(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(from)) {
+    const fs::path dest = to / e.path().filename();
+    if (fs::is_directory(e.path(), ec) && fs::exists(dest, ec)) {
+      mergeInto(e.path(), dest);
+      continue;
+    }
+    fs::rename(e.path(), dest, ec);
+    if (ec) throw Error(dest.string() + ": cannot replace (" + ec.message() + ")");
+  }
+}
+
 }  // namespace
 
 void checkOutputPaths(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs) {
@@ -107,13 +135,8 @@ void writeDirectoryAtomically(const std::string& dir, bool overwrite,
       if (ec) throw Error(dir + ": cannot create the directory (" + ec.message() + ")");
       return;
     }
-    for (const auto& e : fs::directory_iterator(tmp)) {
-      const fs::path dest = target / e.path().filename();
-      if (fs::is_directory(dest, ec) && !fs::is_directory(e.path(), ec)) fs::remove_all(dest, ec);
-      if (fs::is_directory(e.path(), ec) && fs::exists(dest, ec)) fs::remove_all(dest, ec);
-      fs::rename(e.path(), dest, ec);
-      if (ec) throw Error(dest.string() + ": cannot replace (" + ec.message() + ")");
-    }
+    checkMergeable(tmp, target);
+    mergeInto(tmp, target);
     fs::remove_all(tmp, ec);
   } catch (...) {
     std::error_code ignore;

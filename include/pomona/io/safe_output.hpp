@@ -30,8 +30,9 @@ void writeFileAtomically(const std::string& path, const std::function<void(const
 
 // A directory of outputs (a synthetic scene, a calibration set): refused when dir exists and is
 // not empty unless overwrite is true. write(tmp_dir) fills a temporary sibling directory, whose
-// entries then replace those of dir (dir is created when missing). On an exception nothing of
-// the run is left behind.
+// entries then replace files of the same names in dir (subdirectories are merged, never
+// deleted; a file where dir has a directory is refused). dir is created when missing. On an
+// exception nothing of the run is left behind.
 void writeDirectoryAtomically(const std::string& dir, bool overwrite,
                               const std::function<void(const std::string& tmp_dir)>& write);
 
