@@ -34,7 +34,7 @@ struct AnalyzeArgs {
 // A frame directory, or an organized PCD with intrinsics given or recovered from the grid.
 Frame loadInput(const AnalyzeArgs& a) {
   Frame f;
-  if (isInputDirectory(a.input)) {
+  if (io::isInputDirectory(a.input)) {
     f = io::readFrameDir(a.input, inputLimits());
     if (!a.intrinsics.empty()) throw Error("--intrinsics applies to a PCD input only (a frame directory has its own)");
     cloud::ensureCloud(f);
@@ -60,7 +60,7 @@ Frame loadInput(const AnalyzeArgs& a) {
 // What this run reads, so that no output can replace it.
 std::vector<io::NamedPath> inputsOf(const AnalyzeArgs& a) {
   std::vector<io::NamedPath> in;
-  if (isInputDirectory(a.input)) in = io::frameDirInputs(a.input);
+  if (io::isInputDirectory(a.input)) in = io::frameDirInputs(a.input);
   else in.push_back({a.input, "input cloud"});
   in.push_back({a.detections, "--detections file"});
   in.push_back({a.intrinsics, "--intrinsics file"});

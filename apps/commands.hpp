@@ -19,9 +19,6 @@ io::InputLimits& inputLimits();
 // Image files (.jpg .jpeg .png .bmp) of a directory, sorted by name (detect.cpp); a directory
 // that cannot be read is a pomona::Error naming it.
 std::vector<std::string> listImages(const std::string& dir);
-// True for an existing directory, false for anything else; a path that cannot be examined (a
-// link loop, no permission) is a pomona::Error naming it (detect.cpp).
-bool isInputDirectory(const std::string& path);
 // Every image of listImages(dir), as inputs no output may replace.
 std::vector<io::NamedPath> imageInputs(const std::vector<std::string>& files);
 

@@ -13,7 +13,7 @@ namespace pomona::app {
 
 std::vector<std::string> listImages(const std::string& dir) {
   namespace fs = std::filesystem;
-  if (!isInputDirectory(dir)) throw Error(dir + ": not a directory (expected a directory of images)");
+  if (!io::isInputDirectory(dir)) throw Error(dir + ": not a directory (expected a directory of images)");
   std::vector<std::string> files;
   std::error_code ec;
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
@@ -26,14 +26,6 @@ std::vector<std::string> listImages(const std::string& dir) {
   if (ec) throw Error(dir + ": cannot list the directory (" + ec.message() + ")");
   std::sort(files.begin(), files.end());
   return files;
-}
-
-bool isInputDirectory(const std::string& path) {
-  std::error_code ec;
-  const auto st = std::filesystem::status(path, ec);
-  if (ec && ec != std::errc::no_such_file_or_directory && ec != std::errc::not_a_directory)
-    throw Error(path + ": cannot examine (" + ec.message() + ")");
-  return std::filesystem::is_directory(st);
 }
 
 std::vector<io::NamedPath> imageInputs(const std::vector<std::string>& files) {
@@ -55,7 +47,7 @@ void addDetect(CLI::App& app, Runner& run) {
   cmd->callback([a, &run] {
     run = [a] {
       namespace fs = std::filesystem;
-      const bool dir = isInputDirectory(a->input);
+      const bool dir = io::isInputDirectory(a->input);
       std::error_code ec;
       if (!dir && !fs::exists(a->input, ec)) throw Error(a->input + ": no such image or directory");
       const std::vector<std::string> files = dir ? listImages(a->input) : std::vector<std::string>{a->input};

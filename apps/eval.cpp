@@ -60,8 +60,8 @@ void addEval(CLI::App& app, Runner& run) {
   cmd->callback([a, &run] {
     run = [a] {
       if (!(a->iou > 0 && a->iou <= 1)) throw Error("--match-iou must be in (0, 1] (got " + std::to_string(a->iou) + ")");
-      if (!isInputDirectory(a->images)) throw Error(a->images + ": not a directory");
-      if (!isInputDirectory(a->labels)) throw Error(a->labels + ": not a directory");
+      if (!io::isInputDirectory(a->images)) throw Error(a->images + ": not a directory");
+      if (!io::isInputDirectory(a->labels)) throw Error(a->labels + ": not a directory");
       // AP needs the whole ranked list: run at a near-zero threshold, and report P/R/F1 at
       // the detector's operating threshold.
       DetectorArgs low = a->det;

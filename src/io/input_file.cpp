@@ -8,7 +8,6 @@
 namespace fs = std::filesystem;
 
 namespace pomona::io::detail {
-namespace {
 
 fs::file_status examine(const std::string& path, const std::string& what) {
   if (path.empty()) throw Error(what + ": empty path");
@@ -18,8 +17,6 @@ fs::file_status examine(const std::string& path, const std::string& what) {
     throw Error(path + ": cannot examine " + what + " (" + ec.message() + ")");
   return st;
 }
-
-}  // namespace
 
 std::uintmax_t requireInputFile(const std::string& path, const std::string& what) {
   const fs::file_status st = examine(path, what);
@@ -37,6 +34,10 @@ void requireInputDirectory(const std::string& path, const std::string& what) {
   if (!fs::is_directory(st)) throw Error(path + ": not a directory (expected " + what + ")");
 }
 
-bool isDirectory(const std::string& path) { return fs::is_directory(examine(path, "input")); }
-
 }  // namespace pomona::io::detail
+
+namespace pomona::io {
+
+bool isInputDirectory(const std::string& path) { return fs::is_directory(detail::examine(path, "input")); }
+
+}  // namespace pomona::io

@@ -3,16 +3,16 @@
 // std::filesystem errors (a symbolic-link loop, a permission problem): every failure is a
 // pomona::Error that names the path and what it should have been.
 #include <cstdint>
+#include <filesystem>
 #include <string>
 
 namespace pomona::io::detail {
 
+// The status of `path` (following links); "not found" is a status, other failures throw.
+std::filesystem::file_status examine(const std::string& path, const std::string& what);
 // `path` exists and is a regular file (after following links); returns its size in bytes.
 std::uintmax_t requireInputFile(const std::string& path, const std::string& what);
 // `path` exists and is a directory (after following links).
 void requireInputDirectory(const std::string& path, const std::string& what);
-// True when `path` is an existing directory; false when it does not exist or is another kind of
-// file; a path that cannot be examined (a link loop, no permission) throws pomona::Error.
-bool isDirectory(const std::string& path);
 
 }  // namespace pomona::io::detail

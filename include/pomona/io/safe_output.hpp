@@ -20,6 +20,10 @@ struct NamedPath {
 // Empty paths are ignored.
 void checkOutputPaths(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs);
 
+// True for an existing directory, false for anything else; a path that cannot be examined (a
+// link loop, no permission) is a pomona::Error naming it.
+bool isInputDirectory(const std::string& path);
+
 // The files readFrameDir(dir) reads (colour image, depth image, intrinsics), as inputs.
 std::vector<NamedPath> frameDirInputs(const std::string& dir);
 
