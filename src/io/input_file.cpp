@@ -4,6 +4,7 @@
 #include <system_error>
 
 #include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
 
 namespace fs = std::filesystem;
 
