@@ -8,7 +8,9 @@
 
 #include "commands.hpp"
 #include "detector_args.hpp"
+#include "pomona/cloud/noise_estimate.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
+#include "pomona/depth_noise.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/json.hpp"
 #include "pomona/io/pcd.hpp"
@@ -26,6 +28,8 @@ struct AnalyzeArgs {
   double min_radius = 0.025, max_radius = 0.055;
   double map_resolution = 0.01, gripper_radius = 0.03;
   std::vector<double> depth_noise;  // sigma0_m per_m2
+  std::string sensor;
+  bool no_noise_estimate = false;
   std::string map_out, hand_eye;
   std::vector<double> gripper_pose;  // tx ty tz qx qy qz qw: T_base_gripper for eye-in-hand
   DetectorArgs det;
@@ -42,6 +46,7 @@ Frame loadInput(const AnalyzeArgs& a) {
   }
   f.source = a.input;
   f.cloud = io::readOrganizedPcd(a.input, inputLimits());
+  f.sensor = io::readPcdSensor(a.input);
   if (!a.intrinsics.empty()) {
     f.intrinsics = io::readIntrinsicsYaml(a.intrinsics).intrinsics;
     if (f.intrinsics.width != f.cloud->width || f.intrinsics.height != f.cloud->height)
@@ -96,9 +101,14 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_option("--intrinsics", a->intrinsics, "Intrinsics YAML for a PCD input (default: recovered from the grid)");
   cmd->add_option("--min-radius", a->min_radius, "Smallest plausible apple radius, metres")->capture_default_str();
   cmd->add_option("--max-radius", a->max_radius, "Largest plausible apple radius, metres")->capture_default_str();
+  cmd->add_option("--sensor", a->sensor,
+                  "Depth sensor preset for the noise model (" + sensorPresetNames() +
+                      "); default: the input's own (intrinsics.yaml 'sensor', a PCD '# sensor:' comment), else realsense-d415");
   cmd->add_option("--depth-noise", a->depth_noise,
-                  "Depth noise sigma(z) = A + B z^2 (metres): A B; default 0.001 0.0025 (RealSense D415), ZED 2 ~ 0.002 0.011")
+                  "Depth noise sigma(z) = A + B z^2 (metres): A B, instead of a sensor preset")
       ->expected(2);
+  cmd->add_flag("--no-noise-estimate", a->no_noise_estimate,
+                "Use the noise model as given (default: tightened by the noise measured in the frame)");
   cmd->add_option("--map-resolution", a->map_resolution, "Obstacle octree voxel edge, metres")->capture_default_str();
   cmd->add_option("--gripper-radius", a->gripper_radius, "Approach corridor radius, metres")->capture_default_str();
   cmd->add_option("--map-out", a->map_out, "Write the obstacle octree (.ot)");
@@ -131,10 +141,24 @@ void addAnalyze(CLI::App& app, Runner& run) {
       o.fit.min_radius_m = a->min_radius;
       o.fit.max_radius_m = a->max_radius;
       o.lift.max_radius_m = a->max_radius;
+      // The depth model: --depth-noise, else --sensor, else what the input says, else the
+      // D415 default; then tightened by the noise measured in this frame (never widened).
+      std::string model_from;
       if (!a->depth_noise.empty()) {
-        if (!(a->depth_noise[0] > 0 && a->depth_noise[1] >= 0)) throw Error("--depth-noise: A must be > 0 and B >= 0 (metres)");
-        o.fit.noise_sigma0_m = a->depth_noise[0];
-        o.fit.noise_sigma_per_m2 = a->depth_noise[1];
+        if (!a->sensor.empty()) throw Error("--depth-noise and --sensor both set the noise model: give one");
+        o.fit.depth_noise = {a->depth_noise[0], 0.0, a->depth_noise[1]};
+        std::string why;
+        if (!o.fit.depth_noise.IsValid(&why)) throw Error("--depth-noise: " + why);
+        model_from = "--depth-noise";
+      } else {
+        const std::string name = !a->sensor.empty() ? a->sensor : (!f.sensor.empty() ? f.sensor : "realsense-d415");
+        o.fit.depth_noise = sensorPreset(name).noise;
+        model_from = name + (!a->sensor.empty() ? " (--sensor)" : (!f.sensor.empty() ? " (named by the input)" : " (default; pass --sensor)"));
+      }
+      if (!a->no_noise_estimate) {
+        const cloud::NoiseEstimate est = cloud::estimateDepthNoise(*f.cloud, o.fit.depth_noise);
+        o.fit.depth_noise = est.noise;
+        model_from += "; " + est.summary();
       }
       io::FrameResult fr;
       fr.source = f.source;
@@ -155,8 +179,7 @@ void addAnalyze(CLI::App& app, Runner& run) {
       }
       HarvestOptions ho;
       ho.map.resolution_m = a->map_resolution;
-      ho.map.noise_sigma0_m = o.fit.noise_sigma0_m;
-      ho.map.noise_sigma_per_m2 = o.fit.noise_sigma_per_m2;
+      ho.map.depth_noise = o.fit.depth_noise;
       ho.approach.gripper_radius_m = a->gripper_radius;
       map::ObstacleMap obstacle_map;
       const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fr.fruits, ho, &obstacle_map);
@@ -169,6 +192,7 @@ void addAnalyze(CLI::App& app, Runner& run) {
       for (const auto& fruit : fr.fruits) ok += fruit.status == "ok";
       std::cout << f.source << ": " << f.intrinsics.width << "x" << f.intrinsics.height << ", " << dets.size()
                 << " detections (" << det_source << "), " << ok << " apples located\n";
+      std::cout << "  depth model: " << model_from << "\n";
       std::cout << "  " << fr.clusters.size() << " picking clusters, " << hp.plan.order.size() << " fruits planned ("
                 << hp.plan.method << ", path " << std::fixed << std::setprecision(2) << hp.plan.path_length_m << " m, "
                 << std::setprecision(1) << hp.plan.time_s << " s at " << ho.plan.speed_m_s * 1000 << " mm/s), "

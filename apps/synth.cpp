@@ -65,6 +65,7 @@ void addSynth(CLI::App& app, Runner& run) {
     std::vector<double> distance = {0.5, 1.2};
     double occlusion = 0.5;
     std::string background = "sky";
+    std::vector<std::string> artefacts;
     std::string out;
     bool force = false;
   };
@@ -76,6 +77,10 @@ void addSynth(CLI::App& app, Runner& run) {
   cmd->add_option("--distance", a->distance, "Apple depth range MIN MAX in metres")->expected(2)->capture_default_str();
   cmd->add_option("--occlusion", a->occlusion, "Maximum leaf cover per apple, 0..0.9")->capture_default_str();
   cmd->add_option("--background", a->background, "sky (ground + sky), hedge, none")->capture_default_str();
+  std::string art_names = "none";
+  for (const auto& n : sim::artefactNames()) art_names += ", " + n;
+  cmd->add_option("--artefacts", a->artefacts, "Real-sensor artefacts to render (docs/simulation.md): " + art_names)
+      ->delimiter(',');
   cmd->add_option("--out", a->out, "Output directory (required; new or empty, unless --force)");
   cmd->add_flag("--force", a->force, "Write into a non-empty --out directory, replacing files of the same names");
   addSynthCalib(cmd, run);
@@ -91,6 +96,7 @@ void addSynth(CLI::App& app, Runner& run) {
       o.max_distance_m = a->distance[1];
       o.max_occlusion = a->occlusion;
       o.background = sim::parseBackground(a->background);
+      o.artefacts = sim::artefactsByNames(a->artefacts);
       const sim::Scene scene = sim::generateScene(o, camera);
       const sim::Rendered r = sim::render(scene, camera, a->seed);
       io::writeDirectoryAtomically(a->out, a->force,

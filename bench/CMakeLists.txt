@@ -1,6 +1,6 @@
 find_package(CLI11 REQUIRED)
 add_executable(bench_localize bench_localize.cpp)
-target_link_libraries(bench_localize PRIVATE pomona::pomona)
+target_link_libraries(bench_localize PRIVATE pomona::pomona CLI11::CLI11)
 add_executable(bench_plan bench_plan.cpp)
 target_link_libraries(bench_plan PRIVATE pomona::pomona)
 find_package(nlohmann_json 3 REQUIRED)

@@ -2,16 +2,24 @@
 // al., s001 Andriyanov et al.) and PCL's sphere RANSAC, on generated scenes with truth boxes
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
-//   bench_localize [--scenes N] [--apples N] [--seed S]
+//   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump]
+//
+// A second part renders the real-sensor artefacts of issue 12 (sim::Artefacts) one at a time
+// and all together, RealSense and Kinect, 0.4-1.2 m, up to 60 % leaf cover, with two Pomona
+// rows: the sensor's preset noise model, and the D415 default tightened by the frame's own
+// noise estimate (what `analyze` does when the input names no sensor).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+
+#include <CLI/CLI.hpp>
 #include <functional>
 #include <map>
 #include <string>
 #include <vector>
 
+#include "pomona/cloud/noise_estimate.hpp"
 #include "pomona/fit/baselines.hpp"
 #include "pomona/pipeline.hpp"
 #include "pomona/sim/render.hpp"
@@ -73,6 +81,13 @@ struct Stats {
     }
     return k ? 100.0 * in / k : NAN;
   }
+  double diamBias() const {
+    double a = 0;
+    int k = 0;
+    for (const auto& x : s)
+      if (x.ok) a += x.diam_err, ++k;
+    return k ? a / k : NAN;
+  }
   double rmse3() const { return std::sqrt((std::pow(rmse(0), 2) + std::pow(rmse(1), 2) + std::pow(rmse(2), 2)) / 3); }
 };
 
@@ -83,20 +98,98 @@ const char* kOcc[] = {"0-30", "30-60", "60-80"};
 int distBin(double z) { return z < 0.8 ? 0 : (z < 1.2 ? 1 : (z <= 2.0 ? 2 : -1)); }
 int occBin(double occ) { return occ < 0.3 ? 0 : (occ < 0.6 ? 1 : (occ <= 0.8 ? 2 : -1)); }
 
+// Artefact rows: pooled over 0.4-1.2 m and up to 60 % leaf cover. Methods: 0 Pomona with the
+// sensor's preset, 1 Pomona with the D415 default tightened by the frame estimate, 2 hu2023,
+// 3 andriyanov2023.
+std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts& art, int scenes, int apples, std::uint64_t seed) {
+  const sim::CameraModel cam = sim::cameraModel(cam_name);
+  std::vector<Stats> out(4);
+  for (int k = 0; k < 2 * scenes; ++k) {
+    sim::SceneOptions so;
+    so.seed = seed + static_cast<std::uint64_t>(k);
+    so.n_apples = apples;
+    so.min_distance_m = k % 2 ? 0.8 : 0.4, so.max_distance_m = k % 2 ? 1.2 : 0.8;
+    so.max_occlusion = 0.6;
+    so.artefacts = art;
+    const sim::Scene scene = sim::generateScene(so, cam);
+    const sim::Rendered r = sim::render(scene, cam, so.seed);
+    const OrganizedCloud& cloud = *r.frame.cloud;
+    const Intrinsics& K = r.frame.intrinsics;
+    LocalizeOptions preset, fallback;
+    preset.fit.depth_noise = sensorPreset(cam_name).noise;
+    fallback.fit.depth_noise = cloud::estimateDepthNoise(cloud, DepthNoise{}).noise;
+    for (const auto& t : r.truth) {
+      if (t.visible_px < 20 || 1 - t.visible_fraction > 0.6 || t.center_m.z() < 0.4 || t.center_m.z() > 1.2) continue;
+      Detection2D det;
+      det.box_px = t.box_px;
+      det.id = t.id;
+      auto record = [&](int m, bool ok, const Eigen::Vector3d& c, double radius, const Eigen::Vector3d& sigma, double ms) {
+        Sample smp;
+        smp.ok = ok, smp.ms = ms;
+        if (ok) smp.err = c - t.center_m, smp.diam_err = 2 * (radius - t.radius_m), smp.sigma = sigma;
+        out[static_cast<size_t>(m)].add(smp);
+      };
+      int m = 0;
+      for (const LocalizeOptions* lo : {&preset, &fallback}) {
+        const auto t0 = Clock::now();
+        const Fruit f = localizeFruit(cloud, K, det, *lo);
+        const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        record(m++, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m, ms);
+      }
+      auto b = fit::baselineHu2023(cloud, K, det.box_px);
+      record(2, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
+      b = fit::baselineAndriyanov2023(cloud, K, det.box_px);
+      record(3, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
+    }
+  }
+  return out;
+}
+
+void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
+  std::printf("## Real-sensor artefacts (issue 12): 0.4-1.2 m, up to 60 %% leaf cover\n\n"
+              "%d scenes x %d apples per camera and artefact, seeds %llu..; truth boxes as drawn on colour. "
+              "pomona = the sensor's preset noise model; pomona (no sensor) = the D415 default tightened by the "
+              "frame's noise estimate. Diameter bias = mean(estimate - truth); truth diameter is the equatorial one.\n\n"
+              "| camera | artefact | method | n | RMSE x | RMSE y | RMSE z | diam MAE | diam bias | fail %% | ms | 3σ cover %% |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+              scenes, apples, static_cast<unsigned long long>(seed));
+  const char* names[] = {"pomona", "pomona (no sensor)", "hu2023 (s000)", "andriyanov2023 (s001)"};
+  for (const std::string cam : {"realsense-d415", "azure-kinect"}) {
+    std::vector<std::string> arts = {"none"};
+    for (const auto& n : sim::artefactNames()) arts.push_back(n);
+    for (const auto& a : arts) {
+      const std::vector<Stats> st = artefactRow(cam, sim::artefactsByName(a), scenes, apples, seed);
+      for (size_t m = 0; m < st.size(); ++m) {
+        const Stats& x = st[m];
+        std::printf("| %s | %s | %s | %d | %.1f | %.1f | %.1f | %.1f | %+.1f | %.1f | %.3f | %s |\n", cam.c_str(), a.c_str(), names[m],
+                    x.n(), 1e3 * x.rmse(0), 1e3 * x.rmse(1), 1e3 * x.rmse(2), 1e3 * x.diamMae(), 1e3 * x.diamBias(), x.failPct(),
+                    m < 2 ? x.msPer() : NAN, m < 2 ? std::to_string(static_cast<int>(std::round(x.coverage3()))).c_str() : "-");
+      }
+    }
+  }
+  std::printf("\n");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  int scenes = 10, apples = 20;
+  int scenes = 10, apples = 20, artefact_scenes = 6;
   std::uint64_t seed = 1000;
-  bool dump = false;  // one line per Pomona fit on stderr (diagnosis)
+  bool dump = false, only_artefacts = false;  // dump: one line per Pomona fit on stderr (diagnosis)
   double common_error = fit::SphereFitOptions{}.common_error_fraction;
-  for (int i = 1; i < argc; ++i)
-    if (!std::strcmp(argv[i], "--dump")) dump = true;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--scenes")) scenes = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--apples")) apples = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--seed")) seed = std::strtoull(argv[i + 1], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--common-error")) common_error = std::atof(argv[i + 1]);
+  CLI::App app{"Localisation benchmark: Pomona against the papers' methods on generated scenes (markdown on stdout)"};
+  app.add_option("--scenes", scenes, "Scenes per camera and distance bin")->check(CLI::Range(1, 1000))->capture_default_str();
+  app.add_option("--apples", apples, "Apples per scene")->check(CLI::Range(1, 200))->capture_default_str();
+  app.add_option("--seed", seed, "First scene seed")->capture_default_str();
+  app.add_option("--artefact-scenes", artefact_scenes, "Scenes per distance bin in the artefact section (0 = skip it)")
+      ->check(CLI::Range(0, 1000))->capture_default_str();
+  app.add_flag("--only-artefacts", only_artefacts, "Print the artefact section only");
+  app.add_option("--common-error", common_error, "SphereFitOptions::common_error_fraction")->capture_default_str();
+  app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
+  CLI11_PARSE(app, argc, argv);
+  if (only_artefacts) {
+    printArtefactSection(std::max(artefact_scenes, 1), apples, seed);
+    return 0;
   }
   std::printf("# Localisation benchmark\n\n%d scenes x %d apples per camera and distance bin, seeds %llu.., "
               "leaf cover up to 80 %%; truth boxes (visible part) as detections.\n\n",
@@ -108,10 +201,8 @@ int main(int argc, char** argv) {
     auto& table = all[cam_name];
     table.assign(3, std::vector<std::vector<Stats>>(3, std::vector<Stats>(4)));
     LocalizeOptions lo;
-    // The fitter's noise model follows the sensor (a user sets it from the camera's datasheet).
-    const double s1 = sim::depthSigma(cam, 1.0);
-    lo.fit.noise_sigma0_m = 0.0008;
-    lo.fit.noise_sigma_per_m2 = cam.sensor == sim::DepthSensor::time_of_flight ? 0.0012 : s1;
+    // The fitter's noise model is the sensor's preset (as `analyze` picks it from the frame).
+    lo.fit.depth_noise = sensorPreset(cam_name).noise;
     lo.fit.common_error_fraction = common_error;
     const double bin_lo[] = {0.4, 0.8, 1.2}, bin_hi[] = {0.8, 1.2, 2.0};
     for (int k = 0; k < 3 * scenes; ++k) {
@@ -199,7 +290,8 @@ int main(int argc, char** argv) {
     std::printf("| %s | %d | %.2f | %.2f | %.2f | %.2f | %.1f | %.3f | %s |\n", kMethods[m], pooled[m].n(), 1e3 * pooled[m].rmse(0),
                 1e3 * pooled[m].rmse(1), 1e3 * pooled[m].rmse(2), 1e3 * pooled[m].diamMae(), pooled[m].failPct(), pooled[m].msPer(),
                 m == 0 ? std::to_string(pooled[m].coverage3()).substr(0, 4).c_str() : "-");
-  std::printf("\nCentre RMSE (mean over axes) ratio baseline / Pomona: hu2023 %.1fx, andriyanov2023 %.1fx, pcl-ransac %.1fx\n",
+  std::printf("\nCentre RMSE (mean over axes) ratio baseline / Pomona: hu2023 %.1fx, andriyanov2023 %.1fx, pcl-ransac %.1fx\n\n",
               pooled[1].rmse3() / pooled[0].rmse3(), pooled[2].rmse3() / pooled[0].rmse3(), pooled[3].rmse3() / pooled[0].rmse3());
+  if (artefact_scenes > 0) printArtefactSection(artefact_scenes, apples, seed);
   return 0;
 }

@@ -14,5 +14,5 @@ mkdir -p "$root/out"
 "$pomona" analyze "$samples/d415_orchard" --detections "$samples/d415_orchard/detections.json" \
   --out "$root/out/d415_orchard.truthboxes.results.json"
 "$pomona" analyze "$samples/zed2_orchard.pcd" --detections "$samples/zed2_orchard.detections.json" \
-  --depth-noise 0.002 0.011 --out "$root/out/zed2_orchard.truthboxes.results.json"
+  --out "$root/out/zed2_orchard.truthboxes.results.json"
 echo "results in $root/out/ (truth: $samples/d415_orchard/truth.json, $samples/zed2_orchard.truth.json)"

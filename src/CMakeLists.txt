@@ -1,5 +1,6 @@
 add_library(pomona SHARED
   types.cpp
+  depth_noise.cpp
   io/rgbd_frame.cpp
   io/pcd.cpp
   io/pcl_adapter.cpp
@@ -12,6 +13,7 @@ add_library(pomona SHARED
   cloud/organized_cloud.cpp
   cloud/lift.cpp
   cloud/visibility_check.cpp
+  cloud/noise_estimate.cpp
   fit/sphere_fit.cpp
   fit/baselines.cpp
   fit/pcl_ransac_sphere.cpp

@@ -70,8 +70,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   all.insert(all.end(), pts.loose.points.begin(), pts.loose.points.end());
   all_px.insert(all_px.end(), pts.loose.pixels.begin(), pts.loose.pixels.end());
   cloud::VisibilityCheckOptions vo;
-  vo.noise_sigma0_m = o.fit.noise_sigma0_m;
-  vo.noise_sigma_per_m2 = o.fit.noise_sigma_per_m2;
+  vo.depth_noise = o.fit.depth_noise;
   const cloud::VisibilityCheck check(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, vo);
   fit::SphereFitResult r;
   for (size_t w = 0; w < window_idx.size(); ++w) {

@@ -22,8 +22,7 @@ Errors runScenes(const std::string& camera, std::uint64_t seed0, int scenes, dou
                  double max_occlusion) {
   const sim::CameraModel cam = sim::cameraModel(camera);
   LocalizeOptions lo;
-  lo.fit.noise_sigma0_m = 0.0008;
-  lo.fit.noise_sigma_per_m2 = sim::depthSigma(cam, 1.0);
+  lo.fit.depth_noise = {0.0008, 0.0, sim::depthSigma(cam, 1.0)};
   Errors e;
   for (int k = 0; k < scenes; ++k) {
     sim::SceneOptions so;

@@ -90,6 +90,7 @@ struct Frame {
   DepthImage depth;    // empty for a cloud-only (ZED-style) frame
   Intrinsics intrinsics;
   std::optional<OrganizedCloud> cloud;
+  std::string sensor;  // depth sensor preset named by the input (pomona/depth_noise.hpp); "" = not said
 };
 
 // A localised apple: what every stage adds up to. Fields match the results JSON.

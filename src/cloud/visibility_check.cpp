@@ -50,7 +50,7 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const fit::Sphere& s) const 
     if (disc < 0) continue;
     const double z_front = (bb - std::sqrt(disc)) / a;
     ++ev.tested;
-    const double tol = o_.margin_m + o_.noise_sigmas * (o_.noise_sigma0_m + o_.noise_sigma_per_m2 * p.z * p.z);
+    const double tol = o_.margin_m + o_.noise_sigmas * o_.depth_noise.sigma(p.z);
     if (p.z > z_front + tol) {
       ++ev.behind;
     } else if (p.z > z_front - tol) {

@@ -18,7 +18,11 @@ bool SphereFitOptions::IsValid(std::string* why) const {
   if (!(min_radius_m > 0 && max_radius_m > min_radius_m)) return fail("radius bounds must satisfy 0 < min < max");
   if (!(prior_sigma_m >= 0)) return fail("prior_sigma_m must be >= 0 (0 = no prior)");
   if (prior_sigma_m > 0 && !(prior_radius_m > 0)) return fail("prior_radius_m must be positive");
-  if (!(noise_sigma0_m > 0 && noise_sigma_per_m2 >= 0)) return fail("noise model: sigma0 > 0, per_m2 >= 0");
+  std::string noise_why;
+  if (!depth_noise.IsValid(&noise_why)) {
+    if (why) *why = noise_why;
+    return false;
+  }
   if (!(inlier_sigmas > 0 && inlier_floor_m >= 0)) return fail("inlier threshold must be positive");
   if (!(huber_sigmas > 0)) return fail("huber_sigmas must be positive");
   if (ransac_iterations < 1 || ransac_score_points < 10) return fail("RANSAC needs >= 1 iteration and >= 10 points");
@@ -239,7 +243,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   std::vector<double> sigma(pts.size(), 1.0), thr(pts.size(), 0.0);
   for (int i : finite) {
     const double z = pts[static_cast<size_t>(i)].z();
-    sigma[static_cast<size_t>(i)] = o.noise_sigma0_m + o.noise_sigma_per_m2 * z * z;
+    sigma[static_cast<size_t>(i)] = o.depth_noise.sigma(z);
     thr[static_cast<size_t>(i)] = o.inlier_sigmas * sigma[static_cast<size_t>(i)] + o.inlier_floor_m;
   }
   auto residual = [&](const Sphere& s, int i) {
@@ -427,7 +431,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     // model error) does not average out over its points: a floor of common_error_fraction
     // times the depth noise at the centre, on every axis and on the radius.
     const double zc = std::max(res.sphere.center.z(), 0.0);
-    const double floor_sigma = o.common_error_fraction * (o.noise_sigma0_m + o.noise_sigma_per_m2 * zc * zc);
+    const double floor_sigma = o.common_error_fraction * o.depth_noise.sigma(zc);
     res.covariance.diagonal().array() += floor_sigma * floor_sigma;
     res.center_sigma_m = res.covariance.diagonal().head<3>().cwiseSqrt();
     res.radius_sigma_m = std::sqrt(res.covariance(3, 3));

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <iterator>
 #include <limits>
 #include <set>
 #include <fstream>
@@ -16,6 +17,7 @@
 #include <pcl/io/pcd_io.h>
 
 #include "io/input_file.hpp"
+#include "pomona/depth_noise.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/pcl_adapter.hpp"
 #include "pomona/io/safe_output.hpp"
@@ -322,9 +324,29 @@ OrganizedCloud load(const std::string& path, bool require_organized, const Input
 OrganizedCloud readOrganizedPcd(const std::string& path, const InputLimits& limits) { return load(path, true, limits); }
 OrganizedCloud readPcd(const std::string& path, const InputLimits& limits) { return load(path, false, limits); }
 
-void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud, PcdEncoding encoding) {
+std::string readPcdSensor(const std::string& path) {
+  detail::requireInputFile(path, "PCD file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open PCD file");
+  std::string line;
+  for (int n = 0; n < 64 && std::getline(in, line); ++n) {
+    if (line.rfind("DATA", 0) == 0) break;
+    if (line.empty() || line[0] != '#') continue;
+    std::istringstream ss(line.substr(1));
+    std::string key, name;
+    ss >> key >> name;
+    if (key != "sensor:" && key != "sensor") continue;
+    if (!findSensorPreset(name))
+      throw Error(path + ": header comment 'sensor' is '" + name.substr(0, 60) + "', expected one of: " + sensorPresetNames());
+    return name;
+  }
+  return "";
+}
+
+void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud, PcdEncoding encoding, const std::string& sensor) {
   if (cloud.empty() || cloud.xyz.size() != static_cast<size_t>(cloud.width) * cloud.height)
     throw Error(path + ": refusing to write an empty or inconsistent cloud");
+  if (!sensor.empty() && !findSensorPreset(sensor)) throw Error(path + ": unknown sensor '" + sensor + "' for the header comment");
   const pcl::PointCloud<pcl::PointXYZRGB> pc = toPcl(cloud);
   writeFileAtomically(path, [&](const std::string& tmp) {
     pcl::PCDWriter writer;
@@ -339,6 +361,16 @@ void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud, Pcd
       throw Error(path + ": cannot write PCD file (" + e.detailedMessage() + ")");
     }
     if (rc < 0) throw Error(path + ": cannot write PCD file");
+    if (!sensor.empty()) {  // PCL writes its own first comment line; ours follows it
+      std::ifstream in(tmp, std::ios::binary);
+      std::string first, rest;
+      std::getline(in, first);
+      rest.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+      in.close();
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      out << first << "\n# sensor: " << sensor << "\n" << rest;
+      if (!out) throw Error(path + ": cannot write PCD file");
+    }
   });
 }
 

@@ -11,6 +11,7 @@
 
 #include "io/input_file.hpp"
 #include "io/yaml_file.hpp"
+#include "pomona/depth_noise.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/safe_output.hpp"
 
@@ -131,6 +132,15 @@ CameraFile readIntrinsicsYaml(const std::string& path) {
     }
     const cv::FileNode model = fs["model"];
     if (!model.empty() && model.isString()) out.model = static_cast<std::string>(model);
+    const cv::FileNode sensor = fs["sensor"];
+    if (!sensor.empty()) {
+      if (!sensor.isString()) throw Error(path + ": field 'sensor' must be a string (one of: " + sensorPresetNames() + ")");
+      out.sensor = static_cast<std::string>(sensor);
+      if (!findSensorPreset(out.sensor))
+        throw Error(path + ": field 'sensor' is '" + out.sensor.substr(0, 60) + "', expected one of: " + sensorPresetNames());
+    } else if (findSensorPreset(out.model)) {
+      out.sensor = out.model;
+    }
   } catch (const cv::Exception& e) {
     throw Error(path + ": malformed field (" + e.msg + ")");
   }
@@ -235,6 +245,7 @@ Frame readFrameDir(const std::string& dir, const InputLimits& limits) {
   if (!fs::exists(color, ec) && fs::exists(d / "color.jpg", ec)) color = (d / "color.jpg").string();
   const CameraFile cam = readIntrinsicsYaml((d / "intrinsics.yaml").string());
   f.intrinsics = cam.intrinsics;
+  f.sensor = cam.sensor;
   f.color = readColorImage(color, limits);
   f.depth = readDepthPng((d / "depth.png").string(), cam.depth_scale, limits);
   const Intrinsics& K = f.intrinsics;

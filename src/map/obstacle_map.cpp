@@ -29,7 +29,7 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
     return fail("resolution_m must be in [0.001, 1] metres (got " + std::to_string(resolution_m) + ")");
   if (!(max_range_m > resolution_m)) return fail("max_range_m must exceed the resolution");
   if (!(fruit_margin_m >= 0)) return fail("fruit_margin_m must be >= 0");
-  if (!(noise_sigma0_m >= 0 && noise_sigma_per_m2 >= 0)) return fail("noise_sigma0_m and noise_sigma_per_m2 must be >= 0");
+  if (!depth_noise.IsValid()) return fail("depth_noise: need 0 < sigma0_m < 1 and 0 <= per_m, per_m2 < 1 (metres)");
   return true;
 }
 
@@ -49,7 +49,7 @@ using Clock = std::chrono::steady_clock;
 // A fruit's carve reach: radius + margin + 3 sigma(z) at its depth (see ObstacleMapOptions).
 double carveReach(const fit::Sphere& f, const ObstacleMapOptions& o) {
   const double z = f.center.z();
-  return f.radius + o.fruit_margin_m + 3 * (o.noise_sigma0_m + o.noise_sigma_per_m2 * z * z);
+  return f.radius + o.fruit_margin_m + 3 * o.depth_noise.sigma(z);
 }
 
 bool inFruit(const Eigen::Vector3d& p, const std::vector<fit::Sphere>& fruits, const ObstacleMapOptions& o) {

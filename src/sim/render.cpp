@@ -41,6 +41,23 @@ bool hitSphere(const Eigen::Vector3d& d, const Eigen::Vector3d& c, double r, dou
   return true;
 }
 
+// An apple: a sphere, or a spheroid flattened along its axis (polar_ratio < 1). In coordinates
+// scaled by 1 / polar_ratio along the axis the spheroid is a sphere of the equatorial radius;
+// the ray parameter z is the same in both.
+bool hitApple(const Eigen::Vector3d& d, const SimApple& a, double* z, Eigen::Vector3d* normal) {
+  if (a.polar_ratio == 1.0) {
+    if (!hitSphere(d, a.center_m, a.radius_m, z)) return false;
+    *normal = (*z * d - a.center_m) / a.radius_m;
+    return true;
+  }
+  const double k = 1.0 / a.polar_ratio - 1.0;
+  auto S = [&](const Eigen::Vector3d& v) { return Eigen::Vector3d(v + k * v.dot(a.axis) * a.axis); };
+  if (!hitSphere(S(d), S(a.center_m), a.radius_m, z)) return false;
+  const Eigen::Vector3d q = *z * d - a.center_m;
+  *normal = S(S(q)).normalized();  // gradient of |S q|^2
+  return true;
+}
+
 bool hitLeaf(const Eigen::Vector3d& d, const SimLeaf& l, const Eigen::Vector3d& n, double* z) {
   const double den = n.dot(d);
   if (std::abs(den) < 1e-9) return false;
@@ -125,9 +142,10 @@ Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noi
       for (int x = b.x0; x < b.x1; ++x) {
         const size_t i = static_cast<size_t>(y) * W + x;
         double z;
-        if (!hitSphere(ray[i], a.center_m, a.radius_m, &z)) continue;
+        Eigen::Vector3d n;
+        if (!hitApple(ray[i], a, &z, &n)) continue;
         ++t.silhouette_px;
-        put(i, z, Surface::apple, static_cast<int>(k), (z * ray[i] - a.center_m) / a.radius_m);
+        put(i, z, Surface::apple, static_cast<int>(k), n);
       }
   }
   for (size_t k = 0; k < scene.leaves.size(); ++k) {
@@ -217,6 +235,22 @@ Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noi
       for (int k = 0; k < 3; ++k) px[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k] + 2.0 * noise.normal()), 0L, 255L));
     }
 
+  const Artefacts& art = scene.artefacts;
+  Rng art_noise(noise_seed * 0x9E3779B97F4A7C15ull + 0x51);
+  // Colour registered to depth imperfectly: colour content shifted and magnified about the
+  // image centre (nearest-neighbour resampling; edges clamp).
+  const Eigen::Vector2d mid(W / 2.0, H / 2.0);
+  const bool misregistered = art.colour_shift_px.norm() > 0 || art.colour_scale != 1.0;
+  if (misregistered) {
+    const std::vector<std::uint8_t> src = img.bgr;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const Eigen::Vector2d q = (Eigen::Vector2d(x + 0.5, y + 0.5) - mid - art.colour_shift_px) / art.colour_scale + mid;
+        const int sx = std::clamp(static_cast<int>(std::floor(q.x())), 0, W - 1), sy = std::clamp(static_cast<int>(std::floor(q.y())), 0, H - 1);
+        std::copy_n(&src[3 * (static_cast<size_t>(sy) * W + sx)], 3, img.at(x, y));
+      }
+  }
+
   // ---- depth ----------------------------------------------------------------------------
   r.true_depth_m.assign(N, 0.0f);
   for (size_t i = 0; i < N; ++i)
@@ -253,11 +287,60 @@ Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noi
       }
     z.swap(mixed);
   }
-  // Spatially smooth noise component on an 8-px grid (block matching and ToF filtering correlate errors).
-  const int cell = 8, gw = W / cell + 2, gh = H / cell + 2;
+  if (art.silhouette_invalid_px > 0 || art.silhouette_mixed_px > 0) {
+    // Depth edges (a jump of more than 4 cm, or surface next to none): no depth within the
+    // invalid band of the edge, then a ring of foreground pixels mixed with the background.
+    const int band = art.silhouette_invalid_px, reach = band + art.silhouette_mixed_px;
+    std::vector<int> dist(N, -1);
+    std::vector<double> far(N, 0.0);
+    std::vector<size_t> frontier;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const size_t i = static_cast<size_t>(y) * W + x;
+        const double zi = r.true_depth_m[i];
+        if (zi <= 0) continue;
+        double farthest = zi;
+        bool edge = false;
+        for (int k = 0; k < 4; ++k) {
+          const int nx = x + (k == 0) - (k == 1), ny = y + (k == 2) - (k == 3);
+          if (nx < 0 || ny < 0 || nx >= W || ny >= H) continue;
+          const double zj = r.true_depth_m[static_cast<size_t>(ny) * W + nx];
+          if (zj <= 0 || std::abs(zj - zi) > 0.04) edge = true, farthest = std::max(farthest, zj > 0 ? zj : zi + 0.5);
+        }
+        if (edge) dist[i] = 0, far[i] = farthest, frontier.push_back(i);
+      }
+    for (int d = 1; d < reach && !frontier.empty(); ++d) {
+      std::vector<size_t> next;
+      for (size_t i : frontier) {
+        const int x = static_cast<int>(i % W), y = static_cast<int>(i / W);
+        for (int k = 0; k < 4; ++k) {
+          const int nx = x + (k == 0) - (k == 1), ny = y + (k == 2) - (k == 3);
+          if (nx < 0 || ny < 0 || nx >= W || ny >= H) continue;
+          const size_t j = static_cast<size_t>(ny) * W + nx;
+          if (dist[j] >= 0 || r.true_depth_m[j] <= 0) continue;
+          dist[j] = d, far[j] = far[i], next.push_back(j);
+        }
+      }
+      frontier.swap(next);
+    }
+    for (size_t i = 0; i < N; ++i) {
+      if (dist[i] < 0) continue;
+      if (dist[i] < band) invalid[i] = true;
+      else if (z[i] > 0 && far[i] - z[i] > 0.04) z[i] += art_noise.uniform(0.05, 0.35) * std::min(far[i] - z[i], 0.3);
+    }
+  }
+  if (art.sunlit_dropout > 0) {
+    // Skin facing the sun saturates a ToF sensor (and washes out a projector's pattern).
+    for (size_t i = 0; i < N; ++i)
+      if (r.surface[i] == Surface::apple && normal[i].dot(L) > 0.75 && art_noise.chance(art.sunlit_dropout)) invalid[i] = true;
+  }
+  // Spatially smooth noise component on a grid (block matching and ToF filtering correlate errors).
+  const int cell = art.correlation_px, gw = W / cell + 2, gh = H / cell + 2;
   std::vector<double> grid(static_cast<size_t>(gw) * gh);
   for (auto& g : grid) g = noise.normal();
-  const double cf = std::sqrt(std::clamp(camera.correlated_fraction, 0.0, 1.0)), wf = std::sqrt(1 - cf * cf);
+  const double cfrac = art.correlated_fraction >= 0 ? art.correlated_fraction : camera.correlated_fraction;
+  const double cf = std::sqrt(std::clamp(cfrac, 0.0, 1.0)), wf = std::sqrt(1 - cf * cf);
+  const double dropout = art.dropout_prob >= 0 ? art.dropout_prob : camera.dropout_prob;
   DepthImage& depth = r.frame.depth;
   depth.width = W, depth.height = H, depth.scale_m = camera.depth_scale_m;
   depth.raw.assign(N, 0);
@@ -265,7 +348,7 @@ Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noi
     for (int x = 0; x < W; ++x) {
       const size_t i = static_cast<size_t>(y) * W + x;
       const double white = noise.normal();
-      const bool drop = noise.chance(camera.dropout_prob);
+      const bool drop = noise.chance(dropout);
       if (z[i] <= 0 || invalid[i] || drop) continue;
       const double gx = x / double(cell), gy = y / double(cell);
       const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);
@@ -299,7 +382,22 @@ Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noi
   for (size_t k = 0; k < r.truth.size(); ++k) {
     AppleTruth& t = r.truth[k];
     t.visible_fraction = t.silhouette_px > 0 ? double(t.visible_px) / t.silhouette_px : 0.0;
-    if (t.visible_px > 0) t.box_px = {double(x0[k]), double(y0[k]), double(x1[k] + 1), double(y1[k] + 1)};
+    if (t.visible_px == 0) continue;
+    Box b{double(x0[k]), double(y0[k]), double(x1[k] + 1), double(y1[k] + 1)};
+    if (misregistered) {  // the box is drawn on the colour image
+      auto map = [&](double x, double y) { return Eigen::Vector2d((Eigen::Vector2d(x, y) - mid) * art.colour_scale + mid + art.colour_shift_px); };
+      const Eigen::Vector2d p0 = map(b.x0, b.y0), p1 = map(b.x1, b.y1);
+      b = {p0.x(), p0.y(), p1.x(), p1.y()};
+    }
+    if (art.box_grow_x != 0 || art.box_grow_y != 0 || art.box_jitter_px > 0) {  // drawn loosely
+      const double gx = 0.5 * art.box_grow_x * b.width(), gy = 0.5 * art.box_grow_y * b.height();
+      const double j = art.box_jitter_px;
+      b = {b.x0 - gx + j * art_noise.normal(), b.y0 - gy + j * art_noise.normal(), b.x1 + gx + j * art_noise.normal(),
+           b.y1 + gy + j * art_noise.normal()};
+      if (b.x1 <= b.x0 + 1) b.x1 = b.x0 + 1;
+      if (b.y1 <= b.y0 + 1) b.y1 = b.y0 + 1;
+    }
+    t.box_px = b;
   }
   return r;
 }

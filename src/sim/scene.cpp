@@ -57,6 +57,95 @@ SimLeaf makeLeaf(Rng& rng, const Eigen::Vector3d& c, double semi_u, double semi_
 
 }  // namespace
 
+bool Artefacts::any() const {
+  return canopy_leaves_per_apple > 0 || max_flattening > 0 || colour_shift_px.norm() > 0 || colour_scale != 1.0 ||
+         box_grow_x != 0 || box_grow_y != 0 || box_jitter_px > 0 || silhouette_invalid_px > 0 || silhouette_mixed_px > 0 ||
+         correlated_fraction >= 0 || correlation_px != 8 || sunlit_dropout > 0 || dropout_prob >= 0;
+}
+
+bool Artefacts::IsValid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (canopy_leaves_per_apple < 0 || canopy_leaves_per_apple > 12) return fail("canopy leaves per apple must be in 0..12");
+  if (!(max_flattening >= 0 && max_flattening <= 0.5)) return fail("max_flattening must be in 0..0.5");
+  if (!colour_shift_px.allFinite() || colour_shift_px.norm() > 50) return fail("colour shift must be finite and under 50 px");
+  if (!(colour_scale >= 0.8 && colour_scale <= 1.25)) return fail("colour scale must be in 0.8..1.25");
+  if (!(box_grow_x >= -0.5 && box_grow_x <= 1 && box_grow_y >= -0.5 && box_grow_y <= 1)) return fail("box growth must be in -0.5..1");
+  if (!(box_jitter_px >= 0 && box_jitter_px <= 20)) return fail("box jitter must be in 0..20 px");
+  if (silhouette_invalid_px < 0 || silhouette_invalid_px > 20 || silhouette_mixed_px < 0 || silhouette_mixed_px > 5)
+    return fail("silhouette bands: invalid 0..20 px, mixed 0..5 px");
+  if (!(correlated_fraction <= 1)) return fail("correlated fraction must be <= 1 (< 0 = the camera's)");
+  if (correlation_px < 2 || correlation_px > 64) return fail("correlation_px must be in 2..64");
+  if (!(sunlit_dropout >= 0 && sunlit_dropout <= 1)) return fail("sunlit dropout must be in 0..1");
+  if (!(dropout_prob <= 0.95)) return fail("dropout probability must be <= 0.95 (< 0 = the camera's)");
+  return true;
+}
+
+Artefacts realWorldArtefacts() {
+  // Sizes measured on real Azure Kinect frames of Fuji apples at 1.0-1.6 m (issue 12).
+  Artefacts a;
+  a.canopy_leaves_per_apple = 4;           // 68 % of the ring 1.05-1.35 r has depth in the lift window
+  a.max_flattening = 0.15;                 // Fuji: height / width ~ 0.85-1
+  a.colour_shift_px = {0.0, -6.5};         // depth centre 6.5 px below the colour box centre
+  a.colour_scale = 1.01;                   // horizontal offset varying with column (-8..+12 px)
+  a.box_grow_x = 0.06, a.box_grow_y = 0.12;  // annotated boxes 6 % wider, 12 % taller
+  a.box_jitter_px = 1.5;
+  a.silhouette_invalid_px = 5, a.silhouette_mixed_px = 1;
+  a.correlated_fraction = 0.9, a.correlation_px = 8;  // autocorrelation 0.94 / 0.70 / 0.39 at 1 / 4 / 8 px
+  a.sunlit_dropout = 0.8;
+  a.dropout_prob = 0.3;                    // 27 % of pixels with valid depth (canopy, range, sun)
+  return a;
+}
+
+std::vector<std::string> artefactNames() {
+  return {"canopy", "misregistration", "loose_boxes", "silhouette_bands", "correlated_noise", "sunlit_dropouts", "oblate",
+          "sparse_depth", "all"};
+}
+
+Artefacts artefactsByName(const std::string& name) {
+  const Artefacts all = realWorldArtefacts();
+  Artefacts a;
+  if (name == "none") return a;
+  if (name == "all") return all;
+  if (name == "canopy") a.canopy_leaves_per_apple = all.canopy_leaves_per_apple;
+  else if (name == "misregistration") a.colour_shift_px = all.colour_shift_px, a.colour_scale = all.colour_scale;
+  else if (name == "loose_boxes") a.box_grow_x = all.box_grow_x, a.box_grow_y = all.box_grow_y, a.box_jitter_px = all.box_jitter_px;
+  else if (name == "silhouette_bands") a.silhouette_invalid_px = all.silhouette_invalid_px, a.silhouette_mixed_px = all.silhouette_mixed_px;
+  else if (name == "correlated_noise") a.correlated_fraction = all.correlated_fraction, a.correlation_px = all.correlation_px;
+  else if (name == "sunlit_dropouts") a.sunlit_dropout = all.sunlit_dropout;
+  else if (name == "oblate") a.max_flattening = all.max_flattening;
+  else if (name == "sparse_depth") a.dropout_prob = all.dropout_prob;
+  else {
+    std::string known = "none";
+    for (const auto& n : artefactNames()) known += ", " + n;
+    throw Error("unknown artefact '" + name + "' (known: " + known + ")");
+  }
+  return a;
+}
+
+Artefacts artefactsByNames(const std::vector<std::string>& names) {
+  Artefacts out;
+  const Artefacts none;
+  for (const auto& n : names) {
+    const Artefacts a = artefactsByName(n);
+    if (a.canopy_leaves_per_apple != none.canopy_leaves_per_apple) out.canopy_leaves_per_apple = a.canopy_leaves_per_apple;
+    if (a.max_flattening != none.max_flattening) out.max_flattening = a.max_flattening;
+    if (a.colour_shift_px != none.colour_shift_px) out.colour_shift_px = a.colour_shift_px;
+    if (a.colour_scale != none.colour_scale) out.colour_scale = a.colour_scale;
+    if (a.box_grow_x != none.box_grow_x || a.box_grow_y != none.box_grow_y || a.box_jitter_px != none.box_jitter_px)
+      out.box_grow_x = a.box_grow_x, out.box_grow_y = a.box_grow_y, out.box_jitter_px = a.box_jitter_px;
+    if (a.silhouette_invalid_px != none.silhouette_invalid_px) out.silhouette_invalid_px = a.silhouette_invalid_px;
+    if (a.silhouette_mixed_px != none.silhouette_mixed_px) out.silhouette_mixed_px = a.silhouette_mixed_px;
+    if (a.correlated_fraction != none.correlated_fraction) out.correlated_fraction = a.correlated_fraction;
+    if (a.correlation_px != none.correlation_px) out.correlation_px = a.correlation_px;
+    if (a.sunlit_dropout != none.sunlit_dropout) out.sunlit_dropout = a.sunlit_dropout;
+    if (a.dropout_prob != none.dropout_prob) out.dropout_prob = a.dropout_prob;
+  }
+  return out;
+}
+
 bool SceneOptions::IsValid(std::string* why) const {
   auto fail = [&](const std::string& m) {
     if (why) *why = m;
@@ -70,6 +159,8 @@ bool SceneOptions::IsValid(std::string* why) const {
     return fail("radius range must satisfy 0.005 < min <= max < 0.2 m");
   if (!(leaves_per_apple >= 0 && leaves_per_apple <= 50)) return fail("leaves per apple must be in 0..50");
   if (n_branches < 0 || n_branches > 50) return fail("branches must be in 0..50");
+  std::string w;
+  if (!artefacts.IsValid(&w)) return fail("artefacts: " + w);
   return true;
 }
 
@@ -154,6 +245,33 @@ Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
     bool clash = false;
     for (const auto& a : s.apples) clash |= (a.center_m - c).norm() < a.radius_m + semi_u + 0.003;
     if (!clash) s.leaves.push_back(leaf);
+  }
+
+  // Artefacts draw from their own stream, so the scene without them is the same scene.
+  s.artefacts = o.artefacts;
+  Rng art(o.seed * 0x9E3779B97F4A7C15ull + 0xA27);
+  for (auto& a : s.apples) {
+    if (o.artefacts.max_flattening > 0) {
+      a.polar_ratio = 1 - art.uniform(0, o.artefacts.max_flattening);
+      const double tilt = art.uniform(0, 0.45), az = art.uniform(0, 2 * kPi);  // stem up within ~25 degrees
+      a.axis = Eigen::Vector3d(std::sin(tilt) * std::cos(az), -std::cos(tilt), std::sin(tilt) * std::sin(az)).normalized();
+    }
+    // Canopy pressed against the fruit: leaves beside its rim, at depths from a little in
+    // front of its centre to a little behind, reaching into its outline.
+    const Eigen::Vector3d dir = a.center_m.normalized();
+    for (int k = 0; k < o.artefacts.canopy_leaves_per_apple; ++k) {
+      Eigen::Vector3d e1, e2;
+      planeAxes(dir, art.uniform(0, 2 * kPi), &e1, &e2);
+      const double semi_u = a.radius_m * art.uniform(0.8, 1.3), semi_v = semi_u * art.uniform(0.45, 0.7);
+      const Eigen::Vector3d c = a.center_m + e1 * (a.radius_m + semi_u * art.uniform(0.2, 0.7)) +
+                                dir * (a.radius_m * art.uniform(-0.5, 0.4));
+      SimLeaf leaf = makeLeaf(art, c, semi_u, semi_v, 0.6);
+      // Lying against the fruit: the blade's long axis runs around the rim (e2, in its plane).
+      const Eigen::Vector3d n = leaf.axis_u.cross(leaf.axis_v).normalized();
+      const Eigen::Vector3d u = e2 - e2.dot(n) * n;
+      if (u.norm() > 1e-6) leaf.axis_u = u.normalized(), leaf.axis_v = n.cross(leaf.axis_u);
+      s.leaves.push_back(leaf);
+    }
   }
   return s;
 }

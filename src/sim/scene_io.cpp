@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pomona/error.hpp"
+#include "pomona/depth_noise.hpp"
 #include "pomona/io/safe_output.hpp"
 #include "pomona/io/json.hpp"
 #include "pomona/io/pcd.hpp"
@@ -21,7 +22,8 @@ json vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 void writeSceneDir(const std::string& dir, const Scene& scene, const CameraModel& camera, const Rendered& r) {
   io::writeFrameDir(dir, r.frame, camera.name);
   const std::string pcd = (std::filesystem::path(dir) / "cloud.pcd").string();
-  io::writeOrganizedPcd(pcd, *r.frame.cloud, io::PcdEncoding::binary_compressed);
+  io::writeOrganizedPcd(pcd, *r.frame.cloud, io::PcdEncoding::binary_compressed,
+                       findSensorPreset(camera.name) ? camera.name : "");
 
   json j;
   j["camera"] = camera.name;
@@ -30,7 +32,8 @@ void writeSceneDir(const std::string& dir, const Scene& scene, const CameraModel
   j["ground_y_m"] = scene.ground_y_m;
   j["frame"] = "camera (optical: x right, y down, z forward), metres";
   j["apples"] = json::array();
-  for (const auto& t : r.truth) {
+  for (size_t k = 0; k < r.truth.size(); ++k) {
+    const AppleTruth& t = r.truth[k];
     json a = {{"id", t.id},
               {"center_m", vec3(t.center_m)},
               {"radius_m", t.radius_m},
@@ -40,6 +43,10 @@ void writeSceneDir(const std::string& dir, const Scene& scene, const CameraModel
               {"silhouette_px", t.silhouette_px}};
     if (t.visible_px > 0) a["box_xyxy_px"] = {t.box_px.x0, t.box_px.y0, t.box_px.x1, t.box_px.y1};
     else a["box_xyxy_px"] = nullptr;
+    if (k < scene.apples.size() && scene.apples[k].polar_ratio != 1.0) {  // oblate: radius_m is the equatorial one
+      a["polar_ratio"] = scene.apples[k].polar_ratio;
+      a["axis"] = vec3(scene.apples[k].axis);
+    }
     j["apples"].push_back(a);
   }
   j["branches"] = json::array();

@@ -17,8 +17,7 @@ struct VisibilityCheckOptions {
   double inner_disc = 0.85;          // test only inside this share of the disc radius (edges are noisy)
   double margin_m = 0.01;            // "clearly behind": more than margin + noise_sigmas * sigma(z)
   double noise_sigmas = 3.0;
-  double noise_sigma0_m = 0.001;     // sigma(z) = sigma0 + per_m2 * z^2, as in SphereFitOptions
-  double noise_sigma_per_m2 = 0.0025;
+  DepthNoise depth_noise;            // as in SphereFitOptions
   double max_see_through = 0.15;     // largest share of tested pixels allowed behind the sphere
   // The box bounds the detected apple's visible part: a sphere whose own surface shows
   // (depth matches its front) well outside the box is some other object, such as a nearer

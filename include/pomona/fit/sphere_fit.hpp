@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "pomona/depth_noise.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona::fit {
@@ -28,10 +29,9 @@ struct SphereFitOptions {
   double max_radius_m = 0.055;
   double prior_radius_m = 0.037;    // weak prior that steadies small caps (0 sigma = off)
   double prior_sigma_m = 0.010;
-  // Per-point depth noise sigma(z) = noise_sigma0_m + noise_sigma_per_m2 * z^2 (RealSense-like
-  // defaults); residuals are whitened by it.
-  double noise_sigma0_m = 0.001;
-  double noise_sigma_per_m2 = 0.0025;
+  // Per-point depth noise sigma(z) (pomona/depth_noise.hpp; RealSense D415 by default, set it
+  // from the sensor preset); residuals are whitened by it.
+  DepthNoise depth_noise;
   double inlier_sigmas = 3.0;       // inlier when |residual| < this * sigma(z) + inlier_floor_m
   double inlier_floor_m = 0.001;
   double huber_sigmas = 1.5;        // robust loss scale, in sigmas

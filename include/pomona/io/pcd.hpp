@@ -16,7 +16,11 @@ enum class PcdEncoding { ascii, binary, binary_compressed };
 OrganizedCloud readOrganizedPcd(const std::string& path, const InputLimits& limits = {});
 // Reads any PCD with x y z (organized or not) into a 1-row cloud when unorganized.
 OrganizedCloud readPcd(const std::string& path, const InputLimits& limits = {});
+// sensor (optional): a depth sensor preset name, stored as the header comment "# sensor: NAME".
 void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud,
-                       PcdEncoding encoding = PcdEncoding::binary);
+                       PcdEncoding encoding = PcdEncoding::binary, const std::string& sensor = "");
+// The sensor a PCD's header comment "# sensor: NAME" names (pomona/depth_noise.hpp), "" when
+// it names none; an unknown name is an error naming the file and the known presets.
+std::string readPcdSensor(const std::string& path);
 
 }  // namespace pomona::io

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "pomona/depth_noise.hpp"
 #include "pomona/fit/sphere_fit.hpp"
 #include "pomona/types.hpp"
 
@@ -23,12 +24,10 @@ struct ObstacleMapOptions {
   double resolution_m = 0.01;   // voxel edge
   double max_range_m = 2.0;     // points farther from the sensor are ignored
   // Points within radius + fruit_margin_m + 3 sigma(z) of a fruit's sphere are carved out: the
-  // fruit's own noisy surface points must not become obstacles in front of it. sigma(z) =
-  // noise_sigma0_m + noise_sigma_per_m2 * z^2 at the fruit's depth (as in SphereFitOptions;
-  // RealSense-like defaults, a ZED 2 at VGA is about 0.002 + 0.011 z^2).
+  // fruit's own noisy surface points must not become obstacles in front of it. sigma(z) is
+  // the sensor's depth noise at the fruit's depth (as in SphereFitOptions).
   double fruit_margin_m = 0.01;
-  double noise_sigma0_m = 0.001;
-  double noise_sigma_per_m2 = 0.0025;
+  DepthNoise depth_noise;
   bool IsValid(std::string* why) const;
 };
 

@@ -17,7 +17,8 @@ struct AppleTruth {
   int visible_px = 0;          // pixels where this apple is the nearest surface
   int silhouette_px = 0;       // pixels whose ray hits this apple's sphere at all
   double visible_fraction = 0; // visible_px / silhouette_px
-  Box box_px;                  // bounding box of the visible pixels (pixel edges); empty if none
+  Box box_px;                  // bounding box of the visible pixels (pixel edges); empty if none.
+                               // With artefacts: as drawn on the colour image (misregistered, loose)
 };
 
 // Per-pixel label of the nearest surface.

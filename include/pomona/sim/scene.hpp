@@ -16,7 +16,9 @@ enum class Background { sky_ground, hedge, none };  // none = no depth and dark 
 struct SimApple {
   std::string id;
   Eigen::Vector3d center_m;
-  double radius_m = 0.04;
+  double radius_m = 0.04;          // equatorial radius (what a caliper's largest diameter gives)
+  double polar_ratio = 1.0;        // polar / equatorial radius: < 1 is an oblate fruit
+  Eigen::Vector3d axis = -Eigen::Vector3d::UnitY();  // stem-calyx axis (unit; y down, so stem up)
   Variety variety = Variety::red;
   Eigen::Vector3d blush_dir = Eigen::Vector3d::UnitX();  // bicolour: red side faces this way
 };
@@ -33,6 +35,36 @@ struct SimCylinder {
   double radius_m = 0.02;
 };
 
+// What real RGB-D frames of apples show and a clean simulator does not (issue 12, measured on
+// Azure Kinect frames of Fuji apples); each is off by default, realWorldArtefacts() turns all on.
+struct Artefacts {
+  // Scene
+  int canopy_leaves_per_apple = 0;     // leaves pressed against the fruit's rim, at its depth
+  double max_flattening = 0;           // apples oblate: polar_ratio drawn from [1 - this, 1]
+  // Colour vs depth and the boxes drawn on colour
+  Eigen::Vector2d colour_shift_px = Eigen::Vector2d::Zero();  // colour content moved by this vs depth
+  double colour_scale = 1.0;           // colour magnified by this about the image centre vs depth
+  double box_grow_x = 0, box_grow_y = 0;  // annotated boxes wider / taller than the fruit (total share)
+  double box_jitter_px = 0;            // 1-sigma jitter of each box edge
+  // Depth
+  int silhouette_invalid_px = 0;       // band of no depth either side of a depth edge
+  int silhouette_mixed_px = 0;         // then this many px of foreground mixed with background
+  double correlated_fraction = -1;     // replaces the camera's share of smooth noise (>= 0)
+  int correlation_px = 8;              // grid cell of the smooth noise
+  double sunlit_dropout = 0;           // chance that fruit skin facing the light has no depth
+  double dropout_prob = -1;            // replaces the camera's random dropout (>= 0)
+  bool any() const;
+  bool IsValid(std::string* why) const;
+};
+// Every artefact at the size measured on real frames.
+Artefacts realWorldArtefacts();
+// One artefact alone (names: canopy, misregistration, loose_boxes, silhouette_bands,
+// correlated_noise, sunlit_dropouts, oblate, sparse_depth) or "all"; "none" = no artefact.
+Artefacts artefactsByName(const std::string& name);
+std::vector<std::string> artefactNames();
+// Several names together (each as artefactsByName); throws on an unknown name.
+Artefacts artefactsByNames(const std::vector<std::string>& names);
+
 struct Scene {
   std::vector<SimApple> apples;
   std::vector<SimLeaf> leaves;
@@ -42,6 +74,7 @@ struct Scene {
   double hedge_z_m = 3.5;    // hedge background plane z = hedge_z_m
   Eigen::Vector3d light_dir = Eigen::Vector3d(-0.3, -0.8, -0.5).normalized();  // towards the light
   std::uint64_t seed = 1;
+  Artefacts artefacts;       // applied by render() (the scene-level ones are already in the geometry)
 };
 
 struct SceneOptions {
@@ -54,6 +87,7 @@ struct SceneOptions {
   double min_radius_m = 0.030, max_radius_m = 0.045;
   int n_branches = 5;
   Background background = Background::sky_ground;
+  Artefacts artefacts;
   bool IsValid(std::string* why) const;
 };
 
