@@ -25,7 +25,7 @@ namespace {
 
 struct AnalyzeArgs {
   std::string input, detections, out, intrinsics;
-  double min_radius = 0.025, max_radius = 0.055;
+  double min_radius = 0.025, max_radius = 0.065;
   double map_resolution = 0.01, gripper_radius = 0.03;
   std::vector<double> depth_noise;  // sigma0_m per_m2
   std::string sensor;

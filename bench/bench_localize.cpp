@@ -101,6 +101,9 @@ int occBin(double occ) { return occ < 0.3 ? 0 : (occ < 0.6 ? 1 : (occ <= 0.8 ? 2
 // Artefact rows: pooled over 0.4-1.2 m and up to 60 % leaf cover. Methods: 0 Pomona with the
 // sensor's preset, 1 Pomona with the D415 default tightened by the frame estimate, 2 hu2023,
 // 3 andriyanov2023.
+bool g_dump = false;                 // --dump: one line per fit on stderr
+std::vector<std::string> g_artefacts;  // --artefact: rows for these only
+
 std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts& art, int scenes, int apples, std::uint64_t seed) {
   const sim::CameraModel cam = sim::cameraModel(cam_name);
   std::vector<Stats> out(4);
@@ -135,6 +138,12 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
         const Fruit f = localizeFruit(cloud, K, det, *lo);
         const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
         record(m++, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m, ms);
+        if (g_dump && m == 1) {
+          const Eigen::Vector3d e = (f.center_m.value_or(Eigen::Vector3d::Zero()) - t.center_m) * 1e3;
+          std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f r %.1f %s dr %.1f err %.1f %.1f %.1f\n", cam_name.c_str(),
+                       static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(), 1 - t.visible_fraction,
+                       1e3 * t.radius_m, f.status.c_str(), 1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z());
+        }
       }
       auto b = fit::baselineHu2023(cloud, K, det.box_px);
       record(2, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
@@ -157,6 +166,7 @@ void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
   for (const std::string cam : {"realsense-d415", "azure-kinect"}) {
     std::vector<std::string> arts = {"none"};
     for (const auto& n : sim::artefactNames()) arts.push_back(n);
+    if (!g_artefacts.empty()) arts = g_artefacts;
     for (const auto& a : arts) {
       const std::vector<Stats> st = artefactRow(cam, sim::artefactsByName(a), scenes, apples, seed);
       for (size_t m = 0; m < st.size(); ++m) {
@@ -186,7 +196,9 @@ int main(int argc, char** argv) {
   app.add_flag("--only-artefacts", only_artefacts, "Print the artefact section only");
   app.add_option("--common-error", common_error, "SphereFitOptions::common_error_fraction")->capture_default_str();
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
+  app.add_option("--artefact", g_artefacts, "Artefact rows for these names only (default: none, each, all)")->delimiter(',');
   CLI11_PARSE(app, argc, argv);
+  g_dump = dump;
   if (only_artefacts) {
     printArtefactSection(std::max(artefact_scenes, 1), apples, seed);
     return 0;

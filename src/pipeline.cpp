@@ -53,7 +53,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   }
   // One RANSAC per depth window (best-filled first), each choosing inliers from all lifted
   // points, every hypothesis vetted against the box and the free space in the depth image.
-  // The fit with the most inliers wins, an ok status first.
+  // The fit with the lowest robust cost over all lifted points wins, an ok status first.
   std::vector<Eigen::Vector3d> all;
   std::vector<Eigen::Vector2i> all_px;
   std::vector<std::vector<int>> window_idx;
@@ -78,7 +78,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
     fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[w]);
     const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
-    if (w == 0 || (cand_ok && (!have_ok || cand.n_inliers > r.n_inliers))) r = std::move(cand);
+    if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand);
   }
   f.status = fit::toString(r.status);
   if (r.status == fit::SphereFitStatus::ok) {

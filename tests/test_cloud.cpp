@@ -2,7 +2,9 @@
 
 #include <algorithm>
 
+#include "pomona/cloud/noise_estimate.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
+#include "pomona/depth_noise.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/pcd.hpp"
 #include "pomona/io/rgbd_frame.hpp"
@@ -98,4 +100,36 @@ TEST(IntrinsicsRecovery, DistortedGridIsRejected) {
   const auto rec = cloud::recoverIntrinsics(c);
   EXPECT_FALSE(rec.ok);
   EXPECT_GT(rec.rms_px, 0.5);
+}
+
+// ---- depth noise measured in the frame ------------------------------------------------------
+
+
+TEST(NoiseEstimate, TightensAModelMeantForAnotherSensorAndNeverWidens) {
+  const sim::CameraModel cam = sim::cameraModel("azure-kinect");
+  sim::SceneOptions o;
+  o.seed = 3;
+  const sim::Rendered r = sim::render(sim::generateScene(o, cam), cam, 3);
+  const DepthNoise kinect = sensorPreset("azure-kinect").noise;
+  // The sensor's own model: kept.
+  const cloud::NoiseEstimate own = cloud::estimateDepthNoise(*r.frame.cloud, kinect);
+  ASSERT_TRUE(own.estimated) << own.summary();
+  EXPECT_GT(own.samples, 1000);
+  EXPECT_DOUBLE_EQ(own.scale, 1.0);
+  // A model five times too wide: tightened, to no less than the high-pass noise allows.
+  const cloud::NoiseEstimate wide = cloud::estimateDepthNoise(*r.frame.cloud, kinect.scaled(5));
+  EXPECT_LT(wide.scale, 0.8) << wide.summary();
+  EXPECT_GT(wide.noise.sigma(1.0), kinect.sigma(1.0)) << wide.summary();  // the correlation allowance
+  EXPECT_LT(wide.noise.sigma(1.0), 5 * kinect.sigma(1.0));
+  // A model too narrow is never widened.
+  EXPECT_DOUBLE_EQ(cloud::estimateDepthNoise(*r.frame.cloud, kinect.scaled(0.2)).scale, 1.0);
+  // No depth: no estimate, the model unchanged.
+  OrganizedCloud empty = *r.frame.cloud;
+  for (auto& p : empty.xyz) p.setConstant(std::nanf(""));
+  const cloud::NoiseEstimate none = cloud::estimateDepthNoise(empty, kinect);
+  EXPECT_FALSE(none.estimated);
+  EXPECT_DOUBLE_EQ(none.noise.sigma(1.0), kinect.sigma(1.0));
+  cloud::NoiseEstimateOptions bad;
+  bad.correlation_allowance = 0.5;
+  EXPECT_THROW(cloud::estimateDepthNoise(*r.frame.cloud, kinect, bad), Error);
 }

@@ -136,7 +136,7 @@ TEST(SphereFit, StatusPaths) {
   EXPECT_NE(rbound.reason.find("bound"), std::string::npos);
   // invalid options are reported, not used
   fit::SphereFitOptions bad;
-  bad.min_radius_m = 0.06;
+  bad.min_radius_m = 0.07;  // above the default max
   std::string why;
   EXPECT_FALSE(bad.IsValid(&why));
   const auto ro = fit::fitSphere(pts, bad);

@@ -118,6 +118,24 @@ TEST(FrameDir, BadIntrinsics) {
   expectError([&] { io::readFrameDir(dir); }, {"distortion"});
 }
 
+TEST(FrameDir, SensorField) {
+  const std::string dir = test::scratch("frame_sensor");
+  io::writeFrameDir(dir, smallFrame());
+  const std::string y = dir + "/intrinsics.yaml";
+  const std::string base = "%YAML:1.0\n---\nwidth: 32\nheight: 24\nfx: 30\nfy: 31\ncx: 15\ncy: 11\n";
+  EXPECT_EQ(io::readFrameDir(dir).sensor, "");  // not said
+  test::writeBytes(y, base + "sensor: azure-kinect\n");
+  EXPECT_EQ(io::readFrameDir(dir).sensor, "azure-kinect");
+  test::writeBytes(y, base + "model: zed2\n");  // a camera model that names a preset
+  EXPECT_EQ(io::readFrameDir(dir).sensor, "zed2");
+  test::writeBytes(y, base + "model: my-rig\n");
+  EXPECT_EQ(io::readFrameDir(dir).sensor, "");
+  test::writeBytes(y, base + "sensor: kinect-v1\n");
+  expectError([&] { io::readFrameDir(dir); }, {"intrinsics.yaml", "'sensor'", "azure-kinect"});
+  test::writeBytes(y, base + "sensor: 3\n");
+  expectError([&] { io::readFrameDir(dir); }, {"intrinsics.yaml", "'sensor'"});
+}
+
 TEST(FrameDir, ShippedCameraFilesParse) {
   for (const char* name : {"realsense-d415", "azure-kinect", "zed2"}) {
     const io::CameraFile c = io::readIntrinsicsYaml(test::sourcePath(std::string("calib/") + name + ".yaml"));

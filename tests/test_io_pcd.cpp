@@ -62,6 +62,32 @@ TEST(Pcd, RoundTripAllEncodings) {
   }
 }
 
+TEST(Pcd, SensorComment) {
+  const std::string dir = test::scratch("pcd_sensor");
+  const OrganizedCloud c = smallCloud();
+  for (auto enc : {io::PcdEncoding::binary, io::PcdEncoding::binary_compressed, io::PcdEncoding::ascii}) {
+    const std::string p = dir + "/s" + std::to_string(static_cast<int>(enc)) + ".pcd";
+    io::writeOrganizedPcd(p, c, enc, "azure-kinect");
+    EXPECT_EQ(io::readPcdSensor(p), "azure-kinect");
+    expectSame(c, io::readOrganizedPcd(p), enc == io::PcdEncoding::ascii ? 1e-6f : 0.0f);  // still a valid PCD
+    io::writeOrganizedPcd(p, c, enc);
+    EXPECT_EQ(io::readPcdSensor(p), "");
+  }
+  EXPECT_THROW(io::writeOrganizedPcd(dir + "/x.pcd", c, io::PcdEncoding::binary, "kinect-v1"), Error);
+  const std::string p = dir + "/bad.pcd";
+  io::writeOrganizedPcd(p, c, io::PcdEncoding::ascii);
+  std::string text = test::readBytes(p);
+  text.insert(text.find('\n') + 1, "# sensor: kinect-v1\n");
+  test::writeBytes(p, text);
+  try {
+    io::readPcdSensor(p);
+    FAIL() << "unknown sensor accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.pcd"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("azure-kinect"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Pcd, PclAdapterRoundTrip) {
   const OrganizedCloud c = smallCloud();
   const auto pc = io::toPcl(c);

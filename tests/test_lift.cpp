@@ -126,3 +126,44 @@ TEST(VisibilityCheck, RejectsSpheresTheDepthImageContradicts) {
   // A sphere whose disc cannot hold the box.
   EXPECT_FALSE(check.admits({{0.05, 0, 0.8}, 0.02}));
 }
+
+TEST(VisibilityCheck, TwoSidedOutlineRefutesASphereGrownIntoTouchingCanopy) {
+  // Canopy right behind the fruit's rim (a plane at its centre depth): a bigger sphere through
+  // the same cap reaches beyond the box where nothing nearer hides it, so it is refuted; the
+  // true sphere is admitted. (The allowance for loose, misregistered boxes, 5 % + 3 px a side,
+  // lets a sphere some 30 % too big pass on a fruit this size: see docs/benchmarks.md.)
+  const Intrinsics K = test::testIntrinsics(640, 480, 600);  // the apple ~26 px in radius
+  const Eigen::Vector3d c(0, 0, 0.8);
+  const double r = 0.035;
+  test::AnalyticScene s;
+  s.balls.push_back({c, r});
+  s.background_z = 0.8;
+  const OrganizedCloud cloud = s.render(K);
+  const Box box = test::sphereBox(K, c, r);
+  const cloud::VisibilityCheck check(cloud, K, box, 0.76, 0.065);
+  EXPECT_TRUE(check.admits({c, r}));
+  const fit::Sphere big{{0, 0, 0.765 + 0.05}, 0.05};  // same front point, radius 50 mm
+  const auto ev = check.evidence(big);
+  EXPECT_GT(ev.refutedSides(6, 0.5), 2);
+  EXPECT_FALSE(check.admits(big));
+}
+
+TEST(VisibilityCheck, TwoSidedOutlineAdmitsAFruitCutShortByAnOccluder) {
+  // A nearer patch hides the fruit's left part; the box covers the visible part only. The true
+  // sphere reaches beyond the box's left side, where the occluder hides it: admitted.
+  const Intrinsics K = test::testIntrinsics();
+  const Eigen::Vector3d c(0, 0, 0.8);
+  const double r = 0.035;
+  const Box full = test::sphereBox(K, c, r);
+  const int cut = static_cast<int>(full.center().x());
+  test::AnalyticScene s;
+  s.balls.push_back({c, r});
+  s.background_z = 1.2;
+  s.patches.push_back({0, 0, cut, K.height, 0.70});
+  const OrganizedCloud cloud = s.render(K);
+  Box box = full;
+  box.x0 = cut;
+  const cloud::VisibilityCheck check(cloud, K, box, 0.7, 0.065);
+  EXPECT_TRUE(check.admits({c, r}));
+  EXPECT_EQ(check.evidence({c, r}).refutedSides(6, 0.5), 0);
+}

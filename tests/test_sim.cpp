@@ -171,3 +171,105 @@ TEST(Sim, BackgroundsBehave) {
     EXPECT_EQ(hedge > 0, bg == sim::Background::hedge);
   }
 }
+
+// ---- real-sensor artefacts (issue 12) ------------------------------------------------------
+
+namespace {
+sim::Rendered renderArtefacts(const std::string& camera, const std::string& artefacts, std::uint64_t seed) {
+  const sim::CameraModel cam = sim::cameraModel(camera);
+  sim::SceneOptions o;
+  o.seed = seed;
+  o.n_apples = 10;
+  o.max_occlusion = 0.3;
+  o.artefacts = sim::artefactsByName(artefacts);
+  return sim::render(sim::generateScene(o, cam), cam, seed);
+}
+}  // namespace
+
+TEST(SimArtefacts, NamesAreKnownAndUnknownNamesFail) {
+  for (const auto& n : sim::artefactNames()) {
+    const sim::Artefacts a = sim::artefactsByName(n);
+    std::string why;
+    EXPECT_TRUE(a.IsValid(&why)) << n << ": " << why;
+    EXPECT_TRUE(a.any()) << n;
+  }
+  EXPECT_FALSE(sim::artefactsByName("none").any());
+  EXPECT_THROW(sim::artefactsByName("fog"), Error);
+  const sim::Artefacts two = sim::artefactsByNames({"oblate", "sparse_depth"});
+  EXPECT_GT(two.max_flattening, 0);
+  EXPECT_GE(two.dropout_prob, 0);
+  EXPECT_EQ(two.canopy_leaves_per_apple, 0);
+}
+
+TEST(SimArtefacts, TheSceneWithoutArtefactsIsUnchanged) {
+  // Artefacts draw from their own random stream: the same apples, with or without them.
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions o;
+  o.seed = 5;
+  const sim::Scene plain = sim::generateScene(o, cam);
+  o.artefacts = sim::realWorldArtefacts();
+  const sim::Scene real = sim::generateScene(o, cam);
+  ASSERT_EQ(plain.apples.size(), real.apples.size());
+  for (size_t i = 0; i < plain.apples.size(); ++i) {
+    EXPECT_EQ(plain.apples[i].center_m, real.apples[i].center_m);
+    EXPECT_EQ(plain.apples[i].radius_m, real.apples[i].radius_m);
+    EXPECT_LT(real.apples[i].polar_ratio, 1.0);
+    EXPECT_GE(real.apples[i].polar_ratio, 1.0 - o.artefacts.max_flattening);
+  }
+  EXPECT_EQ(real.leaves.size(), plain.leaves.size() + plain.apples.size() * o.artefacts.canopy_leaves_per_apple);
+}
+
+TEST(SimArtefacts, MisregistrationMovesTheBoxesDrawnOnColour) {
+  const sim::Rendered plain = renderArtefacts("realsense-d415", "none", 3);
+  const sim::Rendered shifted = renderArtefacts("realsense-d415", "misregistration", 3);
+  const sim::Artefacts a = sim::artefactsByName("misregistration");
+  const Eigen::Vector2d mid(plain.frame.intrinsics.width / 2.0, plain.frame.intrinsics.height / 2.0);
+  int n = 0;
+  for (size_t i = 0; i < plain.truth.size(); ++i) {
+    if (plain.truth[i].visible_px == 0) continue;
+    const Eigen::Vector2d expect = (plain.truth[i].box_px.center() - mid) * a.colour_scale + mid + a.colour_shift_px;
+    EXPECT_NEAR((shifted.truth[i].box_px.center() - expect).norm(), 0.0, 1e-9);
+    ++n;
+  }
+  EXPECT_GT(n, 3);
+  // Depth is not moved: the same pixels have depth.
+  EXPECT_EQ(plain.frame.depth.raw, shifted.frame.depth.raw);
+}
+
+TEST(SimArtefacts, SilhouetteBandsRemoveDepthAtEdgesOnly) {
+  const sim::Rendered plain = renderArtefacts("azure-kinect", "none", 4);
+  const sim::Rendered banded = renderArtefacts("azure-kinect", "silhouette_bands", 4);
+  const int W = plain.frame.depth.width, H = plain.frame.depth.height;
+  long edge_lost = 0, edge_total = 0, flat_lost = 0, flat_total = 0;
+  for (int y = 14; y < H - 14; y += 2)
+    for (int x = 14; x < W - 14; x += 2) {
+      const size_t i = static_cast<size_t>(y) * W + x;
+      const double z = plain.true_depth_m[i];
+      if (z <= 0 || plain.frame.depth.raw[i] == 0) continue;
+      bool edge = false;  // a depth jump within 2 px
+      for (int d = -2; d <= 2 && !edge; ++d)
+        for (const size_t j : {i + d, i + static_cast<size_t>(d * W)})
+          edge |= plain.true_depth_m[j] <= 0 || std::abs(plain.true_depth_m[j] - z) > 0.04;
+      bool far = true;  // no jump within 12 px
+      for (int d = -12; d <= 12 && far; d += 3)
+        for (const size_t j : {i + d, i + static_cast<size_t>(d * W)})
+          far &= plain.true_depth_m[j] > 0 && std::abs(plain.true_depth_m[j] - z) <= 0.04;
+      const bool lost = banded.frame.depth.raw[i] == 0;
+      if (edge) edge_total++, edge_lost += lost;
+      if (far) flat_total++, flat_lost += lost;
+    }
+  ASSERT_GT(edge_total, 200);
+  ASSERT_GT(flat_total, 2000);
+  EXPECT_GT(double(edge_lost) / edge_total, 0.95);
+  EXPECT_LT(double(flat_lost) / flat_total, 0.01);
+}
+
+TEST(SimArtefacts, OblateApplesAreFlatterAlongTheirAxis) {
+  // An oblate apple seen from the side shows fewer pixels than a sphere of its equatorial radius.
+  const sim::Rendered plain = renderArtefacts("realsense-d415", "none", 6);
+  const sim::Rendered flat = renderArtefacts("realsense-d415", "oblate", 6);
+  long a = 0, b = 0;
+  for (size_t i = 0; i < plain.truth.size(); ++i) a += plain.truth[i].silhouette_px, b += flat.truth[i].silhouette_px;
+  EXPECT_LT(b, 0.98 * a);
+  EXPECT_GT(b, 0.80 * a);
+}

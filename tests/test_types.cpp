@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+
+#include "pomona/depth_noise.hpp"
+#include "pomona/error.hpp"
 #include "pomona/types.hpp"
 
 using namespace pomona;
@@ -60,4 +64,33 @@ TEST(Box, IoU) {
   const Box degenerate{5, 5, 5, 9};
   EXPECT_EQ(degenerate.area(), 0.0);
   EXPECT_EQ(iou(a, degenerate), 0.0);
+}
+
+// ---- depth noise models -------------------------------------------------------------------
+
+
+TEST(DepthNoise, PresetsAreValidAndNamed) {
+  for (const auto& p : sensorPresets()) {
+    std::string why;
+    EXPECT_TRUE(p.noise.IsValid(&why)) << p.name << ": " << why;
+    EXPECT_FALSE(p.source.empty()) << p.name;
+    EXPECT_GT(p.noise.sigma(1.0), 0.0005) << p.name;
+    EXPECT_LT(p.noise.sigma(1.0), 0.01) << p.name;
+  }
+  EXPECT_EQ(sensorPreset("azure-kinect").kind, DepthSensorKind::time_of_flight);
+  EXPECT_EQ(sensorPreset("zed2").kind, DepthSensorKind::passive_stereo);
+  // ToF grows about linearly with range, stereo with its square.
+  const DepthNoise tof = sensorPreset("azure-kinect").noise, st = sensorPreset("realsense-d415").noise;
+  EXPECT_LT(tof.sigma(2.0) / tof.sigma(1.0), 2.0);
+  EXPECT_GT(st.sigma(2.0) / st.sigma(1.0), 2.5);
+  EXPECT_TRUE(findSensorPreset("zed2-vga").has_value());
+  try {
+    sensorPreset("kinect-v1");
+    FAIL() << "unknown sensor accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("azure-kinect"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE((DepthNoise{0.0, 0.0, 0.001}).IsValid());
+  EXPECT_FALSE((DepthNoise{0.001, std::nan(""), 0.0}).IsValid());
+  EXPECT_DOUBLE_EQ(DepthNoise{}.scaled(0.5).sigma(1.3), 0.5 * DepthNoise{}.sigma(1.3));
 }

@@ -65,7 +65,21 @@ FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, c
   const int y0 = static_cast<int>(std::floor(c.y0)), y1 = static_cast<int>(std::ceil(c.y1));
   // Work on a grid of stride k: cell (gx, gy) is pixel (x0 + k gx, y0 + k gy).
   const double ellipse_px = 3.14159 * ex * ey;
-  const int k = o.max_candidates > 0 ? std::max(1, static_cast<int>(std::ceil(std::sqrt(ellipse_px / o.max_candidates)))) : 1;
+  int k = o.max_candidates > 0 ? std::max(1, static_cast<int>(std::ceil(std::sqrt(ellipse_px / o.max_candidates)))) : 1;
+  if (k > 1) {
+    // Sparse depth (ToF in sunlight, stereo on foliage) leaves few valid pixels: size the grid
+    // by the valid ones, measured on the coarse grid, so that sparse frames keep their points.
+    long seen = 0, valid = 0;
+    for (int y = y0; y < y1; y += k)
+      for (int x = x0; x < x1; x += k) {
+        const double dx = (x + 0.5 - ctr.x()) / ex, dy = (y + 0.5 - ctr.y()) / ey;
+        if (dx * dx + dy * dy > 1) continue;
+        ++seen;
+        valid += cloud.valid(cloud.index(x, y));
+      }
+    if (seen > 0)
+      k = std::max(1, static_cast<int>(std::ceil(std::sqrt(ellipse_px * std::max(valid, 1L) / seen / o.max_candidates))));
+  }
   out.stride = k;
   const int bw = (x1 - x0 + k - 1) / k, bh = (y1 - y0 + k - 1) / k;
   std::vector<float> z(static_cast<size_t>(bw) * bh, 0.0f);  // 0 = not a candidate

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <ceres/ceres.h>
 #include <Eigen/Dense>
@@ -70,6 +71,8 @@ bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& pts, const std::vect
 }
 
 namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Depth residual along the point's viewing ray, in metres, with its Jacobian w.r.t. (c, r).
 // Depth noise moves a point along its ray, not along the surface normal, so the orthogonal
@@ -257,6 +260,20 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     return in;
   };
 
+  // Truncated quadratic (MSAC) cost of a hypothesis, in thresholds: a point contributes its
+  // squared residual up to the inlier threshold, 1 beyond it. Unlike a count of inliers it
+  // prefers the sphere that fits its points closely over one that merely reaches more of them
+  // (a bigger sphere through the canopy that touches the fruit). Stops early past `stop`.
+  auto msac = [&](const Sphere& s, const std::vector<int>& set, double stop) {
+    double cost = 0;
+    for (int i : set) {
+      const double r = residual(s, i), t = thr[static_cast<size_t>(i)];
+      cost += facesCamera(s, pts[static_cast<size_t>(i)]) ? std::min(r * r, t * t) / (t * t) : 1.0;
+      if (cost >= stop) break;
+    }
+    return cost;
+  };
+
   // ---- RANSAC over minimal spheres, radius-constrained, scored (MSAC) on a fixed subsample.
   std::vector<int> pool;  // where RANSAC samples and scores
   if (sample_from) {
@@ -289,12 +306,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     bool faces = true;
     for (int i : sample) faces &= facesCamera(s, pts[static_cast<size_t>(i)]);
     if (!faces) continue;
-    double cost = 0;
-    for (int i : score_set) {
-      const double r = residual(s, i), t = thr[static_cast<size_t>(i)];
-      cost += std::min(r * r, t * t) / (t * t);
-      if (cost >= best_cost) break;
-    }
+    const double cost = msac(s, score_set, best_cost);
     // The image check costs more than scoring: only a would-be winner is vetted.
     if (cost < best_cost && (!check || check->admits(s))) best_cost = cost, best = s;
   }
@@ -308,8 +320,8 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   Sphere alg;
   if (fitSphereAlgebraic(pts, inliers, &alg) && alg.radius > 0.9 * o.min_radius_m && alg.radius < 1.1 * o.max_radius_m &&
       (!check || check->admits(alg))) {
-    const std::vector<int> alg_in = selectInliers(alg);
-    if (alg_in.size() >= inliers.size()) best = alg, inliers = alg_in;
+    // The refit replaces the winner when its robust cost is lower, not when it has more inliers.
+    if (msac(alg, score_set, kInf) <= msac(best, score_set, kInf)) best = alg, inliers = selectInliers(alg);
   }
 
   // ---- Inlier re-selection alternated with a fast robust Gauss-Newton (IRLS, Huber weights,
@@ -404,6 +416,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     e.push_back(r / sigma[static_cast<size_t>(i)]);
   }
   res.rms_residual_m = std::sqrt(sq / res.n_inliers);
+  res.robust_cost = msac(res.sphere, finite, kInf);
 
   ceres::Covariance::Options copts;
   copts.algorithm_type = ceres::DENSE_SVD;

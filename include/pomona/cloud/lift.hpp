@@ -18,7 +18,7 @@ namespace pomona::cloud {
 struct LiftOptions {
   double box_inflate = 1.15;          // ellipse semi-axes = box half-sizes * this
   double max_depth_m = 4.0;           // farther points are ignored
-  double max_radius_m = 0.055;        // largest plausible apple radius: sets the depth window
+  double max_radius_m = 0.065;        // largest plausible apple radius: sets the depth window
   double window_margin_m = 0.01;      // added to the window for depth noise
   int max_surfaces = 3;               // depth windows kept, best-filled first
   double continuity_step_m = 0.006;   // neighbour depth step tolerated at 0 m ...
@@ -26,8 +26,9 @@ struct LiftOptions {
   int min_neighbours = 2;             // of 8, within the step, to keep a pixel
   int min_points = 20;                // fewer: status too_few_points
   // Large (near) boxes are sampled on a pixel grid of stride k so that about this many
-  // candidates remain: the fit's accuracy is set by noise correlation long before then,
-  // and time per apple stays bounded. 0 = every pixel.
+  // pixels with valid depth remain (counted on a coarse grid first, so sparse depth keeps
+  // its points): the fit's accuracy is set by noise correlation long before then, and time
+  // per apple stays bounded. 0 = every pixel.
   int max_candidates = 1500;
   bool IsValid(std::string* why) const;
 };

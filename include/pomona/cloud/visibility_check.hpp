@@ -25,7 +25,19 @@ struct VisibilityCheckOptions {
   // the box grown by box_grow (of its size, each side).
   double max_outside_box = 0.25;
   double box_grow = 0.15;
-  int max_samples = 1500;            // pixels sampled (a regular grid) around the box
+  // Two-sided silhouette: beyond each side of the box (grown by side_allowance of its size plus
+  // side_allowance_px, for loose boxes and colour-depth misregistration) the sphere's disc
+  // (side_disc of its radius) may only be where something nearer hides it. A side with at least
+  // side_min_samples samples there, fewer than side_min_hidden of them hidden, refutes the
+  // sphere: an apple's outline ends at the box unless an occluder cuts the box short. This is
+  // what stops a sphere from growing into the canopy that touches the fruit.
+  double side_disc = 0.95;
+  double side_allowance = 0.05;
+  double side_allowance_px = 3.0;
+  int side_min_samples = 6;
+  double side_min_hidden = 0.5;
+  double hidden_margin_m = 0.002;    // "nearer": in front of the sphere by 3 sigma(z) + this
+  int max_samples = 6000;            // pixels sampled (a regular grid) around the box
 };
 
 class VisibilityCheck : public fit::SphereHypothesisCheck {
@@ -40,6 +52,13 @@ class VisibilityCheck : public fit::SphereHypothesisCheck {
     int behind = 0;        // ... clearly behind the sphere's front
     int on_surface = 0;    // ... at the sphere's front, within noise
     int outside_box = 0;   // on_surface pixels outside the grown box
+    int side_tested[4] = {0, 0, 0, 0};  // samples in the disc beyond the left, top, right, bottom side
+    int side_hidden[4] = {0, 0, 0, 0};  // ... of them with something nearer in front
+    int refutedSides(int min_samples, double min_hidden) const {
+      int n = 0;
+      for (int k = 0; k < 4; ++k) n += side_tested[k] >= min_samples && side_hidden[k] < min_hidden * side_tested[k];
+      return n;
+    }
     double seeThrough() const { return tested ? double(behind) / tested : 0.0; }
     double outsideBox() const { return on_surface ? double(outside_box) / on_surface : 0.0; }
   };
@@ -52,6 +71,7 @@ class VisibilityCheck : public fit::SphereHypothesisCheck {
     double z;
   };
   std::vector<Sample> samples_;
+  double step_px_ = 1;  // sample grid step
   fit::SilhouetteConstraint box_;
   VisibilityCheckOptions o_;
 };

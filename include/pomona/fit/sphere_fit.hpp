@@ -26,7 +26,7 @@ struct Sphere {
 
 struct SphereFitOptions {
   double min_radius_m = 0.025;      // hard bounds on the radius
-  double max_radius_m = 0.055;
+  double max_radius_m = 0.065;      // 130 mm: real fruit up to 120 mm is never at the bound
   double prior_radius_m = 0.037;    // weak prior that steadies small caps (0 sigma = off)
   double prior_sigma_m = 0.010;
   // Per-point depth noise sigma(z) (pomona/depth_noise.hpp; RealSense D415 by default, set it
@@ -63,6 +63,7 @@ struct SphereFitResult {
   double radius_sigma_m = 0;
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  // (cx, cy, cz, r), metres^2
   double rms_residual_m = 0;          // over inliers
+  double robust_cost = 0;             // truncated quadratic (MSAC) cost over all points, in thresholds
   double inlier_ratio = 0;
   int n_points = 0, n_inliers = 0;
   std::vector<int> inliers;           // indices into the input points
