@@ -68,6 +68,17 @@ TEST(Cli, AnalyzeReadsBundledSamples) {
   const std::string zed = pomona::test::sourcePath("data/samples/zed2_orchard");
   const CliRun p = cli("analyze " + zed + ".pcd --detections " + zed + ".detections.json");
   EXPECT_EQ(p.code, 0) << p.out;
+  // The depth model: the input's own sensor, then --sensor, never both --sensor and --depth-noise.
+  EXPECT_NE(r.out.find("depth model: realsense-d415 (named by the input)"), std::string::npos) << r.out;
+  EXPECT_NE(p.out.find("depth model: zed2-vga (named by the input)"), std::string::npos) << p.out;
+  const CliRun k = cli("analyze " + d415 + " --detections " + d415 + "/detections.json --sensor azure-kinect");
+  EXPECT_EQ(k.code, 0) << k.out;
+  EXPECT_NE(k.out.find("depth model: azure-kinect (--sensor)"), std::string::npos) << k.out;
+  const CliRun bad = cli("analyze " + d415 + " --detections " + d415 + "/detections.json --sensor kinect-v1");
+  EXPECT_EQ(bad.code, 2) << bad.out;
+  EXPECT_NE(bad.out.find("azure-kinect"), std::string::npos) << bad.out;
+  const CliRun both = cli("analyze " + d415 + " --detections " + d415 + "/detections.json --sensor zed2 --depth-noise 0.001 0.002");
+  EXPECT_EQ(both.code, 2) << both.out;
 }
 
 TEST(Cli, DetectWithTheColourFallbackAndATinyOnnxModel) {
