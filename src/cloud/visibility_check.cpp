@@ -58,6 +58,7 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const fit::Sphere& s) const 
     const double a = p.ray.squaredNorm(), bb = p.ray.dot(s.center), disc = bb * bb - a * d2;
     if (disc < 0) continue;
     const double z_front = (bb - std::sqrt(disc)) / a;
+    const double noise = o_.noise_sigmas * o_.depth_noise.sigma(p.z);  // both tests below use it
     if (in_side_disc) {
       // Which side of the allowed box the sample lies beyond (the farthest, relative to the allowance).
       const double ex[4] = {(b.x0 - ax_px - p.px.x()) / ax_px, (b.y0 - ay_px - p.px.y()) / ay_px,
@@ -65,12 +66,12 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const fit::Sphere& s) const 
       const int side = static_cast<int>(std::max_element(ex, ex + 4) - ex);
       if (ex[side] > 0) {
         ++ev.side_tested[side];
-        ev.side_hidden[side] += p.z < z_front - (o_.noise_sigmas * o_.depth_noise.sigma(p.z) + o_.hidden_margin_m);
+        ev.side_hidden[side] += p.z < z_front - (noise + o_.hidden_margin_m);
       }
     }
     if (!in_inner) continue;
     ++ev.tested;
-    const double tol = o_.margin_m + o_.noise_sigmas * o_.depth_noise.sigma(p.z);
+    const double tol = o_.margin_m + noise;
     if (p.z > z_front + tol) {
       ++ev.behind;
     } else if (p.z > z_front - tol) {
