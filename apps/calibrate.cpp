@@ -12,6 +12,7 @@
 #include "commands.hpp"
 #include "pomona/calib/board.hpp"
 #include "pomona/calib/hand_eye.hpp"
+#include "pomona/calib/hand_eye_diagnosis.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/io/rgbd_frame.hpp"
@@ -75,6 +76,8 @@ void addCalibrate(CLI::App& app, Runner& run) {
     std::string images, poses, board, intrinsics, mode = "eye-in-hand", out;
     std::string objective = "pose";
     std::string plot;
+    bool poses_inverted = false, force = false;
+    std::string quaternion_order = "xyzw", poses_unit = "m";
   };
   auto a = std::make_shared<Args>();
   CLI::App* he = cal->add_subcommand("handeye", "Hand-eye calibration (eye-in-hand or eye-to-hand) from board images and robot poses");
@@ -86,6 +89,14 @@ void addCalibrate(CLI::App& app, Runner& run) {
   he->add_option("--objective", a->objective, "pose (default) or reprojection")->capture_default_str();
   he->add_option("--out", a->out, "Result YAML")->required();
   he->add_option("--plot", a->plot, "Write a per-view residual bar chart (PNG)");
+  he->add_flag("--poses-inverted", a->poses_inverted, "The CSV rows are T_gripper_base (the inverse of what is expected)");
+  he->add_option("--quaternion-order", a->quaternion_order, "Order of the four quaternion columns: xyzw or wxyz")
+      ->check(CLI::IsMember({"xyzw", "wxyz"}))
+      ->capture_default_str();
+  he->add_option("--poses-unit", a->poses_unit, "Unit of the pose translations: m or mm")
+      ->check(CLI::IsMember({"m", "mm"}))
+      ->capture_default_str();
+  he->add_flag("--force", a->force, "Write the result even when the data contradict it (implausible noise)");
   he->callback([a, &run] {
     run = [a] {
       namespace fs = std::filesystem;
@@ -95,11 +106,18 @@ void addCalibrate(CLI::App& app, Runner& run) {
       io::checkOutputPaths(inputs, {{a->out, "--out"}, {a->plot, "--plot"}});
       const calib::BoardDefinition board = calib::readBoardYaml(a->board, inputLimits());
       const Intrinsics K = io::readIntrinsicsYaml(a->intrinsics).intrinsics;
-      const auto poses = io::readPosesCsv(a->poses, inputLimits());
+      io::PoseFileReading reading;
+      reading.inverted = a->poses_inverted;
+      reading.quaternion_wxyz = a->quaternion_order == "wxyz";
+      reading.unit_m = a->poses_unit == "mm" ? 1e-3 : 1.0;
+      const auto poses = io::readPosesCsv(a->poses, inputLimits(), reading);
       if (files.size() != poses.size())
         throw Error(a->images + " has " + std::to_string(files.size()) + " images but " + a->poses + " has " +
                     std::to_string(poses.size()) + " pose rows: they must pair one to one");
       std::vector<calib::HandEyeView> views;
+      std::vector<int> view_rows;  // pose row of each view, for the pairing-shift diagnosis
+      std::vector<Pose> robot_poses;
+      for (const auto& p : poses) robot_poses.push_back(p.T_base_gripper);
       int skipped = 0;
       BoardFinder finder(board, a->board);
       for (const auto& p : poses) {
@@ -124,6 +142,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
         v.corners_px = ob.corners_px;
         v.T_camera_board = ob.T_camera_board;
         views.push_back(v);
+        view_rows.push_back(static_cast<int>(&p - poses.data()));
       }
       if (views.empty())
         throw Error("the " + std::to_string(board.cols) + "x" + std::to_string(board.rows) + " board was found in none of the " +
@@ -135,8 +154,23 @@ void addCalibrate(CLI::App& app, Runner& run) {
       const calib::HandEyeResult r = calib::solveHandEye(views, K, o);
       std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, " << skipped
                 << " without\n";
-      for (const auto& v : r.views) std::cout << "  " << v.name << ": RMS " << v.rms_px << " px" << (v.used ? "" : "  REJECTED") << "\n";
+      if (r.solved)
+        for (const auto& v : r.views) std::cout << "  " << v.name << ": RMS " << v.rms_px << " px" << (v.used ? "" : "  REJECTED") << "\n";
       for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
+      // A fit the sensors cannot explain is a mistake in the inputs: say which, write nothing.
+      if (r.solved) {
+        const calib::HandEyeDiagnosis d = calib::diagnoseHandEye(views, K, o, r, robot_poses, view_rows);
+        if (!d.plausible) {
+          std::cout << "implausible fit: " << d.why << "\nreadings tried:\n" << std::setprecision(2);
+          for (const auto& alt : d.alternatives) {
+            std::cout << "  " << alt.description << ": ";
+            if (alt.ok) std::cout << "RMS " << alt.rms_px << " px" << (alt.plausible ? "" : " (still implausible)") << "\n";
+            else std::cout << "no solution\n";
+          }
+          if (!a->force) throw Error(d.message + " (nothing written; --force writes the result anyway)");
+          std::cout << "warning: " << d.message << " (written anyway: --force)\n";
+        }
+      }
       if (!r.ok) throw Error("hand-eye calibration failed: " + r.reason);
       io::writeHandEyeYaml(a->out, r);
       if (!a->plot.empty()) writeResidualPlot(a->plot, r);
@@ -146,8 +180,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
                 << r.sigma_translation_m.norm() * 1000 << " mm), rotation sigma " << std::setprecision(3)
                 << r.sigma_rotation_rad.norm() * 180 / M_PI << " deg, RMS " << r.rms_reprojection_px << " px, "
                 << r.views_used << " views used\n";
-      if (o.objective == calib::HandEyeObjective::pose)
-        std::cout << std::setprecision(2) << "noise the residuals show (per axis): robot rotation "
+      std::cout << std::setprecision(2) << "noise the residuals show (per axis): robot rotation "
                   << r.noise.robot_rotation_rad * 180 / M_PI << " deg, board-pose rotation "
                   << r.noise.camera_rotation_rad * 180 / M_PI << " deg, translation " << r.noise.translation_m * 1000
                   << " mm, corners " << r.noise.corner_px << " px\n";

@@ -27,6 +27,7 @@ add_library(pomona SHARED
   calib/board.cpp
   calib/hand_eye.cpp
   calib/view_noise.cpp
+  calib/hand_eye_diagnosis.cpp
   cluster/kdtree.cpp
   cluster/dbscan.cpp
   map/obstacle_map.cpp

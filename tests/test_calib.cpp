@@ -6,6 +6,7 @@
 
 #include "pomona/calib/board.hpp"
 #include "pomona/calib/hand_eye.hpp"
+#include "pomona/calib/hand_eye_diagnosis.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/sim/calib_set.hpp"
@@ -118,6 +119,110 @@ TEST(HandEye, OutlierViewIsRejected) {
   for (const auto& w : r.warnings) warned |= w.find("view_03") != std::string::npos;
   EXPECT_TRUE(warned);
 }
+
+// Issue 14: two views with 5 cm / 5 deg pose errors are both rejected (one at a time), each with
+// its reason, and the result is as good as without them.
+TEST(HandEye, OutliersAreRejectedUntilNoneIsLeft) {
+  sim::CalibSetOptions o;
+  o.n_views = 12;
+  o.camera_rotation_noise_rad = 0.0005, o.camera_translation_noise_m = 0.0005;
+  sim::CalibSet set = sim::generateCalibSet(o);
+  for (int v : {2, 8}) {
+    set.views[v].T_base_gripper.translation() += Eigen::Vector3d(0.025, -0.025, 0.025) * (v == 2 ? 1 : -1);  // 4.3 cm
+    set.views[v].T_base_gripper.linear() = set.views[v].T_base_gripper.linear() * calib::rotationFromVector({0.0872, 0, 0});
+  }
+  const auto r = calib::solveHandEye(set.views, set.K, {});
+  ASSERT_TRUE(r.ok) << r.reason;
+  EXPECT_FALSE(r.views[2].used);
+  EXPECT_FALSE(r.views[8].used);
+  EXPECT_EQ(r.views_used, 10);
+  int reasons = 0;
+  for (const auto& w : r.warnings) reasons += w.find("rejected: its board pose disagrees with the robot's") != std::string::npos;
+  EXPECT_EQ(reasons, 2);
+  EXPECT_LT(calib::translationError(r.X, set.X_true), 0.004);
+  EXPECT_LT(calib::rotationError(r.X, set.X_true), 0.004);
+  // A clean set loses no view.
+  o.seed = 2;
+  const auto clean = calib::solveHandEye(sim::generateCalibSet(o).views, set.K, {});
+  ASSERT_TRUE(clean.ok);
+  EXPECT_EQ(clean.views_used, 12);
+}
+
+// Issue 14: the installer's mistakes are named, the right fit is not questioned.
+class HandEyeMistakes : public ::testing::TestWithParam<calib::HandEyeMode> {};
+
+TEST_P(HandEyeMistakes, EachMistakeIsNamed) {
+  sim::CalibSetOptions o;
+  o.mode = GetParam();
+  o.n_views = 12;
+  o.camera_rotation_noise_rad = 0.0005, o.camera_translation_noise_m = 0.0005;
+  o.seed = 21;
+  const sim::CalibSet set = sim::generateCalibSet(o);
+  calib::HandEyeOptions ho;
+  ho.mode = o.mode;
+  auto diagnose = [&](const std::vector<calib::HandEyeView>& views, const calib::HandEyeOptions& opts,
+                      const std::vector<Pose>& rows = {}, const std::vector<int>& view_rows = {}) {
+    const auto r = calib::solveHandEye(views, set.K, opts);
+    return calib::diagnoseHandEye(views, set.K, opts, r, rows, view_rows);
+  };
+  const auto good = diagnose(set.views, ho);
+  EXPECT_TRUE(good.plausible) << good.why;
+  EXPECT_TRUE(good.alternatives.empty());
+
+  auto expectNamed = [](const calib::HandEyeDiagnosis& d, calib::PoseMistake m, const std::string& advice) {
+    EXPECT_FALSE(d.plausible);
+    ASSERT_GE(d.best, 0) << d.message;
+    EXPECT_EQ(d.alternatives[static_cast<size_t>(d.best)].mistake, m) << d.message;
+    EXPECT_LT(d.alternatives[static_cast<size_t>(d.best)].rms_px, 3.0) << d.message;
+    EXPECT_NE(d.message.find(advice), std::string::npos) << d.message;
+  };
+  // The other mode.
+  calib::HandEyeOptions wrong = ho;
+  wrong.mode = o.mode == calib::HandEyeMode::eye_in_hand ? calib::HandEyeMode::eye_to_hand : calib::HandEyeMode::eye_in_hand;
+  expectNamed(diagnose(set.views, wrong), calib::PoseMistake::other_mode,
+              o.mode == calib::HandEyeMode::eye_in_hand ? "rerun with --mode eye-in-hand" : "rerun with --mode eye-to-hand");
+  // Inverted poses.
+  auto views = set.views;
+  for (auto& v : views) v.T_base_gripper = v.T_base_gripper.inverse();
+  expectNamed(diagnose(views, ho), calib::PoseMistake::inverted_poses, "--poses-inverted");
+  // Quaternions written w x y z into the x y z w columns: read back as (x, y, z, w) = (w, x, y, z).
+  views = set.views;
+  for (auto& v : views) {
+    const Eigen::Quaterniond q(v.T_base_gripper.linear());
+    v.T_base_gripper.linear() = Eigen::Quaterniond(q.z(), q.w(), q.x(), q.y()).normalized().toRotationMatrix();
+    EXPECT_LT(calib::rotationError(calib::reinterpretRobotPose(v.T_base_gripper, calib::PoseMistake::quaternion_wxyz),
+                                   Pose(Pose::Identity()) * Pose(Eigen::Translation3d(v.T_base_gripper.translation()) * q)),
+              1e-9);
+  }
+  expectNamed(diagnose(views, ho), calib::PoseMistake::quaternion_wxyz, "--quaternion-order wxyz");
+  // Millimetres.
+  views = set.views;
+  for (auto& v : views) v.T_base_gripper.translation() *= 1000;
+  expectNamed(diagnose(views, ho), calib::PoseMistake::millimetres, "--poses-unit mm");
+  // Images paired one pose row off: row i holds view i+1's pose.
+  std::vector<Pose> rows;
+  std::vector<int> view_rows;
+  views = set.views;
+  for (size_t i = 0; i < views.size(); ++i) rows.push_back(set.views[(i + 1) % views.size()].T_base_gripper);
+  for (size_t i = 0; i < views.size(); ++i) views[i].T_base_gripper = rows[i], view_rows.push_back(static_cast<int>(i));
+  const auto shifted = diagnose(views, ho, rows, view_rows);
+  expectNamed(shifted, calib::PoseMistake::pairing_shift, "paired 1 row off");
+  EXPECT_EQ(shifted.alternatives[static_cast<size_t>(shifted.best)].pairing_shift, -1);
+  // Noise no sensor has, and no mistake explains it: said so, nothing suggested.
+  views = set.views;
+  sim::CalibSetOptions junk = o;
+  junk.seed = 99;
+  const auto other = sim::generateCalibSet(junk);
+  for (size_t i = 0; i < views.size(); ++i) views[i].T_camera_board = other.views[(i * 5) % views.size()].T_camera_board,
+                                             views[i].corners_px = other.views[(i * 5) % views.size()].corners_px;
+  const auto nonsense = diagnose(views, ho);
+  EXPECT_FALSE(nonsense.plausible);
+  EXPECT_EQ(nonsense.best, -1);
+  EXPECT_NE(nonsense.message.find("none of the usual mistakes"), std::string::npos) << nonsense.message;
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, HandEyeMistakes,
+                         ::testing::Values(calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand));
 
 TEST(HandEye, DegenerateSetsAreFlagged) {
   sim::CalibSetOptions o;

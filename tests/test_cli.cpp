@@ -4,8 +4,10 @@
 #include <algorithm>
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <sys/wait.h>
 
+#include "pomona/io/calib_io.hpp"
 #include "test_util.hpp"
 
 namespace {
@@ -122,6 +124,36 @@ TEST(Cli, SynthCalibThenCalibrateHandEye) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("poses_bad.csv:9"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("missing.png"), std::string::npos) << r.out;
+  // Issue 14: the installer's mistakes stop the run, name the mistake and write nothing.
+  const std::string base = "calibrate handeye --images " + dir + "/images --board " + dir + "/board.yaml --intrinsics " + dir +
+                           "/intrinsics.yaml ";
+  r = cli(base + "--poses " + dir + "/poses.csv --mode eye-in-hand --out " + dir + "/wrong_mode.yaml");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("rerun with --mode eye-to-hand"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/wrong_mode.yaml"));
+  {  // the same poses as T_gripper_base
+    std::string csv = "image,tx,ty,tz,qx,qy,qz,qw\n";
+    for (const auto& p : pomona::io::readPosesCsv(dir + "/poses.csv")) {
+      const pomona::Pose inv = p.T_base_gripper.inverse();
+      const Eigen::Quaterniond q(inv.linear());
+      char row[256];
+      std::snprintf(row, sizeof row, "%s,%.10f,%.10f,%.10f,%.10f,%.10f,%.10f,%.10f\n", p.image.c_str(), inv.translation().x(),
+                    inv.translation().y(), inv.translation().z(), q.x(), q.y(), q.z(), q.w());
+      csv += row;
+    }
+    pomona::test::writeBytes(dir + "/poses_inverted.csv", csv);
+  }
+  r = cli(base + "--poses " + dir + "/poses_inverted.csv --mode eye-to-hand --out " + dir + "/inverted.yaml");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("poses look inverted"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("rerun with --poses-inverted"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/inverted.yaml"));
+  r = cli(base + "--poses " + dir + "/poses_inverted.csv --poses-inverted --mode eye-to-hand --out " + dir + "/inverted.yaml");
+  EXPECT_EQ(r.code, 0) << r.out;
+  r = cli(base + "--poses " + dir + "/poses_inverted.csv --force --mode eye-to-hand --out " + dir + "/forced.yaml");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("written anyway: --force"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/forced.yaml"));
   // A wrong board size: never found.
   pomona::test::writeBytes(dir + "/board7.yaml", "%YAML:1.0\n---\ntype: chessboard\ncols: 7\nrows: 5\nsquare_m: 0.03\n");
   r = cli("calibrate handeye --images " + dir + "/images --poses " + dir + "/poses.csv --board " + dir +

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include <ceres/ceres.h>
@@ -31,6 +32,8 @@ bool HandEyeOptions::IsValid(std::string* why) const {
   if (!(huber_px > 0)) return fail("huber_px must be positive");
   if (!(view_rotation_sigma_rad > 0 && view_translation_sigma_m > 0)) return fail("view sigmas must be positive");
   if (!(outlier_factor > 1) || !(min_outlier_px >= 0)) return fail("outlier_factor > 1 and min_outlier_px >= 0");
+  if (!(outlier_chi2 > 0) || !(gross_outlier_factor >= outlier_factor))
+    return fail("outlier_chi2 must be positive and gross_outlier_factor >= outlier_factor");
   if (min_views < 3) return fail("min_views must be >= 3");
   if (!(min_rotation_rad >= 0 && min_axis_angle_rad >= 0)) return fail("degeneracy thresholds must be >= 0");
   return true;
@@ -257,34 +260,191 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
   *cov = C.topLeftCorner<6, 6>();
 }
 
+detail::Vec6 noiseFloor(const HandEyeOptions& o) {
+  // Noise of at least 0.1 % of the starting sigmas keeps the whitening finite on exact data.
+  detail::Vec6 floor;
+  floor << Eigen::Vector3d::Constant(std::pow(1e-3 * o.view_rotation_sigma_rad, 2)),
+      Eigen::Vector3d::Constant(std::pow(1e-3 * o.view_translation_sigma_m, 2));
+  return floor;
+}
+
+// The used views' pose residuals and noise shapes at the current solution.
+struct ViewResiduals {
+  std::vector<size_t> view;  // index into views
+  std::vector<detail::Vec6> r;
+  std::vector<detail::ViewNoiseShapes> shapes;
+};
+
+ViewResiduals viewResiduals(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
+                            const HandEyeOptions& o, const Solve& s) {
+  const Pose X = fromParams(s.x), Y = fromParams(s.y);
+  ViewResiduals out;
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (!use[v]) continue;
+    out.view.push_back(v);
+    out.r.push_back(detail::poseResidual(X, gripperMotion(views[v], o.mode), Y, views[v].T_camera_board));
+    out.shapes.push_back(detail::viewNoiseShapes(views[v], o.mode, X, Y, K));
+  }
+  return out;
+}
+
+// Noise levels fitted to the views that the noise explains. An outlier left in the moment fit
+// inflates the levels that excuse it and bends the model's shape (a 5 deg view turns all
+// translation error into robot rotation through the lever arm, after which the solver can
+// wander along it), so: each view's squared whitened residual d2 against levels fitted to the
+// other included views (leave one out), views with d2 > outlier_chi2 left out of the fit, until
+// the included set settles. d2 (per used view, in the order of rv) is returned for the outlier
+// test.
+struct NoiseFit {
+  detail::ViewNoiseLevels levels;
+  std::vector<double> d2;
+};
+
+NoiseFit fitNoise(const ViewResiduals& rv, const HandEyeOptions& o, const detail::ViewNoiseLevels& start) {
+  const size_t V = rv.r.size();
+  if (V == 0) return {start, {}};
+  const detail::Mat6 floor = detail::Vec6(noiseFloor(o)).asDiagonal();
+  auto fit = [&](const std::vector<bool>& include, size_t skip, detail::ViewNoiseLevels* levels) {
+    std::vector<detail::Vec6> r;
+    std::vector<detail::ViewNoiseShapes> sh;
+    for (size_t j = 0; j < V; ++j)
+      if (include[j] && j != skip) r.push_back(rv.r[j]), sh.push_back(rv.shapes[j]);
+    const double n = 6.0 * static_cast<double>(r.size());
+    if (r.size() >= 2)
+      detail::fitNoiseLevels(r, sh, o.view_rotation_sigma_rad, o.view_translation_sigma_m, std::max(0.1, (n - 12) / n), levels);
+  };
+  NoiseFit out;
+  out.levels = start;
+  // The moment fit is quadratic in the residuals, so one far-off view would shape every level
+  // (and every leave-one-out fit but its own): start from the views whose residual size, in the
+  // options' units, is within 3x the median, a choice no minority of outliers can move.
+  std::vector<double> size(V);
+  for (size_t k = 0; k < V; ++k)
+    size[k] = rv.r[k].head<3>().norm() / o.view_rotation_sigma_rad + rv.r[k].tail<3>().norm() / o.view_translation_sigma_m;
+  std::vector<double> sorted = size;
+  std::nth_element(sorted.begin(), sorted.begin() + V / 2, sorted.end());
+  std::vector<bool> include(V);
+  for (size_t k = 0; k < V; ++k) include[k] = size[k] <= 3 * sorted[V / 2];
+  for (int round = 0; round < 5; ++round) {
+    out.d2.assign(V, 0);
+    std::vector<bool> next(V);
+    for (size_t k = 0; k < V; ++k) {
+      detail::ViewNoiseLevels loo = start;
+      fit(include, k, &loo);
+      const detail::Mat6 S = loo.covariance(rv.shapes[k]) + floor;
+      const double d2 = rv.r[k].dot(S.ldlt().solve(rv.r[k]));
+      out.d2[k] = std::isfinite(d2) ? d2 : INFINITY;
+      next[k] = out.d2[k] <= o.outlier_chi2;
+    }
+    // Keep at least half the views (and 4) in the fit: past that the model, not the views, is off.
+    if (static_cast<size_t>(std::count(next.begin(), next.end(), true)) < std::max<size_t>(4, (V + 1) / 2) || next == include) break;
+    include = next;
+  }
+  fit(include, V, &out.levels);
+  return out;
+}
+
 // Pose objective: fits the per-view noise model to the residuals at the current solution and
 // re-derives every used view's whitening. Views not in use keep theirs.
 void reweight(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
               const HandEyeOptions& o, Solve* s) {
-  const Pose X = fromParams(s->x), Y = fromParams(s->y);
-  std::vector<size_t> used;  // view index of each residual and shape
-  std::vector<detail::Vec6> r;
-  std::vector<detail::ViewNoiseShapes> shapes;
-  for (size_t v = 0; v < views.size(); ++v) {
-    if (!use[v]) continue;
-    used.push_back(v);
-    r.push_back(detail::poseResidual(X, gripperMotion(views[v], o.mode), Y, views[v].T_camera_board));
-    shapes.push_back(detail::viewNoiseShapes(views[v], o.mode, X, Y, K));
-  }
+  const ViewResiduals rv = viewResiduals(views, K, use, o, *s);
   s->noise.corner_px = detail::cornerVariance(views, use, K);
-  const double n = 6.0 * static_cast<double>(r.size());
-  detail::fitNoiseLevels(r, shapes, o.view_rotation_sigma_rad, o.view_translation_sigma_m, std::max(0.1, (n - 12) / n),
-                         &s->noise);
-  // Floor: noise of at least 0.1 % of the starting sigmas keeps the whitening finite on exact data.
-  detail::Vec6 floor;
-  floor << Eigen::Vector3d::Constant(std::pow(1e-3 * o.view_rotation_sigma_rad, 2)),
-      Eigen::Vector3d::Constant(std::pow(1e-3 * o.view_translation_sigma_m, 2));
-  for (size_t k = 0; k < used.size(); ++k) {
-    const detail::Mat6 S = s->noise.covariance(shapes[k]) + detail::Mat6(floor.asDiagonal());
+  s->noise = fitNoise(rv, o, s->noise).levels;
+  const detail::Mat6 floor = detail::Vec6(noiseFloor(o)).asDiagonal();
+  for (size_t k = 0; k < rv.view.size(); ++k) {
+    const detail::Mat6 S = s->noise.covariance(rv.shapes[k]) + floor;
     const Eigen::LLT<detail::Mat6> llt(S);
     if (llt.info() != Eigen::Success) continue;  // keep the previous whitening
-    s->W[used[k]] = llt.matrixL().solve(detail::Mat6::Identity());
+    s->W[rv.view[k]] = llt.matrixL().solve(detail::Mat6::Identity());
   }
+}
+
+std::string fixedString(double v, int digits) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+
+struct ViewOutlier {
+  int view = -1;  // -1: none
+  std::string reason;
+};
+
+// Pose objective: each used view's squared whitened residual r^T S^-1 r, S from noise levels
+// fitted without it (fitNoise), about chi-square with 6 degrees of freedom for a good view. The
+// worst beyond options.outlier_chi2 is returned.
+ViewOutlier worstByWhitenedResidual(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
+                                    const HandEyeOptions& o, const Solve& s) {
+  const ViewResiduals rv = viewResiduals(views, K, use, o, s);
+  if (rv.r.size() < 4) return {};
+  const NoiseFit nf = fitNoise(rv, o, s.noise);
+  // A good view's d2 has median about 5.3 (chi-square, 6 dof). Far above that for most views,
+  // the noise model does not describe the data at all: then no view is singled out.
+  std::vector<double> sorted = nf.d2;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  if (!(sorted[sorted.size() / 2] < 3 * 5.35)) return {};
+  ViewOutlier worst;
+  double worst_d2 = o.outlier_chi2;
+  for (size_t k = 0; k < rv.r.size(); ++k)
+    if (nf.d2[k] > worst_d2) {
+      worst_d2 = nf.d2[k];
+      worst.view = static_cast<int>(rv.view[k]);
+      worst.reason = "its board pose disagrees with the robot's by " + fixedString(rv.r[k].tail<3>().norm() * 1000, 1) + " mm / " +
+                     fixedString(rv.r[k].head<3>().norm() * 180 / M_PI, 2) + " deg, whitened residual^2 " +
+                     fixedString(nf.d2[k], 1) + " (limit " + fixedString(o.outlier_chi2, 1) + "), RMS " +
+                     fixedString(s.view_rms[rv.view[k]], 2) + " px";
+    }
+  return worst;
+}
+
+// The view with the largest RMS when it is above outlier_factor times
+// the median of the used views and above min_outlier_px.
+ViewOutlier worstByRms(const std::vector<HandEyeView>& views, const std::vector<bool>& use, const HandEyeOptions& o,
+                       double factor, const Solve& s) {
+  std::vector<double> rms;
+  for (size_t v = 0; v < views.size(); ++v)
+    if (use[v]) rms.push_back(s.view_rms[v]);
+  if (rms.empty()) return {};
+  std::nth_element(rms.begin(), rms.begin() + rms.size() / 2, rms.end());
+  const double med = rms[rms.size() / 2];
+  ViewOutlier worst;
+  double worst_rms = std::max(factor * med, o.min_outlier_px);
+  for (size_t v = 0; v < views.size(); ++v)
+    if (use[v] && s.view_rms[v] > worst_rms) {
+      worst_rms = s.view_rms[v];
+      worst.view = static_cast<int>(v);
+      worst.reason = "RMS " + fixedString(s.view_rms[v], 2) + " px, " + fixedString(s.view_rms[v] / std::max(med, 1e-12), 1) +
+                     "x the median of the used views";
+    }
+  if (worst.view >= 0) {
+    const HandEyeView& w = views[static_cast<size_t>(worst.view)];
+    const detail::Vec6 r = detail::poseResidual(fromParams(s.x), gripperMotion(w, o.mode), fromParams(s.y), w.T_camera_board);
+    worst.reason = "its board pose disagrees with the robot's by " + fixedString(r.tail<3>().norm() * 1000, 1) + " mm / " +
+                   fixedString(r.head<3>().norm() * 180 / M_PI, 2) + " deg, " + worst.reason;
+  }
+  return worst;
+}
+
+
+// Share of the fitted board-pose variance (trace over the used views, rotation in radians times
+// the board distance, so both blocks are metres) that the corners' pixel noise does not explain:
+// robot rotation, translation and the board pose's own rotation error.
+double poseErrorShare(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
+                                const HandEyeOptions& o, const Solve& s) {
+  const Pose X = fromParams(s.x), Y = fromParams(s.y);
+  double pose_part = 0, all = 0;
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (!use[v]) continue;
+    const detail::ViewNoiseShapes sh = detail::viewNoiseShapes(views[v], o.mode, X, Y, K);
+    const double z2 = std::pow(views[v].T_camera_board.translation().norm(), 2);
+    auto trace = [&](const detail::Mat6& m) { return z2 * m.topLeftCorner<3, 3>().trace() + m.bottomRightCorner<3, 3>().trace(); };
+    const double pose = trace(s.noise.robot_rotation * sh.robot_rotation) + trace(s.noise.translation * sh.translation) +
+                        trace(s.noise.camera_rotation * sh.camera_rotation);
+    pose_part += pose;
+    all += pose + trace(s.noise.corner_px * sh.pnp);
+  }
+  return all > 0 ? pose_part / all : 0.0;
 }
 
 }  // namespace
@@ -329,9 +489,10 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
                   std::to_string(v.board_points.size()) + " board points (need >= 4, equal counts)");
     if (!v.T_base_gripper.matrix().allFinite() || !v.T_camera_board.matrix().allFinite())
       throw Error("hand-eye view '" + v.name + "': non-finite pose");
-    // Beyond a kilometre the squared residuals overflow long before any arm is that large.
-    if (v.T_base_gripper.translation().norm() > 1e3 || v.T_camera_board.translation().norm() > 1e3)
-      throw Error("hand-eye view '" + v.name + "': a pose translation exceeds 1 km (metres expected)");
+    // Far beyond any arm (100 km; millimetres read as metres stay below, so that
+    // diagnoseHandEye can name them); keeps the squared residuals finite.
+    if (v.T_base_gripper.translation().norm() > 1e5 || v.T_camera_board.translation().norm() > 1e5)
+      throw Error("hand-eye view '" + v.name + "': a pose translation exceeds 100 km (metres expected)");
     for (const auto& c : v.corners_px)
       if (!c.allFinite()) throw Error("hand-eye view '" + v.name + "': non-finite corner");
   }
@@ -345,31 +506,37 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
     res.reason = "degenerate motion: " + deg;
     return res;
   }
-  // Start: closed form for X; Y from the view whose estimate is the median (in x).
-  res.X_initial = closedFormHandEye(views, o.mode, ClosedFormMethod::park);
   Solve s;
-  toParams(res.X_initial, s.x);
-  {
+  s.k[0] = K.fx, s.k[1] = K.fy, s.k[2] = K.cx, s.k[3] = K.cy;
+  std::vector<bool> use(views.size(), true);
+  const bool pose_objective = o.objective == HandEyeObjective::pose;
+  // Start (again after each rejected view, so that an outlier's pull on the previous solution
+  // cannot leave the solver in its basin): closed form for X on the used views; Y from the view
+  // whose estimate is the median (in x); whitening from the options' sigmas, isotropic.
+  auto start = [&] {
+    std::vector<HandEyeView> used;
+    for (size_t v = 0; v < views.size(); ++v)
+      if (use[v]) used.push_back(views[v]);
+    const Pose X0 = closedFormHandEye(used, o.mode, ClosedFormMethod::park);
+    toParams(X0, s.x);
     // Y_v = A_v^-1 * X * T_camera_board(v); take the one nearest the translation median.
     std::vector<Pose> ys;
-    for (const auto& v : views) ys.push_back(gripperMotion(v, o.mode).inverse() * res.X_initial * v.T_camera_board);
+    for (const auto& v : used) ys.push_back(gripperMotion(v, o.mode).inverse() * X0 * v.T_camera_board);
     std::vector<double> tx;
     for (const auto& y : ys) tx.push_back(y.translation().x());
     std::vector<double> sorted = tx;
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
     const size_t m = static_cast<size_t>(std::find(tx.begin(), tx.end(), sorted[sorted.size() / 2]) - tx.begin());
     toParams(ys[m], s.y);
-  }
-  s.k[0] = K.fx, s.k[1] = K.fy, s.k[2] = K.cx, s.k[3] = K.cy;
-  std::vector<bool> use(views.size(), true);
-  const bool pose_objective = o.objective == HandEyeObjective::pose;
-  {  // starting whitening: the options' sigmas, isotropic
     detail::Vec6 w;
     w << Eigen::Vector3d::Constant(1 / o.view_rotation_sigma_rad), Eigen::Vector3d::Constant(1 / o.view_translation_sigma_m);
     s.W.assign(views.size(), detail::Mat6(w.asDiagonal()));
+    s.noise = {};
     s.noise.camera_rotation = std::pow(o.view_rotation_sigma_rad, 2);
     s.noise.translation = std::pow(o.view_translation_sigma_m, 2);
-  }
+    return X0;
+  };
+  res.X_initial = start();
   // Pose objective: alternate solving and fitting the noise model to the residuals.
   auto refine = [&](int rounds) {
     for (int i = 0; i < rounds && pose_objective; ++i) {
@@ -379,23 +546,29 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
   };
   solveOnce(views, K, use, o, &s, nullptr);
   refine(2);
-  // Outlier views: far above the median RMS; re-solve without them (once).
-  std::vector<double> rms = s.view_rms;
-  std::nth_element(rms.begin(), rms.begin() + rms.size() / 2, rms.end());
-  const double med = rms[rms.size() / 2];
-  int rejected = 0;
-  for (size_t v = 0; v < views.size(); ++v)
-    if (s.view_rms[v] > o.outlier_factor * med && s.view_rms[v] > o.min_outlier_px) use[v] = false, ++rejected;
-  if (static_cast<int>(views.size()) - rejected < o.min_views) {
-    std::fill(use.begin(), use.end(), true);
-    res.warnings.push_back("outlier rejection would leave fewer than " + std::to_string(o.min_views) + " views: kept all");
-    rejected = 0;
-  }
-  Eigen::Matrix<double, 6, 6> cov;
-  if (rejected > 0) {  // re-solve (and re-fit the noise) without the rejected views
+  // Outlier views, one at a time until none is left: the worst view is rejected when its
+  // whitened residual is beyond what its noise explains (pose objective) or its RMS far above
+  // the median (reprojection objective); then the problem and the noise model are solved again.
+  std::vector<std::string> rejected_because(views.size());
+  for (;;) {
+    const int n_used = static_cast<int>(std::count(use.begin(), use.end(), true));
+    // Far-off views first (by RMS): while they are in, the fitted noise model describes neither
+    // them nor the others, and whitened residuals mean little.
+    ViewOutlier worst = worstByRms(views, use, o, pose_objective ? o.gross_outlier_factor : o.outlier_factor, s);
+    if (worst.view < 0 && pose_objective) worst = worstByWhitenedResidual(views, K, use, o, s);
+    if (worst.view < 0) break;
+    if (n_used - 1 < o.min_views) {
+      res.warnings.push_back("view '" + views[static_cast<size_t>(worst.view)].name + "' looks like an outlier (" + worst.reason +
+                             ") but rejecting it would leave fewer than " + std::to_string(o.min_views) + " views: kept");
+      break;
+    }
+    use[static_cast<size_t>(worst.view)] = false;
+    rejected_because[static_cast<size_t>(worst.view)] = worst.reason;
+    start();
     solveOnce(views, K, use, o, &s, nullptr);
     refine(2);
   }
+  Eigen::Matrix<double, 6, 6> cov;
   if (pose_objective) reweight(views, K, use, o, &s);
   solveOnce(views, K, use, o, &s, &cov);
   res.X = fromParams(s.x);
@@ -404,13 +577,33 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
   res.sigma_rotation_rad = cov.diagonal().head<3>().cwiseMax(0).cwiseSqrt();
   res.sigma_translation_m = cov.diagonal().tail<3>().cwiseMax(0).cwiseSqrt();
   res.rms_reprojection_px = s.rms;
-  if (pose_objective)
-    res.noise = {std::sqrt(s.noise.robot_rotation), std::sqrt(s.noise.camera_rotation), std::sqrt(s.noise.translation),
-                 std::sqrt(s.noise.corner_px)};
+  res.solved = true;
+  if (!pose_objective) {
+    // Not used by this objective, but it tells whether the objective suits the data.
+    reweight(views, K, use, o, &s);
+    const double share = poseErrorShare(views, K, use, o, s);
+    if (share > 0.5)
+      res.warnings.push_back("--objective reprojection treats the corners as the only error, but " + fixedString(100 * share, 0) +
+                             " % of the board-pose variance comes from pose errors (robot or board pose), not corner noise: "
+                             "the pose objective (the default) is the right model here");
+  }
+  res.noise = {std::sqrt(s.noise.robot_rotation), std::sqrt(s.noise.camera_rotation), std::sqrt(s.noise.translation),
+               std::sqrt(s.noise.corner_px)};
   for (size_t v = 0; v < views.size(); ++v) {
     res.views[v].rms_px = s.view_rms[v];
     res.views[v].used = use[v];
-    if (!use[v]) res.warnings.push_back("view '" + views[v].name + "' rejected: RMS " + std::to_string(s.view_rms[v]) + " px");
+    if (!use[v]) res.warnings.push_back("view '" + views[v].name + "' rejected: " + rejected_because[v]);
+  }
+  {  // a kept view far above the others is worth a look even when its pose is within the noise
+    std::vector<double> kept;
+    for (size_t v = 0; v < views.size(); ++v)
+      if (use[v]) kept.push_back(s.view_rms[v]);
+    std::nth_element(kept.begin(), kept.begin() + kept.size() / 2, kept.end());
+    const double med = kept.empty() ? 0 : kept[kept.size() / 2];
+    for (size_t v = 0; v < views.size(); ++v)
+      if (use[v] && s.view_rms[v] > o.outlier_factor * med && s.view_rms[v] > o.min_outlier_px)
+        res.warnings.push_back("view '" + views[v].name + "' kept but its RMS " + fixedString(s.view_rms[v], 2) + " px is " +
+                               fixedString(s.view_rms[v] / med, 1) + "x the median of the kept views: check it");
   }
   res.views_used = static_cast<int>(std::count(use.begin(), use.end(), true));
   if (o.refine_intrinsics) res.intrinsics.fx = s.k[0], res.intrinsics.fy = s.k[1], res.intrinsics.cx = s.k[2], res.intrinsics.cy = s.k[3];

@@ -15,7 +15,8 @@
 
 namespace pomona::io {
 
-std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits) {
+std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits, const PoseFileReading& reading) {
+  if (!(reading.unit_m > 0) || !std::isfinite(reading.unit_m)) throw Error(path + ": the pose unit must be a positive number of metres");
   detail::requireInputFile(path, "poses file");
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open poses file");
@@ -25,8 +26,10 @@ std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& 
   std::string header;
   for (char c : line)
     if (c != ' ') header += c;
-  if (header != "image,tx,ty,tz,qx,qy,qz,qw")
-    throw Error(path + ":1: header is '" + line + "', expected image,tx,ty,tz,qx,qy,qz,qw");
+  bool wxyz = reading.quaternion_wxyz;
+  if (header == "image,tx,ty,tz,qw,qx,qy,qz") wxyz = true;  // the header names the order
+  else if (header != "image,tx,ty,tz,qx,qy,qz,qw")
+    throw Error(path + ":1: header is '" + line + "', expected image,tx,ty,tz,qx,qy,qz,qw (or image,tx,ty,tz,qw,qx,qy,qz)");
   std::vector<RobotPose> out;
   std::set<std::string> names;
   for (int n = 2; std::getline(in, line); ++n) {
@@ -48,18 +51,21 @@ std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& 
       }
       if (!std::isfinite(v[k])) throw Error(where + "field " + std::to_string(k + 2) + " is not finite");
     }
-    const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);  // w, x, y, z
+    // Eigen's constructor takes w, x, y, z.
+    const Eigen::Quaterniond q = wxyz ? Eigen::Quaterniond(v[3], v[4], v[5], v[6]) : Eigen::Quaterniond(v[6], v[3], v[4], v[5]);
     if (std::abs(q.norm() - 1) > 1e-3)
-      throw Error(where + "quaternion (x y z w) has norm " + std::to_string(q.norm()) + ", expected 1");
+      throw Error(where + "quaternion (" + (wxyz ? "w x y z" : "x y z w") + ") has norm " + std::to_string(q.norm()) + ", expected 1");
+    for (int k = 0; k < 3; ++k) v[k] *= reading.unit_m;
     const double t_norm = Eigen::Vector3d(v[0], v[1], v[2]).norm();
     if (t_norm > limits.max_pose_translation_m)
       throw Error(where + "translation " + std::to_string(t_norm) + " m is beyond the limit of " +
-                  std::to_string(limits.max_pose_translation_m) + " m (tx ty tz are metres: millimetres given?)");
+                  std::to_string(limits.max_pose_translation_m) + " m (tx ty tz are metres: millimetres given? then --poses-unit mm)");
     RobotPose p;
     p.image = f[0];
     p.line = n;
     p.T_base_gripper.linear() = q.normalized().toRotationMatrix();
     p.T_base_gripper.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+    if (reading.inverted) p.T_base_gripper = p.T_base_gripper.inverse();
     if (!names.insert(p.image).second) throw Error(where + "image '" + p.image + "' appears twice");
     for (const auto& o : out)
       if ((o.T_base_gripper.matrix() - p.T_base_gripper.matrix()).cwiseAbs().maxCoeff() < 1e-9)

@@ -9,8 +9,8 @@
 // intrinsics optionally refined with the reprojection objective). Covariance of X: with the
 // pose objective the inverse information of the whitened problem scaled by the reduced
 // chi-square; with the reprojection objective the cluster-robust (sandwich)
-// estimate with views as clusters, since robot-pose error is shared by a view's corners. Views whose residual RMS is far above the others are rejected and the problem
-// re-solved. A degeneracy check fails or warns when the motions cannot determine X.
+// estimate with views as clusters, since robot-pose error is shared by a view's corners. Outlier
+// views are rejected one at a time and the problem re-solved (HandEyeOptions::outlier_chi2). A degeneracy check fails or warns when the motions cannot determine X.
 #include <string>
 #include <vector>
 
@@ -51,7 +51,17 @@ struct HandEyeOptions {
   double view_translation_sigma_m = 0.005;
   double huber_px = 1.0;             // robust loss scale on corner residuals
   bool refine_intrinsics = false;    // fx fy cx cy jointly (distortion kept)
-  double outlier_factor = 3.0;       // a view with RMS > factor * median RMS (and > min_outlier_px) is rejected
+  // Outlier views are rejected one at a time, worst first, until none is left.
+  //   reprojection objective: a view with RMS > outlier_factor * median RMS (and > min_outlier_px);
+  //   pose objective: first a far-off view, RMS > gross_outlier_factor * median (a view's RMS
+  //   varies with its distance, so 3x is not yet an outlier; but while a far-off view is in,
+  //   the fitted noise describes nothing); then a view whose squared whitened residual (6 dof,
+  //   noise fitted without the view) exceeds outlier_chi2: 27.86 is the chi-square quantile a
+  //   good view passes with probability 1 - 1e-4.
+  // A kept view above outlier_factor * median (and min_outlier_px) is warned about.
+  double outlier_chi2 = 27.86;
+  double outlier_factor = 3.0;
+  double gross_outlier_factor = 8.0;
   double min_outlier_px = 1.0;
   int min_views = 3;
   double min_rotation_rad = 0.09;    // largest relative rotation must exceed this (~5 deg)
@@ -76,6 +86,7 @@ struct HandEyeNoiseEstimate {
 struct HandEyeResult {
   bool ok = false;
   std::string reason;                     // when not ok
+  bool solved = false;                    // a solve ran (false: refused before, e.g. too few views); views' RMS are its
   HandEyeMode mode = HandEyeMode::eye_in_hand;
   Pose X = Pose::Identity();              // T_gripper_camera or T_base_camera
   Pose Y = Pose::Identity();              // T_base_board or T_gripper_board
@@ -84,7 +95,7 @@ struct HandEyeResult {
   Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Zero();  // of X's translation, 1 sigma
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // (rotation vector, translation)
   double rms_reprojection_px = 0;
-  HandEyeNoiseEstimate noise;             // pose objective only
+  HandEyeNoiseEstimate noise;             // fitted to the final residuals (either objective)
   std::vector<ViewResidual> views;
   int views_used = 0;
   std::vector<std::string> warnings;

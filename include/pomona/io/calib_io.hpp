@@ -15,11 +15,20 @@ struct RobotPose {
   int line = 0;  // in the CSV, for messages
 };
 
+// How to read the rows when they are not T_base_gripper in metres with x y z w quaternions.
+struct PoseFileReading {
+  bool inverted = false;         // rows are T_gripper_base: inverted on reading
+  bool quaternion_wxyz = false;  // the qx,qy,qz,qw columns hold w x y z (a header
+                                 // image,tx,ty,tz,qw,qx,qy,qz says so by itself)
+  double unit_m = 1.0;           // metres per translation unit: 0.001 for millimetres
+};
+
 // Throws pomona::Error naming the file and row: wrong header, bad numbers, a quaternion whose
 // norm is not 1 within 1e-3 (normalised when within), duplicate image names or duplicate poses.
 // Refuses translations beyond limits.max_pose_translation_m, and one row far off the others
 // (millimetres among metres).
-std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits = {});
+std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits = {},
+                                    const PoseFileReading& reading = {});
 
 void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& result);
 // The camera-to-arm transform of a result file: T_gripper_camera (eye-in-hand) or
