@@ -1,15 +1,16 @@
-// Hand-eye benchmark: Pomona's joint refinement against cv::calibrateHandEye's five methods
-// on identical synthetic sets (both setups), at OpenCV's own test noise (camera 0.002 rad /
-// 5 mm, robot 0.001 rad / 1 mm, 10 poses) and at 0.5x and 2x that, plus sets rendered as
-// images (corners detected, PnP). Median and 95th percentile errors of X, the share of trials
-// with the truth inside 3 sigma (every axis), and the Cramér–Rao bound of each set
-// (handeye_bound.hpp): what no unbiased method can beat. Prints markdown.
+// Hand-eye benchmark: Pomona's joint refinement against cv::calibrateHandEye's five methods,
+// each a fixed method on every set, on identical synthetic sets (both setups), in several noise
+// regimes: OpenCV's own test noise (camera 0.002 rad / 5 mm, robot 0.001 rad / 1 mm) at 0.5x,
+// 1x and 2x; robots of three accuracies with the board pose by PnP from noisy corners (the
+// error a real camera makes); sets rendered as images (corners detected, PnP). Median and 95th
+// percentile errors of X, their ratio to Park's, the share of trials with the truth inside
+// 3 sigma (every axis), and the Cramér–Rao bound of each set (handeye_bound.hpp): what no
+// unbiased method can beat. Prints markdown.
 //
 //   bench_handeye [--trials N] [--image-trials N]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
@@ -18,6 +19,8 @@
 #include "pomona/calib/hand_eye.hpp"
 #include "pomona/sim/calib_set.hpp"
 #include "handeye_bound.hpp"
+
+#include <CLI/CLI.hpp>
 
 using namespace pomona;
 
@@ -85,12 +88,53 @@ void addTrial(const sim::CalibSet& set, Row* row) {
   }
 }
 
-void print(const char* label, const char* mode, const Row& row) {
+struct Summary {
+  std::string label, mode;
+  double rot_vs_park, trans_vs_park, rot_vs_bound, trans_vs_bound, coverage;
+};
+std::vector<Summary> g_summary;
+
+void print(const std::string& label, const char* mode, const Row& row) {
+  const double park_r = pct(row.rot_deg[2], 0.5), park_t = pct(row.trans_mm[2], 0.5);
   for (int m = 0; m < kRows; ++m) {
     if (row.rot_deg[m].empty()) continue;
-    std::printf("| %s | %s | %s | %.4f | %.4f | %.2f | %.2f | %s |\n", label, mode, kNames[m], pct(row.rot_deg[m], 0.5),
-                pct(row.rot_deg[m], 0.95), pct(row.trans_mm[m], 0.5), pct(row.trans_mm[m], 0.95),
+    std::printf("| %s | %s | %s | %.4f | %.4f | %.3f | %.3f | %.2f / %.2f | %s |\n", label.c_str(), mode, kNames[m],
+                pct(row.rot_deg[m], 0.5), pct(row.rot_deg[m], 0.95), pct(row.trans_mm[m], 0.5), pct(row.trans_mm[m], 0.95),
+                pct(row.rot_deg[m], 0.5) / park_r, pct(row.trans_mm[m], 0.5) / park_t,
                 m == 0 ? (pctString(row.covered, row.n_cov) + " % (" + std::to_string(row.failed) + " failed)").c_str() : "-");
+  }
+  g_summary.push_back({label, mode, pct(row.rot_deg[0], 0.5) / park_r, pct(row.trans_mm[0], 0.5) / park_t,
+                       pct(row.rot_deg[0], 0.5) / pct(row.rot_deg[kRows - 1], 0.5),
+                       pct(row.trans_mm[0], 0.5) / pct(row.trans_mm[kRows - 1], 0.5),
+                       row.n_cov ? 100.0 * row.covered / row.n_cov : 0.0});
+}
+
+// A pose-level regime: robot noise per axis; the camera's board pose either perturbed (OpenCV's
+// test) or by PnP from corners with pixel noise.
+struct Regime {
+  std::string label;
+  double robot_rad, robot_m, camera_rad, camera_m, pixel_px;
+  bool pnp;
+};
+
+void runRegime(const Regime& g, int trials) {
+  for (auto mode : {calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand}) {
+    Row row;
+    for (int t = 0; t < trials; ++t) {
+      sim::CalibSetOptions o;
+      o.mode = mode;
+      o.robot_rotation_noise_rad = g.robot_rad, o.robot_translation_noise_m = g.robot_m;
+      o.camera_rotation_noise_rad = g.camera_rad, o.camera_translation_noise_m = g.camera_m;
+      o.camera_pose_by_pnp = g.pnp, o.pixel_noise_px = g.pixel_px;
+      o.seed = 5000 + static_cast<std::uint64_t>(t);
+      const sim::CalibSet set = sim::generateCalibSet(o);
+      addTrial(set, &row);
+      std::vector<Eigen::Matrix<double, 6, 6>> cam_cov;
+      if (g.pnp)
+        for (const auto& C : set.T_camera_board_true) cam_cov.push_back(bench::pnpCovariance(set.K, C, set.board.objectPoints(), g.pixel_px));
+      addBound(set, {g.robot_rad, g.robot_m, g.pnp ? 0 : g.camera_rad, g.pnp ? 0 : g.camera_m}, o.seed, &row, cam_cov);
+    }
+    print(g.label, calib::toString(mode).c_str(), row);
   }
 }
 
@@ -98,34 +142,29 @@ void print(const char* label, const char* mode, const Row& row) {
 
 int main(int argc, char** argv) {
   int trials = 100, image_trials = 10;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--trials")) trials = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--image-trials")) image_trials = std::atoi(argv[i + 1]);
-  }
+  CLI::App app{"Hand-eye benchmark: Pomona against OpenCV's five closed-form methods and the Cramér–Rao bound (markdown on stdout)"};
+  app.add_option("--trials", trials, "Sets per pose-level row")->check(CLI::Range(1, 100000))->capture_default_str();
+  app.add_option("--image-trials", image_trials, "Sets per image row (0: none)")->check(CLI::Range(0, 100000))->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
   std::printf("# Hand-eye benchmark\n\n%d trials per pose row, %d per image row, 10 poses, 9x6 board of 30 mm squares, "
-              "realsense-d415 intrinsics. Errors of X (T_gripper_camera or T_base_camera). Cramér–Rao bound: 50 draws "
-              "per trial from N(0, bound of that trial's set).\n\n"
-              "| noise | mode | method | rot median deg | rot p95 deg | trans median mm | trans p95 mm | 3σ coverage |\n"
-              "|---|---|---|---|---|---|---|---|\n", trials, image_trials);
-  for (double scale : {0.5, 1.0, 2.0})
-    for (auto mode : {calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand}) {
-      Row row;
-      for (int t = 0; t < trials; ++t) {
-        sim::CalibSetOptions o;
-        o.mode = mode;
-        o.robot_rotation_noise_rad = 0.001 * scale, o.robot_translation_noise_m = 0.001 * scale;
-        o.camera_rotation_noise_rad = 0.002 * scale, o.camera_translation_noise_m = 0.005 * scale;
-        o.seed = 5000 + static_cast<std::uint64_t>(t);
-        const sim::CalibSet set = sim::generateCalibSet(o);
-        addTrial(set, &row);
-        addBound(set, {o.robot_rotation_noise_rad, o.robot_translation_noise_m, o.camera_rotation_noise_rad,
-                       o.camera_translation_noise_m}, o.seed, &row);
-      }
-      const std::string label = std::to_string(scale).substr(0, 3) + "x pose";
-      print(label.c_str(), calib::toString(mode).c_str(), row);
-    }
+              "realsense-d415 intrinsics. Errors of X (T_gripper_camera or T_base_camera); \"/ park\": median rotation / "
+              "translation error over Park's (each method fixed on every set). Cramér–Rao bound: 50 draws per trial from "
+              "N(0, bound of that trial's set).\n\n"
+              "| noise | mode | method | rot median deg | rot p95 deg | trans median mm | trans p95 mm | / park (rot / trans) | 3σ coverage |\n"
+              "|---|---|---|---|---|---|---|---|---|\n", trials, image_trials);
+  const std::vector<Regime> regimes = {
+      {"OpenCV test 0.5x", 0.0005, 0.0005, 0.001, 0.0025, 0, false},
+      {"OpenCV test 1x", 0.001, 0.001, 0.002, 0.005, 0, false},
+      {"OpenCV test 2x", 0.002, 0.002, 0.004, 0.01, 0, false},
+      {"typical robot 1 mrad / 1 mm, PnP 0.3 px", 0.001, 0.001, 0, 0, 0.3, true},
+      {"cobot 0.5 mrad / 2 mm, PnP 0.3 px", 0.0005, 0.002, 0, 0, 0.3, true},
+      {"accurate robot 0.1 mrad / 0.1 mm, PnP 0.3 px", 0.0001, 0.0001, 0, 0, 0.3, true},
+      {"accurate robot 0.1 mrad / 0.1 mm, PnP 0.1 px", 0.0001, 0.0001, 0, 0, 0.1, true},
+  };
+  for (const Regime& g : regimes) runRegime(g, trials);
   // Image-level: board images rendered, corners detected, PnP; robot noise 1x.
   for (auto mode : {calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand}) {
+    if (image_trials == 0) break;
     Row row;
     int lost = 0;
     for (int t = 0; t < image_trials; ++t) {
@@ -164,8 +203,13 @@ int main(int argc, char** argv) {
         cam_cov.push_back(bench::pnpCovariance(set.K, C, set.board.objectPoints(), sigma_px));
       addBound(seen, {o.robot_rotation_noise_rad, o.robot_translation_noise_m, 0, 0}, o.seed, &row, cam_cov);
     }
-    print("images, grey noise 3", calib::toString(mode).c_str(), row);
-    if (lost) std::printf("| | | (%d board views not found) | | | | | |\n", lost);
+    if (image_trials > 0) print("images, grey noise 3, robot 1 mrad / 1 mm", calib::toString(mode).c_str(), row);
+    if (lost) std::printf("| | | (%d board views not found) | | | | | | |\n", lost);
   }
+  std::printf("\n## Summary: Pomona's median error over Park's and over the bound\n\n"
+              "| noise | mode | rot / park | trans / park | rot / bound | trans / bound | 3σ coverage |\n|---|---|---|---|---|---|---|\n");
+  for (const Summary& m : g_summary)
+    std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f | %.1f %% |\n", m.label.c_str(), m.mode.c_str(), m.rot_vs_park,
+                m.trans_vs_park, m.rot_vs_bound, m.trans_vs_bound, m.coverage);
   return 0;
 }

@@ -1,6 +1,8 @@
 #include "pomona/calib/board.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
@@ -155,38 +157,57 @@ BoardObservation detectBoard(const ColorImage& image, const BoardDefinition& b, 
       o.reason = "no " + std::to_string(b.cols) + "x" + std::to_string(b.rows) + " chessboard found";
       return o;
     }
-    cv::cornerSubPix(grey, corners, cv::Size(5, 5), cv::Size(-1, -1),
+    // Refinement window scaled to the squares as imaged: the more edge pixels it holds the less
+    // noise, but it must not reach the next corner. Half-window 0.4x the smallest spacing of
+    // neighbouring corners, within 2..20 px (a fixed 5 px wastes a near board's edges and
+    // reaches past a far board's squares).
+    double spacing = std::numeric_limits<double>::infinity();
+    for (int r = 0; r < b.rows; ++r)
+      for (int c = 0; c < b.cols; ++c) {
+        const cv::Point2f& p = corners[static_cast<size_t>(r * b.cols + c)];
+        if (c + 1 < b.cols) spacing = std::min(spacing, static_cast<double>(cv::norm(corners[static_cast<size_t>(r * b.cols + c + 1)] - p)));
+        if (r + 1 < b.rows) spacing = std::min(spacing, static_cast<double>(cv::norm(corners[static_cast<size_t>((r + 1) * b.cols + c)] - p)));
+      }
+    const int half = std::clamp(static_cast<int>(0.4 * spacing), 2, 20);
+    cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
     for (int k = 0; k < b.cols * b.rows; ++k) o.corner_ids.push_back(k);
   }
-  std::vector<cv::Point3f> obj;
-  for (int k : o.corner_ids) {
-    const Eigen::Vector3d& p = all[static_cast<size_t>(k)];
-    obj.emplace_back(float(p.x()), float(p.y()), float(p.z()));
-    o.object_points.push_back(p);
-  }
-  const cv::Matx33d Km(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
-  const cv::Mat dist(1, 5, CV_64F, const_cast<double*>(K.distortion.data()));
-  cv::Vec3d rvec, tvec;
-  if (!cv::solvePnP(obj, corners, Km, dist, rvec, tvec, false, cv::SOLVEPNP_ITERATIVE)) {
+  for (int k : o.corner_ids) o.object_points.push_back(all[static_cast<size_t>(k)]);
+  for (const auto& c : corners) o.corners_px.emplace_back(c.x, c.y);
+  if (!estimateBoardPose(o.object_points, o.corners_px, K, &o.T_camera_board, &o.pnp_rms_px)) {
     o.reason = "PnP failed";
     return o;
   }
+  o.found = true;
+  return o;
+}
+
+bool estimateBoardPose(const std::vector<Eigen::Vector3d>& object_points, const std::vector<Eigen::Vector2d>& corners_px,
+                       const Intrinsics& K, Pose* T, double* rms_px) {
+  if (object_points.size() != corners_px.size() || object_points.size() < 4) return false;
+  std::vector<cv::Point3d> obj;
+  std::vector<cv::Point2d> img;
+  for (const auto& p : object_points) obj.emplace_back(p.x(), p.y(), p.z());
+  for (const auto& q : corners_px) img.emplace_back(q.x(), q.y());
+  const cv::Matx33d Km(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+  const cv::Mat dist(1, 5, CV_64F, const_cast<double*>(K.distortion.data()));
+  cv::Vec3d rvec, tvec;
+  if (!cv::solvePnP(obj, img, Km, dist, rvec, tvec, false, cv::SOLVEPNP_ITERATIVE)) return false;
   cv::Matx33d R;
   cv::Rodrigues(rvec, R);
   Eigen::Matrix3d Re;
   cv::cv2eigen(cv::Mat(R), Re);
-  o.T_camera_board.linear() = Re;
-  o.T_camera_board.translation() = Eigen::Vector3d(tvec[0], tvec[1], tvec[2]);
-  double sq = 0;
-  for (size_t i = 0; i < corners.size(); ++i) {
-    o.corners_px.emplace_back(corners[i].x, corners[i].y);
-    const Eigen::Vector2d pr = K.project(o.T_camera_board * Eigen::Vector3d(obj[i].x, obj[i].y, obj[i].z));
-    sq += (pr - o.corners_px.back()).squaredNorm();
+  *T = Pose::Identity();
+  T->linear() = Re;
+  T->translation() = Eigen::Vector3d(tvec[0], tvec[1], tvec[2]);
+  if (!T->matrix().allFinite()) return false;
+  if (rms_px) {
+    double sq = 0;
+    for (size_t i = 0; i < obj.size(); ++i) sq += (K.project(*T * object_points[i]) - corners_px[i]).squaredNorm();
+    *rms_px = std::sqrt(sq / static_cast<double>(obj.size()));
   }
-  o.pnp_rms_px = std::sqrt(sq / corners.size());
-  o.found = true;
-  return o;
+  return true;
 }
 
 }  // namespace pomona::calib

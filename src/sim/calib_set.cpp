@@ -96,11 +96,18 @@ CalibSet generateCalibSet(const CalibSetOptions& o) {
     std::snprintf(name, sizeof name, "view_%02d.png", v);
     view.name = name;
     view.T_base_gripper = perturb(B, o.robot_rotation_noise_rad, o.robot_translation_noise_m, rng);
-    view.T_camera_board = perturb(C, o.camera_rotation_noise_rad, o.camera_translation_noise_m, rng);
     view.board_points = P;
-    for (const auto& p : P)
-      view.corners_px.push_back(set.K.project(view.T_camera_board * p) +
-                                o.pixel_noise_px * Eigen::Vector2d(rng.normal(), rng.normal()));
+    if (o.camera_pose_by_pnp) {
+      for (const auto& p : P)
+        view.corners_px.push_back(set.K.project(C * p) + o.pixel_noise_px * Eigen::Vector2d(rng.normal(), rng.normal()));
+      if (!calib::estimateBoardPose(P, view.corners_px, set.K, &view.T_camera_board))
+        throw Error("calibration set: PnP failed on a generated view (seed " + std::to_string(o.seed) + ")");
+    } else {
+      view.T_camera_board = perturb(C, o.camera_rotation_noise_rad, o.camera_translation_noise_m, rng);
+      for (const auto& p : P)
+        view.corners_px.push_back(set.K.project(view.T_camera_board * p) +
+                                  o.pixel_noise_px * Eigen::Vector2d(rng.normal(), rng.normal()));
+    }
     set.views.push_back(view);
   }
   return set;

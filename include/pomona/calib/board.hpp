@@ -42,6 +42,11 @@ struct BoardObservation {
 // them, so a partly hidden board still counts), then the board pose by PnP.
 BoardObservation detectBoard(const ColorImage& image, const BoardDefinition& board, const Intrinsics& K);
 
+// The board pose from corners by PnP (OpenCV iterative, distortion applied); false when PnP
+// fails or fewer than 4 corners. rms_px: the corners' reprojection RMS at that pose.
+bool estimateBoardPose(const std::vector<Eigen::Vector3d>& object_points, const std::vector<Eigen::Vector2d>& corners_px,
+                       const Intrinsics& K, Pose* T_camera_board, double* rms_px = nullptr);
+
 // Pinhole projection with OpenCV's distortion (k1 k2 p1 p2 k3); no checks.
 Eigen::Vector2d projectPoint(const Intrinsics& K, const Eigen::Vector3d& p_camera);
 

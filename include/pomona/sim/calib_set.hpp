@@ -20,6 +20,10 @@ struct CalibSetOptions {
   double camera_rotation_noise_rad = 0.002;    // on the board pose before its corners are projected
   double camera_translation_noise_m = 0.005;
   double pixel_noise_px = 0.0;                 // on each corner
+  // The camera's board pose as a real camera gets it: PnP from the corners (true projection
+  // plus pixel_noise_px), so its error is PnP's anisotropic one (depth worst); the camera
+  // noise levels above are then unused.
+  bool camera_pose_by_pnp = false;
   std::string camera = "realsense-d415";
   calib::BoardDefinition board{"chessboard", 9, 6, 0.03};
   std::uint64_t seed = 1;
