@@ -17,6 +17,7 @@
 
 #include "pomona/calib/board.hpp"
 #include "pomona/calib/hand_eye.hpp"
+#include "pomona/calib/hand_eye_planning.hpp"
 #include "pomona/sim/calib_set.hpp"
 #include "handeye_bound.hpp"
 
@@ -138,6 +139,77 @@ void runRegime(const Regime& g, int trials) {
   }
 }
 
+// After 6 views, 4 more: suggested (greedy on the information) against 4 drawn at random from
+// the same feasible candidates. Each added pose is then observed with the set's noise and the
+// 10 views solved; reported: the solver's translation sigma of X (norm of the per-axis sigmas),
+// its translation error, and the sigma predicted from the truth.
+void runSuggestion(int trials) {
+  std::printf("\n## Next-pose suggestion (issue 14)\n\n%d sets per mode: 6 views (robot 1 mrad / 1 mm, PnP from 0.3 px "
+              "corners), then 4 views suggested by `suggestNextPoses` or 4 drawn at random from the same feasible "
+              "candidates (board in view, gripper in the workspace), observed with the same noise and solved with all "
+              "10 views. Medians over sets.\n\n"
+              "| mode | 4 added poses | sigma t_X mm (solver) | error t_X mm | sigma t_X mm (from truth) | sigma r_X mrad (solver) |\n"
+              "|---|---|---|---|---|---|\n", trials);
+  for (auto mode : {calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand}) {
+    std::vector<double> sig[2], err[2], pred[2], rot[2], ratio;
+    for (int t = 0; t < trials; ++t) {
+      sim::CalibSetOptions o;
+      o.mode = mode;
+      o.n_views = 6;
+      o.camera_pose_by_pnp = true, o.pixel_noise_px = 0.3;
+      o.seed = 7000 + static_cast<std::uint64_t>(t);
+      const sim::CalibSet set = sim::generateCalibSet(o);
+      calib::HandEyeOptions ho;
+      ho.mode = mode;
+      const calib::HandEyeResult r6 = calib::solveHandEye(set.views, set.K, ho);
+      if (!r6.ok) continue;
+      calib::PosePlanOptions po;
+      po.seed = o.seed;
+      po = calib::workspaceAround(set.views, po);
+      const auto candidates = calib::candidatePoses(mode, r6.X, r6.Y, set.K, set.board, po);
+      if (candidates.size() < 8) continue;
+      const auto suggested = calib::suggestNextPoses(set.views, r6, set.K, set.board, 4, po, candidates);
+      std::mt19937_64 gen(o.seed);
+      std::vector<calib::PlannedPose> random;
+      std::vector<size_t> idx(candidates.size());
+      for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+      std::shuffle(idx.begin(), idx.end(), gen);
+      for (int k = 0; k < 4; ++k) random.push_back(candidates[idx[static_cast<size_t>(k)]]);
+      double sigma_pair[2] = {0, 0};
+      bool ok = true;
+      for (int which = 0; which < 2; ++which) {
+        const auto& added = which == 0 ? suggested : random;
+        std::vector<calib::HandEyeView> views = set.views;
+        std::vector<Pose> poses = set.T_base_gripper_true;
+        for (size_t k = 0; k < added.size(); ++k) {
+          views.push_back(sim::observeCalibView(set, added[k].T_base_gripper, o, o.seed * 31 + k + 100 * which,
+                                                "added_" + std::to_string(k)));
+          poses.push_back(added[k].T_base_gripper);
+        }
+        const calib::HandEyeResult r = calib::solveHandEye(views, set.K, ho);
+        if (!r.ok) {
+          ok = false;
+          break;
+        }
+        Eigen::Vector3d st, sr;
+        calib::predictedSigmas(mode, set.X_true, set.Y_true, set.K, set.board, poses, {0.001, 0, 0.001, 0.3}, &st, &sr);
+        sigma_pair[which] = r.sigma_translation_m.norm();
+        sig[which].push_back(r.sigma_translation_m.norm() * 1000);
+        err[which].push_back(calib::translationError(r.X, set.X_true) * 1000);
+        pred[which].push_back(st.norm() * 1000);
+        rot[which].push_back(r.sigma_rotation_rad.norm() * 1000);
+      }
+      if (ok) ratio.push_back(sigma_pair[0] / sigma_pair[1]);
+    }
+    const char* names[2] = {"suggested", "random feasible"};
+    for (int which = 0; which < 2; ++which)
+      std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f |\n", calib::toString(mode).c_str(), names[which], pct(sig[which], 0.5),
+                  pct(err[which], 0.5), pct(pred[which], 0.5), pct(rot[which], 0.5));
+    std::printf("| %s | suggested / random, paired median of the solver's sigma t_X | %.3f | | | |\n",
+                calib::toString(mode).c_str(), pct(ratio, 0.5));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -145,6 +217,10 @@ int main(int argc, char** argv) {
   CLI::App app{"Hand-eye benchmark: Pomona against OpenCV's five closed-form methods and the Cramér–Rao bound (markdown on stdout)"};
   app.add_option("--trials", trials, "Sets per pose-level row")->check(CLI::Range(1, 100000))->capture_default_str();
   app.add_option("--image-trials", image_trials, "Sets per image row (0: none)")->check(CLI::Range(0, 100000))->capture_default_str();
+  int suggest_trials = 50;
+  app.add_option("--suggest-trials", suggest_trials, "Sets per mode for the next-pose suggestion (0: none)")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   std::printf("# Hand-eye benchmark\n\n%d trials per pose row, %d per image row, 10 poses, 9x6 board of 30 mm squares, "
               "realsense-d415 intrinsics. Errors of X (T_gripper_camera or T_base_camera); \"/ park\": median rotation / "
@@ -211,5 +287,6 @@ int main(int argc, char** argv) {
   for (const Summary& m : g_summary)
     std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f | %.1f %% |\n", m.label.c_str(), m.mode.c_str(), m.rot_vs_park,
                 m.trans_vs_park, m.rot_vs_bound, m.trans_vs_bound, m.coverage);
+  if (suggest_trials > 0) runSuggestion(suggest_trials);
   return 0;
 }

@@ -28,6 +28,7 @@ add_library(pomona SHARED
   calib/hand_eye.cpp
   calib/view_noise.cpp
   calib/hand_eye_diagnosis.cpp
+  calib/hand_eye_planning.cpp
   cluster/kdtree.cpp
   cluster/dbscan.cpp
   map/obstacle_map.cpp

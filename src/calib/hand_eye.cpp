@@ -340,7 +340,17 @@ NoiseFit fitNoise(const ViewResiduals& rv, const HandEyeOptions& o, const detail
     if (static_cast<size_t>(std::count(next.begin(), next.end(), true)) < std::max<size_t>(4, (V + 1) / 2) || next == include) break;
     include = next;
   }
-  fit(include, V, &out.levels);
+  // The levels the solver whitens with: maximum likelihood with the supported terms chosen.
+  {
+    std::vector<detail::Vec6> r;
+    std::vector<detail::ViewNoiseShapes> sh;
+    for (size_t j = 0; j < V; ++j)
+      if (include[j]) r.push_back(rv.r[j]), sh.push_back(rv.shapes[j]);
+    const double n = 6.0 * static_cast<double>(r.size());
+    if (r.size() >= 2)
+      detail::fitNoiseLevelsSelected(r, sh, o.view_rotation_sigma_rad, o.view_translation_sigma_m, std::max(0.1, (n - 12) / n),
+                                     floor, &out.levels);
+  }
   return out;
 }
 

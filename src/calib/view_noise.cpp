@@ -1,5 +1,6 @@
 #include "view_noise.hpp"
 
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -105,7 +106,8 @@ bool fitNoiseLevels(const std::vector<Vec6>& residuals, const std::vector<ViewNo
       }
   }
   // Non-negative least squares over three unknowns: the best of the 7 active sets.
-  double best = std::numeric_limits<double>::infinity();
+  // The empty set (all levels 0) is a candidate too: the corner term may explain everything.
+  double best = b.allFinite() ? b.squaredNorm() : std::numeric_limits<double>::infinity();
   Eigen::Vector3d best_x = Eigen::Vector3d::Zero();
   for (int mask = 1; mask < 8; ++mask) {
     std::vector<int> cols;
@@ -122,10 +124,104 @@ bool fitNoiseLevels(const std::vector<Vec6>& residuals, const std::vector<ViewNo
       for (size_t c = 0; c < cols.size(); ++c) best_x[cols[c]] = xs[static_cast<Eigen::Index>(c)];
     }
   }
-  if (!(best < std::numeric_limits<double>::infinity()) || best_x.isZero()) return false;
+  if (!(best < std::numeric_limits<double>::infinity())) return false;
+  // Nothing beyond the corners' own PnP error: zero levels are the answer. With no corner
+  // term either the data are noise-free, and nothing can be fitted.
+  if (best_x.isZero() && !(levels->corner_px > 0)) return false;
   levels->robot_rotation = best_x[0];  // the shapes carry the units: x is in rad^2, m^2
   levels->camera_rotation = best_x[1];
   levels->translation = best_x[2];
+  return true;
+}
+
+namespace {
+
+// Negative log-likelihood (without the constant) of the residuals under levels theta of the
+// three terms, the corner term fixed.
+double negLogLik(const std::vector<Vec6>& r, const std::vector<ViewNoiseShapes>& sh, const Eigen::Vector3d& theta,
+                 double corner, double f, const Mat6& floor) {
+  double L = 0;
+  for (size_t v = 0; v < r.size(); ++v) {
+    const Mat6 S = f * (theta[0] * sh[v].robot_rotation + theta[1] * sh[v].camera_rotation + theta[2] * sh[v].translation +
+                        corner * sh[v].pnp) + floor;
+    const Eigen::LDLT<Mat6> ldlt(S);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 0).all()) return INFINITY;
+    L += 0.5 * (ldlt.vectorD().array().log().sum() + r[v].dot(ldlt.solve(r[v])));
+  }
+  return L;
+}
+
+// Fisher scoring over the terms in `active` (others held at 0), theta >= 0.
+Eigen::Vector3d fitML(const std::vector<Vec6>& r, const std::vector<ViewNoiseShapes>& sh, Eigen::Vector3d theta,
+                      const std::array<bool, 3>& active, double corner, double f, const Mat6& floor, double* L_out) {
+  for (int k = 0; k < 3; ++k)
+    if (!active[static_cast<size_t>(k)]) theta[k] = 0;
+  double L = negLogLik(r, sh, theta, corner, f, floor);
+  for (int it = 0; it < 30 && std::isfinite(L); ++it) {
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d I = Eigen::Matrix3d::Zero();
+    for (size_t v = 0; v < r.size(); ++v) {
+      const Mat6 G[3] = {f * sh[v].robot_rotation, f * sh[v].camera_rotation, f * sh[v].translation};
+      const Mat6 S = theta[0] * G[0] + theta[1] * G[1] + theta[2] * G[2] + f * corner * sh[v].pnp + floor;
+      const Mat6 Si = S.ldlt().solve(Mat6::Identity());
+      const Vec6 a = Si * r[v];
+      Mat6 SiG[3];
+      for (int k = 0; k < 3; ++k) SiG[k] = Si * G[k];
+      for (int k = 0; k < 3; ++k) {
+        if (!active[static_cast<size_t>(k)]) continue;
+        g[k] += 0.5 * (SiG[k].trace() - a.dot(G[k] * a));
+        for (int l = 0; l < 3; ++l)
+          if (active[static_cast<size_t>(l)]) I(k, l) += 0.5 * (SiG[k] * SiG[l]).trace();
+      }
+    }
+    for (int k = 0; k < 3; ++k)
+      if (!active[static_cast<size_t>(k)]) I(k, k) = 1, g[k] = 0;
+    const Eigen::Vector3d step = I.ldlt().solve(g);
+    if (!step.allFinite()) break;
+    double t = 1;
+    bool moved = false;
+    for (int half = 0; half < 12; ++half, t *= 0.5) {
+      const Eigen::Vector3d next = (theta - t * step).cwiseMax(0.0);
+      const double Ln = negLogLik(r, sh, next, corner, f, floor);
+      if (Ln < L) {
+        moved = (next - theta).norm() > 1e-9 * (theta.norm() + 1e-30);
+        theta = next, L = Ln;
+        break;
+      }
+    }
+    if (!moved) break;
+  }
+  *L_out = L;
+  return theta;
+}
+
+}  // namespace
+
+bool fitNoiseLevelsSelected(const std::vector<Vec6>& residuals, const std::vector<ViewNoiseShapes>& shapes, double scale_r,
+                            double scale_t, double dof_fraction, const Mat6& floor, ViewNoiseLevels* levels) {
+  ViewNoiseLevels start = *levels;
+  if (!fitNoiseLevels(residuals, shapes, scale_r, scale_t, dof_fraction, &start)) return false;
+  // (The empty set of terms is a candidate below: the corners may explain everything.)
+  // Starting values for a term the moment fit dropped: a small share of the units' scale.
+  const Eigen::Vector3d floor_theta(1e-2 * scale_r * scale_r, 1e-2 * scale_r * scale_r, 1e-2 * scale_t * scale_t);
+  const Eigen::Vector3d theta0 = Eigen::Vector3d(start.robot_rotation, start.camera_rotation, start.translation).cwiseMax(floor_theta);
+  const double penalty = 0.5 * std::log(6.0 * static_cast<double>(residuals.size()));  // BIC, per parameter, in -log L units
+  double best = INFINITY;
+  Eigen::Vector3d best_theta = Eigen::Vector3d::Zero();
+  for (int mask = 0; mask < 8; ++mask) {
+    const std::array<bool, 3> active = {(mask & 1) != 0, (mask & 2) != 0, (mask & 4) != 0};
+    double L = INFINITY;
+    const Eigen::Vector3d th = fitML(residuals, shapes, theta0, active, levels->corner_px, dof_fraction, floor, &L);
+    const double bic = L + penalty * (active[0] + active[1] + active[2]);
+    if (std::isfinite(bic) && bic < best) best = bic, best_theta = th;
+  }
+  if (!std::isfinite(best)) {
+    *levels = start;  // the moment fit, when no likelihood is finite
+    return true;
+  }
+  levels->robot_rotation = best_theta[0];
+  levels->camera_rotation = best_theta[1];
+  levels->translation = best_theta[2];
   return true;
 }
 

@@ -48,8 +48,18 @@ double cornerVariance(const std::vector<HandEyeView>& views, const std::vector<b
 // Fits robot_rotation, camera_rotation and translation (>= 0) so that the shapes' sum matches
 // residual outer products; scale_r, scale_t (rad, m) balance the units. dof_fraction: residual
 // degrees of freedom over residual count (leverage). Returns false when nothing could be
-// fitted (noise-free data): then `levels` is left as it was.
+// fitted (noise-free data, no corner term): then `levels` is left as it was. When the corner
+// term explains the residuals by itself the three levels are 0.
 bool fitNoiseLevels(const std::vector<Vec6>& residuals, const std::vector<ViewNoiseShapes>& shapes, double scale_r,
                     double scale_t, double dof_fraction, ViewNoiseLevels* levels);
+
+// The same three levels by maximum likelihood (r_v ~ N(0, dof_fraction * S_v), Fisher scoring
+// from the moment fit), with the terms the data support chosen by BIC among all subsets: a
+// term is kept only when it raises the log-likelihood by more than log(6V) / 2. Without this a
+// camera-rotation term that the PnP term already covers takes a share of the residual and
+// blurs the whitening (issue 14: 1.22x Park with an accurate robot). floor: the diagonal
+// added to every S_v (as the solver whitens). Returns false as fitNoiseLevels does.
+bool fitNoiseLevelsSelected(const std::vector<Vec6>& residuals, const std::vector<ViewNoiseShapes>& shapes, double scale_r,
+                            double scale_t, double dof_fraction, const Mat6& floor, ViewNoiseLevels* levels);
 
 }  // namespace pomona::calib::detail

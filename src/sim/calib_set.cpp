@@ -45,7 +45,38 @@ Pose perturb(const Pose& T, double sr, double st, Rng& rng) {
   return out;
 }
 
+// The view a camera and robot with o's noise report when the gripper is truly at B and the
+// camera truly sees the board at C.
+calib::HandEyeView noisyView(const CalibSet& set, const Pose& B, const Pose& C, const CalibSetOptions& o, Rng& rng,
+                             const std::string& name) {
+  const std::vector<Eigen::Vector3d> P = o.board.objectPoints();
+  calib::HandEyeView view;
+  view.name = name;
+  view.T_base_gripper = perturb(B, o.robot_rotation_noise_rad, o.robot_translation_noise_m, rng);
+  view.board_points = P;
+  if (o.camera_pose_by_pnp) {
+    for (const auto& p : P)
+      view.corners_px.push_back(set.K.project(C * p) + o.pixel_noise_px * Eigen::Vector2d(rng.normal(), rng.normal()));
+    if (!calib::estimateBoardPose(P, view.corners_px, set.K, &view.T_camera_board))
+      throw Error("calibration set: PnP failed on a generated view (seed " + std::to_string(o.seed) + ")");
+  } else {
+    view.T_camera_board = perturb(C, o.camera_rotation_noise_rad, o.camera_translation_noise_m, rng);
+    for (const auto& p : P)
+      view.corners_px.push_back(set.K.project(view.T_camera_board * p) +
+                                o.pixel_noise_px * Eigen::Vector2d(rng.normal(), rng.normal()));
+  }
+  return view;
+}
+
 }  // namespace
+
+calib::HandEyeView observeCalibView(const CalibSet& set, const Pose& T_base_gripper, const CalibSetOptions& o,
+                                    std::uint64_t seed, const std::string& name) {
+  const Pose A = set.mode == calib::HandEyeMode::eye_in_hand ? Pose(T_base_gripper.inverse()) : T_base_gripper;
+  const Pose C = set.X_true.inverse() * A * set.Y_true;
+  Rng rng(seed);
+  return noisyView(set, T_base_gripper, C, o, rng, name);
+}
 
 CalibSet generateCalibSet(const CalibSetOptions& o) {
   std::string why;
@@ -91,24 +122,9 @@ CalibSet generateCalibSet(const CalibSetOptions& o) {
                                                               : set.X_true * C * set.Y_true.inverse();
     set.T_base_gripper_true.push_back(B);
     set.T_camera_board_true.push_back(C);
-    calib::HandEyeView view;
     char name[32];
     std::snprintf(name, sizeof name, "view_%02d.png", v);
-    view.name = name;
-    view.T_base_gripper = perturb(B, o.robot_rotation_noise_rad, o.robot_translation_noise_m, rng);
-    view.board_points = P;
-    if (o.camera_pose_by_pnp) {
-      for (const auto& p : P)
-        view.corners_px.push_back(set.K.project(C * p) + o.pixel_noise_px * Eigen::Vector2d(rng.normal(), rng.normal()));
-      if (!calib::estimateBoardPose(P, view.corners_px, set.K, &view.T_camera_board))
-        throw Error("calibration set: PnP failed on a generated view (seed " + std::to_string(o.seed) + ")");
-    } else {
-      view.T_camera_board = perturb(C, o.camera_rotation_noise_rad, o.camera_translation_noise_m, rng);
-      for (const auto& p : P)
-        view.corners_px.push_back(set.K.project(view.T_camera_board * p) +
-                                  o.pixel_noise_px * Eigen::Vector2d(rng.normal(), rng.normal()));
-    }
-    set.views.push_back(view);
+    set.views.push_back(noisyView(set, B, C, o, rng, name));
   }
   return set;
 }

@@ -42,6 +42,11 @@ struct CalibSet {
 
 CalibSet generateCalibSet(const CalibSetOptions& options);
 
+// One more view of a set's truth: the gripper truly at T_base_gripper (a commanded pose), the
+// noise of `options` (its mode, board and camera are the set's). For planning experiments.
+calib::HandEyeView observeCalibView(const CalibSet& set, const Pose& T_base_gripper, const CalibSetOptions& options,
+                                    std::uint64_t seed, const std::string& name);
+
 // The board seen by K from T_camera_board: white border, black/white squares, grey background,
 // 2x2 supersampled, Gaussian pixel noise (grey levels).
 ColorImage renderBoardImage(const Intrinsics& K, const calib::BoardDefinition& board, const Pose& T_camera_board,
