@@ -1,9 +1,11 @@
 // pomona calibrate handeye | camera: install-time calibration from board images.
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <sstream>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -12,7 +14,9 @@
 #include "commands.hpp"
 #include "pomona/calib/board.hpp"
 #include "pomona/calib/hand_eye.hpp"
+#include "pomona/calib/hand_eye_check.hpp"
 #include "pomona/calib/hand_eye_diagnosis.hpp"
+#include "pomona/calib/hand_eye_planning.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/io/rgbd_frame.hpp"
@@ -67,99 +71,156 @@ class BoardFinder {
   int tried_ = 0, found_ = 0;
 };
 
+// The board views of a hand-eye set: images paired one to one with the pose rows.
+struct HandEyeInputs {
+  calib::BoardDefinition board;
+  Intrinsics K;
+  std::vector<calib::HandEyeView> views;
+  std::vector<int> view_rows;     // pose row of each view, for the pairing-shift diagnosis
+  std::vector<Pose> robot_poses;  // every row, file order
+  int skipped = 0;                // images without the board
+};
+
+struct PoseFileArgs {
+  std::string images, poses, board, intrinsics;
+  bool poses_inverted = false;
+  std::string quaternion_order = "xyzw", poses_unit = "m";
+};
+
+void addPoseFileOptions(CLI::App* cmd, PoseFileArgs& a) {
+  cmd->add_option("--images", a.images, "Directory of board images named in the poses CSV")->required();
+  cmd->add_option("--poses", a.poses, "Robot poses CSV: image,tx,ty,tz,qx,qy,qz,qw (T_base_gripper, metres)")->required();
+  cmd->add_option("--board", a.board, "Board YAML: type, cols, rows (inner corners), square_m")->required();
+  cmd->add_option("--intrinsics", a.intrinsics, "Camera intrinsics YAML")->required();
+  cmd->add_flag("--poses-inverted", a.poses_inverted, "The CSV rows are T_gripper_base (the inverse of what is expected)");
+  cmd->add_option("--quaternion-order", a.quaternion_order, "Order of the four quaternion columns: xyzw or wxyz")
+      ->check(CLI::IsMember({"xyzw", "wxyz"}))
+      ->capture_default_str();
+  cmd->add_option("--poses-unit", a.poses_unit, "Unit of the pose translations: m or mm")
+      ->check(CLI::IsMember({"m", "mm"}))
+      ->capture_default_str();
+}
+
+HandEyeInputs loadHandEyeInputs(const PoseFileArgs& a, const std::vector<io::NamedPath>& outputs) {
+  namespace fs = std::filesystem;
+  const auto files = listImages(a.images);
+  std::vector<io::NamedPath> inputs = imageInputs(files);
+  inputs.insert(inputs.end(), {{a.poses, "--poses file"}, {a.board, "--board file"}, {a.intrinsics, "--intrinsics file"}});
+  io::checkOutputPaths(inputs, outputs);
+  HandEyeInputs in;
+  in.board = calib::readBoardYaml(a.board, inputLimits());
+  in.K = io::readIntrinsicsYaml(a.intrinsics).intrinsics;
+  io::PoseFileReading reading;
+  reading.inverted = a.poses_inverted;
+  reading.quaternion_wxyz = a.quaternion_order == "wxyz";
+  reading.unit_m = a.poses_unit == "mm" ? 1e-3 : 1.0;
+  const auto poses = io::readPosesCsv(a.poses, inputLimits(), reading);
+  if (files.size() != poses.size())
+    throw Error(a.images + " has " + std::to_string(files.size()) + " images but " + a.poses + " has " +
+                std::to_string(poses.size()) + " pose rows: they must pair one to one");
+  for (const auto& p : poses) in.robot_poses.push_back(p.T_base_gripper);
+  BoardFinder finder(in.board, a.board);
+  for (size_t row = 0; row < poses.size(); ++row) {
+    const auto& p = poses[row];
+    const fs::path img = fs::path(a.images) / p.image;
+    std::error_code ec;
+    if (!fs::exists(img, ec)) throw Error(a.poses + ":" + std::to_string(p.line) + ": image '" + p.image + "' not found in " + a.images);
+    const ColorImage im = io::readColorImage(img.string(), inputLimits());
+    if (im.width != in.K.width || im.height != in.K.height)
+      throw Error(img.string() + ": image is " + std::to_string(im.width) + "x" + std::to_string(im.height) +
+                  " but the intrinsics are " + std::to_string(in.K.width) + "x" + std::to_string(in.K.height));
+    const calib::BoardObservation ob = finder.find(im, in.K);
+    if (!ob.found) {
+      std::cout << "  " << p.image << ": skipped (" << ob.reason << ")\n";
+      ++in.skipped;
+      continue;
+    }
+    calib::HandEyeView v;
+    v.name = p.image;
+    v.T_base_gripper = p.T_base_gripper;
+    v.board_points = ob.object_points;
+    v.corners_px = ob.corners_px;
+    v.T_camera_board = ob.T_camera_board;
+    in.views.push_back(v);
+    in.view_rows.push_back(static_cast<int>(row));
+  }
+  if (in.views.empty())
+    throw Error("the " + std::to_string(in.board.cols) + "x" + std::to_string(in.board.rows) + " board was found in none of the " +
+                std::to_string(poses.size()) + " images (wrong board size in " + a.board + "?)");
+  return in;
+}
+
+// Poses as CSV rows (T_base_gripper, metres, quaternion x y z w), to paste into a poses file.
+std::string poseRow(const std::string& image, const Pose& T) {
+  const Eigen::Quaterniond q(T.linear());
+  char row[320];
+  std::snprintf(row, sizeof row, "%s,%.6f,%.6f,%.6f,%.8f,%.8f,%.8f,%.8f", image.c_str(), T.translation().x(),
+                T.translation().y(), T.translation().z(), q.x(), q.y(), q.z(), q.w());
+  return row;
+}
+
+// "x,y,z[,rx,ry,rz]": translation in metres, rotation vector in radians.
+Pose parsePoseGuess(const std::string& text, const std::string& flag) {
+  std::vector<double> v;
+  std::stringstream ss(text);
+  for (std::string cell; std::getline(ss, cell, ',');) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(cell, &used));
+      if (cell.find_first_not_of(" \t", used) != std::string::npos) throw std::invalid_argument("trailing");
+    } catch (const std::exception&) {
+      throw Error(flag + ": '" + cell + "' is not a number (expected x,y,z[,rx,ry,rz] in metres and radians)");
+    }
+    if (!std::isfinite(v.back())) throw Error(flag + ": values must be finite");
+  }
+  if (v.size() != 3 && v.size() != 6) throw Error(flag + ": expected 3 or 6 numbers (x,y,z[,rx,ry,rz]), got " + std::to_string(v.size()));
+  Pose T = Pose::Identity();
+  T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+  if (v.size() == 6) T.linear() = calib::rotationFromVector({v[3], v[4], v[5]});
+  return T;
+}
+
 }  // namespace
 
 void addCalibrate(CLI::App& app, Runner& run) {
   CLI::App* cal = app.add_subcommand("calibrate", "Calibrate the camera or the camera-to-arm transform");
   cal->require_subcommand(1);
   struct Args {
-    std::string images, poses, board, intrinsics, mode = "eye-in-hand", out;
+    PoseFileArgs files;
+    std::string mode = "eye-in-hand", out;
     std::string objective = "pose";
     std::string plot;
-    bool poses_inverted = false, force = false;
-    std::string quaternion_order = "xyzw", poses_unit = "m";
+    bool force = false;
+    int suggest = 0;
   };
   auto a = std::make_shared<Args>();
   CLI::App* he = cal->add_subcommand("handeye", "Hand-eye calibration (eye-in-hand or eye-to-hand) from board images and robot poses");
-  he->add_option("--images", a->images, "Directory of board images named in the poses CSV")->required();
-  he->add_option("--poses", a->poses, "Robot poses CSV: image,tx,ty,tz,qx,qy,qz,qw (T_base_gripper, metres)")->required();
-  he->add_option("--board", a->board, "Board YAML: type, cols, rows (inner corners), square_m")->required();
-  he->add_option("--intrinsics", a->intrinsics, "Camera intrinsics YAML")->required();
+  addPoseFileOptions(he, a->files);
   he->add_option("--mode", a->mode, "eye-in-hand or eye-to-hand")->required();
   he->add_option("--objective", a->objective, "pose (default) or reprojection")->capture_default_str();
   he->add_option("--out", a->out, "Result YAML")->required();
   he->add_option("--plot", a->plot, "Write a per-view residual bar chart (PNG)");
-  he->add_flag("--poses-inverted", a->poses_inverted, "The CSV rows are T_gripper_base (the inverse of what is expected)");
-  he->add_option("--quaternion-order", a->quaternion_order, "Order of the four quaternion columns: xyzw or wxyz")
-      ->check(CLI::IsMember({"xyzw", "wxyz"}))
-      ->capture_default_str();
-  he->add_option("--poses-unit", a->poses_unit, "Unit of the pose translations: m or mm")
-      ->check(CLI::IsMember({"m", "mm"}))
-      ->capture_default_str();
   he->add_flag("--force", a->force, "Write the result even when the data contradict it (implausible noise)");
+  he->add_option("--suggest", a->suggest, "Also print the N robot poses that would shrink the uncertainty most")
+      ->check(CLI::Range(0, 100));
   he->callback([a, &run] {
     run = [a] {
-      namespace fs = std::filesystem;
-      const auto files = listImages(a->images);
-      std::vector<io::NamedPath> inputs = imageInputs(files);
-      inputs.insert(inputs.end(), {{a->poses, "--poses file"}, {a->board, "--board file"}, {a->intrinsics, "--intrinsics file"}});
-      io::checkOutputPaths(inputs, {{a->out, "--out"}, {a->plot, "--plot"}});
-      const calib::BoardDefinition board = calib::readBoardYaml(a->board, inputLimits());
-      const Intrinsics K = io::readIntrinsicsYaml(a->intrinsics).intrinsics;
-      io::PoseFileReading reading;
-      reading.inverted = a->poses_inverted;
-      reading.quaternion_wxyz = a->quaternion_order == "wxyz";
-      reading.unit_m = a->poses_unit == "mm" ? 1e-3 : 1.0;
-      const auto poses = io::readPosesCsv(a->poses, inputLimits(), reading);
-      if (files.size() != poses.size())
-        throw Error(a->images + " has " + std::to_string(files.size()) + " images but " + a->poses + " has " +
-                    std::to_string(poses.size()) + " pose rows: they must pair one to one");
-      std::vector<calib::HandEyeView> views;
-      std::vector<int> view_rows;  // pose row of each view, for the pairing-shift diagnosis
-      std::vector<Pose> robot_poses;
-      for (const auto& p : poses) robot_poses.push_back(p.T_base_gripper);
-      int skipped = 0;
-      BoardFinder finder(board, a->board);
-      for (const auto& p : poses) {
-        const fs::path img = fs::path(a->images) / p.image;
-        std::error_code ec;
-        if (!fs::exists(img, ec))
-          throw Error(a->poses + ":" + std::to_string(p.line) + ": image '" + p.image + "' not found in " + a->images);
-        const ColorImage im = io::readColorImage(img.string(), inputLimits());
-        if (im.width != K.width || im.height != K.height)
-          throw Error(img.string() + ": image is " + std::to_string(im.width) + "x" + std::to_string(im.height) +
-                      " but the intrinsics are " + std::to_string(K.width) + "x" + std::to_string(K.height));
-        const calib::BoardObservation ob = finder.find(im, K);
-        if (!ob.found) {
-          std::cout << "  " << p.image << ": skipped (" << ob.reason << ")\n";
-          ++skipped;
-          continue;
-        }
-        calib::HandEyeView v;
-        v.name = p.image;
-        v.T_base_gripper = p.T_base_gripper;
-        v.board_points = ob.object_points;
-        v.corners_px = ob.corners_px;
-        v.T_camera_board = ob.T_camera_board;
-        views.push_back(v);
-        view_rows.push_back(static_cast<int>(&p - poses.data()));
-      }
-      if (views.empty())
-        throw Error("the " + std::to_string(board.cols) + "x" + std::to_string(board.rows) + " board was found in none of the " +
-                    std::to_string(poses.size()) + " images (wrong board size in " + a->board + "?)");
+      const HandEyeInputs in = loadHandEyeInputs(a->files, {{a->out, "--out"}, {a->plot, "--plot"}});
+      const auto& views = in.views;
+      const Intrinsics& K = in.K;
       calib::HandEyeOptions o;
       o.mode = calib::parseHandEyeMode(a->mode);
       if (a->objective == "reprojection") o.objective = calib::HandEyeObjective::reprojection;
       else if (a->objective != "pose") throw Error("--objective must be pose or reprojection");
       const calib::HandEyeResult r = calib::solveHandEye(views, K, o);
-      std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, " << skipped
+      std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, " << in.skipped
                 << " without\n";
       if (r.solved)
         for (const auto& v : r.views) std::cout << "  " << v.name << ": RMS " << v.rms_px << " px" << (v.used ? "" : "  REJECTED") << "\n";
       for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
       // A fit the sensors cannot explain is a mistake in the inputs: say which, write nothing.
       if (r.solved) {
-        const calib::HandEyeDiagnosis d = calib::diagnoseHandEye(views, K, o, r, robot_poses, view_rows);
+        const calib::HandEyeDiagnosis d = calib::diagnoseHandEye(views, K, o, r, in.robot_poses, in.view_rows);
         if (!d.plausible) {
           std::cout << "implausible fit: " << d.why << "\nreadings tried:\n" << std::setprecision(2);
           for (const auto& alt : d.alternatives) {
@@ -181,10 +242,130 @@ void addCalibrate(CLI::App& app, Runner& run) {
                 << r.sigma_rotation_rad.norm() * 180 / M_PI << " deg, RMS " << r.rms_reprojection_px << " px, "
                 << r.views_used << " views used\n";
       std::cout << std::setprecision(2) << "noise the residuals show (per axis): robot rotation "
-                  << r.noise.robot_rotation_rad * 180 / M_PI << " deg, board-pose rotation "
-                  << r.noise.camera_rotation_rad * 180 / M_PI << " deg, translation " << r.noise.translation_m * 1000
-                  << " mm, corners " << r.noise.corner_px << " px\n";
+                << r.noise.robot_rotation_rad * 180 / M_PI << " deg, board-pose rotation "
+                << r.noise.camera_rotation_rad * 180 / M_PI << " deg, translation " << r.noise.translation_m * 1000
+                << " mm, corners " << r.noise.corner_px << " px\n";
       std::cout << "result: " << a->out << "\n";
+      if (a->suggest > 0) {
+        const auto next = calib::suggestNextPoses(views, r, K, in.board, a->suggest);
+        if (next.empty()) {
+          std::cout << "no feasible next pose found near the given ones (board in view, gripper within 0.1 m of the "
+                       "poses' box)\n";
+        } else {
+          std::cout << "next poses to add, best first (T_base_gripper: image,tx,ty,tz,qx,qy,qz,qw; metres), with the "
+                       "sigma of X predicted once each and the ones above are added:\n";
+          for (size_t k = 0; k < next.size(); ++k) {
+            char name[32];
+            std::snprintf(name, sizeof name, "next_%02zu.png", k + 1);
+            std::cout << poseRow(name, next[k].T_base_gripper) << "   # sigma t " << std::setprecision(2)
+                      << next[k].sigma_translation_m.norm() * 1000 << " mm, r " << std::setprecision(3)
+                      << next[k].sigma_rotation_rad.norm() * 180 / M_PI << " deg\n";
+          }
+        }
+      }
+      return 0;
+    };
+  });
+
+  // plan: a full set of poses for a new installation, from rough guesses of X and Y.
+  struct PlanArgs {
+    std::string board, intrinsics, mode, camera_guess, board_guess, workspace, out;
+    int views = 12;
+  };
+  auto pa = std::make_shared<PlanArgs>();
+  CLI::App* plan = cal->add_subcommand("plan", "Propose the robot poses of a new hand-eye set (the most informative views)");
+  plan->add_option("--board", pa->board, "Board YAML")->required();
+  plan->add_option("--intrinsics", pa->intrinsics, "Camera intrinsics YAML")->required();
+  plan->add_option("--mode", pa->mode, "eye-in-hand or eye-to-hand")->required();
+  plan->add_option("--camera-guess", pa->camera_guess,
+                   "Rough camera pose x,y,z[,rx,ry,rz] (metres, rotation vector in radians): T_gripper_camera "
+                   "(eye-in-hand) or T_base_camera (eye-to-hand)")->required();
+  plan->add_option("--board-guess", pa->board_guess,
+                   "Rough board pose x,y,z[,rx,ry,rz]: T_base_board (eye-in-hand) or T_gripper_board (eye-to-hand)")->required();
+  plan->add_option("--workspace", pa->workspace, "Gripper position box xmin,ymin,zmin,xmax,ymax,zmax (metres, base frame)")->required();
+  plan->add_option("--views", pa->views, "Number of poses")->check(CLI::Range(3, 100))->capture_default_str();
+  plan->add_option("--out", pa->out, "Poses CSV to write (image,tx,ty,tz,qx,qy,qz,qw; images view_NN.png)")->required();
+  plan->callback([pa, &run] {
+    run = [pa] {
+      io::checkOutputPaths({{pa->board, "--board file"}, {pa->intrinsics, "--intrinsics file"}}, {{pa->out, "--out"}});
+      const calib::BoardDefinition board = calib::readBoardYaml(pa->board, inputLimits());
+      const Intrinsics K = io::readIntrinsicsYaml(pa->intrinsics).intrinsics;
+      const calib::HandEyeMode mode = calib::parseHandEyeMode(pa->mode);
+      const Pose X = parsePoseGuess(pa->camera_guess, "--camera-guess"), Y = parsePoseGuess(pa->board_guess, "--board-guess");
+      calib::PosePlanOptions po;
+      {
+        std::vector<double> w;
+        std::stringstream ss(pa->workspace);
+        for (std::string cell; std::getline(ss, cell, ',');) {
+          try {
+            w.push_back(std::stod(cell));
+          } catch (const std::exception&) {
+            throw Error("--workspace: '" + cell + "' is not a number");
+          }
+        }
+        if (w.size() != 6) throw Error("--workspace: expected 6 numbers xmin,ymin,zmin,xmax,ymax,zmax");
+        po.workspace_min = Eigen::Vector3d(w[0], w[1], w[2]);
+        po.workspace_max = Eigen::Vector3d(w[3], w[4], w[5]);
+        std::string why;
+        if (!po.IsValid(&why)) throw Error("--workspace: " + why);
+      }
+      const auto poses = calib::planPoses(mode, X, Y, K, board, pa->views, {}, po);
+      if (static_cast<int>(poses.size()) < pa->views)
+        throw Error("only " + std::to_string(poses.size()) + " feasible poses found for " + std::to_string(pa->views) +
+                    " views: is the board within 0.35-0.8 m of the camera inside the workspace? (check --workspace and the guesses)");
+      std::string csv = "image,tx,ty,tz,qx,qy,qz,qw\n";
+      for (size_t k = 0; k < poses.size(); ++k) {
+        char name[32];
+        std::snprintf(name, sizeof name, "view_%02zu.png", k);
+        csv += poseRow(name, poses[k].T_base_gripper) + "\n";
+      }
+      io::writeFileAtomically(pa->out, [&](const std::string& tmp) {
+        std::ofstream f(tmp);
+        f << csv;
+        if (!f) throw Error(pa->out + ": cannot write");
+      });
+      std::cout << std::fixed << std::setprecision(2) << poses.size() << " poses written to " << pa->out
+                << "; predicted sigma of X with all of them (1 mrad / 1 mm robot, 0.3 px corners): "
+                << poses.back().sigma_translation_m.norm() * 1000 << " mm, " << std::setprecision(3)
+                << poses.back().sigma_rotation_rad.norm() * 180 / M_PI << " deg\n";
+      return 0;
+    };
+  });
+
+  // check: is a stored calibration still right? Predict a fresh set of views through it.
+  struct CheckArgs {
+    PoseFileArgs files;
+    std::string calibration;
+    bool board_unmoved = false;
+    double tolerance_px = 0;
+  };
+  auto ca = std::make_shared<CheckArgs>();
+  CLI::App* check = cal->add_subcommand("check", "Check a stored hand-eye calibration against fresh board views");
+  addPoseFileOptions(check, ca->files);
+  check->add_option("--calibration", ca->calibration, "Hand-eye result YAML (from calibrate handeye)")->required();
+  check->add_flag("--board-unmoved", ca->board_unmoved, "The board is where it was at calibration: use its stored pose");
+  check->add_option("--tolerance-px", ca->tolerance_px,
+                    "Median prediction error that counts as drift (default: 3x the calibration's RMS, at least 2 px)");
+  check->callback([ca, &run] {
+    run = [ca] {
+      io::checkOutputPaths({{ca->calibration, "--calibration file"}}, {});
+      const io::HandEyeFile cal_file = io::readHandEyeYaml(ca->calibration);
+      const HandEyeInputs in = loadHandEyeInputs(ca->files, {});
+      if (ca->board_unmoved && !cal_file.has_board)
+        throw Error(ca->calibration + ": no stored board pose (T_base_board / T_gripper_board) for --board-unmoved");
+      const calib::HandEyeCheck c =
+          calib::checkHandEye(in.views, in.K, cal_file.mode, cal_file.T, ca->board_unmoved ? &cal_file.T_board : nullptr);
+      const double tol = ca->tolerance_px > 0 ? ca->tolerance_px : std::max(2.0, 3 * cal_file.rms_reprojection_px);
+      std::cout << std::fixed << std::setprecision(2);
+      for (const auto& v : c.views) std::cout << "  " << v.name << ": " << v.rms_px << " px, " << v.mean_mm << " mm\n";
+      std::cout << "prediction error of " << ca->calibration << " on " << c.views.size() << " views ("
+                << (c.board_refit ? "board pose re-estimated" : "stored board pose") << "): median " << c.median_rms_px
+                << " px / " << c.median_mm << " mm, worst " << c.max_rms_px << " px; tolerance " << tol << " px\n";
+      if (c.median_rms_px > tol) {
+        std::cout << "DRIFT: the stored calibration no longer predicts the views (mount moved or knocked?): recalibrate\n";
+        return 3;
+      }
+      std::cout << "OK: the stored calibration holds\n";
       return 0;
     };
   });

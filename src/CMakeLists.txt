@@ -29,6 +29,7 @@ add_library(pomona SHARED
   calib/view_noise.cpp
   calib/hand_eye_diagnosis.cpp
   calib/hand_eye_planning.cpp
+  calib/hand_eye_check.cpp
   cluster/kdtree.cpp
   cluster/dbscan.cpp
   map/obstacle_map.cpp

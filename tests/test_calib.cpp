@@ -6,7 +6,9 @@
 
 #include "pomona/calib/board.hpp"
 #include "pomona/calib/hand_eye.hpp"
+#include "pomona/calib/hand_eye_check.hpp"
 #include "pomona/calib/hand_eye_diagnosis.hpp"
+#include "pomona/calib/hand_eye_planning.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/sim/calib_set.hpp"
@@ -223,6 +225,89 @@ TEST_P(HandEyeMistakes, EachMistakeIsNamed) {
 
 INSTANTIATE_TEST_SUITE_P(Modes, HandEyeMistakes,
                          ::testing::Values(calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand));
+
+// Issue 14: suggested next poses are feasible (board in view, gripper in the workspace) and
+// shrink the sigma of X more than random feasible ones, as predicted and as solved.
+TEST(HandEyePlanning, SuggestedPosesBeatRandomOnes) {
+  std::vector<double> ratio;
+  for (std::uint64_t seed : {31, 32, 33, 34, 35}) {
+    sim::CalibSetOptions o;
+    o.n_views = 6;
+    o.camera_pose_by_pnp = true, o.pixel_noise_px = 0.3;
+    o.seed = seed;
+    const sim::CalibSet set = sim::generateCalibSet(o);
+    const auto r6 = calib::solveHandEye(set.views, set.K, {});
+    ASSERT_TRUE(r6.ok) << r6.reason;
+    calib::PosePlanOptions po = calib::workspaceAround(set.views, {});
+    po.seed = seed;
+    const auto candidates = calib::candidatePoses(o.mode, r6.X, r6.Y, set.K, set.board, po);
+    ASSERT_GE(candidates.size(), 100u);
+    const auto next = calib::suggestNextPoses(set.views, r6, set.K, set.board, 4, po, candidates);
+    ASSERT_EQ(next.size(), 4u);
+    std::vector<Pose> with_next = set.T_base_gripper_true, with_random = set.T_base_gripper_true;
+    for (size_t k = 0; k < 4; ++k) {
+      // Feasible: inside the workspace, and the whole board in the image at the true geometry.
+      const Eigen::Vector3d t = next[k].T_base_gripper.translation();
+      EXPECT_TRUE((t.array() >= po.workspace_min.array()).all() && (t.array() <= po.workspace_max.array()).all());
+      const Pose C = set.X_true.inverse() * next[k].T_base_gripper.inverse() * set.Y_true;
+      for (const auto& p : set.board.objectPoints()) {
+        const Eigen::Vector2d uv = set.K.project(C * p);
+        EXPECT_TRUE(uv.x() > 0 && uv.y() > 0 && uv.x() < set.K.width && uv.y() < set.K.height);
+      }
+      with_next.push_back(next[k].T_base_gripper);
+      with_random.push_back(candidates[candidates.size() / 5 * k].T_base_gripper);
+      if (k > 0) {
+        EXPECT_LE(next[k].sigma_translation_m.norm(), next[k - 1].sigma_translation_m.norm() + 1e-12);
+      }
+    }
+    Eigen::Vector3d st_next, st_random;
+    calib::predictedSigmas(o.mode, set.X_true, set.Y_true, set.K, set.board, with_next, {}, &st_next, nullptr);
+    calib::predictedSigmas(o.mode, set.X_true, set.Y_true, set.K, set.board, with_random, {}, &st_random, nullptr);
+    ratio.push_back(st_next.norm() / st_random.norm());
+    // Observed and solved: the suggested set's solver sigma is below the 6-view one.
+    auto views = set.views;
+    for (size_t k = 0; k < 4; ++k) views.push_back(sim::observeCalibView(set, next[k].T_base_gripper, o, seed * 7 + k, "n"));
+    const auto r10 = calib::solveHandEye(views, set.K, {});
+    ASSERT_TRUE(r10.ok);
+    EXPECT_LT(r10.sigma_translation_m.norm(), 0.85 * r6.sigma_translation_m.norm());
+  }
+  std::sort(ratio.begin(), ratio.end());
+  EXPECT_LT(ratio[2], 0.8);
+  // A full plan for a new installation: every pose feasible, the sigma falls with each.
+  sim::CalibSetOptions o;
+  const sim::CalibSet set = sim::generateCalibSet(o);
+  calib::PosePlanOptions po;
+  const auto plan = calib::planPoses(o.mode, set.X_true, set.Y_true, set.K, set.board, 10, {}, po);
+  ASSERT_EQ(plan.size(), 10u);
+  EXPECT_LT(plan.back().sigma_translation_m.norm(), plan[5].sigma_translation_m.norm());
+  EXPECT_THROW(calib::planPoses(o.mode, set.X_true, set.Y_true, set.K, set.board, 2), Error);
+}
+
+// Issue 14: a stored calibration predicts fresh views; a drifted one does not.
+TEST(HandEyeCheck, DriftedMountIsNoticed) {
+  sim::CalibSetOptions o;
+  o.n_views = 8;
+  o.camera_pose_by_pnp = true, o.pixel_noise_px = 0.3;
+  for (auto mode : {calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand}) {
+    o.mode = mode;
+    o.seed = 41;
+    const sim::CalibSet set = sim::generateCalibSet(o);
+    // The robot's own 1 mrad / 1 mm leave about 2 px at 0.5 m.
+    const auto ok = calib::checkHandEye(set.views, set.K, mode, set.X_true);
+    EXPECT_LT(ok.median_rms_px, 3.0);
+    EXPECT_LT(ok.median_mm, 2.5);
+    const auto ok_stored = calib::checkHandEye(set.views, set.K, mode, set.X_true, &set.Y_true);
+    EXPECT_FALSE(ok_stored.board_refit);
+    EXPECT_LT(ok_stored.median_rms_px, 3.0);
+    // The camera knocked by 2 degrees on its mount: the views disagree even with the board refitted.
+    Pose drifted = set.X_true;
+    drifted.linear() = drifted.linear() * calib::rotationFromVector({0.035, 0, 0});
+    const auto bad = calib::checkHandEye(set.views, set.K, mode, drifted);
+    EXPECT_GT(bad.median_rms_px, 2 * ok.median_rms_px) << bad.median_rms_px;
+    EXPECT_GT(bad.median_rms_px, 4.0);
+  }
+  EXPECT_THROW(calib::checkHandEye({}, sim::generateCalibSet(o).K, o.mode, Pose::Identity()), Error);
+}
 
 TEST(HandEye, DegenerateSetsAreFlagged) {
   sim::CalibSetOptions o;

@@ -31,7 +31,7 @@ CliRun cli(const std::string& args) {
 
 TEST(Cli, HelpForEverySubcommand) {
   EXPECT_EQ(cli("--help").code, 0);
-  for (const char* sub : {"synth", "synth calib", "analyze", "detect", "eval detect", "calibrate handeye", "calibrate camera"}) {
+  for (const char* sub : {"synth", "synth calib", "analyze", "detect", "eval detect", "calibrate handeye", "calibrate camera", "calibrate plan", "calibrate check"}) {
     const CliRun r = cli(std::string(sub) + " --help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_NE(r.out.find("--"), std::string::npos) << sub;
@@ -124,6 +124,42 @@ TEST(Cli, SynthCalibThenCalibrateHandEye) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("poses_bad.csv:9"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("missing.png"), std::string::npos) << r.out;
+  // Issue 14: the next poses to add, as rows for the poses CSV.
+  r = cli(args + " --suggest 2");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("next_01.png,"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("next_02.png,"), std::string::npos) << r.out;
+  // Issue 14: calibrate check holds for the calibration, and reports drift of a knocked mount.
+  const std::string check_args = "calibrate check --images " + dir + "/images --poses " + dir + "/poses.csv --board " + dir +
+                                 "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --calibration ";
+  r = cli(check_args + dir + "/he.yaml");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("OK: the stored calibration holds"), std::string::npos) << r.out;
+  {
+    const pomona::io::HandEyeFile f = pomona::io::readHandEyeYaml(dir + "/he.yaml");
+    ASSERT_TRUE(f.has_board);
+    pomona::calib::HandEyeResult knocked;
+    knocked.mode = f.mode;
+    knocked.X = f.T;
+    knocked.X.linear() = knocked.X.linear() * pomona::calib::rotationFromVector({0, 0.04, 0});
+    knocked.Y = f.T_board;
+    knocked.rms_reprojection_px = f.rms_reprojection_px;
+    pomona::io::writeHandEyeYaml(dir + "/knocked.yaml", knocked);
+  }
+  r = cli(check_args + dir + "/knocked.yaml --board-unmoved");
+  EXPECT_EQ(r.code, 3) << r.out;
+  EXPECT_NE(r.out.find("DRIFT"), std::string::npos) << r.out;
+  // Issue 14: a plan for a new installation, readable as a poses file.
+  r = cli("calibrate plan --board " + dir + "/board.yaml --intrinsics " + dir +
+          "/intrinsics.yaml --mode eye-to-hand --camera-guess 1.2,0,0.45,0,1.5708,0 --board-guess 0,0,0.08 "
+          "--workspace=-0.5,-1,-0.5,2.5,1,1.5 --views 8 --out " + dir + "/plan.csv");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(pomona::io::readPosesCsv(dir + "/plan.csv").size(), 8u);
+  r = cli("calibrate plan --board " + dir + "/board.yaml --intrinsics " + dir +
+          "/intrinsics.yaml --mode eye-to-hand --camera-guess 1.2,0 --board-guess 0,0,0.08 "
+          "--workspace=-0.5,-1,-0.5,2.5,1,1.5 --out " + dir + "/plan2.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("--camera-guess: expected 3 or 6 numbers"), std::string::npos) << r.out;
   // Issue 14: the installer's mistakes stop the run, name the mistake and write nothing.
   const std::string base = "calibrate handeye --images " + dir + "/images --board " + dir + "/board.yaml --intrinsics " + dir +
                            "/intrinsics.yaml ";

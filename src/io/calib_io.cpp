@@ -141,14 +141,31 @@ HandEyeFile readHandEyeYaml(const std::string& path) {
   HandEyeFile h;
   if (fs["mode"].empty() || !fs["mode"].isString()) throw Error(path + ": missing 'mode' (eye_in_hand | eye_to_hand)");
   h.mode = calib::parseHandEyeMode(static_cast<std::string>(fs["mode"]));
-  const char* key = h.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera";
-  const cv::Mat m = detail::readSmallMatrix(fs[key], path, key, 4, 4);
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) h.T.matrix()(r, c) = m.at<double>(r, c);
-  const Eigen::Matrix3d R = h.T.linear();
-  if (!h.T.matrix().allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-4 ||
-      R.determinant() < 0.999 || (h.T.matrix().row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
-    throw Error(path + ": '" + key + "' is not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)");
+  const bool in_hand = h.mode == calib::HandEyeMode::eye_in_hand;
+  auto rigid = [&](const char* key) {
+    const cv::Mat m = detail::readSmallMatrix(fs[key], path, key, 4, 4);
+    Pose T = Pose::Identity();
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = m.at<double>(r, c);
+    const Eigen::Matrix3d R = T.linear();
+    if (!T.matrix().allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-4 ||
+        R.determinant() < 0.999 || (T.matrix().row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
+      throw Error(path + ": '" + key + "' is not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)");
+    return T;
+  };
+  h.T = rigid(in_hand ? "T_gripper_camera" : "T_base_camera");
+  const char* board_key = in_hand ? "T_base_board" : "T_gripper_board";
+  if (!fs[board_key].empty()) {
+    h.T_board = rigid(board_key);
+    h.has_board = true;
+  }
+  if (!fs["rms_reprojection_px"].empty()) {
+    if (!fs["rms_reprojection_px"].isReal() && !fs["rms_reprojection_px"].isInt())
+      throw Error(path + ": 'rms_reprojection_px' must be a number");
+    h.rms_reprojection_px = static_cast<double>(fs["rms_reprojection_px"]);
+    if (!(h.rms_reprojection_px >= 0) || !std::isfinite(h.rms_reprojection_px))
+      throw Error(path + ": 'rms_reprojection_px' must be a finite number >= 0");
+  }
   return h;
 }
 

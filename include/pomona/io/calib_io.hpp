@@ -36,6 +36,11 @@ void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& resul
 struct HandEyeFile {
   calib::HandEyeMode mode = calib::HandEyeMode::eye_in_hand;
   Pose T = Pose::Identity();
+  // The board's pose at calibration time: T_base_board (eye-in-hand) or T_gripper_board
+  // (eye-to-hand), when the file has it.
+  bool has_board = false;
+  Pose T_board = Pose::Identity();
+  double rms_reprojection_px = 0;  // of the calibration, 0 when absent
 };
 HandEyeFile readHandEyeYaml(const std::string& path);
 
