@@ -218,6 +218,8 @@ int main(int argc, char** argv) {
   app.add_option("--trials", trials, "Sets per pose-level row")->check(CLI::Range(1, 100000))->capture_default_str();
   app.add_option("--image-trials", image_trials, "Sets per image row (0: none)")->check(CLI::Range(0, 100000))->capture_default_str();
   int suggest_trials = 50;
+  std::string only;
+  app.add_option("--only", only, "Run only the rows whose noise label contains this text (\"images\" for the image rows)");
   app.add_option("--suggest-trials", suggest_trials, "Sets per mode for the next-pose suggestion (0: none)")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
@@ -237,7 +239,9 @@ int main(int argc, char** argv) {
       {"accurate robot 0.1 mrad / 0.1 mm, PnP 0.3 px", 0.0001, 0.0001, 0, 0, 0.3, true},
       {"accurate robot 0.1 mrad / 0.1 mm, PnP 0.1 px", 0.0001, 0.0001, 0, 0, 0.1, true},
   };
-  for (const Regime& g : regimes) runRegime(g, trials);
+  for (const Regime& g : regimes)
+    if (g.label.find(only) != std::string::npos) runRegime(g, trials);
+  if (std::string("images, grey noise 3, robot 1 mrad / 1 mm").find(only) == std::string::npos) image_trials = 0;
   // Image-level: board images rendered, corners detected, PnP; robot noise 1x.
   for (auto mode : {calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand}) {
     if (image_trials == 0) break;

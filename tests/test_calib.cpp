@@ -122,6 +122,27 @@ TEST(HandEye, OutlierViewIsRejected) {
   EXPECT_TRUE(warned);
 }
 
+// Issue 14: the reprojection objective says when it is the wrong model (pose errors dominate),
+// and keeps quiet when the corners are the only error.
+TEST(HandEye, ReprojectionObjectiveWarnsWhenPoseErrorsDominate) {
+  calib::HandEyeOptions ho;
+  ho.objective = calib::HandEyeObjective::reprojection;
+  auto warned = [](const calib::HandEyeResult& r) {
+    for (const auto& w : r.warnings)
+      if (w.find("--objective reprojection") != std::string::npos) return true;
+    return false;
+  };
+  sim::CalibSetOptions o;  // robot 1 mrad / 1 mm, board pose 2 mrad / 5 mm
+  const auto r = calib::solveHandEye(sim::generateCalibSet(o).views, sim::generateCalibSet(o).K, ho);
+  ASSERT_TRUE(r.ok) << r.reason;
+  EXPECT_TRUE(warned(r));
+  o.robot_rotation_noise_rad = o.robot_translation_noise_m = 0;
+  o.camera_pose_by_pnp = true, o.pixel_noise_px = 0.5;
+  const auto quiet = calib::solveHandEye(sim::generateCalibSet(o).views, sim::generateCalibSet(o).K, ho);
+  ASSERT_TRUE(quiet.ok) << quiet.reason;
+  EXPECT_FALSE(warned(quiet));
+}
+
 // Issue 14: two views with 5 cm / 5 deg pose errors are both rejected (one at a time), each with
 // its reason, and the result is as good as without them.
 TEST(HandEye, OutliersAreRejectedUntilNoneIsLeft) {
@@ -316,6 +337,7 @@ TEST(HandEye, DegenerateSetsAreFlagged) {
   std::vector<calib::HandEyeView> two(set.views.begin(), set.views.begin() + 2);
   auto r = calib::solveHandEye(two, set.K);
   EXPECT_FALSE(r.ok);
+  EXPECT_FALSE(r.solved);  // no per-view RMS to report
   EXPECT_NE(r.reason.find("views"), std::string::npos);
   // Pure translations: no rotation between robot poses.
   std::vector<calib::HandEyeView> flat = set.views;

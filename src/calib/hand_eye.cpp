@@ -250,9 +250,12 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
     const double dof = std::max(1.0, 6.0 * V - np);
     // The noise levels behind the whitening were estimated from the same residuals, so the
     // standardised error is Student-t rather than normal: report the t variance, nu / (nu - 2)
-    // times the plug-in one, with nu = 3V - 6 (conservative: three levels share the 6V - 12
-    // residual degrees of freedom; 1.09 for 10 views), so that 3 sigma keeps its coverage.
-    const double nu = 3.0 * V - 6.0;
+    // times the plug-in one. nu counts views, not residuals: a view's six residuals share its
+    // noise shapes, so the levels rest on about one piece of evidence per view, less the two
+    // levels typically fitted: nu = V - 2 (1.33 for 10 views). nu = 3V - 6 (1.09) left the
+    // PnP-dominated sets at 94 % coverage where exactly Gaussian errors give 98.4 % for six
+    // axes at once (docs/benchmarks.md).
+    const double nu = static_cast<double>(V) - 2.0;
     C = Hi * (chi2 / dof) * (nu > 4 ? nu / (nu - 2) : 3.0);
   } else {
     C = Hi * M * Hi * (V > 1 ? double(V) / (V - 1) : 1.0);
