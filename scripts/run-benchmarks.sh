@@ -9,7 +9,7 @@ mkdir -p "$out"
 b="$root/build/bench"
 "$b/bench_localize" --scenes 12 --apples 20 > "$out/localize.md"
 "$b/bench_plan" --trees 8 > "$out/plan.md"
-"$b/bench_handeye" --trials 300 --image-trials 100 > "$out/handeye.md"
+"$b/bench_handeye" --trials 300 --image-trials 100 --suggest-trials 100 > "$out/handeye.md"
 "$b/bench_soak" --frames 10000 > "$out/soak.md"
 data="${POMONA_DATA:-$root/../shared/data}"
 if [[ -d "$data/applebbch81" ]]; then

@@ -411,8 +411,8 @@ ViewOutlier worstByWhitenedResidual(const std::vector<HandEyeView>& views, const
   return worst;
 }
 
-// The view with the largest RMS when it is above outlier_factor times
-// the median of the used views and above min_outlier_px.
+// The view with the largest RMS when it is above `factor` times the median of the used views and
+// above min_outlier_px; its reason also gives how far its board pose is off.
 ViewOutlier worstByRms(const std::vector<HandEyeView>& views, const std::vector<bool>& use, const HandEyeOptions& o,
                        double factor, const Solve& s) {
   std::vector<double> rms;
@@ -439,12 +439,11 @@ ViewOutlier worstByRms(const std::vector<HandEyeView>& views, const std::vector<
   return worst;
 }
 
-
 // Share of the fitted board-pose variance (trace over the used views, rotation in radians times
 // the board distance, so both blocks are metres) that the corners' pixel noise does not explain:
 // robot rotation, translation and the board pose's own rotation error.
 double poseErrorShare(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
-                                const HandEyeOptions& o, const Solve& s) {
+                      const HandEyeOptions& o, const Solve& s) {
   const Pose X = fromParams(s.x), Y = fromParams(s.y);
   double pose_part = 0, all = 0;
   for (size_t v = 0; v < views.size(); ++v) {
@@ -559,9 +558,10 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
   };
   solveOnce(views, K, use, o, &s, nullptr);
   refine(2);
-  // Outlier views, one at a time until none is left: the worst view is rejected when its
-  // whitened residual is beyond what its noise explains (pose objective) or its RMS far above
-  // the median (reprojection objective); then the problem and the noise model are solved again.
+  // Outlier views, one at a time until none is left (HandEyeOptions::outlier_chi2): the worst
+  // view is rejected when its RMS is far above the median or (pose objective) its whitened
+  // residual beyond what its noise explains; then the problem and the noise model are solved
+  // again from a fresh start.
   std::vector<std::string> rejected_because(views.size());
   for (;;) {
     const int n_used = static_cast<int>(std::count(use.begin(), use.end(), true));

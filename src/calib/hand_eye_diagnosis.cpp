@@ -156,7 +156,7 @@ HandEyeDiagnosis diagnoseHandEye(const std::vector<HandEyeView>& views, const In
     return d;
   }
   HandEyeAlternative& b = d.alternatives[static_cast<size_t>(d.best)];
-  const std::string fit = "RMS " + fixed(b.rms_px, 2) + " px if read so, " + given;  // wxyz, mm
+  const std::string fit = "RMS " + fixed(b.rms_px, 2) + " px if read so, " + given;  // for w x y z and mm
   switch (b.mistake) {
     case PoseMistake::inverted_poses:
       d.message = "poses look inverted (T_gripper_base given, T_base_gripper expected): RMS " + fixed(b.rms_px, 2) +

@@ -1,5 +1,6 @@
 #include "pomona/calib/hand_eye_planning.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 

@@ -37,7 +37,7 @@ enum class PoseMistake { none, other_mode, inverted_poses, quaternion_wxyz, mill
 
 struct HandEyeAlternative {
   PoseMistake mistake = PoseMistake::none;
-  int pairing_shift = 0;         // pairing_shift: image k was paired with pose row k - shift
+  int pairing_shift = 0;         // pairing_shift: image k read with pose row k + shift
   HandEyeMode mode = HandEyeMode::eye_in_hand;  // the mode solved under
   bool ok = false;
   double rms_px = 0;             // reprojection RMS of the alternative's fit
