@@ -164,9 +164,10 @@ void addAnalyze(CLI::App& app, Runner& run) {
       fr.source = f.source;
       fr.camera = f.intrinsics;
       fr.fruits = localizeFruits(*f.cloud, f.intrinsics, dets, o);
+      std::optional<Pose> T_base_camera;
       if (!a->hand_eye.empty()) {
         const io::HandEyeFile he = io::readHandEyeYaml(a->hand_eye);
-        Pose T_base_camera = he.T;
+        T_base_camera = he.T;
         if (he.mode == calib::HandEyeMode::eye_in_hand) {
           if (!T_base_gripper)
             throw Error(a->hand_eye + " is eye-in-hand: --gripper-pose tx ty tz qx qy qz qw (T_base_gripper) is required");
@@ -175,7 +176,7 @@ void addAnalyze(CLI::App& app, Runner& run) {
           throw Error(a->hand_eye + " is eye-to-hand (a fixed camera): --gripper-pose does not apply");
         }
         for (auto& fruit : fr.fruits)
-          if (fruit.center_m) fruit.center_base_m = T_base_camera * *fruit.center_m;
+          if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
       }
       HarvestOptions ho;
       ho.map.resolution_m = a->map_resolution;
@@ -183,6 +184,9 @@ void addAnalyze(CLI::App& app, Runner& run) {
       ho.approach.gripper_radius_m = a->gripper_radius;
       map::ObstacleMap obstacle_map;
       const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fr.fruits, ho, &obstacle_map);
+      if (T_base_camera)
+        for (auto& fruit : fr.fruits)
+          if (fruit.approach_dir_m) fruit.approach_dir_base = T_base_camera->linear() * *fruit.approach_dir_m;
       for (size_t c = 0; c < hp.clusters.size(); ++c) fr.clusters.push_back({static_cast<int>(c), hp.clusters[c]});
       for (int i : hp.plan.order) fr.pick_order.push_back(fr.fruits[static_cast<size_t>(i)].id);
       if (!a->map_out.empty()) obstacle_map.save(a->map_out);
@@ -198,7 +202,7 @@ void addAnalyze(CLI::App& app, Runner& run) {
                 << std::setprecision(1) << hp.plan.time_s << " s at " << ho.plan.speed_m_s * 1000 << " mm/s), "
                 << hp.plan.skipped.size() << " skipped\n";
       for (const auto& s : hp.plan.skipped) std::cout << "  skipped " << s.id << ": " << s.reason << "\n";
-      std::cout << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible  cluster  pick  clear\n";
+      std::cout << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible  cluster  pick  clear  blocked_by\n";
       for (const auto& fruit : fr.fruits) {
         std::cout << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << fruit.status << std::right;
         if (fruit.center_m) {
@@ -207,7 +211,8 @@ void addAnalyze(CLI::App& app, Runner& run) {
                     << std::setw(8) << c.z() << std::setprecision(1) << std::setw(9) << 2000 * fruit.radius_m
                     << std::setw(9) << 1000 * fruit.center_sigma_m.norm() << std::setprecision(2) << std::setw(9)
                     << fruit.visible_fraction << std::setw(9) << fruit.cluster << std::setw(6) << fruit.pick_rank
-                    << std::setw(7) << (fruit.approach_clear ? (*fruit.approach_clear ? "yes" : "no") : "-");
+                    << std::setw(7) << (fruit.approach_clear ? (*fruit.approach_clear ? "yes" : "no") : "-") << "  "
+                    << (fruit.blocked_by.empty() ? "-" : fruit.blocked_by);
         }
         std::cout << "\n";
       }

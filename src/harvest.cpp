@@ -22,7 +22,16 @@ plan::ApproachResult approachOf(const plan::FruitSphere& f, const std::vector<pl
   Eigen::Vector3d lo, hi;
   plan::approachBounds(f, cam, o, &lo, &hi);
   const map::OccupiedVoxels v = m.occupiedIn(lo, hi);
-  return plan::checkApproach(f, others, v.centers_m, v.resolution_m, cam, o);
+  std::vector<bool> soft(v.kinds.size());
+  for (size_t i = 0; i < v.kinds.size(); ++i) soft[i] = v.kinds[i] == map::VoxelKind::soft;
+  return plan::checkApproach(f, others, v.centers_m, v.resolution_m, cam, o, soft);
+}
+
+void setApproach(Fruit& f, const plan::ApproachResult& a) {
+  f.approach_clear = a.clear;
+  f.approach_dir_m = a.direction;
+  f.approach_cost = a.leaf_voxels;
+  f.blocked_by = plan::toString(a.blocked_by);
 }
 
 }  // namespace
@@ -56,7 +65,8 @@ HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::v
   std::vector<plan::FruitSphere> fs;
   for (size_t i = 0; i < fruits.size(); ++i) {
     Fruit& f = fruits[i];
-    f.cluster = -1, f.pick_rank = -1, f.approach_clear.reset();
+    f.cluster = -1, f.pick_rank = -1, f.approach_clear.reset(), f.approach_dir_m.reset(), f.approach_dir_base.reset();
+    f.approach_cost = 0, f.blocked_by.clear();
     if (!f.center_m || !f.center_m->allFinite() || !(f.radius_m > 0)) continue;
     located.push_back(static_cast<int>(i));
     centres.push_back(*f.center_m);
@@ -90,15 +100,18 @@ HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::v
     t.pixel = f.detection.box_px.center();
     if (!a.clear && !a.blocked_by_fruits_only) {
       t.reachable = false;
-      t.reason = "every corridor blocked by branches or leaves (" + std::to_string(a.blocking_voxels) +
-                 " voxels in the clearest)";
+      t.reason = a.blocked_by == plan::Blocker::leaves
+                     ? "every corridor passes more leaves than the budget (" + std::to_string(a.leaf_voxels) + " leaf voxels in the cheapest, budget " +
+                           std::to_string(o.approach.leaf_budget_voxels) + ")"
+                     : "every corridor blocked by a branch, trunk, post or wire (" + std::to_string(a.blocking_voxels) +
+                           " voxels in the clearest)";
     }
     if (!a.clear && a.blocked_by_fruits_only)
       for (const std::string& id : a.fruit_only_blockers)
         for (size_t j = 0; j < fs.size(); ++j)
           if (fs[j].id == id) t.pick_after.push_back(static_cast<int>(j));
     h.approaches[static_cast<size_t>(located[k])] = a;
-    fruits[static_cast<size_t>(located[k])].approach_clear = a.clear;
+    setApproach(fruits[static_cast<size_t>(located[k])], a);
   }
   h.plan = plan::planPicking(targets, o.plan);
   // Map plan indices (into located) back to fruit indices; corridors at pick time.
@@ -106,7 +119,7 @@ HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::v
   for (size_t r = 0; r < h.plan.order.size(); ++r) {
     const int fi = located[static_cast<size_t>(h.plan.order[r])];
     fruits[static_cast<size_t>(fi)].pick_rank = static_cast<int>(r);
-    fruits[static_cast<size_t>(fi)].approach_clear = at_pick[r].clear;
+    setApproach(fruits[static_cast<size_t>(fi)], at_pick[r]);
     h.approaches[static_cast<size_t>(fi)] = at_pick[r];
     h.plan.order[r] = fi;
   }

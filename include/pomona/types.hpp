@@ -108,6 +108,13 @@ struct Fruit {
   int cluster = -1;                              // -1 = noise / not clustered
   int pick_rank = -1;                            // -1 = not planned
   std::optional<bool> approach_clear;
+  // The chosen approach corridor (planHarvest): travel direction (unit, camera frame; and in
+  // the base frame when a hand-eye result is given), its cost (leaf voxels pushed through) and
+  // what blocks it: "none", "leaves", "branch" or "fruit" (empty until planned).
+  std::optional<Eigen::Vector3d> approach_dir_m;
+  std::optional<Eigen::Vector3d> approach_dir_base;
+  double approach_cost = 0;
+  std::string blocked_by;
 };
 
 }  // namespace pomona

@@ -118,9 +118,16 @@ json fruitJson(const Fruit& f) {
     j["radius_sigma_m"] = f.radius_sigma_m;
   }
   if (f.center_base_m) j["center_base_m"] = vec3(*f.center_base_m);
-  if (f.cluster >= 0) j["cluster"] = f.cluster;
-  if (f.pick_rank >= 0) j["pick_rank"] = f.pick_rank;
+  // A fitted fruit carries every planning field (issue 13), so consumers never meet a missing
+  // one: cluster -1 (noise), pick_rank -1 (skipped), null when planning did not run.
+  if (f.center_m || f.cluster >= 0) j["cluster"] = f.cluster;
+  if (f.center_m || f.pick_rank >= 0) j["pick_rank"] = f.pick_rank;
   if (f.approach_clear) j["approach_clear"] = *f.approach_clear;
+  else if (f.center_m) j["approach_clear"] = nullptr;
+  if (!f.blocked_by.empty()) j["blocked_by"] = f.blocked_by;
+  else if (f.center_m) j["blocked_by"] = nullptr;
+  if (f.approach_dir_m) j["approach_dir_m"] = vec3(*f.approach_dir_m), j["approach_cost"] = f.approach_cost;
+  if (f.approach_dir_base) j["approach_dir_base"] = vec3(*f.approach_dir_base);
   return j;
 }
 
@@ -259,7 +266,19 @@ std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
       f.n_points = optInt(cf, fruits[k], "n_points", 0, 0, kMaxInt);
       f.cluster = optInt(cf, fruits[k], "cluster", -1, -1, kMaxInt);
       f.pick_rank = optInt(cf, fruits[k], "pick_rank", -1, -1, kMaxInt);
-      if (fruits[k].contains("approach_clear")) f.approach_clear = fruits[k]["approach_clear"].get<bool>();
+      if (fruits[k].contains("approach_clear") && !fruits[k]["approach_clear"].is_null()) {
+        if (!fruits[k]["approach_clear"].is_boolean()) cf.fail("approach_clear: expected true, false or null");
+        f.approach_clear = fruits[k]["approach_clear"].get<bool>();
+      }
+      if (fruits[k].contains("blocked_by") && !fruits[k]["blocked_by"].is_null()) {
+        const json& b = fruits[k]["blocked_by"];
+        if (!b.is_string() || (b != "none" && b != "leaves" && b != "branch" && b != "fruit"))
+          cf.fail("blocked_by: expected none, leaves, branch, fruit or null");
+        f.blocked_by = b.get<std::string>();
+      }
+      f.approach_dir_m = optVec3(cf, fruits[k], "approach_dir_m");
+      f.approach_dir_base = optVec3(cf, fruits[k], "approach_dir_base");
+      f.approach_cost = optNumber(cf, fruits[k], "approach_cost", 0.0);
       fr.fruits.push_back(f);
     }
     if (jf.contains("clusters")) {

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <array>
+#include <unordered_map>
 #include <unordered_set>
 
 #include <octomap/OcTree.h>
@@ -16,6 +18,12 @@ namespace pomona::map {
 struct ObstacleMap::Tree {
   explicit Tree(double res) : t(res) {}
   octomap::OcTree t;
+  // Per voxel: pixels that voted soft and rigid, over every insertion.
+  std::unordered_map<octomap::OcTreeKey, std::array<std::uint32_t, 2>, octomap::OcTreeKey::KeyHash> votes;
+  VoxelKind kind(const octomap::OcTreeKey& k) const {
+    const auto it = votes.find(k);
+    return it != votes.end() && it->second[0] > it->second[1] ? VoxelKind::soft : VoxelKind::rigid;
+  }
 };
 
 bool ObstacleMapOptions::IsValid(std::string* why) const {
@@ -30,6 +38,8 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
   if (!(max_range_m > resolution_m)) return fail("max_range_m must exceed the resolution");
   if (!(fruit_margin_m >= 0)) return fail("fruit_margin_m must be >= 0");
   if (!depth_noise.IsValid()) return fail("depth_noise: need 0 < sigma0_m < 1 and 0 <= per_m, per_m2 < 1 (metres)");
+  if (!(leaf_excess_green > -2 && leaf_excess_green < 2)) return fail("leaf_excess_green must be in (-2, 2)");
+  if (min_brightness < 0 || min_brightness > 765) return fail("min_brightness must be in [0, 765]");
   return true;
 }
 
@@ -61,6 +71,15 @@ bool inFruit(const Eigen::Vector3d& p, const std::vector<fit::Sphere>& fruits, c
 }
 
 octomap::point3d toOcto(const Eigen::Vector3d& p) { return {float(p.x()), float(p.y()), float(p.z())}; }
+
+// Does this pixel's colour say leaf? (ObstacleMap's header: excess green of the chromatic
+// coordinates, dark pixels undecided and so rigid.)
+bool leafColour(const std::array<std::uint8_t, 3>& bgr, const ObstacleMapOptions& o) {
+  const int sum = bgr[0] + bgr[1] + bgr[2];
+  if (sum < o.min_brightness || sum == 0) return false;
+  const double exg = (2.0 * bgr[1] - bgr[2] - bgr[0]) / sum;
+  return exg > o.leaf_excess_green;
+}
 
 void checkCloud(const OrganizedCloud& c) {
   if (c.empty() || c.xyz.size() != static_cast<size_t>(c.width) * c.height)
@@ -118,9 +137,19 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
   std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash> occupied;
   occupied.reserve(1 << 16);
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  // Kind votes are counted over each run of pixels in one voxel and added when the run ends.
+  const bool colour = options_.classify_leaves && cloud.bgr.size() == cloud.xyz.size();
+  auto& votes = tree_->votes;
   for (int y = 0; y < cloud.height; ++y) {
-    octomap::OcTreeKey last;
+    octomap::OcTreeKey last(0, 0, 0);
     bool have_last = false;
+    std::array<std::uint32_t, 2> run{0, 0};
+    auto flush = [&] {
+      if (!have_last) return;
+      auto& v = votes[last];
+      v[0] += run[0], v[1] += run[1];
+      run = {0, 0};
+    };
     for (int x = 0; x < cloud.width; ++x) {
       const size_t i = cloud.index(x, y);
       if (!cloud.valid(i)) continue;
@@ -130,11 +159,18 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
       const Eigen::Vector3d pm = T * pc;
       octomap::OcTreeKey key;
       if (!t.coordToKeyChecked(toOcto(pm), key)) continue;
-      if (have_last && key == last) continue;
+      const int vote = colour && leafColour(cloud.bgr[i], options_) ? 0 : 1;
+      if (have_last && key == last) {
+        ++run[static_cast<size_t>(vote)];
+        continue;
+      }
+      flush();
       last = key, have_last = true;
+      ++run[static_cast<size_t>(vote)];
       occupied.insert(key);
       lo = lo.cwiseMin(pm), hi = hi.cwiseMax(pm);
     }
+    flush();
   }
   // Free space by projective ray casting: a mapped occupied voxel inside this view whose
   // pixel shows a surface clearly behind it lies on a ray that passed through it: a miss.
@@ -185,6 +221,12 @@ InsertStats ObstacleMap::insertPlain(const OrganizedCloud& cloud, const Pose& T,
   return s;
 }
 
+VoxelKind ObstacleMap::kindAt(const Eigen::Vector3d& p) const {
+  octomap::OcTreeKey key;
+  if (!tree_->t.coordToKeyChecked(toOcto(p), key)) return VoxelKind::rigid;
+  return tree_->kind(key);
+}
+
 bool ObstacleMap::isOccupied(const Eigen::Vector3d& p) const {
   const octomap::OcTreeNode* n = tree_->t.search(toOcto(p));
   return n && tree_->t.isNodeOccupied(n);
@@ -205,6 +247,7 @@ OccupiedVoxels ObstacleMap::occupiedIn(const Eigen::Vector3d& lo, const Eigen::V
     if (!t.isNodeOccupied(*it)) continue;
     if (it.getDepth() == t.getTreeDepth()) {
       out.centers_m.emplace_back(it.getX(), it.getY(), it.getZ());
+      out.kinds.push_back(tree_->kind(it.getKey()));
       continue;
     }
     // A pruned inner leaf: expand into voxel centres inside the box.
@@ -215,7 +258,8 @@ OccupiedVoxels ObstacleMap::occupiedIn(const Eigen::Vector3d& lo, const Eigen::V
       for (int j = 0; j < n; ++j)
         for (int k = 0; k < n; ++k) {
           const Eigen::Vector3d p = c + r * (Eigen::Vector3d(i, j, k) - Eigen::Vector3d::Constant((n - 1) / 2.0));
-          if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all()) out.centers_m.push_back(p);
+          if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all())
+            out.centers_m.push_back(p), out.kinds.push_back(kindAt(p));
         }
   }
   return out;

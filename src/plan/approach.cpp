@@ -18,7 +18,18 @@ bool ApproachOptions::IsValid(std::string* why) const {
   if (rings < 0 || per_ring < 1) return fail("rings >= 0 and per_ring >= 1");
   if (axis && !(axis->allFinite() && axis->norm() > 1e-9)) return fail("axis must be a finite non-zero vector");
   if (!(voxel_inflation >= 0)) return fail("voxel_inflation must be >= 0");
+  if (leaf_budget_voxels < 0) return fail("leaf_budget_voxels must be >= 0");
   return true;
+}
+
+std::string toString(Blocker b) {
+  switch (b) {
+    case Blocker::none: return "none";
+    case Blocker::leaves: return "leaves";
+    case Blocker::branch: return "branch";
+    case Blocker::fruit: return "fruit";
+  }
+  return "none";
 }
 
 namespace {
@@ -60,24 +71,32 @@ void approachBounds(const FruitSphere& f, const Eigen::Vector3d& cam, const Appr
 
 ApproachResult checkApproach(const FruitSphere& f, const std::vector<FruitSphere>& others,
                              const std::vector<Eigen::Vector3d>& voxels, double voxel, const Eigen::Vector3d& cam,
-                             const ApproachOptions& o) {
+                             const ApproachOptions& o, const std::vector<bool>& soft) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("approach options: " + why);
   if (!f.center_m.allFinite() || !(f.radius_m > 0)) throw Error("approach: fruit '" + f.id + "' has no finite centre and radius");
+  if (!soft.empty() && soft.size() != voxels.size())
+    throw Error("approach: " + std::to_string(soft.size()) + " voxel kinds for " + std::to_string(voxels.size()) + " voxels");
   const double vr = o.voxel_inflation * voxel;
   ApproachResult best;
   best.clearance_m = -std::numeric_limits<double>::infinity();
   size_t fewest_fruit_blockers = std::numeric_limits<size_t>::max();
+  bool some_rigid_free = false;  // a direction no rigid voxel blocks (leaves or fruits may)
   for (const Eigen::Vector3d& d : directions(coneAxis(f, cam, o), o)) {
     const Eigen::Vector3d surface = f.center_m - d * f.radius_m, pre = surface - d * o.standoff_m;
-    double clearance = std::numeric_limits<double>::infinity();
-    int n_vox = 0;
+    double clearance = std::numeric_limits<double>::infinity();  // from rigid voxels and fruits
+    int n_rigid = 0, n_leaf = 0;
     std::vector<std::string> fruits;
-    for (const auto& p : voxels) {
+    for (size_t i = 0; i < voxels.size(); ++i) {
+      const Eigen::Vector3d& p = voxels[i];
       if ((p - f.center_m).norm() < f.radius_m + vr) continue;  // the fruit's own surface voxels
       const double c = segmentDistance(p, pre, surface) - vr - o.gripper_radius_m;
+      if (!soft.empty() && soft[i]) {
+        n_leaf += c < 0;
+        continue;
+      }
       clearance = std::min(clearance, c);
-      n_vox += c < 0;
+      n_rigid += c < 0;
     }
     for (const auto& g : others) {
       if (g.id == f.id || !g.center_m.allFinite()) continue;
@@ -85,24 +104,36 @@ ApproachResult checkApproach(const FruitSphere& f, const std::vector<FruitSphere
       clearance = std::min(clearance, c);
       if (c < 0) fruits.push_back(g.id);
     }
+    const bool leaves_ok = n_leaf <= o.leaf_budget_voxels;
+    const int n_vox = n_rigid + (leaves_ok ? 0 : n_leaf);
     const bool clear = n_vox == 0 && fruits.empty();
+    some_rigid_free |= n_rigid == 0;
     if (n_vox == 0 && !fruits.empty() && fruits.size() < fewest_fruit_blockers) {
       fewest_fruit_blockers = fruits.size();
       best.blocked_by_fruits_only = true;
       best.fruit_only_blockers = fruits;
     }
-    // Prefer clear, then larger clearance; the axis comes first, so ties keep it.
-    const bool better = (clear && !best.clear) || (clear == best.clear && clearance > best.clearance_m);
+    // Prefer clear; among clear the fewest leaves, then more clearance; among blocked the most
+    // clearance. The axis comes first, so ties keep it.
+    bool better;
+    if (clear != best.clear) better = clear;
+    else if (clear && n_leaf != best.leaf_voxels) better = n_leaf < best.leaf_voxels;
+    else better = clearance > best.clearance_m;
     if (better) {
       best.clear = clear;
       best.direction = d;
       best.pregrasp_m = pre;
       best.clearance_m = clearance;
       best.blocking_voxels = n_vox;
+      best.leaf_voxels = n_leaf;
       best.blocking_fruits = fruits;
     }
   }
   if (best.clear) best.blocked_by_fruits_only = false, best.fruit_only_blockers.clear();
+  best.blocked_by = best.clear                   ? Blocker::none
+                    : best.blocked_by_fruits_only ? Blocker::fruit
+                    : some_rigid_free             ? Blocker::leaves
+                                                  : Blocker::branch;
   best.clearance_m = std::min(best.clearance_m, 1.0);  // nothing within reach: report 1 m
   return best;
 }

@@ -10,6 +10,16 @@
 // through, and takes a miss. Unknown space stays unknown (the corridor check needs occupied
 // voxels only). insertPlain is OctoMap's own insertPointCloud of every valid point (ray
 // casting every ray), kept as the baseline.
+//
+// Voxel kinds (issue 13): a gripper pushes leaves aside but must never drive through a branch,
+// a trunk, a post or a wire. Each occupied voxel keeps votes from the pixels that fell into it:
+// soft (a leaf) when the pixel's colour is vegetation by the excess-green index of its
+// chromatic coordinates, ExG = 2g - r - b > leaf_excess_green (Woebbecke et al. 1995; leaves
+// reflect green over red and blue, bark, wood, steel and wire do not), rigid otherwise; dark
+// pixels (chromaticity undefined in shadow) and frames without colour vote rigid, so
+// doubt always blocks. The votes live beside the octree (save() writes the plain .ot that
+// OctoMap's tools read; the kinds are not saved).
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -28,8 +38,13 @@ struct ObstacleMapOptions {
   // the sensor's depth noise at the fruit's depth (as in SphereFitOptions).
   double fruit_margin_m = 0.01;
   DepthNoise depth_noise;
+  bool classify_leaves = true;      // false: every voxel is rigid (the behaviour before issue 13)
+  double leaf_excess_green = 0.05;  // ExG above this is vegetation (the index's usual cut)
+  int min_brightness = 40;          // R + G + B below this (of 765) votes rigid
   bool IsValid(std::string* why) const;
 };
+
+enum class VoxelKind : std::uint8_t { rigid, soft };
 
 struct InsertStats {
   size_t points_used = 0;       // after sampling, range and fruit carving
@@ -38,9 +53,10 @@ struct InsertStats {
   double ms = 0;
 };
 
-// A box query result: occupied voxel centres (map frame) and the voxel edge.
+// A box query result: occupied voxel centres (map frame), their kinds, and the voxel edge.
 struct OccupiedVoxels {
   std::vector<Eigen::Vector3d> centers_m;
+  std::vector<VoxelKind> kinds;  // index-aligned with centers_m
   double resolution_m = 0;
 };
 
@@ -59,6 +75,7 @@ class ObstacleMap {
                           const std::vector<fit::Sphere>& fruits = {});
 
   bool isOccupied(const Eigen::Vector3d& p_map) const;  // unknown = false
+  VoxelKind kindAt(const Eigen::Vector3d& p_map) const;  // rigid unless the soft votes win
   size_t numOccupied() const;
   OccupiedVoxels occupiedIn(const Eigen::Vector3d& min_m, const Eigen::Vector3d& max_m) const;
   std::vector<Eigen::Vector3d> occupiedCenters() const;
