@@ -1,19 +1,26 @@
 // Planning and mapping benchmark on generated trees: picking path length, time at 100 mm/s,
 // blocked approaches chosen and planning time for Pomona's planner and the baselines
 // (paper s002, sequential scan order, random); obstacle-map insertion time and occupied-voxel
-// agreement, fast insertion against OctoMap's plain insertPointCloud. Prints markdown.
+// agreement, fast insertion against OctoMap's plain insertPointCloud; leafy trees (issue 13):
+// apples planned whose straight corridor misses every branch, planned corridors through a
+// branch, and voxel kinds against the rendered labels, with leaf classification on and off.
+// Prints markdown.
 //
-//   bench_plan [--trees N] [--seed S]
+//   bench_plan [--trees N] [--seed S] [--leafy-trees N]
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
 
 #include "pomona/harvest.hpp"
 #include "pomona/sim/render.hpp"
+
+#include <CLI/CLI.hpp>
 
 using namespace pomona;
 
@@ -24,15 +31,139 @@ struct Acc {
   int n = 0;
 };
 
+// Closest distance between segments [a0, a1] and [b0, b1] (sampled finely enough for
+// centimetre corridors).
+double segmentSegmentDistance(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1, const Eigen::Vector3d& b0,
+                              const Eigen::Vector3d& b1) {
+  double best = 1e300;
+  const int n = 64;
+  for (int i = 0; i <= n; ++i) {
+    const Eigen::Vector3d p = a0 + (a1 - a0) * (double(i) / n);
+    const Eigen::Vector3d ab = b1 - b0;
+    const double t = std::clamp((p - b0).dot(ab) / std::max(ab.squaredNorm(), 1e-18), 0.0, 1.0);
+    best = std::min(best, (b0 + t * ab - p).norm());
+  }
+  return best;
+}
+
+// Does the corridor of a fruit along travel direction d pass within the gripper radius of any
+// truth branch or trunk?
+bool corridorHitsBranch(const sim::Scene& scene, const Eigen::Vector3d& c, double radius, const Eigen::Vector3d& d,
+                        const plan::ApproachOptions& o) {
+  const Eigen::Vector3d surface = c - d * radius, pre = surface - d * o.standoff_m;
+  for (const auto& b : scene.branches)
+    if (segmentSegmentDistance(pre, surface, b.p0_m, b.p1_m) < b.radius_m + o.gripper_radius_m) return true;
+  return false;
+}
+
+// Leafy trees: many leaves, clustered at the fruit. Planning with leaf classification on and
+// off (every voxel rigid, as before issue 13), and voxel kinds against the rendered labels.
+void runLeafy(int trees, std::uint64_t seed) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  struct Side {
+    int eligible = 0, planned_eligible = 0, planned = 0, through_branch = 0, fruits = 0, blocked_leaves = 0, blocked_branch = 0;
+  } side[2];
+  long tp = 0, fp = 0, fn = 0, tn = 0;
+  double leaves = 0;
+  for (int k = 0; k < trees; ++k) {
+    sim::SceneOptions so;
+    so.seed = seed + 7000 + static_cast<std::uint64_t>(k);
+    so.n_apples = 7 + k % 9;
+    so.min_distance_m = 0.5, so.max_distance_m = 1.2;
+    so.max_occlusion = 0.6;
+    so.leaves_per_apple = 14;
+    so.artefacts.canopy_leaves_per_apple = 6;
+    so.n_branches = 6 + k % 7;
+    const sim::Scene scene = sim::generateScene(so, cam);
+    leaves += static_cast<double>(scene.leaves.size());
+    const sim::Rendered r = sim::render(scene, cam, so.seed);
+    std::vector<Fruit> fruits0;
+    for (const auto& t : r.truth) {
+      if (t.visible_px < 50) continue;
+      Fruit f;
+      f.id = t.id;
+      f.status = "ok";
+      f.center_m = t.center_m;
+      f.radius_m = t.radius_m;
+      f.detection.box_px = t.box_px;
+      fruits0.push_back(f);
+    }
+    for (int on = 0; on < 2; ++on) {
+      std::vector<Fruit> fruits = fruits0;
+      HarvestOptions ho;
+      ho.map.classify_leaves = on == 1;
+      map::ObstacleMap m;
+      const HarvestPlan hp = planHarvest(*r.frame.cloud, r.frame.intrinsics, fruits, ho, &m);
+      Side& sd = side[on];
+      for (const auto& f : fruits) {
+        ++sd.fruits;
+        const Eigen::Vector3d ray = f.center_m->normalized();
+        const bool eligible = !corridorHitsBranch(scene, *f.center_m, f.radius_m, ray, ho.approach);
+        sd.eligible += eligible;
+        if (f.pick_rank >= 0) {
+          ++sd.planned;
+          sd.planned_eligible += eligible;
+          sd.through_branch += corridorHitsBranch(scene, *f.center_m, f.radius_m, *f.approach_dir_m, ho.approach);
+        } else {
+          sd.blocked_leaves += f.blocked_by == "leaves";
+          sd.blocked_branch += f.blocked_by == "branch";
+        }
+      }
+      if (on == 1) {
+        // Voxel truth: the majority rendered label of the pixels in each occupied voxel.
+        const double res = m.resolution();
+        auto key = [&](const Eigen::Vector3d& p) {
+          return std::array<long, 3>{std::lround(std::floor(p.x() / res)), std::lround(std::floor(p.y() / res)),
+                                     std::lround(std::floor(p.z() / res))};
+        };
+        std::map<std::array<long, 3>, std::array<int, 2>> labels;  // leaf, branch pixels
+        const OrganizedCloud& c = *r.frame.cloud;
+        for (size_t i = 0; i < c.xyz.size(); ++i) {
+          if (!c.valid(i)) continue;
+          const sim::Surface s = r.surface[i];
+          if (s != sim::Surface::leaf && s != sim::Surface::branch) continue;
+          ++labels[key(c.xyz[i].cast<double>())][s == sim::Surface::branch ? 1 : 0];
+        }
+        for (const auto& p : m.occupiedCenters()) {
+          const auto it = labels.find(key(p));
+          if (it == labels.end()) continue;
+          const bool truth_rigid = it->second[1] > it->second[0];
+          const bool said_rigid = m.kindAt(p) == map::VoxelKind::rigid;
+          tp += truth_rigid && said_rigid, fp += !truth_rigid && said_rigid;
+          fn += truth_rigid && !said_rigid, tn += !truth_rigid && !said_rigid;
+        }
+      }
+    }
+  }
+  std::printf("\n## Leafy trees (issue 13)\n\n%d trees, 7-15 apples, 6-12 branches, %.0f leaves per tree on average (14 per "
+              "apple over the canopy, 6 per apple at its rim, leaf cover up to 60 %%), realsense-d415 frames, truth apples "
+              "as fruits. \"Clear of branches\": the straight corridor along the camera ray misses every truth branch and "
+              "trunk (gripper radius 3 cm, standoff 15 cm).\n\n"
+              "| voxel kinds | fruits | clear of branches | of those planned | planned | planned through a branch | skipped: leaves | skipped: branch |\n"
+              "|---|---|---|---|---|---|---|---|\n", trees, leaves / std::max(1, trees));
+  const char* label[2] = {"all rigid (before issue 13)", "leaves soft (excess green)"};
+  for (int on = 0; on < 2; ++on) {
+    const Side& sd = side[on];
+    std::printf("| %s | %d | %d | %.1f %% | %d | %.1f %% | %d | %d |\n", label[on], sd.fruits, sd.eligible,
+                100.0 * sd.planned_eligible / std::max(1, sd.eligible), sd.planned,
+                100.0 * sd.through_branch / std::max(1, sd.planned), sd.blocked_leaves, sd.blocked_branch);
+  }
+  std::printf("\nVoxel kinds against the rendered labels (occupied voxels whose pixels are mostly leaf or branch): rigid "
+              "precision %.3f, recall %.3f; soft precision %.3f, recall %.3f (%ld voxels).\n",
+              double(tp) / std::max(1L, tp + fp), double(tp) / std::max(1L, tp + fn), double(tn) / std::max(1L, tn + fn),
+              double(tn) / std::max(1L, tn + fp), tp + fp + fn + tn);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  int trees = 8;
+  int trees = 8, leafy_trees = 12;
   std::uint64_t seed = 3000;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--trees")) trees = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--seed")) seed = std::strtoull(argv[i + 1], nullptr, 10);
-  }
+  CLI::App app{"Planning and mapping benchmark on generated trees (markdown on stdout)"};
+  app.add_option("--trees", trees, "Trees per apple count")->check(CLI::Range(1, 10000))->capture_default_str();
+  app.add_option("--seed", seed, "First scene seed")->capture_default_str();
+  app.add_option("--leafy-trees", leafy_trees, "Leafy trees (issue 13; 0: none)")->check(CLI::Range(0, 10000))->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   const int sizes[] = {5, 10, 12, 20, 40, 60};
   const char* names[] = {"pomona", "s002", "sequential", "random"};
@@ -126,5 +257,6 @@ int main(int argc, char** argv) {
   std::printf("\n## Obstacle map, 640x480 frame, 1 cm voxels, 2 m range (%d frames)\n\n| insertion | ms per frame | occupied voxels of plain found | extra voxels |\n|---|---|---|---|\n", map_n);
   std::printf("| fast (Pomona) | %.1f | %.1f %% | %.1f %% |\n| plain insertPointCloud | %.1f | 100 %% | 0 %% |\n\nSpeed-up %.1fx.\n",
               map_fast_ms / map_n, 100 * agree_sum / map_n, 100 * extra_sum / map_n, map_plain_ms / map_n, map_plain_ms / map_fast_ms);
+  if (leafy_trees > 0) runLeafy(leafy_trees, seed);
   return 0;
 }

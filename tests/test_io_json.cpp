@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "pomona/error.hpp"
 #include "pomona/io/json.hpp"
 #include "test_util.hpp"
@@ -79,10 +81,18 @@ TEST(ResultsJson, RoundTripKeepsContractFields) {
   ok.cluster = 0;
   ok.pick_rank = 1;
   ok.approach_clear = true;
+  ok.approach_dir_m = Eigen::Vector3d(0.1, -0.2, 0.9).normalized();
+  ok.approach_cost = 12;
+  ok.blocked_by = "none";
+  // Issue 13: a fitted fruit that was not clustered, not planned and not checked still
+  // carries every planning field: -1 and null.
+  Fruit noise = ok;
+  noise.id = "a2";
+  noise.cluster = -1, noise.pick_rank = -1, noise.approach_clear.reset(), noise.approach_dir_m.reset(), noise.blocked_by.clear();
   Fruit bad;
   bad.id = "a1";
   bad.status = "too_few_points";
-  fr.fruits = {ok, bad};
+  fr.fruits = {ok, bad, noise};
   fr.clusters = {{0, {"a0"}}};
   fr.pick_order = {"a0"};
   io::writeResultsJson(dir + "/r.json", {fr});
@@ -90,8 +100,21 @@ TEST(ResultsJson, RoundTripKeepsContractFields) {
   EXPECT_NE(text.find("\"diameter_mm\": 72.0"), std::string::npos);
   const auto back = io::readResultsJson(dir + "/r.json");
   ASSERT_EQ(back.size(), 1u);
-  ASSERT_EQ(back[0].fruits.size(), 2u);
+  ASSERT_EQ(back[0].fruits.size(), 3u);
   EXPECT_TRUE(back[0].fruits[0].center_m->isApprox(*ok.center_m));
+  EXPECT_EQ(back[0].fruits[0].blocked_by, "none");
+  EXPECT_DOUBLE_EQ(back[0].fruits[0].approach_cost, 12);
+  ASSERT_TRUE(back[0].fruits[0].approach_dir_m.has_value());
+  EXPECT_TRUE(back[0].fruits[0].approach_dir_m->isApprox(*ok.approach_dir_m));
+  const auto j = nlohmann::json::parse(text);
+  const auto& jn = j["frames"][0]["fruits"][2];
+  for (const char* key : {"cluster", "pick_rank", "approach_clear", "blocked_by"}) EXPECT_TRUE(jn.contains(key)) << key;
+  EXPECT_EQ(jn["cluster"], -1);
+  EXPECT_EQ(jn["pick_rank"], -1);
+  EXPECT_TRUE(jn["approach_clear"].is_null());
+  EXPECT_EQ(back[0].fruits[2].cluster, -1);
+  EXPECT_FALSE(back[0].fruits[2].approach_clear.has_value());
+  EXPECT_FALSE(j["frames"][0]["fruits"][1].contains("cluster"));  // not fitted: nothing to plan
   EXPECT_FALSE(back[0].fruits[1].center_m.has_value());
   EXPECT_EQ(back[0].fruits[1].status, "too_few_points");
   EXPECT_EQ(back[0].pick_order, std::vector<std::string>{"a0"});

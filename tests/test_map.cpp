@@ -42,6 +42,48 @@ TEST(ObstacleMap, WallIsOccupiedAndSpaceBeforeItFree) {
   EXPECT_DOUBLE_EQ(m.resolution(), 0.01);
 }
 
+// Issue 13: voxels of leaf-coloured pixels are soft, of bark-coloured, dark or colourless ones
+// rigid; classification off makes everything rigid.
+TEST(ObstacleMap, LeafVoxelsAreSoftEverythingElseRigid) {
+  const Intrinsics K = test::testIntrinsics();
+  test::AnalyticScene s;
+  s.background_z = 1.0;
+  OrganizedCloud cloud = s.render(K);
+  for (int y = 0; y < cloud.height; ++y)
+    for (int x = 0; x < cloud.width; ++x) {
+      auto& c = cloud.bgr[cloud.index(x, y)];
+      if (x < cloud.width / 3) c = {50, 130, 60};            // leaf green (BGR)
+      else if (x < 2 * cloud.width / 3) c = {48, 68, 96};    // bark brown
+      else c = {6, 10, 8};                                   // deep shadow: colour says nothing
+    }
+  const double xl = K.ray({K.width / 6.0, K.height / 2.0}).x() / K.ray({K.width / 6.0, K.height / 2.0}).z();
+  const double xr = K.ray({K.width / 2.0, K.height / 2.0}).x() / K.ray({K.width / 2.0, K.height / 2.0}).z();
+  const double xs = K.ray({5 * K.width / 6.0, K.height / 2.0}).x() / K.ray({5 * K.width / 6.0, K.height / 2.0}).z();
+  map::ObstacleMap m;
+  m.insert(cloud, K, Pose::Identity());
+  ASSERT_TRUE(m.isOccupied({xl, 0, 1.0}));
+  EXPECT_EQ(m.kindAt({xl, 0, 1.0}), map::VoxelKind::soft);
+  EXPECT_EQ(m.kindAt({xr, 0, 1.0}), map::VoxelKind::rigid);
+  EXPECT_EQ(m.kindAt({xs, 0, 1.0}), map::VoxelKind::rigid);
+  const auto box = m.occupiedIn({-2, -2, 0.9}, {2, 2, 1.1});
+  ASSERT_EQ(box.kinds.size(), box.centers_m.size());
+  size_t soft = 0;
+  for (auto k : box.kinds) soft += k == map::VoxelKind::soft;
+  EXPECT_GT(soft, box.kinds.size() / 5);
+  EXPECT_LT(soft, box.kinds.size() / 2);
+  map::ObstacleMapOptions off;
+  off.classify_leaves = false;
+  map::ObstacleMap all_rigid(off);
+  all_rigid.insert(cloud, K, Pose::Identity());
+  EXPECT_EQ(all_rigid.kindAt({xl, 0, 1.0}), map::VoxelKind::rigid);
+  cloud.bgr.clear();  // no colour at all
+  map::ObstacleMap colourless;
+  colourless.insert(cloud, K, Pose::Identity());
+  EXPECT_EQ(colourless.kindAt({xl, 0, 1.0}), map::VoxelKind::rigid);
+  off.leaf_excess_green = 5;
+  EXPECT_THROW(map::ObstacleMap bad(off), Error);
+}
+
 TEST(ObstacleMap, FruitsAreCarvedOut) {
   const Intrinsics K = test::testIntrinsics();
   test::AnalyticScene s;

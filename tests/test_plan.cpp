@@ -8,6 +8,7 @@
 #include "pomona/harvest.hpp"
 #include "pomona/plan/approach.hpp"
 #include "pomona/plan/pick_planner.hpp"
+#include "pomona/sim/render.hpp"
 #include "scene_util.hpp"
 
 using namespace pomona;
@@ -64,6 +65,80 @@ TEST(Approach, ClearBlockedByVoxelsAndByFruit) {
   r = checkApproach(f, {}, {}, 0.01, Eigen::Vector3d::Zero(), side);
   EXPECT_NEAR(r.direction.x(), 1, 1e-9);
   EXPECT_THROW(checkApproach({"n", {0, 0, std::nan("")}, 0.04}, {}, {}, 0.01, Eigen::Vector3d::Zero()), Error);
+}
+
+// Issue 13: leaves cost, branches block, and the result says which.
+TEST(Approach, LeavesCostBranchesBlock) {
+  const FruitSphere f{"a", {0, 0, 1}, 0.04};
+  ApproachOptions axis_only;
+  axis_only.rings = 0;
+  // A leaf (5 x 3 voxels) across the axis: passable, at a cost.
+  std::vector<Eigen::Vector3d> leaf;
+  for (int i = -2; i <= 2; ++i)
+    for (int j = -1; j <= 1; ++j) leaf.emplace_back(0.01 * i, 0.01 * j, 0.9);
+  ApproachResult r = checkApproach(f, {}, leaf, 0.01, Eigen::Vector3d::Zero(), axis_only, std::vector<bool>(leaf.size(), true));
+  EXPECT_TRUE(r.clear);
+  EXPECT_EQ(r.leaf_voxels, 15);
+  EXPECT_EQ(r.blocked_by, Blocker::none);
+  // The same voxels as a branch: blocked, by a branch.
+  r = checkApproach(f, {}, leaf, 0.01, Eigen::Vector3d::Zero(), axis_only, std::vector<bool>(leaf.size(), false));
+  EXPECT_FALSE(r.clear);
+  EXPECT_EQ(r.blocked_by, Blocker::branch);
+  // Leaves beyond the budget: blocked, by leaves.
+  ApproachOptions strict = axis_only;
+  strict.leaf_budget_voxels = 10;
+  r = checkApproach(f, {}, leaf, 0.01, Eigen::Vector3d::Zero(), strict, std::vector<bool>(leaf.size(), true));
+  EXPECT_FALSE(r.clear);
+  EXPECT_EQ(r.blocked_by, Blocker::leaves);
+  // With the cone: the cheapest clear direction avoids the leaf.
+  r = checkApproach(f, {}, leaf, 0.01, Eigen::Vector3d::Zero(), {}, std::vector<bool>(leaf.size(), true));
+  EXPECT_TRUE(r.clear);
+  EXPECT_EQ(r.leaf_voxels, 0);
+  // A fruit in front: blocked by a fruit.
+  r = checkApproach(f, {{"b", {0, 0, 0.9}, 0.04}}, {}, 0.01, Eigen::Vector3d::Zero(), axis_only);
+  EXPECT_EQ(r.blocked_by, Blocker::fruit);
+  EXPECT_EQ(toString(Blocker::leaves), "leaves");
+  EXPECT_THROW(checkApproach(f, {}, leaf, 0.01, Eigen::Vector3d::Zero(), {}, {true}), Error);
+}
+
+// Issue 13: in a leafy tree (leaves clustered at the fruit), leaves no longer stop the picks
+// that branches do not; with every voxel rigid, as before, many are skipped.
+TEST(Harvest, LeafyTreeIsPlannedThroughLeaves) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions so;
+  so.seed = 77;
+  so.n_apples = 10;
+  so.max_occlusion = 0.6;
+  so.leaves_per_apple = 14;
+  so.artefacts.canopy_leaves_per_apple = 6;
+  so.n_branches = 8;
+  const sim::Scene scene = sim::generateScene(so, cam);
+  ASSERT_GE(scene.leaves.size(), 150u);
+  const sim::Rendered r = sim::render(scene, cam, so.seed);
+  std::vector<Fruit> fruits;
+  for (const auto& t : r.truth) {
+    if (t.visible_px < 50) continue;
+    Fruit f;
+    f.id = t.id, f.status = "ok", f.center_m = t.center_m, f.radius_m = t.radius_m, f.detection.box_px = t.box_px;
+    fruits.push_back(f);
+  }
+  ASSERT_GE(fruits.size(), 6u);
+  auto planned = [&](bool classify) {
+    std::vector<Fruit> fs = fruits;
+    HarvestOptions ho;
+    ho.map.classify_leaves = classify;
+    planHarvest(*r.frame.cloud, r.frame.intrinsics, fs, ho);
+    int n = 0;
+    for (const auto& f : fs) {
+      EXPECT_FALSE(f.blocked_by.empty());
+      EXPECT_TRUE(f.approach_dir_m.has_value());
+      n += f.pick_rank >= 0;
+    }
+    return n;
+  };
+  const int with_kinds = planned(true), all_rigid = planned(false);
+  EXPECT_GE(with_kinds, static_cast<int>(0.9 * fruits.size()));
+  EXPECT_GT(with_kinds, all_rigid);
 }
 
 TEST(Planner, HeldKarpIsOptimalAndHeuristicClose) {
