@@ -1,6 +1,6 @@
 // Planning and mapping benchmark on generated trees: picking path length, time at 100 mm/s,
 // blocked approaches chosen and planning time for Pomona's planner and the baselines
-// (paper s002, sequential scan order, random); obstacle-map insertion time and occupied-voxel
+// (paper s002, paper s001's Q-learning, sequential scan order, random); obstacle-map insertion time and occupied-voxel
 // agreement, fast insertion against OctoMap's plain insertPointCloud; leafy trees (issue 13):
 // apples planned whose straight corridor misses every branch, planned corridors through a
 // branch, and voxel kinds against the rendered labels, with leaf classification on and off.
@@ -166,7 +166,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   const int sizes[] = {5, 10, 12, 20, 40, 60};
-  const char* names[] = {"pomona", "s002", "sequential", "random"};
+  const char* names[] = {"pomona", "s002", "s001 (Q-learning)", "sequential", "random"};
+  constexpr int kMethods = 5;
   std::printf("# Planning benchmark\n\n%d generated trees per size (realsense-d415 frames, seeds %llu..), truth "
               "apples as fruits, obstacles from the rendered cloud.\n\n",
               trees, static_cast<unsigned long long>(seed));
@@ -176,7 +177,8 @@ int main(int argc, char** argv) {
   double gap_sum = 0;
   int gap_n = 0;
   for (int n : sizes) {
-    Acc acc[4];
+    Acc acc[kMethods];
+    int s001_ran = 0;  // trees where s001 ran (it skips every fruit beyond s001_max_fruits)
     for (int k = 0; k < trees; ++k) {
       sim::SceneOptions so;
       so.seed = seed + static_cast<std::uint64_t>(100 * n + k);
@@ -207,9 +209,12 @@ int main(int argc, char** argv) {
       for (const auto& f : fruits) fs.push_back({f.id, *f.center_m, f.radius_m});
       const std::vector<plan::PickTarget>& targets = hp.targets;
       {
-        const plan::PickPlan plans[4] = {plan::planPicking(targets), plan::planS002(targets), plan::planSequential(targets),
-                                         plan::planRandom(targets)};
-        for (int mth = 0; mth < 4; ++mth) {
+        const plan::PickPlan plans[kMethods] = {plan::planPicking(targets), plan::planS002(targets), plan::planS001(targets),
+                                                plan::planSequential(targets), plan::planRandom(targets)};
+        s001_ran += std::none_of(plans[2].skipped.begin(), plans[2].skipped.end(), [](const plan::Skipped& k) {
+          return k.reason.rfind("s001 does not run", 0) == 0;
+        });
+        for (int mth = 0; mth < kMethods; ++mth) {
           int blocked = 0;
           replayApproaches(fs, plans[mth].order, m, Eigen::Vector3d::Zero(), ho.approach, &blocked);
           acc[mth].path += plans[mth].path_length_m;
@@ -248,10 +253,16 @@ int main(int argc, char** argv) {
         ++map_n;
       }
     }
-    for (int mth = 0; mth < 4; ++mth)
+    for (int mth = 0; mth < kMethods; ++mth) {
+      if (mth == 2 && s001_ran < trees) {  // s001 does not run on every tree of this size
+        std::printf("| %d | %s | n/a: over %d fruits on %d of %d trees | | | | | |\n", n, names[mth],
+                    plan::PlanOptions{}.s001_max_fruits, trees - s001_ran, trees);
+        continue;
+      }
       std::printf("| %d | %s | %.1f | %.2f | %.1f | %.2f | %.3f | %+.1f %% |\n", n, names[mth], double(acc[mth].n) / trees,
                   acc[mth].path / trees, acc[mth].time / trees, acc[mth].blocked / trees, acc[mth].ms / trees,
                   100 * (acc[mth].path / acc[1].path - 1));
+    }
   }
   std::printf("\nHeuristic (NN + 2-opt + Or-opt) against Held-Karp where it runs: mean gap %.2f %% over %d trees.\n", 100 * gap_sum / std::max(1, gap_n), gap_n);
   std::printf("\n## Obstacle map, 640x480 frame, 1 cm voxels, 2 m range (%d frames)\n\n| insertion | ms per frame | occupied voxels of plain found | extra voxels |\n|---|---|---|---|\n", map_n);

@@ -141,6 +141,29 @@ TEST(Harvest, LeafyTreeIsPlannedThroughLeaves) {
   EXPECT_GT(with_kinds, all_rigid);
 }
 
+// Issue 13: paper s001's Q-learning route on its 10 x 10 grid: three fruits, as in the paper,
+// all picked from the lower-right start, nearest first; too many fruits for its table: skipped
+// with the reason.
+TEST(Planner, S001QLearningBaseline) {
+  std::vector<PickTarget> t(3);
+  t[0].id = "far", t[0].position_m = {-0.4, -0.4, 1};  // upper left
+  t[1].id = "mid", t[1].position_m = {0.0, 0.0, 1};
+  t[2].id = "near", t[2].position_m = {0.4, 0.4, 1};   // lower right, next to the start
+  const PickPlan p = planS001(t);
+  EXPECT_EQ(p.method, "s001");
+  ASSERT_EQ(p.order.size(), 3u) << (p.skipped.empty() ? "" : p.skipped[0].reason);
+  EXPECT_EQ(p.order, (std::vector<int>{2, 1, 0}));
+  EXPECT_GT(p.path_length_m, 0);
+  PlanOptions small;
+  small.s001_max_fruits = 2;
+  const PickPlan none = planS001(t, small);
+  EXPECT_TRUE(none.order.empty());
+  ASSERT_EQ(none.skipped.size(), 3u);
+  EXPECT_NE(none.skipped[0].reason.find("100 x 2^n"), std::string::npos);
+  small.s001_episodes = 0;
+  EXPECT_THROW(planS001(t, small), Error);
+}
+
 TEST(Planner, HeldKarpIsOptimalAndHeuristicClose) {
   double gap_sum = 0;
   for (unsigned s = 0; s < 10; ++s) {

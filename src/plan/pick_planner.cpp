@@ -23,6 +23,8 @@ bool PlanOptions::IsValid(std::string* why) const {
   if (exact_max_fruits < 0 || exact_max_fruits > 16) return fail("exact_max_fruits must be in 0..16");
   if (improve_rounds < 0) return fail("improve_rounds must be >= 0");
   if (!(s002_sigma_m > 0)) return fail("s002_sigma_m must be positive");
+  if (s001_max_fruits < 0 || s001_max_fruits > 14) return fail("s001_max_fruits must be in 0..14 (its table has 100 x 2^n states)");
+  if (s001_episodes < 1 || s001_episodes > 10000000) return fail("s001_episodes must be in 1..1e7");
   return true;
 }
 
@@ -289,6 +291,95 @@ PickPlan planRandom(const std::vector<PickTarget>& t, const PlanOptions& o) {
   p.order = pickable(t, o, &p);
   Rng rng(o.seed);
   for (size_t i = p.order.size(); i > 1; --i) std::swap(p.order[i - 1], p.order[static_cast<size_t>(rng.uniform() * i)]);
+  finish(t, o, &p, t0);
+  return p;
+}
+
+PickPlan planS001(const std::vector<PickTarget>& t, const PlanOptions& o) {
+  const auto t0 = Clock::now();
+  PickPlan p;
+  p.method = "s001";
+  const std::vector<int> idx = pickable(t, o, &p);
+  const int n = static_cast<int>(idx.size());
+  if (n > o.s001_max_fruits) {
+    for (int i : idx)
+      p.skipped.push_back({t[static_cast<size_t>(i)].id, "s001 does not run on " + std::to_string(n) +
+                                                             " fruits (its Q table has 100 x 2^n states; s001_max_fruits " +
+                                                             std::to_string(o.s001_max_fruits) + ")"});
+    finish(t, o, &p, t0);
+    return p;
+  }
+  // The grid: x right, y down over the fruits' extent; the agent starts lower right.
+  constexpr int G = 10;
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (int i : idx) {
+    const Eigen::Vector3d& q = t[static_cast<size_t>(i)].position_m;
+    x0 = std::min(x0, q.x()), x1 = std::max(x1, q.x()), y0 = std::min(y0, q.y()), y1 = std::max(y1, q.y());
+  }
+  auto cellOf = [&](double v, double lo, double hi) {
+    return hi > lo ? std::clamp(static_cast<int>((v - lo) / (hi - lo) * G), 0, G - 1) : G / 2;
+  };
+  std::vector<int> cell(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector3d& q = t[static_cast<size_t>(idx[static_cast<size_t>(k)])].position_m;
+    cell[static_cast<size_t>(k)] = cellOf(q.y(), y0, y1) * G + cellOf(q.x(), x0, x1);
+  }
+  const int start = (G - 1) * G + (G - 1), all = (1 << n) - 1, A = 5;
+  const double alpha = 0.005, gamma = 0.9, epsilon = 0.1;
+  std::vector<float> Q(static_cast<size_t>(G * G) * (static_cast<size_t>(all) + 1) * A, 0.f);
+  auto q = [&](int c, int mask, int a) -> float& { return Q[(static_cast<size_t>(mask) * G * G + c) * A + a]; };
+  auto hanging = [&](int c, int mask) {  // first unpicked fruit in cell c, or -1
+    for (int k = 0; k < n; ++k)
+      if (!(mask >> k & 1) && cell[static_cast<size_t>(k)] == c) return k;
+    return -1;
+  };
+  // One step: returns the reward; updates cell, mask and the fruit picked (or -1).
+  auto step = [&](int* c, int* mask, int a, int* picked) {
+    *picked = -1;
+    if (a == 4) {
+      const int k = hanging(*c, *mask);
+      if (k < 0) return -5.0;
+      *mask |= 1 << k, *picked = k;
+      return 10.0;
+    }
+    const int r = *c / G, col = *c % G;
+    const int nr = std::clamp(r + (a == 3) - (a == 2), 0, G - 1), nc = std::clamp(col + (a == 1) - (a == 0), 0, G - 1);
+    const double knock = hanging(*c, *mask) >= 0 && (nr * G + nc) != *c ? -10.0 : 0.0;
+    *c = nr * G + nc;
+    return -1.0 + knock;
+  };
+  Rng rng(o.seed);
+  auto greedy = [&](int c, int mask) {
+    int best = 0;
+    for (int a = 1; a < A; ++a)
+      if (q(c, mask, a) > q(c, mask, best) || (q(c, mask, a) == q(c, mask, best) && rng.chance(0.5))) best = a;
+    return best;
+  };
+  const int max_steps = 40 * (n + 1) * G;
+  for (int e = 0; e < o.s001_episodes && n > 0; ++e) {
+    int c = start, mask = 0;
+    for (int s = 0; s < max_steps && mask != all; ++s) {
+      const int a = rng.chance(epsilon) ? rng.integer(0, A - 1) : greedy(c, mask);
+      int nc = c, nmask = mask, picked;
+      const double r = step(&nc, &nmask, a, &picked);
+      float next = 0;
+      if (nmask != all) {
+        next = q(nc, nmask, 0);
+        for (int b = 1; b < A; ++b) next = std::max(next, q(nc, nmask, b));
+      }
+      q(c, mask, a) += static_cast<float>(alpha * (r + gamma * next - q(c, mask, a)));  // eq. 8
+      c = nc, mask = nmask;
+    }
+  }
+  // The learnt route: the greedy policy's picks, in order.
+  int c = start, mask = 0;
+  for (int s = 0; s < max_steps && mask != all; ++s) {
+    int picked;
+    step(&c, &mask, greedy(c, mask), &picked);
+    if (picked >= 0) p.order.push_back(idx[static_cast<size_t>(picked)]);
+  }
+  for (int k = 0; k < n; ++k)
+    if (!(mask >> k & 1)) p.skipped.push_back({t[static_cast<size_t>(idx[static_cast<size_t>(k)])].id, "s001's policy never picks it"});
   finish(t, o, &p, t0);
   return p;
 }

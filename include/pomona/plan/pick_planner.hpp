@@ -5,7 +5,8 @@
 // exact_max_fruits (with precedence as a state filter); beyond, nearest neighbour followed by
 // 2-opt and Or-opt moves that keep precedence. Baselines in the same API: paper s002 (DBSCAN
 // clusters by Gaussian distance weight from the camera, outermost fruit first inside a
-// cluster), sequential (image scan order) and random.
+// cluster), paper s001 (tabular Q-learning on a 10 x 10 grid), sequential (image scan order)
+// and random.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -30,6 +31,10 @@ struct PlanOptions {
   int exact_max_fruits = 12;        // Held-Karp up to this many reachable fruits
   int improve_rounds = 50;          // 2-opt / Or-opt passes at most
   double s002_sigma_m = 0.5;        // Gaussian width of the s002 distance weight (eq. 7)
+  // s001 (Andriyanov 2023): Q-learning over (grid cell, picked set), so 100 x 2^n states: it
+  // runs up to s001_max_fruits fruits and skips them all beyond.
+  int s001_max_fruits = 10;
+  int s001_episodes = 20000;
   std::uint64_t seed = 1;           // random baseline
   bool IsValid(std::string* why) const;
 };
@@ -53,6 +58,14 @@ struct PickPlan {
 // ids or out-of-range pick_after indices. Precedence cycles make their fruits unreachable.
 PickPlan planPicking(const std::vector<PickTarget>& targets, const PlanOptions& options = {});
 PickPlan planS002(const std::vector<PickTarget>& targets, const PlanOptions& options = {});
+// Paper s001's picking route: the fruits' x, y (camera frame) on its 10 x 10 grid, the agent
+// starting in the lower-right corner, actions left/right/up/down/pick, tabular Q-learning with
+// the paper's discount 0.9 and learning rate 0.005 (eq. 8), epsilon-greedy (0.1) over
+// s001_episodes episodes; rewards (the paper names only the penalty): -1 per move, +10 per
+// picked fruit, -5 for a pick on an empty cell, -10 for leaving a cell whose fruit is still
+// hanging (knocked). The greedy policy's picks give the order; fruits it never picks are
+// skipped with that reason. Ignores precedence, like the other baselines.
+PickPlan planS001(const std::vector<PickTarget>& targets, const PlanOptions& options = {});
 PickPlan planSequential(const std::vector<PickTarget>& targets, const PlanOptions& options = {});
 PickPlan planRandom(const std::vector<PickTarget>& targets, const PlanOptions& options = {});
 
