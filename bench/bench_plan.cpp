@@ -58,7 +58,7 @@ bool corridorHitsBranch(const sim::Scene& scene, const Eigen::Vector3d& c, doubl
 
 // Leafy trees: many leaves, clustered at the fruit. Planning with leaf classification on and
 // off (every voxel rigid, as before issue 13), and voxel kinds against the rendered labels.
-void runLeafy(int trees, std::uint64_t seed) {
+void runLeafy(int trees, std::uint64_t seed, bool hazards) {
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   struct Side {
     int eligible = 0, planned_eligible = 0, planned = 0, through_branch = 0, fruits = 0, blocked_leaves = 0, blocked_branch = 0;
@@ -74,6 +74,7 @@ void runLeafy(int trees, std::uint64_t seed) {
     so.leaves_per_apple = 14;
     so.artefacts.canopy_leaves_per_apple = 6;
     so.n_branches = 6 + k % 7;
+    if (hazards) so.n_wires = 3, so.n_posts = 1, so.green_wood_fraction = 0.3;
     const sim::Scene scene = sim::generateScene(so, cam);
     leaves += static_cast<double>(scene.leaves.size());
     const sim::Rendered r = sim::render(scene, cam, so.seed);
@@ -135,12 +136,18 @@ void runLeafy(int trees, std::uint64_t seed) {
       }
     }
   }
-  std::printf("\n## Leafy trees (issue 13)\n\n%d trees, 7-15 apples, 6-12 branches, %.0f leaves per tree on average (14 per "
-              "apple over the canopy, 6 per apple at its rim, leaf cover up to 60 %%), realsense-d415 frames, truth apples "
-              "as fruits. \"Clear of branches\": the straight corridor along the camera ray misses every truth branch and "
-              "trunk (gripper radius 3 cm, standoff 15 cm).\n\n"
+  if (hazards)
+    std::printf("\n### The same trees with trellis wires, a post and green wood\n\n3 wires (1.5 mm radius), 1 post (4 cm) "
+                "per tree; 30 %% of branches, trunk and wires leaf-green (moss, coating): rigid, but leaf-coloured. What the "
+                "colour cue alone gets wrong.\n\n");
+  else
+    std::printf("\n## Leafy trees (issue 13)\n\n%d trees, 7-15 apples, 6-12 branches, %.0f leaves per tree on average (14 per "
+                "apple over the canopy, 6 per apple at its rim, leaf cover up to 60 %%), realsense-d415 frames, truth apples "
+                "as fruits. \"Clear of branches\": the straight corridor along the camera ray misses every truth branch, "
+                "trunk, wire and post (gripper radius 3 cm, standoff 15 cm).\n\n", trees, leaves / std::max(1, trees));
+  std::printf(
               "| voxel kinds | fruits | clear of branches | of those planned | planned | planned through a branch | skipped: leaves | skipped: branch |\n"
-              "|---|---|---|---|---|---|---|---|\n", trees, leaves / std::max(1, trees));
+              "|---|---|---|---|---|---|---|---|\n");
   const char* label[2] = {"all rigid (before issue 13)", "leaves soft (excess green)"};
   for (int on = 0; on < 2; ++on) {
     const Side& sd = side[on];
@@ -268,6 +275,6 @@ int main(int argc, char** argv) {
   std::printf("\n## Obstacle map, 640x480 frame, 1 cm voxels, 2 m range (%d frames)\n\n| insertion | ms per frame | occupied voxels of plain found | extra voxels |\n|---|---|---|---|\n", map_n);
   std::printf("| fast (Pomona) | %.1f | %.1f %% | %.1f %% |\n| plain insertPointCloud | %.1f | 100 %% | 0 %% |\n\nSpeed-up %.1fx.\n",
               map_fast_ms / map_n, 100 * agree_sum / map_n, 100 * extra_sum / map_n, map_plain_ms / map_n, map_plain_ms / map_fast_ms);
-  if (leafy_trees > 0) runLeafy(leafy_trees, seed);
+  if (leafy_trees > 0) runLeafy(leafy_trees, seed, false), runLeafy(leafy_trees, seed, true);
   return 0;
 }

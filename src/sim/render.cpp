@@ -212,8 +212,13 @@ Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noi
           break;
         }
         case Surface::branch: {
+          const SimCylinder& w = scene.branches[static_cast<size_t>(r.object[i])];
           const double bark = valueNoise(p.x() * 60, p.y() * 15, p.z() * 60, scene.seed + 5);
-          c = Eigen::Vector3d(48, 68, 96) * (0.7 + 0.5 * bark) * (0.35 + 0.65 * diffuse);
+          // Bark brown, steel grey; moss or green coating (BGR) as leaf-like as a leaf.
+          const Eigen::Vector3d base = w.green ? Eigen::Vector3d(55, 125, 70)
+                                       : (w.kind == "wire" || w.kind == "post") ? Eigen::Vector3d(120, 122, 126)
+                                                                                : Eigen::Vector3d(48, 68, 96);
+          c = base * (0.7 + 0.5 * bark) * (0.35 + 0.65 * diffuse);
           break;
         }
         case Surface::ground: {

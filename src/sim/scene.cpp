@@ -159,6 +159,8 @@ bool SceneOptions::IsValid(std::string* why) const {
     return fail("radius range must satisfy 0.005 < min <= max < 0.2 m");
   if (!(leaves_per_apple >= 0 && leaves_per_apple <= 50)) return fail("leaves per apple must be in 0..50");
   if (n_branches < 0 || n_branches > 50) return fail("branches must be in 0..50");
+  if (n_wires < 0 || n_wires > 20 || n_posts < 0 || n_posts > 10) return fail("wires must be in 0..20 and posts in 0..10");
+  if (!(green_wood_fraction >= 0 && green_wood_fraction <= 1)) return fail("green_wood_fraction must be in 0..1");
   std::string w;
   if (!artefacts.IsValid(&w)) return fail("artefacts: " + w);
   return true;
@@ -272,6 +274,29 @@ Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
       if (u.norm() > 1e-6) leaf.axis_u = u.normalized(), leaf.axis_v = n.cross(leaf.axis_u);
       s.leaves.push_back(leaf);
     }
+  }
+  // Trellis wires and posts, and green wood (own stream; kept clear of the fruit).
+  if (o.n_wires > 0 || o.n_posts > 0 || o.green_wood_fraction > 0) {
+    Rng wood(o.seed * 7919 + 17);
+    auto clear_of_apples = [&](const SimCylinder& c) {
+      for (const auto& a : s.apples)
+        if (segmentDistance(a.center_m, c.p0_m, c.p1_m) < a.radius_m + c.radius_m + 0.01) return false;
+      return true;
+    };
+    const double half_w = 0.7 * o.max_distance_m * K.width / K.fx;
+    for (int i = 0, tries = 0; i < o.n_wires && tries < 200; ++tries) {
+      const double y = wood.uniform(-0.5, 0.5) * zmid, z = wood.uniform(o.min_distance_m, o.max_distance_m);
+      SimCylinder w{"wire", {-half_w - 0.5, y, z}, {half_w + 0.5, y + wood.uniform(-0.03, 0.03), z}, 0.0015};
+      w.green = wood.chance(o.green_wood_fraction);
+      if (clear_of_apples(w)) s.branches.push_back(w), ++i;
+    }
+    for (int i = 0, tries = 0; i < o.n_posts && tries < 200; ++tries) {
+      const double x = wood.uniform(-0.8, 0.8) * half_w, z = wood.uniform(o.min_distance_m, o.max_distance_m + 0.2);
+      SimCylinder p{"post", {x, -2.0, z}, {x, s.ground_y_m, z}, 0.04};
+      if (clear_of_apples(p)) s.branches.push_back(p), ++i;
+    }
+    for (auto& c : s.branches)
+      if (c.kind == "branch" || c.kind == "trunk") c.green = wood.chance(o.green_wood_fraction);
   }
   return s;
 }

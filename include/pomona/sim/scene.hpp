@@ -30,9 +30,10 @@ struct SimLeaf {
 };
 
 struct SimCylinder {
-  std::string kind;  // "trunk" or "branch"
+  std::string kind;  // "trunk", "branch", "wire" or "post": all rigid (a gripper must not pass)
   Eigen::Vector3d p0_m, p1_m;
   double radius_m = 0.02;
+  bool green = false;  // moss-covered wood or green-coated wire: leaf-coloured, still rigid
 };
 
 // What real RGB-D frames of apples show and a clean simulator does not (issue 12, measured on
@@ -86,6 +87,12 @@ struct SceneOptions {
   double leaves_per_apple = 3.0;   // extra leaves scattered over the canopy
   double min_radius_m = 0.030, max_radius_m = 0.045;
   int n_branches = 5;
+  // Issue 13: what a colour classifier gets wrong. Trellis wires (horizontal, 1.5 mm radius, at
+  // canopy depth) and posts (vertical, 4 cm), and a share of branches painted moss green
+  // (and of wires coated green). Drawn from their own random stream, so scenes without them
+  // are unchanged.
+  int n_wires = 0, n_posts = 0;
+  double green_wood_fraction = 0;
   Background background = Background::sky_ground;
   Artefacts artefacts;
   bool IsValid(std::string* why) const;
