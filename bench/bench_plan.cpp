@@ -62,8 +62,8 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   struct Side {
     int eligible = 0, planned_eligible = 0, planned = 0, through_branch = 0, fruits = 0, blocked_leaves = 0, blocked_branch = 0;
-  } side[2];
-  long tp = 0, fp = 0, fn = 0, tn = 0;
+  } side[3];
+  long tp[3] = {0, 0, 0}, fp[3] = {0, 0, 0}, fn[3] = {0, 0, 0}, tn[3] = {0, 0, 0};
   double leaves = 0;
   for (int k = 0; k < trees; ++k) {
     sim::SceneOptions so;
@@ -89,10 +89,11 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
       f.detection.box_px = t.box_px;
       fruits0.push_back(f);
     }
-    for (int on = 0; on < 2; ++on) {
+    for (int on = 0; on < 3; ++on) {  // all rigid; colour; colour and the geometry cue
       std::vector<Fruit> fruits = fruits0;
       HarvestOptions ho;
-      ho.map.classify_leaves = on == 1;
+      ho.map.classify_leaves = on >= 1;
+      ho.map.geometry_cue = on == 2;
       map::ObstacleMap m;
       const HarvestPlan hp = planHarvest(*r.frame.cloud, r.frame.intrinsics, fruits, ho, &m);
       Side& sd = side[on];
@@ -110,7 +111,7 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
           sd.blocked_branch += f.blocked_by == "branch";
         }
       }
-      if (on == 1) {
+      if (on >= 1) {
         // Voxel truth: the majority rendered label of the pixels in each occupied voxel.
         const double res = m.resolution();
         auto key = [&](const Eigen::Vector3d& p) {
@@ -130,8 +131,8 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
           if (it == labels.end()) continue;
           const bool truth_rigid = it->second[1] > it->second[0];
           const bool said_rigid = m.kindAt(p) == map::VoxelKind::rigid;
-          tp += truth_rigid && said_rigid, fp += !truth_rigid && said_rigid;
-          fn += truth_rigid && !said_rigid, tn += !truth_rigid && !said_rigid;
+          tp[on] += truth_rigid && said_rigid, fp[on] += !truth_rigid && said_rigid;
+          fn[on] += truth_rigid && !said_rigid, tn[on] += !truth_rigid && !said_rigid;
         }
       }
     }
@@ -148,17 +149,19 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
   std::printf(
               "| voxel kinds | fruits | clear of branches | of those planned | planned | planned through a branch | skipped: leaves | skipped: branch |\n"
               "|---|---|---|---|---|---|---|---|\n");
-  const char* label[2] = {"all rigid (before issue 13)", "leaves soft (excess green)"};
-  for (int on = 0; on < 2; ++on) {
+  const char* label[3] = {"all rigid (before issue 13)", "leaves soft (excess green)", "excess green + geometry cue (opt-in)"};
+  for (int on = 0; on < 3; ++on) {
     const Side& sd = side[on];
     std::printf("| %s | %d | %d | %.1f %% | %d | %.1f %% | %d | %d |\n", label[on], sd.fruits, sd.eligible,
                 100.0 * sd.planned_eligible / std::max(1, sd.eligible), sd.planned,
                 100.0 * sd.through_branch / std::max(1, sd.planned), sd.blocked_leaves, sd.blocked_branch);
   }
-  std::printf("\nVoxel kinds against the rendered labels (occupied voxels whose pixels are mostly leaf or branch): rigid "
-              "precision %.3f, recall %.3f; soft precision %.3f, recall %.3f (%ld voxels).\n",
-              double(tp) / std::max(1L, tp + fp), double(tp) / std::max(1L, tp + fn), double(tn) / std::max(1L, tn + fn),
-              double(tn) / std::max(1L, tn + fp), tp + fp + fn + tn);
+  for (int on = 1; on < 3; ++on)
+    std::printf("%sVoxel kinds (%s) against the rendered labels (occupied voxels whose pixels are mostly leaf or branch): "
+                "rigid precision %.3f, recall %.3f; soft precision %.3f, recall %.3f (%ld voxels).\n",
+                on == 1 ? "\n" : "\n", label[on], double(tp[on]) / std::max(1L, tp[on] + fp[on]),
+                double(tp[on]) / std::max(1L, tp[on] + fn[on]), double(tn[on]) / std::max(1L, tn[on] + fn[on]),
+                double(tn[on]) / std::max(1L, tn[on] + fp[on]), tp[on] + fp[on] + fn[on] + tn[on]);
 }
 
 }  // namespace

@@ -84,6 +84,34 @@ TEST(ObstacleMap, LeafVoxelsAreSoftEverythingElseRigid) {
   EXPECT_THROW(map::ObstacleMap bad(off), Error);
 }
 
+// Issue 13: with the geometry cue a leaf-green thin line (a coated wire, a mossy shoot) is
+// rigid, a leaf-green patch stays soft.
+TEST(ObstacleMap, GeometryCueMakesGreenLinesRigid) {
+  const Intrinsics K = test::testIntrinsics();
+  OrganizedCloud cloud;
+  cloud.width = K.width, cloud.height = K.height;
+  cloud.xyz.assign(static_cast<size_t>(K.width) * K.height, Eigen::Vector3f::Constant(std::nanf("")));
+  cloud.bgr.assign(cloud.xyz.size(), {55, 125, 70});
+  auto put = [&](int x, int y) {
+    const Eigen::Vector3d p = K.unproject({double(x), double(y)}, 1.0);
+    cloud.xyz[cloud.index(x, y)] = p.cast<float>();
+  };
+  for (int x = 5; x < K.width / 2; ++x) put(x, K.height / 4), put(x, K.height / 4 + 1);  // a line, 2 px thick
+  for (int y = K.height / 2; y < K.height / 2 + 30; ++y)
+    for (int x = 3 * K.width / 4 - 15; x < 3 * K.width / 4 + 15; ++x) put(x, y);  // a leaf-sized patch
+  const Eigen::Vector3d on_line = K.unproject({K.width / 4.0, K.height / 4.0}, 1.0);
+  const Eigen::Vector3d on_patch = K.unproject({3 * K.width / 4.0, K.height / 2.0 + 15}, 1.0);
+  map::ObstacleMapOptions o;
+  o.geometry_cue = true;
+  map::ObstacleMap with(o), without;
+  with.insert(cloud, K, Pose::Identity());
+  without.insert(cloud, K, Pose::Identity());
+  ASSERT_TRUE(with.isOccupied(on_line));
+  EXPECT_EQ(without.kindAt(on_line), map::VoxelKind::soft);
+  EXPECT_EQ(with.kindAt(on_line), map::VoxelKind::rigid);
+  EXPECT_EQ(with.kindAt(on_patch), map::VoxelKind::soft);
+}
+
 TEST(ObstacleMap, FruitsAreCarvedOut) {
   const Intrinsics K = test::testIntrinsics();
   test::AnalyticScene s;

@@ -8,6 +8,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include <Eigen/Eigenvalues>
 #include <octomap/OcTree.h>
 
 #include "pomona/error.hpp"
@@ -16,13 +17,70 @@
 namespace pomona::map {
 
 struct ObstacleMap::Tree {
-  explicit Tree(double res) : t(res) {}
+  Tree(double res, const ObstacleMapOptions& o) : t(res), opt(o) {}
   octomap::OcTree t;
+  ObstacleMapOptions opt;
   // Per voxel: pixels that voted soft and rigid, over every insertion.
   std::unordered_map<octomap::OcTreeKey, std::array<std::uint32_t, 2>, octomap::OcTreeKey::KeyHash> votes;
+
+  // Geometry (ObstacleMapOptions::geometry_cue): first and second moments of the occupied
+  // voxel centres per coarse cell, built on the first query after an insertion; and per coarse
+  // cell whether its 3x3x3 neighbourhood is a thin line.
+  struct Moments {
+    double n = 0;
+    Eigen::Vector3d s = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
+  };
+  mutable std::unordered_map<std::uint64_t, Moments> coarse;
+  mutable std::unordered_map<std::uint64_t, bool> linear;
+  mutable bool coarse_valid = false;
+
+  static std::uint64_t pack(int x, int y, int z) {
+    return (static_cast<std::uint64_t>(x & 0xFFFFF) << 40) | (static_cast<std::uint64_t>(y & 0xFFFFF) << 20) |
+           static_cast<std::uint64_t>(z & 0xFFFFF);
+  }
+  int cell(std::uint16_t k) const { return static_cast<int>(k) / opt.coarse_cell_voxels; }
+  void invalidate() { coarse.clear(), linear.clear(), coarse_valid = false; }
+  void buildCoarse() const {
+    coarse.clear(), linear.clear();
+    for (auto it = t.begin_leafs(), end = t.end_leafs(); it != end; ++it) {
+      if (!t.isNodeOccupied(*it) || it.getDepth() != t.getTreeDepth()) continue;
+      const octomap::OcTreeKey k = it.getKey();
+      Moments& m = coarse[pack(cell(k[0]), cell(k[1]), cell(k[2]))];
+      const Eigen::Vector3d p(it.getX(), it.getY(), it.getZ());
+      m.n += 1, m.s += p, m.ss += p * p.transpose();
+    }
+    coarse_valid = true;
+  }
+  // Is the structure around this voxel a thin line (a wire, a thin branch or shoot)? Its
+  // occupied voxels over 3x3x3 coarse cells spread along one axis only: second eigenvalue of
+  // their covariance below linear_ratio times the first.
+  bool onLine(const octomap::OcTreeKey& k) const {
+    if (!coarse_valid) buildCoarse();
+    const int cx = cell(k[0]), cy = cell(k[1]), cz = cell(k[2]);
+    const std::uint64_t id = pack(cx, cy, cz);
+    if (const auto it = linear.find(id); it != linear.end()) return it->second;
+    Moments m;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz)
+          if (const auto it = coarse.find(pack(cx + dx, cy + dy, cz + dz)); it != coarse.end())
+            m.n += it->second.n, m.s += it->second.s, m.ss += it->second.ss;
+    bool line = false;
+    if (m.n >= 4) {
+      const Eigen::Vector3d mean = m.s / m.n;
+      const Eigen::Matrix3d C = m.ss / m.n - mean * mean.transpose();
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+      const Eigen::Vector3d ev = es.eigenvalues();  // ascending
+      line = ev[2] > 0 && ev[1] < opt.linear_ratio * ev[2];
+    }
+    linear[id] = line;
+    return line;
+  }
   VoxelKind kind(const octomap::OcTreeKey& k) const {
     const auto it = votes.find(k);
-    return it != votes.end() && it->second[0] > it->second[1] ? VoxelKind::soft : VoxelKind::rigid;
+    if (it == votes.end() || it->second[0] <= it->second[1]) return VoxelKind::rigid;
+    return opt.geometry_cue && onLine(k) ? VoxelKind::rigid : VoxelKind::soft;
   }
 };
 
@@ -40,13 +98,15 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
   if (!depth_noise.IsValid()) return fail("depth_noise: need 0 < sigma0_m < 1 and 0 <= per_m, per_m2 < 1 (metres)");
   if (!(leaf_excess_green > -2 && leaf_excess_green < 2)) return fail("leaf_excess_green must be in (-2, 2)");
   if (min_brightness < 0 || min_brightness > 765) return fail("min_brightness must be in [0, 765]");
+  if (coarse_cell_voxels < 1 || coarse_cell_voxels > 64) return fail("coarse_cell_voxels must be in 1..64");
+  if (!(linear_ratio >= 0 && linear_ratio < 1)) return fail("linear_ratio must be in [0, 1)");
   return true;
 }
 
 ObstacleMap::ObstacleMap(const ObstacleMapOptions& o) : options_(o) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("obstacle map options: " + why);
-  tree_ = std::make_unique<Tree>(o.resolution_m);
+  tree_ = std::make_unique<Tree>(o.resolution_m, o);
 }
 ObstacleMap::~ObstacleMap() = default;
 ObstacleMap::ObstacleMap(ObstacleMap&&) noexcept = default;
@@ -197,6 +257,7 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
   s.occupied_updates = occupied.size();
   carveFruits(t, fruits, T, res, &s);
   t.updateInnerOccupancy();
+  tree_->invalidate();
   s.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   return s;
 }
@@ -216,6 +277,7 @@ InsertStats ObstacleMap::insertPlain(const OrganizedCloud& cloud, const Pose& T,
   tree_->t.insertPointCloud(pc, toOcto(T.translation()), options_.max_range_m, false, false);
   carveFruits(tree_->t, fruits, T, options_.resolution_m, &s);
   tree_->t.updateInnerOccupancy();
+  tree_->invalidate();
   s.occupied_updates = s.points_used;
   s.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   return s;
@@ -289,6 +351,7 @@ ObstacleMap ObstacleMap::load(const std::string& path) {
   o.resolution_m = oc->getResolution();
   ObstacleMap m(o);
   m.tree_->t.swapContent(*oc);
+  m.tree_->invalidate();
   return m;
 }
 
