@@ -31,6 +31,22 @@ struct Acc {
   int n = 0;
 };
 
+// The rendered truth apples with at least 50 visible pixels, as located fruits.
+std::vector<Fruit> truthFruits(const sim::Rendered& r) {
+  std::vector<Fruit> fruits;
+  for (const auto& t : r.truth) {
+    if (t.visible_px < 50) continue;
+    Fruit f;
+    f.id = t.id;
+    f.status = "ok";
+    f.center_m = t.center_m;
+    f.radius_m = t.radius_m;
+    f.detection.box_px = t.box_px;
+    fruits.push_back(f);
+  }
+  return fruits;
+}
+
 // Closest distance between segments [a0, a1] and [b0, b1] (sampled finely enough for
 // centimetre corridors).
 double segmentSegmentDistance(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1, const Eigen::Vector3d& b0,
@@ -78,17 +94,7 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
     const sim::Scene scene = sim::generateScene(so, cam);
     leaves += static_cast<double>(scene.leaves.size());
     const sim::Rendered r = sim::render(scene, cam, so.seed);
-    std::vector<Fruit> fruits0;
-    for (const auto& t : r.truth) {
-      if (t.visible_px < 50) continue;
-      Fruit f;
-      f.id = t.id;
-      f.status = "ok";
-      f.center_m = t.center_m;
-      f.radius_m = t.radius_m;
-      f.detection.box_px = t.box_px;
-      fruits0.push_back(f);
-    }
+    const std::vector<Fruit> fruits0 = truthFruits(r);
     for (int on = 0; on < 3; ++on) {  // all rigid; colour; colour and the geometry cue
       std::vector<Fruit> fruits = fruits0;
       HarvestOptions ho;
@@ -197,17 +203,7 @@ int main(int argc, char** argv) {
       so.max_occlusion = 0.5;
       so.n_branches = 8;
       const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
-      std::vector<Fruit> fruits;
-      for (const auto& t : r.truth) {
-        if (t.visible_px < 50) continue;
-        Fruit f;
-        f.id = t.id;
-        f.status = "ok";
-        f.center_m = t.center_m;
-        f.radius_m = t.radius_m;
-        f.detection.box_px = t.box_px;
-        fruits.push_back(f);
-      }
+      std::vector<Fruit> fruits = truthFruits(r);
       HarvestOptions ho;
       map::ObstacleMap m;
       const HarvestPlan hp = planHarvest(*r.frame.cloud, r.frame.intrinsics, fruits, ho, &m);
