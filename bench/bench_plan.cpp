@@ -78,8 +78,8 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   struct Side {
     int eligible = 0, planned_eligible = 0, planned = 0, through_branch = 0, fruits = 0, blocked_leaves = 0, blocked_branch = 0;
-  } side[3];
-  long tp[3] = {0, 0, 0}, fp[3] = {0, 0, 0}, fn[3] = {0, 0, 0}, tn[3] = {0, 0, 0};
+  } side[4];
+  long tp[4] = {}, fp[4] = {}, fn[4] = {}, tn[4] = {};
   double leaves = 0;
   for (int k = 0; k < trees; ++k) {
     sim::SceneOptions so;
@@ -95,13 +95,16 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
     leaves += static_cast<double>(scene.leaves.size());
     const sim::Rendered r = sim::render(scene, cam, so.seed);
     const std::vector<Fruit> fruits0 = truthFruits(r);
-    for (int on = 0; on < 3; ++on) {  // all rigid; colour; colour and the geometry cue
+    OrganizedCloud colourless = *r.frame.cloud;
+    colourless.bgr.clear();
+    for (int on = 0; on < 4; ++on) {  // all rigid; colour; colour and geometry (default); geometry alone
       std::vector<Fruit> fruits = fruits0;
       HarvestOptions ho;
       ho.map.classify_leaves = on >= 1;
-      ho.map.geometry_cue = on == 2;
+      ho.map.geometry_cue = on >= 2;
+      const OrganizedCloud& cloud = on == 3 ? colourless : *r.frame.cloud;
       map::ObstacleMap m;
-      const HarvestPlan hp = planHarvest(*r.frame.cloud, r.frame.intrinsics, fruits, ho, &m);
+      const HarvestPlan hp = planHarvest(cloud, r.frame.intrinsics, fruits, ho, &m);
       Side& sd = side[on];
       for (const auto& f : fruits) {
         ++sd.fruits;
@@ -155,17 +158,18 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
   std::printf(
               "| voxel kinds | fruits | clear of branches | of those planned | planned | planned through a branch | skipped: leaves | skipped: branch |\n"
               "|---|---|---|---|---|---|---|---|\n");
-  const char* label[3] = {"all rigid (before issue 13)", "leaves soft (excess green)", "excess green + geometry cue (opt-in)"};
-  for (int on = 0; on < 3; ++on) {
+  const char* label[4] = {"all rigid (before issue 13)", "colour only (excess green)",
+                          "colour + segment length (default)", "segment length only (frame without colour)"};
+  for (int on = 0; on < 4; ++on) {
     const Side& sd = side[on];
     std::printf("| %s | %d | %d | %.1f %% | %d | %.1f %% | %d | %d |\n", label[on], sd.fruits, sd.eligible,
                 100.0 * sd.planned_eligible / std::max(1, sd.eligible), sd.planned,
                 100.0 * sd.through_branch / std::max(1, sd.planned), sd.blocked_leaves, sd.blocked_branch);
   }
-  for (int on = 1; on < 3; ++on)
+  for (int on = 1; on < 4; ++on)
     std::printf("%sVoxel kinds (%s) against the rendered labels (occupied voxels whose pixels are mostly leaf or branch): "
                 "rigid precision %.3f, recall %.3f; soft precision %.3f, recall %.3f (%ld voxels).\n",
-                on == 1 ? "\n" : "\n", label[on], double(tp[on]) / std::max(1L, tp[on] + fp[on]),
+                on == 1 ? "\n" : "", label[on], double(tp[on]) / std::max(1L, tp[on] + fp[on]),
                 double(tp[on]) / std::max(1L, tp[on] + fn[on]), double(tn[on]) / std::max(1L, tn[on] + fn[on]),
                 double(tn[on]) / std::max(1L, tn[on] + fp[on]), tp[on] + fp[on] + fn[on] + tn[on]);
 }

@@ -59,10 +59,15 @@ TEST(ObstacleMap, LeafVoxelsAreSoftEverythingElseRigid) {
   const double xl = K.ray({K.width / 6.0, K.height / 2.0}).x() / K.ray({K.width / 6.0, K.height / 2.0}).z();
   const double xr = K.ray({K.width / 2.0, K.height / 2.0}).x() / K.ray({K.width / 2.0, K.height / 2.0}).z();
   const double xs = K.ray({5 * K.width / 6.0, K.height / 2.0}).x() / K.ray({5 * K.width / 6.0, K.height / 2.0}).z();
-  map::ObstacleMap m;
+  map::ObstacleMapOptions colour_only;
+  colour_only.geometry_cue = false;  // the wall is far longer than a leaf: geometry would say rigid
+  map::ObstacleMap m(colour_only);
   m.insert(cloud, K, Pose::Identity());
   ASSERT_TRUE(m.isOccupied({xl, 0, 1.0}));
   EXPECT_EQ(m.kindAt({xl, 0, 1.0}), map::VoxelKind::soft);
+  map::ObstacleMap with_geometry;
+  with_geometry.insert(cloud, K, Pose::Identity());
+  EXPECT_EQ(with_geometry.kindAt({xl, 0, 1.0}), map::VoxelKind::rigid);
   EXPECT_EQ(m.kindAt({xr, 0, 1.0}), map::VoxelKind::rigid);
   EXPECT_EQ(m.kindAt({xs, 0, 1.0}), map::VoxelKind::rigid);
   const auto box = m.occupiedIn({-2, -2, 0.9}, {2, 2, 1.1});
@@ -77,17 +82,17 @@ TEST(ObstacleMap, LeafVoxelsAreSoftEverythingElseRigid) {
   all_rigid.insert(cloud, K, Pose::Identity());
   EXPECT_EQ(all_rigid.kindAt({xl, 0, 1.0}), map::VoxelKind::rigid);
   cloud.bgr.clear();  // no colour at all
-  map::ObstacleMap colourless;
+  map::ObstacleMap colourless(colour_only);
   colourless.insert(cloud, K, Pose::Identity());
   EXPECT_EQ(colourless.kindAt({xl, 0, 1.0}), map::VoxelKind::rigid);
   off.leaf_excess_green = 5;
   EXPECT_THROW(map::ObstacleMap bad(off), Error);
 }
 
-// Issue 13: with the geometry cue a leaf-green thin line (a coated wire, a mossy shoot) is
-// rigid, a leaf-green patch stays soft.
-TEST(ObstacleMap, GeometryCueMakesGreenLinesRigid) {
-  const Intrinsics K = test::testIntrinsics();
+// Issue 13: geometry over colour. A leaf-green segment longer than any leaf (a coated wire, a
+// mossy branch) is rigid, a leaf-sized green patch soft; without colour, geometry alone decides.
+TEST(ObstacleMap, SegmentsLongerThanALeafAreRigid) {
+  const Intrinsics K = test::testIntrinsics();  // f = 300 px: at 1 m, 30 px are 10 cm
   OrganizedCloud cloud;
   cloud.width = K.width, cloud.height = K.height;
   cloud.xyz.assign(static_cast<size_t>(K.width) * K.height, Eigen::Vector3f::Constant(std::nanf("")));
@@ -96,20 +101,28 @@ TEST(ObstacleMap, GeometryCueMakesGreenLinesRigid) {
     const Eigen::Vector3d p = K.unproject({double(x), double(y)}, 1.0);
     cloud.xyz[cloud.index(x, y)] = p.cast<float>();
   };
-  for (int x = 5; x < K.width / 2; ++x) put(x, K.height / 4), put(x, K.height / 4 + 1);  // a line, 2 px thick
+  for (int x = 5; x < K.width / 2; ++x) put(x, K.height / 4), put(x, K.height / 4 + 1);  // 52 cm long, 2 px thick
   for (int y = K.height / 2; y < K.height / 2 + 30; ++y)
-    for (int x = 3 * K.width / 4 - 15; x < 3 * K.width / 4 + 15; ++x) put(x, y);  // a leaf-sized patch
+    for (int x = 3 * K.width / 4 - 15; x < 3 * K.width / 4 + 15; ++x) put(x, y);  // a 10 cm leaf
   const Eigen::Vector3d on_line = K.unproject({K.width / 4.0, K.height / 4.0}, 1.0);
   const Eigen::Vector3d on_patch = K.unproject({3 * K.width / 4.0, K.height / 2.0 + 15}, 1.0);
-  map::ObstacleMapOptions o;
-  o.geometry_cue = true;
-  map::ObstacleMap with(o), without;
+  map::ObstacleMapOptions colour_only;
+  colour_only.geometry_cue = false;
+  map::ObstacleMap with, without(colour_only);
   with.insert(cloud, K, Pose::Identity());
   without.insert(cloud, K, Pose::Identity());
   ASSERT_TRUE(with.isOccupied(on_line));
   EXPECT_EQ(without.kindAt(on_line), map::VoxelKind::soft);
   EXPECT_EQ(with.kindAt(on_line), map::VoxelKind::rigid);
   EXPECT_EQ(with.kindAt(on_patch), map::VoxelKind::soft);
+  cloud.bgr.clear();
+  map::ObstacleMap colourless;
+  colourless.insert(cloud, K, Pose::Identity());
+  EXPECT_EQ(colourless.kindAt(on_line), map::VoxelKind::rigid);
+  EXPECT_EQ(colourless.kindAt(on_patch), map::VoxelKind::soft);
+  map::ObstacleMapOptions bad;
+  bad.leaf_max_length_m = 0;
+  EXPECT_THROW(map::ObstacleMap m(bad), Error);
 }
 
 TEST(ObstacleMap, FruitsAreCarvedOut) {

@@ -17,70 +17,14 @@
 namespace pomona::map {
 
 struct ObstacleMap::Tree {
-  Tree(double res, const ObstacleMapOptions& o) : t(res), opt(o) {}
+  explicit Tree(double res) : t(res) {}
   octomap::OcTree t;
-  ObstacleMapOptions opt;
   // Per voxel: pixels that voted soft and rigid, over every insertion.
   std::unordered_map<octomap::OcTreeKey, std::array<std::uint32_t, 2>, octomap::OcTreeKey::KeyHash> votes;
 
-  // Geometry (ObstacleMapOptions::geometry_cue): first and second moments of the occupied
-  // voxel centres per coarse cell, built on the first query after an insertion; and per coarse
-  // cell whether its 3x3x3 neighbourhood is a thin line.
-  struct Moments {
-    double n = 0;
-    Eigen::Vector3d s = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
-  };
-  mutable std::unordered_map<std::uint64_t, Moments> coarse;
-  mutable std::unordered_map<std::uint64_t, bool> linear;
-  mutable bool coarse_valid = false;
-
-  static std::uint64_t pack(int x, int y, int z) {
-    return (static_cast<std::uint64_t>(x & 0xFFFFF) << 40) | (static_cast<std::uint64_t>(y & 0xFFFFF) << 20) |
-           static_cast<std::uint64_t>(z & 0xFFFFF);
-  }
-  int cell(std::uint16_t k) const { return static_cast<int>(k) / opt.coarse_cell_voxels; }
-  void invalidate() { coarse.clear(), linear.clear(), coarse_valid = false; }
-  void buildCoarse() const {
-    coarse.clear(), linear.clear();
-    for (auto it = t.begin_leafs(), end = t.end_leafs(); it != end; ++it) {
-      if (!t.isNodeOccupied(*it) || it.getDepth() != t.getTreeDepth()) continue;
-      const octomap::OcTreeKey k = it.getKey();
-      Moments& m = coarse[pack(cell(k[0]), cell(k[1]), cell(k[2]))];
-      const Eigen::Vector3d p(it.getX(), it.getY(), it.getZ());
-      m.n += 1, m.s += p, m.ss += p * p.transpose();
-    }
-    coarse_valid = true;
-  }
-  // Is the structure around this voxel a thin line (a wire, a thin branch or shoot)? Its
-  // occupied voxels over 3x3x3 coarse cells spread along one axis only: second eigenvalue of
-  // their covariance below linear_ratio times the first.
-  bool onLine(const octomap::OcTreeKey& k) const {
-    if (!coarse_valid) buildCoarse();
-    const int cx = cell(k[0]), cy = cell(k[1]), cz = cell(k[2]);
-    const std::uint64_t id = pack(cx, cy, cz);
-    if (const auto it = linear.find(id); it != linear.end()) return it->second;
-    Moments m;
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz)
-          if (const auto it = coarse.find(pack(cx + dx, cy + dy, cz + dz)); it != coarse.end())
-            m.n += it->second.n, m.s += it->second.s, m.ss += it->second.ss;
-    bool line = false;
-    if (m.n >= 4) {
-      const Eigen::Vector3d mean = m.s / m.n;
-      const Eigen::Matrix3d C = m.ss / m.n - mean * mean.transpose();
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
-      const Eigen::Vector3d ev = es.eigenvalues();  // ascending
-      line = ev[2] > 0 && ev[1] < opt.linear_ratio * ev[2];
-    }
-    linear[id] = line;
-    return line;
-  }
   VoxelKind kind(const octomap::OcTreeKey& k) const {
     const auto it = votes.find(k);
-    if (it == votes.end() || it->second[0] <= it->second[1]) return VoxelKind::rigid;
-    return opt.geometry_cue && onLine(k) ? VoxelKind::rigid : VoxelKind::soft;
+    return it != votes.end() && it->second[0] > it->second[1] ? VoxelKind::soft : VoxelKind::rigid;
   }
 };
 
@@ -98,15 +42,14 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
   if (!depth_noise.IsValid()) return fail("depth_noise: need 0 < sigma0_m < 1 and 0 <= per_m, per_m2 < 1 (metres)");
   if (!(leaf_excess_green > -2 && leaf_excess_green < 2)) return fail("leaf_excess_green must be in (-2, 2)");
   if (min_brightness < 0 || min_brightness > 765) return fail("min_brightness must be in [0, 765]");
-  if (coarse_cell_voxels < 1 || coarse_cell_voxels > 64) return fail("coarse_cell_voxels must be in 1..64");
-  if (!(linear_ratio >= 0 && linear_ratio < 1)) return fail("linear_ratio must be in [0, 1)");
+  if (!(leaf_max_length_m > 0 && leaf_max_length_m < 10)) return fail("leaf_max_length_m must be in (0, 10) metres");
   return true;
 }
 
 ObstacleMap::ObstacleMap(const ObstacleMapOptions& o) : options_(o) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("obstacle map options: " + why);
-  tree_ = std::make_unique<Tree>(o.resolution_m, o);
+  tree_ = std::make_unique<Tree>(o.resolution_m);
 }
 ObstacleMap::~ObstacleMap() = default;
 ObstacleMap::ObstacleMap(ObstacleMap&&) noexcept = default;
@@ -131,6 +74,65 @@ bool inFruit(const Eigen::Vector3d& p, const std::vector<fit::Sphere>& fruits, c
 }
 
 octomap::point3d toOcto(const Eigen::Vector3d& p) { return {float(p.x()), float(p.y()), float(p.z())}; }
+
+// Leaf-sized segments (ObstacleMapOptions::geometry_cue): the image split into depth-continuous
+// segments (4-neighbours joined when their depths differ by less than 3 sigma(z) times sqrt 2
+// plus three pixel footprints, so a surface tilted up to about 70 degrees stays whole); a
+// segment whose 3D length (sqrt(12 lambda_1) of its points: the length of a uniform strip) is
+// above leaf_max_length_m is longer than any leaf. Returns per pixel: may it be a leaf?
+std::vector<bool> leafSizedSegments(const OrganizedCloud& c, const Intrinsics& K, const std::vector<bool>& skip,
+                                    const ObstacleMapOptions& o) {
+  const size_t n = c.xyz.size();
+  std::vector<std::int32_t> parent(n);
+  for (size_t i = 0; i < n; ++i) parent[i] = static_cast<std::int32_t>(i);
+  auto find = [&](std::int32_t i) {
+    while (parent[static_cast<size_t>(i)] != i) i = parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
+    return i;
+  };
+  auto usable = [&](size_t i) { return c.valid(i) && !skip[i]; };
+  auto join = [&](size_t i, size_t j) {
+    if (!usable(i) || !usable(j)) return;
+    const double zi = c.xyz[i].z(), zj = c.xyz[j].z(), z = std::max(zi, zj);
+    if (std::abs(zi - zj) > 3 * std::sqrt(2.0) * o.depth_noise.sigma(z) + 3 * z / K.fx) return;
+    const std::int32_t a = find(static_cast<std::int32_t>(i)), b = find(static_cast<std::int32_t>(j));
+    if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
+  };
+  for (int y = 0; y < c.height; ++y)
+    for (int x = 0; x < c.width; ++x) {
+      const size_t i = c.index(x, y);
+      if (x + 1 < c.width) join(i, i + 1);
+      if (y + 1 < c.height) join(i, c.index(x, y + 1));
+    }
+  struct Moments {
+    double n = 0;
+    Eigen::Vector3d s = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
+  };
+  // Segment ids by pixel (compact), then each segment's moments.
+  std::vector<std::int32_t> id(n, -1), root_id(n, -1);
+  std::vector<Moments> seg;
+  for (size_t i = 0; i < n; ++i) {
+    if (!usable(i)) continue;
+    const auto r = static_cast<size_t>(find(static_cast<std::int32_t>(i)));
+    if (root_id[r] < 0) root_id[r] = static_cast<std::int32_t>(seg.size()), seg.emplace_back();
+    id[i] = root_id[r];
+    Moments& m = seg[static_cast<size_t>(id[i])];
+    const Eigen::Vector3d p = c.xyz[i].cast<double>();
+    m.n += 1, m.s += p, m.ss += p * p.transpose();
+  }
+  std::vector<bool> leaf_sized(seg.size());
+  for (size_t k = 0; k < seg.size(); ++k) {
+    const Moments& m = seg[k];
+    const Eigen::Vector3d mean = m.s / m.n;
+    const Eigen::Matrix3d C = m.ss / m.n - mean * mean.transpose();
+    const double lambda1 = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C, Eigen::EigenvaluesOnly).eigenvalues()[2];
+    leaf_sized[k] = std::sqrt(12 * std::max(0.0, lambda1)) <= o.leaf_max_length_m;
+  }
+  std::vector<bool> out(n, false);
+  for (size_t i = 0; i < n; ++i)
+    if (id[i] >= 0) out[i] = leaf_sized[static_cast<size_t>(id[i])];
+  return out;
+}
 
 // Does this pixel's colour say leaf? (ObstacleMap's header: excess green of the chromatic
 // coordinates, dark pixels undecided and so rigid.)
@@ -199,6 +201,15 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   // Kind votes are counted over each run of pixels in one voxel and added when the run ends.
   const bool colour = options_.classify_leaves && cloud.bgr.size() == cloud.xyz.size();
+  std::vector<bool> leaf_sized;
+  if (options_.classify_leaves && options_.geometry_cue) leaf_sized = leafSizedSegments(cloud, K, carve, options_);
+  // A pixel votes soft when its colour says leaf (or the frame has none and geometry is on) and,
+  // with the geometry cue, its segment is no longer than a leaf.
+  auto soft = [&](size_t i) {
+    if (!options_.classify_leaves) return false;
+    const bool by_colour = colour ? leafColour(cloud.bgr[i], options_) : options_.geometry_cue;
+    return by_colour && (leaf_sized.empty() || leaf_sized[i]);
+  };
   auto& votes = tree_->votes;
   for (int y = 0; y < cloud.height; ++y) {
     octomap::OcTreeKey last(0, 0, 0);
@@ -219,7 +230,7 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
       const Eigen::Vector3d pm = T * pc;
       octomap::OcTreeKey key;
       if (!t.coordToKeyChecked(toOcto(pm), key)) continue;
-      const int vote = colour && leafColour(cloud.bgr[i], options_) ? 0 : 1;
+      const int vote = soft(i) ? 0 : 1;
       if (have_last && key == last) {
         ++run[static_cast<size_t>(vote)];
         continue;
@@ -257,7 +268,6 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
   s.occupied_updates = occupied.size();
   carveFruits(t, fruits, T, res, &s);
   t.updateInnerOccupancy();
-  tree_->invalidate();
   s.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   return s;
 }
@@ -277,7 +287,6 @@ InsertStats ObstacleMap::insertPlain(const OrganizedCloud& cloud, const Pose& T,
   tree_->t.insertPointCloud(pc, toOcto(T.translation()), options_.max_range_m, false, false);
   carveFruits(tree_->t, fruits, T, options_.resolution_m, &s);
   tree_->t.updateInnerOccupancy();
-  tree_->invalidate();
   s.occupied_updates = s.points_used;
   s.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   return s;
@@ -351,7 +360,6 @@ ObstacleMap ObstacleMap::load(const std::string& path) {
   o.resolution_m = oc->getResolution();
   ObstacleMap m(o);
   m.tree_->t.swapContent(*oc);
-  m.tree_->invalidate();
   return m;
 }
 

@@ -17,8 +17,8 @@
 // chromatic coordinates, ExG = 2g - r - b > leaf_excess_green (Woebbecke et al. 1995; leaves
 // reflect green over red and blue, bark, wood, steel and wire do not), rigid otherwise; dark
 // pixels (chromaticity undefined in shadow) and frames without colour vote rigid, so
-// doubt always blocks; geometry overrules colour for thin lines (geometry_cue). The votes live
-// beside the octree (save() writes the plain .ot that
+// doubt always blocks; geometry overrules colour for anything longer than a leaf
+// (geometry_cue). The votes live beside the octree (save() writes the plain .ot that
 // OctoMap's tools read; the kinds are not saved).
 #include <cstdint>
 #include <memory>
@@ -42,16 +42,12 @@ struct ObstacleMapOptions {
   bool classify_leaves = true;      // false: every voxel is rigid (the behaviour before issue 13)
   double leaf_excess_green = 0.05;  // ExG above this is vegetation (the index's usual cut)
   int min_brightness = 40;          // R + G + B below this (of 765) votes rigid
-  // Geometry over colour: a leaf-coloured voxel on a thin line (a wire, a green-coated stake, a
-  // thin mossy branch) is rigid. Line: the occupied voxels of the 3x3x3 coarse cells (of
-  // coarse_cell_voxels voxels, 4 cm at 1 cm) around it have a second covariance eigenvalue
-  // below linear_ratio times the first (a strip of width w over length L has about (w/L)^2).
-  // Thick green wood (a mossy trunk) is not caught. Off by default: on the leafy trees with
-  // green wood it lifts rigid recall only from 0.80 to 0.83 and calls 4 % of leaf voxels rigid
-  // (docs/benchmarks.md); kept to be improved, not yet worth its cost.
-  bool geometry_cue = false;
-  int coarse_cell_voxels = 4;
-  double linear_ratio = 0.1;
+  // Geometry (issue 13: "from local geometry always"): the image is split into depth-continuous
+  // segments and a pixel of a segment longer than leaf_max_length_m in 3D (longer than any
+  // leaf: a branch, trunk, post or wire, green or not) votes rigid whatever its colour. On a
+  // frame without colour, geometry alone decides (leaf-sized segments are soft).
+  bool geometry_cue = true;
+  double leaf_max_length_m = 0.15;  // apple leaves are 5-10 cm long, 12 cm at most
   bool IsValid(std::string* why) const;
 };
 
