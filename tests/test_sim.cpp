@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include <cmath>
 
 #include "pomona/error.hpp"
@@ -39,12 +41,56 @@ TEST(Sim, SameSeedSameBytes) {
     const sim::Scene s = sim::generateScene(o, cam);
     sim::writeSceneDir(dir, s, cam, sim::render(s, cam, o.seed));
   }
-  for (const char* f : {"color.png", "depth.png", "intrinsics.yaml", "cloud.pcd", "truth.json"})
+  for (const char* f : {"color.png", "depth.png", "intrinsics.yaml", "cloud.pcd", "truth.json", "labels.png"})
     EXPECT_EQ(test::readBytes(a + "/" + f), test::readBytes(b + "/" + f)) << f;
   o.seed = 12;
   const sim::Scene s = sim::generateScene(o, cam);
   sim::writeSceneDir(c, s, cam, sim::render(s, cam, o.seed));
   EXPECT_NE(test::readBytes(a + "/depth.png"), test::readBytes(c + "/depth.png"));
+}
+
+// Issue 13: the scene directory labels every pixel (labels.png, legend in truth.json), wires and
+// posts among the rigid kinds; scenes without them are as before.
+TEST(Sim, PixelLabelsNameWhatEachPixelShows) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions o;
+  o.seed = 21;
+  o.n_wires = 2, o.n_posts = 1, o.green_wood_fraction = 1.0;
+  const sim::Scene s = sim::generateScene(o, cam);
+  int wires = 0, posts = 0;
+  for (const auto& c : s.branches) wires += c.kind == "wire", posts += c.kind == "post";
+  EXPECT_EQ(wires, 2);
+  EXPECT_EQ(posts, 1);
+  for (const auto& c : s.branches) EXPECT_TRUE(c.kind == "post" || c.green) << c.kind;  // posts: steel or wood
+  const sim::Rendered r = sim::render(s, cam, o.seed);
+  const std::string dir = test::scratch("sim_labels");
+  sim::writeSceneDir(dir, s, cam, r);
+  const ColorImage labels = io::readColorImage(dir + "/labels.png");
+  ASSERT_EQ(labels.width, r.frame.intrinsics.width);
+  std::array<int, 9> count{};
+  for (size_t i = 0; i < r.surface.size(); ++i) {
+    const int v = labels.bgr[3 * i];
+    ASSERT_LT(v, 9);
+    ++count[static_cast<size_t>(v)];
+    if (r.surface[i] == sim::Surface::leaf) {
+      ASSERT_EQ(v, 2);
+    } else if (r.surface[i] == sim::Surface::apple) {
+      ASSERT_EQ(v, 1);
+    }
+  }
+  EXPECT_GT(count[2], 0);  // leaves
+  EXPECT_GT(count[3], 0);  // branches
+  EXPECT_GT(count[6], 0);  // the post
+  const std::string truth = test::readBytes(dir + "/truth.json");
+  EXPECT_NE(truth.find("\"labels.png\""), std::string::npos);
+  EXPECT_NE(truth.find("\"wire\""), std::string::npos);
+  // Without wires, posts and green wood the scene is the one it always was.
+  sim::SceneOptions plain = o;
+  plain.n_wires = plain.n_posts = 0, plain.green_wood_fraction = 0;
+  const sim::Scene p = sim::generateScene(plain, cam);
+  EXPECT_EQ(p.branches.size(), s.branches.size() - 3);
+  EXPECT_EQ(p.leaves.size(), s.leaves.size());
+  EXPECT_TRUE(p.apples[0].center_m.isApprox(s.apples[0].center_m));
 }
 
 TEST(Sim, TruthBoxesMatchVisibleSpherePixels) {

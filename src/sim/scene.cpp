@@ -291,7 +291,8 @@ Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
       if (clear_of_apples(w)) s.branches.push_back(w), ++i;
     }
     for (int i = 0, tries = 0; i < o.n_posts && tries < 200; ++tries) {
-      const double x = wood.uniform(-0.8, 0.8) * half_w, z = wood.uniform(o.min_distance_m, o.max_distance_m + 0.2);
+      const double z = wood.uniform(o.min_distance_m, o.max_distance_m + 0.2);
+      const double x = wood.uniform(-0.8, 0.8) * z * K.width / (2 * K.fx);  // inside the image at its depth
       SimCylinder p{"post", {x, -2.0, z}, {x, s.ground_y_m, z}, 0.04};
       if (clear_of_apples(p)) s.branches.push_back(p), ++i;
     }
