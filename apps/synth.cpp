@@ -66,6 +66,8 @@ void addSynth(CLI::App& app, Runner& run) {
     double occlusion = 0.5;
     std::string background = "sky";
     std::vector<std::string> artefacts;
+    double leaves_per_apple = 3.0, green_wood = 0;
+    int branches = 5, wires = 0, posts = 0;
     std::string out;
     bool force = false;
   };
@@ -77,6 +79,12 @@ void addSynth(CLI::App& app, Runner& run) {
   cmd->add_option("--distance", a->distance, "Apple depth range MIN MAX in metres")->expected(2)->capture_default_str();
   cmd->add_option("--occlusion", a->occlusion, "Maximum leaf cover per apple, 0..0.9")->capture_default_str();
   cmd->add_option("--background", a->background, "sky (ground + sky), hedge, none")->capture_default_str();
+  cmd->add_option("--leaves-per-apple", a->leaves_per_apple, "Leaves scattered over the canopy per apple, 0..50")->capture_default_str();
+  cmd->add_option("--branches", a->branches, "Branches from the trunk, 0..50")->capture_default_str();
+  cmd->add_option("--wires", a->wires, "Trellis wires across the canopy, 0..20")->capture_default_str();
+  cmd->add_option("--posts", a->posts, "Posts, 0..10")->capture_default_str();
+  cmd->add_option("--green-wood", a->green_wood, "Share of branches, trunk and wires painted leaf-green (moss, coating), 0..1")
+      ->capture_default_str();
   std::string art_names = "none";
   for (const auto& n : sim::artefactNames()) art_names += ", " + n;
   cmd->add_option("--artefacts", a->artefacts, "Real-sensor artefacts to render (docs/simulation.md): " + art_names)
@@ -97,6 +105,8 @@ void addSynth(CLI::App& app, Runner& run) {
       o.max_occlusion = a->occlusion;
       o.background = sim::parseBackground(a->background);
       o.artefacts = sim::artefactsByNames(a->artefacts);
+      o.leaves_per_apple = a->leaves_per_apple;
+      o.n_branches = a->branches, o.n_wires = a->wires, o.n_posts = a->posts, o.green_wood_fraction = a->green_wood;
       const sim::Scene scene = sim::generateScene(o, camera);
       const sim::Rendered r = sim::render(scene, camera, a->seed);
       io::writeDirectoryAtomically(a->out, a->force,
@@ -105,7 +115,7 @@ void addSynth(CLI::App& app, Runner& run) {
       for (const auto& t : r.truth) visible += t.visible_px > 0;
       std::cout << "wrote " << a->out << ": " << camera.name << " " << camera.intrinsics.width << "x"
                 << camera.intrinsics.height << ", " << scene.apples.size() << " apples (" << visible << " visible), "
-                << scene.leaves.size() << " leaves, " << scene.branches.size() << " trunk/branches\n";
+                << scene.leaves.size() << " leaves, " << scene.branches.size() << " rigid (trunk, branches, wires, posts)\n";
       return 0;
     };
   });
