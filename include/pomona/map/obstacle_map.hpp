@@ -16,8 +16,8 @@
 // soft (a leaf) when the pixel's colour is vegetation by the excess-green index of its
 // chromatic coordinates, ExG = 2g - r - b > leaf_excess_green (Woebbecke et al. 1995; leaves
 // reflect green over red and blue, bark, wood, steel and wire do not), rigid otherwise; dark
-// pixels (chromaticity undefined in shadow) and frames without colour vote rigid, so
-// doubt always blocks; geometry overrules colour for anything longer than a leaf
+// pixels (chromaticity undefined in shadow) vote rigid, so doubt blocks. Geometry overrules
+// colour for anything longer than a leaf, and decides alone on frames without colour
 // (geometry_cue). The votes live beside the octree (save() writes the plain .ot that
 // OctoMap's tools read; the kinds are not saved).
 #include <cstdint>
