@@ -160,7 +160,8 @@ std::string poseRow(const std::string& image, const Pose& T) {
 }
 
 // "x,y,z[,rx,ry,rz]": translation in metres, rotation vector in radians.
-Pose parsePoseGuess(const std::string& text, const std::string& flag) {
+// Comma-separated finite numbers; `form` says what was expected, for the error.
+std::vector<double> parseNumberList(const std::string& text, const std::string& flag, const std::string& form) {
   std::vector<double> v;
   std::stringstream ss(text);
   for (std::string cell; std::getline(ss, cell, ',');) {
@@ -169,10 +170,15 @@ Pose parsePoseGuess(const std::string& text, const std::string& flag) {
       v.push_back(std::stod(cell, &used));
       if (cell.find_first_not_of(" \t", used) != std::string::npos) throw std::invalid_argument("trailing");
     } catch (const std::exception&) {
-      throw Error(flag + ": '" + cell + "' is not a number (expected x,y,z[,rx,ry,rz] in metres and radians)");
+      throw Error(flag + ": '" + cell + "' is not a number (expected " + form + ")");
     }
     if (!std::isfinite(v.back())) throw Error(flag + ": values must be finite");
   }
+  return v;
+}
+
+Pose parsePoseGuess(const std::string& text, const std::string& flag) {
+  const std::vector<double> v = parseNumberList(text, flag, "x,y,z[,rx,ry,rz] in metres and radians");
   if (v.size() != 3 && v.size() != 6) throw Error(flag + ": expected 3 or 6 numbers (x,y,z[,rx,ry,rz]), got " + std::to_string(v.size()));
   Pose T = Pose::Identity();
   T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
@@ -294,15 +300,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
       const Pose X = parsePoseGuess(pa->camera_guess, "--camera-guess"), Y = parsePoseGuess(pa->board_guess, "--board-guess");
       calib::PosePlanOptions po;
       {
-        std::vector<double> w;
-        std::stringstream ss(pa->workspace);
-        for (std::string cell; std::getline(ss, cell, ',');) {
-          try {
-            w.push_back(std::stod(cell));
-          } catch (const std::exception&) {
-            throw Error("--workspace: '" + cell + "' is not a number");
-          }
-        }
+        const std::vector<double> w = parseNumberList(pa->workspace, "--workspace", "xmin,ymin,zmin,xmax,ymax,zmax in metres");
         if (w.size() != 6) throw Error("--workspace: expected 6 numbers xmin,ymin,zmin,xmax,ymax,zmax");
         po.workspace_min = Eigen::Vector3d(w[0], w[1], w[2]);
         po.workspace_max = Eigen::Vector3d(w[3], w[4], w[5]);

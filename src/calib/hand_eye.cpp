@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include <ceres/ceres.h>
@@ -12,6 +11,7 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "pomona/error.hpp"
+#include "util/format.hpp"
 #include "view_noise.hpp"
 
 namespace pomona::calib {
@@ -131,9 +131,7 @@ struct PoseCost {
   detail::Mat6 W_;
 };
 
-Pose gripperMotion(const HandEyeView& v, HandEyeMode m) {
-  return m == HandEyeMode::eye_in_hand ? v.T_base_gripper.inverse() : v.T_base_gripper;
-}
+Pose gripperMotion(const HandEyeView& v, HandEyeMode m) { return detail::gripperMotion(m, v.T_base_gripper); }
 
 // Degeneracy: relative rotations between views must be large enough and their axes spread.
 std::string degeneracy(const std::vector<HandEyeView>& views, const HandEyeOptions& o) {
@@ -373,11 +371,7 @@ void reweight(const std::vector<HandEyeView>& views, const Intrinsics& K, const 
   }
 }
 
-std::string fixedString(double v, int digits) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
-}
+using util::fixedDecimals;
 
 struct ViewOutlier {
   int view = -1;  // -1: none
@@ -403,10 +397,10 @@ ViewOutlier worstByWhitenedResidual(const std::vector<HandEyeView>& views, const
     if (nf.d2[k] > worst_d2) {
       worst_d2 = nf.d2[k];
       worst.view = static_cast<int>(rv.view[k]);
-      worst.reason = "its board pose disagrees with the robot's by " + fixedString(rv.r[k].tail<3>().norm() * 1000, 1) + " mm / " +
-                     fixedString(rv.r[k].head<3>().norm() * 180 / M_PI, 2) + " deg, whitened residual^2 " +
-                     fixedString(nf.d2[k], 1) + " (limit " + fixedString(o.outlier_chi2, 1) + "), RMS " +
-                     fixedString(s.view_rms[rv.view[k]], 2) + " px";
+      worst.reason = "its board pose disagrees with the robot's by " + fixedDecimals(rv.r[k].tail<3>().norm() * 1000, 1) + " mm / " +
+                     fixedDecimals(rv.r[k].head<3>().norm() * 180 / M_PI, 2) + " deg, whitened residual^2 " +
+                     fixedDecimals(nf.d2[k], 1) + " (limit " + fixedDecimals(o.outlier_chi2, 1) + "), RMS " +
+                     fixedDecimals(s.view_rms[rv.view[k]], 2) + " px";
     }
   return worst;
 }
@@ -427,14 +421,14 @@ ViewOutlier worstByRms(const std::vector<HandEyeView>& views, const std::vector<
     if (use[v] && s.view_rms[v] > worst_rms) {
       worst_rms = s.view_rms[v];
       worst.view = static_cast<int>(v);
-      worst.reason = "RMS " + fixedString(s.view_rms[v], 2) + " px, " + fixedString(s.view_rms[v] / std::max(med, 1e-12), 1) +
+      worst.reason = "RMS " + fixedDecimals(s.view_rms[v], 2) + " px, " + fixedDecimals(s.view_rms[v] / std::max(med, 1e-12), 1) +
                      "x the median of the used views";
     }
   if (worst.view >= 0) {
     const HandEyeView& w = views[static_cast<size_t>(worst.view)];
     const detail::Vec6 r = detail::poseResidual(fromParams(s.x), gripperMotion(w, o.mode), fromParams(s.y), w.T_camera_board);
-    worst.reason = "its board pose disagrees with the robot's by " + fixedString(r.tail<3>().norm() * 1000, 1) + " mm / " +
-                   fixedString(r.head<3>().norm() * 180 / M_PI, 2) + " deg, " + worst.reason;
+    worst.reason = "its board pose disagrees with the robot's by " + fixedDecimals(r.tail<3>().norm() * 1000, 1) + " mm / " +
+                   fixedDecimals(r.head<3>().norm() * 180 / M_PI, 2) + " deg, " + worst.reason;
   }
   return worst;
 }
@@ -596,7 +590,7 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
     reweight(views, K, use, o, &s);
     const double share = poseErrorShare(views, K, use, o, s);
     if (share > 0.5)
-      res.warnings.push_back("--objective reprojection treats the corners as the only error, but " + fixedString(100 * share, 0) +
+      res.warnings.push_back("--objective reprojection treats the corners as the only error, but " + fixedDecimals(100 * share, 0) +
                              " % of the board-pose variance comes from pose errors (robot or board pose), not corner noise: "
                              "the pose objective (the default) is the right model here");
   }
@@ -615,8 +609,8 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
     const double med = kept.empty() ? 0 : kept[kept.size() / 2];
     for (size_t v = 0; v < views.size(); ++v)
       if (use[v] && s.view_rms[v] > o.outlier_factor * med && s.view_rms[v] > o.min_outlier_px)
-        res.warnings.push_back("view '" + views[v].name + "' kept but its RMS " + fixedString(s.view_rms[v], 2) + " px is " +
-                               fixedString(s.view_rms[v] / med, 1) + "x the median of the kept views: check it");
+        res.warnings.push_back("view '" + views[v].name + "' kept but its RMS " + fixedDecimals(s.view_rms[v], 2) + " px is " +
+                               fixedDecimals(s.view_rms[v] / med, 1) + "x the median of the kept views: check it");
   }
   res.views_used = static_cast<int>(std::count(use.begin(), use.end(), true));
   if (o.refine_intrinsics) res.intrinsics.fx = s.k[0], res.intrinsics.fy = s.k[1], res.intrinsics.cx = s.k[2], res.intrinsics.cy = s.k[3];

@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 
 #include "pomona/error.hpp"
+#include "view_noise.hpp"
 
 namespace pomona::calib {
 
@@ -16,8 +17,6 @@ double median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
 }
-
-Pose motion(HandEyeMode mode, const Pose& B) { return mode == HandEyeMode::eye_in_hand ? Pose(B.inverse()) : B; }
 
 // Mean of rigid transforms: translation mean, rotation the chordal mean (the nearest rotation
 // to the sum of the matrices).
@@ -52,13 +51,13 @@ HandEyeCheck checkHandEye(const std::vector<HandEyeView>& views, const Intrinsic
     out.board_refit = false;
   } else {
     std::vector<Pose> ys;
-    for (const auto& v : views) ys.push_back(motion(mode, v.T_base_gripper).inverse() * X * v.T_camera_board);
+    for (const auto& v : views) ys.push_back(detail::gripperMotion(mode, v.T_base_gripper).inverse() * X * v.T_camera_board);
     out.Y = meanPose(ys);
   }
   const Pose Xi = X.inverse();
   std::vector<double> rms, mm;
   for (const auto& v : views) {
-    const Pose C = Xi * motion(mode, v.T_base_gripper) * out.Y;
+    const Pose C = Xi * detail::gripperMotion(mode, v.T_base_gripper) * out.Y;
     double sq = 0, d = 0;
     for (size_t i = 0; i < v.corners_px.size(); ++i) {
       const Eigen::Vector3d p = C * v.board_points[i];

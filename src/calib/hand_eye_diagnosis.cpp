@@ -2,19 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 #include "pomona/error.hpp"
+#include "util/format.hpp"
 
 namespace pomona::calib {
 
 namespace {
-
-std::string fixed(double v, int digits) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
-}
 
 HandEyeMode otherMode(HandEyeMode m) {
   return m == HandEyeMode::eye_in_hand ? HandEyeMode::eye_to_hand : HandEyeMode::eye_in_hand;
@@ -36,13 +30,13 @@ std::string implausibility(const HandEyeResult& r, const HandEyePlausibility& l)
   std::string why;
   auto add = [&](const std::string& s) { why += (why.empty() ? "" : "; ") + s; };
   if (r.noise.robot_rotation_rad > l.max_robot_rotation_rad)
-    add("the residuals need " + fixed(r.noise.robot_rotation_rad * 180 / M_PI, 2) + " deg of robot rotation error (limit " +
-        fixed(l.max_robot_rotation_rad * 180 / M_PI, 2) + ")");
+    add("the residuals need " + util::fixedDecimals(r.noise.robot_rotation_rad * 180 / M_PI, 2) + " deg of robot rotation error (limit " +
+        util::fixedDecimals(l.max_robot_rotation_rad * 180 / M_PI, 2) + ")");
   if (r.noise.camera_rotation_rad > l.max_camera_rotation_rad)
-    add(fixed(r.noise.camera_rotation_rad * 180 / M_PI, 2) + " deg of board-pose rotation error (limit " +
-        fixed(l.max_camera_rotation_rad * 180 / M_PI, 2) + ")");
+    add(util::fixedDecimals(r.noise.camera_rotation_rad * 180 / M_PI, 2) + " deg of board-pose rotation error (limit " +
+        util::fixedDecimals(l.max_camera_rotation_rad * 180 / M_PI, 2) + ")");
   if (r.noise.translation_m > l.max_translation_m)
-    add(fixed(r.noise.translation_m * 1000, 1) + " mm of translation error (limit " + fixed(l.max_translation_m * 1000, 1) + ")");
+    add(util::fixedDecimals(r.noise.translation_m * 1000, 1) + " mm of translation error (limit " + util::fixedDecimals(l.max_translation_m * 1000, 1) + ")");
   return why;
 }
 
@@ -147,7 +141,7 @@ HandEyeDiagnosis diagnoseHandEye(const std::vector<HandEyeView>& views, const In
       break;
     }
   }
-  const std::string given = result.ok ? "RMS " + fixed(result.rms_reprojection_px, 2) + " px as given" : "no fit as given";
+  const std::string given = result.ok ? "RMS " + util::fixedDecimals(result.rms_reprojection_px, 2) + " px as given" : "no fit as given";
   if (d.best < 0) {
     d.message = "the data contradict a rigid hand-eye solution (" + d.why + "; " + given +
                 "), and none of the usual mistakes (the other mode, inverted poses, w x y z quaternions, millimetres, "
@@ -156,14 +150,14 @@ HandEyeDiagnosis diagnoseHandEye(const std::vector<HandEyeView>& views, const In
     return d;
   }
   HandEyeAlternative& b = d.alternatives[static_cast<size_t>(d.best)];
-  const std::string fit = "RMS " + fixed(b.rms_px, 2) + " px if read so, " + given;  // for w x y z and mm
+  const std::string fit = "RMS " + util::fixedDecimals(b.rms_px, 2) + " px if read so, " + given;  // for w x y z and mm
   switch (b.mistake) {
     case PoseMistake::inverted_poses:
-      d.message = "poses look inverted (T_gripper_base given, T_base_gripper expected): RMS " + fixed(b.rms_px, 2) +
+      d.message = "poses look inverted (T_gripper_base given, T_base_gripper expected): RMS " + util::fixedDecimals(b.rms_px, 2) +
                   " px if read as T_gripper_base, " + given + "; rerun with --poses-inverted";
       break;
     case PoseMistake::other_mode:
-      d.message = "the setup looks " + modeFlag(b.mode) + ", not " + modeFlag(o.mode) + ": RMS " + fixed(b.rms_px, 2) +
+      d.message = "the setup looks " + modeFlag(b.mode) + ", not " + modeFlag(o.mode) + ": RMS " + util::fixedDecimals(b.rms_px, 2) +
                   " px with --mode " + modeFlag(b.mode) + ", " + given + "; rerun with --mode " + modeFlag(b.mode);
       break;
     case PoseMistake::quaternion_wxyz:
@@ -175,7 +169,7 @@ HandEyeDiagnosis diagnoseHandEye(const std::vector<HandEyeView>& views, const In
       break;
     case PoseMistake::pairing_shift:
       d.message = "images and poses look paired " + std::to_string(std::abs(b.pairing_shift)) + " row" +
-                  (std::abs(b.pairing_shift) > 1 ? "s" : "") + " off: RMS " + fixed(b.rms_px, 2) + " px with " +
+                  (std::abs(b.pairing_shift) > 1 ? "s" : "") + " off: RMS " + util::fixedDecimals(b.rms_px, 2) + " px with " +
                   b.description + ", " + given + "; fix the image column of the poses CSV";
       break;
     case PoseMistake::none:

@@ -23,8 +23,6 @@ Pose perturbed(const Pose& T, const Eigen::Vector3d& w, const Eigen::Vector3d& t
   return out;
 }
 
-Pose motion(HandEyeMode mode, const Pose& B) { return mode == HandEyeMode::eye_in_hand ? Pose(B.inverse()) : B; }
-
 detail::ViewNoiseLevels levelsOf(const PlanNoise& n) {
   detail::ViewNoiseLevels l;
   l.robot_rotation = n.robot_rotation_rad * n.robot_rotation_rad;
@@ -38,7 +36,7 @@ detail::ViewNoiseLevels levelsOf(const PlanNoise& n) {
 // (X, Y), both perturbed on the right as in bench/handeye_bound.hpp.
 Mat12 viewInformation(HandEyeMode mode, const Pose& X, const Pose& Y, const Pose& B, const Pose& C, const Intrinsics& K,
                       const std::vector<Eigen::Vector3d>& board_points, const detail::ViewNoiseLevels& levels) {
-  const Pose A = motion(mode, B);
+  const Pose A = detail::gripperMotion(mode, B);
   Eigen::Matrix<double, 6, 12> J;
   const double h = 1e-6;
   for (int k = 0; k < 12; ++k) {
@@ -204,7 +202,7 @@ void predictedSigmas(HandEyeMode mode, const Pose& X, const Pose& Y, const Intri
   const std::vector<Eigen::Vector3d> P = board.objectPoints();
   Mat12 F = weakPrior();
   for (const Pose& b : B) {
-    const Pose C = X.inverse() * motion(mode, b) * Y;
+    const Pose C = X.inverse() * detail::gripperMotion(mode, b) * Y;
     F += viewInformation(mode, X, Y, b, C, K, P, levels);
   }
   Eigen::Matrix<double, 6, 6> cov;

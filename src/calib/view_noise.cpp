@@ -30,10 +30,7 @@ ViewNoiseShapes viewNoiseShapes(const HandEyeView& view, HandEyeMode mode, const
   const double h = 1e-6;
   // Robot rotation: the gripper pose B = T_base_gripper turns by Exp(w) in its own frame;
   // A = B^-1 (eye-in-hand) or B (eye-to-hand).
-  auto motion = [&](const Eigen::Vector3d& w) {
-    const Pose B = rotatedRight(view.T_base_gripper, w);
-    return mode == HandEyeMode::eye_in_hand ? Pose(B.inverse()) : B;
-  };
+  auto motion = [&](const Eigen::Vector3d& w) { return gripperMotion(mode, rotatedRight(view.T_base_gripper, w)); };
   Eigen::Matrix<double, 6, 3> J;
   for (int k = 0; k < 3; ++k) {
     Eigen::Vector3d d = Eigen::Vector3d::Zero();

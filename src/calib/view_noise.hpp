@@ -27,6 +27,12 @@ namespace pomona::calib::detail {
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
+// The robot pose as it enters p_camera = X^-1 A Y p_board: A = T_base_gripper^-1 (eye-in-hand)
+// or T_base_gripper (eye-to-hand).
+inline Pose gripperMotion(HandEyeMode mode, const Pose& T_base_gripper) {
+  return mode == HandEyeMode::eye_in_hand ? Pose(T_base_gripper.inverse()) : T_base_gripper;
+}
+
 Vec6 poseResidual(const Pose& X, const Pose& A, const Pose& Y, const Pose& C_obs);
 
 // Unit-size covariance shapes of one view's residual.

@@ -104,45 +104,39 @@ std::vector<std::string> artefactNames() {
           "sparse_depth", "all"};
 }
 
-Artefacts artefactsByName(const std::string& name) {
+namespace {
+
+// Sets the fields of one named artefact (at its measured size) in *a; "none" sets nothing.
+void applyArtefact(const std::string& name, Artefacts* a) {
   const Artefacts all = realWorldArtefacts();
-  Artefacts a;
-  if (name == "none") return a;
-  if (name == "all") return all;
-  if (name == "canopy") a.canopy_leaves_per_apple = all.canopy_leaves_per_apple;
-  else if (name == "misregistration") a.colour_shift_px = all.colour_shift_px, a.colour_scale = all.colour_scale;
-  else if (name == "loose_boxes") a.box_grow_x = all.box_grow_x, a.box_grow_y = all.box_grow_y, a.box_jitter_px = all.box_jitter_px;
-  else if (name == "silhouette_bands") a.silhouette_invalid_px = all.silhouette_invalid_px, a.silhouette_mixed_px = all.silhouette_mixed_px;
-  else if (name == "correlated_noise") a.correlated_fraction = all.correlated_fraction, a.correlation_px = all.correlation_px;
-  else if (name == "sunlit_dropouts") a.sunlit_dropout = all.sunlit_dropout;
-  else if (name == "oblate") a.max_flattening = all.max_flattening;
-  else if (name == "sparse_depth") a.dropout_prob = all.dropout_prob;
+  if (name == "none") return;
+  if (name == "all") *a = all;
+  else if (name == "canopy") a->canopy_leaves_per_apple = all.canopy_leaves_per_apple;
+  else if (name == "misregistration") a->colour_shift_px = all.colour_shift_px, a->colour_scale = all.colour_scale;
+  else if (name == "loose_boxes") a->box_grow_x = all.box_grow_x, a->box_grow_y = all.box_grow_y, a->box_jitter_px = all.box_jitter_px;
+  else if (name == "silhouette_bands") a->silhouette_invalid_px = all.silhouette_invalid_px, a->silhouette_mixed_px = all.silhouette_mixed_px;
+  else if (name == "correlated_noise") a->correlated_fraction = all.correlated_fraction, a->correlation_px = all.correlation_px;
+  else if (name == "sunlit_dropouts") a->sunlit_dropout = all.sunlit_dropout;
+  else if (name == "oblate") a->max_flattening = all.max_flattening;
+  else if (name == "sparse_depth") a->dropout_prob = all.dropout_prob;
   else {
     std::string known = "none";
     for (const auto& n : artefactNames()) known += ", " + n;
     throw Error("unknown artefact '" + name + "' (known: " + known + ")");
   }
+}
+
+}  // namespace
+
+Artefacts artefactsByName(const std::string& name) {
+  Artefacts a;
+  applyArtefact(name, &a);
   return a;
 }
 
 Artefacts artefactsByNames(const std::vector<std::string>& names) {
   Artefacts out;
-  const Artefacts none;
-  for (const auto& n : names) {
-    const Artefacts a = artefactsByName(n);
-    if (a.canopy_leaves_per_apple != none.canopy_leaves_per_apple) out.canopy_leaves_per_apple = a.canopy_leaves_per_apple;
-    if (a.max_flattening != none.max_flattening) out.max_flattening = a.max_flattening;
-    if (a.colour_shift_px != none.colour_shift_px) out.colour_shift_px = a.colour_shift_px;
-    if (a.colour_scale != none.colour_scale) out.colour_scale = a.colour_scale;
-    if (a.box_grow_x != none.box_grow_x || a.box_grow_y != none.box_grow_y || a.box_jitter_px != none.box_jitter_px)
-      out.box_grow_x = a.box_grow_x, out.box_grow_y = a.box_grow_y, out.box_jitter_px = a.box_jitter_px;
-    if (a.silhouette_invalid_px != none.silhouette_invalid_px) out.silhouette_invalid_px = a.silhouette_invalid_px;
-    if (a.silhouette_mixed_px != none.silhouette_mixed_px) out.silhouette_mixed_px = a.silhouette_mixed_px;
-    if (a.correlated_fraction != none.correlated_fraction) out.correlated_fraction = a.correlated_fraction;
-    if (a.correlation_px != none.correlation_px) out.correlation_px = a.correlation_px;
-    if (a.sunlit_dropout != none.sunlit_dropout) out.sunlit_dropout = a.sunlit_dropout;
-    if (a.dropout_prob != none.dropout_prob) out.dropout_prob = a.dropout_prob;
-  }
+  for (const auto& n : names) applyArtefact(n, &out);
   return out;
 }
 
