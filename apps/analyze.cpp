@@ -17,7 +17,9 @@
 #include "pomona/io/rgbd_frame.hpp"
 #include "pomona/harvest.hpp"
 #include "pomona/io/calib_io.hpp"
-#include "pomona/pipeline.hpp"
+#include "pomona/io/frame_input.hpp"
+#include "pomona/pose.hpp"
+#include "pomona/localize.hpp"
 
 namespace pomona::app {
 
@@ -35,59 +37,13 @@ struct AnalyzeArgs {
   DetectorArgs det;
 };
 
-// A frame directory, or an organized PCD with intrinsics given or recovered from the grid.
-Frame loadInput(const AnalyzeArgs& a) {
-  Frame f;
-  if (io::isInputDirectory(a.input)) {
-    f = io::readFrameDir(a.input, inputLimits());
-    if (!a.intrinsics.empty()) throw Error("--intrinsics applies to a PCD input only (a frame directory has its own)");
-    cloud::ensureCloud(f);
-    return f;
-  }
-  f.source = a.input;
-  f.cloud = io::readOrganizedPcd(a.input, inputLimits());
-  f.sensor = io::readPcdSensor(a.input);
-  if (!a.intrinsics.empty()) {
-    f.intrinsics = io::readIntrinsicsYaml(a.intrinsics).intrinsics;
-    if (f.intrinsics.width != f.cloud->width || f.intrinsics.height != f.cloud->height)
-      throw Error(a.intrinsics + ": intrinsics are " + std::to_string(f.intrinsics.width) + "x" +
-                  std::to_string(f.intrinsics.height) + " but " + a.input + " is " + std::to_string(f.cloud->width) +
-                  "x" + std::to_string(f.cloud->height));
-  } else {
-    const auto rec = cloud::recoverIntrinsics(*f.cloud);
-    if (!rec.ok) throw Error(a.input + ": cannot recover intrinsics from the organized grid (" + rec.reason + "); pass --intrinsics");
-    f.intrinsics = rec.intrinsics;
-  }
-  f.color = cloud::colorFromCloud(*f.cloud);
-  return f;
-}
-
 // What this run reads, so that no output can replace it.
 std::vector<io::NamedPath> inputsOf(const AnalyzeArgs& a) {
-  std::vector<io::NamedPath> in;
-  if (io::isInputDirectory(a.input)) in = io::frameDirInputs(a.input);
-  else in.push_back({a.input, "input cloud"});
+  std::vector<io::NamedPath> in = io::frameInputFiles(a.input);
   in.push_back({a.detections, "--detections file"});
   in.push_back({a.intrinsics, "--intrinsics file"});
   in.push_back({a.hand_eye, "--hand-eye file"});
   return in;
-}
-
-// --gripper-pose tx ty tz qx qy qz qw as T_base_gripper; every value finite, a unit quaternion,
-// a translation within the limits.
-Pose parseGripperPose(const std::vector<double>& g) {
-  for (size_t i = 0; i < g.size(); ++i)
-    if (!std::isfinite(g[i])) throw Error("--gripper-pose: value " + std::to_string(i + 1) + " is not finite");
-  const Eigen::Quaterniond q(g[6], g[3], g[4], g[5]);
-  if (std::abs(q.norm() - 1) > 1e-3) throw Error("--gripper-pose: quaternion (x y z w) is not unit length");
-  const Eigen::Vector3d t(g[0], g[1], g[2]);
-  if (t.norm() > inputLimits().max_pose_translation_m)
-    throw Error("--gripper-pose: translation " + std::to_string(t.norm()) + " m is beyond the limit of " +
-                std::to_string(inputLimits().max_pose_translation_m) + " m (metres expected)");
-  Pose T_base_gripper = Pose::Identity();
-  T_base_gripper.linear() = q.normalized().toRotationMatrix();
-  T_base_gripper.translation() = t;
-  return T_base_gripper;
 }
 
 }  // namespace
@@ -123,8 +79,10 @@ void addAnalyze(CLI::App& app, Runner& run) {
       if (!(a->min_radius > 0 && a->min_radius < a->max_radius && a->max_radius < 1))
         throw Error("--min-radius and --max-radius: need 0 < min < max < 1 (metres)");
       const std::optional<Pose> T_base_gripper =
-          a->gripper_pose.empty() ? std::nullopt : std::optional<Pose>(parseGripperPose(a->gripper_pose));
-      Frame f = loadInput(*a);
+          a->gripper_pose.empty() ? std::nullopt
+                                  : std::optional<Pose>(poseFromXyzQuaternion(a->gripper_pose, "--gripper-pose",
+                                                                              inputLimits().max_pose_translation_m));
+      Frame f = io::readFrameInput(a->input, a->intrinsics, inputLimits());
       for (const auto& w : cloud::depthWarnings(*f.cloud, f.depth.empty() ? f.source : f.source + "/depth.png"))
         std::cerr << "warning: " << w << "\n";
       std::vector<Detection2D> dets;
@@ -132,7 +90,7 @@ void addAnalyze(CLI::App& app, Runner& run) {
       if (!a->detections.empty()) {
         dets = io::readDetectionsJson(a->detections, inputLimits());
       } else {
-        const auto detector = makeDetector(a->det);
+        const auto detector = makeDetectorFromFlags(a->det);
         dets = detector->detect(f.color, f.depth.empty() ? nullptr : &f.depth, &f.intrinsics);
         for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
         det_source = detector->name();
@@ -167,14 +125,11 @@ void addAnalyze(CLI::App& app, Runner& run) {
       std::optional<Pose> T_base_camera;
       if (!a->hand_eye.empty()) {
         const io::HandEyeFile he = io::readHandEyeYaml(a->hand_eye);
-        T_base_camera = he.T;
-        if (he.mode == calib::HandEyeMode::eye_in_hand) {
-          if (!T_base_gripper)
-            throw Error(a->hand_eye + " is eye-in-hand: --gripper-pose tx ty tz qx qy qz qw (T_base_gripper) is required");
-          T_base_camera = *T_base_gripper * he.T;
-        } else if (T_base_gripper) {
+        if (he.mode == calib::HandEyeMode::eye_in_hand && !T_base_gripper)
+          throw Error(a->hand_eye + " is eye-in-hand: --gripper-pose tx ty tz qx qy qz qw (T_base_gripper) is required");
+        if (he.mode == calib::HandEyeMode::eye_to_hand && T_base_gripper)
           throw Error(a->hand_eye + " is eye-to-hand (a fixed camera): --gripper-pose does not apply");
-        }
+        T_base_camera = cameraInBase(he.mode, he.T, T_base_gripper, a->hand_eye);
         for (auto& fruit : fr.fruits)
           if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
       }

@@ -53,7 +53,7 @@ void addDetect(CLI::App& app, Runner& run) {
       const std::vector<std::string> files = dir ? listImages(a->input) : std::vector<std::string>{a->input};
       if (files.empty()) throw Error(a->input + ": no .jpg/.jpeg/.png/.bmp images in the directory");
       io::checkOutputPaths(imageInputs(files), {{a->out, "--out"}});
-      const auto detector = makeDetector(a->det);
+      const auto detector = makeDetectorFromFlags(a->det);
       std::vector<io::ImageDetections> all;
       size_t total = 0;
       for (const auto& f : files) {

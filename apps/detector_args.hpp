@@ -1,30 +1,19 @@
 #pragma once
-// Detector choice shared by `pomona detect`, `pomona analyze` and `pomona eval detect`.
+// Detector choice shared by `pomona detect`, `pomona analyze` and `pomona eval detect`: the
+// library's DetectorConfig (pomona/detect/detector_config.hpp) as command-line options.
 #include <memory>
-#include <string>
-#include <vector>
 
 #include <CLI/CLI.hpp>
 
-#include "pomona/detect/detector.hpp"
+#include "pomona/detect/detector_config.hpp"
 
 namespace pomona::app {
 
-struct DetectorArgs {
-  std::string detector = "builtin";  // builtin | colour | onnx
-  std::string model;                 // --model for onnx
-  std::string layout = "auto";
-  std::string nms;                   // empty: the detector's own (built-in: soft-gaussian; onnx: hard)
-  int input_size = 0;  // 0: the detector's own (built-in: its export size; onnx: 640)
-  double score = -1;                 // < 0: the detector's default
-  double iou = 0.45;
-  std::vector<int> classes;
-  int max_detections = 300;
-};
+using DetectorArgs = detect::DetectorConfig;
 
 void addDetectorOptions(CLI::App* cmd, DetectorArgs& a);
-std::unique_ptr<detect::Detector> makeDetector(const DetectorArgs& a);
-// The score threshold the chosen detector uses when --score is not given.
-double defaultScoreThreshold(const DetectorArgs& a);
+// Errors name the command-line flags (--score, --model, ...).
+inline std::unique_ptr<detect::Detector> makeDetectorFromFlags(const DetectorArgs& a) { return detect::makeDetector(a, "--"); }
+using detect::defaultScoreThreshold;
 
 }  // namespace pomona::app

@@ -66,7 +66,7 @@ void addEval(CLI::App& app, Runner& run) {
       // the detector's operating threshold.
       DetectorArgs low = a->det;
       low.score = 0.001;
-      const auto detector = makeDetector(low);
+      const auto detector = makeDetectorFromFlags(low);
       const double operating = a->det.score >= 0 ? a->det.score : defaultScoreThreshold(a->det);
       std::set<std::string> photos;
       if (!a->split.empty()) photos = readValPhotos(a->split);

@@ -21,7 +21,7 @@
 
 #include "pomona/cloud/noise_estimate.hpp"
 #include "pomona/fit/baselines.hpp"
-#include "pomona/pipeline.hpp"
+#include "pomona/localize.hpp"
 #include "pomona/sim/render.hpp"
 
 using namespace pomona;

@@ -15,7 +15,7 @@
 
 #include "pomona/detect/onnx_yolo.hpp"
 #include "pomona/harvest.hpp"
-#include "pomona/pipeline.hpp"
+#include "pomona/localize.hpp"
 #include "pomona/sim/render.hpp"
 
 using namespace pomona;

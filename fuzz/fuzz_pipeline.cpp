@@ -11,7 +11,7 @@
 #include "pomona/cloud/organized_cloud.hpp"
 #include "pomona/error.hpp"
 #include "pomona/harvest.hpp"
-#include "pomona/pipeline.hpp"
+#include "pomona/localize.hpp"
 
 using namespace pomona;
 

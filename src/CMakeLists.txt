@@ -1,5 +1,6 @@
 add_library(pomona SHARED
   types.cpp
+  pose.cpp
   depth_noise.cpp
   io/rgbd_frame.cpp
   io/pcd.cpp
@@ -10,6 +11,8 @@ add_library(pomona SHARED
   io/input_file.cpp
   io/input_limits.cpp
   io/safe_output.cpp
+  io/frame_input.cpp
+  io/pipeline_config_yaml.cpp
   cloud/organized_cloud.cpp
   cloud/lift.cpp
   cloud/visibility_check.cpp
@@ -24,6 +27,7 @@ add_library(pomona SHARED
   detect/onnx_yolo.cpp
   detect/onnx_model_check.cpp
   detect/colour_detector.cpp
+  detect/detector_config.cpp
   calib/board.cpp
   calib/hand_eye.cpp
   calib/view_noise.cpp
@@ -35,8 +39,11 @@ add_library(pomona SHARED
   map/obstacle_map.cpp
   plan/approach.cpp
   plan/pick_planner.cpp
-  pipeline.cpp
+  localize.cpp
   harvest.cpp
+  fusion/fruit_tracker.cpp
+  pipeline_config.cpp
+  pipeline.cpp
   sim/camera_model.cpp
   sim/scene.cpp
   sim/render.cpp

@@ -54,14 +54,12 @@ std::vector<plan::ApproachResult> replayApproaches(const std::vector<plan::Fruit
   return out;
 }
 
-HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Fruit>& fruits, const HarvestOptions& o,
-                        map::ObstacleMap* map_out) {
+HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, const Eigen::Vector3d& cam, const HarvestOptions& o) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("harvest options: " + why);
   HarvestPlan h;
   std::vector<int> located;  // indices of fruits with a centre
   std::vector<Eigen::Vector3d> centres;
-  std::vector<fit::Sphere> spheres;
   std::vector<plan::FruitSphere> fs;
   for (size_t i = 0; i < fruits.size(); ++i) {
     Fruit& f = fruits[i];
@@ -70,7 +68,6 @@ HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::v
     if (!f.center_m || !f.center_m->allFinite() || !(f.radius_m > 0)) continue;
     located.push_back(static_cast<int>(i));
     centres.push_back(*f.center_m);
-    spheres.push_back({*f.center_m, f.radius_m});
     fs.push_back({f.id, *f.center_m, f.radius_m});
   }
   // Clusters.
@@ -80,10 +77,6 @@ HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::v
     fruits[static_cast<size_t>(located[k])].cluster = db.labels[k];
     if (db.labels[k] >= 0) h.clusters[static_cast<size_t>(db.labels[k])].push_back(fruits[static_cast<size_t>(located[k])].id);
   }
-  // Obstacles, with the fruits carved out.
-  map::ObstacleMap m(o.map);
-  h.map_stats = m.insert(cloud, K, Pose::Identity(), spheres);
-  const Eigen::Vector3d cam = Eigen::Vector3d::Zero();
   // Corridors with every fruit present; precedence where only fruits block.
   std::vector<plan::PickTarget> targets(located.size());
   h.approaches.resize(fruits.size());
@@ -125,6 +118,21 @@ HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::v
   }
   h.targets = std::move(targets);
   h.target_fruit = std::move(located);
+  return h;
+}
+
+HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Fruit>& fruits, const HarvestOptions& o,
+                        map::ObstacleMap* map_out) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("harvest options: " + why);
+  // Obstacles of this frame, with the fruits carved out; then the plan from the camera origin.
+  std::vector<fit::Sphere> spheres;
+  for (const Fruit& f : fruits)
+    if (f.center_m && f.center_m->allFinite() && f.radius_m > 0) spheres.push_back({*f.center_m, f.radius_m});
+  map::ObstacleMap m(o.map);
+  const map::InsertStats stats = m.insert(cloud, K, Pose::Identity(), spheres);
+  HarvestPlan h = planOnMap(fruits, m, Eigen::Vector3d::Zero(), o);
+  h.map_stats = stats;
   if (map_out) *map_out = std::move(m);
   return h;
 }

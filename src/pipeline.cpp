@@ -1,114 +1,252 @@
 #include "pomona/pipeline.hpp"
 
-#include <algorithm>
+#include <chrono>
 #include <cmath>
-#include <limits>
+#include <thread>
 
-#include "pomona/cloud/visibility_check.hpp"
+#include "pomona/cloud/noise_estimate.hpp"
+#include "pomona/cloud/organized_cloud.hpp"
+#include "pomona/detect/detector_config.hpp"
 #include "pomona/error.hpp"
+#include "pomona/fusion/fruit_tracker.hpp"
+#include "pomona/harvest.hpp"
+#include "pomona/io/calib_io.hpp"
+#include "pomona/localize.hpp"
+#include "pomona/pose.hpp"
 
 namespace pomona {
 
-bool LocalizeOptions::IsValid(std::string* why) const {
-  std::string w;
-  if (!lift.IsValid(&w)) {
-    if (why) *why = "lift: " + w;
-    return false;
-  }
-  if (!fit.IsValid(&w)) {
-    if (why) *why = "fit: " + w;
-    return false;
-  }
-  return true;
-}
+namespace {
 
-double visibleFraction(const fit::Sphere& s, const Intrinsics& K, size_t n_inlier_pixels) {
-  // Expected silhouette: the ellipse inscribed in the sphere's exact image box, inside the image.
-  const Box img = fit::projectedBox(K, s);
-  if (img.area() <= 0) return 0;
-  const Eigen::Vector2d c = img.center();
-  const double rx = img.width() / 2, ry = img.height() / 2;
-  long expected = 0;
-  const int x0 = std::max(0, static_cast<int>(std::floor(img.x0))), x1 = std::min(K.width - 1, static_cast<int>(std::ceil(img.x1)));
-  const int y0 = std::max(0, static_cast<int>(std::floor(img.y0))), y1 = std::min(K.height - 1, static_cast<int>(std::ceil(img.y1)));
-  for (int y = y0; y <= y1; ++y)
-    for (int x = x0; x <= x1; ++x) {
-      const double dx = (x - c.x()) / rx, dy = (y - c.y()) / ry;  // pixel (x, y) is the ray K.ray({x, y})
-      expected += dx * dx + dy * dy <= 1;
-    }
-  return expected > 0 ? std::min(1.0, static_cast<double>(n_inlier_pixels) / expected) : 0.0;
-}
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det,
-                    const LocalizeOptions& o, cloud::FruitPoints* points_out, fit::SphereFitResult* fit_out) {
-  Fruit f;
-  f.detection = det;
-  f.id = det.id;
-  cloud::FruitPoints pts = cloud::liftDetection(cloud, det, o.lift);
-  f.n_points = static_cast<int>(pts.n_points());
-  if (pts.status != cloud::LiftStatus::ok) {
-    f.status = cloud::toString(pts.status);
-    if (points_out) *points_out = std::move(pts);
-    return f;
-  }
-  // One RANSAC per depth window (best-filled first), each choosing inliers from all lifted
-  // points, every hypothesis vetted against the box and the free space in the depth image.
-  // The fit with the lowest robust cost over all lifted points wins, an ok status first.
-  std::vector<Eigen::Vector3d> all;
-  std::vector<Eigen::Vector2i> all_px;
-  std::vector<std::vector<int>> window_idx;
-  double nearest = std::numeric_limits<double>::infinity();
-  for (const auto& sp : pts.surfaces) {
-    window_idx.emplace_back();
-    for (size_t k = 0; k < sp.points.size(); ++k) {
-      window_idx.back().push_back(static_cast<int>(all.size()));
-      all.push_back(sp.points[k]);
-      all_px.push_back(sp.pixels[k]);
-    }
-    nearest = std::min(nearest, sp.near_m);
-  }
-  all.insert(all.end(), pts.loose.points.begin(), pts.loose.points.end());
-  all_px.insert(all_px.end(), pts.loose.pixels.begin(), pts.loose.pixels.end());
-  cloud::VisibilityCheckOptions vo;
-  vo.depth_noise = o.fit.depth_noise;
-  const cloud::VisibilityCheck check(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, vo);
-  fit::SphereFitResult r;
-  for (size_t w = 0; w < window_idx.size(); ++w) {
-    const bool have_ok = w > 0 && r.status == fit::SphereFitStatus::ok;
-    if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
-    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[w]);
-    const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
-    if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand);
-  }
-  f.status = fit::toString(r.status);
-  if (r.status == fit::SphereFitStatus::ok) {
-    f.center_m = r.sphere.center;
-    f.radius_m = r.sphere.radius;
-    f.center_sigma_m = r.center_sigma_m;
-    f.radius_sigma_m = r.radius_sigma_m;
-    f.n_points = r.n_inliers;
-    f.visible_fraction = visibleFraction(r.sphere, K, static_cast<size_t>(r.n_inliers) * pts.stride * pts.stride);
-  }
-  if (points_out) *points_out = std::move(pts);
-  if (fit_out) *fit_out = std::move(r);
-  return f;
-}
-
-std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics& K,
-                                  const std::vector<Detection2D>& dets, const LocalizeOptions& o) {
+// Sizes agree, the intrinsics are usable and there is depth to lift from.
+void checkFrame(const Frame& f) {
   std::string why;
-  if (!o.IsValid(&why)) throw Error("localize options: " + why);
-  if (!K.IsValid(&why)) throw Error("intrinsics: " + why);
-  if (cloud.width != K.width || cloud.height != K.height)
-    throw Error("cloud is " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " but intrinsics are " +
-                std::to_string(K.width) + "x" + std::to_string(K.height));
-  std::vector<Fruit> out;
-  out.reserve(dets.size());
-  for (size_t i = 0; i < dets.size(); ++i) {
-    out.push_back(localizeFruit(cloud, K, dets[i], o));
-    if (out.back().id.empty()) out.back().id = "d" + std::to_string(i);
+  if (!f.intrinsics.IsValid(&why)) throw Error("frame.intrinsics: " + why);
+  const int w = f.intrinsics.width, h = f.intrinsics.height;
+  auto size = [](int a, int b) { return std::to_string(a) + "x" + std::to_string(b); };
+  if (!f.cloud && f.depth.empty()) throw Error("frame: empty (neither an organized cloud nor a depth image)");
+  if (f.cloud) {
+    if (f.cloud->width != w || f.cloud->height != h)
+      throw Error("frame.cloud: is " + size(f.cloud->width, f.cloud->height) + " but the intrinsics are " + size(w, h));
+    if (f.cloud->xyz.size() != static_cast<size_t>(w) * h || f.cloud->bgr.size() != f.cloud->xyz.size())
+      throw Error("frame.cloud: holds " + std::to_string(f.cloud->xyz.size()) + " points for a " + size(w, h) + " grid");
   }
+  if (!f.depth.empty() && (f.depth.width != w || f.depth.height != h || f.depth.raw.size() != static_cast<size_t>(w) * h))
+    throw Error("frame.depth: is " + size(f.depth.width, f.depth.height) + " but the intrinsics are " + size(w, h));
+  if (!f.color.empty() && (f.color.width != w || f.color.height != h || f.color.bgr.size() != 3 * static_cast<size_t>(w) * h))
+    throw Error("frame.color: is " + size(f.color.width, f.color.height) + " but the intrinsics are " + size(w, h));
+  if (f.color.empty() && !f.cloud) throw Error("frame.color: empty (a depth frame needs its colour image)");
+}
+
+// localizeFruit per detection, spread over `threads` (each fit is independent and seeded by
+// the options, so the result does not depend on the thread count).
+std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Detection2D> dets,
+                                    const LocalizeOptions& o, int threads) {
+  for (size_t i = 0; i < dets.size(); ++i)
+    if (dets[i].id.empty()) dets[i].id = "d" + std::to_string(i);
+  const int n = std::max(1, std::min<int>(threads, static_cast<int>(dets.size())));
+  if (n == 1) return localizeFruits(cloud, K, dets, o);
+  std::vector<Fruit> out(dets.size());
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(n));
+  std::vector<std::thread> pool;
+  for (int t = 0; t < n; ++t)
+    pool.emplace_back([&, t] {
+      try {
+        for (size_t i = static_cast<size_t>(t); i < dets.size(); i += static_cast<size_t>(n))
+          out[i] = localizeFruit(cloud, K, dets[i], o);
+      } catch (...) {
+        errors[static_cast<size_t>(t)] = std::current_exception();
+      }
+    });
+  for (auto& th : pool) th.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
   return out;
+}
+
+fusion::FruitObservation observationOf(const Fruit& f, const Pose& T_world_camera) {
+  fusion::FruitObservation o;
+  o.center_m = T_world_camera * *f.center_m;
+  const Eigen::Matrix3d R = T_world_camera.linear();
+  const Eigen::Vector3d var = f.center_sigma_m.cwiseProduct(f.center_sigma_m).cwiseMax(1e-12);
+  o.covariance_m2 = R * var.asDiagonal() * R.transpose();
+  o.covariance_m2 = (o.covariance_m2 + o.covariance_m2.transpose()) / 2;
+  o.radius_m = f.radius_m;
+  o.radius_sigma_m = f.radius_sigma_m;
+  return o;
+}
+
+// z along the approach; x from the world axis least aligned with it.
+GripperTarget targetOf(const Fruit& world_fruit, int id, double standoff_m) {
+  GripperTarget t;
+  t.fruit_id = id;
+  t.radius_m = world_fruit.radius_m;
+  const Eigen::Vector3d z = world_fruit.approach_dir_m.value_or(Eigen::Vector3d::UnitZ()).normalized();
+  Eigen::Index axis = 0;
+  z.cwiseAbs().minCoeff(&axis);
+  const Eigen::Vector3d x = Eigen::Vector3d::Unit(axis).cross(z).normalized();
+  t.T_world_target.linear() << x, z.cross(x), z;
+  t.T_world_target.translation() = *world_fruit.center_m;
+  t.T_world_pregrasp = t.T_world_target;
+  t.T_world_pregrasp.translation() -= (world_fruit.radius_m + standoff_m) * z;
+  t.clear = world_fruit.approach_clear.value_or(false);
+  t.blocked_by = world_fruit.blocked_by;
+  return t;
+}
+
+}  // namespace
+
+Pipeline::Pipeline(const PipelineConfig& config) : config_(config) {
+  std::string why;
+  if (!config_.IsValid(&why)) throw Error("pipeline config: " + why);
+  detector_ = detect::makeDetector(config_.detector, "detector.");
+  tracker_ = std::make_unique<fusion::FruitTracker>(config_.fusion);
+  map_ = std::make_unique<map::ObstacleMap>(config_.harvestOptions().map);
+  if (!config_.hand_eye_file.empty()) {
+    const io::HandEyeFile he = io::readHandEyeYaml(config_.hand_eye_file);
+    hand_eye_ = HandEye{he.mode, he.T};
+  }
+}
+
+Pipeline::~Pipeline() = default;
+Pipeline::Pipeline(Pipeline&&) noexcept = default;
+Pipeline& Pipeline::operator=(Pipeline&&) noexcept = default;
+
+void Pipeline::setHandEye(calib::HandEyeMode mode, const Pose& T) {
+  checkPose(T, "hand-eye transform");
+  hand_eye_ = HandEye{mode, T};
+  reset();
+}
+
+bool Pipeline::markPicked(int fruit_id) { return tracker_->markPicked(fruit_id); }
+
+void Pipeline::reset() {
+  tracker_->clear();
+  *map_ = map::ObstacleMap(config_.harvestOptions().map);
+}
+
+Pose Pipeline::cameraPose(const std::optional<Pose>& T_base_gripper) const {
+  if (!hand_eye_) {
+    if (T_base_gripper)
+      throw Error("T_base_gripper: given, but the pipeline has no hand-eye calibration (set hand_eye_file)");
+    return Pose::Identity();
+  }
+  const std::string name = config_.hand_eye_file.empty() ? "the hand-eye calibration" : config_.hand_eye_file;
+  return cameraInBase(hand_eye_->mode, hand_eye_->T, T_base_gripper, name);
+}
+
+Scene Pipeline::process(const Frame& frame, const std::optional<Pose>& T_base_gripper) {
+  checkFrame(frame);
+  const Clock::time_point t0 = Clock::now();
+  const ColorImage color = frame.color.empty() ? cloud::colorFromCloud(*frame.cloud) : ColorImage{};
+  std::vector<Detection2D> dets = detector_->detect(frame.color.empty() ? color : frame.color,
+                                                    frame.depth.empty() ? nullptr : &frame.depth, &frame.intrinsics);
+  for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
+  const double detect_ms = msSince(t0);
+  Scene s = process(frame, dets, T_base_gripper);
+  s.times_ms.detect = detect_ms;
+  s.times_ms.total += detect_ms;
+  return s;
+}
+
+Scene Pipeline::process(const Frame& frame, const std::vector<Detection2D>& dets, const std::optional<Pose>& T_base_gripper) {
+  checkFrame(frame);
+  const Pose T_world_camera = cameraPose(T_base_gripper);
+  const Clock::time_point t0 = Clock::now();
+  Scene s;
+  s.frame = frame_++;
+  s.world_frame = hand_eye_ ? "base" : "camera";
+  s.T_world_camera = T_world_camera;
+  std::optional<OrganizedCloud> built;
+  if (!frame.cloud) built = cloud::cloudFromDepth(frame.depth, frame.color, frame.intrinsics);
+  const OrganizedCloud& cloud = frame.cloud ? *frame.cloud : *built;
+  const Intrinsics& K = frame.intrinsics;
+
+  // Lift + fit, with this frame's noise.
+  s.depth_noise = config_.estimate_noise ? cloud::estimateDepthNoise(cloud, config_.depth_noise).noise : config_.depth_noise;
+  s.fruits = localizeParallel(cloud, K, dets, config_.localizeOptions(s.depth_noise), config_.threads);
+  s.times_ms.localize = msSince(t0);
+
+  // Into the world frame; fused with the fruits already known.
+  Clock::time_point t = Clock::now();
+  std::vector<fusion::FruitObservation> obs;
+  std::vector<size_t> obs_fruit;
+  for (size_t i = 0; i < s.fruits.size(); ++i) {
+    Fruit& f = s.fruits[i];
+    if (!f.center_m) continue;
+    if (hand_eye_) f.center_base_m = T_world_camera * *f.center_m;
+    obs.push_back(observationOf(f, T_world_camera));
+    obs_fruit.push_back(i);
+  }
+  const std::vector<int> ids = tracker_->update(obs, s.frame);
+  s.fruit_ids.assign(s.fruits.size(), -1);
+  for (size_t k = 0; k < ids.size(); ++k) s.fruit_ids[obs_fruit[k]] = ids[k];
+  s.times_ms.fusion = msSince(t);
+
+  // The map: this frame's points, every known fruit carved out (camera frame).
+  t = Clock::now();
+  const Pose T_camera_world = T_world_camera.inverse();
+  std::vector<fit::Sphere> carve;
+  for (const fusion::TrackedFruit& k : tracker_->fruits()) {
+    const Eigen::Vector3d c = T_camera_world * k.center_m;
+    if (c.z() > 0) carve.push_back({c, k.radius_m});
+  }
+  const HarvestOptions ho_frame = config_.harvestOptions(s.depth_noise);
+  map_->insert(cloud, K, T_world_camera, carve);
+  s.times_ms.map = msSince(t);
+
+  // Clusters, corridors and order over the known fruits, from the camera's side.
+  t = Clock::now();
+  std::vector<Fruit> world;
+  for (const fusion::TrackedFruit& k : tracker_->fruits()) {
+    Fruit w;
+    w.id = "f" + std::to_string(k.id);
+    w.status = "ok";
+    w.center_m = k.center_m;
+    w.radius_m = k.radius_m;
+    world.push_back(w);
+  }
+  HarvestOptions ho = ho_frame;
+  ho.plan.start_m = T_world_camera.translation();
+  const HarvestPlan hp = planOnMap(world, *map_, T_world_camera.translation(), ho);
+  for (size_t i = 0; i < world.size(); ++i) {
+    const fusion::TrackedFruit& k = tracker_->fruits()[i];
+    KnownFruit kf{k.id, k.center_m, k.centerSigma(), k.radius_m, k.radius_sigma_m, k.n_views, k.last_frame == s.frame,
+                  world[i].cluster, world[i].pick_rank};
+    s.known.push_back(kf);
+  }
+  s.clusters.resize(hp.clusters.size());
+  for (size_t c = 0; c < hp.clusters.size(); ++c)
+    for (const std::string& name : hp.clusters[c]) s.clusters[c].push_back(std::stoi(name.substr(1)));
+  for (int i : hp.plan.order)
+    s.targets.push_back(targetOf(world[static_cast<size_t>(i)], tracker_->fruits()[static_cast<size_t>(i)].id, config_.standoff_m));
+  s.skipped = hp.plan.skipped;
+  s.path_length_m = hp.plan.path_length_m;
+  s.plan_method = hp.plan.method;
+
+  // Back onto this frame's fruits: what the plan says of each.
+  for (size_t i = 0; i < s.fruits.size(); ++i) {
+    if (s.fruit_ids[i] < 0) continue;
+    for (size_t k = 0; k < world.size(); ++k) {
+      if (tracker_->fruits()[k].id != s.fruit_ids[i]) continue;
+      Fruit& f = s.fruits[i];
+      f.cluster = world[k].cluster;
+      f.pick_rank = world[k].pick_rank;
+      f.approach_clear = world[k].approach_clear;
+      f.approach_cost = world[k].approach_cost;
+      f.blocked_by = world[k].blocked_by;
+      if (world[k].approach_dir_m) {
+        f.approach_dir_m = T_camera_world.linear() * *world[k].approach_dir_m;
+        if (hand_eye_) f.approach_dir_base = *world[k].approach_dir_m;
+      }
+    }
+  }
+  s.times_ms.plan = msSince(t);
+  s.times_ms.total = msSince(t0);
+  return s;
 }
 
 }  // namespace pomona

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "pomona/error.hpp"
-#include "pomona/pipeline.hpp"
+#include "pomona/localize.hpp"
 #include "pomona/sim/render.hpp"
 #include "scene_util.hpp"
 

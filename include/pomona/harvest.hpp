@@ -39,6 +39,12 @@ struct HarvestPlan {
 HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Fruit>& fruits, const HarvestOptions& options = {},
                         map::ObstacleMap* map_out = nullptr);
 
+// The same on a map already built (an obstacle map fused over frames): fruits, map and
+// view_origin_m (the camera position, whose side corridors approach from) in one frame; the
+// planner starts from options.plan.start_m. map_stats stays empty.
+HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& map, const Eigen::Vector3d& view_origin_m,
+                      const HarvestOptions& options = {});
+
 // Replays an order: for each pick, the corridor check against the voxels and the fruits not
 // yet picked; returns the results (index-aligned with order) and counts blocked picks.
 std::vector<plan::ApproachResult> replayApproaches(const std::vector<plan::FruitSphere>& fruits,

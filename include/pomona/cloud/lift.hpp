@@ -7,7 +7,7 @@
 // front of it, the trunk or ground behind. Points outside every window are dropped, and so
 // are isolated pixels (speckle, flying pixels) by a grid-neighbour continuity test. Which
 // window is the apple, and which of its points lie on the apple, is decided by the sphere
-// fit's consensus (fit/sphere_fit.hpp; pipeline.hpp tries each window).
+// fit's consensus (fit/sphere_fit.hpp; localize.hpp tries each window).
 #include <string>
 #include <vector>
 

@@ -1,0 +1,71 @@
+#pragma once
+// One apple seen from several arm poses is one fruit: fits from successive frames, in a fixed
+// world frame (the arm base), are associated with the fruits already known and fused.
+//
+// Association is geometric first: two distinct apples cannot interpenetrate, so their centres
+// are at least r1 + r2 > 2 r_min apart, and an observation whose centre lies within
+// distinct_radii * r_min (1.5 < 2) of a known fruit can only be that fruit. Within a frame the
+// pairing is one-to-one, nearest (in Mahalanobis distance) first.
+// Fusion is information-weighted (the product of the Gaussians):
+//   P = (P_f^-1 + R^-1)^-1,  c = P (P_f^-1 c_f + R^-1 c_o),
+// with R the fit's covariance plus pose_sigma_m^2 per axis. An observation whose Mahalanobis
+// distance^2 d^2 to the fruit exceeds gate_chi2 disagrees with it beyond both sigmas; its R is
+// scaled by d^2 / gate_chi2 (a Huber-type weight), so a bad fit pulls little and a bad first
+// view cannot lock the fruit out of later, better ones.
+#include <string>
+#include <vector>
+
+#include "pomona/types.hpp"
+
+namespace pomona::fusion {
+
+struct FusionOptions {
+  bool enabled = true;           // false: each frame's fruits stand alone (no ids carried over)
+  double gate_chi2 = 16.27;      // chi-square(3 dof) at 99.9 %: beyond, the observation is down-weighted
+  double distinct_radii = 1.5;   // centres at least this many (smaller) radii apart are different apples
+  // Error shared by all of one view's fruits that the fit's sigmas do not hold: the arm's pose
+  // repeatability and the hand-eye error (1 sigma per axis, metres).
+  double pose_sigma_m = 0.002;
+  bool IsValid(std::string* why) const;
+};
+
+struct FruitObservation {
+  Eigen::Vector3d center_m = Eigen::Vector3d::Zero();               // world frame
+  Eigen::Matrix3d covariance_m2 = Eigen::Matrix3d::Identity() * 1e-6;  // of the centre, world frame
+  double radius_m = 0;
+  double radius_sigma_m = 0;
+};
+
+struct TrackedFruit {
+  int id = -1;  // stable over frames, never reused
+  Eigen::Vector3d center_m = Eigen::Vector3d::Zero();  // world frame
+  Eigen::Matrix3d covariance_m2 = Eigen::Matrix3d::Zero();
+  double radius_m = 0;
+  double radius_sigma_m = 0;
+  int n_views = 0;                // observations fused
+  int n_downweighted = 0;         // of those, outside the gate
+  int first_frame = 0, last_frame = 0;
+  Eigen::Vector3d centerSigma() const { return covariance_m2.diagonal().cwiseMax(0).cwiseSqrt(); }
+};
+
+class FruitTracker {
+ public:
+  explicit FruitTracker(const FusionOptions& options = {});  // throws pomona::Error if invalid
+
+  // The fruit id of each observation, in order (a new id where no fruit is near). Observations
+  // with a non-finite centre, a radius <= 0 or a covariance that is not positive definite
+  // throw pomona::Error naming the index.
+  std::vector<int> update(const std::vector<FruitObservation>& observations, int frame);
+  // Removes a picked fruit; false when no fruit has that id.
+  bool markPicked(int id);
+  const std::vector<TrackedFruit>& fruits() const { return fruits_; }
+  const TrackedFruit* find(int id) const;
+  void clear();
+
+ private:
+  FusionOptions options_;
+  std::vector<TrackedFruit> fruits_;
+  int next_id_ = 0;
+};
+
+}  // namespace pomona::fusion

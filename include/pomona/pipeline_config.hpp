@@ -1,0 +1,57 @@
+#pragma once
+// The one configuration of a Pipeline (pipeline.hpp). Settings that several stages share are
+// defined here once and passed down: the depth noise model (lift, fit, free-space check and
+// obstacle map), the plausible apple radius (lift window, fit bounds, visibility check) and
+// the gripper (corridor check, pre-grasp stand-off). The per-stage option structs are filled
+// from it by localizeOptions() and harvestOptions().
+// Stored as YAML (io/pipeline_config_yaml.hpp); `pomona config --dump` prints every default.
+#include <string>
+
+#include "pomona/depth_noise.hpp"
+#include "pomona/detect/detector_config.hpp"
+#include "pomona/fusion/fruit_tracker.hpp"
+#include "pomona/harvest.hpp"
+#include "pomona/localize.hpp"
+
+namespace pomona {
+
+// Apple radius bounds, metres: 0 < min_m < max_m < 1.
+struct RadiusRange {
+  double min_m = 0.025;
+  double max_m = 0.065;  // 130 mm: real fruit up to 120 mm is never at the bound
+  bool IsValid(std::string* why) const;
+};
+
+struct PipelineConfig {
+  // Depth sensor preset (depth_noise.hpp) that sets depth_noise; setSensor() keeps both in step.
+  // "custom": depth_noise as given.
+  std::string sensor = "realsense-d415";
+  DepthNoise depth_noise = sensorPreset("realsense-d415").noise;
+  bool estimate_noise = true;  // tighten depth_noise per frame by the noise measured in it (never widen)
+  RadiusRange radius;
+  detect::DetectorConfig detector;
+  double map_resolution_m = 0.01;   // obstacle octree voxel edge
+  double map_max_range_m = 2.0;     // farther points are not mapped
+  bool classify_leaves = true;      // leaf voxels (soft) vs branches, posts, wires (rigid)
+  double gripper_radius_m = 0.03;   // approach corridor radius
+  double standoff_m = 0.15;         // pre-grasp distance before the fruit surface
+  int leaf_budget_voxels = 40;      // leaf voxels a corridor may push through
+  double arm_speed_m_s = 0.1;       // for reported path times
+  fusion::FusionOptions fusion;
+  // Hand-eye result YAML (`pomona calibrate handeye`); "" = uncalibrated: targets in the camera
+  // frame, and frames are fused as if the camera did not move.
+  std::string hand_eye_file;
+  int threads = 1;                  // fruits fitted in parallel per frame (1 = the calling thread only)
+
+  // Sets sensor and depth_noise from a preset; throws pomona::Error naming the known ones.
+  void setSensor(const std::string& name);
+  // The stage options, with the frame's depth noise (the config's, or as estimated).
+  LocalizeOptions localizeOptions(const DepthNoise& noise) const;
+  LocalizeOptions localizeOptions() const { return localizeOptions(depth_noise); }
+  HarvestOptions harvestOptions(const DepthNoise& noise) const;
+  HarvestOptions harvestOptions() const { return harvestOptions(depth_noise); }
+  // Every field in range; why names the YAML key (e.g. "depth_noise.sigma0_m: ...").
+  bool IsValid(std::string* why) const;
+};
+
+}  // namespace pomona

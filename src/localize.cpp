@@ -1,0 +1,114 @@
+#include "pomona/localize.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "pomona/cloud/visibility_check.hpp"
+#include "pomona/error.hpp"
+
+namespace pomona {
+
+bool LocalizeOptions::IsValid(std::string* why) const {
+  std::string w;
+  if (!lift.IsValid(&w)) {
+    if (why) *why = "lift: " + w;
+    return false;
+  }
+  if (!fit.IsValid(&w)) {
+    if (why) *why = "fit: " + w;
+    return false;
+  }
+  return true;
+}
+
+double visibleFraction(const fit::Sphere& s, const Intrinsics& K, size_t n_inlier_pixels) {
+  // Expected silhouette: the ellipse inscribed in the sphere's exact image box, inside the image.
+  const Box img = fit::projectedBox(K, s);
+  if (img.area() <= 0) return 0;
+  const Eigen::Vector2d c = img.center();
+  const double rx = img.width() / 2, ry = img.height() / 2;
+  long expected = 0;
+  const int x0 = std::max(0, static_cast<int>(std::floor(img.x0))), x1 = std::min(K.width - 1, static_cast<int>(std::ceil(img.x1)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(img.y0))), y1 = std::min(K.height - 1, static_cast<int>(std::ceil(img.y1)));
+  for (int y = y0; y <= y1; ++y)
+    for (int x = x0; x <= x1; ++x) {
+      const double dx = (x - c.x()) / rx, dy = (y - c.y()) / ry;  // pixel (x, y) is the ray K.ray({x, y})
+      expected += dx * dx + dy * dy <= 1;
+    }
+  return expected > 0 ? std::min(1.0, static_cast<double>(n_inlier_pixels) / expected) : 0.0;
+}
+
+Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det,
+                    const LocalizeOptions& o, cloud::FruitPoints* points_out, fit::SphereFitResult* fit_out) {
+  Fruit f;
+  f.detection = det;
+  f.id = det.id;
+  cloud::FruitPoints pts = cloud::liftDetection(cloud, det, o.lift);
+  f.n_points = static_cast<int>(pts.n_points());
+  if (pts.status != cloud::LiftStatus::ok) {
+    f.status = cloud::toString(pts.status);
+    if (points_out) *points_out = std::move(pts);
+    return f;
+  }
+  // One RANSAC per depth window (best-filled first), each choosing inliers from all lifted
+  // points, every hypothesis vetted against the box and the free space in the depth image.
+  // The fit with the lowest robust cost over all lifted points wins, an ok status first.
+  std::vector<Eigen::Vector3d> all;
+  std::vector<Eigen::Vector2i> all_px;
+  std::vector<std::vector<int>> window_idx;
+  double nearest = std::numeric_limits<double>::infinity();
+  for (const auto& sp : pts.surfaces) {
+    window_idx.emplace_back();
+    for (size_t k = 0; k < sp.points.size(); ++k) {
+      window_idx.back().push_back(static_cast<int>(all.size()));
+      all.push_back(sp.points[k]);
+      all_px.push_back(sp.pixels[k]);
+    }
+    nearest = std::min(nearest, sp.near_m);
+  }
+  all.insert(all.end(), pts.loose.points.begin(), pts.loose.points.end());
+  all_px.insert(all_px.end(), pts.loose.pixels.begin(), pts.loose.pixels.end());
+  cloud::VisibilityCheckOptions vo;
+  vo.depth_noise = o.fit.depth_noise;
+  const cloud::VisibilityCheck check(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, vo);
+  fit::SphereFitResult r;
+  for (size_t w = 0; w < window_idx.size(); ++w) {
+    const bool have_ok = w > 0 && r.status == fit::SphereFitStatus::ok;
+    if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
+    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[w]);
+    const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
+    if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand);
+  }
+  f.status = fit::toString(r.status);
+  if (r.status == fit::SphereFitStatus::ok) {
+    f.center_m = r.sphere.center;
+    f.radius_m = r.sphere.radius;
+    f.center_sigma_m = r.center_sigma_m;
+    f.radius_sigma_m = r.radius_sigma_m;
+    f.n_points = r.n_inliers;
+    f.visible_fraction = visibleFraction(r.sphere, K, static_cast<size_t>(r.n_inliers) * pts.stride * pts.stride);
+  }
+  if (points_out) *points_out = std::move(pts);
+  if (fit_out) *fit_out = std::move(r);
+  return f;
+}
+
+std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics& K,
+                                  const std::vector<Detection2D>& dets, const LocalizeOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("localize options: " + why);
+  if (!K.IsValid(&why)) throw Error("intrinsics: " + why);
+  if (cloud.width != K.width || cloud.height != K.height)
+    throw Error("cloud is " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " but intrinsics are " +
+                std::to_string(K.width) + "x" + std::to_string(K.height));
+  std::vector<Fruit> out;
+  out.reserve(dets.size());
+  for (size_t i = 0; i < dets.size(); ++i) {
+    out.push_back(localizeFruit(cloud, K, dets[i], o));
+    if (out.back().id.empty()) out.back().id = "d" + std::to_string(i);
+  }
+  return out;
+}
+
+}  // namespace pomona

@@ -1,0 +1,80 @@
+#include "pomona/pipeline_config.hpp"
+
+#include <cmath>
+
+#include "pomona/error.hpp"
+
+namespace pomona {
+
+namespace {
+
+bool fail(std::string* why, const std::string& w) {
+  if (why) *why = w;
+  return false;
+}
+
+bool positive(double v) { return std::isfinite(v) && v > 0; }
+
+}  // namespace
+
+bool RadiusRange::IsValid(std::string* why) const {
+  if (!(std::isfinite(min_m) && std::isfinite(max_m) && min_m > 0 && min_m < max_m && max_m < 1))
+    return fail(why, "radius: need 0 < min_m < max_m < 1 (metres), got min_m " + std::to_string(min_m) + ", max_m " +
+                         std::to_string(max_m));
+  return true;
+}
+
+void PipelineConfig::setSensor(const std::string& name) {
+  depth_noise = sensorPreset(name).noise;
+  sensor = name;
+}
+
+LocalizeOptions PipelineConfig::localizeOptions(const DepthNoise& noise) const {
+  LocalizeOptions o;
+  o.lift.max_radius_m = radius.max_m;
+  o.fit.min_radius_m = radius.min_m;
+  o.fit.max_radius_m = radius.max_m;
+  o.fit.depth_noise = noise;
+  return o;
+}
+
+HarvestOptions PipelineConfig::harvestOptions(const DepthNoise& noise) const {
+  HarvestOptions o;
+  o.map.resolution_m = map_resolution_m;
+  o.map.max_range_m = map_max_range_m;
+  o.map.depth_noise = noise;
+  o.map.classify_leaves = classify_leaves;
+  o.approach.gripper_radius_m = gripper_radius_m;
+  o.approach.standoff_m = standoff_m;
+  o.approach.leaf_budget_voxels = leaf_budget_voxels;
+  o.plan.speed_m_s = arm_speed_m_s;
+  return o;
+}
+
+bool PipelineConfig::IsValid(std::string* why) const {
+  std::string w;
+  if (sensor != "custom" && !findSensorPreset(sensor))
+    return fail(why, "sensor: '" + sensor + "' is not one of " + sensorPresetNames() + ", custom");
+  const std::pair<const char*, double> noise[] = {
+      {"sigma0_m", depth_noise.sigma0_m}, {"per_m", depth_noise.per_m}, {"per_m2", depth_noise.per_m2}};
+  for (const auto& [name, v] : noise)
+    if (!(std::isfinite(v) && v >= 0 && v < 1) || (v == 0 && std::string(name) == "sigma0_m"))
+      return fail(why, std::string("depth_noise.") + name + ": must be in " + (std::string(name) == "sigma0_m" ? "(0, 1)" : "[0, 1)") +
+                           " metres, got " + std::to_string(v));
+  if (!radius.IsValid(why)) return false;
+  if (!detector.IsValid(&w, "detector.")) return fail(why, w);
+  if (!(positive(map_resolution_m) && map_resolution_m <= 0.5)) return fail(why, "map_resolution_m: must be in (0, 0.5] metres");
+  if (!(positive(map_max_range_m) && map_max_range_m <= 100)) return fail(why, "map_max_range_m: must be in (0, 100] metres");
+  if (!(positive(gripper_radius_m) && gripper_radius_m < 1)) return fail(why, "gripper_radius_m: must be in (0, 1) metres");
+  if (!(std::isfinite(standoff_m) && standoff_m >= 0 && standoff_m < 2)) return fail(why, "standoff_m: must be in [0, 2) metres");
+  if (leaf_budget_voxels < 0) return fail(why, "leaf_budget_voxels: must be >= 0");
+  if (!positive(arm_speed_m_s)) return fail(why, "arm_speed_m_s: must be > 0");
+  if (!fusion.IsValid(&w)) return fail(why, "fusion." + w);
+  if (threads < 1 || threads > 256) return fail(why, "threads: must be in 1..256");
+  // The stage structs check what they add (e.g. the map's own limits).
+  if (!localizeOptions().IsValid(&w)) return fail(why, "stage options: " + w);
+  if (!harvestOptions().IsValid(&w)) return fail(why, "stage options: " + w);
+  return true;
+}
+
+}  // namespace pomona
