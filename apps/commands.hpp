@@ -27,5 +27,6 @@ void addAnalyze(CLI::App& app, Runner& run);
 void addDetect(CLI::App& app, Runner& run);
 void addEval(CLI::App& app, Runner& run);
 void addCalibrate(CLI::App& app, Runner& run);
+void addConfig(CLI::App& app, Runner& run);
 
 }  // namespace pomona::app

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   pomona::app::addDetect(app, run);
   pomona::app::addEval(app, run);
   pomona::app::addCalibrate(app, run);
+  pomona::app::addConfig(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

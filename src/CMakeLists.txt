@@ -49,6 +49,7 @@ add_library(pomona SHARED
   sim/render.cpp
   sim/scene_io.cpp
   sim/calib_set.cpp
+  sim/multi_view.cpp
 )
 add_library(pomona::pomona ALIAS pomona)
 set_target_properties(pomona PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

@@ -130,3 +130,233 @@ TEST(Localize, AbsurdRadiusGetsAStatusNotACentre) {
   EXPECT_NE(f.status, "ok");
   EXPECT_FALSE(f.center_m.has_value());
 }
+
+// ---- Pipeline: one object, one config (issue 10) ----------------------------------------
+
+#include <fstream>
+#include <thread>
+
+#include "pomona/io/pipeline_config_yaml.hpp"
+#include "pomona/pipeline.hpp"
+#include "pomona/pose.hpp"
+#include "test_util.hpp"
+
+namespace {
+
+struct SimFrame {
+  Frame frame;
+  std::vector<Detection2D> dets;
+  std::vector<sim::AppleTruth> truth;
+};
+
+SimFrame simFrame(std::uint64_t seed, int n_apples = 12) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions so;
+  so.seed = seed;
+  so.n_apples = n_apples;
+  sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, seed);
+  SimFrame s{std::move(r.frame), {}, r.truth};
+  for (const auto& t : s.truth)
+    if (t.visible_px >= 50) {
+      Detection2D d;
+      d.box_px = t.box_px;
+      d.id = t.id;
+      s.dets.push_back(d);
+    }
+  return s;
+}
+
+PipelineConfig colourConfig() {
+  PipelineConfig c;
+  c.detector.kind = "colour";
+  return c;
+}
+
+std::string writeText(const std::string& name, const std::string& text) {
+  const std::string path = test::scratch("pipeline_config") + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+void expectError(const std::function<void()>& f, const std::string& needle) {
+  try {
+    f();
+    ADD_FAILURE() << "no error; expected one with '" << needle << "'";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+
+TEST(PipelineConfig, SharedSettingsReachEveryStage) {
+  PipelineConfig c;
+  c.setSensor("azure-kinect");
+  c.radius = {0.02, 0.05};
+  const LocalizeOptions lo = c.localizeOptions();
+  const HarvestOptions ho = c.harvestOptions();
+  EXPECT_EQ(lo.fit.depth_noise.per_m, sensorPreset("azure-kinect").noise.per_m);
+  EXPECT_EQ(ho.map.depth_noise.sigma0_m, sensorPreset("azure-kinect").noise.sigma0_m);
+  EXPECT_EQ(lo.lift.max_radius_m, 0.05);
+  EXPECT_EQ(lo.fit.min_radius_m, 0.02);
+  EXPECT_EQ(lo.fit.max_radius_m, 0.05);
+  EXPECT_THROW(c.setSensor("kinect-one"), Error);
+}
+
+TEST(PipelineConfig, YamlRoundTripAndDumpListsEveryKey) {
+  PipelineConfig c;
+  c.setSensor("zed2");
+  c.radius.max_m = 0.06;
+  c.detector.kind = "colour";
+  c.detector.classes = {47, 49};
+  c.fusion.gate_chi2 = 11.34;
+  c.classify_leaves = false;
+  c.threads = 2;
+  const std::string path = test::scratch("pipeline_config") + "/round.yaml";
+  io::writePipelineConfig(path, c);
+  const PipelineConfig r = io::readPipelineConfig(path);
+  EXPECT_EQ(r.sensor, "zed2");
+  EXPECT_EQ(r.depth_noise.per_m2, c.depth_noise.per_m2);
+  EXPECT_EQ(r.radius.max_m, 0.06);
+  EXPECT_EQ(r.detector.classes, (std::vector<int>{47, 49}));
+  EXPECT_EQ(r.fusion.gate_chi2, 11.34);
+  EXPECT_FALSE(r.classify_leaves);
+  EXPECT_EQ(r.threads, 2);
+  EXPECT_EQ(io::pipelineConfigYaml(r), io::pipelineConfigYaml(c));
+  const std::string dump = io::pipelineConfigYaml(PipelineConfig{});
+  for (const char* key : {"sensor:", "sigma0_m:", "min_m:", "kind:", "gate_chi2:", "hand_eye_file:", "standoff_m:"})
+    EXPECT_NE(dump.find(key), std::string::npos) << key;
+  EXPECT_NE(dump.find("# smallest plausible apple radius"), std::string::npos);
+}
+
+TEST(PipelineConfig, SensorSetsNoiseUnlessNoiseIsGiven) {
+  const PipelineConfig a = io::readPipelineConfig(writeText("a.yaml", "%YAML:1.0\n---\nsensor: \"azure-kinect\"\n"));
+  EXPECT_EQ(a.depth_noise.per_m, sensorPreset("azure-kinect").noise.per_m);
+  const PipelineConfig b =
+      io::readPipelineConfig(writeText("b.yaml", "%YAML:1.0\n---\ndepth_noise:\n   sigma0_m: 0.002\n   per_m2: 0.001\n"));
+  EXPECT_EQ(b.sensor, "custom");
+  EXPECT_EQ(b.depth_noise.sigma0_m, 0.002);
+}
+
+TEST(PipelineConfig, BadYamlNamesKeyAndType) {
+  expectError([] { io::readPipelineConfig(writeText("t.yaml", "%YAML:1.0\n---\nradius:\n   min_m: \"small\"\n")); },
+              "key 'radius.min_m': expected a number, got a string");
+  expectError([] { io::readPipelineConfig(writeText("u.yaml", "%YAML:1.0\n---\nradious:\n   min_m: 0.02\n")); },
+              "key 'radious': unknown key");
+  expectError([] { io::readPipelineConfig(writeText("n.yaml", "%YAML:1.0\n---\ndepth_noise:\n   sigma0_m: -0.001\n")); },
+              "depth_noise.sigma0_m");
+  expectError([] { io::readPipelineConfig(writeText("i.yaml", "%YAML:1.0\n---\nthreads: 1.5\n")); },
+              "key 'threads': expected an integer, got a number");
+  expectError([] { io::readPipelineConfig(writeText("s.yaml", "%YAML:1.0\n---\nsensor: \"kinect\"\n")); },
+              "'kinect' is not one of");
+  expectError([] { io::readPipelineConfig(writeText("b.yaml", "%YAML:1.0\n---\nfusion: 3\n")); },
+              "key 'fusion': expected a section");
+  expectError([] { io::readPipelineConfig(test::scratch("pipeline_config") + "/missing.yaml"); }, "missing.yaml");
+  PipelineConfig c;
+  c.depth_noise.per_m2 = -0.01;
+  expectError([&] { Pipeline p(c); }, "depth_noise.per_m2");
+}
+
+TEST(Pipeline, ProcessLocatesPlansAndTargetsInTheBaseFrame) {
+  const SimFrame s = simFrame(3);
+  Pipeline p(colourConfig());
+  Pose T_base_camera = Pose::Identity();
+  T_base_camera.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T_base_camera.translation() = Eigen::Vector3d(0.5, -0.2, 0.3);
+  p.setHandEye(calib::HandEyeMode::eye_to_hand, T_base_camera);
+  const Scene scene = p.process(s.frame, s.dets);
+  EXPECT_EQ(scene.world_frame, "base");
+  ASSERT_FALSE(scene.targets.empty());
+  int located = 0;
+  for (size_t i = 0; i < scene.fruits.size(); ++i) {
+    const Fruit& f = scene.fruits[i];
+    if (!f.center_m) continue;
+    ++located;
+    ASSERT_TRUE(f.center_base_m);
+    EXPECT_LT((*f.center_base_m - T_base_camera * *f.center_m).norm(), 1e-9);
+    EXPECT_GE(scene.fruit_ids[i], 0);
+  }
+  EXPECT_EQ(static_cast<int>(scene.known.size()), located);
+  for (const GripperTarget& t : scene.targets) {
+    const KnownFruit* k = nullptr;
+    for (const KnownFruit& kf : scene.known)
+      if (kf.id == t.fruit_id) k = &kf;
+    ASSERT_NE(k, nullptr);
+    EXPECT_LT((t.T_world_target.translation() - k->center_m).norm(), 1e-9);
+    EXPECT_TRUE(isRigid(t.T_world_target));
+    // Pre-grasp: radius + stand-off back along the approach (z), on the camera's side.
+    const Eigen::Vector3d back = t.T_world_target.translation() - t.T_world_pregrasp.translation();
+    EXPECT_NEAR(back.norm(), t.radius_m + p.config().standoff_m, 1e-9);
+    EXPECT_LT((back.normalized() - t.T_world_target.linear().col(2)).norm(), 1e-9);
+    EXPECT_LT((t.T_world_pregrasp.translation() - T_base_camera.translation()).norm(),
+              (t.T_world_target.translation() - T_base_camera.translation()).norm());
+  }
+  // Picking removes the fruit; the next frame does not plan it again... unless it is seen again.
+  const int first = scene.targets.front().fruit_id;
+  EXPECT_TRUE(p.markPicked(first));
+  EXPECT_FALSE(p.markPicked(first));
+  const Scene again = p.process(s.frame, s.dets);
+  EXPECT_EQ(again.known.size(), scene.known.size());  // the same frame sees the apple again: new id
+  for (const KnownFruit& k : again.known) EXPECT_NE(k.id, first);
+}
+
+TEST(Pipeline, EyeInHandNeedsThePoseAndBadInputNamesTheField) {
+  const SimFrame s = simFrame(4, 4);
+  Pipeline p(colourConfig());
+  expectError([&] { p.process(s.frame, s.dets, Pose::Identity()); }, "no hand-eye calibration");
+  p.setHandEye(calib::HandEyeMode::eye_in_hand, Pose::Identity());
+  expectError([&] { p.process(s.frame, s.dets); }, "T_base_gripper");
+  Pose nan_pose = Pose::Identity();
+  nan_pose.translation().x() = std::nan("");
+  expectError([&] { p.process(s.frame, s.dets, nan_pose); }, "T_base_gripper: not a rigid transform: has a non-finite entry");
+  Pose sheared = Pose::Identity();
+  sheared.linear()(0, 1) = 0.2;
+  expectError([&] { p.process(s.frame, s.dets, sheared); }, "T_base_gripper: not a rigid transform: rotation is not orthonormal");
+  expectError([&] { p.process(Frame{}, s.dets, Pose::Identity()); }, "frame.intrinsics");
+  Frame empty;
+  empty.intrinsics = s.frame.intrinsics;
+  expectError([&] { p.process(empty, s.dets, Pose::Identity()); }, "frame: empty");
+  Frame small = s.frame;
+  small.color.width /= 2;
+  expectError([&] { p.process(small, s.dets, Pose::Identity()); }, "frame.color");
+  Frame cut = s.frame;
+  cut.cloud->xyz.resize(10);
+  expectError([&] { p.process(cut, s.dets, Pose::Identity()); }, "frame.cloud");
+  expectError([&] { p.setHandEye(calib::HandEyeMode::eye_to_hand, sheared); }, "hand-eye transform");
+  // Eye-to-hand refuses a gripper pose: it does not move the camera.
+  p.setHandEye(calib::HandEyeMode::eye_to_hand, Pose::Identity());
+  expectError([&] { p.process(s.frame, s.dets, Pose::Identity()); }, "eye-to-hand");
+}
+
+TEST(Pipeline, InstancesOnTwoThreadsMatchOneThread) {
+  const SimFrame a = simFrame(5), b = simFrame(6);
+  auto run = [](const SimFrame& s, int threads) {
+    PipelineConfig c = colourConfig();
+    c.threads = threads;
+    Pipeline p(c);
+    std::vector<Scene> out{p.process(s.frame, s.dets), p.process(s.frame, s.dets)};
+    return out;
+  };
+  auto same = [](const std::vector<Scene>& x, const std::vector<Scene>& y) {
+    ASSERT_EQ(x.size(), y.size());
+    for (size_t f = 0; f < x.size(); ++f) {
+      ASSERT_EQ(x[f].known.size(), y[f].known.size());
+      for (size_t i = 0; i < x[f].known.size(); ++i) {
+        EXPECT_EQ(x[f].known[i].id, y[f].known[i].id);
+        EXPECT_EQ(x[f].known[i].center_m, y[f].known[i].center_m);
+        EXPECT_EQ(x[f].known[i].pick_rank, y[f].known[i].pick_rank);
+      }
+      ASSERT_EQ(x[f].targets.size(), y[f].targets.size());
+    }
+  };
+  const std::vector<Scene> ra = run(a, 1), rb = run(b, 1);
+  std::vector<Scene> ta, tb;
+  std::thread t1([&] { ta = run(a, 2); });
+  std::thread t2([&] { tb = run(b, 2); });
+  t1.join();
+  t2.join();
+  same(ra, ta);
+  same(rb, tb);
+  ASSERT_FALSE(ra[1].known.empty());
+  EXPECT_EQ(ra[1].known[0].n_views, 2);  // the second frame fused into the first
+}

@@ -1,6 +1,7 @@
 #include "pomona/io/pipeline_config_yaml.hpp"
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -78,11 +79,16 @@ std::string typeName(const cv::FileNode& n) {
   return "nothing";
 }
 
+// The shortest text that reads back as the same double; always with a '.' or an exponent,
+// so that OpenCV reads a real, not an integer.
 std::string number(double v) {
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
+  for (int precision = 1; precision <= 17; ++precision) {
+    std::snprintf(buf, sizeof buf, "%.*g", precision, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
   std::string s = buf;
-  if (s.find_first_of(".eEn") == std::string::npos) s += ".";  // stays a real for OpenCV
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
   return s;
 }
 
