@@ -12,7 +12,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "commands.hpp"
+#include "pomona/io/frame_input.hpp"
 #include "pomona/calib/board.hpp"
+#include "pomona/calib/board_images.hpp"
 #include "pomona/calib/hand_eye.hpp"
 #include "pomona/calib/hand_eye_check.hpp"
 #include "pomona/calib/hand_eye_diagnosis.hpp"
@@ -48,39 +50,6 @@ void writeResidualPlot(const std::string& path, const calib::HandEyeResult& r) {
   });
 }
 
-// Board detection that fails fast: when the first `probe` images all miss the board, the board
-// definition is almost surely wrong (each miss can take seconds), so stop and say so.
-class BoardFinder {
- public:
-  BoardFinder(const calib::BoardDefinition& board, const std::string& board_path) : board_(board), path_(board_path) {}
-  calib::BoardObservation find(const ColorImage& im, const Intrinsics& K) {
-    calib::BoardObservation ob = calib::detectBoard(im, board_, K);
-    ++tried_;
-    found_ += ob.found;
-    if (!found_ && tried_ == kProbe)
-      throw Error("board " + std::to_string(board_.cols) + "x" + std::to_string(board_.rows) + " (" + board_.type +
-                  ", " + path_ + ") not found in the first " + std::to_string(kProbe) +
-                  " images; is the inner-corner count right? (cols x rows count inner corners, not squares)");
-    return ob;
-  }
-
- private:
-  static constexpr int kProbe = 3;
-  const calib::BoardDefinition& board_;
-  std::string path_;
-  int tried_ = 0, found_ = 0;
-};
-
-// The board views of a hand-eye set: images paired one to one with the pose rows.
-struct HandEyeInputs {
-  calib::BoardDefinition board;
-  Intrinsics K;
-  std::vector<calib::HandEyeView> views;
-  std::vector<int> view_rows;     // pose row of each view, for the pairing-shift diagnosis
-  std::vector<Pose> robot_poses;  // every row, file order
-  int skipped = 0;                // images without the board
-};
-
 struct PoseFileArgs {
   std::string images, poses, board, intrinsics;
   bool poses_inverted = false;
@@ -101,52 +70,16 @@ void addPoseFileOptions(CLI::App* cmd, PoseFileArgs& a) {
       ->capture_default_str();
 }
 
-HandEyeInputs loadHandEyeInputs(const PoseFileArgs& a, const std::vector<io::NamedPath>& outputs) {
-  namespace fs = std::filesystem;
-  const auto files = listImages(a.images);
-  std::vector<io::NamedPath> inputs = imageInputs(files);
-  inputs.insert(inputs.end(), {{a.poses, "--poses file"}, {a.board, "--board file"}, {a.intrinsics, "--intrinsics file"}});
-  io::checkOutputPaths(inputs, outputs);
-  HandEyeInputs in;
-  in.board = calib::readBoardYaml(a.board, inputLimits());
-  in.K = io::readIntrinsicsYaml(a.intrinsics).intrinsics;
-  io::PoseFileReading reading;
-  reading.inverted = a.poses_inverted;
-  reading.quaternion_wxyz = a.quaternion_order == "wxyz";
-  reading.unit_m = a.poses_unit == "mm" ? 1e-3 : 1.0;
-  const auto poses = io::readPosesCsv(a.poses, inputLimits(), reading);
-  if (files.size() != poses.size())
-    throw Error(a.images + " has " + std::to_string(files.size()) + " images but " + a.poses + " has " +
-                std::to_string(poses.size()) + " pose rows: they must pair one to one");
-  for (const auto& p : poses) in.robot_poses.push_back(p.T_base_gripper);
-  BoardFinder finder(in.board, a.board);
-  for (size_t row = 0; row < poses.size(); ++row) {
-    const auto& p = poses[row];
-    const fs::path img = fs::path(a.images) / p.image;
-    std::error_code ec;
-    if (!fs::exists(img, ec)) throw Error(a.poses + ":" + std::to_string(p.line) + ": image '" + p.image + "' not found in " + a.images);
-    const ColorImage im = io::readColorImage(img.string(), inputLimits());
-    if (im.width != in.K.width || im.height != in.K.height)
-      throw Error(img.string() + ": image is " + std::to_string(im.width) + "x" + std::to_string(im.height) +
-                  " but the intrinsics are " + std::to_string(in.K.width) + "x" + std::to_string(in.K.height));
-    const calib::BoardObservation ob = finder.find(im, in.K);
-    if (!ob.found) {
-      std::cout << "  " << p.image << ": skipped (" << ob.reason << ")\n";
-      ++in.skipped;
-      continue;
-    }
-    calib::HandEyeView v;
-    v.name = p.image;
-    v.T_base_gripper = p.T_base_gripper;
-    v.board_points = ob.object_points;
-    v.corners_px = ob.corners_px;
-    v.T_camera_board = ob.T_camera_board;
-    in.views.push_back(v);
-    in.view_rows.push_back(static_cast<int>(row));
-  }
-  if (in.views.empty())
-    throw Error("the " + std::to_string(in.board.cols) + "x" + std::to_string(in.board.rows) + " board was found in none of the " +
-                std::to_string(poses.size()) + " images (wrong board size in " + a.board + "?)");
+// The board views of a hand-eye set, after checking that no output replaces an input; the
+// images without the board are listed as they are skipped.
+calib::HandEyeImageSet loadHandEyeInputs(const PoseFileArgs& a, const std::vector<io::NamedPath>& outputs) {
+  calib::HandEyeImageFiles f{a.images, a.poses, a.board, a.intrinsics, {}};
+  f.reading.inverted = a.poses_inverted;
+  f.reading.quaternion_wxyz = a.quaternion_order == "wxyz";
+  f.reading.unit_m = a.poses_unit == "mm" ? 1e-3 : 1.0;
+  io::checkOutputPaths(calib::inputFiles(f), outputs);
+  calib::HandEyeImageSet in = calib::readHandEyeImageSet(f, inputLimits());
+  for (const auto& s : in.skipped) std::cout << "  " << s.image << ": skipped (" << s.reason << ")\n";
   return in;
 }
 
@@ -211,7 +144,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
       ->check(CLI::Range(0, 100));
   he->callback([a, &run] {
     run = [a] {
-      const HandEyeInputs in = loadHandEyeInputs(a->files, {{a->out, "--out"}, {a->plot, "--plot"}});
+      const calib::HandEyeImageSet in = loadHandEyeInputs(a->files, {{a->out, "--out"}, {a->plot, "--plot"}});
       const auto& views = in.views;
       const Intrinsics& K = in.K;
       calib::HandEyeOptions o;
@@ -219,7 +152,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
       if (a->objective == "reprojection") o.objective = calib::HandEyeObjective::reprojection;
       else if (a->objective != "pose") throw Error("--objective must be pose or reprojection");
       const calib::HandEyeResult r = calib::solveHandEye(views, K, o);
-      std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, " << in.skipped
+      std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, " << in.skipped.size()
                 << " without\n";
       if (r.solved)
         for (const auto& v : r.views) std::cout << "  " << v.name << ": RMS " << v.rms_px << " px" << (v.used ? "" : "  REJECTED") << "\n";
@@ -348,7 +281,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
     run = [ca] {
       io::checkOutputPaths({{ca->calibration, "--calibration file"}}, {});
       const io::HandEyeFile cal_file = io::readHandEyeYaml(ca->calibration);
-      const HandEyeInputs in = loadHandEyeInputs(ca->files, {});
+      const calib::HandEyeImageSet in = loadHandEyeInputs(ca->files, {});
       if (ca->board_unmoved && !cal_file.has_board)
         throw Error(ca->calibration + ": no stored board pose (T_base_board / T_gripper_board) for --board-unmoved");
       const calib::HandEyeCheck c =
@@ -378,45 +311,16 @@ void addCalibrate(CLI::App& app, Runner& run) {
   cam->add_option("--out", c->out, "Intrinsics YAML to write")->required();
   cam->callback([c, &run] {
     run = [c] {
-      const auto files = listImages(c->images);
-      std::vector<io::NamedPath> inputs = imageInputs(files);
+      const auto files = io::listImageFiles(c->images);
+      std::vector<io::NamedPath> inputs = io::imageInputs(files);
       inputs.push_back({c->board, "--board file"});
       io::checkOutputPaths(inputs, {{c->out, "--out"}});
       const calib::BoardDefinition board = calib::readBoardYaml(c->board, inputLimits());
-      std::vector<std::vector<cv::Point3f>> obj;
-      std::vector<std::vector<cv::Point2f>> img;
-      int w = 0, h = 0;
-      BoardFinder finder(board, c->board);
-      for (const auto& f : files) {
-        const ColorImage im = io::readColorImage(f, inputLimits());
-        if (w && (im.width != w || im.height != h)) throw Error(f + ": image size differs from the first image");
-        w = im.width, h = im.height;
-        Intrinsics guess;
-        guess.width = w, guess.height = h, guess.fx = guess.fy = w, guess.cx = w / 2.0, guess.cy = h / 2.0;
-        const calib::BoardObservation ob = finder.find(im, guess);
-        if (!ob.found) {
-          std::cout << "  " << f << ": skipped (" << ob.reason << ")\n";
-          continue;
-        }
-        obj.emplace_back();
-        img.emplace_back();
-        for (const auto& p : ob.object_points) obj.back().emplace_back(float(p.x()), float(p.y()), 0.f);
-        for (const auto& q : ob.corners_px) img.back().emplace_back(float(q.x()), float(q.y()));
-      }
-      if (obj.size() < 3) throw Error(c->images + ": the board was found in " + std::to_string(obj.size()) + " images (need 3 or more)");
-      cv::Mat Km, dist;
-      std::vector<cv::Mat> rv, tv;
-      const double rms = cv::calibrateCamera(obj, img, cv::Size(w, h), Km, dist, rv, tv);
-      Intrinsics K;
-      K.width = w, K.height = h;
-      K.fx = Km.at<double>(0, 0), K.fy = Km.at<double>(1, 1), K.cx = Km.at<double>(0, 2), K.cy = Km.at<double>(1, 2);
-      for (int k = 0; k < 5 && k < dist.cols * dist.rows; ++k) K.distortion[static_cast<size_t>(k)] = dist.at<double>(k);
-      std::string why;
-      if (!K.IsValid(&why) || !std::isfinite(rms))
-        throw Error("camera calibration from " + c->images + " gave no usable intrinsics (" + why +
-                    "): more views, covering the image corners, are needed");
+      const calib::CameraCalibration cc = calib::calibrateCameraFromImages(files, board, c->board, inputLimits());
+      for (const auto& s : cc.skipped) std::cout << "  " << s.image << ": skipped (" << s.reason << ")\n";
+      const Intrinsics& K = cc.intrinsics;
       io::writeIntrinsicsYaml(c->out, K, 0.001);
-      std::cout << std::fixed << std::setprecision(2) << obj.size() << " views, RMS " << rms << " px: fx " << K.fx << " fy "
+      std::cout << std::fixed << std::setprecision(2) << cc.n_views << " views, RMS " << cc.rms_px << " px: fx " << K.fx << " fy "
                 << K.fy << " cx " << K.cx << " cy " << K.cy << "\nresult: " << c->out << "\n";
       return 0;
     };

@@ -16,12 +16,6 @@ using Runner = std::function<int()>;
 // The limits every reader of this run applies (--max-pixels, --max-points, ...; main.cpp).
 io::InputLimits& inputLimits();
 
-// Image files (.jpg .jpeg .png .bmp) of a directory, sorted by name (detect.cpp); a directory
-// that cannot be read is a pomona::Error naming it.
-std::vector<std::string> listImages(const std::string& dir);
-// Every image of listImages(dir), as inputs no output may replace.
-std::vector<io::NamedPath> imageInputs(const std::vector<std::string>& files);
-
 void addSynth(CLI::App& app, Runner& run);
 void addAnalyze(CLI::App& app, Runner& run);
 void addDetect(CLI::App& app, Runner& run);

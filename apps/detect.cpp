@@ -4,35 +4,13 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "pomona/io/frame_input.hpp"
 #include "detector_args.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/json.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 
 namespace pomona::app {
-
-std::vector<std::string> listImages(const std::string& dir) {
-  namespace fs = std::filesystem;
-  if (!io::isInputDirectory(dir)) throw Error(dir + ": not a directory (expected a directory of images)");
-  std::vector<std::string> files;
-  std::error_code ec;
-  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-    std::string ext = it->path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
-    std::error_code ec_file;
-    if (it->is_regular_file(ec_file) && (ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".bmp"))
-      files.push_back(it->path().string());
-  }
-  if (ec) throw Error(dir + ": cannot list the directory (" + ec.message() + ")");
-  std::sort(files.begin(), files.end());
-  return files;
-}
-
-std::vector<io::NamedPath> imageInputs(const std::vector<std::string>& files) {
-  std::vector<io::NamedPath> in;
-  for (const auto& f : files) in.push_back({f, "input image"});
-  return in;
-}
 
 void addDetect(CLI::App& app, Runner& run) {
   struct Args {
@@ -50,9 +28,9 @@ void addDetect(CLI::App& app, Runner& run) {
       const bool dir = io::isInputDirectory(a->input);
       std::error_code ec;
       if (!dir && !fs::exists(a->input, ec)) throw Error(a->input + ": no such image or directory");
-      const std::vector<std::string> files = dir ? listImages(a->input) : std::vector<std::string>{a->input};
+      const std::vector<std::string> files = dir ? io::listImageFiles(a->input) : std::vector<std::string>{a->input};
       if (files.empty()) throw Error(a->input + ": no .jpg/.jpeg/.png/.bmp images in the directory");
-      io::checkOutputPaths(imageInputs(files), {{a->out, "--out"}});
+      io::checkOutputPaths(io::imageInputs(files), {{a->out, "--out"}});
       const auto detector = makeDetectorFromFlags(a->det);
       std::vector<io::ImageDetections> all;
       size_t total = 0;

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "pomona/io/frame_input.hpp"
 #include "detector_args.hpp"
 #include "pomona/detect/metrics.hpp"
 #include "pomona/error.hpp"
@@ -74,7 +75,7 @@ void addEval(CLI::App& app, Runner& run) {
       std::vector<std::vector<Box>> truth;
       double ms = 0;
       namespace fs = std::filesystem;
-      for (const auto& f : listImages(a->images)) {
+      for (const auto& f : io::listImageFiles(a->images)) {
         const std::string stem = fs::path(f).stem().string();
         if (!photos.empty() && !photos.count(stem.substr(0, stem.rfind('_')))) continue;
         const ColorImage im = io::readColorImage(f, inputLimits());

@@ -34,6 +34,7 @@ add_library(pomona SHARED
   calib/hand_eye_diagnosis.cpp
   calib/hand_eye_planning.cpp
   calib/hand_eye_check.cpp
+  calib/board_images.cpp
   cluster/kdtree.cpp
   cluster/dbscan.cpp
   map/obstacle_map.cpp

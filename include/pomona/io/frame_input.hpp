@@ -17,6 +17,12 @@ namespace pomona::io {
 Frame readFrameInput(const std::string& path, const std::string& intrinsics_path = "",
                      const InputLimits& limits = {});
 
+// Image files (.jpg .jpeg .png .bmp, any case) of a directory, sorted by name. Throws
+// pomona::Error naming the directory when it is not one or cannot be listed.
+std::vector<std::string> listImageFiles(const std::string& dir);
+// Files as inputs no output may replace ("input image").
+std::vector<NamedPath> imageInputs(const std::vector<std::string>& files);
+
 // The files readFrameInput(path) reads, named for messages (so no output may replace one).
 std::vector<NamedPath> frameInputFiles(const std::string& path);
 
