@@ -123,6 +123,7 @@ Pose parsePoseGuess(const std::string& text, const std::string& flag) {
 
 void addCalibrate(CLI::App& app, Runner& run) {
   CLI::App* cal = app.add_subcommand("calibrate", "Calibrate the camera or the camera-to-arm transform");
+  addCalibrateArm(cal, run);
   cal->require_subcommand(1);
   struct Args {
     PoseFileArgs files;

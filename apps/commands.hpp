@@ -22,5 +22,6 @@ void addDetect(CLI::App& app, Runner& run);
 void addEval(CLI::App& app, Runner& run);
 void addCalibrate(CLI::App& app, Runner& run);
 void addConfig(CLI::App& app, Runner& run);
+void addCalibrateArm(CLI::App* calibrate, Runner& run);  // calibrate_arm.cpp
 
 }  // namespace pomona::app

@@ -13,6 +13,7 @@ add_library(pomona SHARED
   io/safe_output.cpp
   io/frame_input.cpp
   io/pipeline_config_yaml.cpp
+  io/arm_io.cpp
   cloud/organized_cloud.cpp
   cloud/lift.cpp
   cloud/visibility_check.cpp
@@ -40,6 +41,7 @@ add_library(pomona SHARED
   map/obstacle_map.cpp
   plan/approach.cpp
   plan/pick_planner.cpp
+  plan/cartesian_arm.cpp
   localize.cpp
   harvest.cpp
   fusion/fruit_tracker.cpp

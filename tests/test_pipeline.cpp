@@ -1,12 +1,19 @@
-// pipeline: detections + organized cloud -> fruits, on generated scenes with known truth.
+// pipeline: detections + organized cloud -> fruits (localize.hpp), and the controller's Pipeline
+// (pipeline.hpp: one config, targets in the base frame, fusion over frames), on generated scenes.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <thread>
 
 #include "pomona/error.hpp"
 #include "pomona/localize.hpp"
 #include "pomona/sim/render.hpp"
 #include "scene_util.hpp"
+#include "pomona/io/pipeline_config_yaml.hpp"
+#include "pomona/pipeline.hpp"
+#include "pomona/pose.hpp"
+#include "test_util.hpp"
 
 using namespace pomona;
 
@@ -132,14 +139,6 @@ TEST(Localize, AbsurdRadiusGetsAStatusNotACentre) {
 }
 
 // ---- Pipeline: one object, one config (issue 10) ----------------------------------------
-
-#include <fstream>
-#include <thread>
-
-#include "pomona/io/pipeline_config_yaml.hpp"
-#include "pomona/pipeline.hpp"
-#include "pomona/pose.hpp"
-#include "test_util.hpp"
 
 namespace {
 

@@ -10,6 +10,8 @@
 #include "pomona/plan/pick_planner.hpp"
 #include "pomona/sim/render.hpp"
 #include "scene_util.hpp"
+#include "pomona/io/arm_io.hpp"
+#include "test_util.hpp"
 
 using namespace pomona;
 using namespace pomona::plan;
@@ -278,4 +280,70 @@ TEST(Harvest, FillsClustersRanksAndCorridors) {
   // No fruits at all: an empty plan, not an error.
   std::vector<Fruit> empty;
   EXPECT_TRUE(planHarvest(s.render(K), K, empty).plan.order.empty());
+}
+
+// ---- Cartesian arm adapter (plan/cartesian_arm.hpp, io/arm_io.hpp) ------------------------
+
+TEST(CartesianArm, LeastSquaresRecoversEachAxisAndReportsResiduals) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> ruler(0, 0.0003);
+  plan::CartesianArm arm;
+  const double k[3] = {80000, 80000, 400000}, off[3] = {-2400, 1600, -40000};
+  for (size_t a = 0; a < 3; ++a) {
+    std::vector<plan::AxisSample> s;
+    for (int i = 0; i <= 20; ++i) {
+      const double p = 0.1 + 0.6 * i / 20.0;
+      s.push_back({p + ruler(rng), std::round(k[a] * p + off[a])});
+    }
+    arm.axes[a] = plan::fitAxisModel(std::string(1, "xyz"[a]), s);
+    EXPECT_NEAR(arm.axes[a].steps_per_m / k[a], 1, 2e-3);
+    EXPECT_NEAR(arm.axes[a].offset_steps, off[a], 0.004 * k[a]);
+    // Ruler noise of 0.3 mm shows as ~0.3 mm of residual.
+    EXPECT_NEAR(arm.axes[a].rmsResidualM(), 0.0003, 0.00015);
+    EXPECT_NEAR(arm.axes[a].min_m, 0.1, 0.002);  // workspace = the measured range
+  }
+  const auto steps = arm.toSteps({0.4, 0.4, 0.4});
+  EXPECT_NEAR(static_cast<double>(steps[2]), 400000 * 0.4 - 40000, 0.004 * 400000);
+  try {
+    arm.toSteps({0.4, 0.75, 0.4});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("outside the arm's y range"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(arm.toSteps({std::nan(""), 0.4, 0.4}), Error);
+  EXPECT_THROW(plan::fitAxisModel("x", {{0.1, 100}}), Error);
+  EXPECT_THROW(plan::fitAxisModel("x", {{0.1, 100}, {0.1, 120}}), Error);  // one position only
+  EXPECT_THROW(plan::fitAxisModel("x", {{0.1, 100}, {0.2, 100}}), Error);  // steps never change
+}
+
+TEST(CartesianArm, FilesRoundTripAndBadRowsNameTheLine) {
+  const std::string d = test::scratch("arm");
+  const auto samples = io::readAxisPairsCsv(test::sourcePath("calib/arm_pairs_example.csv"));
+  plan::CartesianArm arm;
+  for (size_t a = 0; a < 3; ++a) arm.axes[a] = plan::fitAxisModel(std::string(1, "xyz"[a]), samples[a]);
+  io::writeCartesianArmYaml(d + "/arm.yaml", arm);
+  const plan::CartesianArm back = io::readCartesianArmYaml(d + "/arm.yaml");
+  for (size_t a = 0; a < 3; ++a) {
+    EXPECT_EQ(back.axes[a].steps_per_m, arm.axes[a].steps_per_m);
+    EXPECT_EQ(back.axes[a].max_m, arm.axes[a].max_m);
+    EXPECT_EQ(back.axes[a].n_samples, 9);
+  }
+  // The shipped model is the fit of the shipped pairs.
+  const plan::CartesianArm shipped = io::readCartesianArmYaml(test::sourcePath("calib/arm_axes_example.yaml"));
+  EXPECT_NEAR(shipped.axes[0].steps_per_m, arm.axes[0].steps_per_m, 1e-6);
+  auto expect = [&](const std::string& text, const std::string& needle) {
+    test::writeBytes(d + "/p.csv", text);
+    try {
+      io::readAxisPairsCsv(d + "/p.csv");
+      ADD_FAILURE() << needle;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect("axis,mm,steps\n", "expected axis,position_mm,steps");
+  expect("axis,position_mm,steps\nw,1,2\n", ":2: axis 'w' is not x, y or z");
+  expect("axis,position_mm,steps\nx,1,2\nx,abc,2\n", ":3: field 2 ('abc') is not a finite number");
+  expect("axis,position_mm,steps\nx,1\n", "expected 3 fields");
+  test::writeBytes(d + "/bad.yaml", "%YAML:1.0\n---\nx:\n   steps_per_m: 0\n");
+  EXPECT_THROW(io::readCartesianArmYaml(d + "/bad.yaml"), Error);
 }
