@@ -51,3 +51,23 @@ add_test(NAME install_tree_consumer
     -DCONSUMER_CXX=${CMAKE_CXX_COMPILER}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 set_tests_properties(install_tree_consumer PROPERTIES TIMEOUT 600)
+
+# The controller example (examples/controller.cpp) on the sample frame, three times: a target each time.
+if(TARGET pomona_controller_example)
+  add_test(NAME example_controller_cpp
+    COMMAND pomona_controller_example ${PROJECT_SOURCE_DIR}/data/samples/d415_orchard ${PROJECT_SOURCE_DIR}/data/samples/d415_orchard)
+  set_tests_properties(example_controller_cpp PROPERTIES
+    PASS_REGULAR_EXPRESSION "d415_orchard: [0-9]+ -?[0-9.]+ -?[0-9.]+ [0-9.]+\n.*d415_orchard: [0-9]+ " TIMEOUT 120)
+endif()
+
+# The Python module and examples/controller.py (pytest), with the module from build/python.
+if(TARGET pomona_python)
+  find_program(POMONA_PYTEST NAMES pytest-3 pytest)
+  if(NOT POMONA_PYTEST)
+    message(FATAL_ERROR "pytest not found: scripts/install-deps.sh installs python3-pytest")
+  endif()
+  add_test(NAME python_bindings
+    COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_bindings PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;POMONA_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp;POMONA_CONTROLLER_EXAMPLE=$<TARGET_FILE:pomona_controller_example>")
+endif()

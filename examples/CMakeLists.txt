@@ -1,0 +1,2 @@
+add_executable(pomona_controller_example controller.cpp)
+target_link_libraries(pomona_controller_example PRIVATE pomona::pomona)
