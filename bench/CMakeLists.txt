@@ -11,3 +11,6 @@ add_executable(bench_handeye bench_handeye.cpp)
 target_link_libraries(bench_handeye PRIVATE pomona::pomona CLI11::CLI11)
 add_executable(bench_soak bench_soak.cpp)
 target_link_libraries(bench_soak PRIVATE pomona::pomona CLI11::CLI11)
+add_executable(bench_pipeline bench_pipeline.cpp)
+target_include_directories(bench_pipeline PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # multi_view_eval.hpp
+target_link_libraries(bench_pipeline PRIVATE pomona::pomona opencv_core CLI11::CLI11)

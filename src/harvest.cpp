@@ -17,14 +17,34 @@ bool HarvestOptions::IsValid(std::string* why) const {
 
 namespace {
 
-plan::ApproachResult approachOf(const plan::FruitSphere& f, const std::vector<plan::FruitSphere>& others,
-                                const map::ObstacleMap& m, const Eigen::Vector3d& cam, const plan::ApproachOptions& o) {
+// The voxel half of each fruit's corridor check: computed once per fruit, reused when its
+// corridor is checked again at pick time (with fewer fruits left).
+plan::CorridorVoxels voxelsAround(const plan::FruitSphere& f, const map::ObstacleMap& m, const Eigen::Vector3d& cam,
+                                  const plan::ApproachOptions& o) {
   Eigen::Vector3d lo, hi;
   plan::approachBounds(f, cam, o, &lo, &hi);
   const map::OccupiedVoxels v = m.occupiedIn(lo, hi);
   std::vector<bool> soft(v.kinds.size());
   for (size_t i = 0; i < v.kinds.size(); ++i) soft[i] = v.kinds[i] == map::VoxelKind::soft;
-  return plan::checkApproach(f, others, v.centers_m, v.resolution_m, cam, o, soft);
+  return plan::corridorVoxels(f, v.centers_m, v.resolution_m, cam, o, soft);
+}
+
+// Replays an order with each fruit's voxels already queried.
+std::vector<plan::ApproachResult> replay(const std::vector<plan::FruitSphere>& fruits, const std::vector<plan::CorridorVoxels>& voxels,
+                                         const std::vector<int>& order, const plan::ApproachOptions& o, int* blocked) {
+  std::vector<bool> picked(fruits.size(), false);
+  std::vector<plan::ApproachResult> out;
+  int n_blocked = 0;
+  for (int i : order) {
+    std::vector<plan::FruitSphere> remaining;
+    for (size_t k = 0; k < fruits.size(); ++k)
+      if (!picked[k] && static_cast<int>(k) != i) remaining.push_back(fruits[k]);
+    out.push_back(plan::checkApproach(voxels[static_cast<size_t>(i)], remaining, o));
+    n_blocked += !out.back().clear;
+    picked[static_cast<size_t>(i)] = true;
+  }
+  if (blocked) *blocked = n_blocked;
+  return out;
 }
 
 void setApproach(Fruit& f, const plan::ApproachResult& a) {
@@ -39,19 +59,9 @@ void setApproach(Fruit& f, const plan::ApproachResult& a) {
 std::vector<plan::ApproachResult> replayApproaches(const std::vector<plan::FruitSphere>& fruits, const std::vector<int>& order,
                                                    const map::ObstacleMap& m, const Eigen::Vector3d& cam,
                                                    const plan::ApproachOptions& o, int* blocked) {
-  std::vector<bool> picked(fruits.size(), false);
-  std::vector<plan::ApproachResult> out;
-  int n_blocked = 0;
-  for (int i : order) {
-    std::vector<plan::FruitSphere> remaining;
-    for (size_t k = 0; k < fruits.size(); ++k)
-      if (!picked[k] && static_cast<int>(k) != i) remaining.push_back(fruits[k]);
-    out.push_back(approachOf(fruits[static_cast<size_t>(i)], remaining, m, cam, o));
-    n_blocked += !out.back().clear;
-    picked[static_cast<size_t>(i)] = true;
-  }
-  if (blocked) *blocked = n_blocked;
-  return out;
+  std::vector<plan::CorridorVoxels> voxels;
+  for (const auto& f : fruits) voxels.push_back(voxelsAround(f, m, cam, o));
+  return replay(fruits, voxels, order, o, blocked);
 }
 
 HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, const Eigen::Vector3d& cam, const HarvestOptions& o) {
@@ -80,11 +90,13 @@ HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, con
   // Corridors with every fruit present; precedence where only fruits block.
   std::vector<plan::PickTarget> targets(located.size());
   h.approaches.resize(fruits.size());
+  std::vector<plan::CorridorVoxels> voxels;
+  for (const auto& f : fs) voxels.push_back(voxelsAround(f, m, cam, o.approach));
   for (size_t k = 0; k < located.size(); ++k) {
     std::vector<plan::FruitSphere> others;
     for (size_t j = 0; j < fs.size(); ++j)
       if (j != k) others.push_back(fs[j]);
-    const plan::ApproachResult a = approachOf(fs[k], others, m, cam, o.approach);
+    const plan::ApproachResult a = plan::checkApproach(voxels[k], others, o.approach);
     plan::PickTarget& t = targets[k];
     const Fruit& f = fruits[static_cast<size_t>(located[k])];
     t.id = f.id;
@@ -108,7 +120,7 @@ HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, con
   }
   h.plan = plan::planPicking(targets, o.plan);
   // Map plan indices (into located) back to fruit indices; corridors at pick time.
-  const std::vector<plan::ApproachResult> at_pick = replayApproaches(fs, h.plan.order, m, cam, o.approach, &h.blocked_chosen);
+  const std::vector<plan::ApproachResult> at_pick = replay(fs, voxels, h.plan.order, o.approach, &h.blocked_chosen);
   for (size_t r = 0; r < h.plan.order.size(); ++r) {
     const int fi = located[static_cast<size_t>(h.plan.order[r])];
     fruits[static_cast<size_t>(fi)].pick_rank = static_cast<int>(r);

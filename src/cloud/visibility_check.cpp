@@ -22,7 +22,9 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
     for (int x = x0; x < x1; x += step) {
       const size_t i = cloud.index(x, y);
       if (!cloud.valid(i)) continue;
-      samples_.push_back({{double(x), double(y)}, K.ray({double(x), double(y)}), double(cloud.xyz[i].z())});
+      const Eigen::Vector3d ray = K.ray({double(x), double(y)});
+      const double z = cloud.xyz[i].z();
+      samples_.push_back({{double(x), double(y)}, ray, z, ray.squaredNorm(), o.noise_sigmas * o.depth_noise.sigma(z)});
     }
 }
 
@@ -48,17 +50,22 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const fit::Sphere& s) const 
   // The allowance never drops below the sample grid step, so a coarse grid cannot fake a side.
   const double ax_px = std::max(o_.side_allowance * b.width() + o_.side_allowance_px, step_px_);
   const double ay_px = std::max(o_.side_allowance * b.height() + o_.side_allowance_px, step_px_);
-  for (const Sample& p : samples_) {
+  // Samples are in row order: only the rows the two discs cover are visited.
+  const double reach_y = std::max(ay, sy);
+  const auto first = std::lower_bound(samples_.begin(), samples_.end(), c.y() - reach_y,
+                                      [](const Sample& p, double y) { return p.px.y() < y; });
+  for (auto it = first; it != samples_.end() && it->px.y() <= c.y() + reach_y; ++it) {
+    const Sample& p = *it;
     const double vx = (p.px.x() - c.x()) / sx, vy = (p.px.y() - c.y()) / sy;
     const bool in_side_disc = vx * vx + vy * vy <= 1;
     const double ux = (p.px.x() - c.x()) / ax, uy = (p.px.y() - c.y()) / ay;
     const bool in_inner = ux * ux + uy * uy <= 1;
     if (!in_side_disc && !in_inner) continue;
     // Depth where this pixel's ray meets the sphere's front (points are z * ray).
-    const double a = p.ray.squaredNorm(), bb = p.ray.dot(s.center), disc = bb * bb - a * d2;
+    const double a = p.ray2, bb = p.ray.dot(s.center), disc = bb * bb - a * d2;
     if (disc < 0) continue;
     const double z_front = (bb - std::sqrt(disc)) / a;
-    const double noise = o_.noise_sigmas * o_.depth_noise.sigma(p.z);  // both tests below use it
+    const double noise = p.noise;  // both tests below use it
     if (in_side_disc) {
       // Which side of the allowed box the sample lies beyond (the farthest, relative to the allowance).
       const double ex[4] = {(b.x0 - ax_px - p.px.x()) / ax_px, (b.y0 - ay_px - p.px.y()) / ay_px,

@@ -69,40 +69,78 @@ void approachBounds(const FruitSphere& f, const Eigen::Vector3d& cam, const Appr
   (void)cam;
 }
 
-ApproachResult checkApproach(const FruitSphere& f, const std::vector<FruitSphere>& others,
-                             const std::vector<Eigen::Vector3d>& voxels, double voxel, const Eigen::Vector3d& cam,
-                             const ApproachOptions& o, const std::vector<bool>& soft) {
+CorridorVoxels corridorVoxels(const FruitSphere& f, const std::vector<Eigen::Vector3d>& voxels, double voxel,
+                              const Eigen::Vector3d& cam, const ApproachOptions& o, const std::vector<bool>& soft) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("approach options: " + why);
   if (!f.center_m.allFinite() || !(f.radius_m > 0)) throw Error("approach: fruit '" + f.id + "' has no finite centre and radius");
   if (!soft.empty() && soft.size() != voxels.size())
     throw Error("approach: " + std::to_string(soft.size()) + " voxel kinds for " + std::to_string(voxels.size()) + " voxels");
   const double vr = o.voxel_inflation * voxel;
+  const double reach = vr + o.gripper_radius_m;  // a voxel closer than this to the segment blocks it
+  // Voxels relative to the fruit centre, its own surface voxels dropped. With q = p - c, the
+  // corridor of direction d is the segment -d * [r, r + standoff]; its closest point to q is
+  // at a = clamp(-q.d, r, r + standoff), and |q + a d|^2 = |q|^2 + 2 a (q.d) + a^2: one dot
+  // product per voxel and direction (all of them at once: D^T Q), a square root only for the
+  // nearest.
+  std::vector<size_t> kept;
+  kept.reserve(voxels.size());
+  for (size_t i = 0; i < voxels.size(); ++i)
+    if ((voxels[i] - f.center_m).squaredNorm() >= (f.radius_m + vr) * (f.radius_m + vr)) kept.push_back(i);
+  const Eigen::Index n = static_cast<Eigen::Index>(kept.size());
+  Eigen::Matrix3Xd Q(3, n);
+  Eigen::VectorXd q2(n);
+  std::vector<bool> kept_soft(kept.size(), false);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Q.col(k) = voxels[kept[static_cast<size_t>(k)]] - f.center_m;
+    q2[k] = Q.col(k).squaredNorm();
+    kept_soft[static_cast<size_t>(k)] = !soft.empty() && soft[kept[static_cast<size_t>(k)]];
+  }
+  CorridorVoxels c;
+  c.fruit = f;
+  c.directions = directions(coneAxis(f, cam, o), o);
+  Eigen::Matrix3Xd D(3, static_cast<Eigen::Index>(c.directions.size()));
+  for (size_t j = 0; j < c.directions.size(); ++j) D.col(static_cast<Eigen::Index>(j)) = c.directions[j];
+  const Eigen::MatrixXd dots = D.transpose() * Q;  // directions x voxels
+  const double a_lo = f.radius_m, a_hi = f.radius_m + o.standoff_m, reach2 = reach * reach;
+  for (Eigen::Index j = 0; j < D.cols(); ++j) {
+    double nearest2 = std::numeric_limits<double>::infinity();
+    int n_rigid = 0, n_leaf = 0;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const double qd = dots(j, k);
+      const double a = std::clamp(-qd, a_lo, a_hi);
+      const double dist2 = std::max(0.0, q2[k] + 2 * a * qd + a * a);
+      if (kept_soft[static_cast<size_t>(k)]) {
+        n_leaf += dist2 < reach2;
+        continue;
+      }
+      nearest2 = std::min(nearest2, dist2);
+      n_rigid += dist2 < reach2;
+    }
+    c.n_rigid.push_back(n_rigid);
+    c.n_leaf.push_back(n_leaf);
+    c.rigid_clearance_m.push_back(std::sqrt(nearest2) - reach);
+  }
+  return c;
+}
+
+ApproachResult checkApproach(const CorridorVoxels& c, const std::vector<FruitSphere>& others, const ApproachOptions& o) {
+  const FruitSphere& f = c.fruit;
   ApproachResult best;
   best.clearance_m = -std::numeric_limits<double>::infinity();
   size_t fewest_fruit_blockers = std::numeric_limits<size_t>::max();
   bool some_rigid_free = false;  // a direction no rigid voxel blocks (leaves or fruits may)
-  for (const Eigen::Vector3d& d : directions(coneAxis(f, cam, o), o)) {
+  for (size_t j = 0; j < c.directions.size(); ++j) {
+    const Eigen::Vector3d& d = c.directions[j];
     const Eigen::Vector3d surface = f.center_m - d * f.radius_m, pre = surface - d * o.standoff_m;
-    double clearance = std::numeric_limits<double>::infinity();  // from rigid voxels and fruits
-    int n_rigid = 0, n_leaf = 0;
+    double clearance = c.rigid_clearance_m[j];  // from rigid voxels and fruits
+    const int n_rigid = c.n_rigid[j], n_leaf = c.n_leaf[j];
     std::vector<std::string> fruits;
-    for (size_t i = 0; i < voxels.size(); ++i) {
-      const Eigen::Vector3d& p = voxels[i];
-      if ((p - f.center_m).norm() < f.radius_m + vr) continue;  // the fruit's own surface voxels
-      const double c = segmentDistance(p, pre, surface) - vr - o.gripper_radius_m;
-      if (!soft.empty() && soft[i]) {
-        n_leaf += c < 0;
-        continue;
-      }
-      clearance = std::min(clearance, c);
-      n_rigid += c < 0;
-    }
     for (const auto& g : others) {
       if (g.id == f.id || !g.center_m.allFinite()) continue;
-      const double c = segmentDistance(g.center_m, pre, surface) - g.radius_m - o.gripper_radius_m;
-      clearance = std::min(clearance, c);
-      if (c < 0) fruits.push_back(g.id);
+      const double cl = segmentDistance(g.center_m, pre, surface) - g.radius_m - o.gripper_radius_m;
+      clearance = std::min(clearance, cl);
+      if (cl < 0) fruits.push_back(g.id);
     }
     const bool leaves_ok = n_leaf <= o.leaf_budget_voxels;
     const int n_vox = n_rigid + (leaves_ok ? 0 : n_leaf);
@@ -136,6 +174,12 @@ ApproachResult checkApproach(const FruitSphere& f, const std::vector<FruitSphere
                                                   : Blocker::branch;
   best.clearance_m = std::min(best.clearance_m, 1.0);  // nothing within reach: report 1 m
   return best;
+}
+
+ApproachResult checkApproach(const FruitSphere& f, const std::vector<FruitSphere>& others,
+                             const std::vector<Eigen::Vector3d>& voxels, double voxel, const Eigen::Vector3d& cam,
+                             const ApproachOptions& o, const std::vector<bool>& soft) {
+  return checkApproach(corridorVoxels(f, voxels, voxel, cam, o, soft), others, o);
 }
 
 }  // namespace pomona::plan

@@ -139,5 +139,7 @@ def test_examples_print_the_same_targets():
                         capture_output=True, text=True, check=True).stdout
     lines = cpp.strip().splitlines()
     assert len(lines) == 3 and all(len(l.split(": ")[1].split()) == 4 for l in lines), cpp
-    assert len({l.split(": ")[1].split()[0] for l in lines}) == 3  # a new fruit each frame: the last was picked
+    # The picked fruit is forgotten; this frame still shows that apple (a failed pick), so it comes
+    # back under a new id.
+    assert len({l.split(": ")[1].split()[0] for l in lines}) == 3
     assert py == cpp

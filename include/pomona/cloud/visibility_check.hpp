@@ -69,6 +69,8 @@ class VisibilityCheck : public fit::SphereHypothesisCheck {
     Eigen::Vector2d px;
     Eigen::Vector3d ray;  // (x/z, y/z, 1)
     double z;
+    double ray2;          // |ray|^2
+    double noise;         // noise_sigmas * sigma(z)
   };
   std::vector<Sample> samples_;
   double step_px_ = 1;  // sample grid step

@@ -64,6 +64,23 @@ ApproachResult checkApproach(const FruitSphere& fruit, const std::vector<FruitSp
                              const Eigen::Vector3d& camera_origin, const ApproachOptions& options = {},
                              const std::vector<bool>& soft_voxels = {});
 
+// The voxel half of checkApproach, which does not depend on the other fruits: per candidate
+// direction (the cone axis first), the rigid and leaf voxels within reach of its corridor and
+// the clearance from rigid voxels. A planner that checks one fruit's corridor again (at pick
+// time, with fewer fruits left) computes this once.
+struct CorridorVoxels {
+  FruitSphere fruit;
+  std::vector<Eigen::Vector3d> directions;  // travel directions, unit
+  std::vector<int> n_rigid, n_leaf;         // per direction
+  std::vector<double> rigid_clearance_m;    // per direction; +inf when no rigid voxel is near
+};
+CorridorVoxels corridorVoxels(const FruitSphere& fruit, const std::vector<Eigen::Vector3d>& occupied_voxels,
+                              double voxel_size_m, const Eigen::Vector3d& camera_origin, const ApproachOptions& options = {},
+                              const std::vector<bool>& soft_voxels = {});
+// checkApproach on precomputed voxels (options as given to corridorVoxels).
+ApproachResult checkApproach(const CorridorVoxels& voxels, const std::vector<FruitSphere>& others,
+                             const ApproachOptions& options = {});
+
 // Axis-aligned box holding every candidate corridor of a fruit (for the voxel query).
 void approachBounds(const FruitSphere& fruit, const Eigen::Vector3d& camera_origin, const ApproachOptions& options,
                     Eigen::Vector3d* min_m, Eigen::Vector3d* max_m);
