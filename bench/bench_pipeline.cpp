@@ -40,7 +40,7 @@ sim::CameraModel d415At(int width) {
 }
 
 struct Latency {
-  std::vector<double> detect, localize, fusion, map, plan, total, after_detection;
+  std::vector<double> detect, prepare, localize, fusion, map, plan, total, after_detection;
   double apples = 0, located = 0;
 };
 
@@ -61,12 +61,15 @@ Latency runLatency(int width, int threads, int frames, int apples) {
     const Scene s = p.process(r.frame);
     if (k == 0) continue;  // warm-up (model load, first allocations)
     l.detect.push_back(s.times_ms.detect);
+    l.prepare.push_back(s.times_ms.prepare);
     l.localize.push_back(s.times_ms.localize);
     l.fusion.push_back(s.times_ms.fusion);
     l.map.push_back(s.times_ms.map);
     l.plan.push_back(s.times_ms.plan);
     l.total.push_back(s.times_ms.total);
-    l.after_detection.push_back(s.times_ms.localize + s.times_ms.fusion + s.times_ms.plan);
+    // After detection: what a controller waits for once the boxes are known (the noise
+    // estimate is counted only where it does not overlap the detector).
+    l.after_detection.push_back((threads >= 2 ? 0 : s.times_ms.prepare) + s.times_ms.localize + s.times_ms.fusion + s.times_ms.plan);
     l.apples += static_cast<double>(s.fruits.size()) / frames;
     for (const Fruit& f : s.fruits) l.located += f.center_m ? 1.0 / frames : 0.0;
   }
@@ -75,14 +78,16 @@ Latency runLatency(int width, int threads, int frames, int apples) {
 
 void latencySection(int frames, int apples) {
   std::printf("## Whole-frame latency by stage (median ms over %d frames, %d apples per tree)\n\n", frames, apples);
-  std::printf("| frame | threads | detections | located | detect | lift + fit | fusion | map update | clusters + plan | "
-              "after detection (no map) | whole frame |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| frame | threads | detections | located | detect | cloud + noise | lift + fit | fusion | map update | "
+              "clusters + plan | after detection, no map (target <= 5 on 1 thread) | whole frame (target <= 33 on 2) |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (int width : {640, 1280})
     for (int threads : {1, 2}) {
       const Latency l = runLatency(width, threads, frames, apples);
-      std::printf("| %s | %d | %.1f | %.1f | %.1f | %.1f | %.2f | %.1f | %.1f | %.1f | %.1f |\n",
-                  width == 640 ? "640x480" : "1280x720", threads, l.apples, l.located, median(l.detect), median(l.localize),
-                  median(l.fusion), median(l.map), median(l.plan), median(l.after_detection), median(l.total));
+      std::printf("| %s | %d | %.1f | %.1f | %.1f | %.1f%s | %.1f | %.2f | %.1f | %.1f | %.1f | %.1f |\n",
+                  width == 640 ? "640x480" : "1280x720", threads, l.apples, l.located, median(l.detect), median(l.prepare),
+                  threads >= 2 ? " (during detect)" : "", median(l.localize), median(l.fusion), median(l.map), median(l.plan),
+                  median(l.after_detection), median(l.total));
     }
   std::printf("\n");
 }

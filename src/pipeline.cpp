@@ -1,5 +1,6 @@
 #include "pomona/pipeline.hpp"
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -41,22 +42,25 @@ void checkFrame(const Frame& f) {
   if (f.color.empty() && !f.cloud) throw Error("frame.color: empty (a depth frame needs its colour image)");
 }
 
-// localizeFruit per detection, spread over `threads` (each fit is independent and seeded by
-// the options, so the result does not depend on the thread count).
+// localizeFruit per detection, spread over `threads` that take the next detection as they
+// finish one (fits differ in cost by 10x). Each fit is independent and seeded by the options,
+// so the result does not depend on the thread count.
 std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Detection2D> dets,
                                     const LocalizeOptions& o, int threads) {
   for (size_t i = 0; i < dets.size(); ++i)
     if (dets[i].id.empty()) dets[i].id = "d" + std::to_string(i);
   const int n = std::max(1, std::min<int>(threads, static_cast<int>(dets.size())));
   if (n == 1) return localizeFruits(cloud, K, dets, o);
+  // The checks localizeFruits makes, once, before any thread starts.
+  localizeFruits(cloud, K, {}, o);
   std::vector<Fruit> out(dets.size());
   std::vector<std::exception_ptr> errors(static_cast<size_t>(n));
+  std::atomic<size_t> next{0};
   std::vector<std::thread> pool;
   for (int t = 0; t < n; ++t)
     pool.emplace_back([&, t] {
       try {
-        for (size_t i = static_cast<size_t>(t); i < dets.size(); i += static_cast<size_t>(n))
-          out[i] = localizeFruit(cloud, K, dets[i], o);
+        for (size_t i = next++; i < dets.size(); i = next++) out[i] = localizeFruit(cloud, K, dets[i], o);
       } catch (...) {
         errors[static_cast<size_t>(t)] = std::current_exception();
       }
@@ -138,17 +142,56 @@ Pose Pipeline::cameraPose(const std::optional<Pose>& T_base_gripper) const {
   return cameraInBase(hand_eye_->mode, hand_eye_->T, T_base_gripper, name);
 }
 
+// What every stage needs of the frame besides the detections: its cloud (built from depth when
+// the frame has none) and the depth noise measured in it.
+struct Pipeline::Prepared {
+  std::optional<OrganizedCloud> built;
+  const OrganizedCloud* cloud = nullptr;
+  DepthNoise noise;
+  double ms = 0;
+};
+
+void Pipeline::prepare(const Frame& frame, Prepared& p) const {
+  const Clock::time_point t0 = Clock::now();
+  if (!frame.cloud) p.built = cloud::cloudFromDepth(frame.depth, frame.color, frame.intrinsics);
+  p.cloud = frame.cloud ? &*frame.cloud : &*p.built;
+  p.noise = config_.estimate_noise ? cloud::estimateDepthNoise(*p.cloud, config_.depth_noise).noise : config_.depth_noise;
+  p.ms = msSince(t0);
+}
+
 Scene Pipeline::process(const Frame& frame, const std::optional<Pose>& T_base_gripper) {
   checkFrame(frame);
+  const Pose T_world_camera = cameraPose(T_base_gripper);
   const Clock::time_point t0 = Clock::now();
-  const ColorImage color = frame.color.empty() ? cloud::colorFromCloud(*frame.cloud) : ColorImage{};
-  std::vector<Detection2D> dets = detector_->detect(frame.color.empty() ? color : frame.color,
-                                                    frame.depth.empty() ? nullptr : &frame.depth, &frame.intrinsics);
-  for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
+  // With two threads or more the cloud and noise estimate are made while the detector runs.
+  Prepared prep;
+  std::exception_ptr prepare_error;
+  std::thread preparing;
+  if (config_.threads >= 2)
+    preparing = std::thread([&] {
+      try {
+        prepare(frame, prep);
+      } catch (...) {
+        prepare_error = std::current_exception();
+      }
+    });
+  std::vector<Detection2D> dets;
+  try {
+    const ColorImage color = frame.color.empty() ? cloud::colorFromCloud(*frame.cloud) : ColorImage{};
+    dets = detector_->detect(frame.color.empty() ? color : frame.color, frame.depth.empty() ? nullptr : &frame.depth,
+                             &frame.intrinsics);
+  } catch (...) {
+    if (preparing.joinable()) preparing.join();
+    throw;
+  }
   const double detect_ms = msSince(t0);
-  Scene s = process(frame, dets, T_base_gripper);
+  if (preparing.joinable()) preparing.join();
+  else prepare(frame, prep);
+  if (prepare_error) std::rethrow_exception(prepare_error);
+  for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
+  Scene s = run(frame, prep, dets, T_world_camera);
   s.times_ms.detect = detect_ms;
-  s.times_ms.total += detect_ms;
+  s.times_ms.total = msSince(t0);
   return s;
 }
 
@@ -156,52 +199,68 @@ Scene Pipeline::process(const Frame& frame, const std::vector<Detection2D>& dets
   checkFrame(frame);
   const Pose T_world_camera = cameraPose(T_base_gripper);
   const Clock::time_point t0 = Clock::now();
+  Prepared prep;
+  prepare(frame, prep);
+  Scene s = run(frame, prep, dets, T_world_camera);
+  s.times_ms.total = msSince(t0);
+  return s;
+}
+
+Scene Pipeline::run(const Frame& frame, const Prepared& prep, const std::vector<Detection2D>& dets, const Pose& T_world_camera) {
   Scene s;
   s.frame = frame_++;
   s.world_frame = hand_eye_ ? "base" : "camera";
   s.T_world_camera = T_world_camera;
-  std::optional<OrganizedCloud> built;
-  if (!frame.cloud) built = cloud::cloudFromDepth(frame.depth, frame.color, frame.intrinsics);
-  const OrganizedCloud& cloud = frame.cloud ? *frame.cloud : *built;
-  const Intrinsics& K = frame.intrinsics;
-
-  // Lift + fit, with this frame's noise.
-  s.depth_noise = config_.estimate_noise ? cloud::estimateDepthNoise(cloud, config_.depth_noise).noise : config_.depth_noise;
-  s.fruits = localizeParallel(cloud, K, dets, config_.localizeOptions(s.depth_noise), config_.threads);
-  s.times_ms.localize = msSince(t0);
-
-  // Into the world frame; fused with the fruits already known.
+  s.depth_noise = prep.noise;
+  s.times_ms.prepare = prep.ms;
   Clock::time_point t = Clock::now();
+  s.fruits = localizeParallel(*prep.cloud, frame.intrinsics, dets, config_.localizeOptions(s.depth_noise), config_.threads);
+  s.times_ms.localize = msSince(t);
+  t = Clock::now();
+  fuse(s);
+  s.times_ms.fusion = msSince(t);
+  t = Clock::now();
+  updateMap(s, *prep.cloud, frame.intrinsics);
+  s.times_ms.map = msSince(t);
+  t = Clock::now();
+  plan(s);
+  s.times_ms.plan = msSince(t);
+  return s;
+}
+
+// This frame's fits into the world frame, fused with the fruits already known.
+void Pipeline::fuse(Scene& s) {
   std::vector<fusion::FruitObservation> obs;
   std::vector<size_t> obs_fruit;
   for (size_t i = 0; i < s.fruits.size(); ++i) {
     Fruit& f = s.fruits[i];
     if (!f.center_m) continue;
-    if (hand_eye_) f.center_base_m = T_world_camera * *f.center_m;
-    obs.push_back(observationOf(f, T_world_camera));
+    if (hand_eye_) f.center_base_m = s.T_world_camera * *f.center_m;
+    obs.push_back(observationOf(f, s.T_world_camera));
     obs_fruit.push_back(i);
   }
   const std::vector<int> ids = tracker_->update(obs, s.frame);
   s.fruit_ids.assign(s.fruits.size(), -1);
   for (size_t k = 0; k < ids.size(); ++k) s.fruit_ids[obs_fruit[k]] = ids[k];
-  s.times_ms.fusion = msSince(t);
+}
 
-  // The map: this frame's points, every known fruit carved out (camera frame).
-  t = Clock::now();
-  const Pose T_camera_world = T_world_camera.inverse();
+// This frame's points into the world map, every known fruit in front of the camera carved out.
+void Pipeline::updateMap(const Scene& s, const OrganizedCloud& cloud, const Intrinsics& K) {
+  const Pose T_camera_world = s.T_world_camera.inverse();
   std::vector<fit::Sphere> carve;
   for (const fusion::TrackedFruit& k : tracker_->fruits()) {
     const Eigen::Vector3d c = T_camera_world * k.center_m;
     if (c.z() > 0) carve.push_back({c, k.radius_m});
   }
-  const HarvestOptions ho_frame = config_.harvestOptions(s.depth_noise);
-  map_->insert(cloud, K, T_world_camera, carve);
-  s.times_ms.map = msSince(t);
+  map_->insert(cloud, K, s.T_world_camera, carve);
+}
 
-  // Clusters, corridors and order over the known fruits, from the camera's side.
-  t = Clock::now();
+// Clusters, corridors and order over the known fruits, from the camera's side; then what the
+// plan says of each of this frame's fruits.
+void Pipeline::plan(Scene& s) const {
+  const std::vector<fusion::TrackedFruit>& known = tracker_->fruits();
   std::vector<Fruit> world;
-  for (const fusion::TrackedFruit& k : tracker_->fruits()) {
+  for (const fusion::TrackedFruit& k : known) {
     Fruit w;
     w.id = "f" + std::to_string(k.id);
     w.status = "ok";
@@ -209,29 +268,25 @@ Scene Pipeline::process(const Frame& frame, const std::vector<Detection2D>& dets
     w.radius_m = k.radius_m;
     world.push_back(w);
   }
-  HarvestOptions ho = ho_frame;
-  ho.plan.start_m = T_world_camera.translation();
-  const HarvestPlan hp = planOnMap(world, *map_, T_world_camera.translation(), ho);
-  for (size_t i = 0; i < world.size(); ++i) {
-    const fusion::TrackedFruit& k = tracker_->fruits()[i];
-    KnownFruit kf{k.id, k.center_m, k.centerSigma(), k.radius_m, k.radius_sigma_m, k.n_views, k.last_frame == s.frame,
-                  world[i].cluster, world[i].pick_rank};
-    s.known.push_back(kf);
-  }
+  HarvestOptions ho = config_.harvestOptions(s.depth_noise);
+  ho.plan.start_m = s.T_world_camera.translation();
+  const HarvestPlan hp = planOnMap(world, *map_, s.T_world_camera.translation(), ho);
+  for (size_t i = 0; i < world.size(); ++i)
+    s.known.push_back({known[i].id, known[i].center_m, known[i].centerSigma(), known[i].radius_m, known[i].radius_sigma_m,
+                       known[i].n_views, known[i].last_frame == s.frame, world[i].cluster, world[i].pick_rank});
   s.clusters.resize(hp.clusters.size());
   for (size_t c = 0; c < hp.clusters.size(); ++c)
     for (const std::string& name : hp.clusters[c]) s.clusters[c].push_back(std::stoi(name.substr(1)));
   for (int i : hp.plan.order)
-    s.targets.push_back(targetOf(world[static_cast<size_t>(i)], tracker_->fruits()[static_cast<size_t>(i)].id, config_.standoff_m));
+    s.targets.push_back(targetOf(world[static_cast<size_t>(i)], known[static_cast<size_t>(i)].id, config_.standoff_m));
   s.skipped = hp.plan.skipped;
   s.path_length_m = hp.plan.path_length_m;
   s.plan_method = hp.plan.method;
-
-  // Back onto this frame's fruits: what the plan says of each.
+  const Eigen::Matrix3d R_camera_world = s.T_world_camera.linear().transpose();
   for (size_t i = 0; i < s.fruits.size(); ++i) {
     if (s.fruit_ids[i] < 0) continue;
     for (size_t k = 0; k < world.size(); ++k) {
-      if (tracker_->fruits()[k].id != s.fruit_ids[i]) continue;
+      if (known[k].id != s.fruit_ids[i]) continue;
       Fruit& f = s.fruits[i];
       f.cluster = world[k].cluster;
       f.pick_rank = world[k].pick_rank;
@@ -239,14 +294,11 @@ Scene Pipeline::process(const Frame& frame, const std::vector<Detection2D>& dets
       f.approach_cost = world[k].approach_cost;
       f.blocked_by = world[k].blocked_by;
       if (world[k].approach_dir_m) {
-        f.approach_dir_m = T_camera_world.linear() * *world[k].approach_dir_m;
+        f.approach_dir_m = R_camera_world * *world[k].approach_dir_m;
         if (hand_eye_) f.approach_dir_base = *world[k].approach_dir_m;
       }
     }
   }
-  s.times_ms.plan = msSince(t);
-  s.times_ms.total = msSince(t0);
-  return s;
 }
 
 }  // namespace pomona

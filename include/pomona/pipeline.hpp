@@ -53,8 +53,10 @@ struct KnownFruit {
   int pick_rank = -1;     // -1 = not planned (skipped, or fusion off and not in this frame)
 };
 
-struct StageTimes {  // milliseconds, wall clock
-  double detect = 0, localize = 0, fusion = 0, map = 0, plan = 0, total = 0;
+// Milliseconds, wall clock. prepare (the cloud from depth and the frame's noise estimate) runs
+// while the detector does when the config has two threads or more; total is the whole call.
+struct StageTimes {
+  double detect = 0, prepare = 0, localize = 0, fusion = 0, map = 0, plan = 0, total = 0;
 };
 
 struct Scene {
@@ -105,7 +107,14 @@ class Pipeline {
     calib::HandEyeMode mode;
     Pose T;
   };
+  struct Prepared;
   Pose cameraPose(const std::optional<Pose>& T_base_gripper) const;
+  void prepare(const Frame& frame, Prepared& out) const;
+  Scene run(const Frame& frame, const Prepared& prepared, const std::vector<Detection2D>& detections,
+            const Pose& T_world_camera);
+  void fuse(Scene& scene);
+  void updateMap(const Scene& scene, const OrganizedCloud& cloud, const Intrinsics& K);
+  void plan(Scene& scene) const;
 
   PipelineConfig config_;
   std::unique_ptr<detect::Detector> detector_;

@@ -84,16 +84,22 @@ std::vector<bool> leafSizedSegments(const OrganizedCloud& c, const Intrinsics& K
                                     const ObstacleMapOptions& o) {
   const size_t n = c.xyz.size();
   std::vector<std::int32_t> parent(n);
-  for (size_t i = 0; i < n; ++i) parent[i] = static_cast<std::int32_t>(i);
+  std::vector<std::uint8_t> usable(n);
+  for (size_t i = 0; i < n; ++i) {
+    parent[i] = static_cast<std::int32_t>(i);
+    usable[i] = c.valid(i) && !skip[i];
+  }
   auto find = [&](std::int32_t i) {
     while (parent[static_cast<size_t>(i)] != i) i = parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
     return i;
   };
-  auto usable = [&](size_t i) { return c.valid(i) && !skip[i]; };
+  // Neighbours join when their depth step is within 3 sigma of the difference of two noisy
+  // depths (3 sqrt(2) sigma(z)) plus three pixels' footprint of slope.
+  const double noise_k = 3 * std::sqrt(2.0);
   auto join = [&](size_t i, size_t j) {
-    if (!usable(i) || !usable(j)) return;
+    if (!usable[i] || !usable[j]) return;
     const double zi = c.xyz[i].z(), zj = c.xyz[j].z(), z = std::max(zi, zj);
-    if (std::abs(zi - zj) > 3 * std::sqrt(2.0) * o.depth_noise.sigma(z) + 3 * z / K.fx) return;
+    if (std::abs(zi - zj) > noise_k * o.depth_noise.sigma(z) + 3 * z / K.fx) return;
     const std::int32_t a = find(static_cast<std::int32_t>(i)), b = find(static_cast<std::int32_t>(j));
     if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
   };
@@ -103,28 +109,36 @@ std::vector<bool> leafSizedSegments(const OrganizedCloud& c, const Intrinsics& K
       if (x + 1 < c.width) join(i, i + 1);
       if (y + 1 < c.height) join(i, c.index(x, y + 1));
     }
-  struct Moments {
-    double n = 0;
-    Eigen::Vector3d s = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
-  };
-  // Segment ids by pixel (compact), then each segment's moments.
+  // Segment ids by pixel (compact, counted first so the moments are allocated once), then each
+  // segment's moments: count, sum and the six distinct sums of products.
   std::vector<std::int32_t> id(n, -1), root_id(n, -1);
-  std::vector<Moments> seg;
+  std::int32_t n_seg = 0;
   for (size_t i = 0; i < n; ++i) {
-    if (!usable(i)) continue;
+    if (!usable[i]) continue;
     const auto r = static_cast<size_t>(find(static_cast<std::int32_t>(i)));
-    if (root_id[r] < 0) root_id[r] = static_cast<std::int32_t>(seg.size()), seg.emplace_back();
+    if (root_id[r] < 0) root_id[r] = n_seg++;
     id[i] = root_id[r];
-    Moments& m = seg[static_cast<size_t>(id[i])];
-    const Eigen::Vector3d p = c.xyz[i].cast<double>();
-    m.n += 1, m.s += p, m.ss += p * p.transpose();
   }
-  std::vector<bool> leaf_sized(seg.size());
-  for (size_t k = 0; k < seg.size(); ++k) {
-    const Moments& m = seg[k];
-    const Eigen::Vector3d mean = m.s / m.n;
-    const Eigen::Matrix3d C = m.ss / m.n - mean * mean.transpose();
+  std::vector<double> count(static_cast<size_t>(n_seg), 0.0), sums(9 * static_cast<size_t>(n_seg), 0.0);
+  for (size_t i = 0; i < n; ++i) {
+    if (id[i] < 0) continue;
+    const size_t k = static_cast<size_t>(id[i]);
+    const double x = c.xyz[i].x(), y = c.xyz[i].y(), z = c.xyz[i].z();
+    double* m = &sums[9 * k];
+    count[k] += 1;
+    m[0] += x, m[1] += y, m[2] += z;
+    m[3] += x * x, m[4] += x * y, m[5] += x * z, m[6] += y * y, m[7] += y * z, m[8] += z * z;
+  }
+  std::vector<bool> leaf_sized(static_cast<size_t>(n_seg), true);  // a lone pixel has no extent
+  for (size_t k = 0; k < leaf_sized.size(); ++k) {
+    if (count[k] < 2) continue;
+    const double* m = &sums[9 * k];
+    const double w = count[k];
+    const Eigen::Vector3d mean = Eigen::Vector3d(m[0], m[1], m[2]) / w;
+    Eigen::Matrix3d ss;
+    ss << m[3], m[4], m[5], m[4], m[6], m[7], m[5], m[7], m[8];
+    const Eigen::Matrix3d C = ss / w - mean * mean.transpose();
+    // The longest extent of a uniform segment of variance lambda is sqrt(12 lambda).
     const double lambda1 = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C, Eigen::EigenvaluesOnly).eigenvalues()[2];
     leaf_sized[k] = std::sqrt(12 * std::max(0.0, lambda1)) <= o.leaf_max_length_m;
   }
@@ -196,31 +210,22 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
         if (cloud.valid(i) && (cloud.xyz[i].cast<double>() - f.center).squaredNorm() < r2) carve[i] = true;
       }
   }
-  std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash> occupied;
-  occupied.reserve(1 << 16);
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
-  // Kind votes are counted over each run of pixels in one voxel and added when the run ends.
   const bool colour = options_.classify_leaves && cloud.bgr.size() == cloud.xyz.size();
   std::vector<bool> leaf_sized;
   if (options_.classify_leaves && options_.geometry_cue) leaf_sized = leafSizedSegments(cloud, K, carve, options_);
-  // A pixel votes soft when its colour says leaf (or the frame has none and geometry is on) and,
-  // with the geometry cue, its segment is no longer than a leaf.
-  auto soft = [&](size_t i) {
-    if (!options_.classify_leaves) return false;
-    const bool by_colour = colour ? leafColour(cloud.bgr[i], options_) : options_.geometry_cue;
-    return by_colour && (leaf_sized.empty() || leaf_sized[i]);
+  // Runs of consecutive used pixels of a row in one voxel: the voxel is inserted once, and the
+  // kind votes of its pixels are counted once the segments are known.
+  struct Run {
+    octomap::OcTreeKey key;
+    std::uint32_t begin, end;  // into used
   };
-  auto& votes = tree_->votes;
+  std::vector<std::uint32_t> used;
+  std::vector<Run> runs;
+  std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash> occupied;
+  occupied.reserve(1 << 16);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (int y = 0; y < cloud.height; ++y) {
-    octomap::OcTreeKey last(0, 0, 0);
     bool have_last = false;
-    std::array<std::uint32_t, 2> run{0, 0};
-    auto flush = [&] {
-      if (!have_last) return;
-      auto& v = votes[last];
-      v[0] += run[0], v[1] += run[1];
-      run = {0, 0};
-    };
     for (int x = 0; x < cloud.width; ++x) {
       const size_t i = cloud.index(x, y);
       if (!cloud.valid(i)) continue;
@@ -230,26 +235,24 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
       const Eigen::Vector3d pm = T * pc;
       octomap::OcTreeKey key;
       if (!t.coordToKeyChecked(toOcto(pm), key)) continue;
-      const int vote = soft(i) ? 0 : 1;
-      if (have_last && key == last) {
-        ++run[static_cast<size_t>(vote)];
+      used.push_back(static_cast<std::uint32_t>(i));
+      if (have_last && key == runs.back().key) {
+        runs.back().end = static_cast<std::uint32_t>(used.size());
         continue;
       }
-      flush();
-      last = key, have_last = true;
-      ++run[static_cast<size_t>(vote)];
+      runs.push_back({key, static_cast<std::uint32_t>(used.size() - 1), static_cast<std::uint32_t>(used.size())});
+      have_last = true;
       occupied.insert(key);
       lo = lo.cwiseMin(pm), hi = hi.cwiseMax(pm);
     }
-    flush();
   }
   // Free space by projective ray casting: a mapped occupied voxel inside this view whose
   // pixel shows a surface clearly behind it lies on a ray that passed through it: a miss.
   // (Unknown space stays unknown: the corridor check needs the occupied voxels only.)
   const Pose T_camera_map = T.inverse();
   lo = lo.cwiseMin(T.translation()), hi = hi.cwiseMax(T.translation());
+  std::vector<octomap::OcTreeKey> misses;
   if (t.size() > 0 && (lo.array() <= hi.array()).all()) {
-    std::vector<octomap::OcTreeKey> misses;
     for (auto it = t.begin_leafs_bbx(toOcto(lo), toOcto(hi)), end = t.end_leafs_bbx(); it != end; ++it) {
       if (!t.isNodeOccupied(*it) || it.getDepth() != t.getTreeDepth()) continue;
       const Eigen::Vector3d pc = T_camera_map * Eigen::Vector3d(it.getX(), it.getY(), it.getZ());
@@ -261,9 +264,23 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K
       if (!cloud.valid(i)) continue;
       if (cloud.xyz[i].z() > pc.z() + 1.5 * res + 0.01 * pc.z()) misses.push_back(it.getKey());
     }
-    for (const auto& k : misses)
-      if (!occupied.count(k)) t.updateNode(k, false, true), ++s.free_updates;
   }
+  // A pixel votes soft when its colour says leaf (or the frame has none and geometry is on) and,
+  // with the geometry cue, its segment is no longer than a leaf.
+  auto soft = [&](size_t i) {
+    if (!options_.classify_leaves) return false;
+    const bool by_colour = colour ? leafColour(cloud.bgr[i], options_) : options_.geometry_cue;
+    return by_colour && (leaf_sized.empty() || leaf_sized[i]);
+  };
+  auto& votes = tree_->votes;
+  for (const Run& r : runs) {
+    std::uint32_t n_soft = 0;
+    for (std::uint32_t k = r.begin; k < r.end; ++k) n_soft += soft(used[k]);
+    auto& v = votes[r.key];
+    v[0] += n_soft, v[1] += (r.end - r.begin) - n_soft;
+  }
+  for (const auto& k : misses)
+    if (!occupied.count(k)) t.updateNode(k, false, true), ++s.free_updates;
   for (const auto& k : occupied) t.updateNode(k, true, true);
   s.occupied_updates = occupied.size();
   carveFruits(t, fruits, T, res, &s);
