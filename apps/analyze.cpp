@@ -20,6 +20,7 @@
 #include "pomona/io/frame_input.hpp"
 #include "pomona/pose.hpp"
 #include "pomona/localize.hpp"
+#include "pomona/pipeline_config.hpp"
 
 namespace pomona::app {
 
@@ -78,6 +79,8 @@ void addAnalyze(CLI::App& app, Runner& run) {
         throw Error("--gripper-pose needs --hand-eye FILE (the pose maps the camera into the base frame through it)");
       if (!(a->min_radius > 0 && a->min_radius < a->max_radius && a->max_radius < 1))
         throw Error("--min-radius and --max-radius: need 0 < min < max < 1 (metres)");
+      if (!(a->map_resolution >= 0.001 && a->map_resolution <= 0.5)) throw Error("--map-resolution: must be in [0.001, 0.5] metres");
+      if (!(a->gripper_radius > 0 && a->gripper_radius < 1)) throw Error("--gripper-radius: must be in (0, 1) metres");
       const std::optional<Pose> T_base_gripper =
           a->gripper_pose.empty() ? std::nullopt
                                   : std::optional<Pose>(poseFromXyzQuaternion(a->gripper_pose, "--gripper-pose",
@@ -95,10 +98,12 @@ void addAnalyze(CLI::App& app, Runner& run) {
         for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
         det_source = detector->name();
       }
+      // The settings every stage shares, once (PipelineConfig fills each stage's options).
+      PipelineConfig config;
+      config.radius = {a->min_radius, a->max_radius};
+      config.map_resolution_m = a->map_resolution;
+      config.gripper_radius_m = a->gripper_radius;
       LocalizeOptions o;
-      o.fit.min_radius_m = a->min_radius;
-      o.fit.max_radius_m = a->max_radius;
-      o.lift.max_radius_m = a->max_radius;
       // The depth model: --depth-noise, else --sensor, else what the input says, else the
       // D415 default; then tightened by the noise measured in this frame (never widened).
       std::string model_from;
@@ -118,10 +123,8 @@ void addAnalyze(CLI::App& app, Runner& run) {
         o.fit.depth_noise = est.noise;
         model_from += "; " + est.summary();
       }
-      io::FrameResult fr;
-      fr.source = f.source;
-      fr.camera = f.intrinsics;
-      fr.fruits = localizeFruits(*f.cloud, f.intrinsics, dets, o);
+      o = config.localizeOptions(o.fit.depth_noise);
+      std::vector<Fruit> fruits = localizeFruits(*f.cloud, f.intrinsics, dets, o);
       std::optional<Pose> T_base_camera;
       if (!a->hand_eye.empty()) {
         const io::HandEyeFile he = io::readHandEyeYaml(a->hand_eye);
@@ -130,20 +133,16 @@ void addAnalyze(CLI::App& app, Runner& run) {
         if (he.mode == calib::HandEyeMode::eye_to_hand && T_base_gripper)
           throw Error(a->hand_eye + " is eye-to-hand (a fixed camera): --gripper-pose does not apply");
         T_base_camera = cameraInBase(he.mode, he.T, T_base_gripper, a->hand_eye);
-        for (auto& fruit : fr.fruits)
+        for (auto& fruit : fruits)
           if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
       }
-      HarvestOptions ho;
-      ho.map.resolution_m = a->map_resolution;
-      ho.map.depth_noise = o.fit.depth_noise;
-      ho.approach.gripper_radius_m = a->gripper_radius;
+      const HarvestOptions ho = config.harvestOptions(o.fit.depth_noise);
       map::ObstacleMap obstacle_map;
-      const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fr.fruits, ho, &obstacle_map);
+      const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fruits, ho, &obstacle_map);
       if (T_base_camera)
-        for (auto& fruit : fr.fruits)
+        for (auto& fruit : fruits)
           if (fruit.approach_dir_m) fruit.approach_dir_base = T_base_camera->linear() * *fruit.approach_dir_m;
-      for (size_t c = 0; c < hp.clusters.size(); ++c) fr.clusters.push_back({static_cast<int>(c), hp.clusters[c]});
-      for (int i : hp.plan.order) fr.pick_order.push_back(fr.fruits[static_cast<size_t>(i)].id);
+      const io::FrameResult fr = io::frameResult(f.source, f.intrinsics, std::move(fruits), hp.clusters, hp.plan.order);
       if (!a->map_out.empty()) obstacle_map.save(a->map_out);
       if (!a->out.empty()) io::writeResultsJson(a->out, {fr});
 

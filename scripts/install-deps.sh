@@ -10,6 +10,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-onnx
+  python3-dev pybind11-dev python3-pytest
 )
 case "${1:-}" in
   --train) packages+=(python3-torch python3-opencv) ;;

@@ -390,7 +390,7 @@ TEST_F(BadInput, NonFiniteAndOutOfRangeNumbers) {
   expect("eval detect --images " + fr() + " --labels " + labels + " --detector colour --match-iou 0", 2, "--match-iou");
   // Flags: a NaN never falls through to a default, a typo never runs for hours.
   expect("analyze " + fr() + " --score nan", 2, "--score");
-  expect("analyze " + fr() + " --detector colour --map-resolution 1e-9", 2, "resolution_m must be in [0.001, 1]");
+  expect("analyze " + fr() + " --detector colour --map-resolution 1e-9", 2, "--map-resolution: must be in [0.001, 0.5] metres");
   expect("analyze " + fr() + " --detector colour --min-radius nan", 2, "--min-radius");
   expect("synth calib --grey-noise nan --out " + scratch("greynan") + "/set", 2, "--grey-noise");
   expect("--max-pixels -5 detect " + root_ + "/in.png", 2, "max_image_pixels");

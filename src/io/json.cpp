@@ -296,4 +296,20 @@ std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
   return out;
 }
 
+FrameResult frameResult(const std::string& source, const Intrinsics& camera, std::vector<Fruit> fruits,
+                        const std::vector<std::vector<std::string>>& clusters, const std::vector<int>& pick_order) {
+  FrameResult fr;
+  fr.source = source;
+  fr.camera = camera;
+  for (size_t c = 0; c < clusters.size(); ++c) fr.clusters.push_back({static_cast<int>(c), clusters[c]});
+  for (int i : pick_order) {
+    if (i < 0 || static_cast<size_t>(i) >= fruits.size())
+      throw Error("frame result: pick order index " + std::to_string(i) + " is outside the " + std::to_string(fruits.size()) +
+                  " fruits");
+    fr.pick_order.push_back(fruits[static_cast<size_t>(i)].id);
+  }
+  fr.fruits = std::move(fruits);
+  return fr;
+}
+
 }  // namespace pomona::io

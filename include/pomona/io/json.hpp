@@ -34,6 +34,12 @@ struct FrameResult {
   std::vector<std::string> pick_order;
 };
 
+// One frame's results: fruits as located and planned, clusters as fruit ids per cluster id
+// (HarvestPlan::clusters), the picking order as indices into fruits (HarvestPlan::plan.order).
+// Throws pomona::Error on an index outside fruits.
+FrameResult frameResult(const std::string& source, const Intrinsics& camera, std::vector<Fruit> fruits,
+                        const std::vector<std::vector<std::string>>& clusters, const std::vector<int>& pick_order);
+
 // {"frames": [{"source", "camera", "fruits", "clusters", "pick_order"}]}
 void writeResultsJson(const std::string& path, const std::vector<FrameResult>& frames);
 std::string resultsJsonString(const std::vector<FrameResult>& frames);
