@@ -96,7 +96,7 @@ void latencySection(int frames, int apples) {
 void fusionSection(int sequences, int views) {
   std::printf("## Fusion over frames (%d sequences x %d views, eye-in-hand arm poses, truth boxes)\n\n", sequences, views);
   std::printf("| trees | fused apples (>= 3 views) | single-frame error mm | fused error mm | ratio | fruits | duplicates | "
-              "merged | close pairs (< 2.5 r) |\n|---|---|---|---|---|---|---|---|---|\n");
+              "merged (correct fits) | merged (a misfit) | close pairs (< 2.5 r) |\n|---|---|---|---|---|---|---|---|---|---|\n");
   for (int dense = 0; dense < 2; ++dense) {
     test::FusionEval total;
     for (int k = 0; k < sequences; ++k) {
@@ -109,10 +109,10 @@ void fusionSection(int sequences, int views) {
       mv.seed = so.seed;
       total.add(test::evaluateFusion(so, mv, "realsense-d415", PipelineConfig{}));
     }
-    std::printf("| %s | %d | %.2f | %.2f | %.2f | %d | %d (%.1f %%) | %d | %d |\n", dense ? "crowded (60 apples)" : "20 apples",
+    std::printf("| %s | %d | %.2f | %.2f | %.2f | %d | %d (%.1f %%) | %d | %d | %d |\n", dense ? "crowded (60 apples)" : "20 apples",
                 total.fused_n, total.singleMean() * 1000, total.fusedMean() * 1000, total.fusedMean() / total.singleMean(),
                 total.known, total.duplicates, 100.0 * total.duplicates / std::max(1, total.known), total.merged,
-                total.merge_risk_pairs);
+                total.merged_misfit, total.merge_risk_pairs);
   }
   std::printf("\n");
 }

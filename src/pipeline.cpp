@@ -217,7 +217,7 @@ Scene Pipeline::run(const Frame& frame, const Prepared& prep, const std::vector<
   s.fruits = localizeParallel(*prep.cloud, frame.intrinsics, dets, config_.localizeOptions(s.depth_noise), config_.threads);
   s.times_ms.localize = msSince(t);
   t = Clock::now();
-  fuse(s);
+  fuse(s, *prep.cloud, frame.intrinsics);
   s.times_ms.fusion = msSince(t);
   t = Clock::now();
   updateMap(s, *prep.cloud, frame.intrinsics);
@@ -229,7 +229,7 @@ Scene Pipeline::run(const Frame& frame, const Prepared& prep, const std::vector<
 }
 
 // This frame's fits into the world frame, fused with the fruits already known.
-void Pipeline::fuse(Scene& s) {
+void Pipeline::fuse(Scene& s, const OrganizedCloud& cloud, const Intrinsics& K) {
   std::vector<fusion::FruitObservation> obs;
   std::vector<size_t> obs_fruit;
   for (size_t i = 0; i < s.fruits.size(); ++i) {
@@ -242,6 +242,28 @@ void Pipeline::fuse(Scene& s) {
   const std::vector<int> ids = tracker_->update(obs, s.frame);
   s.fruit_ids.assign(s.fruits.size(), -1);
   for (size_t k = 0; k < ids.size(); ++k) s.fruit_ids[obs_fruit[k]] = ids[k];
+  // Known fruits this frame should have seen: in front of the camera, inside the image, with the
+  // depth at the centre's pixel not in front of the fruit's near surface (nothing occludes it).
+  const Pose T_camera_world = s.T_world_camera.inverse();
+  std::vector<int> missed;
+  for (const fusion::TrackedFruit& k : tracker_->fruits()) {
+    if (k.last_frame == s.frame) continue;
+    const Eigen::Vector3d c = T_camera_world * k.center_m;
+    if (c.z() <= k.radius_m) continue;
+    const Eigen::Vector2d px = K.project(c);
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
+    const size_t i = cloud.index(u, v);
+    if (!cloud.valid(i)) continue;
+    // Occluded: a surface in front of the near side by more than 3 sigma of the depth noise,
+    // the fruit's own position and the pose error together.
+    const double near_z = c.z() - k.radius_m, sd = s.depth_noise.sigma(near_z), sp = config_.fusion.pose_sigma_m;
+    const Eigen::Vector3d axis_z = T_camera_world.linear().row(2).transpose();
+    const double sz2 = axis_z.dot(k.covariance_m2 * axis_z);
+    if (cloud.xyz[i].z() < near_z - 3 * std::sqrt(sd * sd + sp * sp + std::max(0.0, sz2))) continue;
+    missed.push_back(k.id);
+  }
+  tracker_->miss(missed);
 }
 
 // This frame's points into the world map, every known fruit in front of the camera carved out.

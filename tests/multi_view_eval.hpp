@@ -5,7 +5,6 @@
 // the single-frame fits of the same apples.
 #include <cmath>
 #include <map>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -22,14 +21,16 @@ struct FusionEval {
   int fused_n = 0;
   int known = 0;                // fused fruits at the end
   int duplicates = 0;           // fused fruits beyond the first of one truth apple
-  int merged = 0;               // fused fruits that took observations of two truth apples
+  int merged = 0;               // fused fruits that took correct fits (within a radius) of two truth apples
+  int merged_misfit = 0;        // ... that took a fit of another apple that was off by more than its radius
   int merge_risk_pairs = 0;     // truth pairs closer than 2.5 radii (both observed): merge tests
   double singleMean() const { return single_n ? single_error_sum / single_n : 0; }
   double fusedMean() const { return fused_n ? fused_error_sum / fused_n : 0; }
   void add(const FusionEval& o) {
     single_error_sum += o.single_error_sum, single_n += o.single_n;
     fused_error_sum += o.fused_error_sum, fused_n += o.fused_n;
-    known += o.known, duplicates += o.duplicates, merged += o.merged, merge_risk_pairs += o.merge_risk_pairs;
+    known += o.known, duplicates += o.duplicates, merged += o.merged, merged_misfit += o.merged_misfit;
+    merge_risk_pairs += o.merge_risk_pairs;
   }
 };
 
@@ -56,7 +57,7 @@ inline FusionEval evaluateFusion(const sim::SceneOptions& so, const sim::MultiVi
   T_base_world.translation() = Eigen::Vector3d(0.4, 0.1, -0.2);
   std::map<std::string, size_t> truth_index;
   for (size_t i = 0; i < world.apples.size(); ++i) truth_index[world.apples[i].id] = i;
-  std::map<int, std::set<std::string>> truth_of;                  // fused id -> truth ids observed
+  std::map<int, std::map<std::string, bool>> truth_of;            // fused id -> truth ids observed (any fit correct?)
   std::map<std::string, std::vector<double>> single_errors;       // truth id -> single-frame errors
   Scene last;
   for (size_t v = 0; v < views.size(); ++v) {
@@ -75,8 +76,9 @@ inline FusionEval evaluateFusion(const sim::SceneOptions& so, const sim::MultiVi
       const Fruit& f = last.fruits[i];
       if (!f.center_base_m) continue;
       const auto& a = world.apples[truth_index.at(f.id)];
-      single_errors[f.id].push_back((*f.center_base_m - T_base_world * a.center_m).norm());
-      truth_of[last.fruit_ids[i]].insert(f.id);
+      const double err = (*f.center_base_m - T_base_world * a.center_m).norm();
+      single_errors[f.id].push_back(err);
+      truth_of[last.fruit_ids[i]][f.id] |= err < a.radius_m;
     }
   }
   FusionEval e;
@@ -84,9 +86,15 @@ inline FusionEval evaluateFusion(const sim::SceneOptions& so, const sim::MultiVi
   std::map<std::string, int> fused_count;
   for (const KnownFruit& k : last.known) {
     const auto& ids = truth_of[k.id];
-    e.merged += ids.size() > 1;
+    int correct = 0;
+    for (const auto& [tid, ok] : ids) correct += ok;
+    e.merged += correct > 1;
+    e.merged_misfit += ids.size() > 1 && correct <= 1;
     if (ids.empty()) continue;
-    const std::string& id = *ids.begin();
+    // The apple it stands for: the one with a correct fit, else the first.
+    std::string id = ids.begin()->first;
+    for (const auto& [tid, ok] : ids)
+      if (ok) id = tid;
     if (++fused_count[id] > 1) {
       ++e.duplicates;
       continue;

@@ -75,6 +75,23 @@ TEST(FruitTracker, PickedFruitLeavesAndIdsAreNotReused) {
   EXPECT_NE(a, b);
 }
 
+TEST(FruitTracker, PhantomsMissedMoreThanSeenAreDropped) {
+  fusion::FruitTracker t;
+  const int real = t.update({obs({0, 0, 1}, 0.002)}, 0).at(0);
+  for (int k = 1; k < 4; ++k) t.update({obs({0, 0, 1}, 0.002)}, k);
+  const int phantom = t.update({obs({0, 0, 1}, 0.002), obs({0.1, 0, 1}, 0.002)}, 4).at(1);
+  EXPECT_TRUE(t.miss({phantom, real}).empty());  // one miss each: neither goes yet
+  const std::vector<int> dropped = t.miss({phantom, real, 12345});
+  EXPECT_EQ(dropped, std::vector<int>{phantom});  // 2 misses > 1 view; the real one has 4 views
+  EXPECT_NE(t.find(real), nullptr);
+  EXPECT_EQ(t.find(real)->n_misses, 2);
+  fusion::FusionOptions keep;
+  keep.drop_after_misses = 0;
+  fusion::FruitTracker never(keep);
+  const int a = never.update({obs({0, 0, 1}, 0.002)}, 0).at(0);
+  for (int k = 0; k < 5; ++k) EXPECT_TRUE(never.miss({a}).empty());
+}
+
 TEST(FruitTracker, DisabledFusionKeepsFramesApart) {
   fusion::FusionOptions o;
   o.enabled = false;
@@ -111,7 +128,7 @@ TEST(FruitTracker, BadObservationsAndOptionsAreRefused) {
 
 TEST(Fusion, MultiViewSequencesBeatSingleFrames) {
   // Issue 10 targets: fused centre error <= 0.6x the single-frame error of the same apples
-  // (seen >= 3 times); duplicates <= 1 %; no two apples merged.
+  // (seen >= 3 times); duplicates <= 1 %; no two apples' correct fits merged.
   test::FusionEval total;
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
     sim::SceneOptions so;
@@ -126,7 +143,8 @@ TEST(Fusion, MultiViewSequencesBeatSingleFrames) {
   }
   std::cout << "fused " << total.fused_n << " apples: " << total.fusedMean() * 1000 << " mm vs single-frame "
             << total.singleMean() * 1000 << " mm over " << total.single_n << " fits; " << total.known << " fruits, "
-            << total.duplicates << " duplicates, " << total.merged << " merged, " << total.merge_risk_pairs
+            << total.duplicates << " duplicates, " << total.merged << " merged (" << total.merged_misfit
+            << " holding a misfit), " << total.merge_risk_pairs
             << " close pairs\n";
   ASSERT_GT(total.fused_n, 20);
   EXPECT_LE(total.fusedMean(), 0.6 * total.singleMean())

@@ -112,7 +112,7 @@ class Pipeline {
   void prepare(const Frame& frame, Prepared& out) const;
   Scene run(const Frame& frame, const Prepared& prepared, const std::vector<Detection2D>& detections,
             const Pose& T_world_camera);
-  void fuse(Scene& scene);
+  void fuse(Scene& scene, const OrganizedCloud& cloud, const Intrinsics& K);
   void updateMap(const Scene& scene, const OrganizedCloud& cloud, const Intrinsics& K);
   void plan(Scene& scene) const;
 

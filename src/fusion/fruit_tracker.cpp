@@ -20,6 +20,7 @@ bool FusionOptions::IsValid(std::string* why) const {
     return fail("distinct_radii: must be in (0, 2] (two apples' centres are at least 2 radii apart)");
   if (!(std::isfinite(pose_sigma_m) && pose_sigma_m >= 0 && pose_sigma_m < 1))
     return fail("pose_sigma_m: must be in [0, 1) metres");
+  if (drop_after_misses < 0) return fail("drop_after_misses: must be >= 0");
   return true;
 }
 
@@ -42,6 +43,21 @@ bool FruitTracker::markPicked(int id) {
 }
 
 void FruitTracker::clear() { fruits_.clear(); }
+
+std::vector<int> FruitTracker::miss(const std::vector<int>& ids) {
+  std::vector<int> dropped;
+  for (int id : ids)
+    for (TrackedFruit& f : fruits_)
+      if (f.id == id) ++f.n_misses;
+  if (options_.drop_after_misses == 0) return dropped;
+  const auto gone = [&](const TrackedFruit& f) {
+    return f.n_misses >= options_.drop_after_misses && f.n_misses > f.n_views;
+  };
+  for (const TrackedFruit& f : fruits_)
+    if (gone(f)) dropped.push_back(f.id);
+  fruits_.erase(std::remove_if(fruits_.begin(), fruits_.end(), gone), fruits_.end());
+  return dropped;
+}
 
 namespace {
 

@@ -54,6 +54,7 @@ std::vector<Field> fieldsOf(PipelineConfig& c) {
       {"fusion.enabled", &c.fusion.enabled, "fuse each apple's fits over frames into one fruit with a stable id"},
       {"fusion.gate_chi2", &c.fusion.gate_chi2, "Mahalanobis distance^2 (3 dof) beyond which a view is down-weighted; 16.27 = 99.9 %"},
       {"fusion.distinct_radii", &c.fusion.distinct_radii, "centres at least this many (smaller) radii apart are different apples"},
+      {"fusion.drop_after_misses", &c.fusion.drop_after_misses, "a fruit missed this often, and more often than seen, is dropped (0 = never)"},
       {"fusion.pose_sigma_m", &c.fusion.pose_sigma_m, "per-view error the fit sigmas do not hold (arm + hand-eye), metres"},
       {"hand_eye_file", &c.hand_eye_file, "hand-eye result YAML; empty = uncalibrated (targets in the camera frame)"},
       {"threads", &c.threads, "fruits fitted in parallel per frame"},

@@ -12,6 +12,11 @@
 // distance^2 d^2 to the fruit exceeds gate_chi2 disagrees with it beyond both sigmas; its R is
 // scaled by d^2 / gate_chi2 (a Huber-type weight), so a bad fit pulls little and a bad first
 // view cannot lock the fruit out of later, better ones.
+// A fruit the camera should have seen but that no observation joined takes a miss (the caller
+// decides what "should have seen" means: Pipeline asks that it project into the image with
+// nothing in front of it). A fruit with at least drop_after_misses misses, and more misses than
+// views, is dropped: a bad fit that made a phantom fruit beside the real one is seen once and
+// then missed, while a real fruit seen in most frames stays through an occasional miss.
 #include <string>
 #include <vector>
 
@@ -26,6 +31,7 @@ struct FusionOptions {
   // Error shared by all of one view's fruits that the fit's sigmas do not hold: the arm's pose
   // repeatability and the hand-eye error (1 sigma per axis, metres).
   double pose_sigma_m = 0.002;
+  int drop_after_misses = 2;     // 0 = never drop
   bool IsValid(std::string* why) const;
 };
 
@@ -44,6 +50,7 @@ struct TrackedFruit {
   double radius_sigma_m = 0;
   int n_views = 0;                // observations fused
   int n_downweighted = 0;         // of those, outside the gate
+  int n_misses = 0;               // frames that should have seen it and did not
   int first_frame = 0, last_frame = 0;
   Eigen::Vector3d centerSigma() const { return covariance_m2.diagonal().cwiseMax(0).cwiseSqrt(); }
 };
@@ -56,6 +63,9 @@ class FruitTracker {
   // with a non-finite centre, a radius <= 0 or a covariance that is not positive definite
   // throw pomona::Error naming the index.
   std::vector<int> update(const std::vector<FruitObservation>& observations, int frame);
+  // A frame that should have seen these fruits did not (ids unknown are ignored); drops the
+  // fruits that qualify (see above) and returns their ids.
+  std::vector<int> miss(const std::vector<int>& ids);
   // Removes a picked fruit; false when no fruit has that id.
   bool markPicked(int id);
   const std::vector<TrackedFruit>& fruits() const { return fruits_; }
