@@ -1,9 +1,10 @@
 #include "pomona/pipeline.hpp"
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <thread>
+
+#include <opencv2/core/utility.hpp>
 
 #include "pomona/cloud/noise_estimate.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
@@ -42,9 +43,9 @@ void checkFrame(const Frame& f) {
   if (f.color.empty() && !f.cloud) throw Error("frame.color: empty (a depth frame needs its colour image)");
 }
 
-// localizeFruit per detection, spread over `threads` that take the next detection as they
-// finish one (fits differ in cost by 10x). Each fit is independent and seeded by the options,
-// so the result does not depend on the thread count.
+// localizeFruit per detection; with threads >= 2 on OpenCV's pool, one task per detection (fits
+// differ in cost by 10x). Each fit is independent and seeded by the options, so the result does
+// not depend on the thread count.
 std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Detection2D> dets,
                                     const LocalizeOptions& o, int threads) {
   for (size_t i = 0; i < dets.size(); ++i)
@@ -54,18 +55,16 @@ std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsic
   // The checks localizeFruits makes, once, before any thread starts.
   localizeFruits(cloud, K, {}, o);
   std::vector<Fruit> out(dets.size());
-  std::vector<std::exception_ptr> errors(static_cast<size_t>(n));
-  std::atomic<size_t> next{0};
-  std::vector<std::thread> pool;
-  for (int t = 0; t < n; ++t)
-    pool.emplace_back([&, t] {
+  std::vector<std::exception_ptr> errors(dets.size());
+  cv::parallel_for_(cv::Range(0, static_cast<int>(dets.size())), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i) {
       try {
-        for (size_t i = next++; i < dets.size(); i = next++) out[i] = localizeFruit(cloud, K, dets[i], o);
+        out[static_cast<size_t>(i)] = localizeFruit(cloud, K, dets[static_cast<size_t>(i)], o);
       } catch (...) {
-        errors[static_cast<size_t>(t)] = std::current_exception();
+        errors[static_cast<size_t>(i)] = std::current_exception();
       }
-    });
-  for (auto& th : pool) th.join();
+    }
+  }, static_cast<double>(dets.size()));
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
   return out;

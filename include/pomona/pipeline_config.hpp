@@ -41,7 +41,11 @@ struct PipelineConfig {
   // Hand-eye result YAML (`pomona calibrate handeye`); "" = uncalibrated: targets in the camera
   // frame, and frames are fused as if the camera did not move.
   std::string hand_eye_file;
-  int threads = 1;                  // fruits fitted in parallel per frame (1 = the calling thread only)
+  // 1: everything on the calling thread. 2 or more: the cloud and noise estimate are made
+  // while the detector runs, and the fruits are fitted in parallel on OpenCV's thread pool (the
+  // detector's, so that its idle workers do not compete with ours; cv::setNumThreads sizes it).
+  // Results are the same for any value.
+  int threads = 1;
 
   // Sets sensor and depth_noise from a preset; throws pomona::Error naming the known ones.
   void setSensor(const std::string& name);
