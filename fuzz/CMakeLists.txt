@@ -2,7 +2,8 @@
 # loader, and the whole per-frame pipeline. scripts/fuzz.sh runs each for a bounded time from
 # its seed corpus in fuzz/corpus/<name>/; ctest replays every seed (and every regression input
 # in fuzz/regressions/<name>/) once, so a finding stays fixed.
-set(_readers pcd frame_dir detections_json results_json poses_csv board_yaml handeye_yaml)
+set(_readers pcd frame_dir detections_json results_json poses_csv board_yaml handeye_yaml
+             pipeline_config arm_pairs arm_yaml)
 set(_targets)
 foreach(r ${_readers})
   add_executable(fuzz_${r} fuzz_reader.cpp)

@@ -9,9 +9,11 @@
 #include "pomona/calib/board.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
 #include "pomona/error.hpp"
+#include "pomona/io/arm_io.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/io/json.hpp"
 #include "pomona/io/pcd.hpp"
+#include "pomona/io/pipeline_config_yaml.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 
 using namespace pomona;
@@ -48,6 +50,13 @@ void readOne(const char* reader, const std::uint8_t* data, size_t size) {
     calib::readBoardYaml(fuzz::writeInput("board.yaml", data, size), limits);
   } else if (!std::strcmp(reader, "handeye_yaml")) {
     io::readHandEyeYaml(fuzz::writeInput("handeye.yaml", data, size));
+  } else if (!std::strcmp(reader, "pipeline_config")) {
+    const PipelineConfig c = io::readPipelineConfig(fuzz::writeInput("config.yaml", data, size));
+    io::pipelineConfigYaml(c);
+  } else if (!std::strcmp(reader, "arm_pairs")) {
+    io::readAxisPairsCsv(fuzz::writeInput("pairs.csv", data, size));
+  } else if (!std::strcmp(reader, "arm_yaml")) {
+    io::readCartesianArmYaml(fuzz::writeInput("arm.yaml", data, size)).toSteps(Eigen::Vector3d(0.3, 0.0, 0.3));
   } else {
     __builtin_trap();  // an unknown reader name is a build mistake
   }

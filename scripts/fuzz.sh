@@ -8,7 +8,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 seconds=${FUZZ_SECONDS:-60}   # FUZZ_SUMMARY=FILE: where the table goes (default out/fuzz-summary.md)
 targets=("$@")
-[[ ${#targets[@]} -eq 0 ]] && targets=(pcd frame_dir detections_json results_json poses_csv board_yaml handeye_yaml onnx_model pipeline)
+[[ ${#targets[@]} -eq 0 ]] && targets=(pcd frame_dir detections_json results_json poses_csv board_yaml handeye_yaml pipeline_config arm_pairs arm_yaml onnx_model pipeline)
 if [[ ! -x "$root/build-asan/fuzz/fuzz_pcd" ]]; then
   POMONA_JOBS=${POMONA_JOBS:-2} "$root/scripts/test-sanitizers.sh" > /dev/null || true
   cmake --build "$root/build-asan" -j "${POMONA_JOBS:-2}" --target $(printf 'fuzz_%s ' "${targets[@]}")

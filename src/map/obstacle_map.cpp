@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <array>
+#include <optional>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -184,13 +185,36 @@ void carveFruits(octomap::OcTree& t, const std::vector<fit::Sphere>& fruits, con
 
 }  // namespace
 
-InsertStats ObstacleMap::insert(const OrganizedCloud& cloud, const Intrinsics& K, const Pose& T,
+int ObstacleMap::pixelStride(const Intrinsics& K) const {
+  const double f = std::min(K.fx, K.fy);
+  return std::max(1, static_cast<int>(std::floor(options_.resolution_m * f / (2 * options_.max_range_m))));
+}
+
+InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsics& full_K, const Pose& T,
                                 const std::vector<fit::Sphere>& fruits) {
-  checkCloud(cloud);
-  if (K.width != cloud.width || K.height != cloud.height || !(K.fx > 0 && K.fy > 0))
-    throw Error("obstacle map: intrinsics " + std::to_string(K.width) + "x" + std::to_string(K.height) +
-                " do not match the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " cloud");
+  checkCloud(full_cloud);
+  if (full_K.width != full_cloud.width || full_K.height != full_cloud.height || !(full_K.fx > 0 && full_K.fy > 0))
+    throw Error("obstacle map: intrinsics " + std::to_string(full_K.width) + "x" + std::to_string(full_K.height) +
+                " do not match the " + std::to_string(full_cloud.width) + "x" + std::to_string(full_cloud.height) + " cloud");
   const auto t0 = Clock::now();
+  // A frame finer than the map needs is read on a pixel grid of stride k: pixel (x, y) of the
+  // grid is pixel (k x, k y) of the frame, so the grid's intrinsics are f / k and c / k.
+  const int k = pixelStride(full_K);
+  std::optional<OrganizedCloud> strided;
+  Intrinsics grid_K = full_K;
+  if (k > 1) {
+    strided.emplace();
+    strided->width = (full_cloud.width + k - 1) / k, strided->height = (full_cloud.height + k - 1) / k;
+    for (int y = 0; y < full_cloud.height; y += k)
+      for (int x = 0; x < full_cloud.width; x += k) {
+        strided->xyz.push_back(full_cloud.xyz[full_cloud.index(x, y)]);
+        if (full_cloud.bgr.size() == full_cloud.xyz.size()) strided->bgr.push_back(full_cloud.bgr[full_cloud.index(x, y)]);
+      }
+    grid_K.width = strided->width, grid_K.height = strided->height;
+    grid_K.fx /= k, grid_K.fy /= k, grid_K.cx /= k, grid_K.cy /= k;
+  }
+  const OrganizedCloud& cloud = k > 1 ? *strided : full_cloud;
+  const Intrinsics& K = grid_K;
   InsertStats s;
   octomap::OcTree& t = tree_->t;
   const double res = options_.resolution_m, range2 = options_.max_range_m * options_.max_range_m;

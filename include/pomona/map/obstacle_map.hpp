@@ -9,7 +9,10 @@
 // voxel of the map that projects onto a pixel whose surface lies clearly behind it was seen
 // through, and takes a miss. Unknown space stays unknown (the corridor check needs occupied
 // voxels only). insertPlain is OctoMap's own insertPointCloud of every valid point (ray
-// casting every ray), kept as the baseline.
+// casting every ray), kept as the baseline. A frame much finer than the map (1280x720 for 1 cm
+// voxels) is read on a pixel grid of stride k = floor(resolution * f / (2 max_range)): even at
+// the maximum range a voxel edge still spans two grid pixels, so no voxel is missed, and the
+// cost per frame no longer grows with the camera's resolution (640x480 D415 at 1 cm: k = 1).
 //
 // Voxel kinds (issue 13): a gripper pushes leaves aside but must never drive through a branch,
 // a trunk, a post or a wire. Each occupied voxel keeps votes from the pixels that fell into it:
@@ -82,6 +85,7 @@ class ObstacleMap {
                           const std::vector<fit::Sphere>& fruits = {});
 
   bool isOccupied(const Eigen::Vector3d& p_map) const;  // unknown = false
+  int pixelStride(const Intrinsics& K) const;            // the grid insert() reads K's frames on
   VoxelKind kindAt(const Eigen::Vector3d& p_map) const;  // rigid unless the soft votes win
   size_t numOccupied() const;
   OccupiedVoxels occupiedIn(const Eigen::Vector3d& min_m, const Eigen::Vector3d& max_m) const;
