@@ -33,8 +33,11 @@ void checkFrame(const Frame& f) {
   if (f.cloud) {
     if (f.cloud->width != w || f.cloud->height != h)
       throw Error("frame.cloud: is " + size(f.cloud->width, f.cloud->height) + " but the intrinsics are " + size(w, h));
-    if (f.cloud->xyz.size() != static_cast<size_t>(w) * h || f.cloud->bgr.size() != f.cloud->xyz.size())
+    if (f.cloud->xyz.size() != static_cast<size_t>(w) * h)
       throw Error("frame.cloud: holds " + std::to_string(f.cloud->xyz.size()) + " points for a " + size(w, h) + " grid");
+    if (!f.cloud->bgr.empty() && f.cloud->bgr.size() != f.cloud->xyz.size())
+      throw Error("frame.cloud: holds " + std::to_string(f.cloud->bgr.size()) + " colours for " +
+                  std::to_string(f.cloud->xyz.size()) + " points (none, or one per point)");
   }
   if (!f.depth.empty() && (f.depth.width != w || f.depth.height != h || f.depth.raw.size() != static_cast<size_t>(w) * h))
     throw Error("frame.depth: is " + size(f.depth.width, f.depth.height) + " but the intrinsics are " + size(w, h));
@@ -176,7 +179,12 @@ Scene Pipeline::process(const Frame& frame, const std::optional<Pose>& T_base_gr
     });
   std::vector<Detection2D> dets;
   try {
-    const ColorImage color = frame.color.empty() ? cloud::colorFromCloud(*frame.cloud) : ColorImage{};
+    // A cloud-only frame: its points' colours (black where it has none: nothing to detect).
+    ColorImage color;
+    if (frame.color.empty()) {
+      color = cloud::colorFromCloud(*frame.cloud);
+      color.bgr.resize(3 * static_cast<size_t>(color.width) * color.height, 0);
+    }
     dets = detector_->detect(frame.color.empty() ? color : frame.color, frame.depth.empty() ? nullptr : &frame.depth,
                              &frame.intrinsics);
   } catch (...) {

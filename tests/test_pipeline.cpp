@@ -359,3 +359,23 @@ TEST(Pipeline, InstancesOnTwoThreadsMatchOneThread) {
   ASSERT_FALSE(ra[1].known.empty());
   EXPECT_EQ(ra[1].known[0].n_views, 2);  // the second frame fused into the first
 }
+
+TEST(Pipeline, CloudOnlyFramesWithAndWithoutColour) {
+  // A ZED-style frame: the organized cloud alone (no colour image, no depth image).
+  const SimFrame s = simFrame(7, 6);
+  Frame cloud_only;
+  cloud_only.intrinsics = s.frame.intrinsics;
+  cloud_only.cloud = s.frame.cloud;
+  Pipeline p(colourConfig());
+  const Scene with_colour = p.process(cloud_only, s.dets);
+  int located = 0;
+  for (const Fruit& f : with_colour.fruits) located += f.center_m.has_value();
+  EXPECT_GE(located, 3);
+  EXPECT_NO_THROW(p.process(cloud_only));  // the detector sees the points' colours
+  cloud_only.cloud->bgr.clear();            // a cloud without colour: geometry only
+  Pipeline q(colourConfig());
+  EXPECT_EQ(q.process(cloud_only, s.dets).fruits.size(), s.dets.size());
+  EXPECT_NO_THROW(q.process(cloud_only));
+  cloud_only.cloud->bgr.resize(5);
+  expectError([&] { q.process(cloud_only, s.dets); }, "colours for");
+}
