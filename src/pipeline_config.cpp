@@ -44,6 +44,7 @@ HarvestOptions PipelineConfig::harvestOptions(const DepthNoise& noise) const {
   o.map.max_range_m = map_max_range_m;
   o.map.depth_noise = noise;
   o.map.classify_leaves = classify_leaves;
+  o.map.threads = threads;
   o.approach.gripper_radius_m = gripper_radius_m;
   o.approach.standoff_m = standoff_m;
   o.approach.leaf_budget_voxels = leaf_budget_voxels;

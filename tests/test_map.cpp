@@ -173,6 +173,34 @@ TEST(ObstacleMap, FastInsertionAgreesWithPlainInsertion) {
   EXPECT_GE(double(both) / a.size(), 0.95);  // and little extra
 }
 
+TEST(ObstacleMap, SameMapOnOneOrTwoThreadsAndOnAFinerFrame) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions so;
+  so.seed = 12;
+  so.n_apples = 10;
+  const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, 12);
+  map::ObstacleMapOptions one, two;
+  two.threads = 2;
+  map::ObstacleMap a(one), b(two);
+  const std::vector<fit::Sphere> fruit{{r.truth[0].center_m, r.truth[0].radius_m}};
+  for (int k = 0; k < 2; ++k) {  // the second insertion also casts free space through the first
+    a.insert(*r.frame.cloud, r.frame.intrinsics, Pose::Identity(), fruit);
+    b.insert(*r.frame.cloud, r.frame.intrinsics, Pose::Identity(), fruit);
+  }
+  const map::OccupiedVoxels va = a.occupiedIn(Eigen::Vector3d::Constant(-5), Eigen::Vector3d::Constant(5));
+  const map::OccupiedVoxels vb = b.occupiedIn(Eigen::Vector3d::Constant(-5), Eigen::Vector3d::Constant(5));
+  ASSERT_GT(va.centers_m.size(), 1000u);
+  EXPECT_EQ(va.centers_m, vb.centers_m);
+  EXPECT_EQ(va.kinds, vb.kinds);
+  // 640x480 at 1 cm voxels and 2 m is read pixel by pixel; a 1280x720 D415 frame on a 2-pixel grid.
+  EXPECT_EQ(a.pixelStride(r.frame.intrinsics), 1);
+  Intrinsics hd = r.frame.intrinsics;
+  hd.width = 1280, hd.height = 720, hd.fx = 923.1, hd.fy = 923.5;
+  EXPECT_EQ(a.pixelStride(hd), 2);
+  two.threads = 0;
+  EXPECT_THROW(map::ObstacleMap{two}, Error);
+}
+
 TEST(ObstacleMap, SaveLoadAndBadInput) {
   const Intrinsics K = test::testIntrinsics();
   test::AnalyticScene s;

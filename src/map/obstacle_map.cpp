@@ -10,6 +10,7 @@
 #include <unordered_set>
 
 #include <Eigen/Eigenvalues>
+#include <opencv2/core/utility.hpp>
 #include <octomap/OcTree.h>
 
 #include "pomona/error.hpp"
@@ -42,6 +43,7 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
   if (!(fruit_margin_m >= 0)) return fail("fruit_margin_m must be >= 0");
   if (!depth_noise.IsValid()) return fail("depth_noise: need 0 < sigma0_m < 1 and 0 <= per_m, per_m2 < 1 (metres)");
   if (!(leaf_excess_green > -2 && leaf_excess_green < 2)) return fail("leaf_excess_green must be in (-2, 2)");
+  if (threads < 1 || threads > 256) return fail("threads must be in 1..256");
   if (min_brightness < 0 || min_brightness > 765) return fail("min_brightness must be in [0, 765]");
   if (!(leaf_max_length_m > 0 && leaf_max_length_m < 10)) return fail("leaf_max_length_m must be in (0, 10) metres");
   return true;
@@ -235,60 +237,92 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
       }
   }
   const bool colour = options_.classify_leaves && cloud.bgr.size() == cloud.xyz.size();
+  // The geometry cue's leaf-sized segments, and the points discretised to voxel keys with free
+  // space cast: two independent passes over the frame.
   std::vector<bool> leaf_sized;
-  if (options_.classify_leaves && options_.geometry_cue) leaf_sized = leafSizedSegments(cloud, K, carve, options_);
-  // Runs of consecutive used pixels of a row in one voxel: the voxel is inserted once, and the
-  // kind votes of its pixels are counted once the segments are known.
+  const bool segments = options_.classify_leaves && options_.geometry_cue;
+  std::exception_ptr segment_error;
+  auto segment = [&] {
+    try {
+      if (segments) leaf_sized = leafSizedSegments(cloud, K, carve, options_);
+    } catch (...) {
+      segment_error = std::current_exception();
+    }
+  };
+  std::vector<std::uint32_t> used;
   struct Run {
     octomap::OcTreeKey key;
     std::uint32_t begin, end;  // into used
   };
-  std::vector<std::uint32_t> used;
   std::vector<Run> runs;
   std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash> occupied;
-  occupied.reserve(1 << 16);
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
-  for (int y = 0; y < cloud.height; ++y) {
-    bool have_last = false;
-    for (int x = 0; x < cloud.width; ++x) {
-      const size_t i = cloud.index(x, y);
-      if (!cloud.valid(i)) continue;
-      const Eigen::Vector3d pc = cloud.xyz[i].cast<double>();
-      if (pc.squaredNorm() > range2 || carve[i]) continue;
-      ++s.points_used;
-      const Eigen::Vector3d pm = T * pc;
-      octomap::OcTreeKey key;
-      if (!t.coordToKeyChecked(toOcto(pm), key)) continue;
-      used.push_back(static_cast<std::uint32_t>(i));
-      if (have_last && key == runs.back().key) {
-        runs.back().end = static_cast<std::uint32_t>(used.size());
-        continue;
-      }
-      runs.push_back({key, static_cast<std::uint32_t>(used.size() - 1), static_cast<std::uint32_t>(used.size())});
-      have_last = true;
-      occupied.insert(key);
-      lo = lo.cwiseMin(pm), hi = hi.cwiseMax(pm);
-    }
-  }
-  // Free space by projective ray casting: a mapped occupied voxel inside this view whose
-  // pixel shows a surface clearly behind it lies on a ray that passed through it: a miss.
-  // (Unknown space stays unknown: the corridor check needs the occupied voxels only.)
-  const Pose T_camera_map = T.inverse();
-  lo = lo.cwiseMin(T.translation()), hi = hi.cwiseMax(T.translation());
   std::vector<octomap::OcTreeKey> misses;
-  if (t.size() > 0 && (lo.array() <= hi.array()).all()) {
-    for (auto it = t.begin_leafs_bbx(toOcto(lo), toOcto(hi)), end = t.end_leafs_bbx(); it != end; ++it) {
-      if (!t.isNodeOccupied(*it) || it.getDepth() != t.getTreeDepth()) continue;
-      const Eigen::Vector3d pc = T_camera_map * Eigen::Vector3d(it.getX(), it.getY(), it.getZ());
-      if (pc.z() <= 0 || pc.squaredNorm() > range2) continue;
-      const int u = static_cast<int>(std::lround(K.fx * pc.x() / pc.z() + K.cx));
-      const int v = static_cast<int>(std::lround(K.fy * pc.y() / pc.z() + K.cy));
-      if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
-      const size_t i = cloud.index(u, v);
-      if (!cloud.valid(i)) continue;
-      if (cloud.xyz[i].z() > pc.z() + 1.5 * res + 0.01 * pc.z()) misses.push_back(it.getKey());
+  auto discretise = [&] {
+    // Runs of consecutive used pixels of a row in one voxel: the voxel is inserted once, and the
+    // kind votes of its pixels are counted once the segments are known.
+    occupied.reserve(1 << 16);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (int y = 0; y < cloud.height; ++y) {
+      bool have_last = false;
+      for (int x = 0; x < cloud.width; ++x) {
+        const size_t i = cloud.index(x, y);
+        if (!cloud.valid(i)) continue;
+        const Eigen::Vector3d pc = cloud.xyz[i].cast<double>();
+        if (pc.squaredNorm() > range2 || carve[i]) continue;
+        ++s.points_used;
+        const Eigen::Vector3d pm = T * pc;
+        octomap::OcTreeKey key;
+        if (!t.coordToKeyChecked(toOcto(pm), key)) continue;
+        used.push_back(static_cast<std::uint32_t>(i));
+        if (have_last && key == runs.back().key) {
+          runs.back().end = static_cast<std::uint32_t>(used.size());
+          continue;
+        }
+        runs.push_back({key, static_cast<std::uint32_t>(used.size() - 1), static_cast<std::uint32_t>(used.size())});
+        have_last = true;
+        occupied.insert(key);
+        lo = lo.cwiseMin(pm), hi = hi.cwiseMax(pm);
+      }
     }
+    // Free space by projective ray casting: a mapped occupied voxel inside this view whose
+    // pixel shows a surface clearly behind it lies on a ray that passed through it: a miss.
+    // (Unknown space stays unknown: the corridor check needs the occupied voxels only.)
+    const Pose T_camera_map = T.inverse();
+    lo = lo.cwiseMin(T.translation()), hi = hi.cwiseMax(T.translation());
+    if (t.size() > 0 && (lo.array() <= hi.array()).all()) {
+      for (auto it = t.begin_leafs_bbx(toOcto(lo), toOcto(hi)), end = t.end_leafs_bbx(); it != end; ++it) {
+        if (!t.isNodeOccupied(*it) || it.getDepth() != t.getTreeDepth()) continue;
+        const Eigen::Vector3d pc = T_camera_map * Eigen::Vector3d(it.getX(), it.getY(), it.getZ());
+        if (pc.z() <= 0 || pc.squaredNorm() > range2) continue;
+        const int u = static_cast<int>(std::lround(K.fx * pc.x() / pc.z() + K.cx));
+        const int v = static_cast<int>(std::lround(K.fy * pc.y() / pc.z() + K.cy));
+        if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
+        const size_t i = cloud.index(u, v);
+        if (!cloud.valid(i)) continue;
+        if (cloud.xyz[i].z() > pc.z() + 1.5 * res + 0.01 * pc.z()) misses.push_back(it.getKey());
+      }
+    }
+  };
+  // The two are independent (the segments need only the cloud and the carve mask; the votes
+  // wait for both): with two threads, two tasks on OpenCV's pool.
+  std::exception_ptr discretise_error;
+  auto discretiseSafely = [&] {
+    try {
+      discretise();
+    } catch (...) {
+      discretise_error = std::current_exception();
+    }
+  };
+  if (options_.threads >= 2) {
+    cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
+      for (int task = r.start; task < r.end; ++task) task == 0 ? segment() : discretiseSafely();
+    }, 2);
+  } else {
+    segment();
+    discretiseSafely();
   }
+  if (segment_error) std::rethrow_exception(segment_error);
+  if (discretise_error) std::rethrow_exception(discretise_error);
   // A pixel votes soft when its colour says leaf (or the frame has none and geometry is on) and,
   // with the geometry cue, its segment is no longer than a leaf.
   auto soft = [&](size_t i) {

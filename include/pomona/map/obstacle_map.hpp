@@ -51,6 +51,9 @@ struct ObstacleMapOptions {
   // frame without colour, geometry alone decides (leaf-sized segments are soft).
   bool geometry_cue = true;
   double leaf_max_length_m = 0.15;  // apple leaves are 5-10 cm long, 12 cm at most
+  // 2 or more: the geometry cue's segments are found while the points are discretised and free
+  // space is cast, as two tasks on OpenCV's thread pool (the map is the same either way).
+  int threads = 1;
   bool IsValid(std::string* why) const;
 };
 
