@@ -42,9 +42,9 @@ struct PipelineConfig {
   // frame, and frames are fused as if the camera did not move.
   std::string hand_eye_file;
   // 1: everything on the calling thread. 2 or more: the cloud and noise estimate are made
-  // while the detector runs, and the fruits are fitted in parallel on OpenCV's thread pool (the
-  // detector's, so that its idle workers do not compete with ours; cv::setNumThreads sizes it).
-  // Results are the same for any value.
+  // while the detector runs, the fruits are fitted in parallel and the map's two passes run as
+  // two tasks, on OpenCV's thread pool (the detector's, so that its idle workers do not compete
+  // with ours; cv::setNumThreads sizes it). Results are the same for any value.
   int threads = 1;
 
   // Sets sensor and depth_noise from a preset; throws pomona::Error naming the known ones.
