@@ -44,6 +44,42 @@ struct Latency {
   double apples = 0, located = 0;
 };
 
+// Detections given (every apple with >= 50 visible pixels, about all 20 of the tree): what
+// "after detection" costs for a full 20-apple frame.
+Latency runGivenBoxes(int threads, int frames, int apples) {
+  const sim::CameraModel cam = d415At(640);
+  cv::setNumThreads(threads);
+  PipelineConfig c;
+  c.threads = threads;
+  c.fusion.enabled = false;
+  c.detector.kind = "colour";  // not run: the boxes are given
+  Pipeline p(c);
+  Latency l;
+  for (int k = 0; k < frames + 1; ++k) {
+    sim::SceneOptions so;
+    so.seed = 100 + static_cast<std::uint64_t>(k);
+    so.n_apples = apples;
+    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    std::vector<Detection2D> dets;
+    for (const auto& t : r.truth)
+      if (t.visible_px >= 50) {
+        Detection2D d;
+        d.box_px = t.box_px;
+        dets.push_back(d);
+      }
+    p.reset();
+    const Scene s = p.process(r.frame, dets);
+    if (k == 0) continue;
+    l.prepare.push_back(s.times_ms.prepare);
+    l.localize.push_back(s.times_ms.localize);
+    l.plan.push_back(s.times_ms.plan);
+    l.after_detection.push_back(s.times_ms.prepare + s.times_ms.localize + s.times_ms.fusion + s.times_ms.plan);
+    l.apples += static_cast<double>(s.fruits.size()) / frames;
+    for (const Fruit& f : s.fruits) l.located += f.center_m ? 1.0 / frames : 0.0;
+  }
+  return l;
+}
+
 Latency runLatency(int width, int threads, int frames, int apples) {
   const sim::CameraModel cam = d415At(width);
   cv::setNumThreads(threads);  // the detector's (OpenCV DNN) threads; the pipeline's own are config.threads
@@ -89,9 +125,16 @@ void latencySection(int frames, int apples) {
                   threads >= 2 ? " (during detect)" : "", median(l.localize), median(l.fusion), median(l.map), median(l.plan),
                   median(l.after_detection), median(l.total));
     }
+  std::printf("\nThe same trees at 640x480 with every apple of >= 50 visible pixels as a given box (no detector):\n\n"
+              "| threads | boxes | located | cloud + noise | lift + fit | clusters + plan | after detection, no map |\n"
+              "|---|---|---|---|---|---|---|\n");
+  for (int threads : {1, 2}) {
+    const Latency l = runGivenBoxes(threads, frames, apples);
+    std::printf("| %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", threads, l.apples, l.located, median(l.prepare),
+                median(l.localize), median(l.plan), median(l.after_detection));
+  }
   std::printf("\n");
 }
-
 
 void fusionSection(int sequences, int views) {
   std::printf("## Fusion over frames (%d sequences x %d views, eye-in-hand arm poses, truth boxes)\n\n", sequences, views);
