@@ -44,15 +44,17 @@ struct Latency {
   double apples = 0, located = 0;
 };
 
-// Detections given (every apple with >= 50 visible pixels, about all 20 of the tree): what
-// "after detection" costs for a full 20-apple frame.
-Latency runGivenBoxes(int threads, int frames, int apples) {
-  const sim::CameraModel cam = d415At(640);
-  cv::setNumThreads(threads);
+// Frame k of a row: a new tree each time (seeds 100, 101, ...; frame 0 is a warm-up: model
+// load, first allocations). given_boxes: every apple with >= 50 visible pixels as a box (about
+// all 20 of the tree) instead of the detector, for what "after detection" costs on a full
+// 20-apple frame.
+Latency runLatency(int width, int threads, int frames, int apples, bool given_boxes) {
+  const sim::CameraModel cam = d415At(width);
+  cv::setNumThreads(threads);  // the detector's (OpenCV DNN) pool, which the pipeline's tasks share
   PipelineConfig c;
   c.threads = threads;
-  c.fusion.enabled = false;
-  c.detector.kind = "colour";  // not run: the boxes are given
+  c.fusion.enabled = false;  // independent frames: every frame plans all of its apples
+  if (given_boxes) c.detector.kind = "colour";  // not run: no model to load
   Pipeline p(c);
   Latency l;
   for (int k = 0; k < frames + 1; ++k) {
@@ -60,42 +62,16 @@ Latency runGivenBoxes(int threads, int frames, int apples) {
     so.seed = 100 + static_cast<std::uint64_t>(k);
     so.n_apples = apples;
     const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
-    std::vector<Detection2D> dets;
+    std::vector<Detection2D> boxes;
     for (const auto& t : r.truth)
       if (t.visible_px >= 50) {
         Detection2D d;
         d.box_px = t.box_px;
-        dets.push_back(d);
+        boxes.push_back(d);
       }
-    p.reset();
-    const Scene s = p.process(r.frame, dets);
+    p.reset();  // the map holds this frame only
+    const Scene s = given_boxes ? p.process(r.frame, boxes) : p.process(r.frame);
     if (k == 0) continue;
-    l.prepare.push_back(s.times_ms.prepare);
-    l.localize.push_back(s.times_ms.localize);
-    l.plan.push_back(s.times_ms.plan);
-    l.after_detection.push_back(s.times_ms.prepare + s.times_ms.localize + s.times_ms.fusion + s.times_ms.plan);
-    l.apples += static_cast<double>(s.fruits.size()) / frames;
-    for (const Fruit& f : s.fruits) l.located += f.center_m ? 1.0 / frames : 0.0;
-  }
-  return l;
-}
-
-Latency runLatency(int width, int threads, int frames, int apples) {
-  const sim::CameraModel cam = d415At(width);
-  cv::setNumThreads(threads);  // the detector's (OpenCV DNN) threads; the pipeline's own are config.threads
-  PipelineConfig c;
-  c.threads = threads;
-  c.fusion.enabled = false;  // independent frames: every frame plans all of its apples
-  Pipeline p(c);
-  Latency l;
-  for (int k = 0; k < frames + 1; ++k) {
-    sim::SceneOptions so;
-    so.seed = 100 + static_cast<std::uint64_t>(k);
-    so.n_apples = apples;
-    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
-    p.reset();  // a new tree each frame: the map holds this frame only
-    const Scene s = p.process(r.frame);
-    if (k == 0) continue;  // warm-up (model load, first allocations)
     l.detect.push_back(s.times_ms.detect);
     l.prepare.push_back(s.times_ms.prepare);
     l.localize.push_back(s.times_ms.localize);
@@ -105,7 +81,8 @@ Latency runLatency(int width, int threads, int frames, int apples) {
     l.total.push_back(s.times_ms.total);
     // After detection: what a controller waits for once the boxes are known (the noise
     // estimate is counted only where it does not overlap the detector).
-    l.after_detection.push_back((threads >= 2 ? 0 : s.times_ms.prepare) + s.times_ms.localize + s.times_ms.fusion + s.times_ms.plan);
+    const bool overlapped = threads >= 2 && !given_boxes;
+    l.after_detection.push_back((overlapped ? 0 : s.times_ms.prepare) + s.times_ms.localize + s.times_ms.fusion + s.times_ms.plan);
     l.apples += static_cast<double>(s.fruits.size()) / frames;
     for (const Fruit& f : s.fruits) l.located += f.center_m ? 1.0 / frames : 0.0;
   }
@@ -119,7 +96,7 @@ void latencySection(int frames, int apples) {
               "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (int width : {640, 1280})
     for (int threads : {1, 2}) {
-      const Latency l = runLatency(width, threads, frames, apples);
+      const Latency l = runLatency(width, threads, frames, apples, false);
       std::printf("| %s | %d | %.1f | %.1f | %.1f | %.1f%s | %.1f | %.2f | %.1f | %.1f | %.1f | %.1f |\n",
                   width == 640 ? "640x480" : "1280x720", threads, l.apples, l.located, median(l.detect), median(l.prepare),
                   threads >= 2 ? " (during detect)" : "", median(l.localize), median(l.fusion), median(l.map), median(l.plan),
@@ -129,7 +106,7 @@ void latencySection(int frames, int apples) {
               "| threads | boxes | located | cloud + noise | lift + fit | clusters + plan | after detection, no map |\n"
               "|---|---|---|---|---|---|---|\n");
   for (int threads : {1, 2}) {
-    const Latency l = runGivenBoxes(threads, frames, apples);
+    const Latency l = runLatency(640, threads, frames, apples, true);
     std::printf("| %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", threads, l.apples, l.located, median(l.prepare),
                 median(l.localize), median(l.plan), median(l.after_detection));
   }
