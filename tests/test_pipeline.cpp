@@ -171,8 +171,13 @@ PipelineConfig colourConfig() {
   return c;
 }
 
+// A scratch directory of this test's own (ctest runs tests in parallel processes).
+std::string scratchForTest(const std::string& what) {
+  return test::scratch(std::string("cfg_") + ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" + what);
+}
+
 std::string writeText(const std::string& name, const std::string& text) {
-  const std::string path = test::scratch("pipeline_config") + "/" + name;
+  const std::string path = scratchForTest(name) + "/" + name;
   std::ofstream(path) << text;
   return path;
 }
@@ -211,7 +216,7 @@ TEST(PipelineConfig, YamlRoundTripAndDumpListsEveryKey) {
   c.fusion.gate_chi2 = 11.34;
   c.classify_leaves = false;
   c.threads = 2;
-  const std::string path = test::scratch("pipeline_config") + "/round.yaml";
+  const std::string path = scratchForTest("round") + "/round.yaml";
   io::writePipelineConfig(path, c);
   const PipelineConfig r = io::readPipelineConfig(path);
   EXPECT_EQ(r.sensor, "zed2");
@@ -250,7 +255,7 @@ TEST(PipelineConfig, BadYamlNamesKeyAndType) {
               "'kinect' is not one of");
   expectError([] { io::readPipelineConfig(writeText("b.yaml", "%YAML:1.0\n---\nfusion: 3\n")); },
               "key 'fusion': expected a section");
-  expectError([] { io::readPipelineConfig(test::scratch("pipeline_config") + "/missing.yaml"); }, "missing.yaml");
+  expectError([] { io::readPipelineConfig(scratchForTest("missing") + "/missing.yaml"); }, "missing.yaml");
   PipelineConfig c;
   c.depth_noise.per_m2 = -0.01;
   expectError([&] { Pipeline p(c); }, "depth_noise.per_m2");
