@@ -14,6 +14,7 @@ add_library(pomona SHARED
   io/frame_input.cpp
   io/pipeline_config_yaml.cpp
   io/arm_io.cpp
+  io/fruits_csv.cpp
   cloud/organized_cloud.cpp
   cloud/lift.cpp
   cloud/visibility_check.cpp

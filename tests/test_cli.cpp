@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <sys/wait.h>
 
+#include "pomona/io/arm_io.hpp"
 #include "pomona/io/calib_io.hpp"
+#include "pomona/io/json.hpp"
 #include "test_util.hpp"
 
 namespace {
@@ -31,7 +33,7 @@ CliRun cli(const std::string& args) {
 
 TEST(Cli, HelpForEverySubcommand) {
   EXPECT_EQ(cli("--help").code, 0);
-  for (const char* sub : {"synth", "synth calib", "analyze", "detect", "eval detect", "calibrate handeye", "calibrate camera", "calibrate plan", "calibrate check"}) {
+  for (const char* sub : {"synth", "synth calib", "analyze", "detect", "eval detect", "calibrate handeye", "calibrate camera", "calibrate plan", "calibrate check", "calibrate arm", "config"}) {
     const CliRun r = cli(std::string(sub) + " --help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_NE(r.out.find("--"), std::string::npos) << sub;
@@ -206,4 +208,61 @@ TEST(Cli, AnalyzeFillsClustersAndPickOrder) {
   const std::string j = pomona::test::readBytes(out);
   for (const char* key : {"\"pick_order\"", "\"pick_rank\"", "\"cluster\"", "\"approach_clear\"", "\"center_sigma_m\""})
     EXPECT_NE(j.find(key), std::string::npos) << key;
+}
+
+TEST(Cli, AnalyzeManyInputsKeepsGoingPastABadOneAndIsTheSameOnTwoJobs) {
+  // Issue 11: many inputs in one call; a corrupt file in the middle becomes an error entry
+  // naming it, the others complete, the exit code is non-zero; 1 and 2 jobs agree byte for byte.
+  const std::string d = pomona::test::scratch("cli_batch");
+  const std::string d415 = pomona::test::sourcePath("data/samples/d415_orchard");
+  const std::string zed = pomona::test::sourcePath("data/samples/zed2_orchard.pcd");
+  pomona::test::writeBytes(d + "/bad.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\n");
+  pomona::test::writeBytes(d + "/list.txt", "# inputs\n" + d + "/bad.pcd\n\n" + zed + "\n");
+  const std::string args = "analyze " + d415 + " --list " + d + "/list.txt --detector colour";
+  const CliRun one = cli(args + " --out " + d + "/r1.json --csv " + d + "/f1.csv --jobs 1");
+  EXPECT_EQ(one.code, 1) << one.out;
+  EXPECT_NE(one.out.find("3 inputs, 2 analysed, 1 failed"), std::string::npos) << one.out;
+  EXPECT_NE(one.out.find(d + "/bad.pcd: ERROR"), std::string::npos) << one.out;
+  const CliRun two = cli(args + " --out " + d + "/r2.json --csv " + d + "/f2.csv --jobs 2 --quiet");
+  EXPECT_EQ(two.code, 1) << two.out;
+  EXPECT_EQ(two.out.find("ERROR"), std::string::npos) << two.out;  // --quiet: the summary line only
+  EXPECT_EQ(pomona::test::readBytes(d + "/r1.json"), pomona::test::readBytes(d + "/r2.json"));
+  EXPECT_EQ(pomona::test::readBytes(d + "/f1.csv"), pomona::test::readBytes(d + "/f2.csv"));
+  const auto frames = pomona::io::readResultsJson(d + "/r1.json");
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_TRUE(frames[0].error.empty());
+  EXPECT_NE(frames[1].error.find("bad.pcd"), std::string::npos) << frames[1].error;
+  EXPECT_TRUE(frames[2].error.empty());
+  EXPECT_FALSE(frames[2].fruits.empty());
+  // The CSV: a header, a row per fruit, one row for the failed input.
+  const std::string csv = pomona::test::readBytes(d + "/f1.csv");
+  size_t rows = 0;
+  for (char c : csv) rows += c == '\n';
+  EXPECT_EQ(rows, 1 + frames[0].fruits.size() + 1 + frames[2].fruits.size());
+  EXPECT_EQ(csv.rfind("frame,id,status,x_m,", 0), 0u);
+  // One frame's boxes or map do not apply to many frames.
+  EXPECT_EQ(cli("analyze " + d415 + " " + zed + " --detections " + d415 + "/detections.json").code, 2);
+  EXPECT_EQ(cli("analyze " + d415 + " " + zed + " --map-out " + d + "/m.ot").code, 2);
+  EXPECT_EQ(cli("analyze --list " + d + "/missing.txt").code, 2);
+}
+
+TEST(Cli, ConfigDumpCheckAndCalibrateArm) {
+  const std::string d = pomona::test::scratch("cli_config");
+  const CliRun dump = cli("config --dump --sensor zed2");
+  EXPECT_EQ(dump.code, 0) << dump.out;
+  EXPECT_NE(dump.out.find("sensor: \"zed2\""), std::string::npos) << dump.out;
+  pomona::test::writeBytes(d + "/c.yaml", dump.out);
+  EXPECT_EQ(cli("config --check " + d + "/c.yaml").code, 0);
+  pomona::test::writeBytes(d + "/bad.yaml", "%YAML:1.0\n---\nstandof_m: 0.1\n");
+  const CliRun bad = cli("config --check " + d + "/bad.yaml");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("key 'standof_m': unknown key"), std::string::npos) << bad.out;
+  EXPECT_EQ(cli("config --out " + d + "/c.yaml --check " + d + "/c.yaml").code, 2);  // would replace its input
+  const std::string pairs = pomona::test::sourcePath("calib/arm_pairs_example.csv");
+  const CliRun arm = cli("calibrate arm --pairs " + pairs + " --out " + d + "/arm.yaml");
+  EXPECT_EQ(arm.code, 0) << arm.out;
+  EXPECT_NE(arm.out.find("z: 399.93 steps/mm"), std::string::npos) << arm.out;
+  EXPECT_NE(arm.out.find("residual RMS"), std::string::npos) << arm.out;
+  EXPECT_EQ(pomona::io::readCartesianArmYaml(d + "/arm.yaml").axes[2].n_samples, 9);
+  EXPECT_EQ(cli("calibrate arm --pairs " + pairs + " --out " + d + "/a2.yaml --workspace 0 0 0 -1 1 1").code, 2);
 }

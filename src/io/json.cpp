@@ -134,6 +134,10 @@ json fruitJson(const Fruit& f) {
 json resultsJson(const std::vector<FrameResult>& frames) {
   json out = {{"frames", json::array()}};
   for (const auto& fr : frames) {
+    if (!fr.error.empty()) {
+      out["frames"].push_back({{"source", fr.source}, {"error", fr.error}});
+      continue;
+    }
     json jf = {{"source", fr.source},
                {"camera",
                 {{"fx", fr.camera.fx}, {"fy", fr.camera.fy}, {"cx", fr.camera.cx}, {"cy", fr.camera.cy},
@@ -238,7 +242,12 @@ std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
     const Ctx c{path, "$.frames[" + std::to_string(i) + "]"};
     if (!jf.is_object()) c.fail("expected an object");
     FrameResult fr;
+    if (auto src = jf.find("source"); src != jf.end() && !src->is_string()) Ctx{path, c.where + ".source"}.fail("expected a string");
     fr.source = jf.value("source", "");
+    if (auto err = jf.find("error"); err != jf.end()) {
+      if (!err->is_string()) Ctx{path, c.where + ".error"}.fail("expected a string");
+      fr.error = err->get<std::string>();
+    }
     if (auto cam = jf.find("camera"); cam != jf.end() && cam->is_object()) {
       const Ctx cc{path, c.where + ".camera"};
       fr.camera.fx = optNumber(cc, *cam, "fx", 0.0);

@@ -28,6 +28,7 @@ struct Cluster {
 
 struct FrameResult {
   std::string source;
+  std::string error;  // why this input gave no result (a batch goes on past it); "" = analysed
   Intrinsics camera;
   std::vector<Fruit> fruits;
   std::vector<Cluster> clusters;
@@ -40,7 +41,8 @@ struct FrameResult {
 FrameResult frameResult(const std::string& source, const Intrinsics& camera, std::vector<Fruit> fruits,
                         const std::vector<std::vector<std::string>>& clusters, const std::vector<int>& pick_order);
 
-// {"frames": [{"source", "camera", "fruits", "clusters", "pick_order"}]}
+// {"frames": [{"source", "camera", "fruits", "clusters", "pick_order"}]}; a frame with an error
+// is {"source", "error"} alone.
 void writeResultsJson(const std::string& path, const std::vector<FrameResult>& frames);
 std::string resultsJsonString(const std::vector<FrameResult>& frames);
 std::vector<FrameResult> readResultsJson(const std::string& path);

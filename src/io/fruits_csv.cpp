@@ -1,0 +1,63 @@
+#include "pomona/io/fruits_csv.hpp"
+
+#include <cstdio>
+#include <fstream>
+
+#include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
+
+namespace pomona::io {
+
+namespace {
+
+// A cell: quoted (with quotes doubled) when it holds a comma, a quote or a line break.
+std::string cell(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+std::string fixed(double v, int decimals) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", decimals, v);
+  return b;
+}
+
+}  // namespace
+
+std::string fruitsCsvString(const std::vector<FrameResult>& frames) {
+  std::string out =
+      "frame,id,status,x_m,y_m,z_m,diameter_mm,sigma_x_mm,sigma_y_mm,sigma_z_mm,visible_fraction,cluster,pick_rank,error\n";
+  for (const FrameResult& fr : frames) {
+    if (!fr.error.empty()) {
+      out += cell(fr.source) + ",,,,,,,,,,,,," + cell(fr.error) + "\n";
+      continue;
+    }
+    for (const Fruit& f : fr.fruits) {
+      out += cell(fr.source) + "," + cell(f.id) + "," + cell(f.status) + ",";
+      if (f.center_m) {
+        const Eigen::Vector3d& c = *f.center_m;
+        out += fixed(c.x(), 4) + "," + fixed(c.y(), 4) + "," + fixed(c.z(), 4) + "," + fixed(2000 * f.radius_m, 1) + "," +
+               fixed(1000 * f.center_sigma_m.x(), 2) + "," + fixed(1000 * f.center_sigma_m.y(), 2) + "," +
+               fixed(1000 * f.center_sigma_m.z(), 2) + "," + fixed(f.visible_fraction, 3) + ",";
+      } else {
+        out += ",,,,,,,,";
+      }
+      out += std::to_string(f.cluster) + "," + std::to_string(f.pick_rank) + ",\n";
+    }
+  }
+  return out;
+}
+
+void writeFruitsCsv(const std::string& path, const std::vector<FrameResult>& frames) {
+  const std::string text = fruitsCsvString(frames);
+  writeFileAtomically(path, [&](const std::string& tmp) {
+    std::ofstream f(tmp, std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) throw Error(path + ": cannot write the fruits CSV");
+  });
+}
+
+}  // namespace pomona::io
