@@ -12,6 +12,8 @@
 #include <thread>
 
 #include <unistd.h>
+
+#include <opencv2/core/utility.hpp>
 #include <filesystem>
 #include <iomanip>
 #include <optional>
@@ -200,6 +202,9 @@ int analyzeAll(const AnalyzeArgs& a, const std::optional<Pose>& T_base_gripper) 
     return 0;
   }
   const size_t n = a.inputs.size();
+  // The jobs are the parallelism: each detector runs single-threaded, so that OpenCV's pool
+  // does not put more threads than cores on the machine.
+  if (a.jobs > 1) cv::setNumThreads(1);
   std::vector<io::FrameResult> results(n);
   std::vector<std::string> lines(n);
   std::atomic<size_t> next{0}, done{0};
