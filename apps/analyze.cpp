@@ -211,8 +211,13 @@ int analyzeAll(const AnalyzeArgs& a, const std::optional<Pose>& T_base_gripper) 
   std::mutex progress_mutex;
   const bool progress = !a.quiet && isatty(fileno(stderr));
   const auto t0 = std::chrono::steady_clock::now();
-  auto worker = [&] {
-    std::unique_ptr<detect::Detector> detector;
+  // The first detector is made here: a detector that cannot be built (a bad --model) is the
+  // command's error, not every input's.
+  const int jobs = std::min<int>(a.jobs, static_cast<int>(n));
+  std::vector<std::unique_ptr<detect::Detector>> detectors(static_cast<size_t>(jobs));
+  detectors[0] = makeDetectorFromFlags(a.det);
+  auto worker = [&](int j) {
+    std::unique_ptr<detect::Detector>& detector = detectors[static_cast<size_t>(j)];
     for (size_t i = next++; i < n; i = next++) {
       std::ostringstream log;
       try {
@@ -236,7 +241,7 @@ int analyzeAll(const AnalyzeArgs& a, const std::optional<Pose>& T_base_gripper) 
     }
   };
   std::vector<std::thread> pool;
-  for (int j = 0; j < std::min<int>(a.jobs, static_cast<int>(n)); ++j) pool.emplace_back(worker);
+  for (int j = 0; j < jobs; ++j) pool.emplace_back(worker, j);
   for (auto& t : pool) t.join();
   if (progress) std::fprintf(stderr, "\n");
   int failed = 0;

@@ -244,6 +244,9 @@ TEST(Cli, AnalyzeManyInputsKeepsGoingPastABadOneAndIsTheSameOnTwoJobs) {
   EXPECT_EQ(cli("analyze " + d415 + " " + zed + " --detections " + d415 + "/detections.json").code, 2);
   EXPECT_EQ(cli("analyze " + d415 + " " + zed + " --map-out " + d + "/m.ot").code, 2);
   EXPECT_EQ(cli("analyze --list " + d + "/missing.txt").code, 2);
+  // A detector that cannot be built is the command's error (exit 2), not each input's.
+  const CliRun no_model = cli("analyze " + d415 + " " + zed + " --detector onnx --model " + d + "/none.onnx");
+  EXPECT_EQ(no_model.code, 2) << no_model.out;
 }
 
 TEST(Cli, ConfigDumpCheckAndCalibrateArm) {
