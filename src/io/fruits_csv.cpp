@@ -1,7 +1,6 @@
 #include "pomona/io/fruits_csv.hpp"
 
 #include <cstdio>
-#include <fstream>
 
 #include "pomona/error.hpp"
 #include "pomona/io/safe_output.hpp"
@@ -52,12 +51,7 @@ std::string fruitsCsvString(const std::vector<FrameResult>& frames) {
 
 void writeFruitsCsv(const std::string& path, const std::vector<FrameResult>& frames) {
   const std::string text = fruitsCsvString(frames);
-  writeFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    f.close();
-    if (!f) throw Error(path + ": cannot write the fruits CSV");
-  });
+  writeTextFileAtomically(path, text, "the fruits CSV");
 }
 
 }  // namespace pomona::io

@@ -2,7 +2,6 @@
 
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <set>
 #include <sstream>
 #include <variant>
@@ -221,12 +220,7 @@ void writePipelineConfig(const std::string& path, const PipelineConfig& config) 
   std::string why;
   if (!config.IsValid(&why)) throw Error("pipeline config for " + path + ": " + why);
   const std::string text = pipelineConfigYaml(config);
-  writeFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    f.close();
-    if (!f) throw Error(path + ": cannot write the pipeline config");
-  });
+  writeTextFileAtomically(path, text, "the pipeline config");
 }
 
 }  // namespace pomona::io

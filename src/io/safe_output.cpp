@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <filesystem>
+#include <fstream>
 #include <system_error>
 
 #include "pomona/error.hpp"
@@ -143,6 +144,15 @@ void writeDirectoryAtomically(const std::string& dir, bool overwrite,
     fs::remove_all(tmp, ignore);
     throw;
   }
+}
+
+void writeTextFileAtomically(const std::string& path, const std::string& text, const std::string& what) {
+  writeFileAtomically(path, [&](const std::string& tmp) {
+    std::ofstream f(tmp, std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) throw Error(path + ": cannot write " + what);
+  });
 }
 
 }  // namespace pomona::io

@@ -31,6 +31,8 @@ std::vector<NamedPath> frameDirInputs(const std::string& dir);
 // writers that choose the format by extension still do), then renames it over path. If write
 // throws, the temporary is removed and the exception propagates; path is untouched.
 void writeFileAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);
+// A text file written so (what names it in the error when the write fails: "the fruits CSV").
+void writeTextFileAtomically(const std::string& path, const std::string& text, const std::string& what);
 
 // A directory of outputs (a synthetic scene, a calibration set): refused when dir exists and is
 // not empty unless overwrite is true. write(tmp_dir) fills a temporary sibling directory, whose
