@@ -138,11 +138,7 @@ OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::
   std::optional<Pose> T_base_camera;
   if (!a.hand_eye.empty()) {
     const io::HandEyeFile he = io::readHandEyeYaml(a.hand_eye);
-    if (he.mode == calib::HandEyeMode::eye_in_hand && !T_base_gripper)
-      throw Error(a.hand_eye + " is eye-in-hand: --gripper-pose tx ty tz qx qy qz qw (T_base_gripper) is required");
-    if (he.mode == calib::HandEyeMode::eye_to_hand && T_base_gripper)
-      throw Error(a.hand_eye + " is eye-to-hand (a fixed camera): --gripper-pose does not apply");
-    T_base_camera = cameraInBase(he.mode, he.T, T_base_gripper, a.hand_eye);
+    T_base_camera = cameraInBase(he.mode, he.T, T_base_gripper, a.hand_eye, "--gripper-pose (T_base_gripper, tx ty tz qx qy qz qw)");
     for (auto& fruit : fruits)
       if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
   }

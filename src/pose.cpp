@@ -23,7 +23,7 @@ Pose poseFromXyzQuaternion(const std::vector<double>& v, const std::string& fiel
   return T;
 }
 
-bool isRigid(const Pose& T, std::string* why) {
+bool isRigid(const Pose& T, std::string* why, double tolerance) {
   auto fail = [&](const std::string& w) {
     if (why) *why = w;
     return false;
@@ -33,7 +33,7 @@ bool isRigid(const Pose& T, std::string* why) {
     return fail("last row is not 0 0 0 1");
   const Eigen::Matrix3d R = T.linear();
   const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (orth > 1e-6) return fail("rotation is not orthonormal (|R^T R - I| = " + std::to_string(orth) + ")");
+  if (orth > tolerance) return fail("rotation is not orthonormal (|R^T R - I| = " + std::to_string(orth) + ")");
   if (R.determinant() < 0) return fail("rotation is a reflection (determinant -1)");
   return true;
 }
@@ -44,15 +44,13 @@ void checkPose(const Pose& T, const std::string& field) {
 }
 
 Pose cameraInBase(calib::HandEyeMode mode, const Pose& T_handeye, const std::optional<Pose>& T_base_gripper,
-                  const std::string& name) {
+                  const std::string& name, const std::string& pose_name) {
   if (mode == calib::HandEyeMode::eye_in_hand) {
-    if (!T_base_gripper)
-      throw Error(name + " is eye-in-hand: the gripper pose at capture (T_base_gripper) is required");
+    if (!T_base_gripper) throw Error(name + " is eye-in-hand: " + pose_name + " is required");
     checkPose(*T_base_gripper, "T_base_gripper");
     return *T_base_gripper * T_handeye;
   }
-  if (T_base_gripper)
-    throw Error(name + " is eye-to-hand (a fixed camera): a gripper pose does not apply");
+  if (T_base_gripper) throw Error(name + " is eye-to-hand (a fixed camera): " + pose_name + " does not apply");
   return T_handeye;
 }
 

@@ -11,6 +11,7 @@
 #include "io/input_file.hpp"
 #include "io/yaml_file.hpp"
 #include "pomona/error.hpp"
+#include "pomona/pose.hpp"
 #include "pomona/io/safe_output.hpp"
 
 namespace pomona::io {
@@ -147,10 +148,8 @@ HandEyeFile readHandEyeYaml(const std::string& path) {
     Pose T = Pose::Identity();
     for (int r = 0; r < 4; ++r)
       for (int c = 0; c < 4; ++c) T.matrix()(r, c) = m.at<double>(r, c);
-    const Eigen::Matrix3d R = T.linear();
-    if (!T.matrix().allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-4 ||
-        R.determinant() < 0.999 || (T.matrix().row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
-      throw Error(path + ": '" + key + "' is not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)");
+    std::string why;
+    if (!isRigid(T, &why, 1e-4)) throw Error(path + ": '" + key + "' is not a rigid transform (" + why + ")");
     return T;
   };
   h.T = rigid(in_hand ? "T_gripper_camera" : "T_base_camera");
