@@ -1,6 +1,7 @@
 #include "pomona/depth_noise.hpp"
 
 #include <cmath>
+#include <utility>
 
 #include "pomona/error.hpp"
 
@@ -16,9 +17,13 @@ std::string toString(DepthSensorKind k) {
 }
 
 bool DepthNoise::IsValid(std::string* why) const {
-  auto ok = [](double v) { return std::isfinite(v) && v >= 0 && v < 1; };
-  if (!(ok(sigma0_m) && sigma0_m > 0) || !ok(per_m) || !ok(per_m2)) {
-    if (why) *why = "depth noise: need 0 < sigma0_m < 1 and 0 <= per_m, per_m2 < 1 (metres)";
+  const std::pair<const char*, double> terms[] = {{"sigma0_m", sigma0_m}, {"per_m", per_m}, {"per_m2", per_m2}};
+  for (const auto& [name, v] : terms) {
+    const bool first = std::string(name) == "sigma0_m";  // the constant term must be positive
+    if (std::isfinite(v) && v >= 0 && v < 1 && !(first && v == 0)) continue;
+    if (why)
+      *why = std::string("depth_noise.") + name + ": must be in " + (first ? "(0, 1)" : "[0, 1)") + " metres, got " +
+             std::to_string(v);
     return false;
   }
   return true;

@@ -56,12 +56,7 @@ bool PipelineConfig::IsValid(std::string* why) const {
   std::string w;
   if (sensor != "custom" && !findSensorPreset(sensor))
     return fail(why, "sensor: '" + sensor + "' is not one of " + sensorPresetNames() + ", custom");
-  const std::pair<const char*, double> noise[] = {
-      {"sigma0_m", depth_noise.sigma0_m}, {"per_m", depth_noise.per_m}, {"per_m2", depth_noise.per_m2}};
-  for (const auto& [name, v] : noise)
-    if (!(std::isfinite(v) && v >= 0 && v < 1) || (v == 0 && std::string(name) == "sigma0_m"))
-      return fail(why, std::string("depth_noise.") + name + ": must be in " + (std::string(name) == "sigma0_m" ? "(0, 1)" : "[0, 1)") +
-                           " metres, got " + std::to_string(v));
+  if (!depth_noise.IsValid(why)) return false;
   if (!radius.IsValid(why)) return false;
   if (!detector.IsValid(&w, "detector.")) return fail(why, w);
   if (!(positive(map_resolution_m) && map_resolution_m <= 0.5)) return fail(why, "map_resolution_m: must be in (0, 0.5] metres");

@@ -20,7 +20,8 @@ struct DepthNoise {
   double per_m2 = 0.0025;
   double sigma(double z_m) const { return sigma0_m + per_m * z_m + per_m2 * z_m * z_m; }
   DepthNoise scaled(double s) const { return {sigma0_m * s, per_m * s, per_m2 * s}; }
-  // sigma0 > 0, the others >= 0, all finite and below 1 m.
+  // sigma0 > 0, the others >= 0, all finite and below 1 m; why names the term
+  // ("depth_noise.sigma0_m: must be in (0, 1) metres, got ...").
   bool IsValid(std::string* why = nullptr) const;
 };
 

@@ -41,7 +41,7 @@ bool ObstacleMapOptions::IsValid(std::string* why) const {
     return fail("resolution_m must be in [0.001, 1] metres (got " + std::to_string(resolution_m) + ")");
   if (!(max_range_m > resolution_m)) return fail("max_range_m must exceed the resolution");
   if (!(fruit_margin_m >= 0)) return fail("fruit_margin_m must be >= 0");
-  if (!depth_noise.IsValid()) return fail("depth_noise: need 0 < sigma0_m < 1 and 0 <= per_m, per_m2 < 1 (metres)");
+  if (std::string w; !depth_noise.IsValid(&w)) return fail(w);
   if (!(leaf_excess_green > -2 && leaf_excess_green < 2)) return fail("leaf_excess_green must be in (-2, 2)");
   if (threads < 1 || threads > 256) return fail("threads must be in 1..256");
   if (min_brightness < 0 || min_brightness > 765) return fail("min_brightness must be in [0, 765]");
