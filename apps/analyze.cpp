@@ -1,52 +1,56 @@
 // pomona analyze: lift and fit every detected apple in RGB-D frame directories or organized
-// PCDs, and write the results JSON and the fruits CSV (docs/formats.md). One input prints the
-// full report; many print a line each, run on --jobs workers, and a bad input becomes an
-// error entry (the others complete; the exit code is then 1).
+// PCDs, and write the results JSON, the fruits CSV, annotated images, the HTML report and a PLY
+// (docs/formats.md). One input prints the full report; many (sorted, optionally one --shard
+// of them) print a line each, run on --jobs workers, and a bad input becomes an error entry
+// (the others complete; the exit code is then 1).
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <iostream>
 #include <mutex>
+#include <optional>
+#include <set>
 #include <sstream>
 #include <thread>
 
-#include <unistd.h>
-
 #include <opencv2/core/utility.hpp>
-#include <filesystem>
-#include <iomanip>
-#include <optional>
-#include <iostream>
 
+#include "batch_outputs.hpp"
 #include "commands.hpp"
 #include "detector_args.hpp"
 #include "pomona/cloud/noise_estimate.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
 #include "pomona/depth_noise.hpp"
 #include "pomona/error.hpp"
-#include "pomona/io/fruits_csv.hpp"
-#include "pomona/io/json.hpp"
-#include "pomona/io/pcd.hpp"
-#include "pomona/io/rgbd_frame.hpp"
 #include "pomona/harvest.hpp"
+#include "pomona/io/batch_inputs.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/io/frame_input.hpp"
-#include "pomona/pose.hpp"
+#include "pomona/io/json.hpp"
 #include "pomona/localize.hpp"
 #include "pomona/pipeline_config.hpp"
+#include "pomona/pose.hpp"
+#include "pomona/report/annotate.hpp"
 
 namespace pomona::app {
 
 namespace {
 
 struct AnalyzeArgs {
-  std::vector<std::string> inputs;  // frame directories and organized PCDs
+  std::vector<std::string> inputs;  // frame directories, organized PCDs, directories of them, globs
   std::string list;                 // --list: a file of inputs, one per line
-  std::string csv;                  // --csv: one row per fruit
+  std::string shard;                // --shard K/N
+  std::string images;               // --images: a directory for the annotated PNGs
+  BatchOutputs outputs;             // --out --csv --report --ply --size-classes
   int jobs = 1;
   bool quiet = false;
-  std::string detections, out, intrinsics;
+  std::string detections, intrinsics;
   double min_radius = 0.025, max_radius = 0.065;
   double map_resolution = 0.01, gripper_radius = 0.03;
   std::vector<double> depth_noise;  // sigma0_m per_m2
@@ -86,15 +90,76 @@ std::vector<io::NamedPath> inputsOf(const AnalyzeArgs& a) {
   return in;
 }
 
-// One input: read, detect (or take --detections), lift, fit, plan. With `table` the whole
-// report of today's single-input command goes to log, else one summary line.
+// The annotated image of an input (analyze --images), named by the input alone so that every
+// run and shard names it alike; "" without --images.
+std::string annotatedPath(const AnalyzeArgs& a, const std::string& input) {
+  if (a.images.empty()) return "";
+  return (std::filesystem::path(a.images) / report::annotatedImageName(input)).string();
+}
+
+// The depth model: --depth-noise, else --sensor, else what the input says, else the D415
+// default; then tightened by the noise measured in this frame (never widened). `from` says
+// where it came from, for the report.
+DepthNoise depthModel(const AnalyzeArgs& a, const Frame& f, std::string& from) {
+  DepthNoise noise;
+  if (!a.depth_noise.empty()) {
+    if (!a.sensor.empty()) throw Error("--depth-noise and --sensor both set the noise model: give one");
+    noise = {a.depth_noise[0], 0.0, a.depth_noise[1]};
+    std::string why;
+    if (!noise.IsValid(&why)) throw Error("--depth-noise: " + why);
+    from = "--depth-noise";
+  } else {
+    const std::string name = !a.sensor.empty() ? a.sensor : (!f.sensor.empty() ? f.sensor : "realsense-d415");
+    noise = sensorPreset(name).noise;
+    from = name + (!a.sensor.empty() ? " (--sensor)" : (!f.sensor.empty() ? " (named by the input)" : " (default; pass --sensor)"));
+  }
+  if (!a.no_noise_estimate) {
+    const cloud::NoiseEstimate est = cloud::estimateDepthNoise(*f.cloud, noise);
+    noise = est.noise;
+    from += "; " + est.summary();
+  }
+  return noise;
+}
+
+// One input: read, detect (or take --detections), lift, fit, plan; with --images also its
+// annotated picture. With `table` the whole report of the single-input command goes to log,
+// else one summary line. keep_cloud keeps the frame's cloud (a one-input PLY).
 struct OneResult {
   io::FrameResult fr;
   map::ObstacleMap map;
+  std::optional<OrganizedCloud> cloud;
 };
 
-OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::optional<Pose>& T_base_gripper,
-                     const detect::Detector* detector, bool table, std::ostream& log) {
+void logTable(const io::FrameResult& fr, const Frame& f, size_t n_dets, const std::string& det_source,
+              const std::string& model_from, const HarvestPlan& hp, const HarvestOptions& ho, std::ostream& log) {
+  int ok = 0;
+  for (const auto& fruit : fr.fruits) ok += fruit.status == "ok";
+  log << f.source << ": " << f.intrinsics.width << "x" << f.intrinsics.height << ", " << n_dets << " detections ("
+      << det_source << "), " << ok << " apples located\n";
+  log << "  depth model: " << model_from << "\n";
+  log << "  " << fr.clusters.size() << " picking clusters, " << hp.plan.order.size() << " fruits planned ("
+      << hp.plan.method << ", path " << std::fixed << std::setprecision(2) << hp.plan.path_length_m << " m, "
+      << std::setprecision(1) << hp.plan.time_s << " s at " << ho.plan.speed_m_s * 1000 << " mm/s), "
+      << hp.plan.skipped.size() << " skipped\n";
+  for (const auto& s : hp.plan.skipped) log << "  skipped " << s.id << ": " << s.reason << "\n";
+  log << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible  cluster  pick  clear  blocked_by\n";
+  for (const auto& fruit : fr.fruits) {
+    log << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << fruit.status << std::right;
+    if (fruit.center_m) {
+      const Eigen::Vector3d& c = *fruit.center_m;
+      log << std::fixed << std::setprecision(3) << std::setw(8) << c.x() << std::setw(8) << c.y() << std::setw(8)
+          << c.z() << std::setprecision(1) << std::setw(9) << 2000 * fruit.radius_m << std::setw(9)
+          << 1000 * fruit.center_sigma_m.norm() << std::setprecision(2) << std::setw(9) << fruit.visible_fraction
+          << std::setw(9) << fruit.cluster << std::setw(6) << fruit.pick_rank << std::setw(7)
+          << (fruit.approach_clear ? (*fruit.approach_clear ? "yes" : "no") : "-") << "  "
+          << (fruit.blocked_by.empty() ? "-" : fruit.blocked_by);
+    }
+    log << "\n";
+  }
+}
+
+OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::optional<Pose>& T_base_camera,
+                     const detect::Detector* detector, bool table, bool keep_cloud, std::ostream& log) {
   Frame f = io::readFrameInput(input, a.intrinsics, inputLimits());
   for (const auto& w : cloud::depthWarnings(*f.cloud, f.depth.empty() ? f.source : f.source + "/depth.png"))
     log << "warning: " << w << "\n";
@@ -113,90 +178,59 @@ OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::
   config.radius = {a.min_radius, a.max_radius};
   config.map_resolution_m = a.map_resolution;
   config.gripper_radius_m = a.gripper_radius;
-  LocalizeOptions o;
-  // The depth model: --depth-noise, else --sensor, else what the input says, else the
-  // D415 default; then tightened by the noise measured in this frame (never widened).
   std::string model_from;
-  if (!a.depth_noise.empty()) {
-    if (!a.sensor.empty()) throw Error("--depth-noise and --sensor both set the noise model: give one");
-    o.fit.depth_noise = {a.depth_noise[0], 0.0, a.depth_noise[1]};
-    std::string why;
-    if (!o.fit.depth_noise.IsValid(&why)) throw Error("--depth-noise: " + why);
-    model_from = "--depth-noise";
-  } else {
-    const std::string name = !a.sensor.empty() ? a.sensor : (!f.sensor.empty() ? f.sensor : "realsense-d415");
-    o.fit.depth_noise = sensorPreset(name).noise;
-    model_from = name + (!a.sensor.empty() ? " (--sensor)" : (!f.sensor.empty() ? " (named by the input)" : " (default; pass --sensor)"));
-  }
-  if (!a.no_noise_estimate) {
-    const cloud::NoiseEstimate est = cloud::estimateDepthNoise(*f.cloud, o.fit.depth_noise);
-    o.fit.depth_noise = est.noise;
-    model_from += "; " + est.summary();
-  }
-  o = config.localizeOptions(o.fit.depth_noise);
-  std::vector<Fruit> fruits = localizeFruits(*f.cloud, f.intrinsics, dets, o);
-  std::optional<Pose> T_base_camera;
-  if (!a.hand_eye.empty()) {
-    const io::HandEyeFile he = io::readHandEyeYaml(a.hand_eye);
-    T_base_camera = cameraInBase(he.mode, he.T, T_base_gripper, a.hand_eye, "--gripper-pose (T_base_gripper, tx ty tz qx qy qz qw)");
-    for (auto& fruit : fruits)
-      if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
-  }
-  const HarvestOptions ho = config.harvestOptions(o.fit.depth_noise);
-  map::ObstacleMap obstacle_map;
-  const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fruits, ho, &obstacle_map);
+  const DepthNoise noise = depthModel(a, f, model_from);
+  std::vector<Fruit> fruits = localizeFruits(*f.cloud, f.intrinsics, dets, config.localizeOptions(noise));
+  const HarvestOptions ho = config.harvestOptions(noise);
+  OneResult r;
+  const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fruits, ho, &r.map);
   if (T_base_camera)
-    for (auto& fruit : fruits)
+    for (auto& fruit : fruits) {
+      if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
       if (fruit.approach_dir_m) fruit.approach_dir_base = T_base_camera->linear() * *fruit.approach_dir_m;
-  io::FrameResult fr = io::frameResult(f.source, f.intrinsics, std::move(fruits), hp.clusters, hp.plan.order);
-  if (!table) {
-    int ok = 0;
-    for (const auto& fruit : fr.fruits) ok += fruit.status == "ok";
-    log << f.source << ": " << dets.size() << " detections, " << ok << " apples located, " << fr.clusters.size()
-        << " picking clusters\n";
-    return {std::move(fr), std::move(obstacle_map)};
-  }
-  int ok = 0;
-  for (const auto& fruit : fr.fruits) ok += fruit.status == "ok";
-  log << f.source << ": " << f.intrinsics.width << "x" << f.intrinsics.height << ", " << dets.size()
-            << " detections (" << det_source << "), " << ok << " apples located\n";
-  log << "  depth model: " << model_from << "\n";
-  log << "  " << fr.clusters.size() << " picking clusters, " << hp.plan.order.size() << " fruits planned ("
-            << hp.plan.method << ", path " << std::fixed << std::setprecision(2) << hp.plan.path_length_m << " m, "
-            << std::setprecision(1) << hp.plan.time_s << " s at " << ho.plan.speed_m_s * 1000 << " mm/s), "
-            << hp.plan.skipped.size() << " skipped\n";
-  for (const auto& s : hp.plan.skipped) log << "  skipped " << s.id << ": " << s.reason << "\n";
-  log << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible  cluster  pick  clear  blocked_by\n";
-  for (const auto& fruit : fr.fruits) {
-    log << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << fruit.status << std::right;
-    if (fruit.center_m) {
-      const Eigen::Vector3d& c = *fruit.center_m;
-      log << std::fixed << std::setprecision(3) << std::setw(8) << c.x() << std::setw(8) << c.y()
-                << std::setw(8) << c.z() << std::setprecision(1) << std::setw(9) << 2000 * fruit.radius_m
-                << std::setw(9) << 1000 * fruit.center_sigma_m.norm() << std::setprecision(2) << std::setw(9)
-                << fruit.visible_fraction << std::setw(9) << fruit.cluster << std::setw(6) << fruit.pick_rank
-                << std::setw(7) << (fruit.approach_clear ? (*fruit.approach_clear ? "yes" : "no") : "-") << "  "
-                << (fruit.blocked_by.empty() ? "-" : fruit.blocked_by);
     }
-    log << "\n";
+  r.fr = io::frameResult(f.source, f.intrinsics, std::move(fruits), hp.clusters, hp.plan.order);
+  if (const std::string png = annotatedPath(a, input); !png.empty()) {
+    report::writePng(png, report::annotateFrame(f.color, r.fr));
+    r.fr.annotated_png = png;
   }
-  return {std::move(fr), std::move(obstacle_map)};
+  if (table) {
+    logTable(r.fr, f, dets.size(), det_source, model_from, hp, ho, log);
+  } else {
+    int ok = 0;
+    for (const auto& fruit : r.fr.fruits) ok += fruit.status == "ok";
+    log << f.source << ": " << dets.size() << " detections, " << ok << " apples located, " << r.fr.clusters.size()
+        << " picking clusters\n";
+  }
+  if (keep_cloud) r.cloud = std::move(f.cloud);
+  return r;
+}
+
+// Today's one-input command: the full table, the map, and any output asked for.
+int analyzeSingle(const AnalyzeArgs& a, const std::optional<Pose>& T_base_camera) {
+  const auto detector = a.detections.empty() ? makeDetectorFromFlags(a.det) : nullptr;
+  OneResult r = analyzeOne(a, a.inputs[0], T_base_camera, detector.get(), true, !a.outputs.ply.empty(), std::cout);
+  if (!a.map_out.empty()) r.map.save(a.map_out);
+  writeBatchOutputs(a.outputs, {r.fr}, {}, r.cloud ? &*r.cloud : nullptr, std::cout);
+  if (!a.outputs.out.empty()) std::cout << "results: " << a.outputs.out << "\n";
+  return 0;
+}
+
+// "[#######-------]  12/20  3.1 frames/s  ETA 3 s" on stderr, redrawn in place.
+void drawProgress(size_t k, size_t n, double seconds) {
+  constexpr int kWidth = 28;
+  const int filled = static_cast<int>(kWidth * k / std::max<size_t>(n, 1));
+  const double rate = k / std::max(seconds, 1e-9);
+  std::fprintf(stderr, "\r[%s%s] %zu/%zu  %.1f frames/s  ETA %.0f s   ", std::string(static_cast<size_t>(filled), '#').c_str(),
+               std::string(static_cast<size_t>(kWidth - filled), '-').c_str(), k, n, rate,
+               static_cast<double>(n - k) / std::max(rate, 1e-9));
+  std::fflush(stderr);
 }
 
 // Every input, in order, on --jobs workers (each with its own detector: a network is not
 // shared between threads). A failed input becomes an error entry naming it; the others go on.
 // Results are stored by input index, so they do not depend on the number of jobs.
-int analyzeAll(const AnalyzeArgs& a, const std::optional<Pose>& T_base_gripper) {
-  const bool single = a.inputs.size() == 1;
-  if (single) {
-    const auto detector = a.detections.empty() ? makeDetectorFromFlags(a.det) : nullptr;
-    OneResult r = analyzeOne(a, a.inputs[0], T_base_gripper, detector.get(), true, std::cout);
-    if (!a.map_out.empty()) r.map.save(a.map_out);
-    if (!a.out.empty()) io::writeResultsJson(a.out, {r.fr});
-    if (!a.csv.empty()) io::writeFruitsCsv(a.csv, {r.fr});
-    if (!a.out.empty()) std::cout << "results: " << a.out << "\n";
-    return 0;
-  }
+std::vector<io::FrameResult> analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_camera) {
   const size_t n = a.inputs.size();
   // The jobs are the parallelism: each detector runs single-threaded, so that OpenCV's pool
   // does not put more threads than cores on the machine.
@@ -209,16 +243,16 @@ int analyzeAll(const AnalyzeArgs& a, const std::optional<Pose>& T_base_gripper) 
   const auto t0 = std::chrono::steady_clock::now();
   // The first detector is made here: a detector that cannot be built (a bad --model) is the
   // command's error, not every input's.
-  const int jobs = std::min<int>(a.jobs, static_cast<int>(n));
+  const int jobs = std::max(1, std::min<int>(a.jobs, static_cast<int>(n)));
   std::vector<std::unique_ptr<detect::Detector>> detectors(static_cast<size_t>(jobs));
-  detectors[0] = makeDetectorFromFlags(a.det);
+  if (a.detections.empty()) detectors[0] = makeDetectorFromFlags(a.det);
   auto worker = [&](int j) {
     std::unique_ptr<detect::Detector>& detector = detectors[static_cast<size_t>(j)];
     for (size_t i = next++; i < n; i = next++) {
       std::ostringstream log;
       try {
-        if (!detector) detector = makeDetectorFromFlags(a.det);
-        results[i] = analyzeOne(a, a.inputs[i], T_base_gripper, detector.get(), false, log).fr;
+        if (!detector && a.detections.empty()) detector = makeDetectorFromFlags(a.det);
+        results[i] = analyzeOne(a, a.inputs[i], T_base_camera, detector.get(), false, false, log).fr;
       } catch (const std::exception& e) {
         results[i] = io::FrameResult{};
         results[i].source = a.inputs[i];
@@ -228,11 +262,8 @@ int analyzeAll(const AnalyzeArgs& a, const std::optional<Pose>& T_base_gripper) 
       lines[i] = log.str();
       const size_t k = ++done;
       if (progress) {
-        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const std::lock_guard<std::mutex> lock(progress_mutex);
-        std::fprintf(stderr, "\r[%zu/%zu] %.1f frames/s, ETA %.0f s   ", k, n, k / std::max(s, 1e-9),
-                     (n - k) * s / static_cast<double>(k));
-        std::fflush(stderr);
+        drawProgress(k, n, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       }
     }
   };
@@ -240,16 +271,76 @@ int analyzeAll(const AnalyzeArgs& a, const std::optional<Pose>& T_base_gripper) 
   for (int j = 0; j < jobs; ++j) pool.emplace_back(worker, j);
   for (auto& t : pool) t.join();
   if (progress) std::fprintf(stderr, "\n");
-  int failed = 0;
-  for (size_t i = 0; i < n; ++i) {
-    if (!a.quiet) std::cout << lines[i];
-    failed += !results[i].error.empty();
+  if (!a.quiet)
+    for (const auto& line : lines) std::cout << line;
+  return results;
+}
+
+// Checks what can be checked before any work (so a typo costs no hours of analysis), then runs
+// the one-input command or the batch.
+int runAnalyze(AnalyzeArgs& a) {
+  std::vector<std::string> named = a.inputs;
+  if (!a.list.empty()) {
+    const std::vector<std::string> listed = readInputList(a.list);
+    named.insert(named.end(), listed.begin(), listed.end());
   }
-  if (!a.out.empty()) io::writeResultsJson(a.out, results);
-  if (!a.csv.empty()) io::writeFruitsCsv(a.csv, results);
-  std::cout << n << " inputs, " << n - failed << " analysed, " << failed << " failed";
-  if (!a.out.empty()) std::cout << "; results: " << a.out;
-  if (!a.csv.empty()) std::cout << "; fruits: " << a.csv;
+  if (named.empty()) throw Error("analyze: give an input (frame directory or .pcd), or --list FILE");
+  const io::BatchInputs expanded = io::expandBatchInputs(named);
+  for (const auto& note : expanded.notes) std::cerr << "pomona: note: " << note << "\n";
+  const bool single = named.size() == 1 && a.list.empty() && a.shard.empty() && expanded.inputs.size() == 1 &&
+                      expanded.inputs[0] == named[0];
+  io::ShardInfo shard_info;
+  a.inputs = expanded.inputs;
+  if (!a.shard.empty()) {
+    const io::Shard shard = io::parseShard(a.shard);
+    shard_info = {shard.index, shard.count, a.inputs.size()};
+    a.inputs = io::shardInputs(a.inputs, shard);
+  }
+  if (!single && !a.detections.empty())
+    throw Error("--detections applies to one input (it holds one frame's boxes); " + std::to_string(a.inputs.size()) +
+                " inputs given");
+  if (!single && !a.map_out.empty()) throw Error("--map-out applies to one input (each frame's map is in its camera frame)");
+  std::vector<io::NamedPath> outputs = batchOutputPaths(a.outputs);
+  outputs.push_back({a.map_out, "--map-out"});
+  io::checkOutputPaths(inputsOf(a), outputs);
+  reportOptions(a.outputs);  // --size-classes and --histogram-bin checked before the work
+  if (!a.images.empty()) {
+    std::error_code ec;
+    if (std::filesystem::exists(a.images, ec) && !std::filesystem::is_directory(a.images, ec))
+      throw Error("--images " + a.images + ": exists and is not a directory");
+    std::filesystem::create_directories(a.images, ec);
+    if (ec) throw Error("--images " + a.images + ": cannot create the directory (" + ec.message() + ")");
+    std::set<std::string> names;
+    for (const auto& input : a.inputs)
+      if (!names.insert(report::annotatedImageName(input)).second)
+        throw Error("--images: two inputs map to one image name (" + report::annotatedImageName(input) + "); rename one");
+  }
+  if (!a.gripper_pose.empty() && a.hand_eye.empty())
+    throw Error("--gripper-pose needs --hand-eye FILE (the pose maps the camera into the base frame through it)");
+  if (!(a.min_radius > 0 && a.min_radius < a.max_radius && a.max_radius < 1))
+    throw Error("--min-radius and --max-radius: need 0 < min < max < 1 (metres)");
+  if (!(a.map_resolution >= 0.001 && a.map_resolution <= 0.5)) throw Error("--map-resolution: must be in [0.001, 0.5] metres");
+  if (!(a.gripper_radius > 0 && a.gripper_radius < 1)) throw Error("--gripper-radius: must be in (0, 1) metres");
+  std::optional<Pose> T_base_camera;
+  if (!a.hand_eye.empty()) {
+    const std::optional<Pose> T_base_gripper =
+        a.gripper_pose.empty() ? std::nullopt
+                               : std::optional<Pose>(poseFromXyzQuaternion(a.gripper_pose, "--gripper-pose",
+                                                                           inputLimits().max_pose_translation_m));
+    const io::HandEyeFile he = io::readHandEyeYaml(a.hand_eye);
+    T_base_camera = cameraInBase(he.mode, he.T, T_base_gripper, a.hand_eye, "--gripper-pose (T_base_gripper, tx ty tz qx qy qz qw)");
+  }
+  if (single) return analyzeSingle(a, T_base_camera);
+  const std::vector<io::FrameResult> results = analyzeBatch(a, T_base_camera);
+  size_t failed = 0;
+  for (const auto& r : results) failed += !r.error.empty();
+  writeBatchOutputs(a.outputs, results, shard_info, nullptr, std::cout);
+  std::cout << results.size() << " inputs";
+  if (shard_info.index > 0)
+    std::cout << " (shard " << shard_info.index << "/" << shard_info.count << " of " << shard_info.inputs_total << ")";
+  std::cout << ", " << results.size() - failed << " analysed, " << failed << " failed";
+  if (!a.outputs.out.empty()) std::cout << "; results: " << a.outputs.out;
+  if (!a.outputs.csv.empty()) std::cout << "; fruits: " << a.outputs.csv;
   std::cout << "\n";
   return failed ? 1 : 0;
 }
@@ -258,14 +349,16 @@ int analyzeAll(const AnalyzeArgs& a, const std::optional<Pose>& T_base_gripper) 
 
 void addAnalyze(CLI::App& app, Runner& run) {
   auto a = std::make_shared<AnalyzeArgs>();
-  CLI::App* cmd = app.add_subcommand("analyze", "Locate and size every detected apple in a frame directory or organized PCD");
-  cmd->add_option("inputs", a->inputs, "RGB-D frame directories and organized .pcd files (one keeps the full report)");
+  CLI::App* cmd = app.add_subcommand("analyze", "Locate and size every detected apple in frame directories or organized PCDs");
+  cmd->add_option("inputs", a->inputs,
+                  "RGB-D frame directories, organized .pcd files, directories of them, or quoted globs (one keeps the full report)");
   cmd->add_option("--list", a->list, "A file of inputs, one per line (blank lines and # comments skipped)");
-  cmd->add_option("--csv", a->csv, "Fruits CSV to write: one row per fruit of every input");
+  addBatchOutputOptions(cmd, a->outputs);
+  cmd->add_option("--images", a->images, "Directory for an annotated PNG per frame (created when missing)");
+  cmd->add_option("--shard", a->shard, "Analyse shard K of N of the sorted inputs (K/N); merge with `pomona report merge`");
   cmd->add_option("--jobs", a->jobs, "Inputs analysed in parallel")->capture_default_str()->check(CLI::Range(1, 256));
   cmd->add_flag("--quiet", a->quiet, "No per-input lines and no progress (the summary line stays)");
   cmd->add_option("--detections", a->detections, "Detections JSON (box_xyxy_px per apple); default: run --detector");
-  cmd->add_option("--out", a->out, "Results JSON to write");
   cmd->add_option("--intrinsics", a->intrinsics, "Intrinsics YAML for a PCD input (default: recovered from the grid)");
   cmd->add_option("--min-radius", a->min_radius, "Smallest plausible apple radius, metres")->capture_default_str();
   cmd->add_option("--max-radius", a->max_radius, "Largest plausible apple radius, metres")->capture_default_str();
@@ -283,32 +376,7 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_option("--hand-eye", a->hand_eye, "Hand-eye result YAML: fruits also in the arm base frame (center_base_m)");
   cmd->add_option("--gripper-pose", a->gripper_pose, "T_base_gripper at capture, tx ty tz qx qy qz qw (eye-in-hand)")->expected(7);
   addDetectorOptions(cmd, a->det);
-  cmd->callback([a, &run] {
-    run = [a] {
-      if (!a->list.empty()) {
-        const std::vector<std::string> listed = readInputList(a->list);
-        a->inputs.insert(a->inputs.end(), listed.begin(), listed.end());
-      }
-      if (a->inputs.empty()) throw Error("analyze: give an input (frame directory or .pcd), or --list FILE");
-      if (a->inputs.size() > 1 && !a->detections.empty())
-        throw Error("--detections applies to one input (it holds one frame's boxes); " + std::to_string(a->inputs.size()) +
-                    " inputs given");
-      if (a->inputs.size() > 1 && !a->map_out.empty())
-        throw Error("--map-out applies to one input (each frame's map is in its camera frame)");
-      io::checkOutputPaths(inputsOf(*a), {{a->out, "--out"}, {a->map_out, "--map-out"}, {a->csv, "--csv"}});
-      if (!a->gripper_pose.empty() && a->hand_eye.empty())
-        throw Error("--gripper-pose needs --hand-eye FILE (the pose maps the camera into the base frame through it)");
-      if (!(a->min_radius > 0 && a->min_radius < a->max_radius && a->max_radius < 1))
-        throw Error("--min-radius and --max-radius: need 0 < min < max < 1 (metres)");
-      if (!(a->map_resolution >= 0.001 && a->map_resolution <= 0.5)) throw Error("--map-resolution: must be in [0.001, 0.5] metres");
-      if (!(a->gripper_radius > 0 && a->gripper_radius < 1)) throw Error("--gripper-radius: must be in (0, 1) metres");
-      const std::optional<Pose> T_base_gripper =
-          a->gripper_pose.empty() ? std::nullopt
-                                  : std::optional<Pose>(poseFromXyzQuaternion(a->gripper_pose, "--gripper-pose",
-                                                                              inputLimits().max_pose_translation_m));
-      return analyzeAll(*a, T_base_gripper);
-    };
-  });
+  cmd->callback([a, &run] { run = [a] { return runAnalyze(*a); }; });
 }
 
 }  // namespace pomona::app

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   pomona::app::addEval(app, run);
   pomona::app::addCalibrate(app, run);
   pomona::app::addConfig(app, run);
+  pomona::app::addReport(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -15,6 +15,10 @@ add_library(pomona SHARED
   io/pipeline_config_yaml.cpp
   io/arm_io.cpp
   io/fruits_csv.cpp
+  io/batch_inputs.cpp
+  report/annotate.cpp
+  report/html_report.cpp
+  report/ply_export.cpp
   cloud/organized_cloud.cpp
   cloud/lift.cpp
   cloud/visibility_check.cpp

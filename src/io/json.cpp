@@ -131,8 +131,10 @@ json fruitJson(const Fruit& f) {
   return j;
 }
 
-json resultsJson(const std::vector<FrameResult>& frames) {
+json resultsJson(const std::vector<FrameResult>& frames, const ShardInfo& shard) {
   json out = {{"frames", json::array()}};
+  if (shard.index > 0)
+    out["shard"] = {{"index", shard.index}, {"count", shard.count}, {"inputs_total", shard.inputs_total}};
   for (const auto& fr : frames) {
     if (!fr.error.empty()) {
       out["frames"].push_back({{"source", fr.source}, {"error", fr.error}});
@@ -147,6 +149,7 @@ json resultsJson(const std::vector<FrameResult>& frames) {
                {"pick_order", fr.pick_order}};
     for (const auto& f : fr.fruits) jf["fruits"].push_back(fruitJson(f));
     for (const auto& c : fr.clusters) jf["clusters"].push_back({{"id", c.id}, {"fruit_ids", c.fruit_ids}});
+    if (!fr.annotated_png.empty()) jf["annotated_png"] = fr.annotated_png;
     out["frames"].push_back(jf);
   }
   return out;
@@ -163,6 +166,7 @@ std::optional<Eigen::Vector3d> optVec3(const Ctx& c, const json& j, const char* 
 }  // namespace
 
 std::vector<FrameResult> parseResults(const std::string& path, const json& j);
+ShardInfo parseShardInfo(const std::string& path, const json& j);
 
 std::vector<Detection2D> readDetectionsJson(const std::string& path, const InputLimits& limits) {
   const json j = parseFile(path);
@@ -197,15 +201,23 @@ void writeDetectionsJson(const std::string& path, const std::vector<ImageDetecti
   writeFile(path, j);
 }
 
-std::string resultsJsonString(const std::vector<FrameResult>& frames) { return resultsJson(frames).dump(2); }
-
-void writeResultsJson(const std::string& path, const std::vector<FrameResult>& frames) {
-  writeFile(path, resultsJson(frames));
+std::string resultsJsonString(const std::vector<FrameResult>& frames, const ShardInfo& shard) {
+  return resultsJson(frames, shard).dump(2);
 }
 
-std::vector<FrameResult> readResultsJson(const std::string& path) {
+void writeResultsJson(const std::string& path, const std::vector<FrameResult>& frames, const ShardInfo& shard) {
+  writeFile(path, resultsJson(frames, shard));
+}
+
+std::vector<FrameResult> readResultsJson(const std::string& path) { return readResultsFile(path).frames; }
+
+ResultsFile readResultsFile(const std::string& path) {
   try {
-    return parseResults(path, parseFile(path));
+    const json j = parseFile(path);
+    ResultsFile r;
+    r.frames = parseResults(path, j);
+    r.shard = parseShardInfo(path, j);
+    return r;
   } catch (const json::exception& e) {
     throw Error(path + ": results JSON has a field of the wrong type (" + std::string(e.what()) + ")");
   }
@@ -300,9 +312,29 @@ std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
       }
     }
     if (jf.contains("pick_order")) fr.pick_order = jf["pick_order"].get<std::vector<std::string>>();
+    if (auto png = jf.find("annotated_png"); png != jf.end()) {
+      if (!png->is_string()) Ctx{path, c.where + ".annotated_png"}.fail("expected a string");
+      fr.annotated_png = png->get<std::string>();
+    }
     out.push_back(fr);
   }
   return out;
+}
+
+ShardInfo parseShardInfo(const std::string& path, const json& j) {
+  ShardInfo s;
+  auto it = j.find("shard");
+  if (it == j.end()) return s;
+  const Ctx c{path, "$.shard"};
+  if (!it->is_object()) c.fail("expected {\"index\", \"count\", \"inputs_total\"}");
+  constexpr int kMaxShards = 1000000;
+  s.count = optInt(c, *it, "count", 0, 1, kMaxShards);
+  s.index = optInt(c, *it, "index", 0, 1, kMaxShards);
+  if (s.count == 0 || s.index == 0 || s.index > s.count) c.fail("expected 1 <= index <= count");
+  const double total = optNumber(c, *it, "inputs_total", -1.0);
+  if (total < 0 || total != std::floor(total) || total > 1e15) Ctx{path, "$.shard.inputs_total"}.fail("expected a count");
+  s.inputs_total = static_cast<size_t>(total);
+  return s;
 }
 
 FrameResult frameResult(const std::string& source, const Intrinsics& camera, std::vector<Fruit> fruits,

@@ -33,6 +33,7 @@ struct FrameResult {
   std::vector<Fruit> fruits;
   std::vector<Cluster> clusters;
   std::vector<std::string> pick_order;
+  std::string annotated_png;  // the annotated image written for this frame (analyze --images); "" = none
 };
 
 // One frame's results: fruits as located and planned, clusters as fruit ids per cluster id
@@ -41,10 +42,26 @@ struct FrameResult {
 FrameResult frameResult(const std::string& source, const Intrinsics& camera, std::vector<Fruit> fruits,
                         const std::vector<std::vector<std::string>>& clusters, const std::vector<int>& pick_order);
 
-// {"frames": [{"source", "camera", "fruits", "clusters", "pick_order"}]}; a frame with an error
-// is {"source", "error"} alone.
-void writeResultsJson(const std::string& path, const std::vector<FrameResult>& frames);
-std::string resultsJsonString(const std::vector<FrameResult>& frames);
+// Which part of a sharded batch a results file holds (`analyze --shard K/N`); index 0 = the whole
+// batch. inputs_total is the size of the whole sorted input list, so a merge can tell a missing
+// shard from an empty one.
+struct ShardInfo {
+  int index = 0;
+  int count = 0;
+  size_t inputs_total = 0;
+};
+
+// {"frames": [{"source", "camera", "fruits", "clusters", "pick_order"[, "annotated_png"]}]}; a
+// frame with an error is {"source", "error"} alone. A shard's file also has
+// "shard": {"index", "count", "inputs_total"}.
+void writeResultsJson(const std::string& path, const std::vector<FrameResult>& frames, const ShardInfo& shard = {});
+std::string resultsJsonString(const std::vector<FrameResult>& frames, const ShardInfo& shard = {});
 std::vector<FrameResult> readResultsJson(const std::string& path);
+
+struct ResultsFile {
+  std::vector<FrameResult> frames;
+  ShardInfo shard;
+};
+ResultsFile readResultsFile(const std::string& path);
 
 }  // namespace pomona::io

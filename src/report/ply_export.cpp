@@ -1,0 +1,108 @@
+#include "pomona/report/ply_export.hpp"
+
+#include <cmath>
+#include <cstring>
+
+#include "pomona/error.hpp"
+#include "pomona/io/safe_output.hpp"
+#include "pomona/report/annotate.hpp"
+
+namespace pomona::report {
+
+namespace {
+
+struct Vertex {
+  float x, y, z;
+  std::uint8_t r, g, b;
+  std::int32_t frame;
+};
+
+void put(std::string& out, const void* p, size_t n) { out.append(static_cast<const char*>(p), n); }
+
+bool littleEndian() {
+  const std::uint16_t one = 1;
+  std::uint8_t first;
+  std::memcpy(&first, &one, 1);
+  return first == 1;
+}
+
+// A UV sphere: a pole, rings of `seg` vertices, the other pole; triangles between them, wound
+// counter-clockwise seen from outside (normals point out).
+void addSphere(const Eigen::Vector3d& c, double r, int seg, const std::array<std::uint8_t, 3>& bgr, int frame,
+               std::vector<Vertex>& v, std::vector<std::array<std::int32_t, 3>>& f) {
+  const int rings = seg / 2;
+  const auto base = static_cast<std::int32_t>(v.size());
+  auto add = [&](const Eigen::Vector3d& p) {
+    v.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), bgr[2], bgr[1], bgr[0], frame});
+  };
+  add(c + Eigen::Vector3d(0, 0, r));
+  for (int i = 1; i < rings; ++i) {
+    const double th = M_PI * i / rings;
+    for (int j = 0; j < seg; ++j) {
+      const double ph = 2 * M_PI * j / seg;
+      add(c + r * Eigen::Vector3d(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)));
+    }
+  }
+  add(c - Eigen::Vector3d(0, 0, r));
+  const std::int32_t south = static_cast<std::int32_t>(v.size()) - 1;
+  auto ring = [&](int i, int j) { return base + 1 + (i - 1) * seg + (j % seg); };
+  for (int j = 0; j < seg; ++j) f.push_back({base, ring(1, j), ring(1, j + 1)});
+  for (int i = 1; i + 1 < rings; ++i)
+    for (int j = 0; j < seg; ++j) {
+      f.push_back({ring(i, j), ring(i + 1, j + 1), ring(i, j + 1)});
+      f.push_back({ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)});
+    }
+  for (int j = 0; j < seg; ++j) f.push_back({south, ring(rings - 1, j + 1), ring(rings - 1, j)});
+}
+
+}  // namespace
+
+bool PlyOptions::IsValid(std::string* why) const {
+  if (sphere_segments >= 4 && sphere_segments <= 128 && cloud_stride >= 1 && cloud_stride <= 64) return true;
+  if (why) *why = "PLY options: sphere segments must be in [4, 128] and the cloud stride in [1, 64]";
+  return false;
+}
+
+void writeApplesPly(const std::string& path, const std::vector<io::FrameResult>& frames, const OrganizedCloud* cloud,
+                    const PlyOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error(path + ": " + why);
+  if (cloud && o.frame == PlyFrame::kBase)
+    throw Error(path + ": a cloud is in its camera frame; it cannot go into a PLY of base-frame apples");
+  if (!littleEndian()) throw Error(path + ": PLY export writes little-endian data and this machine is big-endian");
+  std::vector<Vertex> v;
+  std::vector<std::array<std::int32_t, 3>> faces;
+  if (cloud)
+    for (int y = 0; y < cloud->height; y += o.cloud_stride)
+      for (int x = 0; x < cloud->width; x += o.cloud_stride) {
+        const size_t i = cloud->index(x, y);
+        if (!cloud->valid(i)) continue;
+        const Eigen::Vector3f& p = cloud->xyz[i];
+        v.push_back({p.x(), p.y(), p.z(), cloud->bgr[i][2], cloud->bgr[i][1], cloud->bgr[i][0], 0});
+      }
+  for (size_t k = 0; k < frames.size(); ++k)
+    for (const Fruit& f : frames[k].fruits) {
+      if (f.status != "ok" || !f.center_m || !(f.radius_m > 0)) continue;
+      const std::optional<Eigen::Vector3d>& c = o.frame == PlyFrame::kBase ? f.center_base_m : f.center_m;
+      if (!c || !c->allFinite()) continue;
+      if (v.size() > static_cast<size_t>(INT32_MAX) - 20000) throw Error(path + ": too many vertices for one PLY file");
+      addSphere(*c, f.radius_m, o.sphere_segments, clusterColour(f.cluster), static_cast<int>(k), v, faces);
+    }
+  std::string out = "ply\nformat binary_little_endian 1.0\ncomment pomona fitted apples, metres, ";
+  out += o.frame == PlyFrame::kBase ? "arm base frame\n" : "camera optical frame (x right, y down, z forward)\n";
+  out += "element vertex " + std::to_string(v.size()) +
+         "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+         "property uchar blue\nproperty int frame\nelement face " +
+         std::to_string(faces.size()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  out.reserve(out.size() + v.size() * 19 + faces.size() * 13);
+  for (const Vertex& p : v) {
+    put(out, &p.x, 4), put(out, &p.y, 4), put(out, &p.z, 4);
+    put(out, &p.r, 1), put(out, &p.g, 1), put(out, &p.b, 1);
+    put(out, &p.frame, 4);
+  }
+  const std::uint8_t three = 3;
+  for (const auto& t : faces) put(out, &three, 1), put(out, t.data(), 12);
+  io::writeTextFileAtomically(path, out, "the PLY file");
+}
+
+}  // namespace pomona::report
