@@ -11,6 +11,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-onnx
   python3-dev pybind11-dev python3-pytest
+  chromium parallel  # the report's browser test; the sharded batch recipe (docs/batch.md)
 )
 case "${1:-}" in
   --train) packages+=(python3-torch python3-opencv) ;;

@@ -33,7 +33,7 @@ CliRun cli(const std::string& args) {
 
 TEST(Cli, HelpForEverySubcommand) {
   EXPECT_EQ(cli("--help").code, 0);
-  for (const char* sub : {"synth", "synth calib", "analyze", "detect", "eval detect", "calibrate handeye", "calibrate camera", "calibrate plan", "calibrate check", "calibrate arm", "config"}) {
+  for (const char* sub : {"synth", "synth calib", "analyze", "detect", "eval detect", "calibrate handeye", "calibrate camera", "calibrate plan", "calibrate check", "calibrate arm", "config", "report merge"}) {
     const CliRun r = cli(std::string(sub) + " --help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_NE(r.out.find("--"), std::string::npos) << sub;
@@ -228,17 +228,19 @@ TEST(Cli, AnalyzeManyInputsKeepsGoingPastABadOneAndIsTheSameOnTwoJobs) {
   EXPECT_EQ(two.out.find("ERROR"), std::string::npos) << two.out;  // --quiet: the summary line only
   EXPECT_EQ(pomona::test::readBytes(d + "/r1.json"), pomona::test::readBytes(d + "/r2.json"));
   EXPECT_EQ(pomona::test::readBytes(d + "/f1.csv"), pomona::test::readBytes(d + "/f2.csv"));
+  // Sorted by path: the scratch directory (under build/) before data/samples.
   const auto frames = pomona::io::readResultsJson(d + "/r1.json");
   ASSERT_EQ(frames.size(), 3u);
-  EXPECT_TRUE(frames[0].error.empty());
-  EXPECT_NE(frames[1].error.find("bad.pcd"), std::string::npos) << frames[1].error;
+  EXPECT_NE(frames[0].error.find("bad.pcd"), std::string::npos) << frames[0].error;
+  EXPECT_EQ(frames[1].source, d415);
+  EXPECT_TRUE(frames[1].error.empty());
   EXPECT_TRUE(frames[2].error.empty());
   EXPECT_FALSE(frames[2].fruits.empty());
   // The CSV: a header, a row per fruit, one row for the failed input.
   const std::string csv = pomona::test::readBytes(d + "/f1.csv");
   size_t rows = 0;
   for (char c : csv) rows += c == '\n';
-  EXPECT_EQ(rows, 1 + frames[0].fruits.size() + 1 + frames[2].fruits.size());
+  EXPECT_EQ(rows, 1 + 1 + frames[1].fruits.size() + frames[2].fruits.size());
   EXPECT_EQ(csv.rfind("frame,id,status,x_m,", 0), 0u);
   // One frame's boxes or map do not apply to many frames.
   EXPECT_EQ(cli("analyze " + d415 + " " + zed + " --detections " + d415 + "/detections.json").code, 2);
@@ -268,4 +270,100 @@ TEST(Cli, ConfigDumpCheckAndCalibrateArm) {
   EXPECT_NE(arm.out.find("residual RMS"), std::string::npos) << arm.out;
   EXPECT_EQ(pomona::io::readCartesianArmYaml(d + "/arm.yaml").axes[2].n_samples, 9);
   EXPECT_EQ(cli("calibrate arm --pairs " + pairs + " --out " + d + "/a2.yaml --workspace 0 0 0 -1 1 1").code, 2);
+}
+
+namespace {
+
+// Synthetic frames d/frames/f1..fn (frame directories with truth) and a corrupt PCD between
+// them, for the batch tests.
+std::string batchScenes(const std::string& name, int n) {
+  const std::string d = pomona::test::scratch(name);
+  for (int i = 1; i <= n; ++i) {
+    const CliRun r = cli("synth --seed " + std::to_string(i) + " --out " + d + "/frames/f" + std::to_string(i));
+    EXPECT_EQ(r.code, 0) << r.out;
+  }
+  pomona::test::writeBytes(d + "/frames/f15.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\n");
+  return d;
+}
+
+std::string withoutGeneratedLine(std::string html) {
+  const size_t a = html.find("<p class=\"generated\">");
+  if (a == std::string::npos) return html;
+  return html.erase(a, html.find('\n', a) - a);
+}
+
+}  // namespace
+
+TEST(Cli, AnalyzeBatchWritesAnnotatedImagesReportAndPly) {
+  // Issue 11: a directory of frames expands to its frame directories and PCDs (sorted); the
+  // annotated PNGs, the HTML report and the PLY come from the same results.
+  const std::string d = batchScenes("cli_report", 2);
+  const CliRun r = cli("analyze " + d + "/frames --jobs 2 --out " + d + "/r.json --images " + d + "/img --report " + d +
+                       "/report.html --ply " + d + "/a.ply --size-classes 55,65,75");
+  EXPECT_EQ(r.code, 1) << r.out;  // the corrupt PCD
+  EXPECT_NE(r.out.find("3 inputs, 2 analysed, 1 failed"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("report: " + d + "/report.html"), std::string::npos) << r.out;
+  const auto frames = pomona::io::readResultsJson(d + "/r.json");
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_EQ(frames[0].source, d + "/frames/f1");
+  EXPECT_EQ(frames[2].source, d + "/frames/f2");
+  const std::string html = pomona::test::readBytes(d + "/report.html");
+  for (int i : {0, 2}) {
+    ASSERT_FALSE(frames[static_cast<size_t>(i)].annotated_png.empty());
+    EXPECT_GT(pomona::test::readBytes(frames[static_cast<size_t>(i)].annotated_png).size(), 1000u);
+    EXPECT_NE(html.find("href=\"img/" + std::filesystem::path(frames[static_cast<size_t>(i)].annotated_png).filename().string()),
+              std::string::npos);
+  }
+  EXPECT_NE(html.find("f15.pcd"), std::string::npos);
+  EXPECT_NE(html.find("55&ndash;65 mm"), std::string::npos);
+  EXPECT_NE(html.find("&ge; 75 mm"), std::string::npos);
+  EXPECT_EQ(pomona::test::readBytes(d + "/a.ply").rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
+  // Bad report options are refused before any work.
+  EXPECT_EQ(cli("analyze " + d + "/frames --size-classes 70,60 --report " + d + "/x.html").code, 2);
+  EXPECT_EQ(cli("analyze '" + d + "/nothing*' --out " + d + "/x.json").code, 2);
+}
+
+TEST(Cli, ShardsMergeIntoWhatOneRunWrites) {
+  // Issue 11: --shard K/N over the sorted inputs and `report merge` give the single run's JSON
+  // and CSV byte for byte, and its HTML apart from the generated-at line.
+  const std::string d = batchScenes("cli_shards", 3);
+  const std::string in = "'" + d + "/frames/*' --detector colour --images " + d + "/img";
+  const auto outs = [&](const std::string& tag) {
+    return " --out " + d + "/" + tag + ".json --csv " + d + "/" + tag + ".csv --report " + d + "/" + tag + ".html";
+  };
+  ASSERT_EQ(cli("analyze " + in + outs("all")).code, 1);
+  ASSERT_EQ(cli("analyze " + in + " --shard 1/2 --out " + d + "/s1.json").code, 1);  // f1, f15.pcd
+  ASSERT_EQ(cli("analyze " + in + " --shard 2/2 --out " + d + "/s2.json").code, 0);  // f2, f3
+  const CliRun m = cli("report merge " + d + "/s2.json " + d + "/s1.json" + outs("merged"));
+  ASSERT_EQ(m.code, 0) << m.out;
+  EXPECT_NE(m.out.find("2 shards merged: 4 inputs, 1 failed"), std::string::npos) << m.out;
+  for (const char* ext : {".json", ".csv"})
+    EXPECT_EQ(pomona::test::readBytes(d + "/all" + ext), pomona::test::readBytes(d + "/merged" + ext)) << ext;
+  EXPECT_EQ(withoutGeneratedLine(pomona::test::readBytes(d + "/all.html")),
+            withoutGeneratedLine(pomona::test::readBytes(d + "/merged.html")));
+  // What a merge refuses: a missing shard, one given twice, a whole run's results.
+  const CliRun missing = cli("report merge " + d + "/s1.json --out " + d + "/x.json");
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.out.find("shard 2/2 is missing"), std::string::npos) << missing.out;
+  EXPECT_NE(cli("report merge " + d + "/s1.json " + d + "/s1.json --out " + d + "/x.json").out.find("given twice"),
+            std::string::npos);
+  EXPECT_NE(cli("report merge " + d + "/all.json --out " + d + "/x.json").out.find("not a shard's results"),
+            std::string::npos);
+  EXPECT_EQ(cli("analyze " + in + " --shard 3/2 --out " + d + "/x.json").code, 2);
+}
+
+TEST(Cli, ShardsRunWithGnuParallel) {
+  // docs/batch.md's recipe: GNU parallel runs the shards, report merge combines them.
+  if (std::system("command -v parallel > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "GNU parallel is not installed (scripts/install-deps.sh installs it)";
+  const std::string d = batchScenes("cli_parallel", 3);
+  const std::string in = "'" + d + "/frames/*' --detector colour --quiet";
+  ASSERT_EQ(cli("analyze " + in + " --out " + d + "/all.json --csv " + d + "/all.csv").code, 1);
+  const std::string cmd = "parallel --will-cite -j 2 " + std::string(POMONA_CLI) + " analyze " + in +
+                          " --shard {}/2 --out " + d + "/shard{}.json ::: 1 2 > " + d + "/parallel.log 2>&1";
+  EXPECT_NE(std::system(cmd.c_str()), 0);  // shard 1 holds the corrupt file: parallel passes its exit 1 on
+  ASSERT_EQ(cli("report merge " + d + "/shard1.json " + d + "/shard2.json --out " + d + "/merged.json --csv " + d +
+                "/merged.csv").code, 0);
+  EXPECT_EQ(pomona::test::readBytes(d + "/all.json"), pomona::test::readBytes(d + "/merged.json"));
+  EXPECT_EQ(pomona::test::readBytes(d + "/all.csv"), pomona::test::readBytes(d + "/merged.csv"));
 }
