@@ -230,7 +230,9 @@ void drawProgress(size_t k, size_t n, double seconds) {
 // Every input, in order, on --jobs workers (each with its own detector: a network is not
 // shared between threads). A failed input becomes an error entry naming it; the others go on.
 // Results are stored by input index, so they do not depend on the number of jobs.
-std::vector<io::FrameResult> analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_camera) {
+// seconds: the batch's own time (detectors made, every input analysed), for the rate it reports.
+std::vector<io::FrameResult> analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_camera,
+                                          double& seconds) {
   const size_t n = a.inputs.size();
   // The jobs are the parallelism: each detector runs single-threaded, so that OpenCV's pool
   // does not put more threads than cores on the machine.
@@ -270,6 +272,7 @@ std::vector<io::FrameResult> analyzeBatch(const AnalyzeArgs& a, const std::optio
   std::vector<std::thread> pool;
   for (int j = 0; j < jobs; ++j) pool.emplace_back(worker, j);
   for (auto& t : pool) t.join();
+  seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (progress) std::fprintf(stderr, "\n");
   if (!a.quiet)
     for (const auto& line : lines) std::cout << line;
@@ -331,14 +334,18 @@ int runAnalyze(AnalyzeArgs& a) {
     T_base_camera = cameraInBase(he.mode, he.T, T_base_gripper, a.hand_eye, "--gripper-pose (T_base_gripper, tx ty tz qx qy qz qw)");
   }
   if (single) return analyzeSingle(a, T_base_camera);
-  const std::vector<io::FrameResult> results = analyzeBatch(a, T_base_camera);
+  double seconds = 0;
+  const std::vector<io::FrameResult> results = analyzeBatch(a, T_base_camera, seconds);
   size_t failed = 0;
   for (const auto& r : results) failed += !r.error.empty();
   writeBatchOutputs(a.outputs, results, shard_info, nullptr, std::cout);
   std::cout << results.size() << " inputs";
   if (shard_info.index > 0)
     std::cout << " (shard " << shard_info.index << "/" << shard_info.count << " of " << shard_info.inputs_total << ")";
-  std::cout << ", " << results.size() - failed << " analysed, " << failed << " failed";
+  std::cout << ", " << results.size() - failed << " analysed, " << failed << " failed in " << std::fixed
+            << std::setprecision(2) << seconds << " s (" << std::setprecision(1)
+            << static_cast<double>(results.size()) / std::max(seconds, 1e-9) << " frames/s on " << a.jobs << " job"
+            << (a.jobs > 1 ? "s" : "") << ")";
   if (!a.outputs.out.empty()) std::cout << "; results: " << a.outputs.out;
   if (!a.outputs.csv.empty()) std::cout << "; fruits: " << a.outputs.csv;
   std::cout << "\n";

@@ -352,8 +352,10 @@ TEST(Cli, ShardsMergeIntoWhatOneRunWrites) {
   EXPECT_EQ(cli("analyze " + in + " --shard 3/2 --out " + d + "/x.json").code, 2);
 }
 
-TEST(Cli, ShardsRunWithGnuParallel) {
-  // docs/batch.md's recipe: GNU parallel runs the shards, report merge combines them.
+TEST(Cli, ShardsRunWithGnuParallelAndTheSlurmScript) {
+  // docs/batch.md's recipes: GNU parallel runs the shards, or Slurm array tasks run
+  // scripts/analyze-slurm.sbatch (run here with the variables Slurm sets); report merge
+  // combines them into what one run writes.
   if (std::system("command -v parallel > /dev/null 2>&1") != 0)
     GTEST_SKIP() << "GNU parallel is not installed (scripts/install-deps.sh installs it)";
   const std::string d = batchScenes("cli_parallel", 3);
@@ -366,4 +368,15 @@ TEST(Cli, ShardsRunWithGnuParallel) {
                 "/merged.csv").code, 0);
   EXPECT_EQ(pomona::test::readBytes(d + "/all.json"), pomona::test::readBytes(d + "/merged.json"));
   EXPECT_EQ(pomona::test::readBytes(d + "/all.csv"), pomona::test::readBytes(d + "/merged.csv"));
+  // The Slurm array script: tasks 1 and 2 of 2 over a list file, then the merge.
+  pomona::test::writeBytes(d + "/list.txt", d + "/frames\n");
+  for (int k : {1, 2}) {
+    const std::string task = "SLURM_ARRAY_TASK_ID=" + std::to_string(k) + " SLURM_ARRAY_TASK_COUNT=2 POMONA=" +
+                             std::string(POMONA_CLI) + " " + pomona::test::sourcePath("scripts/analyze-slurm.sbatch") +
+                             " " + d + "/list.txt " + d + "/slurm --detector colour > " + d + "/slurm" + std::to_string(k) + ".log 2>&1";
+    EXPECT_EQ(std::system(task.c_str()), 0) << pomona::test::readBytes(d + "/slurm" + std::to_string(k) + ".log");
+  }
+  ASSERT_EQ(cli("report merge " + d + "/slurm/shards/shard1.json " + d + "/slurm/shards/shard2.json --csv " + d +
+                "/slurm.csv").code, 0);
+  EXPECT_EQ(pomona::test::readBytes(d + "/all.csv"), pomona::test::readBytes(d + "/slurm.csv"));
 }
