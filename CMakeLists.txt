@@ -39,7 +39,7 @@ include(CMakePackageConfigHelpers)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d dnn aruco)
-find_package(PCL 1.10 REQUIRED COMPONENTS common io sample_consensus segmentation kdtree)
+find_package(PCL 1.10 REQUIRED COMPONENTS common io sample_consensus segmentation kdtree features filters search)
 find_package(Ceres 2 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(octomap REQUIRED)

@@ -26,6 +26,7 @@
 #include "detector_args.hpp"
 #include "pomona/cloud/noise_estimate.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
+#include "pomona/cloud3d/find_apples.hpp"
 #include "pomona/depth_noise.hpp"
 #include "pomona/error.hpp"
 #include "pomona/harvest.hpp"
@@ -33,6 +34,7 @@
 #include "pomona/io/calib_io.hpp"
 #include "pomona/io/frame_input.hpp"
 #include "pomona/io/json.hpp"
+#include "pomona/io/pcd.hpp"
 #include "pomona/localize.hpp"
 #include "pomona/pipeline_config.hpp"
 #include "pomona/pose.hpp"
@@ -158,8 +160,46 @@ void logTable(const io::FrameResult& fr, const Frame& f, size_t n_dets, const st
   }
 }
 
+// An unorganized PCD (LiDAR, photogrammetry, merged views: no image grid, so no detector):
+// apples found in 3D by their geometry (cloud3d/find_apples.hpp), then the same clusters,
+// obstacle map and picking order as a camera frame's, all in the cloud's own frame; the map's
+// rays and the approach side come from the cloud's origin.
+OneResult analyzeUnorganized(const AnalyzeArgs& a, const std::string& input, const std::optional<Pose>& T_base_camera,
+                             bool keep_cloud, std::ostream& log) {
+  if (!a.detections.empty() || !a.intrinsics.empty())
+    throw Error(input + ": an unorganized cloud has no image, so --detections and --intrinsics do not apply");
+  const OrganizedCloud row = io::readPcd(input, inputLimits());
+  cloud3d::FindApplesOptions fo;
+  fo.min_radius_m = a.min_radius;
+  fo.max_radius_m = a.max_radius;
+  const cloud3d::FindApplesResult found = cloud3d::findApples(cloud3d::toPointCloud(row), fo);
+  std::vector<Fruit> fruits = found.fruits;
+  PipelineConfig config;
+  config.radius = {a.min_radius, a.max_radius};
+  config.map_resolution_m = a.map_resolution;
+  config.gripper_radius_m = a.gripper_radius;
+  const HarvestOptions ho = config.harvestOptions(sensorPreset("realsense-d415").noise);
+  OneResult r{io::FrameResult{}, map::ObstacleMap(ho.map), std::nullopt};
+  std::vector<fit::Sphere> spheres;
+  for (const auto& f : fruits) spheres.push_back({*f.center_m, f.radius_m});
+  r.map.insertPlain(row, Pose::Identity(), spheres);
+  const HarvestPlan hp = planOnMap(fruits, r.map, Eigen::Vector3d::Zero(), ho);
+  if (T_base_camera)
+    for (auto& fruit : fruits) {
+      if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
+      if (fruit.approach_dir_m) fruit.approach_dir_base = T_base_camera->linear() * *fruit.approach_dir_m;
+    }
+  r.fr = io::frameResult(input, Intrinsics{}, std::move(fruits), hp.clusters, hp.plan.order);
+  log << input << ": unorganized cloud, " << r.fr.fruits.size() << " apples located in 3D, " << r.fr.clusters.size()
+      << " picking clusters (" << found.summary() << ")\n";
+  if (keep_cloud) r.cloud = row;
+  return r;
+}
+
 OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::optional<Pose>& T_base_camera,
                      const detect::Detector* detector, bool table, bool keep_cloud, std::ostream& log) {
+  if (!io::isInputDirectory(input) && !io::isOrganizedPcd(input, inputLimits()))
+    return analyzeUnorganized(a, input, T_base_camera, keep_cloud, log);
   Frame f = io::readFrameInput(input, a.intrinsics, inputLimits());
   for (const auto& w : cloud::depthWarnings(*f.cloud, f.depth.empty() ? f.source : f.source + "/depth.png"))
     log << "warning: " << w << "\n";

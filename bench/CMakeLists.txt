@@ -14,3 +14,6 @@ target_link_libraries(bench_soak PRIVATE pomona::pomona CLI11::CLI11)
 add_executable(bench_pipeline bench_pipeline.cpp)
 target_include_directories(bench_pipeline PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # multi_view_eval.hpp
 target_link_libraries(bench_pipeline PRIVATE pomona::pomona opencv_core CLI11::CLI11)
+add_executable(bench_unorganized bench_unorganized.cpp)  # links PCL itself: its pipeline is the baseline
+target_include_directories(bench_unorganized PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(bench_unorganized PRIVATE pomona::pomona ${PCL_LIBRARIES} CLI11::CLI11)

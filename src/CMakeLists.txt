@@ -23,6 +23,7 @@ add_library(pomona SHARED
   cloud/lift.cpp
   cloud/visibility_check.cpp
   cloud/noise_estimate.cpp
+  cloud3d/find_apples.cpp
   fit/sphere_fit.cpp
   fit/baselines.cpp
   fit/pcl_ransac_sphere.cpp
@@ -58,6 +59,7 @@ add_library(pomona SHARED
   sim/scene_io.cpp
   sim/calib_set.cpp
   sim/multi_view.cpp
+  sim/merged_cloud.cpp
 )
 add_library(pomona::pomona ALIAS pomona)
 set_target_properties(pomona PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

@@ -33,6 +33,7 @@ pomona_test(test_plan)
 pomona_test(test_fusion)
 pomona_test(test_calib)
 pomona_test(test_report)
+pomona_test(test_cloud3d)
 target_include_directories(test_report PRIVATE ${PCL_INCLUDE_DIRS})  # reads the PLY with PCL's reader
 target_link_libraries(test_report PRIVATE ${PCL_LIBRARIES})
 if(TARGET pomona_cli)

@@ -10,6 +10,8 @@
 #include "pomona/io/arm_io.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/io/json.hpp"
+#include "pomona/io/pcd.hpp"
+#include "pomona/sim/merged_cloud.hpp"
 #include "test_util.hpp"
 
 namespace {
@@ -379,4 +381,32 @@ TEST(Cli, ShardsRunWithGnuParallelAndTheSlurmScript) {
   ASSERT_EQ(cli("report merge " + d + "/slurm/shards/shard1.json " + d + "/slurm/shards/shard2.json --csv " + d +
                 "/slurm.csv").code, 0);
   EXPECT_EQ(pomona::test::readBytes(d + "/all.csv"), pomona::test::readBytes(d + "/slurm.csv"));
+}
+
+TEST(Cli, AnalyzeAnUnorganizedCloudFindsApplesIn3d) {
+  // Issue 11: a merged cloud with no image grid: apples found by geometry, then clusters,
+  // picking order, report and PLY as for a camera frame.
+  const std::string d = pomona::test::scratch("cli_unorganized");
+  const pomona::sim::CameraModel cam = pomona::sim::cameraModel("realsense-d415");
+  pomona::sim::SceneOptions so;
+  so.seed = 5;
+  const pomona::sim::Scene world = pomona::sim::generateScene(so, cam);
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& a : world.apples) c += a.center_m / static_cast<double>(world.apples.size());
+  const auto merged = pomona::sim::renderMergedCloud(world, cam, pomona::sim::aroundPoses(c, c.z(), 4), 7);
+  pomona::OrganizedCloud row;
+  row.width = static_cast<int>(merged.cloud.size());
+  row.height = 1;
+  row.xyz = merged.cloud.xyz;
+  row.bgr = merged.cloud.bgr;
+  pomona::io::writeOrganizedPcd(d + "/merged.pcd", row);
+  const CliRun r = cli("analyze " + d + "/merged.pcd --out " + d + "/r.json --report " + d + "/r.html --ply " + d + "/a.ply");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("apples located in 3D"), std::string::npos) << r.out;
+  const auto frames = pomona::io::readResultsJson(d + "/r.json");
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_GE(frames[0].fruits.size(), world.apples.size() / 2);
+  EXPECT_FALSE(frames[0].pick_order.empty());
+  for (const auto& f : frames[0].fruits) EXPECT_GE(f.cluster, -1);
+  EXPECT_EQ(cli("analyze " + d + "/merged.pcd --detections " + d + "/r.json").code, 2);
 }

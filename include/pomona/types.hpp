@@ -83,6 +83,14 @@ struct OrganizedCloud {
   bool empty() const { return width <= 0 || height <= 0; }
 };
 
+// A cloud with no image grid (LiDAR, photogrammetry, views merged in one frame): points in
+// metres in any frame, colour per point or none (bgr empty).
+struct PointCloud {
+  std::vector<Eigen::Vector3f> xyz;
+  std::vector<std::array<std::uint8_t, 3>> bgr;  // empty, or one per point
+  size_t size() const { return xyz.size(); }
+};
+
 // One camera frame: colour, aligned depth, intrinsics and (optionally) the organized cloud.
 struct Frame {
   std::string source;  // where it came from (directory or file)

@@ -31,6 +31,8 @@ bool SphereFitOptions::IsValid(std::string* why) const {
   if (refine_rounds < 1 || max_solver_iterations < 1) return fail("refine_rounds and max_solver_iterations >= 1");
   if (min_points < 4) return fail("min_points must be >= 4");
   if (!(common_error_fraction >= 0)) return fail("common_error_fraction must be >= 0");
+  if (residual == SphereResidual::kOrthogonal && !(point_noise_m > 0 && point_noise_m < 0.1))
+    return fail("point_noise_m must be in (0, 0.1) metres");
   return true;
 }
 
@@ -106,13 +108,28 @@ double rayResidual(const Eigen::Vector3d& p, const double* x, double* J) {
   return (n - r) / kMinCos;
 }
 
+// kOrthogonal's residual |p - c| - r and its Jacobian.
+double orthogonalResidual(const Eigen::Vector3d& p, const double* x, double* J) {
+  const Eigen::Vector3d d = p - Eigen::Vector3d(x[0], x[1], x[2]);
+  const double n = std::max(d.norm(), 1e-12);
+  if (J) {
+    for (int k = 0; k < 3; ++k) J[k] = -d[k] / n;
+    J[3] = -1.0;
+  }
+  return n - x[3];
+}
+
+double pointResidual(SphereResidual mode, const Eigen::Vector3d& p, const double* x, double* J) {
+  return mode == SphereResidual::kAlongRay ? rayResidual(p, x, J) : orthogonalResidual(p, x, J);
+}
+
 // Every inlier's whitened ray residual in one Ceres cost block (one block instead of one per
 // point: a tenth of the solver's set-up time), with the Huber loss folded into each residual
 // as psi = sign(r) sqrt(rho(r^2)), so that sum psi^2 is exactly the Huber objective.
 class InlierResiduals : public ceres::CostFunction {
  public:
-  InlierResiduals(std::vector<Eigen::Vector3d> p, std::vector<double> w, double huber)
-      : p_(std::move(p)), w_(std::move(w)), d_(huber) {
+  InlierResiduals(SphereResidual mode, std::vector<Eigen::Vector3d> p, std::vector<double> w, double huber)
+      : mode_(mode), p_(std::move(p)), w_(std::move(w)), d_(huber) {
     set_num_residuals(static_cast<int>(p_.size()));
     mutable_parameter_block_sizes()->push_back(4);
   }
@@ -120,7 +137,7 @@ class InlierResiduals : public ceres::CostFunction {
     const bool want_j = jacobian && jacobian[0];
     for (size_t i = 0; i < p_.size(); ++i) {
       double J[4];
-      const double r = rayResidual(p_[i], x[0], want_j ? J : nullptr) * w_[i];
+      const double r = pointResidual(mode_, p_[i], x[0], want_j ? J : nullptr) * w_[i];
       // Huber: rho(s) = s for |r| <= d, 2 d |r| - d^2 beyond; psi' = rho'(s) r / psi.
       const double a = std::abs(r);
       const double psi = a <= d_ ? r : std::copysign(std::sqrt(2 * d_ * a - d_ * d_), r);
@@ -133,6 +150,7 @@ class InlierResiduals : public ceres::CostFunction {
   }
 
  private:
+  SphereResidual mode_;
   std::vector<Eigen::Vector3d> p_;
   std::vector<double> w_;
   double d_;
@@ -235,9 +253,14 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     res.reason = "options: " + why;
     return res;
   }
+  const bool along_ray = o.residual == SphereResidual::kAlongRay;
+  // A usable point: finite, and in front of the camera when residuals run along its rays.
+  auto usable = [&](const Eigen::Vector3d& p) { return p.allFinite() && (!along_ray || p.z() > 0); };
+  // The visible cap faces the camera; a viewpoint-free cloud has no such constraint.
+  auto faces = [&](const Sphere& s, const Eigen::Vector3d& p) { return !along_ray || facesCamera(s, p); };
   std::vector<int> finite;
   for (size_t i = 0; i < pts.size(); ++i)
-    if (pts[i].allFinite() && pts[i].z() > 0) finite.push_back(static_cast<int>(i));
+    if (usable(pts[i])) finite.push_back(static_cast<int>(i));
   if (static_cast<int>(finite.size()) < o.min_points) {
     res.status = SphereFitStatus::too_few_points;
     res.reason = std::to_string(finite.size()) + " valid points (need " + std::to_string(o.min_points) + ")";
@@ -246,17 +269,17 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   std::vector<double> sigma(pts.size(), 1.0), thr(pts.size(), 0.0);
   for (int i : finite) {
     const double z = pts[static_cast<size_t>(i)].z();
-    sigma[static_cast<size_t>(i)] = o.depth_noise.sigma(z);
+    sigma[static_cast<size_t>(i)] = along_ray ? o.depth_noise.sigma(z) : o.point_noise_m;
     thr[static_cast<size_t>(i)] = o.inlier_sigmas * sigma[static_cast<size_t>(i)] + o.inlier_floor_m;
   }
   auto residual = [&](const Sphere& s, int i) {
     const double x[4] = {s.center.x(), s.center.y(), s.center.z(), s.radius};
-    return rayResidual(pts[static_cast<size_t>(i)], x, nullptr);
+    return pointResidual(o.residual, pts[static_cast<size_t>(i)], x, nullptr);
   };
   auto selectInliers = [&](const Sphere& s) {
     std::vector<int> in;
     for (int i : finite)
-      if (std::abs(residual(s, i)) < thr[static_cast<size_t>(i)] && facesCamera(s, pts[static_cast<size_t>(i)])) in.push_back(i);
+      if (std::abs(residual(s, i)) < thr[static_cast<size_t>(i)] && faces(s, pts[static_cast<size_t>(i)])) in.push_back(i);
     return in;
   };
 
@@ -268,7 +291,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     double cost = 0;
     for (int i : set) {
       const double r = residual(s, i), t = thr[static_cast<size_t>(i)];
-      cost += facesCamera(s, pts[static_cast<size_t>(i)]) ? std::min(r * r, t * t) / (t * t) : 1.0;
+      cost += faces(s, pts[static_cast<size_t>(i)]) ? std::min(r * r, t * t) / (t * t) : 1.0;
       if (cost >= stop) break;
     }
     return cost;
@@ -278,7 +301,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   std::vector<int> pool;  // where RANSAC samples and scores
   if (sample_from) {
     for (int i : *sample_from)
-      if (i >= 0 && static_cast<size_t>(i) < pts.size() && pts[static_cast<size_t>(i)].allFinite() && pts[static_cast<size_t>(i)].z() > 0)
+      if (i >= 0 && static_cast<size_t>(i) < pts.size() && usable(pts[static_cast<size_t>(i)]))
         pool.push_back(i);
   } else {
     pool = finite;
@@ -303,9 +326,9 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     Sphere s;
     if (!fitSphereAlgebraic(pts, sample, &s)) continue;
     if (s.radius < 0.9 * o.min_radius_m || s.radius > 1.1 * o.max_radius_m) continue;
-    bool faces = true;
-    for (int i : sample) faces &= facesCamera(s, pts[static_cast<size_t>(i)]);
-    if (!faces) continue;
+    bool facing = true;
+    for (int i : sample) facing &= faces(s, pts[static_cast<size_t>(i)]);
+    if (!facing) continue;
     const double cost = msac(s, score_set, best_cost);
     // The image check costs more than scoring: only a would-be winner is vetted.
     if (cost < best_cost && (!check || check->admits(s))) best_cost = cost, best = s;
@@ -341,7 +364,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
       for (int i : u) {
         const double w = 1.0 / sigma[static_cast<size_t>(i)];
         Eigen::Vector4d J;
-        const double r = rayResidual(pts[static_cast<size_t>(i)], x.data(), J.data()) * w;
+        const double r = pointResidual(o.residual, pts[static_cast<size_t>(i)], x.data(), J.data()) * w;
         J *= w;
         const double hw = std::abs(r) <= o.huber_sigmas ? 1.0 : o.huber_sigmas / std::abs(r);
         H += hw * J * J.transpose();
@@ -380,7 +403,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     std::vector<Eigen::Vector3d> p;
     std::vector<double> w;
     for (int i : used) p.push_back(pts[static_cast<size_t>(i)]), w.push_back(1.0 / sigma[static_cast<size_t>(i)]);
-    problem.AddResidualBlock(new InlierResiduals(std::move(p), std::move(w), o.huber_sigmas), nullptr, xc);
+    problem.AddResidualBlock(new InlierResiduals(o.residual, std::move(p), std::move(w), o.huber_sigmas), nullptr, xc);
   }
   if (o.prior_sigma_m > 0) problem.AddResidualBlock(new RadiusPrior(o.prior_radius_m, o.prior_sigma_m), nullptr, xc);
   problem.SetParameterLowerBound(xc, 3, o.min_radius_m);
@@ -444,7 +467,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
     // model error) does not average out over its points: a floor of common_error_fraction
     // times the depth noise at the centre, on every axis and on the radius.
     const double zc = std::max(res.sphere.center.z(), 0.0);
-    const double floor_sigma = o.common_error_fraction * o.depth_noise.sigma(zc);
+    const double floor_sigma = o.common_error_fraction * (along_ray ? o.depth_noise.sigma(zc) : o.point_noise_m);
     res.covariance.diagonal().array() += floor_sigma * floor_sigma;
     res.center_sigma_m = res.covariance.diagonal().head<3>().cwiseSqrt();
     res.radius_sigma_m = std::sqrt(res.covariance(3, 3));

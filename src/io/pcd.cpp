@@ -323,6 +323,7 @@ OrganizedCloud load(const std::string& path, bool require_organized, const Input
 
 OrganizedCloud readOrganizedPcd(const std::string& path, const InputLimits& limits) { return load(path, true, limits); }
 OrganizedCloud readPcd(const std::string& path, const InputLimits& limits) { return load(path, false, limits); }
+bool isOrganizedPcd(const std::string& path, const InputLimits& limits) { return checkPcd(path, limits).height > 1; }
 
 std::string readPcdSensor(const std::string& path) {
   detail::requireInputFile(path, "PCD file");

@@ -24,7 +24,17 @@ struct Sphere {
   double radius = 0;
 };
 
+// What a residual measures. kAlongRay: the depth error along each point's viewing ray from the
+// camera at the origin (the maximum-likelihood fit for one depth camera). kOrthogonal: the
+// distance |p - c| - r, for clouds with no single viewpoint (merged views, LiDAR,
+// photogrammetry), whose points carry noise in every direction and cover more than one cap.
+enum class SphereResidual { kAlongRay, kOrthogonal };
+
 struct SphereFitOptions {
+  SphereResidual residual = SphereResidual::kAlongRay;
+  // kOrthogonal: the points' noise, 1 sigma in metres (depth_noise is then not used; estimate
+  // it from the cloud, as cloud3d/find_apples.hpp does).
+  double point_noise_m = 0.002;
   double min_radius_m = 0.025;      // hard bounds on the radius
   double max_radius_m = 0.065;      // 130 mm: real fruit up to 120 mm is never at the bound
   double prior_radius_m = 0.037;    // weak prior that steadies small caps (0 sigma = off)
