@@ -7,12 +7,14 @@
 
 #include <atomic>
 #include <chrono>
+#include <exception>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <set>
@@ -267,46 +269,64 @@ void drawProgress(size_t k, size_t n, double seconds) {
   std::fflush(stderr);
 }
 
-// Every input, in order, on --jobs workers (each with its own detector: a network is not
-// shared between threads). A failed input becomes an error entry naming it; the others go on.
-// Results are stored by input index, so they do not depend on the number of jobs.
-// seconds: the batch's own time (detectors made, every input analysed), for the rate it reports.
-std::vector<io::FrameResult> analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_camera,
-                                          double& seconds) {
+// Every input on --jobs workers (each with its own detector: a network is not shared between
+// threads). A failed input becomes an error entry naming it; the others go on. Each finished
+// frame goes to the sink in input order (a reorder buffer holds those that finish before an
+// earlier one), so the outputs do not depend on the number of jobs and memory holds only the
+// frames in flight. Returns the number of failed inputs; seconds: the batch's own time
+// (detectors made, every input analysed), for the rate it reports.
+size_t analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_camera, BatchSink& sink, double& seconds) {
   const size_t n = a.inputs.size();
   // The jobs are the parallelism: each detector runs single-threaded, so that OpenCV's pool
   // does not put more threads than cores on the machine.
   if (a.jobs > 1) cv::setNumThreads(1);
-  std::vector<io::FrameResult> results(n);
-  std::vector<std::string> lines(n);
-  std::atomic<size_t> next{0}, done{0};
-  std::mutex progress_mutex;
+  std::atomic<size_t> next{0};
+  std::mutex commit_mutex;  // guards everything below it
+  std::map<size_t, std::pair<io::FrameResult, std::string>> pending;
+  size_t committed = 0, failed = 0;
+  std::exception_ptr sink_error;  // an output that cannot be written stops the batch
   const bool progress = !a.quiet && isatty(fileno(stderr));
   const auto t0 = std::chrono::steady_clock::now();
+  auto commit = [&](size_t i, io::FrameResult fr, std::string line) {
+    const std::lock_guard<std::mutex> lock(commit_mutex);
+    if (sink_error) return;
+    pending.emplace(i, std::make_pair(std::move(fr), std::move(line)));
+    try {
+      for (auto it = pending.begin(); it != pending.end() && it->first == committed; it = pending.erase(it), ++committed) {
+        failed += !it->second.first.error.empty();
+        sink.add(it->second.first);
+        if (!a.quiet) {
+          if (progress) std::fprintf(stderr, "\r\033[K");
+          std::cout << it->second.second << std::flush;
+        }
+      }
+    } catch (...) {
+      sink_error = std::current_exception();
+      next = n;  // the workers stop
+      return;
+    }
+    if (progress) drawProgress(committed, n, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  };
   // The first detector is made here: a detector that cannot be built (a bad --model) is the
   // command's error, not every input's.
   const int jobs = std::max(1, std::min<int>(a.jobs, static_cast<int>(n)));
   std::vector<std::unique_ptr<detect::Detector>> detectors(static_cast<size_t>(jobs));
-  if (a.detections.empty()) detectors[0] = makeDetectorFromFlags(a.det);
+  if (a.detections.empty() && n > 0) detectors[0] = makeDetectorFromFlags(a.det);
   auto worker = [&](int j) {
     std::unique_ptr<detect::Detector>& detector = detectors[static_cast<size_t>(j)];
     for (size_t i = next++; i < n; i = next++) {
       std::ostringstream log;
+      io::FrameResult fr;
       try {
         if (!detector && a.detections.empty()) detector = makeDetectorFromFlags(a.det);
-        results[i] = analyzeOne(a, a.inputs[i], T_base_camera, detector.get(), false, false, log).fr;
+        fr = analyzeOne(a, a.inputs[i], T_base_camera, detector.get(), false, false, log).fr;
       } catch (const std::exception& e) {
-        results[i] = io::FrameResult{};
-        results[i].source = a.inputs[i];
-        results[i].error = e.what();
+        fr = io::FrameResult{};
+        fr.source = a.inputs[i];
+        fr.error = e.what();
         log << a.inputs[i] << ": ERROR " << e.what() << "\n";
       }
-      lines[i] = log.str();
-      const size_t k = ++done;
-      if (progress) {
-        const std::lock_guard<std::mutex> lock(progress_mutex);
-        drawProgress(k, n, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      }
+      commit(i, std::move(fr), log.str());
     }
   };
   std::vector<std::thread> pool;
@@ -314,9 +334,8 @@ std::vector<io::FrameResult> analyzeBatch(const AnalyzeArgs& a, const std::optio
   for (auto& t : pool) t.join();
   seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (progress) std::fprintf(stderr, "\n");
-  if (!a.quiet)
-    for (const auto& line : lines) std::cout << line;
-  return results;
+  if (sink_error) std::rethrow_exception(sink_error);
+  return failed;
 }
 
 // Checks what can be checked before any work (so a typo costs no hours of analysis), then runs
@@ -375,16 +394,16 @@ int runAnalyze(AnalyzeArgs& a) {
   }
   if (single) return analyzeSingle(a, T_base_camera);
   double seconds = 0;
-  const std::vector<io::FrameResult> results = analyzeBatch(a, T_base_camera, seconds);
-  size_t failed = 0;
-  for (const auto& r : results) failed += !r.error.empty();
-  writeBatchOutputs(a.outputs, results, shard_info, nullptr, std::cout);
-  std::cout << results.size() << " inputs";
+  BatchSink sink(a.outputs);
+  const size_t failed = analyzeBatch(a, T_base_camera, sink, seconds);
+  sink.finish(shard_info, std::cout);
+  const size_t n = a.inputs.size();
+  std::cout << n << " inputs";
   if (shard_info.index > 0)
     std::cout << " (shard " << shard_info.index << "/" << shard_info.count << " of " << shard_info.inputs_total << ")";
-  std::cout << ", " << results.size() - failed << " analysed, " << failed << " failed in " << std::fixed
-            << std::setprecision(2) << seconds << " s (" << std::setprecision(1)
-            << static_cast<double>(results.size()) / std::max(seconds, 1e-9) << " frames/s on " << a.jobs << " job"
+  std::cout << ", " << n - failed << " analysed, " << failed << " failed in " << std::fixed << std::setprecision(2)
+            << seconds << " s (" << std::setprecision(1) << static_cast<double>(n) / std::max(seconds, 1e-9)
+            << " frames/s on " << a.jobs << " job"
             << (a.jobs > 1 ? "s" : "") << ")";
   if (!a.outputs.out.empty()) std::cout << "; results: " << a.outputs.out;
   if (!a.outputs.csv.empty()) std::cout << "; fruits: " << a.outputs.csv;

@@ -47,29 +47,62 @@ std::string generatedLine() {
 
 }  // namespace
 
-void writeBatchOutputs(const BatchOutputs& o, const std::vector<io::FrameResult>& frames, const io::ShardInfo& shard,
-                       const OrganizedCloud* cloud, std::ostream& log) {
-  if (!o.out.empty()) io::writeResultsJson(o.out, frames, shard);
-  if (!o.csv.empty()) io::writeFruitsCsv(o.csv, frames);
-  if (!o.report.empty()) {
-    report::ReportOptions r = reportOptions(o);
-    r.generated = generatedLine();
-    report::writeHtmlReport(o.report, frames, r);
-    log << "report: " << o.report << "\n";
+BatchSink::BatchSink(const BatchOutputs& o, const OrganizedCloud* cloud) : o_(o), cloud_(cloud) {
+  if (!o.out.empty()) json_.emplace(o.out);
+  if (!o.csv.empty()) {
+    csv_.emplace(o.csv, "the fruits CSV");
+    csv_->write(io::fruitsCsvHeader());
   }
-  if (!o.ply.empty()) {
+}
+
+void BatchSink::add(const io::FrameResult& frame) {
+  if (json_) json_->add(frame);
+  if (csv_) csv_->write(io::fruitsCsvRows(frame));
+  if (!o_.report.empty()) report_.push_back(report::reportFrame(frame));
+  if (!o_.ply.empty()) {
+    io::FrameResult slim;
+    for (const Fruit& f : frame.fruits) {
+      if (f.status != "ok" || !f.center_m) continue;
+      Fruit s;
+      s.status = "ok";
+      s.center_m = f.center_m;
+      s.center_base_m = f.center_base_m;
+      s.radius_m = f.radius_m;
+      s.cluster = f.cluster;
+      slim.fruits.push_back(s);
+    }
+    ply_.push_back(std::move(slim));
+  }
+}
+
+void BatchSink::finish(const io::ShardInfo& shard, std::ostream& log) {
+  if (json_) json_->finish(shard);
+  if (csv_) csv_->commit();
+  if (!o_.report.empty()) {
+    report::ReportOptions r = reportOptions(o_);
+    r.generated = generatedLine();
+    report::writeHtmlReport(o_.report, report_, r);
+    log << "report: " << o_.report << "\n";
+  }
+  if (!o_.ply.empty()) {
     report::PlyOptions p;
-    if (!cloud) {
+    if (!cloud_) {
       // Apples of many frames share coordinates only in the arm base frame.
       size_t located = 0, in_base = 0;
-      for (const auto& fr : frames)
-        for (const auto& f : fr.fruits)
-          if (f.status == "ok" && f.center_m) located++, in_base += f.center_base_m.has_value();
+      for (const auto& fr : ply_)
+        for (const auto& f : fr.fruits) located++, in_base += f.center_base_m.has_value();
       p.frame = located > 0 && in_base == located ? report::PlyFrame::kBase : report::PlyFrame::kCamera;
     }
-    report::writeApplesPly(o.ply, frames, cloud, p);
-    log << "ply: " << o.ply << " (" << (p.frame == report::PlyFrame::kBase ? "arm base frame" : "camera frame") << ")\n";
+    report::writeApplesPly(o_.ply, ply_, cloud_, p);
+    log << "ply: " << o_.ply << " (" << (p.frame == report::PlyFrame::kBase ? "arm base frame" : "camera frame") << ")\n";
   }
+}
+
+void writeBatchOutputs(const BatchOutputs& o, const std::vector<io::FrameResult>& frames, const io::ShardInfo& shard,
+                       const OrganizedCloud* cloud, std::ostream& log) {
+  BatchSink sink(o, cloud);
+  for (const auto& f : frames) sink.add(f);
+  sink.finish(shard, log);
 }
 
 }  // namespace pomona::app

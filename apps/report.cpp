@@ -16,15 +16,15 @@ struct MergeArgs {
   BatchOutputs outputs;
 };
 
-// Every shard 1..N of one batch exactly once, each holding its block of the inputs; the frames
-// concatenated in shard order are the sorted inputs' results, as one run gives them.
-std::vector<io::FrameResult> mergeShards(const std::vector<std::string>& paths) {
-  std::map<int, io::ResultsFile> by_index;
+// Every shard 1..N of one batch exactly once, each holding its block of the inputs, checked
+// before anything is written; then the frames in shard order (the sorted inputs' results, as
+// one run gives them) stream to the outputs, one shard in memory at a time.
+size_t mergeShards(const std::vector<std::string>& paths, BatchSink& sink, size_t* failed) {
   std::map<int, std::string> path_of;
   int count = 0;
   size_t total = 0;
   for (const std::string& p : paths) {
-    io::ResultsFile r = io::readResultsFile(p);
+    const io::ResultsFile r = io::readResultsFile(p);
     if (r.shard.index == 0)
       throw Error(p + ": not a shard's results (no \"shard\" field; made without analyze --shard K/N)");
     if (count == 0) count = r.shard.count, total = r.shard.inputs_total;
@@ -38,19 +38,19 @@ std::vector<io::FrameResult> mergeShards(const std::vector<std::string>& paths) 
       throw Error(p + ": shard " + std::to_string(k) + "/" + std::to_string(n) + " holds " +
                   std::to_string(r.frames.size()) + " frames but its block of the " + std::to_string(total) +
                   " inputs has " + std::to_string(expected) + " (an incomplete or edited file?)");
-    const int index = r.shard.index;
-    if (!by_index.emplace(index, std::move(r)).second)
-      throw Error(p + ": shard " + std::to_string(index) + " given twice (also " + path_of[index] + ")");
-    path_of[index] = p;
+    if (!path_of.emplace(r.shard.index, p).second)
+      throw Error(p + ": shard " + std::to_string(r.shard.index) + " given twice (also " + path_of[r.shard.index] + ")");
   }
   for (int k = 1; k <= count; ++k)
-    if (!by_index.count(k))
+    if (!path_of.count(k))
       throw Error("report merge: shard " + std::to_string(k) + "/" + std::to_string(count) + " is missing");
-  std::vector<io::FrameResult> frames;
-  frames.reserve(total);
-  for (auto& [k, r] : by_index)
-    for (auto& f : r.frames) frames.push_back(std::move(f));
-  return frames;
+  *failed = 0;
+  for (const auto& [k, p] : path_of)
+    for (const io::FrameResult& f : io::readResultsFile(p).frames) {
+      *failed += !f.error.empty();
+      sink.add(f);
+    }
+  return total;
 }
 
 }  // namespace
@@ -70,11 +70,11 @@ void addReport(CLI::App& app, Runner& run) {
       reportOptions(a->outputs);
       if (a->outputs.out.empty() && a->outputs.csv.empty() && a->outputs.report.empty() && a->outputs.ply.empty())
         throw Error("report merge: nothing to write (give --out, --csv, --report or --ply)");
-      const std::vector<io::FrameResult> frames = mergeShards(a->shards);
-      writeBatchOutputs(a->outputs, frames, {}, nullptr, std::cout);
+      BatchSink sink(a->outputs);
       size_t failed = 0;
-      for (const auto& f : frames) failed += !f.error.empty();
-      std::cout << a->shards.size() << " shards merged: " << frames.size() << " inputs, " << failed << " failed";
+      const size_t total = mergeShards(a->shards, sink, &failed);
+      sink.finish({}, std::cout);
+      std::cout << a->shards.size() << " shards merged: " << total << " inputs, " << failed << " failed";
       if (!a->outputs.out.empty()) std::cout << "; results: " << a->outputs.out;
       std::cout << "\n";
       return 0;

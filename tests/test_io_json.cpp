@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include <nlohmann/json.hpp>
 
 #include "pomona/error.hpp"
@@ -119,4 +121,63 @@ TEST(ResultsJson, RoundTripKeepsContractFields) {
   EXPECT_EQ(back[0].fruits[1].status, "too_few_points");
   EXPECT_EQ(back[0].pick_order, std::vector<std::string>{"a0"});
   EXPECT_EQ(back[0].clusters[0].fruit_ids, std::vector<std::string>{"a0"});
+}
+
+TEST(ResultsJson, StreamedWriterWritesTheSameBytes) {
+  // A batch streams its results frame by frame (ResultsJsonWriter); the file must be the one
+  // writeResultsJson writes from all the frames at once, with and without a shard, empty too.
+  const std::string dir = test::scratch("json_stream");
+  io::FrameResult a;
+  a.source = "f1";
+  a.camera.fx = 600, a.camera.width = 640, a.camera.height = 480;
+  Fruit ok;
+  ok.id = "a0";
+  ok.status = "ok";
+  ok.center_m = Eigen::Vector3d(0.1, -0.2, 0.9);
+  ok.radius_m = 0.036;
+  ok.cluster = 0;
+  ok.pick_rank = 0;
+  a.fruits = {ok, ok};
+  a.clusters = {{0, {"a0"}}};
+  a.pick_order = {"a0"};
+  a.annotated_png = "img/f1.png";
+  io::FrameResult failed;
+  failed.source = "bad \"quoted\".pcd";
+  failed.error = "truncated\nfile";
+  const std::vector<std::vector<io::FrameResult>> cases = {{}, {a}, {a, failed, a}};
+  for (const io::ShardInfo& shard : {io::ShardInfo{}, io::ShardInfo{2, 3, 7}})
+    for (const auto& frames : cases) {
+      io::writeResultsJson(dir + "/whole.json", frames, shard);
+      {
+        io::ResultsJsonWriter w(dir + "/streamed.json");
+        for (const auto& f : frames) w.add(f);
+        w.finish(shard);
+      }
+      EXPECT_EQ(test::readBytes(dir + "/whole.json"), test::readBytes(dir + "/streamed.json"))
+          << frames.size() << " frames, shard " << shard.index;
+      const io::ResultsFile back = io::readResultsFile(dir + "/streamed.json");
+      EXPECT_EQ(back.frames.size(), frames.size());
+      EXPECT_EQ(back.shard.index, shard.index);
+      EXPECT_EQ(back.shard.inputs_total, shard.inputs_total);
+    }
+  // Unfinished (an error mid-batch): the old file stays, no temporary is left.
+  test::writeBytes(dir + "/keep.json", "old");
+  {
+    io::ResultsJsonWriter w(dir + "/keep.json");
+    w.add(a);
+  }
+  EXPECT_EQ(test::readBytes(dir + "/keep.json"), "old");
+  size_t files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 3u);
+  // A non-finite number is refused with its path.
+  io::FrameResult nan = a;
+  nan.fruits[1].radius_m = std::nan("");
+  io::ResultsJsonWriter w(dir + "/nan.json");
+  try {
+    w.add(nan);
+    FAIL() << "a NaN radius was written";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("$.frames[0]"), std::string::npos) << e.what();
+  }
 }

@@ -101,7 +101,9 @@ TEST(HtmlReport, CountsSizeClassesAndEscapes) {
   frames.push_back(failed);
   frames[0].fruits.push_back(frames[0].fruits[0]);
   frames[0].fruits.back().status = "too_few_points";  // not located: neither sized nor counted
-  EXPECT_EQ(report::sizeClassCounts(frames, {60, 65, 70, 75, 80}), (std::vector<size_t>{1, 2, 0, 0, 0, 2}));
+  std::vector<report::ReportFrame> rf;
+  for (const auto& f : frames) rf.push_back(report::reportFrame(f));
+  EXPECT_EQ(report::sizeClassCounts(rf, {60, 65, 70, 75, 80}), (std::vector<size_t>{1, 2, 0, 0, 0, 2}));
   report::ReportOptions o;
   const std::string h = report::htmlReport(frames, o, "out/report.html");
   EXPECT_EQ(h.find("<script>"), std::string::npos);  // escaped, and the report has no script

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <unordered_map>
 
+#include <Eigen/Eigenvalues>
+
 #include "pomona/cluster/dbscan.hpp"
 #include "pomona/cluster/kdtree.hpp"
 #include "pomona/error.hpp"
@@ -75,6 +77,26 @@ const std::vector<Eigen::Vector3d>& fibonacciDirections() {
     return d;
   }();
   return dirs;
+}
+
+// A sphere fitted into a trunk or branch of its own radius touches it in a band around one
+// great circle: the inliers' directions from the centre then lie near a plane, and the
+// smallest eigenvalue of their second-moment matrix E[d d^T] is small (a band of half-width
+// w about a cylinder of radius r gives ~ (w / r)^2 / 3, 0.07 at the 5 mm inlier threshold on
+// r = 50 mm). An apple's cap keeps it above 0.1 down to 12 % coverage (a cap of half-angle a
+// gives (1 - (1 + cos a + cos^2 a) / 3) / 2), a sphere seen all round 1/3.
+bool coversMoreThanABand(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& idx, const Eigen::Vector3d& c) {
+  Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+  int n = 0;
+  for (int i : idx) {
+    const Eigen::Vector3d d = pts[static_cast<size_t>(i)] - c;
+    if (!(d.norm() > 0)) continue;
+    m += d.normalized() * d.normalized().transpose();
+    ++n;
+  }
+  if (n < 4) return false;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(m / n);
+  return eig.eigenvalues()[0] > 0.085;
 }
 
 }  // namespace
@@ -228,7 +250,7 @@ FindApplesResult findApples(const PointCloud& cloud, const FindApplesOptions& o)
     fit::SphereFitResult f = fit::fitSphere(pts, fo);
     if (f.status != fit::SphereFitStatus::ok) continue;
     const double cov = sphereCoverage(pts, f.inliers, f.sphere.center);
-    if (cov < o.min_coverage) continue;
+    if (cov < o.min_coverage || !coversMoreThanABand(pts, f.inliers, f.sphere.center)) continue;
     found.push_back({std::move(f), cov, static_cast<int>(m.size())});
   }
   // 5. Apples do not interpenetrate: of two spheres overlapping by more than 30 % of their radii

@@ -1,10 +1,12 @@
 // Baseline (c): PCL's sphere RANSAC. PCL stays in this file.
-#include <pcl/ModelCoefficients.h>
+// The model and RANSAC are used directly (what pcl::SACSegmentation does for SACMODEL_SPHERE
+// with SAC_RANSAC and optimised coefficients), so that the library needs only
+// libpcl_sample_consensus: libpcl_segmentation pulls in libpcl_features (42 MB), whose
+// relocations alone cost every `pomona` process about a tenth of a second to start.
 #include <pcl/console/print.h>
 #include <pcl/point_types.h>
-#include <pcl/sample_consensus/method_types.h>
-#include <pcl/sample_consensus/model_types.h>
-#include <pcl/segmentation/sac_segmentation.h>
+#include <pcl/sample_consensus/ransac.h>
+#include <pcl/sample_consensus/sac_model_sphere.h>
 
 #include "pomona/fit/baselines.hpp"
 
@@ -21,23 +23,24 @@ BaselineResult baselinePclRansacSphere(const std::vector<Eigen::Vector3d>& point
   cloud->reserve(points.size());
   for (const auto& p : points) cloud->push_back(pcl::PointXYZ(float(p.x()), float(p.y()), float(p.z())));
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // failures are returned, not printed
-  pcl::SACSegmentation<pcl::PointXYZ> seg;
-  seg.setOptimizeCoefficients(true);
-  seg.setModelType(pcl::SACMODEL_SPHERE);
-  seg.setMethodType(pcl::SAC_RANSAC);
-  seg.setDistanceThreshold(distance_threshold_m);
-  seg.setMaxIterations(max_iterations);
-  seg.setRadiusLimits(min_radius_m, max_radius_m);
-  seg.setInputCloud(cloud);
-  pcl::PointIndices inliers;
-  pcl::ModelCoefficients coeff;
-  seg.segment(inliers, coeff);
-  if (inliers.indices.empty() || coeff.values.size() != 4) {
+  pcl::SampleConsensusModelSphere<pcl::PointXYZ>::Ptr model(new pcl::SampleConsensusModelSphere<pcl::PointXYZ>(cloud));
+  model->setRadiusLimits(min_radius_m, max_radius_m);
+  pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, distance_threshold_m);
+  ransac.setMaxIterations(max_iterations);
+  pcl::Indices inliers;
+  Eigen::VectorXf coeff, refined;
+  if (!ransac.computeModel() || (ransac.getInliers(inliers), inliers.empty())) {
     r.reason = "PCL RANSAC found no sphere";
     return r;
   }
-  r.center_m = {coeff.values[0], coeff.values[1], coeff.values[2]};
-  r.radius_m = coeff.values[3];
+  ransac.getModelCoefficients(coeff);
+  model->optimizeModelCoefficients(inliers, coeff, refined);
+  if (refined.size() != 4 || !refined.allFinite()) {
+    r.reason = "PCL RANSAC found no sphere";
+    return r;
+  }
+  r.center_m = {refined[0], refined[1], refined[2]};
+  r.radius_m = refined[3];
   r.ok = true;
   return r;
 }

@@ -25,27 +25,31 @@ std::string fixed(double v, int decimals) {
 
 }  // namespace
 
-std::string fruitsCsvString(const std::vector<FrameResult>& frames) {
-  std::string out =
-      "frame,id,status,x_m,y_m,z_m,diameter_mm,sigma_x_mm,sigma_y_mm,sigma_z_mm,visible_fraction,cluster,pick_rank,error\n";
-  for (const FrameResult& fr : frames) {
-    if (!fr.error.empty()) {
-      out += cell(fr.source) + ",,,,,,,,,,,,," + cell(fr.error) + "\n";
-      continue;
+std::string fruitsCsvHeader() {
+  return "frame,id,status,x_m,y_m,z_m,diameter_mm,sigma_x_mm,sigma_y_mm,sigma_z_mm,visible_fraction,cluster,pick_rank,error\n";
+}
+
+std::string fruitsCsvRows(const FrameResult& fr) {
+  if (!fr.error.empty()) return cell(fr.source) + ",,,,,,,,,,,,," + cell(fr.error) + "\n";
+  std::string out;
+  for (const Fruit& f : fr.fruits) {
+    out += cell(fr.source) + "," + cell(f.id) + "," + cell(f.status) + ",";
+    if (f.center_m) {
+      const Eigen::Vector3d& c = *f.center_m;
+      out += fixed(c.x(), 4) + "," + fixed(c.y(), 4) + "," + fixed(c.z(), 4) + "," + fixed(2000 * f.radius_m, 1) + "," +
+             fixed(1000 * f.center_sigma_m.x(), 2) + "," + fixed(1000 * f.center_sigma_m.y(), 2) + "," +
+             fixed(1000 * f.center_sigma_m.z(), 2) + "," + fixed(f.visible_fraction, 3) + ",";
+    } else {
+      out += ",,,,,,,,";
     }
-    for (const Fruit& f : fr.fruits) {
-      out += cell(fr.source) + "," + cell(f.id) + "," + cell(f.status) + ",";
-      if (f.center_m) {
-        const Eigen::Vector3d& c = *f.center_m;
-        out += fixed(c.x(), 4) + "," + fixed(c.y(), 4) + "," + fixed(c.z(), 4) + "," + fixed(2000 * f.radius_m, 1) + "," +
-               fixed(1000 * f.center_sigma_m.x(), 2) + "," + fixed(1000 * f.center_sigma_m.y(), 2) + "," +
-               fixed(1000 * f.center_sigma_m.z(), 2) + "," + fixed(f.visible_fraction, 3) + ",";
-      } else {
-        out += ",,,,,,,,";
-      }
-      out += std::to_string(f.cluster) + "," + std::to_string(f.pick_rank) + ",\n";
-    }
+    out += std::to_string(f.cluster) + "," + std::to_string(f.pick_rank) + ",\n";
   }
+  return out;
+}
+
+std::string fruitsCsvString(const std::vector<FrameResult>& frames) {
+  std::string out = fruitsCsvHeader();
+  for (const FrameResult& fr : frames) out += fruitsCsvRows(fr);
   return out;
 }
 

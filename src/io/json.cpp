@@ -131,26 +131,41 @@ json fruitJson(const Fruit& f) {
   return j;
 }
 
+json frameJson(const FrameResult& fr) {
+  if (!fr.error.empty()) return {{"source", fr.source}, {"error", fr.error}};
+  json jf = {{"source", fr.source},
+             {"camera",
+              {{"fx", fr.camera.fx}, {"fy", fr.camera.fy}, {"cx", fr.camera.cx}, {"cy", fr.camera.cy},
+               {"width", fr.camera.width}, {"height", fr.camera.height}}},
+             {"fruits", json::array()},
+             {"clusters", json::array()},
+             {"pick_order", fr.pick_order}};
+  for (const auto& f : fr.fruits) jf["fruits"].push_back(fruitJson(f));
+  for (const auto& c : fr.clusters) jf["clusters"].push_back({{"id", c.id}, {"fruit_ids", c.fruit_ids}});
+  if (!fr.annotated_png.empty()) jf["annotated_png"] = fr.annotated_png;
+  return jf;
+}
+
+json shardJson(const ShardInfo& shard) {
+  return {{"index", shard.index}, {"count", shard.count}, {"inputs_total", shard.inputs_total}};
+}
+
 json resultsJson(const std::vector<FrameResult>& frames, const ShardInfo& shard) {
   json out = {{"frames", json::array()}};
-  if (shard.index > 0)
-    out["shard"] = {{"index", shard.index}, {"count", shard.count}, {"inputs_total", shard.inputs_total}};
-  for (const auto& fr : frames) {
-    if (!fr.error.empty()) {
-      out["frames"].push_back({{"source", fr.source}, {"error", fr.error}});
-      continue;
-    }
-    json jf = {{"source", fr.source},
-               {"camera",
-                {{"fx", fr.camera.fx}, {"fy", fr.camera.fy}, {"cx", fr.camera.cx}, {"cy", fr.camera.cy},
-                 {"width", fr.camera.width}, {"height", fr.camera.height}}},
-               {"fruits", json::array()},
-               {"clusters", json::array()},
-               {"pick_order", fr.pick_order}};
-    for (const auto& f : fr.fruits) jf["fruits"].push_back(fruitJson(f));
-    for (const auto& c : fr.clusters) jf["clusters"].push_back({{"id", c.id}, {"fruit_ids", c.fruit_ids}});
-    if (!fr.annotated_png.empty()) jf["annotated_png"] = fr.annotated_png;
-    out["frames"].push_back(jf);
+  if (shard.index > 0) out["shard"] = shardJson(shard);
+  for (const auto& fr : frames) out["frames"].push_back(frameJson(fr));
+  return out;
+}
+
+// j.dump(2) with every line after the first indented by `by` more spaces: how a value nested
+// at that depth appears in its parent's dump(2).
+std::string indentedDump(const json& j, size_t by) {
+  const std::string text = j.dump(2), pad(by, ' ');
+  std::string out;
+  out.reserve(text.size() + text.size() / 8);
+  for (char c : text) {
+    out += c;
+    if (c == '\n') out += pad;
   }
   return out;
 }
@@ -210,6 +225,26 @@ void writeResultsJson(const std::string& path, const std::vector<FrameResult>& f
 }
 
 std::vector<FrameResult> readResultsJson(const std::string& path) { return readResultsFile(path).frames; }
+
+// The same text as writeFile(path, resultsJson(frames, shard)): "{\n  \"frames\": [\n    {...},\n
+// ...\n  ]" then the shard (keys in nlohmann's sorted order), one frame at a time.
+ResultsJsonWriter::ResultsJsonWriter(const std::string& path) : file_(path, "the results JSON"), path_(path) {
+  file_.write("{\n  \"frames\": [");
+}
+
+void ResultsJsonWriter::add(const FrameResult& frame) {
+  const json j = frameJson(frame);
+  requireFinite(path_, j, "$.frames[" + std::to_string(n_) + "]");
+  file_.write(std::string(n_ == 0 ? "\n    " : ",\n    ") + indentedDump(j, 4));
+  ++n_;
+}
+
+void ResultsJsonWriter::finish(const ShardInfo& shard) {
+  file_.write(n_ == 0 ? "]" : "\n  ]");
+  if (shard.index > 0) file_.write(",\n  \"shard\": " + indentedDump(shardJson(shard), 2));
+  file_.write("\n}\n");
+  file_.commit();
+}
 
 ResultsFile readResultsFile(const std::string& path) {
   try {

@@ -156,3 +156,42 @@ void writeTextFileAtomically(const std::string& path, const std::string& text, c
 }
 
 }  // namespace pomona::io
+
+namespace pomona::io {
+
+AtomicFileWriter::AtomicFileWriter(const std::string& path, const std::string& what) : path_(path), what_(what) {
+  if (path.empty()) throw Error("output path is empty");
+  const fs::path target(path);
+  std::error_code ec;
+  if (fs::is_directory(target, ec)) throw Error(path + ": is a directory (expected a file name to write)");
+  const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  if (!fs::is_directory(parent, ec)) throw Error(path + ": directory " + parent.string() + " does not exist");
+  tmp_ = (parent / ("." + target.stem().string() + uniqueSuffix() + target.extension().string())).string();
+  out_.open(tmp_, std::ios::binary);
+  if (!out_) throw Error(path + ": cannot open a temporary file to write " + what);
+}
+
+AtomicFileWriter::~AtomicFileWriter() {
+  if (committed_) return;
+  out_.close();
+  std::error_code ignore;
+  fs::remove(tmp_, ignore);
+}
+
+void AtomicFileWriter::write(const std::string& text) {
+  if (committed_) throw Error(path_ + ": " + what_ + " is already complete");
+  out_ << text;
+  if (!out_) throw Error(path_ + ": cannot write " + what_ + " (disk full?)");
+}
+
+void AtomicFileWriter::commit() {
+  if (committed_) return;
+  out_.close();
+  if (!out_) throw Error(path_ + ": cannot write " + what_ + " (disk full?)");
+  std::error_code ec;
+  fs::rename(tmp_, path_, ec);
+  if (ec) throw Error(path_ + ": cannot replace the file (" + ec.message() + ")");
+  committed_ = true;
+}
+
+}  // namespace pomona::io

@@ -50,16 +50,9 @@ std::string base64(const std::vector<std::uint8_t>& in) {
   return out;
 }
 
-bool located(const Fruit& f) { return f.status == "ok" && f.center_m.has_value(); }
-
-void addDiameters(const io::FrameResult& fr, std::vector<double>& d) {
-  for (const auto& f : fr.fruits)
-    if (located(f)) d.push_back(2000 * f.radius_m);
-}
-
-std::vector<double> diameters(const std::vector<io::FrameResult>& frames) {
+std::vector<double> diameters(const std::vector<ReportFrame>& frames) {
   std::vector<double> d;
-  for (const auto& fr : frames) addDiameters(fr, d);
+  for (const auto& fr : frames) d.insert(d.end(), fr.diameters_mm.begin(), fr.diameters_mm.end());
   return d;
 }
 
@@ -105,7 +98,7 @@ std::string histogramSvg(const std::vector<double>& d, double bin) {
   return s;
 }
 
-std::string thumbnailCell(const io::FrameResult& fr, const std::string& report_dir, int width, bool want) {
+std::string thumbnailCell(const ReportFrame& fr, const std::string& report_dir, int width, bool want) {
   if (fr.annotated_png.empty()) return "<td>&ndash;</td>";
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -144,7 +137,20 @@ bool ReportOptions::IsValid(std::string* why) const {
   return true;
 }
 
-std::vector<size_t> sizeClassCounts(const std::vector<io::FrameResult>& frames, const std::vector<double>& edges_mm) {
+ReportFrame reportFrame(const io::FrameResult& fr) {
+  ReportFrame r;
+  r.source = fr.source;
+  r.error = fr.error;
+  r.annotated_png = fr.annotated_png;
+  r.detections = fr.fruits.size();
+  r.clusters = fr.clusters.size();
+  r.planned = fr.pick_order.size();
+  for (const auto& f : fr.fruits)
+    if (f.status == "ok" && f.center_m) r.diameters_mm.push_back(static_cast<float>(2000 * f.radius_m));
+  return r;
+}
+
+std::vector<size_t> sizeClassCounts(const std::vector<ReportFrame>& frames, const std::vector<double>& edges_mm) {
   std::vector<size_t> counts(edges_mm.size() + 1, 0);
   for (double d : diameters(frames))
     counts[static_cast<size_t>(std::upper_bound(edges_mm.begin(), edges_mm.end(), d) - edges_mm.begin())]++;
@@ -152,6 +158,13 @@ std::vector<size_t> sizeClassCounts(const std::vector<io::FrameResult>& frames, 
 }
 
 std::string htmlReport(const std::vector<io::FrameResult>& frames, const ReportOptions& o, const std::string& report_path) {
+  std::vector<ReportFrame> r;
+  r.reserve(frames.size());
+  for (const auto& f : frames) r.push_back(reportFrame(f));
+  return htmlReport(r, o, report_path);
+}
+
+std::string htmlReport(const std::vector<ReportFrame>& frames, const ReportOptions& o, const std::string& report_path) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("report: " + why);
   std::string report_dir = std::filesystem::path(report_path).parent_path().string();
@@ -159,9 +172,9 @@ std::string htmlReport(const std::vector<io::FrameResult>& frames, const ReportO
   size_t failed = 0, detections = 0, clusters = 0, planned = 0;
   for (const auto& fr : frames) {
     failed += !fr.error.empty();
-    detections += fr.fruits.size();
-    clusters += fr.clusters.size();
-    planned += fr.pick_order.size();
+    detections += fr.detections;
+    clusters += fr.clusters;
+    planned += fr.planned;
   }
   const std::vector<double> d = diameters(frames);
   double mean = 0;
@@ -190,15 +203,14 @@ std::string htmlReport(const std::vector<io::FrameResult>& frames, const ReportO
       h += "<tr class=\"failed\"><td>" + esc(fr.source) + "</td><td colspan=\"6\">failed: " + esc(fr.error) + "</td></tr>\n";
       continue;
     }
-    std::vector<double> fd;
-    addDiameters(fr, fd);
+    const std::vector<float>& fd = fr.diameters_mm;
     double m = 0;
     for (double v : fd) m += v / static_cast<double>(fd.size());
     const bool want = !fr.annotated_png.empty() && thumbs < o.max_thumbnails;
     thumbs += want;
-    h += "<tr><td>" + esc(fr.source) + "</td><td>" + std::to_string(fr.fruits.size()) + "</td><td>" +
+    h += "<tr><td>" + esc(fr.source) + "</td><td>" + std::to_string(fr.detections) + "</td><td>" +
          std::to_string(fd.size()) + "</td><td>" + (fd.empty() ? std::string("&ndash;") : num(m, 1)) + "</td><td>" +
-         std::to_string(fr.clusters.size()) + "</td><td>" + std::to_string(fr.pick_order.size()) + "</td>" +
+         std::to_string(fr.clusters) + "</td><td>" + std::to_string(fr.planned) + "</td>" +
          thumbnailCell(fr, report_dir, o.thumbnail_width_px, want) + "</tr>\n";
   }
   h += "</table>\n";
@@ -211,7 +223,7 @@ std::string htmlReport(const std::vector<io::FrameResult>& frames, const ReportO
   return h + "</body>\n</html>\n";
 }
 
-void writeHtmlReport(const std::string& path, const std::vector<io::FrameResult>& frames, const ReportOptions& options) {
+void writeHtmlReport(const std::string& path, const std::vector<ReportFrame>& frames, const ReportOptions& options) {
   io::writeTextFileAtomically(path, htmlReport(frames, options, path), "the HTML report");
 }
 

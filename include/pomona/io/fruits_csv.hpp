@@ -12,6 +12,10 @@
 namespace pomona::io {
 
 std::string fruitsCsvString(const std::vector<FrameResult>& frames);
+// The same in pieces, for a batch written frame by frame (io::AtomicFileWriter): the header
+// line, then each frame's rows.
+std::string fruitsCsvHeader();
+std::string fruitsCsvRows(const FrameResult& frame);
 void writeFruitsCsv(const std::string& path, const std::vector<FrameResult>& frames);  // atomically
 
 }  // namespace pomona::io

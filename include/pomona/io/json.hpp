@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "pomona/io/input_limits.hpp"
+#include "pomona/io/safe_output.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona::io {
@@ -57,6 +58,21 @@ struct ShardInfo {
 void writeResultsJson(const std::string& path, const std::vector<FrameResult>& frames, const ShardInfo& shard = {});
 std::string resultsJsonString(const std::vector<FrameResult>& frames, const ShardInfo& shard = {});
 std::vector<FrameResult> readResultsJson(const std::string& path);
+
+// A results JSON written one frame at a time, so that a batch of any size needs memory for
+// one frame only: the same bytes writeResultsJson(path, all_frames, shard) writes, through a
+// temporary that finish() renames over path (destroyed unfinished, path keeps its old file).
+class ResultsJsonWriter {
+ public:
+  explicit ResultsJsonWriter(const std::string& path);
+  void add(const FrameResult& frame);  // throws pomona::Error on a non-finite number, naming its path
+  void finish(const ShardInfo& shard = {});
+
+ private:
+  AtomicFileWriter file_;
+  std::string path_;
+  size_t n_ = 0;
+};
 
 struct ResultsFile {
   std::vector<FrameResult> frames;

@@ -3,6 +3,7 @@
 // the same run, and every file is written through a temporary in its own directory that is
 // renamed over the target only once it is complete, so an error or a crash mid-write leaves
 // the old file (or none), never half a file.
+#include <fstream>
 #include <functional>
 #include <string>
 #include <vector>
@@ -33,6 +34,26 @@ std::vector<NamedPath> frameDirInputs(const std::string& dir);
 void writeFileAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& write);
 // A text file written so (what names it in the error when the write fails: "the fruits CSV").
 void writeTextFileAtomically(const std::string& path, const std::string& text, const std::string& what);
+
+// A file written piece by piece (a batch's results, frame after frame) through a temporary in
+// its directory, renamed over path only by commit(). Destroyed without commit() (an
+// exception, a crash's unwinding), it removes the temporary: path keeps its old content.
+class AtomicFileWriter {
+ public:
+  // what names the file in errors ("the results JSON"). Throws pomona::Error when the
+  // directory does not exist or the temporary cannot be created.
+  AtomicFileWriter(const std::string& path, const std::string& what);
+  ~AtomicFileWriter();
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+  void write(const std::string& text);  // throws pomona::Error naming the file on a failed write
+  void commit();                        // flushes, closes and renames; throws naming the file
+
+ private:
+  std::string path_, tmp_, what_;
+  std::ofstream out_;
+  bool committed_ = false;
+};
 
 // A directory of outputs (a synthetic scene, a calibration set): refused when dir exists and is
 // not empty unless overwrite is true. write(tmp_dir) fills a temporary sibling directory, whose

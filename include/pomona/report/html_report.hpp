@@ -23,18 +23,28 @@ struct ReportOptions {
   bool IsValid(std::string* why = nullptr) const;
 };
 
+// What the report keeps of a frame: its counts and located diameters, a few hundred bytes, so
+// that a batch of any size can be reported.
+struct ReportFrame {
+  std::string source, error, annotated_png;
+  size_t detections = 0, clusters = 0, planned = 0;
+  std::vector<float> diameters_mm;  // of the fruits with status "ok"
+};
+ReportFrame reportFrame(const io::FrameResult& frame);
+
 // Counts per frame and in total (detections, apples located, clusters, planned), a histogram
 // of the located apples' diameters, the size-class table, a row per frame with its thumbnail
 // (read from the frame's annotated_png; links are relative to report_path's directory) and the
 // frames that failed with their reasons. Only fruits with status "ok" are sized and counted as
 // located. Throws pomona::Error when the options are not valid.
+std::string htmlReport(const std::vector<ReportFrame>& frames, const ReportOptions& options,
+                       const std::string& report_path);
 std::string htmlReport(const std::vector<io::FrameResult>& frames, const ReportOptions& options,
                        const std::string& report_path);
 // The same, written through a temporary (io/safe_output.hpp).
-void writeHtmlReport(const std::string& path, const std::vector<io::FrameResult>& frames,
-                     const ReportOptions& options);
+void writeHtmlReport(const std::string& path, const std::vector<ReportFrame>& frames, const ReportOptions& options);
 
 // Located apples per size class: counts[i] for class i of the edges (edges.size() + 1 classes).
-std::vector<size_t> sizeClassCounts(const std::vector<io::FrameResult>& frames, const std::vector<double>& edges_mm);
+std::vector<size_t> sizeClassCounts(const std::vector<ReportFrame>& frames, const std::vector<double>& edges_mm);
 
 }  // namespace pomona::report
