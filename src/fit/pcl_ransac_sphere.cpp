@@ -35,7 +35,9 @@ BaselineResult baselinePclRansacSphere(const std::vector<Eigen::Vector3d>& point
   }
   ransac.getModelCoefficients(coeff);
   model->optimizeModelCoefficients(inliers, coeff, refined);
-  if (refined.size() != 4 || !refined.allFinite()) {
+  // As SACSegmentation does: the inliers of the refined sphere; none left is a failure.
+  if (refined.size() == 4) model->selectWithinDistance(refined, distance_threshold_m, inliers);
+  if (refined.size() != 4 || !refined.allFinite() || inliers.empty()) {
     r.reason = "PCL RANSAC found no sphere";
     return r;
   }
