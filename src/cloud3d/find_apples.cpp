@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
+#include <tuple>
 #include <unordered_map>
 
 #include <Eigen/Eigenvalues>
@@ -164,6 +166,110 @@ PointCloud toPointCloud(const OrganizedCloud& c) {
   return out;
 }
 
+namespace {
+
+// Step 1's grid: the data's median point spacing (on a subsample of <= 200,000 points, scaled
+// back by the subsample's density), clamped to [r_min / 10, r_min / 4].
+double chooseVoxel(const PointCloud& cloud, const std::vector<size_t>& finite, const FindApplesOptions& o) {
+  if (o.voxel_m > 0) return o.voxel_m;
+  std::vector<Eigen::Vector3d> sample;
+  const size_t step = std::max<size_t>(1, finite.size() / 200000);
+  for (size_t k = 0; k < finite.size(); k += step) sample.push_back(cloud.xyz[finite[k]].cast<double>());
+  return std::clamp(medianSpacing(sample) * std::sqrt(static_cast<double>(step)), o.min_radius_m / 10, o.min_radius_m / 4);
+}
+
+// Step 2: each point's neighbourhood sphere (Kasa), kept when its radius is plausible.
+struct Votes {
+  std::vector<Eigen::Vector3d> centre;
+  std::vector<double> radius, rms;
+};
+
+Votes localVotes(const std::vector<Eigen::Vector3d>& p, const cluster::KdTree3& tree, const FindApplesOptions& o) {
+  Votes v;
+  std::vector<int> nb;
+  const double ball = o.neighbourhood_fraction * o.min_radius_m;
+  for (const Eigen::Vector3d& q : p) {
+    tree.radius(q, ball, &nb);
+    if (nb.size() < 10) continue;
+    fit::Sphere s;
+    if (!fit::fitSphereAlgebraic(p, nb, &s)) continue;
+    if (s.radius < 0.7 * o.min_radius_m || s.radius > 1.3 * o.max_radius_m) continue;
+    double sq = 0;
+    for (int k : nb) sq += std::pow((p[static_cast<size_t>(k)] - s.center).norm() - s.radius, 2);
+    v.centre.push_back(s.center);
+    v.radius.push_back(s.radius);
+    v.rms.push_back(std::sqrt(sq / static_cast<double>(nb.size())));
+  }
+  return v;
+}
+
+struct Found {
+  fit::SphereFitResult fit;
+  double coverage;
+};
+
+// Step 4 for one vote cluster: the robust fit on the shell of points around its median vote.
+std::optional<Found> fitCandidate(const std::vector<Eigen::Vector3d>& p, const cluster::KdTree3& tree, const Votes& votes,
+                                  const std::vector<int>& members, const fit::SphereFitOptions& fo,
+                                  const FindApplesOptions& o) {
+  std::vector<double> cx, cy, cz, rr;
+  for (int k : members) {
+    const Eigen::Vector3d& c = votes.centre[static_cast<size_t>(k)];
+    cx.push_back(c.x()), cy.push_back(c.y()), cz.push_back(c.z()), rr.push_back(votes.radius[static_cast<size_t>(k)]);
+  }
+  const Eigen::Vector3d c0(median(cx), median(cy), median(cz));
+  const double r0 = median(rr);
+  // Kasa on a small noisy patch fits too small a sphere (its algebraic bias: r0 comes out
+  // 20-30 % short on 1.5 mm noise), so the shell reaches from half to one and a half r0;
+  // the robust fit then picks the apple's surface out of it.
+  const double outer = std::min(1.5 * r0 + 4 * fo.point_noise_m, 1.2 * o.max_radius_m);
+  std::vector<int> nb;
+  tree.radius(c0, outer, &nb);
+  std::vector<Eigen::Vector3d> pts;
+  for (int k : nb)
+    if ((p[static_cast<size_t>(k)] - c0).norm() > 0.5 * r0) pts.push_back(p[static_cast<size_t>(k)]);
+  fit::SphereFitResult f = fit::fitSphere(pts, fo);
+  if (f.status != fit::SphereFitStatus::ok) return std::nullopt;
+  const double cov = sphereCoverage(pts, f.inliers, f.sphere.center);
+  if (cov < o.min_coverage || !coversMoreThanABand(pts, f.inliers, f.sphere.center)) return std::nullopt;
+  return Found{std::move(f), cov};
+}
+
+// Step 5: apples do not interpenetrate; of two spheres overlapping by more than 30 % of their
+// radii the better supported stays. The survivors in a deterministic order: by x, y, z.
+std::vector<const Found*> keepApart(std::vector<Found>& found) {
+  std::stable_sort(found.begin(), found.end(), [](const Found& a, const Found& b) { return a.fit.n_inliers > b.fit.n_inliers; });
+  std::vector<const Found*> kept;
+  for (const Found& f : found) {
+    bool clash = false;
+    for (const Found* k : kept)
+      clash |= (f.fit.sphere.center - k->fit.sphere.center).norm() < 0.7 * (f.fit.sphere.radius + k->fit.sphere.radius);
+    if (!clash) kept.push_back(&f);
+  }
+  std::sort(kept.begin(), kept.end(), [](const Found* a, const Found* b) {
+    const auto &p = a->fit.sphere.center, &q = b->fit.sphere.center;
+    return std::tie(p.x(), p.y(), p.z()) < std::tie(q.x(), q.y(), q.z());
+  });
+  return kept;
+}
+
+Fruit toFruit(const Found& f, size_t k) {
+  Fruit fr;
+  fr.id = "c" + std::to_string(k);
+  fr.detection.id = fr.id;
+  fr.detection.score = f.coverage;
+  fr.status = "ok";
+  fr.center_m = f.fit.sphere.center;
+  fr.radius_m = f.fit.sphere.radius;
+  fr.center_sigma_m = f.fit.center_sigma_m;
+  fr.radius_sigma_m = f.fit.radius_sigma_m;
+  fr.visible_fraction = f.coverage;
+  fr.n_points = f.fit.n_inliers;
+  return fr;
+}
+
+}  // namespace
+
 FindApplesResult findApples(const PointCloud& cloud, const FindApplesOptions& o) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("find apples in 3D: " + why);
@@ -176,112 +282,36 @@ FindApplesResult findApples(const PointCloud& cloud, const FindApplesOptions& o)
   for (size_t i = 0; i < cloud.xyz.size(); ++i)
     if (cloud.xyz[i].allFinite() && cloud.xyz[i].cwiseAbs().maxCoeff() < 1e4f) finite.push_back(i);
   if (finite.size() < 10) throw Error("find apples in 3D: " + std::to_string(finite.size()) + " finite points (need 10)");
-  // 1. The voxel grid, from the data's own spacing unless given.
-  double voxel = o.voxel_m;
-  if (voxel == 0) {
-    std::vector<Eigen::Vector3d> sample;
-    const size_t step = std::max<size_t>(1, finite.size() / 200000);
-    for (size_t k = 0; k < finite.size(); k += step) sample.push_back(cloud.xyz[finite[k]].cast<double>());
-    voxel = std::clamp(medianSpacing(sample) * std::sqrt(static_cast<double>(step)), o.min_radius_m / 10, o.min_radius_m / 4);
-  }
-  const Voxelized v = voxelGrid(cloud, finite, voxel);
+  res.voxel_m = chooseVoxel(cloud, finite, o);
+  const Voxelized v = voxelGrid(cloud, finite, res.voxel_m);
   if (v.p.size() > o.max_points)
-    throw Error("find apples in 3D: " + std::to_string(v.p.size()) + " points on a " + std::to_string(voxel * 1000) +
+    throw Error("find apples in 3D: " + std::to_string(v.p.size()) + " points on a " + std::to_string(res.voxel_m * 1000) +
                 " mm grid, more than max_points " + std::to_string(o.max_points) + " (give a larger voxel)");
-  res.voxel_m = voxel;
   res.points_used = v.p.size();
-  // 2. A sphere per neighbourhood; its centre is the point's vote.
   const cluster::KdTree3 tree(v.p);
-  const double ball = o.neighbourhood_fraction * o.min_radius_m;
-  std::vector<Eigen::Vector3d> votes;
-  std::vector<double> vote_radius, local_rms;
-  std::vector<int> nb;
-  for (size_t i = 0; i < v.p.size(); ++i) {
-    tree.radius(v.p[i], ball, &nb);
-    if (nb.size() < 10) continue;
-    fit::Sphere s;
-    if (!fit::fitSphereAlgebraic(v.p, nb, &s)) continue;
-    if (s.radius < 0.7 * o.min_radius_m || s.radius > 1.3 * o.max_radius_m) continue;
-    double sq = 0;
-    for (int k : nb) sq += std::pow((v.p[static_cast<size_t>(k)] - s.center).norm() - s.radius, 2);
-    votes.push_back(s.center);
-    vote_radius.push_back(s.radius);
-    local_rms.push_back(std::sqrt(sq / static_cast<double>(nb.size())));
-  }
-  if (votes.size() < static_cast<size_t>(o.min_votes)) return res;
-  res.point_noise_m = std::clamp(median(local_rms), 2e-4, 0.02);
-  // 3. Dense clusters of votes.
+  const Votes votes = localVotes(v.p, tree, o);
+  if (votes.centre.size() < static_cast<size_t>(o.min_votes)) return res;
+  res.point_noise_m = std::clamp(median(votes.rms), 2e-4, 0.02);
+  // 3. Dense clusters of votes are the candidates.
   cluster::DbscanOptions dopt;
   dopt.eps_m = o.vote_eps_fraction * o.min_radius_m;
   dopt.min_pts = o.min_votes;
-  const cluster::DbscanResult groups = cluster::dbscan(votes, dopt);
+  const cluster::DbscanResult groups = cluster::dbscan(votes.centre, dopt);
   res.candidates = groups.n_clusters;
   std::vector<std::vector<int>> members(static_cast<size_t>(groups.n_clusters));
-  for (size_t k = 0; k < votes.size(); ++k)
+  for (size_t k = 0; k < votes.centre.size(); ++k)
     if (groups.labels[k] >= 0) members[static_cast<size_t>(groups.labels[k])].push_back(static_cast<int>(k));
-  // 4. The robust fit on each candidate's shell of points.
   fit::SphereFitOptions fo;
   fo.residual = fit::SphereResidual::kOrthogonal;
   fo.point_noise_m = res.point_noise_m;
   fo.min_radius_m = o.min_radius_m;
   fo.max_radius_m = o.max_radius_m;
   fo.prior_sigma_m = 0;  // a cloud that covers more than a cap needs no radius prior
-  struct Found {
-    fit::SphereFitResult fit;
-    double coverage;
-    int votes;
-  };
   std::vector<Found> found;
-  for (const auto& m : members) {
-    std::vector<double> cx, cy, cz, rr;
-    for (int k : m)
-      cx.push_back(votes[static_cast<size_t>(k)].x()), cy.push_back(votes[static_cast<size_t>(k)].y()),
-          cz.push_back(votes[static_cast<size_t>(k)].z()), rr.push_back(vote_radius[static_cast<size_t>(k)]);
-    const Eigen::Vector3d c0(median(cx), median(cy), median(cz));
-    const double r0 = median(rr);
-    // Kasa on a small noisy patch fits too small a sphere (its algebraic bias: r0 comes out
-    // 20-30 % short on 1.5 mm noise), so the shell reaches from half to one and a half r0;
-    // the robust fit then picks the apple's surface out of it.
-    const double outer = std::min(1.5 * r0 + 4 * res.point_noise_m, 1.2 * o.max_radius_m);
-    tree.radius(c0, outer, &nb);
-    std::vector<Eigen::Vector3d> pts;
-    for (int k : nb)
-      if ((v.p[static_cast<size_t>(k)] - c0).norm() > 0.5 * r0) pts.push_back(v.p[static_cast<size_t>(k)]);
-    fit::SphereFitResult f = fit::fitSphere(pts, fo);
-    if (f.status != fit::SphereFitStatus::ok) continue;
-    const double cov = sphereCoverage(pts, f.inliers, f.sphere.center);
-    if (cov < o.min_coverage || !coversMoreThanABand(pts, f.inliers, f.sphere.center)) continue;
-    found.push_back({std::move(f), cov, static_cast<int>(m.size())});
-  }
-  // 5. Apples do not interpenetrate: of two spheres overlapping by more than 30 % of their radii
-  // the better supported stays.
-  std::stable_sort(found.begin(), found.end(), [](const Found& a, const Found& b) { return a.fit.n_inliers > b.fit.n_inliers; });
-  std::vector<const Found*> kept;
-  for (const Found& f : found) {
-    bool clash = false;
-    for (const Found* k : kept)
-      clash |= (f.fit.sphere.center - k->fit.sphere.center).norm() < 0.7 * (f.fit.sphere.radius + k->fit.sphere.radius);
-    if (!clash) kept.push_back(&f);
-  }
-  // Fruits in a deterministic order: by position (x, then y, then z).
-  std::sort(kept.begin(), kept.end(), [](const Found* a, const Found* b) {
-    const auto &p = a->fit.sphere.center, &q = b->fit.sphere.center;
-    return std::tie(p.x(), p.y(), p.z()) < std::tie(q.x(), q.y(), q.z());
-  });
-  for (size_t k = 0; k < kept.size(); ++k) {
-    Fruit fr;
-    fr.id = "c" + std::to_string(k);
-    fr.detection.id = fr.id;
-    fr.detection.score = kept[k]->coverage;
-    fr.status = "ok";
-    fr.center_m = kept[k]->fit.sphere.center;
-    fr.radius_m = kept[k]->fit.sphere.radius;
-    fr.center_sigma_m = kept[k]->fit.center_sigma_m;
-    fr.radius_sigma_m = kept[k]->fit.radius_sigma_m;
-    fr.visible_fraction = kept[k]->coverage;
-    fr.n_points = kept[k]->fit.n_inliers;
-    res.fruits.push_back(fr);
-  }
+  for (const auto& m : members)
+    if (auto f = fitCandidate(v.p, tree, votes, m, fo, o)) found.push_back(std::move(*f));
+  const std::vector<const Found*> kept = keepApart(found);
+  for (size_t k = 0; k < kept.size(); ++k) res.fruits.push_back(toFruit(*kept[k], k));
   return res;
 }
 
