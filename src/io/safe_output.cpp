@@ -88,14 +88,26 @@ std::vector<NamedPath> frameDirInputs(const std::string& dir) {
           {(d / "intrinsics.yaml").string(), "input intrinsics file"}};
 }
 
-void writeFileAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& write) {
+namespace {
+
+// A temporary beside path that keeps its extension (writers choosing the format by extension
+// still do); throws when path is a directory or its directory does not exist.
+fs::path temporaryBeside(const std::string& path) {
   if (path.empty()) throw Error("output path is empty");
   const fs::path target(path);
   std::error_code ec;
   if (fs::is_directory(target, ec)) throw Error(path + ": is a directory (expected a file name to write)");
   const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
   if (!fs::is_directory(parent, ec)) throw Error(path + ": directory " + parent.string() + " does not exist");
-  const fs::path tmp = parent / ("." + target.stem().string() + uniqueSuffix() + target.extension().string());
+  return parent / ("." + target.stem().string() + uniqueSuffix() + target.extension().string());
+}
+
+}  // namespace
+
+void writeFileAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& write) {
+  const fs::path target(path);
+  const fs::path tmp = temporaryBeside(path);
+  std::error_code ec;
   try {
     write(tmp.string());
   } catch (...) {
@@ -159,14 +171,8 @@ void writeTextFileAtomically(const std::string& path, const std::string& text, c
 
 namespace pomona::io {
 
-AtomicFileWriter::AtomicFileWriter(const std::string& path, const std::string& what) : path_(path), what_(what) {
-  if (path.empty()) throw Error("output path is empty");
-  const fs::path target(path);
-  std::error_code ec;
-  if (fs::is_directory(target, ec)) throw Error(path + ": is a directory (expected a file name to write)");
-  const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  if (!fs::is_directory(parent, ec)) throw Error(path + ": directory " + parent.string() + " does not exist");
-  tmp_ = (parent / ("." + target.stem().string() + uniqueSuffix() + target.extension().string())).string();
+AtomicFileWriter::AtomicFileWriter(const std::string& path, const std::string& what)
+    : path_(path), tmp_(temporaryBeside(path).string()), what_(what) {
   out_.open(tmp_, std::ios::binary);
   if (!out_) throw Error(path + ": cannot open a temporary file to write " + what);
 }
