@@ -3,7 +3,11 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
+#include <filesystem>
+
 #include "pomona/error.hpp"
+#include "pomona/io/batch_inputs.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 #include "test_util.hpp"
 
@@ -142,4 +146,47 @@ TEST(FrameDir, ShippedCameraFilesParse) {
     EXPECT_EQ(c.model, name);
     EXPECT_TRUE(c.intrinsics.IsValid());
   }
+}
+
+TEST(BatchInputs, ShardsAreContiguousBlocksThatCoverTheList) {
+  std::vector<std::string> list;
+  for (int i = 0; i < 10; ++i) list.push_back("f" + std::to_string(i));
+  for (int n : {1, 3, 4, 10, 13}) {
+    std::vector<std::string> joined;
+    size_t smallest = 100, largest = 0;
+    for (int k = 1; k <= n; ++k) {
+      const auto part = io::shardInputs(list, {k, n});
+      smallest = std::min(smallest, part.size()), largest = std::max(largest, part.size());
+      joined.insert(joined.end(), part.begin(), part.end());
+    }
+    EXPECT_EQ(joined, list) << n << " shards";
+    EXPECT_LE(largest - smallest, 1u);
+  }
+  EXPECT_EQ(io::parseShard("2/8").index, 2);
+  EXPECT_EQ(io::parseShard("2/8").count, 8);
+  for (const char* bad : {"0/2", "3/2", "2", "a/b", "-1/2", "1/", "/2", "1/2/3", "99999999/99999999"})
+    EXPECT_THROW(io::parseShard(bad), Error) << bad;
+}
+
+TEST(BatchInputs, DirectoriesGlobsAndRepeatsExpandSorted) {
+  namespace fs = std::filesystem;
+  const std::string d = test::scratch("batch_inputs");
+  for (const char* f : {"b/intrinsics.yaml", "a/intrinsics.yaml", "c/color.png"}) {
+    fs::create_directories(fs::path(d + "/" + f).parent_path());
+    test::writeBytes(d + "/" + f, "x");
+  }
+  test::writeBytes(d + "/z.pcd", "x");
+  test::writeBytes(d + "/notes.txt", "x");
+  fs::create_directories(d + "/empty");
+  // The directory stands for its frame directories and PCDs; a frame directory for itself.
+  const io::BatchInputs all = io::expandBatchInputs({d, d + "/a"});
+  EXPECT_EQ(all.inputs, (std::vector<std::string>{d + "/a", d + "/b", d + "/c", d + "/z.pcd"}));
+  ASSERT_EQ(all.notes.size(), 1u);  // d/a twice
+  EXPECT_NE(all.notes[0].find("given more than once"), std::string::npos);
+  EXPECT_EQ(io::expandBatchInputs({d + "/[ab]"}).inputs, (std::vector<std::string>{d + "/a", d + "/b"}));
+  // A path that does not exist is passed on (its reading fails as that input's error entry).
+  EXPECT_EQ(io::expandBatchInputs({d + "/missing.pcd"}).inputs, (std::vector<std::string>{d + "/missing.pcd"}));
+  EXPECT_THROW(io::expandBatchInputs({d + "/nothing*"}), Error);
+  EXPECT_THROW(io::expandBatchInputs({d + "/empty"}), Error);
+  EXPECT_THROW(io::expandBatchInputs({""}), Error);
 }
