@@ -2,7 +2,7 @@
 // (cloud3d/find_apples.hpp) against PCL's region growing + SACMODEL_SPHERE RANSAC per region, on
 // the same clouds: the simulator's trees seen from all round, merged into one cloud with truth.
 //
-//   bench_unorganized [--scenes 10] [--views 6] [--apples 12]
+//   bench_unorganized [--scenes 10] [--first-seed 1] [--views 6] [--apples 12] [--max-outside-ratio 0.15]
 //
 // Recall counts the apples whose merged points cover >= 50 % of their sphere (the issue's
 // "visible"); an estimate matches the nearest unmatched truth apple within half its radius.
@@ -97,7 +97,7 @@ void score(const char* method, const std::vector<Estimate>& est, const std::vect
       if (!used[t] && d < 0.5 * apples[t].radius_m && d < bd) bd = d, best = static_cast<int>(t);
     }
     if (best < 0) {
-      if (std::getenv("BENCH_VERBOSE")) {
+      if (std::getenv("BENCH_VERBOSE") && std::string(method) == "pomona") {
         double nd = 1e9;
         for (const auto& a : apples) nd = std::min(nd, (e.c - a.center_m).norm() / a.radius_m);
         std::printf("  %s false sphere: r %.1f mm at (%.3f %.3f %.3f), nearest apple %.2f radii away\n", method, 1000 * e.r, e.c.x(),
@@ -121,15 +121,18 @@ void score(const char* method, const std::vector<Estimate>& est, const std::vect
 
 int main(int argc, char** argv) {
   CLI::App app{"Apples in merged unorganized clouds: pomona vs PCL region growing + sphere RANSAC"};
-  int scenes = 10, views = 6, apples = 12;
+  int scenes = 10, views = 6, apples = 12, first_seed = 1;
+  cloud3d::FindApplesOptions fo;
   app.add_option("--scenes", scenes)->capture_default_str();
+  app.add_option("--first-seed", first_seed, "Scene seeds first_seed .. first_seed + scenes - 1")->capture_default_str();
+  app.add_option("--max-outside-ratio", fo.max_outside_ratio, "findApples' wood test (large = off)")->capture_default_str();
   app.add_option("--views", views)->capture_default_str();
   app.add_option("--apples", apples)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   Score ours, pcl_s;
   size_t points = 0;
-  for (int s = 1; s <= scenes; ++s) {
+  for (int s = first_seed; s < first_seed + scenes; ++s) {
     sim::SceneOptions so;
     so.seed = static_cast<std::uint64_t>(s);
     so.n_apples = apples;
@@ -148,7 +151,7 @@ int main(int argc, char** argv) {
       coverage.push_back(cloud3d::sphereCoverage(pts, idx, world.apples[t].center_m));
     }
     auto t0 = std::chrono::steady_clock::now();
-    const cloud3d::FindApplesResult r = cloud3d::findApples(m.cloud);
+    const cloud3d::FindApplesResult r = cloud3d::findApples(m.cloud, fo);
     ours.ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     std::vector<Estimate> e;
     for (const auto& f : r.fruits) e.push_back({*f.center_m, f.radius_m});

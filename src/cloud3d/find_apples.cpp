@@ -116,6 +116,7 @@ bool FindApplesOptions::IsValid(std::string* why) const {
   if (min_votes < 3) return fail("min_votes: need >= 3");
   if (!(min_coverage >= 0 && min_coverage <= 1)) return fail("min_coverage: need [0, 1]");
   if (max_points < 100) return fail("max_points: need >= 100");
+  if (!(max_outside_ratio > 0)) return fail("max_outside_ratio: need > 0");
   return true;
 }
 
@@ -232,6 +233,14 @@ std::optional<Found> fitCandidate(const std::vector<Eigen::Vector3d>& p, const c
   if (f.status != fit::SphereFitStatus::ok) return std::nullopt;
   const double cov = sphereCoverage(pts, f.inliers, f.sphere.center);
   if (cov < o.min_coverage || !coversMoreThanABand(pts, f.inliers, f.sphere.center)) return std::nullopt;
+  // Wood goes on past the sphere a knot of it fits; an apple's surface stops at its sphere.
+  // Points just outside (from 2 inlier thresholds to 1.35 r) against the inliers: on the
+  // simulator's trees at most 0.02 for apples, 0.19-1.9 for the knots that fit (a wide gap).
+  const double r = f.sphere.radius, t = fo.inlier_sigmas * fo.point_noise_m + fo.inlier_floor_m;
+  tree.radius(f.sphere.center, 1.35 * r, &nb);
+  size_t outside = 0;
+  for (int k : nb) outside += (p[static_cast<size_t>(k)] - f.sphere.center).norm() > r + 2 * t;
+  if (static_cast<double>(outside) > o.max_outside_ratio * f.n_inliers) return std::nullopt;
   return Found{std::move(f), cov};
 }
 

@@ -10,8 +10,9 @@
 //  4. the candidate's points (a shell around the voted sphere) get the same robust fit as the
 //     camera path (fit/sphere_fit.hpp: RANSAC, Ceres, sigmas) with orthogonal residuals and
 //     the point noise measured from the local fits;
-//  5. accepted when the fit is ok and its inliers cover enough of the sphere; of two spheres
-//     that would interpenetrate, the one with more inliers stays.
+//  5. accepted when the fit is ok, its inliers cover enough of the sphere and not only a band
+//     round it (a fit into a branch's side), and the surface does not go on past the sphere
+//     (a knot of wood); of two spheres that would interpenetrate, the more supported stays.
 #include <string>
 #include <vector>
 
@@ -28,6 +29,9 @@ struct FindApplesOptions {
   double vote_eps_fraction = 0.25;      // DBSCAN eps on centre votes, in min radii
   int min_votes = 12;                   // votes that make an apple candidate
   double min_coverage = 0.12;           // share of the sphere's surface its inliers must cover
+  // Points just outside the sphere (2 inlier thresholds to 1.35 r) per inlier, at most: a
+  // surface that goes on past the sphere is wood (a knot, a branch end), not fruit.
+  double max_outside_ratio = 0.15;
   size_t max_points = 4000000;          // after the voxel grid; more is an error (pick a larger voxel)
   bool IsValid(std::string* why = nullptr) const;
 };
