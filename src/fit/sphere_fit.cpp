@@ -242,80 +242,87 @@ bool SilhouetteConstraint::admits(const Sphere& s) const {
   return box_px.x0 >= d.x0 - tx && box_px.x1 <= d.x1 + tx && box_px.y0 >= d.y0 - ty && box_px.y1 <= d.y1 + ty;
 }
 
-SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereFitOptions& o,
-                          const std::vector<Eigen::Vector2i>* pixels, const SphereHypothesisCheck* check,
-                          const std::vector<int>* sample_from) {
-  SphereFitResult res;
-  res.n_points = static_cast<int>(pts.size());
-  std::string why;
-  if (!o.IsValid(&why)) {
-    res.status = SphereFitStatus::degenerate;
-    res.reason = "options: " + why;
-    return res;
+namespace {
+
+// What every phase of one fit shares: the points, the options, each usable point's noise and
+// inlier threshold, and the residual, inlier and cost rules.
+struct FitProblem {
+  FitProblem(const std::vector<Eigen::Vector3d>& points, const SphereFitOptions& options)
+      : pts(points), o(options), along_ray(options.residual == SphereResidual::kAlongRay),
+        sigma(points.size(), 1.0), thr(points.size(), 0.0) {
+    for (size_t i = 0; i < pts.size(); ++i)
+      if (usable(pts[i])) finite.push_back(static_cast<int>(i));
+    for (int i : finite) {
+      const double z = pts[static_cast<size_t>(i)].z();
+      sigma[static_cast<size_t>(i)] = along_ray ? o.depth_noise.sigma(z) : o.point_noise_m;
+      thr[static_cast<size_t>(i)] = o.inlier_sigmas * sigma[static_cast<size_t>(i)] + o.inlier_floor_m;
+    }
   }
-  const bool along_ray = o.residual == SphereResidual::kAlongRay;
   // A usable point: finite, and in front of the camera when residuals run along its rays.
-  auto usable = [&](const Eigen::Vector3d& p) { return p.allFinite() && (!along_ray || p.z() > 0); };
+  bool usable(const Eigen::Vector3d& p) const { return p.allFinite() && (!along_ray || p.z() > 0); }
   // The visible cap faces the camera; a viewpoint-free cloud has no such constraint.
-  auto faces = [&](const Sphere& s, const Eigen::Vector3d& p) { return !along_ray || facesCamera(s, p); };
-  std::vector<int> finite;
-  for (size_t i = 0; i < pts.size(); ++i)
-    if (usable(pts[i])) finite.push_back(static_cast<int>(i));
-  if (static_cast<int>(finite.size()) < o.min_points) {
-    res.status = SphereFitStatus::too_few_points;
-    res.reason = std::to_string(finite.size()) + " valid points (need " + std::to_string(o.min_points) + ")";
-    return res;
-  }
-  std::vector<double> sigma(pts.size(), 1.0), thr(pts.size(), 0.0);
-  for (int i : finite) {
-    const double z = pts[static_cast<size_t>(i)].z();
-    sigma[static_cast<size_t>(i)] = along_ray ? o.depth_noise.sigma(z) : o.point_noise_m;
-    thr[static_cast<size_t>(i)] = o.inlier_sigmas * sigma[static_cast<size_t>(i)] + o.inlier_floor_m;
-  }
-  auto residual = [&](const Sphere& s, int i) {
+  bool faces(const Sphere& s, int i) const { return !along_ray || facesCamera(s, pts[static_cast<size_t>(i)]); }
+  double residual(const Sphere& s, int i) const {
     const double x[4] = {s.center.x(), s.center.y(), s.center.z(), s.radius};
     return pointResidual(o.residual, pts[static_cast<size_t>(i)], x, nullptr);
-  };
-  auto selectInliers = [&](const Sphere& s) {
+  }
+  std::vector<int> selectInliers(const Sphere& s) const {
     std::vector<int> in;
     for (int i : finite)
-      if (std::abs(residual(s, i)) < thr[static_cast<size_t>(i)] && faces(s, pts[static_cast<size_t>(i)])) in.push_back(i);
+      if (std::abs(residual(s, i)) < thr[static_cast<size_t>(i)] && faces(s, i)) in.push_back(i);
     return in;
-  };
-
+  }
   // Truncated quadratic (MSAC) cost of a hypothesis, in thresholds: a point contributes its
   // squared residual up to the inlier threshold, 1 beyond it. Unlike a count of inliers it
   // prefers the sphere that fits its points closely over one that merely reaches more of them
   // (a bigger sphere through the canopy that touches the fruit). Stops early past `stop`.
-  auto msac = [&](const Sphere& s, const std::vector<int>& set, double stop) {
+  double msac(const Sphere& s, const std::vector<int>& set, double stop) const {
     double cost = 0;
     for (int i : set) {
       const double r = residual(s, i), t = thr[static_cast<size_t>(i)];
-      cost += faces(s, pts[static_cast<size_t>(i)]) ? std::min(r * r, t * t) / (t * t) : 1.0;
+      cost += faces(s, i) ? std::min(r * r, t * t) / (t * t) : 1.0;
       if (cost >= stop) break;
     }
     return cost;
-  };
+  }
+  // At most o.max_solver_points of in, evenly strided.
+  std::vector<int> strided(const std::vector<int>& in) const {
+    std::vector<int> u;
+    const size_t step = std::max<size_t>(1, (in.size() + o.max_solver_points - 1) / o.max_solver_points);
+    for (size_t k = 0; k < in.size(); k += step) u.push_back(in[k]);
+    return u;
+  }
 
-  // ---- RANSAC over minimal spheres, radius-constrained, scored (MSAC) on a fixed subsample.
+  const std::vector<Eigen::Vector3d>& pts;
+  const SphereFitOptions& o;
+  const bool along_ray;
+  std::vector<int> finite;
+  std::vector<double> sigma, thr;
+};
+
+// Phase 1: RANSAC over minimal spheres, radius-constrained, scored (MSAC) on a fixed subsample
+// of the pool (sample_from, else every usable point), then the algebraic refit on the winner's
+// inliers when its robust cost is lower. False, with res's status and reason, when no
+// hypothesis passes.
+bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const std::vector<int>* sample_from,
+                SphereFitResult& res, Sphere* best, std::vector<int>* inliers) {
+  const SphereFitOptions& o = P.o;
   std::vector<int> pool;  // where RANSAC samples and scores
   if (sample_from) {
     for (int i : *sample_from)
-      if (i >= 0 && static_cast<size_t>(i) < pts.size() && usable(pts[static_cast<size_t>(i)]))
-        pool.push_back(i);
+      if (i >= 0 && static_cast<size_t>(i) < P.pts.size() && P.usable(P.pts[static_cast<size_t>(i)])) pool.push_back(i);
   } else {
-    pool = finite;
+    pool = P.finite;
   }
   if (static_cast<int>(pool.size()) < o.min_points) {
     res.status = SphereFitStatus::too_few_points;
     res.reason = std::to_string(pool.size()) + " points to sample from (need " + std::to_string(o.min_points) + ")";
-    return res;
+    return false;
   }
   std::vector<int> score_set;
   const size_t stride = std::max<size_t>(1, pool.size() / static_cast<size_t>(o.ransac_score_points));
   for (size_t k = 0; k < pool.size(); k += stride) score_set.push_back(pool[k]);
   Rng rng(o.seed);
-  Sphere best;
   double best_cost = std::numeric_limits<double>::infinity();
   for (int it = 0; it < o.ransac_iterations; ++it) {
     std::vector<int> sample;
@@ -324,47 +331,45 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
       if (std::find(sample.begin(), sample.end(), i) == sample.end()) sample.push_back(i);
     }
     Sphere s;
-    if (!fitSphereAlgebraic(pts, sample, &s)) continue;
+    if (!fitSphereAlgebraic(P.pts, sample, &s)) continue;
     if (s.radius < 0.9 * o.min_radius_m || s.radius > 1.1 * o.max_radius_m) continue;
     bool facing = true;
-    for (int i : sample) facing &= faces(s, pts[static_cast<size_t>(i)]);
+    for (int i : sample) facing &= P.faces(s, i);
     if (!facing) continue;
-    const double cost = msac(s, score_set, best_cost);
+    const double cost = P.msac(s, score_set, best_cost);
     // The image check costs more than scoring: only a would-be winner is vetted.
-    if (cost < best_cost && (!check || check->admits(s))) best_cost = cost, best = s;
+    if (cost < best_cost && (!check || check->admits(s))) best_cost = cost, *best = s;
   }
   if (!std::isfinite(best_cost)) {
     res.status = check ? SphereFitStatus::inconsistent : SphereFitStatus::degenerate;
     res.reason = check ? "no sphere with a plausible radius, facing the camera and passing the image checks, fits the points"
-                            : "no sphere with a plausible radius facing the camera fits the points";
-    return res;
+                       : "no sphere with a plausible radius facing the camera fits the points";
+    return false;
   }
-  std::vector<int> inliers = selectInliers(best);
+  *inliers = P.selectInliers(*best);
   Sphere alg;
-  if (fitSphereAlgebraic(pts, inliers, &alg) && alg.radius > 0.9 * o.min_radius_m && alg.radius < 1.1 * o.max_radius_m &&
+  if (fitSphereAlgebraic(P.pts, *inliers, &alg) && alg.radius > 0.9 * o.min_radius_m && alg.radius < 1.1 * o.max_radius_m &&
       (!check || check->admits(alg))) {
     // The refit replaces the winner when its robust cost is lower, not when it has more inliers.
-    if (msac(alg, score_set, kInf) <= msac(best, score_set, kInf)) best = alg, inliers = selectInliers(alg);
+    if (P.msac(alg, score_set, kInf) <= P.msac(*best, score_set, kInf)) *best = alg, *inliers = P.selectInliers(alg);
   }
+  return true;
+}
 
-  // ---- Inlier re-selection alternated with a fast robust Gauss-Newton (IRLS, Huber weights,
-  // radius clamped to its bounds); Ceres then polishes the last set and gives the covariance.
-  auto strided = [&](const std::vector<int>& in) {
-    std::vector<int> u;
-    const size_t step = std::max<size_t>(1, (in.size() + o.max_solver_points - 1) / o.max_solver_points);
-    for (size_t k = 0; k < in.size(); k += step) u.push_back(in[k]);
-    return u;
-  };
+// Phase 2: inlier re-selection alternated with a fast robust Gauss-Newton (IRLS, Huber
+// weights, radius clamped to its bounds) from the hypothesis; returns (cx, cy, cz, r).
+Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, std::vector<int>& inliers) {
+  const SphereFitOptions& o = P.o;
   Eigen::Vector4d x(best.center.x(), best.center.y(), best.center.z(), std::clamp(best.radius, o.min_radius_m, o.max_radius_m));
   for (int round = 0; round < o.refine_rounds && static_cast<int>(inliers.size()) >= o.min_points; ++round) {
-    const std::vector<int> u = strided(inliers);
+    const std::vector<int> u = P.strided(inliers);
     for (int it = 0; it < 6; ++it) {
       Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
       Eigen::Vector4d g = Eigen::Vector4d::Zero();
       for (int i : u) {
-        const double w = 1.0 / sigma[static_cast<size_t>(i)];
+        const double w = 1.0 / P.sigma[static_cast<size_t>(i)];
         Eigen::Vector4d J;
-        const double r = pointResidual(o.residual, pts[static_cast<size_t>(i)], x.data(), J.data()) * w;
+        const double r = pointResidual(o.residual, P.pts[static_cast<size_t>(i)], x.data(), J.data()) * w;
         J *= w;
         const double hw = std::abs(r) <= o.huber_sigmas ? 1.0 : o.huber_sigmas / std::abs(r);
         H += hw * J * J.transpose();
@@ -381,28 +386,26 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
       x[3] = std::clamp(x[3], o.min_radius_m, o.max_radius_m);
       if (dx.head<3>().norm() < 1e-6 && std::abs(dx[3]) < 1e-6) break;
     }
-    std::vector<int> next = selectInliers({x.head<3>(), x[3]});
+    std::vector<int> next = P.selectInliers({x.head<3>(), x[3]});
     const bool same = next == inliers;
     inliers.swap(next);
     if (same) break;
   }
-  if (static_cast<int>(inliers.size()) < o.min_points) {
-    res.status = SphereFitStatus::too_few_points;
-    res.sphere = {x.head<3>(), x[3]};
-    res.n_inliers = static_cast<int>(inliers.size());
-    res.reason = std::to_string(res.n_inliers) + " points agree with the best sphere (need " +
-                 std::to_string(o.min_points) + ")";
-    return res;
-  }
+  return x;
+}
 
-  // Ceres: geometric refinement on the final inliers, then the covariance of the same problem.
+// Phase 3: Ceres polishes the sphere on the final inliers (strided), and the covariance of the
+// same problem gives the sigmas. Fills res (sphere, inliers, residuals, covariance, status).
+void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eigen::Vector4d& x,
+                 const std::vector<Eigen::Vector2i>* pixels, const SphereHypothesisCheck* check, SphereFitResult& res) {
+  const SphereFitOptions& o = P.o;
   double xc[4] = {x[0], x[1], x[2], x[3]};
-  const std::vector<int> used = strided(inliers);
+  const std::vector<int> used = P.strided(inliers);
   ceres::Problem problem;
   {
     std::vector<Eigen::Vector3d> p;
     std::vector<double> w;
-    for (int i : used) p.push_back(pts[static_cast<size_t>(i)]), w.push_back(1.0 / sigma[static_cast<size_t>(i)]);
+    for (int i : used) p.push_back(P.pts[static_cast<size_t>(i)]), w.push_back(1.0 / P.sigma[static_cast<size_t>(i)]);
     problem.AddResidualBlock(new InlierResiduals(o.residual, std::move(p), std::move(w), o.huber_sigmas), nullptr, xc);
   }
   if (o.prior_sigma_m > 0) problem.AddResidualBlock(new RadiusPrior(o.prior_radius_m, o.prior_sigma_m), nullptr, xc);
@@ -417,78 +420,113 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   ceres::Solve(sopts, &problem, &summary);
   res.solver_iterations = static_cast<int>(summary.iterations.size());
   res.sphere = {{xc[0], xc[1], xc[2]}, xc[3]};
-  res.inliers = selectInliers(res.sphere);
+  res.inliers = P.selectInliers(res.sphere);
   res.n_inliers = static_cast<int>(res.inliers.size());
-  res.inlier_ratio = static_cast<double>(res.n_inliers) / static_cast<double>(finite.size());
+  res.inlier_ratio = static_cast<double>(res.n_inliers) / static_cast<double>(P.finite.size());
   if (!summary.IsSolutionUsable()) {
     res.status = SphereFitStatus::not_converged;
     res.reason = "Ceres: " + summary.message;
-    return res;
+    return;
   }
   if (res.n_inliers < o.min_points) {
     res.status = SphereFitStatus::too_few_points;
     res.reason = std::to_string(res.n_inliers) + " points agree with the refined sphere (need " +
                  std::to_string(o.min_points) + ")";
-    return res;
+    return;
   }
   std::vector<double> e;
   double sq = 0;
   for (int i : res.inliers) {
-    const double r = residual(res.sphere, i);
+    const double r = P.residual(res.sphere, i);
     sq += r * r;
-    e.push_back(r / sigma[static_cast<size_t>(i)]);
+    e.push_back(r / P.sigma[static_cast<size_t>(i)]);
   }
   res.rms_residual_m = std::sqrt(sq / res.n_inliers);
-  res.robust_cost = msac(res.sphere, finite, kInf);
+  res.robust_cost = P.msac(res.sphere, P.finite, kInf);
 
   ceres::Covariance::Options copts;
   copts.algorithm_type = ceres::DENSE_SVD;
   copts.null_space_rank = -1;
   ceres::Covariance cov(copts);
   const std::vector<std::pair<const double*, const double*>> blocks = {{xc, xc}};
-  if (cov.Compute(blocks, &problem)) {
-    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> C;
-    cov.GetCovarianceBlock(xc, xc, C.data());
-    // Residual scale: robust (MAD) spread of the whitened residuals, since the noise model may
-    // not match this sensor; then the design effect of spatially correlated noise, and the
-    // ratio of solver points to inliers (Ceres saw a strided subset).
-    std::vector<double> a(e.size());
-    for (size_t k = 0; k < e.size(); ++k) a[k] = std::abs(e[k]);
-    std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
-    const double scale = 1.4826 * a[a.size() / 2];
-    if (pixels && pixels->size() == pts.size()) {
-      std::vector<Eigen::Vector2i> px;
-      for (int i : res.inliers) px.push_back((*pixels)[static_cast<size_t>(i)]);
-      res.design_effect = designEffect(e, px);
-    }
-    const double subsample = static_cast<double>(used.size()) / res.n_inliers;
-    res.covariance = C * (scale * scale * subsample * res.design_effect);
-    // Error common to the whole fruit (correlated stereo matching error, depth bias, lens
-    // model error) does not average out over its points: a floor of common_error_fraction
-    // times the depth noise at the centre, on every axis and on the radius.
-    const double zc = std::max(res.sphere.center.z(), 0.0);
-    const double floor_sigma = o.common_error_fraction * (along_ray ? o.depth_noise.sigma(zc) : o.point_noise_m);
-    res.covariance.diagonal().array() += floor_sigma * floor_sigma;
-    res.center_sigma_m = res.covariance.diagonal().head<3>().cwiseSqrt();
-    res.radius_sigma_m = std::sqrt(res.covariance(3, 3));
-  } else {
+  if (!cov.Compute(blocks, &problem)) {
     res.status = SphereFitStatus::degenerate;
     res.reason = "the points do not determine the sphere (rank-deficient covariance)";
-    return res;
+    return;
   }
+  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> C;
+  cov.GetCovarianceBlock(xc, xc, C.data());
+  // Residual scale: robust (MAD) spread of the whitened residuals, since the noise model may
+  // not match this sensor; then the design effect of spatially correlated noise, and the
+  // ratio of solver points to inliers (Ceres saw a strided subset).
+  std::vector<double> a(e.size());
+  for (size_t k = 0; k < e.size(); ++k) a[k] = std::abs(e[k]);
+  std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+  const double scale = 1.4826 * a[a.size() / 2];
+  if (pixels && pixels->size() == P.pts.size()) {
+    std::vector<Eigen::Vector2i> px;
+    for (int i : res.inliers) px.push_back((*pixels)[static_cast<size_t>(i)]);
+    res.design_effect = designEffect(e, px);
+  }
+  const double subsample = static_cast<double>(used.size()) / res.n_inliers;
+  res.covariance = C * (scale * scale * subsample * res.design_effect);
+  // Error common to the whole fruit (correlated stereo matching error, depth bias, lens
+  // model error) does not average out over its points: a floor of common_error_fraction
+  // times the depth noise at the centre, on every axis and on the radius.
+  const double zc = std::max(res.sphere.center.z(), 0.0);
+  const double floor_sigma = o.common_error_fraction * (P.along_ray ? o.depth_noise.sigma(zc) : o.point_noise_m);
+  res.covariance.diagonal().array() += floor_sigma * floor_sigma;
+  res.center_sigma_m = res.covariance.diagonal().head<3>().cwiseSqrt();
+  res.radius_sigma_m = std::sqrt(res.covariance(3, 3));
   if (check && !check->admits(res.sphere)) {
     res.status = SphereFitStatus::inconsistent;
     res.reason = "the refined sphere contradicts the image checks (box or free space)";
-    return res;
+    return;
   }
   const double eps = 1e-5;
   if (res.sphere.radius <= o.min_radius_m + eps || res.sphere.radius >= o.max_radius_m - eps) {
     res.status = SphereFitStatus::radius_out_of_bounds;
     res.reason = "best radius is at the bound (" + std::to_string(res.sphere.radius * 1000) + " mm; bounds " +
                  std::to_string(o.min_radius_m * 1000) + ".." + std::to_string(o.max_radius_m * 1000) + " mm)";
-    return res;
+    return;
   }
   res.status = SphereFitStatus::ok;
+}
+
+}  // namespace
+
+// The phases: hypothesis (RANSAC + algebraic refit), robust refit (IRLS with inlier
+// re-selection), Ceres polish with the covariance.
+SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereFitOptions& o,
+                          const std::vector<Eigen::Vector2i>* pixels, const SphereHypothesisCheck* check,
+                          const std::vector<int>* sample_from) {
+  SphereFitResult res;
+  res.n_points = static_cast<int>(pts.size());
+  std::string why;
+  if (!o.IsValid(&why)) {
+    res.status = SphereFitStatus::degenerate;
+    res.reason = "options: " + why;
+    return res;
+  }
+  const FitProblem P(pts, o);
+  if (static_cast<int>(P.finite.size()) < o.min_points) {
+    res.status = SphereFitStatus::too_few_points;
+    res.reason = std::to_string(P.finite.size()) + " valid points (need " + std::to_string(o.min_points) + ")";
+    return res;
+  }
+  Sphere best;
+  std::vector<int> inliers;
+  if (!hypothesis(P, check, sample_from, res, &best, &inliers)) return res;
+  const Eigen::Vector4d x = robustRefit(P, best, inliers);
+  if (static_cast<int>(inliers.size()) < o.min_points) {
+    res.status = SphereFitStatus::too_few_points;
+    res.sphere = {x.head<3>(), x[3]};
+    res.n_inliers = static_cast<int>(inliers.size());
+    res.reason = std::to_string(res.n_inliers) + " points agree with the best sphere (need " +
+                 std::to_string(o.min_points) + ")";
+    return res;
+  }
+  ceresPolish(P, inliers, x, pixels, check, res);
   return res;
 }
 
