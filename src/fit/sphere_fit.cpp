@@ -394,6 +394,45 @@ Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, std::vector
   return x;
 }
 
+// The covariance of the polished problem, scaled to the data and floored for error common to
+// the whole fruit (res.covariance and the sigmas); false when the problem is rank-deficient.
+// e: the inliers' whitened residuals; n_used: the points Ceres saw.
+bool addCovariance(const FitProblem& P, ceres::Problem& problem, double* xc, size_t n_used, const std::vector<double>& e,
+                   const std::vector<Eigen::Vector2i>* pixels, SphereFitResult& res) {
+  const SphereFitOptions& o = P.o;
+  ceres::Covariance::Options copts;
+  copts.algorithm_type = ceres::DENSE_SVD;
+  copts.null_space_rank = -1;
+  ceres::Covariance cov(copts);
+  const std::vector<std::pair<const double*, const double*>> blocks = {{xc, xc}};
+  if (!cov.Compute(blocks, &problem)) return false;
+  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> C;
+  cov.GetCovarianceBlock(xc, xc, C.data());
+  // Residual scale: robust (MAD) spread of the whitened residuals, since the noise model may
+  // not match this sensor; then the design effect of spatially correlated noise, and the
+  // ratio of solver points to inliers (Ceres saw a strided subset).
+  std::vector<double> a(e.size());
+  for (size_t k = 0; k < e.size(); ++k) a[k] = std::abs(e[k]);
+  std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+  const double scale = 1.4826 * a[a.size() / 2];
+  if (pixels && pixels->size() == P.pts.size()) {
+    std::vector<Eigen::Vector2i> px;
+    for (int i : res.inliers) px.push_back((*pixels)[static_cast<size_t>(i)]);
+    res.design_effect = designEffect(e, px);
+  }
+  const double subsample = static_cast<double>(n_used) / res.n_inliers;
+  res.covariance = C * (scale * scale * subsample * res.design_effect);
+  // Error common to the whole fruit (correlated stereo matching error, depth bias, lens
+  // model error) does not average out over its points: a floor of common_error_fraction
+  // times the depth noise at the centre, on every axis and on the radius.
+  const double zc = std::max(res.sphere.center.z(), 0.0);
+  const double floor_sigma = o.common_error_fraction * (P.along_ray ? o.depth_noise.sigma(zc) : o.point_noise_m);
+  res.covariance.diagonal().array() += floor_sigma * floor_sigma;
+  res.center_sigma_m = res.covariance.diagonal().head<3>().cwiseSqrt();
+  res.radius_sigma_m = std::sqrt(res.covariance(3, 3));
+  return true;
+}
+
 // Phase 3: Ceres polishes the sphere on the final inliers (strided), and the covariance of the
 // same problem gives the sigmas. Fills res (sphere, inliers, residuals, covariance, status).
 void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eigen::Vector4d& x,
@@ -444,40 +483,11 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   res.rms_residual_m = std::sqrt(sq / res.n_inliers);
   res.robust_cost = P.msac(res.sphere, P.finite, kInf);
 
-  ceres::Covariance::Options copts;
-  copts.algorithm_type = ceres::DENSE_SVD;
-  copts.null_space_rank = -1;
-  ceres::Covariance cov(copts);
-  const std::vector<std::pair<const double*, const double*>> blocks = {{xc, xc}};
-  if (!cov.Compute(blocks, &problem)) {
+  if (!addCovariance(P, problem, xc, used.size(), e, pixels, res)) {
     res.status = SphereFitStatus::degenerate;
     res.reason = "the points do not determine the sphere (rank-deficient covariance)";
     return;
   }
-  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> C;
-  cov.GetCovarianceBlock(xc, xc, C.data());
-  // Residual scale: robust (MAD) spread of the whitened residuals, since the noise model may
-  // not match this sensor; then the design effect of spatially correlated noise, and the
-  // ratio of solver points to inliers (Ceres saw a strided subset).
-  std::vector<double> a(e.size());
-  for (size_t k = 0; k < e.size(); ++k) a[k] = std::abs(e[k]);
-  std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
-  const double scale = 1.4826 * a[a.size() / 2];
-  if (pixels && pixels->size() == P.pts.size()) {
-    std::vector<Eigen::Vector2i> px;
-    for (int i : res.inliers) px.push_back((*pixels)[static_cast<size_t>(i)]);
-    res.design_effect = designEffect(e, px);
-  }
-  const double subsample = static_cast<double>(used.size()) / res.n_inliers;
-  res.covariance = C * (scale * scale * subsample * res.design_effect);
-  // Error common to the whole fruit (correlated stereo matching error, depth bias, lens
-  // model error) does not average out over its points: a floor of common_error_fraction
-  // times the depth noise at the centre, on every axis and on the radius.
-  const double zc = std::max(res.sphere.center.z(), 0.0);
-  const double floor_sigma = o.common_error_fraction * (P.along_ray ? o.depth_noise.sigma(zc) : o.point_noise_m);
-  res.covariance.diagonal().array() += floor_sigma * floor_sigma;
-  res.center_sigma_m = res.covariance.diagonal().head<3>().cwiseSqrt();
-  res.radius_sigma_m = std::sqrt(res.covariance(3, 3));
   if (check && !check->admits(res.sphere)) {
     res.status = SphereFitStatus::inconsistent;
     res.reason = "the refined sphere contradicts the image checks (box or free space)";
