@@ -58,10 +58,9 @@ bool isNumberToken(const std::string& t) {
 
 // Parses and checks the header and the payload size. PCL's own reader would print and
 // sometimes read past a truncated payload; this gives one clear error instead.
-PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
-  detail::requireInputFile(path, "PCD file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open PCD file");
+// The header alone, checked (keys, field layout, declared sizes within the limits); in is left
+// at the DATA line's end.
+PcdHeader readPcdHeader(const std::string& path, const InputLimits& limits, std::ifstream& in) {
   PcdHeader h;
   std::string line;
   int line_no = 0;
@@ -151,7 +150,22 @@ PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
     if (h.has(f) && h.sizes[h.index(f)] != 4)
       throw Error(path + ": PCD field '" + f + "' must be 4 bytes (packed colour)");
   for (size_t i = 0; i < h.fields.size(); ++i) h.point_step += std::int64_t(h.sizes[i]) * h.counts[i];
+  return h;
+}
 
+std::ifstream openPcd(const std::string& path) {
+  detail::requireInputFile(path, "PCD file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open PCD file");
+  return in;
+}
+
+// The header and the payload it declares: present in full (binary), consistent (compressed),
+// every ascii row a row of numbers.
+PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
+  std::ifstream in = openPcd(path);
+  const PcdHeader h = readPcdHeader(path, limits, in);
+  std::string line;
   in.seekg(0, std::ios::end);
   const std::streamoff payload = static_cast<std::streamoff>(in.tellg()) - h.data_offset;
   std::int64_t expected64 = 0;
@@ -323,7 +337,10 @@ OrganizedCloud load(const std::string& path, bool require_organized, const Input
 
 OrganizedCloud readOrganizedPcd(const std::string& path, const InputLimits& limits) { return load(path, true, limits); }
 OrganizedCloud readPcd(const std::string& path, const InputLimits& limits) { return load(path, false, limits); }
-bool isOrganizedPcd(const std::string& path, const InputLimits& limits) { return checkPcd(path, limits).height > 1; }
+bool isOrganizedPcd(const std::string& path, const InputLimits& limits) {
+  std::ifstream in = openPcd(path);
+  return readPcdHeader(path, limits, in).height > 1;
+}
 
 std::string readPcdSensor(const std::string& path) {
   detail::requireInputFile(path, "PCD file");

@@ -16,7 +16,8 @@ enum class PcdEncoding { ascii, binary, binary_compressed };
 OrganizedCloud readOrganizedPcd(const std::string& path, const InputLimits& limits = {});
 // Reads any PCD with x y z (organized or not) into a 1-row cloud when unorganized.
 OrganizedCloud readPcd(const std::string& path, const InputLimits& limits = {});
-// Whether a PCD is organized (HEIGHT > 1), from its checked header alone; errors as readPcd's.
+// Whether a PCD is organized (HEIGHT > 1), from its checked header alone (the payload is left
+// to the reader); header errors as readPcd's.
 bool isOrganizedPcd(const std::string& path, const InputLimits& limits = {});
 // sensor (optional): a depth sensor preset name, stored as the header comment "# sensor: NAME".
 void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud,
