@@ -241,13 +241,8 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
   // space cast: two independent passes over the frame.
   std::vector<bool> leaf_sized;
   const bool segments = options_.classify_leaves && options_.geometry_cue;
-  std::exception_ptr segment_error;
   auto segment = [&] {
-    try {
-      if (segments) leaf_sized = leafSizedSegments(cloud, K, carve, options_);
-    } catch (...) {
-      segment_error = std::current_exception();
-    }
+    if (segments) leaf_sized = leafSizedSegments(cloud, K, carve, options_);
   };
   std::vector<std::uint32_t> used;
   struct Run {
@@ -305,24 +300,25 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
   };
   // The two are independent (the segments need only the cloud and the carve mask; the votes
   // wait for both): with two threads, two tasks on OpenCV's pool.
-  std::exception_ptr discretise_error;
-  auto discretiseSafely = [&] {
+  // An exception must not leave a pool thread: each task keeps its own, rethrown here.
+  std::exception_ptr errors[2];
+  auto run = [&](int task) {
     try {
-      discretise();
+      task == 0 ? segment() : discretise();
     } catch (...) {
-      discretise_error = std::current_exception();
+      errors[task] = std::current_exception();
     }
   };
   if (options_.threads >= 2) {
     cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
-      for (int task = r.start; task < r.end; ++task) task == 0 ? segment() : discretiseSafely();
+      for (int task = r.start; task < r.end; ++task) run(task);
     }, 2);
   } else {
-    segment();
-    discretiseSafely();
+    run(0);
+    run(1);
   }
-  if (segment_error) std::rethrow_exception(segment_error);
-  if (discretise_error) std::rethrow_exception(discretise_error);
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
   // A pixel votes soft when its colour says leaf (or the frame has none and geometry is on) and,
   // with the geometry cue, its segment is no longer than a leaf.
   auto soft = [&](size_t i) {
