@@ -162,6 +162,24 @@ void logTable(const io::FrameResult& fr, const Frame& f, size_t n_dets, const st
   }
 }
 
+// The settings every stage shares, once (PipelineConfig fills each stage's options).
+PipelineConfig sharedSettings(const AnalyzeArgs& a) {
+  PipelineConfig config;
+  config.radius = {a.min_radius, a.max_radius};
+  config.map_resolution_m = a.map_resolution;
+  config.gripper_radius_m = a.gripper_radius;
+  return config;
+}
+
+// With a hand-eye result: each fruit's centre and approach direction in the arm base frame too.
+void addBaseFrame(std::vector<Fruit>& fruits, const std::optional<Pose>& T_base_camera) {
+  if (!T_base_camera) return;
+  for (auto& fruit : fruits) {
+    if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
+    if (fruit.approach_dir_m) fruit.approach_dir_base = T_base_camera->linear() * *fruit.approach_dir_m;
+  }
+}
+
 // An unorganized PCD (LiDAR, photogrammetry, merged views: no image grid, so no detector):
 // apples found in 3D by their geometry (cloud3d/find_apples.hpp), then the same clusters,
 // obstacle map and picking order as a camera frame's, all in the cloud's own frame; the map's
@@ -176,21 +194,14 @@ OneResult analyzeUnorganized(const AnalyzeArgs& a, const std::string& input, con
   fo.max_radius_m = a.max_radius;
   const cloud3d::FindApplesResult found = cloud3d::findApples(cloud3d::toPointCloud(row), fo);
   std::vector<Fruit> fruits = found.fruits;
-  PipelineConfig config;
-  config.radius = {a.min_radius, a.max_radius};
-  config.map_resolution_m = a.map_resolution;
-  config.gripper_radius_m = a.gripper_radius;
+  const PipelineConfig config = sharedSettings(a);
   const HarvestOptions ho = config.harvestOptions(sensorPreset("realsense-d415").noise);
   OneResult r{io::FrameResult{}, map::ObstacleMap(ho.map), std::nullopt};
   std::vector<fit::Sphere> spheres;
   for (const auto& f : fruits) spheres.push_back({*f.center_m, f.radius_m});
   r.map.insertPlain(row, Pose::Identity(), spheres);
   const HarvestPlan hp = planOnMap(fruits, r.map, Eigen::Vector3d::Zero(), ho);
-  if (T_base_camera)
-    for (auto& fruit : fruits) {
-      if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
-      if (fruit.approach_dir_m) fruit.approach_dir_base = T_base_camera->linear() * *fruit.approach_dir_m;
-    }
+  addBaseFrame(fruits, T_base_camera);
   r.fr = io::frameResult(input, Intrinsics{}, std::move(fruits), hp.clusters, hp.plan.order);
   log << input << ": unorganized cloud, " << r.fr.fruits.size() << " apples located in 3D, " << r.fr.clusters.size()
       << " picking clusters (" << found.summary() << ")\n";
@@ -215,22 +226,14 @@ OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::
     for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
     det_source = detector->name();
   }
-  // The settings every stage shares, once (PipelineConfig fills each stage's options).
-  PipelineConfig config;
-  config.radius = {a.min_radius, a.max_radius};
-  config.map_resolution_m = a.map_resolution;
-  config.gripper_radius_m = a.gripper_radius;
+  const PipelineConfig config = sharedSettings(a);
   std::string model_from;
   const DepthNoise noise = depthModel(a, f, model_from);
   std::vector<Fruit> fruits = localizeFruits(*f.cloud, f.intrinsics, dets, config.localizeOptions(noise));
   const HarvestOptions ho = config.harvestOptions(noise);
   OneResult r;
   const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fruits, ho, &r.map);
-  if (T_base_camera)
-    for (auto& fruit : fruits) {
-      if (fruit.center_m) fruit.center_base_m = *T_base_camera * *fruit.center_m;
-      if (fruit.approach_dir_m) fruit.approach_dir_base = T_base_camera->linear() * *fruit.approach_dir_m;
-    }
+  addBaseFrame(fruits, T_base_camera);
   r.fr = io::frameResult(f.source, f.intrinsics, std::move(fruits), hp.clusters, hp.plan.order);
   if (const std::string png = annotatedPath(a, input); !png.empty()) {
     report::writePng(png, report::annotateFrame(f.color, r.fr));
