@@ -158,19 +158,6 @@ void writeDirectoryAtomically(const std::string& dir, bool overwrite,
   }
 }
 
-void writeTextFileAtomically(const std::string& path, const std::string& text, const std::string& what) {
-  writeFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    f.close();
-    if (!f) throw Error(path + ": cannot write " + what);
-  });
-}
-
-}  // namespace pomona::io
-
-namespace pomona::io {
-
 AtomicFileWriter::AtomicFileWriter(const std::string& path, const std::string& what)
     : path_(path), tmp_(temporaryBeside(path).string()), what_(what) {
   out_.open(tmp_, std::ios::binary);
@@ -198,6 +185,12 @@ void AtomicFileWriter::commit() {
   fs::rename(tmp_, path_, ec);
   if (ec) throw Error(path_ + ": cannot replace the file (" + ec.message() + ")");
   committed_ = true;
+}
+
+void writeTextFileAtomically(const std::string& path, const std::string& text, const std::string& what) {
+  AtomicFileWriter file(path, what);
+  file.write(text);
+  file.commit();
 }
 
 }  // namespace pomona::io
