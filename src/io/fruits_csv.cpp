@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "pomona/error.hpp"
+#include "util/format.hpp"
 #include "pomona/io/safe_output.hpp"
 
 namespace pomona::io {
@@ -17,11 +18,6 @@ std::string cell(const std::string& s) {
   return q + "\"";
 }
 
-std::string fixed(double v, int decimals) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", decimals, v);
-  return b;
-}
 
 }  // namespace
 
@@ -36,9 +32,10 @@ std::string fruitsCsvRows(const FrameResult& fr) {
     out += cell(fr.source) + "," + cell(f.id) + "," + cell(f.status) + ",";
     if (f.center_m) {
       const Eigen::Vector3d& c = *f.center_m;
-      out += fixed(c.x(), 4) + "," + fixed(c.y(), 4) + "," + fixed(c.z(), 4) + "," + fixed(2000 * f.radius_m, 1) + "," +
-             fixed(1000 * f.center_sigma_m.x(), 2) + "," + fixed(1000 * f.center_sigma_m.y(), 2) + "," +
-             fixed(1000 * f.center_sigma_m.z(), 2) + "," + fixed(f.visible_fraction, 3) + ",";
+      const auto d = util::fixedDecimals;
+      out += d(c.x(), 4) + "," + d(c.y(), 4) + "," + d(c.z(), 4) + "," + d(2000 * f.radius_m, 1) + "," +
+             d(1000 * f.center_sigma_m.x(), 2) + "," + d(1000 * f.center_sigma_m.y(), 2) + "," +
+             d(1000 * f.center_sigma_m.z(), 2) + "," + d(f.visible_fraction, 3) + ",";
     } else {
       out += ",,,,,,,,";
     }

@@ -10,6 +10,7 @@
 #include "pomona/error.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 #include "pomona/io/safe_output.hpp"
+#include "util/format.hpp"
 
 namespace pomona::report {
 
@@ -66,11 +67,6 @@ void label(cv::Mat& img, const std::string& text, cv::Point org, double scale, c
   cv::putText(img, text, org, cv::FONT_HERSHEY_SIMPLEX, scale, colour, thick, cv::LINE_AA);
 }
 
-std::string fmt1(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.0f", v);
-  return b;
-}
 
 }  // namespace
 
@@ -105,7 +101,7 @@ ColorImage annotateFrame(const ColorImage& color, const io::FrameResult& result)
       const std::vector<cv::Point> outline = sphereOutline(result.camera, *f.center_m, f.radius_m);
       if (!outline.empty())
         cv::polylines(img, outline, true, cv::Scalar(cc[0], cc[1], cc[2]), thick + 1, cv::LINE_AA);
-      text += " " + fmt1(2000 * f.radius_m) + "mm";
+      text += " " + util::fixedDecimals(2000 * f.radius_m, 0) + "mm";
       if (f.pick_rank >= 0) text += " #" + std::to_string(f.pick_rank + 1);
     } else {
       text += " " + f.status;

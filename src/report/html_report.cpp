@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "pomona/error.hpp"
+#include "util/format.hpp"
 #include "pomona/io/safe_output.hpp"
 #include "pomona/report/annotate.hpp"
 
@@ -29,11 +30,9 @@ std::string esc(const std::string& s) {
   return o;
 }
 
-std::string num(double v, int decimals) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", decimals, v);
-  return b;
-}
+
+// Numbers in the page: the library's one fixed-decimals formatter, under a short name.
+std::string num(double v, int decimals) { return util::fixedDecimals(v, decimals); }
 
 std::string base64(const std::vector<std::uint8_t>& in) {
   static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
