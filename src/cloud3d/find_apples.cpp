@@ -49,6 +49,11 @@ Voxelized voxelGrid(const PointCloud& c, const std::vector<size_t>& finite, doub
   return v;
 }
 
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
 // Median nearest-neighbour spacing over an even subsample of at most 2,000 points.
 double medianSpacing(const std::vector<Eigen::Vector3d>& p) {
   const cluster::KdTree3 tree(p);
@@ -58,15 +63,9 @@ double medianSpacing(const std::vector<Eigen::Vector3d>& p) {
     const auto k = tree.knnSquaredDistances(p[i], 2);
     if (k.size() == 2) d.push_back(std::sqrt(k[1]));
   }
-  if (d.empty()) return 0;
-  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-  return d[d.size() / 2];
+  return d.empty() ? 0 : median(std::move(d));
 }
 
-double median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 const std::vector<Eigen::Vector3d>& fibonacciDirections() {
   static const std::vector<Eigen::Vector3d> dirs = [] {
