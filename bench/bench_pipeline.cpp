@@ -64,7 +64,7 @@ Latency runLatency(int width, int threads, int frames, int apples, bool given_bo
     const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
     std::vector<Detection2D> boxes;
     for (const auto& t : r.truth)
-      if (t.visible_px >= 50) {
+      if (given_boxes && t.visible_px >= 50) {
         Detection2D d;
         d.box_px = t.box_px;
         boxes.push_back(d);

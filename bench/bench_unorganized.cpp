@@ -8,7 +8,6 @@
 // "visible"); an estimate matches the nearest unmatched truth apple within half its radius.
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <cstdio>
 #include <map>
 
@@ -85,7 +84,7 @@ struct Score {
   double ms = 0;
 };
 
-void score(const char* method, const std::vector<Estimate>& est, const std::vector<sim::SimApple>& apples,
+void score(const std::vector<Estimate>& est, const std::vector<sim::SimApple>& apples,
            const std::vector<double>& coverage, Score& s) {
   std::vector<bool> used(apples.size(), false);
   s.estimates += static_cast<int>(est.size());
@@ -96,15 +95,7 @@ void score(const char* method, const std::vector<Estimate>& est, const std::vect
       const double d = (e.c - apples[t].center_m).norm();
       if (!used[t] && d < 0.5 * apples[t].radius_m && d < bd) bd = d, best = static_cast<int>(t);
     }
-    if (best < 0) {
-      if (std::getenv("BENCH_VERBOSE") && std::string(method) == "pomona") {
-        double nd = 1e9;
-        for (const auto& a : apples) nd = std::min(nd, (e.c - a.center_m).norm() / a.radius_m);
-        std::printf("  %s false sphere: r %.1f mm at (%.3f %.3f %.3f), nearest apple %.2f radii away\n", method, 1000 * e.r, e.c.x(),
-                    e.c.y(), e.c.z(), nd);
-      }
-      continue;
-    }
+    if (best < 0) continue;
     used[static_cast<size_t>(best)] = true;
     s.correct++;
     if (coverage[static_cast<size_t>(best)] >= 0.5) {
@@ -155,11 +146,11 @@ int main(int argc, char** argv) {
     ours.ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     std::vector<Estimate> e;
     for (const auto& f : r.fruits) e.push_back({*f.center_m, f.radius_m});
-    score("pomona", e, world.apples, coverage, ours);
+    score(e, world.apples, coverage, ours);
     t0 = std::chrono::steady_clock::now();
     const std::vector<Estimate> b = pclBaseline(m.cloud, r.voxel_m, 0.025, 0.065);
     pcl_s.ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    score("pcl", b, world.apples, coverage, pcl_s);
+    score(b, world.apples, coverage, pcl_s);
     std::printf("scene %d: %zu points, %s\n", s, m.cloud.size(), r.summary().c_str());
   }
   std::printf("\n%d scenes, %d views each, %d apples per tree, %.0f k points per merged cloud on average\n\n", scenes, views,
