@@ -10,6 +10,13 @@ void addDetectorOptions(CLI::App* cmd, DetectorArgs& a) {
   cmd->add_option("--layout", a.layout, "Output layout: auto, yolov5, yolov8, yolo11, yolox")->capture_default_str();
   cmd->add_option("--input-size", a.input_size,
                   "Network input side, pixels, a multiple of 32 (default: the built-in model's own 384, onnx 640)");
+  cmd->add_option("--tiling", a.tiling,
+                  "Images larger than the network's field: off, auto (tile when the whole image would shrink the "
+                  "apples well below the trained scale) or on")
+      ->check(CLI::IsMember({"off", "auto", "on"}))
+      ->capture_default_str();
+  cmd->add_option("--tile-size", a.tile_size,
+                  "Tile side in image pixels (default: the built-in model's 640 training crops, onnx its input side)");
   cmd->add_option("--nms", a.nms, "hard, soft-linear or soft-gaussian (default: builtin soft-gaussian, onnx hard)");
   cmd->add_option("--iou", a.iou, "NMS IoU threshold")->capture_default_str();
   cmd->add_option("--score", a.score, "Score threshold (default: the detector's own)");

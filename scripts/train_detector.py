@@ -40,8 +40,16 @@ def conv(ci, co, s=1, k=3):
 
 
 class AppleNet(nn.Module):
-    def __init__(self):
+    """stride 16 (the shipped stages 1-3): one top-down fusion of /32 into /16, one head at /16.
+    stride 8: the same, then the /16 head's features are upsampled and fused with /8 (a second
+    top-down step of a feature pyramid) into one head at /8, so that apples of 12-32 px at the
+    network input get a cell of their own instead of sharing one with a neighbour."""
+
+    def __init__(self, stride=16):
         super().__init__()
+        if stride not in (8, 16):
+            raise SystemExit(f"--head-stride must be 8 or 16, not {stride}")
+        self.stride = stride
         self.stem = nn.Sequential(conv(3, 16, 2), conv(16, 32, 2), conv(32, 32))          # /4
         self.s8 = nn.Sequential(conv(32, 64, 2), conv(64, 64))                            # /8
         self.s16 = nn.Sequential(conv(64, 128, 2), conv(128, 128))                        # /16
@@ -49,20 +57,32 @@ class AppleNet(nn.Module):
         self.reduce = conv(192 + 128, 128, k=1)
         self.fuse = conv(128, 128)
         self.head = conv(128, 128)
-        self.box = nn.Conv2d(128, 4, 1)
-        self.cls = nn.Conv2d(128, 1, 1)
-        nn.init.constant_(self.cls.bias, -4.0)
+        if stride == 16:
+            self.box = nn.Conv2d(128, 4, 1)
+            self.cls = nn.Conv2d(128, 1, 1)
+            nn.init.constant_(self.cls.bias, -4.0)
+        else:
+            self.reduce8 = conv(128 + 64, 64, k=1)
+            self.head8 = conv(64, 64)
+            self.box8 = nn.Conv2d(64, 4, 1)
+            self.cls8 = nn.Conv2d(64, 1, 1)
+            nn.init.constant_(self.cls8.bias, -4.0)
 
     def forward(self, x):
-        f16 = self.s16(self.s8(self.stem(x)))
+        f8 = self.s8(self.stem(x))
+        f16 = self.s16(f8)
         f32 = self.s32(f16)
         up = F.interpolate(f32, scale_factor=2.0, mode="nearest")
         h = self.head(self.fuse(self.reduce(torch.cat([up, f16], 1))))
-        return self.box(h), self.cls(h)   # raw ltrb (stride units, pre-softplus), logits
+        if self.stride == 16:
+            return self.box(h), self.cls(h)   # raw ltrb (stride units, pre-softplus), logits
+        up8 = F.interpolate(h, scale_factor=2.0, mode="nearest")
+        h8 = self.head8(self.reduce8(torch.cat([up8, f8], 1)))
+        return self.box8(h8), self.cls8(h8)
 
 
 class RawHead(nn.Module):
-    """The size-agnostic export (the `fcos` layout of Pomona's decoder): 1 x 5 x H/16 x W/16,
+    """The size-agnostic export (the `fcos` layout of Pomona's decoder): 1 x 5 x H/s x W/s,
     raw l t r b distances (softplus x stride gives pixels) and the apple logit."""
 
     def __init__(self, net):
@@ -109,13 +129,19 @@ def init_from_onnx(net, path, imgs):
     weights = {t.name: numpy_helper.to_array(t) for t in model.graph.initializer}
     modules = dict(net.named_modules())
     bns = {}
+    skipped = []
     for node in model.graph.node:
         if node.op_type != "Conv" or not node.name.startswith("/net/"):
             continue
         name = node.name[len("/net/"):-len("/Conv")].split("/")[-1]   # module name, e.g. stem.0.0, box
-        conv_m = modules[name]
         w = torch.from_numpy(weights[node.input[1]].copy())
         b = torch.from_numpy(weights[node.input[2]].copy())
+        if name not in modules:
+            # A stride-16 model's output convs (box, cls) when training a stride-8 net: the layers
+            # both nets share are taken, the stride-8 branch starts from its random initialisation.
+            skipped.append(name)
+            continue
+        conv_m = modules[name]
         if tuple(w.shape) != tuple(conv_m.weight.shape):
             raise SystemExit(f"{path}: {node.name} has weights {tuple(w.shape)}, the net expects {tuple(conv_m.weight.shape)}")
         conv_m.weight.data.copy_(w)
@@ -145,7 +171,8 @@ def init_from_onnx(net, path, imgs):
         bn.weight.data.copy_(v.sqrt()); bn.bias.data.copy_(m + b)
         bn.running_mean.copy_(m); bn.running_var.copy_(v - bn.eps)
     net.train()
-    print(f"initialised from {path} ({len(bns)} conv+BatchNorm layers)", flush=True)
+    print(f"initialised from {path} ({len(bns)} conv+BatchNorm layers"
+          + (f"; not in this net, left out: {', '.join(skipped)}" if skipped else "") + ")", flush=True)
 
 
 def load_split(data, val_fraction, seed):
@@ -243,6 +270,19 @@ def augment(img, boxes, rng, domain=False):
         area1 = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
         b = b[(area1 > 0.35 * area0) & (b[:, 2] - b[:, 0] > 3) & (b[:, 3] - b[:, 1] > 3)]
     return out, b
+
+
+def mosaic(imgs, boxes, idx):
+    """Four training images at half scale in the quadrants of one (boxes moved with them)."""
+    half = INPUT // 2
+    out = np.full((INPUT, INPUT, 3), 114, np.uint8)
+    bs = []
+    for q, i in enumerate(idx):
+        ox, oy = (q % 2) * half, (q // 2) * half
+        out[oy:oy + half, ox:ox + half] = cv2.resize(imgs[i], (half, half), interpolation=cv2.INTER_AREA)
+        if len(boxes[i]):
+            bs.append(boxes[i] * (half / INPUT) + np.array([ox, oy, ox, oy], np.float32))
+    return out, (np.concatenate(bs) if bs else np.zeros((0, 4), np.float32))
 
 
 def targets(boxes):
@@ -393,11 +433,18 @@ def main():
     ap.add_argument("--warmup-epochs", type=float, default=1.0)
     ap.add_argument("--domain-augment", action="store_true",
                     help="augmentation aimed at other orchards and cameras (wider scale + aspect, white balance, blur, noise)")
+    ap.add_argument("--head-stride", type=int, default=16, choices=(8, 16),
+                    help="stride of the one detection head: 16 (stages 1-3) or 8 (a second top-down fusion, "
+                         "for apples under 32 px; --init from a stride-16 export takes the shared layers)")
+    ap.add_argument("--mosaic", type=float, default=0.0,
+                    help="probability that a training image is a 2x2 mosaic of four crops at half scale "
+                         "(more, smaller apples per image and unseen neighbours at the seams)")
     ap.add_argument("--export-size", type=int, default=384,
                     help="input side of the exported ONNX (the net is fully convolutional; 384 keeps the 416 "
                          "validation AP50 at 0.7x the compute)")
     args = ap.parse_args()
-    global INPUT, GRID
+    global INPUT, GRID, STRIDE
+    STRIDE = args.head_stride
     INPUT, GRID = args.input, args.input // STRIDE
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -427,7 +474,7 @@ def main():
             m["sets"] = per
         return m
 
-    net = AppleNet()
+    net = AppleNet(STRIDE)
     if args.init:
         init_from_onnx(net, args.init, tr_imgs)
         m0 = evaluate_all(net)
@@ -459,7 +506,10 @@ def main():
             idx = order[bi * args.batch:(bi + 1) * args.batch]
             ims, tg, ps = [], [], []
             for i in idx:
-                im, b = augment(tr_imgs[i], tr_boxes[i], rng, args.domain_augment)
+                src, sb = tr_imgs[i], tr_boxes[i]
+                if args.mosaic > 0 and rng.random() < args.mosaic:
+                    src, sb = mosaic(tr_imgs, tr_boxes, [i] + [rng.randrange(len(tr_imgs)) for _ in range(3)])
+                im, b = augment(src, sb, rng, args.domain_augment)
                 t, p = targets(b)
                 ims.append(im); tg.append(t); ps.append(p)
             x = to_tensor(ims)

@@ -35,6 +35,7 @@ add_library(pomona SHARED
   detect/onnx_model_check.cpp
   detect/colour_detector.cpp
   detect/detector_config.cpp
+  detect/tiling.cpp
   calib/board.cpp
   calib/hand_eye.cpp
   calib/view_noise.cpp

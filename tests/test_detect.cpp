@@ -3,12 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "pomona/detect/colour_detector.hpp"
 #include "pomona/detect/metrics.hpp"
 #include "pomona/detect/nms.hpp"
 #include "pomona/detect/onnx_yolo.hpp"
+#include "pomona/detect/tiling.hpp"
 #include "pomona/error.hpp"
 #include "pomona/sim/render.hpp"
 #include "test_util.hpp"
@@ -78,7 +80,9 @@ TEST(YoloDecode, LetterboxMapsBackToTheImage) {
   EXPECT_DOUBLE_EQ(lb.scale, 0.5);
   EXPECT_DOUBLE_EQ(lb.pad_x, 0);
   EXPECT_DOUBLE_EQ(lb.pad_y, 16);
-  expectTinyModelBoxes(OnnxYoloDetector(tinyOptions("yolov8_tiny.onnx")).detect(grey(128, 64)), 0.5, 0, 16);
+  OnnxYoloOptions o = tinyOptions("yolov8_tiny.onnx");
+  o.tiling.mode = TilingMode::off;  // one pass: the letterbox alone
+  expectTinyModelBoxes(OnnxYoloDetector(o).detect(grey(128, 64)), 0.5, 0, 16);
 }
 
 TEST(YoloDecode, ClassFilterAndSoftNms) {
@@ -311,4 +315,136 @@ TEST(YoloDecode, FcosGridDecodesExactBoxes) {
   EXPECT_NEAR(d[0].box_px.y1, 48, 1e-4);
   EXPECT_NEAR(d[0].score, 1 / (1 + std::exp(-2.0)), 1e-6);
   EXPECT_THROW(decodeYolo(v, YoloLayout::fcos, 60, 48, 0.5), Error);  // 60 is no stride multiple of 4 cells
+}
+
+// Tiling: the passes cover the image, neighbours overlap by the configured share, automatic
+// mode tiles only when the whole image would shrink apples well below the tile scale.
+TEST(Tiling, PassesCoverTheImageWithOverlap) {
+  TilingOptions o;
+  o.tile_px = 640;  // the built-in model's
+  auto passes = planDetectionPasses(1280, 720, 384, 384, o);
+  ASSERT_EQ(passes.size(), 7u);  // 3 x 2 tiles (1280: step 480) + the whole image
+  EXPECT_FALSE(passes.back().is_tile);
+  EXPECT_EQ(passes.back().width, 1280);
+  std::vector<int> cover(1280 * 720, 0);
+  for (size_t i = 0; i + 1 < passes.size(); ++i) {
+    const DetectionPass& p = passes[i];
+    EXPECT_TRUE(p.is_tile);
+    EXPECT_EQ(p.width, 640);
+    EXPECT_EQ(p.height, 640);
+    EXPECT_GE(p.x, 0);
+    EXPECT_GE(p.y, 0);
+    EXPECT_LE(p.x + p.width, 1280);
+    EXPECT_LE(p.y + p.height, 720);
+    for (int y = p.y; y < p.y + p.height; ++y)
+      for (int x = p.x; x < p.x + p.width; ++x) ++cover[static_cast<size_t>(y) * 1280 + x];
+  }
+  EXPECT_EQ(*std::min_element(cover.begin(), cover.end()), 1);
+  // Horizontal neighbours share at least overlap x tile.
+  EXPECT_GE(passes[0].x + 640 - passes[1].x, 0.25 * 640);
+  // A 640 x 480 frame is at the trained scale: one pass, in every mode but "on" too (it fits a tile).
+  EXPECT_EQ(planDetectionPasses(640, 480, 384, 384, o).size(), 1u);
+  o.mode = TilingMode::always;
+  EXPECT_EQ(planDetectionPasses(640, 480, 384, 384, o).size(), 1u);
+  EXPECT_EQ(planDetectionPasses(848, 480, 384, 384, o).size(), 3u);  // 2 tiles + whole
+  o.mode = TilingMode::automatic;
+  EXPECT_EQ(planDetectionPasses(848, 480, 384, 384, o).size(), 1u);  // scale 0.45 of 0.6: close enough
+  o.mode = TilingMode::off;
+  EXPECT_EQ(planDetectionPasses(4000, 3000, 384, 384, o).size(), 1u);
+  // A huge frame stays within max_tiles (the tiles grow instead).
+  o.mode = TilingMode::automatic;
+  passes = planDetectionPasses(20000, 20000, 384, 384, o);
+  EXPECT_LE(passes.size(), 65u);
+  EXPECT_GT(passes.size(), 4u);
+  o.whole_image = false;
+  EXPECT_TRUE(planDetectionPasses(1280, 720, 384, 384, o).back().is_tile);
+  o.overlap = 0.9;
+  EXPECT_THROW(planDetectionPasses(1280, 720, 384, 384, o), Error);
+  EXPECT_THROW(parseTilingMode("sometimes"), Error);
+  EXPECT_EQ(parseTilingMode(toString(TilingMode::always)), TilingMode::always);
+}
+
+TEST(Tiling, BoxesCutByAnInnerTileEdgeAreDropped) {
+  const DetectionPass tile{640, 0, 640, 640, true};  // of a 1280 x 720 image: inner edges left and bottom
+  EXPECT_TRUE(cutByTileEdge({640.5, 100, 680, 140}, tile, 1280, 720, 1.0));   // at the left (inner) edge
+  EXPECT_TRUE(cutByTileEdge({700, 600, 740, 639.5}, tile, 1280, 720, 1.0));   // at the bottom (inner) edge
+  EXPECT_FALSE(cutByTileEdge({1200, 100, 1240, 140}, tile, 1280, 720, 1.0));  // inside
+  EXPECT_FALSE(cutByTileEdge({1240, 0, 1280, 40}, tile, 1280, 720, 1.0));     // at image edges: not cut
+  const DetectionPass whole{0, 0, 1280, 720, false};
+  EXPECT_FALSE(cutByTileEdge({0, 0, 10, 10}, whole, 1280, 720, 1.0));
+}
+
+// The tiny constant model gives the same boxes in every pass, so a tiled image shows where each
+// tile sits: 128 x 64 into 64 x 64 at native scale gives tiles at x = 0, 32, 64, plus the whole
+// image at scale 0.5 (16 px bands above and below).
+TEST(Tiling, TilesMapBackToTheImageAndMergeByOneNms) {
+  OnnxYoloOptions o = tinyOptions("yolov8_tiny.onnx");
+  o.tiling.mode = TilingMode::always;
+  const OnnxYoloDetector det(o);
+  EXPECT_EQ(det.passesFor(128, 64).size(), 4u);
+  std::vector<double> x0;
+  for (const auto& d : det.detect(grey(128, 64)))
+    if (d.class_id == 0) x0.push_back(d.box_px.x0);
+  std::sort(x0.begin(), x0.end());
+  ASSERT_EQ(x0.size(), 4u);
+  EXPECT_NEAR(x0[0], 12, 1e-4);       // tile at 0
+  EXPECT_NEAR(x0[1], 12 / 0.5, 1e-4); // the whole image
+  EXPECT_NEAR(x0[2], 32 + 12, 1e-4);  // tile at 32
+  EXPECT_NEAR(x0[3], 64 + 12, 1e-4);  // tile at 64
+  // Two passes over the same pixels give one box: a 64 x 64 image in "on" mode is one pass.
+  EXPECT_EQ(det.passesFor(64, 64).size(), 1u);
+}
+
+// The built-in model on four rendered frames side by side (1280 x 960): one pass shrinks the
+// apples to half the trained scale, tiles keep it. Tiling finds about what the model finds in
+// each frame alone, far more than one pass, and the merge leaves (almost) no apple with two boxes.
+TEST(Tiling, BuiltinModelKeepsSmallApplesOnLargeImages) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  ColorImage big;
+  big.width = 1280, big.height = 960;
+  big.bgr.assign(static_cast<size_t>(big.width) * big.height * 3, 0);
+  std::vector<Box> truth;
+  OnnxYoloOptions o = builtinModelOptions();
+  const OnnxYoloDetector native(o);  // on each 640 x 480 frame alone: the trained scale
+  int at_native_scale = 0;
+  for (int q = 0; q < 4; ++q) {
+    sim::SceneOptions so;
+    so.seed = 40 + static_cast<std::uint64_t>(q);
+    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, 7);
+    const int ox = (q % 2) * 640, oy = (q / 2) * 480;
+    for (int y = 0; y < 480; ++y)
+      std::copy_n(r.frame.color.bgr.begin() + static_cast<std::ptrdiff_t>(y) * 640 * 3, 640 * 3,
+                  big.bgr.begin() + (static_cast<std::ptrdiff_t>(oy + y) * 1280 + ox) * 3);
+    const auto dets = native.detect(r.frame.color);
+    for (const auto& a : r.truth)
+      if (a.visible_fraction >= 0.5 && a.box_px.area() > 0) {
+        truth.push_back({a.box_px.x0 + ox, a.box_px.y0 + oy, a.box_px.x1 + ox, a.box_px.y1 + oy});
+        at_native_scale += std::any_of(dets.begin(), dets.end(), [&](const Detection2D& d) { return iou(d.box_px, a.box_px) >= 0.5; });
+      }
+  }
+  ASSERT_GE(truth.size(), 20u);
+  auto found = [&](const std::vector<Detection2D>& dets, int* duplicates) {
+    int n = 0;
+    *duplicates = 0;
+    for (const Box& t : truth) {
+      int hits = 0;
+      for (const auto& d : dets) hits += iou(d.box_px, t) >= 0.5;
+      n += hits > 0;
+      *duplicates += hits > 1;
+    }
+    return n;
+  };
+  o.tiling.mode = TilingMode::off;
+  int dup_one = 0, dup_tiled = 0;
+  const int one_pass = found(OnnxYoloDetector(o).detect(big), &dup_one);
+  o.tiling.mode = TilingMode::automatic;
+  const OnnxYoloDetector tiled(o);
+  ASSERT_EQ(tiled.passesFor(1280, 960).size(), 7u);
+  const int with_tiles = found(tiled.detect(big), &dup_tiled);
+  EXPECT_GE(with_tiles, one_pass + 0.25 * truth.size()) << one_pass << " in one pass";
+  // Tiles give back what the model finds at its trained scale (each frame alone).
+  EXPECT_GE(with_tiles, 0.9 * at_native_scale) << with_tiles << " of " << truth.size() << ", " << at_native_scale << " alone";
+  EXPECT_LE(dup_tiled, 0.05 * truth.size());
+  std::printf("tiling: %d of %zu apples in one pass, %d with tiles (%d duplicated), %d in the frames alone\n", one_pass,
+              truth.size(), with_tiles, dup_tiled, at_native_scale);
 }

@@ -42,6 +42,7 @@ bool OnnxYoloOptions::IsValid(std::string* why) const {
   if (pad_value < 0 || pad_value > 255) return fail("pad_value must be in 0..255");
   std::string w;
   if (!nms.IsValid(&w)) return fail("nms: " + w);
+  if (!tiling.IsValid(&w)) return fail("tiling: " + w);
   if (!detect.IsValid(&w)) return fail("detect: " + w);
   return true;
 }
@@ -153,11 +154,13 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
 
 OnnxYoloDetector::~OnnxYoloDetector() = default;
 
-std::vector<Detection2D> OnnxYoloDetector::detect(const ColorImage& image, const DepthImage*, const Intrinsics*) const {
-  if (image.empty() || image.bgr.size() != static_cast<size_t>(image.width) * image.height * 3)
-    throw Error("detect: the colour image is empty or its buffer does not match " + std::to_string(image.width) + "x" +
-                std::to_string(image.height));
-  const cv::Mat bgr(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data()));
+std::vector<DetectionPass> OnnxYoloDetector::passesFor(int image_w, int image_h) const {
+  return planDetectionPasses(image_w, image_h, options_.input_width, options_.input_height, options_.tiling);
+}
+
+std::vector<Detection2D> OnnxYoloDetector::candidates(const ColorImage& image, const DetectionPass& pass) const {
+  const cv::Mat whole(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data()));
+  const cv::Mat bgr = whole(cv::Rect(pass.x, pass.y, pass.width, pass.height));
   Letterbox lb;
   cv::Mat out;
   try {
@@ -174,6 +177,31 @@ std::vector<Detection2D> OnnxYoloDetector::detect(const ColorImage& image, const
   }
   std::vector<Detection2D> cand =
       decodeYolo(view(out), layout_, options_.input_width, options_.input_height, options_.detect.score_threshold);
+  // A box's edge within one network pixel of the tile's inner edge counts as cut there.
+  const double margin = 1.0 / lb.scale;
+  std::vector<Detection2D> kept;
+  kept.reserve(cand.size());
+  for (Detection2D& d : cand) {
+    Box& b = d.box_px;  // network pixels -> pass pixels -> image pixels, clamped to the pass
+    b = {std::clamp((b.x0 - lb.pad_x) / lb.scale, 0.0, double(pass.width)) + pass.x,
+         std::clamp((b.y0 - lb.pad_y) / lb.scale, 0.0, double(pass.height)) + pass.y,
+         std::clamp((b.x1 - lb.pad_x) / lb.scale, 0.0, double(pass.width)) + pass.x,
+         std::clamp((b.y1 - lb.pad_y) / lb.scale, 0.0, double(pass.height)) + pass.y};
+    if (b.area() <= 0 || cutByTileEdge(b, pass, image.width, image.height, margin)) continue;
+    kept.push_back(std::move(d));
+  }
+  return kept;
+}
+
+std::vector<Detection2D> OnnxYoloDetector::detect(const ColorImage& image, const DepthImage*, const Intrinsics*) const {
+  if (image.empty() || image.bgr.size() != static_cast<size_t>(image.width) * image.height * 3)
+    throw Error("detect: the colour image is empty or its buffer does not match " + std::to_string(image.width) + "x" +
+                std::to_string(image.height));
+  std::vector<Detection2D> cand;
+  for (const DetectionPass& pass : passesFor(image.width, image.height)) {
+    std::vector<Detection2D> c = candidates(image, pass);
+    cand.insert(cand.end(), std::make_move_iterator(c.begin()), std::make_move_iterator(c.end()));
+  }
   // Class filter before NMS, so other classes cannot suppress the ones kept.
   if (!options_.detect.classes.empty())
     cand.erase(std::remove_if(cand.begin(), cand.end(),
@@ -182,17 +210,11 @@ std::vector<Detection2D> OnnxYoloDetector::detect(const ColorImage& image, const
                                                  d.class_id) == options_.detect.classes.end();
                               }),
                cand.end());
+  // One NMS over every pass: the same apple seen by two tiles and the whole image is one box.
   std::vector<Detection2D> kept = nonMaximumSuppression(std::move(cand), options_.nms);
-  for (Detection2D& d : kept) {
-    Box& b = d.box_px;
-    b = {(b.x0 - lb.pad_x) / lb.scale, (b.y0 - lb.pad_y) / lb.scale, (b.x1 - lb.pad_x) / lb.scale,
-         (b.y1 - lb.pad_y) / lb.scale};
-    b = {std::clamp(b.x0, 0.0, double(image.width)), std::clamp(b.y0, 0.0, double(image.height)),
-         std::clamp(b.x1, 0.0, double(image.width)), std::clamp(b.y1, 0.0, double(image.height))};
+  for (Detection2D& d : kept)
     d.class_name = d.class_id < static_cast<int>(options_.class_names.size()) ? options_.class_names[static_cast<size_t>(d.class_id)]
                                                                            : "class" + std::to_string(d.class_id);
-  }
-  kept.erase(std::remove_if(kept.begin(), kept.end(), [](const Detection2D& d) { return d.box_px.area() <= 0; }), kept.end());
   return applyDetectOptions(std::move(kept), options_.detect);
 }
 
@@ -224,6 +246,7 @@ OnnxYoloOptions builtinModelOptions() {
   o.nms.method = NmsMethod::soft_gaussian;
   o.nms.iou_threshold = 0.5;  // used if a caller switches back to hard NMS
   o.detect.score_threshold = 0.35;  // near the best F1 on the validation photos (MODEL_CARD.md)
+  o.tiling.tile_px = 640;  // its training crops: tiles of 640 image px reach the network at the trained scale
   return o;
 }
 

@@ -7,6 +7,7 @@
 
 #include "pomona/detect/detector.hpp"
 #include "pomona/detect/nms.hpp"
+#include "pomona/detect/tiling.hpp"
 #include "pomona/detect/yolo_decode.hpp"
 
 namespace pomona::detect {
@@ -22,7 +23,8 @@ struct OnnxYoloOptions {
   double input_scale = 1.0 / 255; // pixel value multiplier
   int pad_value = 114;            // letterbox border grey
   std::vector<std::string> class_names;  // optional; detection class_name, else "class<id>"
-  NmsOptions nms;
+  NmsOptions nms;                 // within a pass and across the passes of a tiled image
+  TilingOptions tiling;           // images larger than the network's field (tiling.hpp)
   DetectOptions detect;
   bool IsValid(std::string* why) const;
 };
@@ -40,9 +42,13 @@ class OnnxYoloDetector : public Detector {
                                   const Intrinsics* K = nullptr) const override;
   std::string name() const override { return "onnx:" + options_.model_path; }
   YoloLayout layout() const { return layout_; }
+  // The passes detect() runs on an image of this size (one unless it is tiled).
+  std::vector<DetectionPass> passesFor(int image_w, int image_h) const;
   int numClasses() const { return num_classes_; }
 
  private:
+  // Decoded candidates of one pass, in image pixels, before NMS.
+  std::vector<Detection2D> candidates(const ColorImage& image, const DetectionPass& pass) const;
   struct Net;
   std::unique_ptr<Net> net_;
   OnnxYoloOptions options_;
