@@ -14,7 +14,8 @@
 #include "commands.hpp"
 #include "pomona/io/frame_input.hpp"
 #include "pomona/calib/board.hpp"
-#include "pomona/calib/board_images.hpp"
+#include "pomona/io/board_images.hpp"
+#include "pomona/io/board_yaml.hpp"
 #include "pomona/calib/hand_eye.hpp"
 #include "pomona/calib/hand_eye_check.hpp"
 #include "pomona/calib/hand_eye_diagnosis.hpp"
@@ -72,13 +73,13 @@ void addPoseFileOptions(CLI::App* cmd, PoseFileArgs& a) {
 
 // The board views of a hand-eye set, after checking that no output replaces an input; the
 // images without the board are listed as they are skipped.
-calib::HandEyeImageSet loadHandEyeInputs(const PoseFileArgs& a, const std::vector<io::NamedPath>& outputs) {
-  calib::HandEyeImageFiles f{a.images, a.poses, a.board, a.intrinsics, {}};
+io::HandEyeImageSet loadHandEyeInputs(const PoseFileArgs& a, const std::vector<io::NamedPath>& outputs) {
+  io::HandEyeImageFiles f{a.images, a.poses, a.board, a.intrinsics, {}};
   f.reading.inverted = a.poses_inverted;
   f.reading.quaternion_wxyz = a.quaternion_order == "wxyz";
   f.reading.unit_m = a.poses_unit == "mm" ? 1e-3 : 1.0;
-  io::checkOutputPaths(calib::inputFiles(f), outputs);
-  calib::HandEyeImageSet in = calib::readHandEyeImageSet(f, inputLimits());
+  io::checkOutputPaths(io::inputFiles(f), outputs);
+  io::HandEyeImageSet in = io::readHandEyeImageSet(f, inputLimits());
   for (const auto& s : in.skipped) std::cout << "  " << s.image << ": skipped (" << s.reason << ")\n";
   return in;
 }
@@ -145,7 +146,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
       ->check(CLI::Range(0, 100));
   he->callback([a, &run] {
     run = [a] {
-      const calib::HandEyeImageSet in = loadHandEyeInputs(a->files, {{a->out, "--out"}, {a->plot, "--plot"}});
+      const io::HandEyeImageSet in = loadHandEyeInputs(a->files, {{a->out, "--out"}, {a->plot, "--plot"}});
       const auto& views = in.views;
       const Intrinsics& K = in.K;
       calib::HandEyeOptions o;
@@ -228,7 +229,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
   plan->callback([pa, &run] {
     run = [pa] {
       io::checkOutputPaths({{pa->board, "--board file"}, {pa->intrinsics, "--intrinsics file"}}, {{pa->out, "--out"}});
-      const calib::BoardDefinition board = calib::readBoardYaml(pa->board, inputLimits());
+      const calib::BoardDefinition board = io::readBoardYaml(pa->board, inputLimits());
       const Intrinsics K = io::readIntrinsicsYaml(pa->intrinsics).intrinsics;
       const calib::HandEyeMode mode = calib::parseHandEyeMode(pa->mode);
       const Pose X = parsePoseGuess(pa->camera_guess, "--camera-guess"), Y = parsePoseGuess(pa->board_guess, "--board-guess");
@@ -282,7 +283,7 @@ void addCalibrate(CLI::App& app, Runner& run) {
     run = [ca] {
       io::checkOutputPaths({{ca->calibration, "--calibration file"}}, {});
       const io::HandEyeFile cal_file = io::readHandEyeYaml(ca->calibration);
-      const calib::HandEyeImageSet in = loadHandEyeInputs(ca->files, {});
+      const io::HandEyeImageSet in = loadHandEyeInputs(ca->files, {});
       if (ca->board_unmoved && !cal_file.has_board)
         throw Error(ca->calibration + ": no stored board pose (T_base_board / T_gripper_board) for --board-unmoved");
       const calib::HandEyeCheck c =
@@ -316,12 +317,12 @@ void addCalibrate(CLI::App& app, Runner& run) {
       std::vector<io::NamedPath> inputs = io::imageInputs(files);
       inputs.push_back({c->board, "--board file"});
       io::checkOutputPaths(inputs, {{c->out, "--out"}});
-      const calib::BoardDefinition board = calib::readBoardYaml(c->board, inputLimits());
-      const calib::CameraCalibration cc = calib::calibrateCameraFromImages(files, board, c->board, inputLimits());
+      const calib::BoardDefinition board = io::readBoardYaml(c->board, inputLimits());
+      const io::CameraImagesCalibration cc = io::calibrateCameraFromImages(files, board, c->board, inputLimits());
       for (const auto& s : cc.skipped) std::cout << "  " << s.image << ": skipped (" << s.reason << ")\n";
-      const Intrinsics& K = cc.intrinsics;
+      const Intrinsics& K = cc.calibration.intrinsics;
       io::writeIntrinsicsYaml(c->out, K, 0.001);
-      std::cout << std::fixed << std::setprecision(2) << cc.n_views << " views, RMS " << cc.rms_px << " px: fx " << K.fx << " fy "
+      std::cout << std::fixed << std::setprecision(2) << cc.calibration.n_views << " views, RMS " << cc.calibration.rms_px << " px: fx " << K.fx << " fy "
                 << K.fy << " cx " << K.cx << " cy " << K.cy << "\nresult: " << c->out << "\n";
       return 0;
     };

@@ -12,6 +12,7 @@
 #include "pomona/io/frame_input.hpp"
 #include "detector_args.hpp"
 #include "pomona/detect/metrics.hpp"
+#include "pomona/io/yolo_labels.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 
@@ -79,7 +80,7 @@ void addEval(CLI::App& app, Runner& run) {
         const std::string stem = fs::path(f).stem().string();
         if (!photos.empty() && !photos.count(stem.substr(0, stem.rfind('_')))) continue;
         const ColorImage im = io::readColorImage(f, inputLimits());
-        truth.push_back(detect::readYoloLabels((fs::path(a->labels) / (stem + ".txt")).string(), im.width, im.height));
+        truth.push_back(io::readYoloLabels((fs::path(a->labels) / (stem + ".txt")).string(), im.width, im.height));
         const auto t0 = std::chrono::steady_clock::now();
         pred.push_back(detector->detect(im));
         ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -6,6 +6,8 @@
 #include "pomona/io/safe_output.hpp"
 #include "pomona/sim/calib_set.hpp"
 #include "pomona/sim/render.hpp"
+#include "pomona/io/calib_set_dir.hpp"
+#include "pomona/io/scene_dir.hpp"
 
 namespace pomona::app {
 
@@ -47,7 +49,7 @@ void addSynthCalib(CLI::App* parent, Runner& run) {
       o.camera_rotation_noise_rad = o.camera_translation_noise_m = 0;  // the images carry the camera's noise
       const sim::CalibSet set = sim::generateCalibSet(o);
       io::writeDirectoryAtomically(a->out, a->force,
-                                   [&](const std::string& tmp) { sim::writeCalibSet(tmp, set, a->grey_noise); });
+                                   [&](const std::string& tmp) { io::writeCalibSetDir(tmp, set, a->grey_noise); });
       std::cout << "wrote " << a->out << ": " << set.views.size() << " views, " << calib::toString(set.mode)
                 << ", images/ poses.csv board.yaml intrinsics.yaml truth.yaml\n";
       return 0;
@@ -110,7 +112,7 @@ void addSynth(CLI::App& app, Runner& run) {
       const sim::Scene scene = sim::generateScene(o, camera);
       const sim::Rendered r = sim::render(scene, camera, a->seed);
       io::writeDirectoryAtomically(a->out, a->force,
-                                   [&](const std::string& tmp) { sim::writeSceneDir(tmp, scene, camera, r); });
+                                   [&](const std::string& tmp) { io::writeSceneDir(tmp, scene, camera, r); });
       int visible = 0;
       for (const auto& t : r.truth) visible += t.visible_px > 0;
       std::cout << "wrote " << a->out << ": " << camera.name << " " << camera.intrinsics.width << "x"

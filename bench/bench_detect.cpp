@@ -1,8 +1,9 @@
 // Detection benchmark: AP50, precision, recall and F1 on the validation photos of the built-in
 // model's training split (data/models/applenet.train.json), per data set, for the built-in
 // model (at its own input size and at others), any other applenet ONNX given with --compare
-// (e.g. the previous model), and the colour fallback; recall by apple size; latency per
-// 640x640 image on one core. Prints markdown.
+// (e.g. the previous model), and the colour fallback; recall by apple size and by overlap with a
+// neighbouring label; fragment and merged boxes; latency per 640x640 image on one core; and the
+// built-in model on 1280x720 frames (two crops side by side), one pass against tiles. Prints markdown.
 //
 //   bench_detect --data ../shared/data/applebbch81 ../shared/data/applebbch76
 //                [--split data/models/applenet.train.json] [--compare OLD.onnx] [--sizes 384 448]
@@ -21,6 +22,7 @@
 
 #include "pomona/detect/colour_detector.hpp"
 #include "pomona/detect/metrics.hpp"
+#include "pomona/io/yolo_labels.hpp"
 #include "pomona/detect/onnx_yolo.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 
@@ -48,7 +50,7 @@ DataSet loadValidation(const std::string& dir, const std::set<std::string>& val)
     if (!val.count(photo)) continue;
     photos.insert(photo);
     d.images.push_back(io::readColorImage((fs::path(dir) / "images" / (n + ".jpg")).string()));
-    d.truth.push_back(detect::readYoloLabels((fs::path(dir) / "labels" / (n + ".txt")).string(), d.images.back().width,
+    d.truth.push_back(io::readYoloLabels((fs::path(dir) / "labels" / (n + ".txt")).string(), d.images.back().width,
                                              d.images.back().height));
     d.n_truth += d.truth.back().size();
   }
@@ -75,6 +77,76 @@ double recallBySize(const std::vector<std::vector<Detection2D>>& pred, const std
   return *n ? double(found) / *n : 0.0;
 }
 
+// Recall at the operating threshold for labelled apples whose largest IoU with another label of
+// the same crop is in [lo, hi): 0 = alone, above = touching or overlapping a neighbour.
+double recallByOverlap(const std::vector<std::vector<Detection2D>>& pred, const std::vector<std::vector<Box>>& truth,
+                       double threshold, double lo, double hi, size_t* n) {
+  size_t found = 0;
+  *n = 0;
+  for (size_t i = 0; i < truth.size(); ++i)
+    for (size_t j = 0; j < truth[i].size(); ++j) {
+      double worst = 0;
+      for (size_t k = 0; k < truth[i].size(); ++k)
+        if (k != j) worst = std::max(worst, iou(truth[i][j], truth[i][k]));
+      if (hi == 0 ? worst > 0 : (worst < lo || worst >= hi)) continue;  // hi == 0: alone (no overlap at all)
+      ++*n;
+      for (const auto& d : pred[i])
+        if (d.score >= threshold && iou(d.box_px, truth[i][j]) >= 0.5) {
+          ++found;
+          break;
+        }
+    }
+  return *n ? double(found) / *n : 0.0;
+}
+
+// Boxes at the operating threshold that match no label (best IoU 0.1-0.5) and are either a
+// fragment (at least 80 % of the box inside one label: part of a leaf-covered apple) or a merge
+// (covering at least half of each of two or more labels: touching apples in one box).
+void fragmentsAndMerges(const std::vector<std::vector<Detection2D>>& pred, const std::vector<std::vector<Box>>& truth,
+                        double threshold, size_t* fragments, size_t* merges) {
+  *fragments = *merges = 0;
+  auto inter = [](const Box& a, const Box& b) {
+    return std::max(0.0, std::min(a.x1, b.x1) - std::max(a.x0, b.x0)) * std::max(0.0, std::min(a.y1, b.y1) - std::max(a.y0, b.y0));
+  };
+  for (size_t i = 0; i < truth.size(); ++i)
+    for (const auto& d : pred[i]) {
+      if (d.score < threshold) continue;
+      double best = 0, inside = 0;
+      int covered = 0;
+      for (const Box& t : truth[i]) {
+        best = std::max(best, iou(d.box_px, t));
+        const double in = inter(d.box_px, t);
+        inside = std::max(inside, in / std::max(d.box_px.area(), 1e-9));
+        covered += in >= 0.5 * t.area();
+      }
+      if (best < 0.1 || best >= 0.5) continue;
+      if (covered >= 2) ++*merges;
+      else if (inside >= 0.8) ++*fragments;
+    }
+}
+
+// Frames of 1280 x 720 made of two validation crops side by side (labels moved with them) and
+// 80 grey rows: the built-in model's apples at their photographed size in a frame twice its tile.
+void stitchFrames(const DataSet& d, std::vector<ColorImage>* frames, std::vector<std::vector<Box>>* truth) {
+  for (size_t i = 0; i + 1 < d.images.size(); i += 2) {
+    ColorImage f;
+    f.width = 1280, f.height = 720;
+    f.bgr.assign(static_cast<size_t>(f.width) * f.height * 3, 114);
+    std::vector<Box> t;
+    for (size_t k = 0; k < 2; ++k) {
+      const ColorImage& c = d.images[i + k];
+      const int ox = static_cast<int>(k) * 640;
+      for (int y = 0; y < std::min(c.height, 720); ++y)
+        for (int x = 0; x < std::min(c.width, 640); ++x)
+          for (int ch = 0; ch < 3; ++ch)
+            f.bgr[(static_cast<size_t>(y) * 1280 + ox + x) * 3 + ch] = c.bgr[(static_cast<size_t>(y) * c.width + x) * 3 + ch];
+      for (const Box& b : d.truth[i + k]) t.push_back({b.x0 + ox, b.y0, b.x1 + ox, b.y1});
+    }
+    frames->push_back(std::move(f));
+    truth->push_back(std::move(t));
+  }
+}
+
 struct Entry {
   std::string name;
   std::unique_ptr<detect::Detector> ranked;  // score threshold 0.001, for AP
@@ -87,6 +159,41 @@ Entry onnxEntry(const std::string& name, detect::OnnxYoloOptions o) {
   auto timed = std::make_unique<detect::OnnxYoloDetector>(o);
   o.detect.score_threshold = 0.001;
   return {name, std::make_unique<detect::OnnxYoloDetector>(o), std::move(timed), thr};
+}
+
+// The built-in model on 1280 x 720 frames, one pass against tiles (auto), same frames, same run.
+void tiledFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
+  std::vector<ColorImage> frames;
+  std::vector<std::vector<Box>> truth;
+  stitchFrames(d, &frames, &truth);
+  if (frames.empty()) return;
+  size_t n_truth = 0;
+  for (const auto& t : truth) n_truth += t.size();
+  std::printf("\n### %s, 1280x720 frames (two crops side by side): %zu frames, %zu labelled apples\n\n| built-in model | "
+              "passes per frame | AP50 | precision | recall | F1 | recall < 32 px | 32-64 px | >= 64 px | ms per frame |\n"
+              "|---|---|---|---|---|---|---|---|---|---|\n",
+              d.name.c_str(), frames.size(), n_truth);
+  for (detect::TilingMode mode : {detect::TilingMode::off, detect::TilingMode::automatic}) {
+    detect::OnnxYoloOptions o = builtin;
+    o.tiling.mode = mode;
+    Entry e = onnxEntry(mode == detect::TilingMode::off ? "one pass (tiling off)" : "tiled (auto)", o);
+    std::vector<std::vector<Detection2D>> pred;
+    for (const auto& im : frames) pred.push_back(e.ranked->detect(im));
+    e.timed->detect(frames.front());
+    const auto t0 = std::chrono::steady_clock::now();
+    for (const auto& im : frames) e.timed->detect(im);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / frames.size();
+    const auto m = detect::evaluateDetections(pred, truth, e.threshold);
+    const size_t passes = static_cast<const detect::OnnxYoloDetector&>(*e.timed).passesFor(1280, 720).size();
+    std::printf("| %s | %zu | %.3f | %.3f | %.3f | %.3f", e.name.c_str(), passes, m.ap50, m.precision, m.recall, m.f1);
+    const double edges[] = {0, 32, 64, 1e9};
+    for (int k = 0; k < 3; ++k) {
+      size_t n = 0;
+      const double r = recallBySize(pred, truth, e.threshold, edges[k], edges[k + 1], &n);
+      std::printf(" | %.3f (%zu)", r, n);
+    }
+    std::printf(" | %.1f |\n", ms);
+  }
 }
 
 }  // namespace
@@ -142,8 +249,9 @@ int main(int argc, char** argv) {
       continue;
     }
     std::printf("\n## %s: %zu crops from %zu photos, %zu labelled apples\n\n| detector | AP50 | precision | recall | F1 | "
-                "score threshold | recall < 24 px | 24-32 px | 32-64 px | >= 64 px | ms per image |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|\n",
+                "score threshold | recall < 24 px | 24-32 px | 32-64 px | >= 64 px | alone | touching (IoU < 0.1) | "
+                "overlapping | fragments / merges per 100 apples | ms per image |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
                 d.name.c_str(), d.images.size(), d.n_photos, d.n_truth);
     for (auto& e : entries) {
       std::vector<std::vector<Detection2D>> pred;
@@ -162,8 +270,17 @@ int main(int argc, char** argv) {
         const double r = recallBySize(pred, d.truth, e.threshold, edges[k], edges[k + 1], &n);
         std::printf(" | %.3f (%zu)", r, n);
       }
-      std::printf(" | %.1f |\n", ms);
+      const double overlap_edges[][2] = {{0, 0}, {1e-12, 0.1}, {0.1, 1.01}};
+      for (const auto& oe : overlap_edges) {
+        size_t n = 0;
+        const double r = recallByOverlap(pred, d.truth, e.threshold, oe[0], oe[1], &n);
+        std::printf(" | %.3f (%zu)", r, n);
+      }
+      size_t fragments = 0, merges = 0;
+      fragmentsAndMerges(pred, d.truth, e.threshold, &fragments, &merges);
+      std::printf(" | %.1f / %.1f | %.1f |\n", 100.0 * fragments / d.n_truth, 100.0 * merges / d.n_truth, ms);
     }
+    tiledFrames(d, builtin);
   }
   return 0;
 }

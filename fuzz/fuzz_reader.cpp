@@ -10,6 +10,7 @@
 #include "pomona/cloud/organized_cloud.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/arm_io.hpp"
+#include "pomona/io/board_yaml.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/io/json.hpp"
 #include "pomona/io/pcd.hpp"
@@ -47,7 +48,7 @@ void readOne(const char* reader, const std::uint8_t* data, size_t size) {
   } else if (!std::strcmp(reader, "poses_csv")) {
     io::readPosesCsv(fuzz::writeInput("poses.csv", data, size), limits);
   } else if (!std::strcmp(reader, "board_yaml")) {
-    calib::readBoardYaml(fuzz::writeInput("board.yaml", data, size), limits);
+    io::readBoardYaml(fuzz::writeInput("board.yaml", data, size), limits);
   } else if (!std::strcmp(reader, "handeye_yaml")) {
     io::readHandEyeYaml(fuzz::writeInput("handeye.yaml", data, size));
   } else if (!std::strcmp(reader, "pipeline_config")) {

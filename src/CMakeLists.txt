@@ -16,6 +16,11 @@ add_library(pomona SHARED
   io/arm_io.cpp
   io/fruits_csv.cpp
   io/batch_inputs.cpp
+  io/yolo_labels.cpp
+  io/board_yaml.cpp
+  io/scene_dir.cpp
+  io/calib_set_dir.cpp
+  io/board_images.cpp
   report/annotate.cpp
   report/html_report.cpp
   report/ply_export.cpp
@@ -42,7 +47,7 @@ add_library(pomona SHARED
   calib/hand_eye_diagnosis.cpp
   calib/hand_eye_planning.cpp
   calib/hand_eye_check.cpp
-  calib/board_images.cpp
+  calib/camera_calibration.cpp
   cluster/kdtree.cpp
   cluster/dbscan.cpp
   map/obstacle_map.cpp
@@ -57,7 +62,6 @@ add_library(pomona SHARED
   sim/camera_model.cpp
   sim/scene.cpp
   sim/render.cpp
-  sim/scene_io.cpp
   sim/calib_set.cpp
   sim/multi_view.cpp
   sim/merged_cloud.cpp

@@ -10,7 +10,9 @@
 #include "pomona/calib/hand_eye_diagnosis.hpp"
 #include "pomona/calib/hand_eye_planning.hpp"
 #include "pomona/error.hpp"
+#include "pomona/io/board_yaml.hpp"
 #include "pomona/io/calib_io.hpp"
+#include "pomona/io/calib_set_dir.hpp"
 #include "pomona/sim/calib_set.hpp"
 #include "test_util.hpp"
 
@@ -392,12 +394,12 @@ TEST(CalibFiles, PosesCsvErrorsNameTheRow) {
 TEST(CalibFiles, BoardAndResultYamlRoundTrip) {
   const std::string dir = test::scratch("calib_yaml");
   calib::BoardDefinition b{"chessboard", 8, 5, 0.02};
-  calib::writeBoardYaml(dir + "/board.yaml", b);
-  const auto back = calib::readBoardYaml(dir + "/board.yaml");
+  io::writeBoardYaml(dir + "/board.yaml", b);
+  const auto back = io::readBoardYaml(dir + "/board.yaml");
   EXPECT_EQ(back.cols, 8);
   EXPECT_DOUBLE_EQ(back.square_m, 0.02);
   test::writeBytes(dir + "/bad_board.yaml", "%YAML:1.0\n---\ntype: chessboard\ncols: 8\nrows: 8\nsquare_m: 0.02\n");
-  EXPECT_THROW(calib::readBoardYaml(dir + "/bad_board.yaml"), Error);  // square board: ambiguous
+  EXPECT_THROW(io::readBoardYaml(dir + "/bad_board.yaml"), Error);  // square board: ambiguous
   sim::CalibSetOptions o;
   o.mode = calib::HandEyeMode::eye_to_hand;
   const auto set = sim::generateCalibSet(o);
@@ -428,8 +430,8 @@ TEST(Board, CharucoCornersAndPose) {
     EXPECT_LT(calib::rotationError(ob.T_camera_board, set.T_camera_board_true[v]), 0.01);
   }
   const std::string dir = test::scratch("charuco");
-  calib::writeBoardYaml(dir + "/b.yaml", o.board);
-  const auto back = calib::readBoardYaml(dir + "/b.yaml");
+  io::writeBoardYaml(dir + "/b.yaml", o.board);
+  const auto back = io::readBoardYaml(dir + "/b.yaml");
   EXPECT_EQ(back.type, "charuco");
   EXPECT_DOUBLE_EQ(back.marker_m, 0.022);
   calib::BoardDefinition bad = o.board;
@@ -451,9 +453,9 @@ TEST(CalibFiles, HostileYamlGivesErrorsNotCrashes) {
     return "";
   };
   test::writeBytes(dir + "/b.yaml", "%YAML:1.0\n---\ntype: charuco\ncols: 9\nrows: 6\nsquare_m: 0.03\nmarker_m: 5.022\n");
-  EXPECT_NE(errorOf([&] { calib::readBoardYaml(dir + "/b.yaml"); }).find("marker_m"), std::string::npos);
+  EXPECT_NE(errorOf([&] { io::readBoardYaml(dir + "/b.yaml"); }).find("marker_m"), std::string::npos);
   test::writeBytes(dir + "/big.yaml", "%YAML:1.0\n---\ntype: chessboard\ncols: 5000\nrows: 6\nsquare_m: 0.03\n");
-  EXPECT_NE(errorOf([&] { calib::readBoardYaml(dir + "/big.yaml"); }).find("limit"), std::string::npos);
+  EXPECT_NE(errorOf([&] { io::readBoardYaml(dir + "/big.yaml"); }).find("limit"), std::string::npos);
   test::writeBytes(dir + "/he.yaml", "%YAML:1.0\n---\nmode: eye_to_hand\nT_base_camera: !!opencv-matrix\n   rows: 4\n"
                                      "   cols: 4000000000\n   dt: d\n   data: [ 1., 0., 0., 0. ]\n");
   EXPECT_NE(errorOf([&] { io::readHandEyeYaml(dir + "/he.yaml"); }).find("4x4"), std::string::npos)
@@ -470,7 +472,7 @@ TEST(CalibFiles, YamlParserHazardsAreRefused) {
     for (const auto& e : fs::directory_iterator(pomona::test::sourcePath(std::string("fuzz/regressions/") + kind))) {
       const std::string f = e.path().string();
       try {
-        if (std::string(kind) == "board_yaml") calib::readBoardYaml(f);
+        if (std::string(kind) == "board_yaml") io::readBoardYaml(f);
         else io::readHandEyeYaml(f);
         ADD_FAILURE() << f << " was accepted";
       } catch (const Error& err) {

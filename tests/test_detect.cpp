@@ -213,25 +213,6 @@ TEST(Metrics, Ap50PrecisionRecallF1) {
   EXPECT_THROW(evaluateDetections(pred, {{}}, 0.5), Error);
 }
 
-TEST(Metrics, YoloLabels) {
-  const std::string dir = test::scratch("labels");
-  test::writeBytes(dir + "/a.txt", "0 0.5 0.5 0.2 0.1\n\n0 0.25 0.25 0.5 0.5\n");
-  const auto b = readYoloLabels(dir + "/a.txt", 100, 200);
-  ASSERT_EQ(b.size(), 2u);
-  EXPECT_NEAR(b[0].x0, 40, 1e-9);
-  EXPECT_NEAR(b[0].y1, 110, 1e-9);
-  test::writeBytes(dir + "/empty.txt", "");
-  EXPECT_TRUE(readYoloLabels(dir + "/empty.txt", 10, 10).empty());
-  test::writeBytes(dir + "/bad.txt", "0 0.5 0.5 0.2\n");
-  try {
-    readYoloLabels(dir + "/bad.txt", 10, 10);
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.txt:1"), std::string::npos) << e.what();
-  }
-  EXPECT_THROW(readYoloLabels(dir + "/none.txt", 10, 10), Error);
-}
-
 TEST(BuiltinModel, LoadsAndFindsNothingInABlankImage) {
   const OnnxYoloOptions o = builtinModelOptions();
   const OnnxYoloDetector det(o);

@@ -9,6 +9,7 @@
 #include "pomona/error.hpp"
 #include "pomona/io/batch_inputs.hpp"
 #include "pomona/io/rgbd_frame.hpp"
+#include "pomona/io/yolo_labels.hpp"
 #include "test_util.hpp"
 
 using namespace pomona;
@@ -189,4 +190,23 @@ TEST(BatchInputs, DirectoriesGlobsAndRepeatsExpandSorted) {
   EXPECT_THROW(io::expandBatchInputs({d + "/nothing*"}), Error);
   EXPECT_THROW(io::expandBatchInputs({d + "/empty"}), Error);
   EXPECT_THROW(io::expandBatchInputs({""}), Error);
+}
+
+TEST(YoloLabels, ReadsBoxesAndNamesTheBadLine) {
+  const std::string dir = test::scratch("labels");
+  test::writeBytes(dir + "/a.txt", "0 0.5 0.5 0.2 0.1\n\n0 0.25 0.25 0.5 0.5\n");
+  const auto b = io::readYoloLabels(dir + "/a.txt", 100, 200);
+  ASSERT_EQ(b.size(), 2u);
+  EXPECT_NEAR(b[0].x0, 40, 1e-9);
+  EXPECT_NEAR(b[0].y1, 110, 1e-9);
+  test::writeBytes(dir + "/empty.txt", "");
+  EXPECT_TRUE(io::readYoloLabels(dir + "/empty.txt", 10, 10).empty());
+  test::writeBytes(dir + "/bad.txt", "0 0.5 0.5 0.2\n");
+  try {
+    io::readYoloLabels(dir + "/bad.txt", 10, 10);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.txt:1"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(io::readYoloLabels(dir + "/none.txt", 10, 10), Error);
 }

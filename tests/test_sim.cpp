@@ -6,6 +6,7 @@
 
 #include "pomona/error.hpp"
 #include "pomona/io/rgbd_frame.hpp"
+#include "pomona/io/scene_dir.hpp"
 #include "pomona/sim/render.hpp"
 #include "test_util.hpp"
 
@@ -39,13 +40,13 @@ TEST(Sim, SameSeedSameBytes) {
   o.seed = 11;
   for (const auto& dir : {a, b}) {
     const sim::Scene s = sim::generateScene(o, cam);
-    sim::writeSceneDir(dir, s, cam, sim::render(s, cam, o.seed));
+    io::writeSceneDir(dir, s, cam, sim::render(s, cam, o.seed));
   }
   for (const char* f : {"color.png", "depth.png", "intrinsics.yaml", "cloud.pcd", "truth.json", "labels.png"})
     EXPECT_EQ(test::readBytes(a + "/" + f), test::readBytes(b + "/" + f)) << f;
   o.seed = 12;
   const sim::Scene s = sim::generateScene(o, cam);
-  sim::writeSceneDir(c, s, cam, sim::render(s, cam, o.seed));
+  io::writeSceneDir(c, s, cam, sim::render(s, cam, o.seed));
   EXPECT_NE(test::readBytes(a + "/depth.png"), test::readBytes(c + "/depth.png"));
 }
 
@@ -64,7 +65,7 @@ TEST(Sim, PixelLabelsNameWhatEachPixelShows) {
   for (const auto& c : s.branches) EXPECT_TRUE(c.kind == "post" || c.green) << c.kind;  // posts: steel or wood
   const sim::Rendered r = sim::render(s, cam, o.seed);
   const std::string dir = test::scratch("sim_labels");
-  sim::writeSceneDir(dir, s, cam, r);
+  io::writeSceneDir(dir, s, cam, r);
   const ColorImage labels = io::readColorImage(dir + "/labels.png");
   ASSERT_EQ(labels.width, r.frame.intrinsics.width);
   std::array<int, 9> count{};

@@ -11,9 +11,8 @@
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "io/yaml_file.hpp"
+#include "calib/charuco_board.hpp"
 #include "pomona/error.hpp"
-#include "pomona/io/safe_output.hpp"
 
 namespace pomona::calib {
 
@@ -30,6 +29,13 @@ bool BoardDefinition::IsValid(std::string* why) const {
                 std::to_string(cols) + "x" + std::to_string(rows) + ")");
   if (cols == rows) return fail("cols == rows makes the board's orientation ambiguous");
   if (!(square_m > 0 && square_m < 1)) return fail("square_m must be in (0, 1) metres");
+  if (type == "charuco") {
+    try {
+      detail::charucoBoard(*this);  // the dictionary exists and holds enough markers
+    } catch (const Error& e) {
+      return fail(e.what());
+    }
+  }
   return true;
 }
 
@@ -62,9 +68,6 @@ cv::Ptr<cv::aruco::CharucoBoard> charucoBoard(const BoardDefinition& b) {
   throw Error("unknown ArUco dictionary '" + b.dictionary + "' (DICT_4X4_50, DICT_5X5_100, DICT_6X6_250, ...)");
 }
 
-// A ChArUco board's planar image (grey, 8-bit), (cols + 1) x (rows + 1) squares at px_per_m;
-// its top-left pixel is one square up-left of the first inner corner. Used by the simulator
-// (sim/calib_set.cpp declares it: OpenCV types stay out of the public headers).
 cv::Mat drawBoardTexture(const BoardDefinition& b, double px_per_m) {
   cv::Mat img;
   const auto board = charucoBoard(b);
@@ -78,50 +81,6 @@ cv::Mat drawBoardTexture(const BoardDefinition& b, double px_per_m) {
 
 namespace pomona::calib {
 using detail::charucoBoard;
-
-BoardDefinition readBoardYaml(const std::string& path, const io::InputLimits& limits) {
-  cv::FileStorage fs = io::detail::openYamlForReading(path, "board file");
-  BoardDefinition b;
-  auto need = [&](const char* key) {
-    if (fs[key].empty()) throw Error(path + ": missing field '" + key + "'");
-    return fs[key];
-  };
-  b.type = static_cast<std::string>(need("type"));
-  if (!need("cols").isInt() || !need("rows").isInt()) throw Error(path + ": cols and rows must be integers (inner corners)");
-  b.cols = static_cast<int>(fs["cols"]);
-  b.rows = static_cast<int>(fs["rows"]);
-  if (b.cols > limits.max_board_side || b.rows > limits.max_board_side)
-    throw Error(path + ": cols x rows = " + std::to_string(b.cols) + "x" + std::to_string(b.rows) +
-                " inner corners, more than the limit of " + std::to_string(limits.max_board_side) +
-                " per side (cols and rows count inner corners, not millimetres)");
-  if (!need("square_m").isReal() && !fs["square_m"].isInt()) throw Error(path + ": square_m must be a number (metres)");
-  b.square_m = static_cast<double>(fs["square_m"]);
-  if (b.type == "charuco") {
-    if (!need("marker_m").isReal() && !fs["marker_m"].isInt()) throw Error(path + ": marker_m must be a number (metres)");
-    b.marker_m = static_cast<double>(fs["marker_m"]);
-    if (!fs["dictionary"].empty()) b.dictionary = static_cast<std::string>(fs["dictionary"]);
-  }
-  std::string why;
-  if (!b.IsValid(&why)) throw Error(path + ": " + why);
-  if (b.type == "charuco") {
-    try {
-      charucoBoard(b);  // the dictionary exists and holds enough markers
-    } catch (const Error& e) {
-      throw Error(path + ": " + e.what());
-    }
-  }
-  return b;
-}
-
-void writeBoardYaml(const std::string& path, const BoardDefinition& b) {
-  io::writeFileAtomically(path, [&](const std::string& tmp) {
-    cv::FileStorage fs(tmp, cv::FileStorage::WRITE);
-    if (!fs.isOpened()) throw Error(path + ": cannot write board file");
-    fs << "type" << b.type << "cols" << b.cols << "rows" << b.rows << "square_m" << b.square_m;
-    if (b.type == "charuco") fs << "marker_m" << b.marker_m << "dictionary" << b.dictionary;
-    fs.release();
-  });
-}
 
 Eigen::Vector2d projectPoint(const Intrinsics& K, const Eigen::Vector3d& p) { return K.project(p); }
 

@@ -1,9 +1,6 @@
 #include "pomona/detect/metrics.hpp"
 
 #include <algorithm>
-#include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "pomona/error.hpp"
 
@@ -65,26 +62,6 @@ DetectionMetrics evaluateDetections(const std::vector<std::vector<Detection2D>>&
     prev_r = rec[k];
   }
   return m;
-}
-
-std::vector<Box> readYoloLabels(const std::string& path, int w, int h) {
-  if (!std::filesystem::exists(path)) throw Error(path + ": label file not found");
-  std::ifstream in(path);
-  if (!in) throw Error(path + ": cannot open label file");
-  std::vector<Box> boxes;
-  std::string line;
-  for (int n = 1; std::getline(in, line); ++n) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    std::istringstream ss(line);
-    double cls, cx, cy, bw, bh;
-    std::string extra;
-    if (!(ss >> cls >> cx >> cy >> bw >> bh) || (ss >> extra))
-      throw Error(path + ":" + std::to_string(n) + ": expected 'class cx cy w h' (5 numbers)");
-    if (!(cx >= 0 && cx <= 1 && cy >= 0 && cy <= 1 && bw > 0 && bw <= 1 && bh > 0 && bh <= 1))
-      throw Error(path + ":" + std::to_string(n) + ": cx cy w h must be normalised to 0..1 (w, h > 0)");
-    boxes.push_back({(cx - bw / 2) * w, (cy - bh / 2) * h, (cx + bw / 2) * w, (cy + bh / 2) * h});
-  }
-  return boxes;
 }
 
 }  // namespace pomona::detect

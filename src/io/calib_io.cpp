@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <set>
 #include <sstream>
 
@@ -124,6 +125,18 @@ void writeHandEye(cv::FileStorage& fs, const calib::HandEyeResult& r) {
 }
 
 }  // namespace
+
+void writePosesCsv(const std::string& path, const std::vector<RobotPose>& poses) {
+  std::ostringstream csv;
+  csv << "image,tx,ty,tz,qx,qy,qz,qw\n" << std::setprecision(10);
+  for (const RobotPose& p : poses) {
+    const Eigen::Quaterniond q(p.T_base_gripper.linear());
+    const Eigen::Vector3d t = p.T_base_gripper.translation();
+    csv << p.image << "," << t.x() << "," << t.y() << "," << t.z() << "," << q.x() << "," << q.y() << "," << q.z() << ","
+        << q.w() << "\n";
+  }
+  writeTextFileAtomically(path, csv.str(), "poses file");
+}
 
 void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& r) {
   if (!r.X.matrix().allFinite() || !r.Y.matrix().allFinite() || !r.covariance.allFinite() ||

@@ -8,13 +8,8 @@
 
 #include <opencv2/core.hpp>
 
-namespace pomona::calib::detail {
-cv::Mat drawBoardTexture(const BoardDefinition& b, double px_per_m);
-}
-
+#include "calib/charuco_board.hpp"
 #include "pomona/error.hpp"
-#include "pomona/io/safe_output.hpp"
-#include "pomona/io/rgbd_frame.hpp"
 #include "pomona/sim/camera_model.hpp"
 #include "util/rng.hpp"
 
@@ -173,45 +168,6 @@ ColorImage renderBoardImage(const Intrinsics& K, const calib::BoardDefinition& b
       px[0] = px[1] = px[2] = static_cast<std::uint8_t>(std::lround(val));
     }
   return im;
-}
-
-void writeCalibSet(const std::string& dir, const CalibSet& set, double noise_grey) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  fs::create_directories(fs::path(dir) / "images", ec);
-  if (ec) throw Error(dir + "/images: cannot create directory (" + ec.message() + ")");
-  std::ostringstream csv;
-  csv << "image,tx,ty,tz,qx,qy,qz,qw\n" << std::setprecision(10);
-  for (size_t v = 0; v < set.views.size(); ++v) {
-    const auto& view = set.views[v];
-    io::writeColorImage((fs::path(dir) / "images" / view.name).string(),
-                        renderBoardImage(set.K, set.board, set.T_camera_board_true[v], noise_grey, 1000 + v));
-    const Eigen::Quaterniond q(view.T_base_gripper.linear());
-    const Eigen::Vector3d t = view.T_base_gripper.translation();
-    csv << view.name << "," << t.x() << "," << t.y() << "," << t.z() << "," << q.x() << "," << q.y() << "," << q.z() << ","
-        << q.w() << "\n";
-  }
-  const std::string csv_path = (fs::path(dir) / "poses.csv").string();
-  io::writeFileAtomically(csv_path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << csv.str();
-    out.close();
-    if (!out) throw Error(csv_path + ": cannot write");
-  });
-  calib::writeBoardYaml((fs::path(dir) / "board.yaml").string(), set.board);
-  io::writeIntrinsicsYaml((fs::path(dir) / "intrinsics.yaml").string(), set.K, 0.001);
-  const std::string truth_path = (fs::path(dir) / "truth.yaml").string();
-  io::writeFileAtomically(truth_path, [&](const std::string& tmp) {
-    cv::FileStorage fs_truth(tmp, cv::FileStorage::WRITE);
-    if (!fs_truth.isOpened()) throw Error(truth_path + ": cannot write");
-    cv::Mat X(4, 4, CV_64F), Y(4, 4, CV_64F);
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) X.at<double>(r, c) = set.X_true.matrix()(r, c), Y.at<double>(r, c) = set.Y_true.matrix()(r, c);
-    fs_truth << "mode" << calib::toString(set.mode);
-    fs_truth << (set.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera") << X;
-    fs_truth << (set.mode == calib::HandEyeMode::eye_in_hand ? "T_base_board" : "T_gripper_board") << Y;
-    fs_truth.release();
-  });
 }
 
 }  // namespace pomona::sim

@@ -4,7 +4,6 @@
 #include <string>
 #include <vector>
 
-#include "pomona/io/input_limits.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona::calib {
@@ -18,15 +17,11 @@ struct BoardDefinition {
   double square_m = 0.025;
   double marker_m = 0;              // ChArUco: ArUco marker side, < square_m
   std::string dictionary = "DICT_4X4_50";  // ChArUco: OpenCV predefined dictionary name
-  bool IsValid(std::string* why) const;
+  bool IsValid(std::string* why) const;  // a ChArUco board's dictionary included
   // Corner positions in the board frame (z = 0), row-major, metres: corner k = (k % cols, k / cols)
   // squares from the first inner corner. A ChArUco corner id is the same index.
   std::vector<Eigen::Vector3d> objectPoints() const;
 };
-
-// Throws naming the file and field; refuses boards larger than limits.max_board_side.
-BoardDefinition readBoardYaml(const std::string& path, const io::InputLimits& limits = {});
-void writeBoardYaml(const std::string& path, const BoardDefinition& board);
 
 struct BoardObservation {
   bool found = false;

@@ -23,8 +23,4 @@ DetectionMetrics evaluateDetections(const std::vector<std::vector<Detection2D>>&
                                     const std::vector<std::vector<Box>>& truth, double score_threshold,
                                     double iou_threshold = 0.5);
 
-// YOLO label file (class cx cy w h, normalised; empty file = no objects) to pixel boxes.
-// Throws pomona::Error naming the file and line on malformed rows. Missing file = error.
-std::vector<Box> readYoloLabels(const std::string& path, int image_w, int image_h);
-
 }  // namespace pomona::detect

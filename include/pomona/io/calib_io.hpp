@@ -30,6 +30,10 @@ struct PoseFileReading {
 std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits = {},
                                     const PoseFileReading& reading = {});
 
+// Rows image,tx,ty,tz,qx,qy,qz,qw (T_base_gripper, metres, quaternion x y z w; 10 significant
+// digits), the layout readPosesCsv reads; through a temporary file, renamed.
+void writePosesCsv(const std::string& path, const std::vector<RobotPose>& poses);
+
 void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& result);
 // The camera-to-arm transform of a result file: T_gripper_camera (eye-in-hand) or
 // T_base_camera (eye-to-hand), with the mode.

@@ -52,8 +52,4 @@ calib::HandEyeView observeCalibView(const CalibSet& set, const Pose& T_base_grip
 ColorImage renderBoardImage(const Intrinsics& K, const calib::BoardDefinition& board, const Pose& T_camera_board,
                             double noise_grey, std::uint64_t seed);
 
-// Writes DIR/images/view_NN.png, DIR/poses.csv (image,tx,ty,tz,qx,qy,qz,qw: noisy
-// T_base_gripper), DIR/board.yaml, DIR/intrinsics.yaml and DIR/truth.yaml.
-void writeCalibSet(const std::string& dir, const CalibSet& set, double noise_grey);
-
 }  // namespace pomona::sim

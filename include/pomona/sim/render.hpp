@@ -35,11 +35,4 @@ struct Rendered {
 // noise_seed drives depth and colour noise (separately from the scene seed).
 Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noise_seed);
 
-// Writes DIR/{color.png, depth.png, intrinsics.yaml, cloud.pcd, truth.json, detections.json};
-// detections.json holds the truth boxes of apples with at least 20 visible pixels.
-void writeSceneDir(const std::string& dir, const Scene& scene, const CameraModel& camera, const Rendered& r);
-
-// Reads the apples of a truth.json written by writeSceneDir.
-std::vector<AppleTruth> readTruthJson(const std::string& path);
-
 }  // namespace pomona::sim

@@ -1,17 +1,17 @@
 #pragma once
 // Board views from image files: what the install-time calibrations read (hand-eye sets:
 // board images paired one to one with robot pose rows; camera intrinsics from board images).
-// Board detection fails fast: when the first three images all miss the board, its definition is
-// almost surely wrong (each miss can take seconds), and the error says so.
+// Board detection fails fast (calib::BoardFinder).
 #include <string>
 #include <vector>
 
 #include "pomona/calib/board.hpp"
+#include "pomona/calib/camera_calibration.hpp"
 #include "pomona/calib/hand_eye.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/io/safe_output.hpp"
 
-namespace pomona::calib {
+namespace pomona::io {
 
 struct SkippedImage {
   std::string image;
@@ -23,37 +23,36 @@ struct HandEyeImageFiles {
   std::string poses;       // poses CSV (io/calib_io.hpp)
   std::string board;       // board YAML
   std::string intrinsics;  // camera intrinsics YAML
-  io::PoseFileReading reading;
+  PoseFileReading reading;
 };
 
 struct HandEyeImageSet {
-  BoardDefinition board;
+  calib::BoardDefinition board;
   Intrinsics K;
-  std::vector<HandEyeView> views;  // images with the board, pose row order
+  std::vector<calib::HandEyeView> views;  // images with the board, pose row order
   std::vector<int> view_rows;      // pose row of each view (for the pairing-shift diagnosis)
   std::vector<Pose> robot_poses;   // every row, file order
   std::vector<SkippedImage> skipped;  // images without the board
 };
 
 // Every file readHandEyeImageSet reads, named (so that no output replaces one).
-std::vector<io::NamedPath> inputFiles(const HandEyeImageFiles& files);
+std::vector<NamedPath> inputFiles(const HandEyeImageFiles& files);
 
 // Throws pomona::Error naming the file: unreadable inputs, image and row counts that differ,
 // an image named by a row that is missing, image sizes that differ from the intrinsics, and
 // a board found in no image.
-HandEyeImageSet readHandEyeImageSet(const HandEyeImageFiles& files, const io::InputLimits& limits = {});
+HandEyeImageSet readHandEyeImageSet(const HandEyeImageFiles& files, const InputLimits& limits = {});
 
-struct CameraCalibration {
-  Intrinsics intrinsics;  // pinhole + k1 k2 p1 p2 k3
-  double rms_px = 0;
-  int n_views = 0;
-  std::vector<SkippedImage> skipped;
+struct CameraImagesCalibration {
+  calib::CameraCalibration calibration;
+  std::vector<SkippedImage> skipped;  // images without the board
 };
 
-// OpenCV's calibrateCamera on every image with the board (at least 3 needed). board_name
-// names the board in messages. Throws pomona::Error when the images differ in size or the
-// result is unusable.
-CameraCalibration calibrateCameraFromImages(const std::vector<std::string>& image_files, const BoardDefinition& board,
-                                            const std::string& board_name, const io::InputLimits& limits = {});
+// calib::calibrateCamera on every image with the board (at least 3 needed). board_name names
+// the board in messages. Throws pomona::Error when the images differ in size or the result is
+// unusable.
+CameraImagesCalibration calibrateCameraFromImages(const std::vector<std::string>& image_files,
+                                                  const calib::BoardDefinition& board, const std::string& board_name,
+                                                  const InputLimits& limits = {});
 
-}  // namespace pomona::calib
+}  // namespace pomona::io

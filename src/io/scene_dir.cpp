@@ -1,4 +1,5 @@
-// truth.json and the scene directory written by `pomona synth`.
+#include "pomona/io/scene_dir.hpp"
+
 #include <filesystem>
 #include <fstream>
 
@@ -10,25 +11,28 @@
 #include "pomona/io/json.hpp"
 #include "pomona/io/pcd.hpp"
 #include "pomona/io/rgbd_frame.hpp"
-#include "pomona/sim/render.hpp"
 
 using nlohmann::json;
 
-namespace pomona::sim {
+namespace pomona::io {
+using sim::AppleTruth;
+using sim::Surface;
+using sim::Variety;
+
 namespace {
 json vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 }  // namespace
 
-void writeSceneDir(const std::string& dir, const Scene& scene, const CameraModel& camera, const Rendered& r) {
-  io::writeFrameDir(dir, r.frame, camera.name);
+void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::CameraModel& camera, const sim::Rendered& r) {
+  writeFrameDir(dir, r.frame, camera.name);
   const std::string pcd = (std::filesystem::path(dir) / "cloud.pcd").string();
-  io::writeOrganizedPcd(pcd, *r.frame.cloud, io::PcdEncoding::binary_compressed,
+  writeOrganizedPcd(pcd, *r.frame.cloud, PcdEncoding::binary_compressed,
                        findSensorPreset(camera.name) ? camera.name : "");
 
   json j;
   j["camera"] = camera.name;
   j["seed"] = scene.seed;
-  j["background"] = toString(scene.background);
+  j["background"] = sim::toString(scene.background);
   j["ground_y_m"] = scene.ground_y_m;
   j["frame"] = "camera (optical: x right, y down, z forward), metres";
   j["apples"] = json::array();
@@ -37,7 +41,7 @@ void writeSceneDir(const std::string& dir, const Scene& scene, const CameraModel
     json a = {{"id", t.id},
               {"center_m", vec3(t.center_m)},
               {"radius_m", t.radius_m},
-              {"variety", toString(t.variety)},
+              {"variety", sim::toString(t.variety)},
               {"visible_fraction", t.visible_fraction},
               {"visible_px", t.visible_px},
               {"silhouette_px", t.silhouette_px}};
@@ -77,7 +81,7 @@ void writeSceneDir(const std::string& dir, const Scene& scene, const CameraModel
       }
       labels.bgr[3 * i] = labels.bgr[3 * i + 1] = labels.bgr[3 * i + 2] = v;
     }
-    io::writeColorImage((std::filesystem::path(dir) / "labels.png").string(), labels);
+    writeColorImage((std::filesystem::path(dir) / "labels.png").string(), labels);
   }
   j["leaves"] = json::array();
   for (const auto& l : scene.leaves)
@@ -93,10 +97,10 @@ void writeSceneDir(const std::string& dir, const Scene& scene, const CameraModel
     d.id = t.id;
     dets.push_back(d);
   }
-  io::writeDetectionsJson((std::filesystem::path(dir) / "detections.json").string(), dets);
+  writeDetectionsJson((std::filesystem::path(dir) / "detections.json").string(), dets);
 
   const std::string path = (std::filesystem::path(dir) / "truth.json").string();
-  io::writeFileAtomically(path, [&](const std::string& tmp) {
+  writeFileAtomically(path, [&](const std::string& tmp) {
     std::ofstream out(tmp);
     if (!out) throw Error(path + ": cannot open for writing");
     out << j.dump(1) << "\n";
@@ -136,4 +140,4 @@ std::vector<AppleTruth> readTruthJson(const std::string& path) {
   return out;
 }
 
-}  // namespace pomona::sim
+}  // namespace pomona::io
