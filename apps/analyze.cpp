@@ -27,6 +27,7 @@
 #include "commands.hpp"
 #include "detector_args.hpp"
 #include "pomona/cloud/noise_estimate.hpp"
+#include "pomona/io/obstacle_map_file.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
 #include "pomona/cloud3d/find_apples.hpp"
 #include "pomona/depth_noise.hpp"
@@ -255,7 +256,7 @@ OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::
 int analyzeSingle(const AnalyzeArgs& a, const std::optional<Pose>& T_base_camera) {
   const auto detector = a.detections.empty() ? makeDetectorFromFlags(a.det) : nullptr;
   OneResult r = analyzeOne(a, a.inputs[0], T_base_camera, detector.get(), true, !a.outputs.ply.empty(), std::cout);
-  if (!a.map_out.empty()) r.map.save(a.map_out);
+  if (!a.map_out.empty()) io::writeObstacleMap(a.map_out, r.map);
   writeBatchOutputs(a.outputs, {r.fr}, {}, r.cloud ? &*r.cloud : nullptr, std::cout);
   if (!a.outputs.out.empty()) std::cout << "results: " << a.outputs.out << "\n";
   return 0;

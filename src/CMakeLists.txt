@@ -8,7 +8,7 @@ add_library(pomona SHARED
   io/json.cpp
   io/calib_io.cpp
   io/yaml_file.cpp
-  io/input_file.cpp
+  util/input_file.cpp
   io/input_limits.cpp
   io/safe_output.cpp
   io/frame_input.cpp
@@ -21,6 +21,7 @@ add_library(pomona SHARED
   io/scene_dir.cpp
   io/calib_set_dir.cpp
   io/board_images.cpp
+  io/obstacle_map_file.cpp
   report/annotate.cpp
   report/html_report.cpp
   report/ply_export.cpp

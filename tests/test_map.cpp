@@ -5,6 +5,7 @@
 #include <set>
 
 #include "pomona/error.hpp"
+#include "pomona/io/obstacle_map_file.hpp"
 #include "pomona/map/obstacle_map.hpp"
 #include "pomona/sim/render.hpp"
 #include "scene_util.hpp"
@@ -208,13 +209,13 @@ TEST(ObstacleMap, SaveLoadAndBadInput) {
   map::ObstacleMap m;
   m.insert(s.render(K), K, Pose::Identity());
   const std::string dir = test::scratch("octree");
-  m.save(dir + "/map.ot");
-  const map::ObstacleMap back = map::ObstacleMap::load(dir + "/map.ot");
+  io::writeObstacleMap(dir + "/map.ot", m);
+  const map::ObstacleMap back = io::readObstacleMap(dir + "/map.ot");
   EXPECT_EQ(back.numOccupied(), m.numOccupied());
   EXPECT_TRUE(back.isOccupied({0, 0, 1.0}));
   test::writeBytes(dir + "/junk.ot", "not an octree");
-  EXPECT_THROW(map::ObstacleMap::load(dir + "/junk.ot"), Error);
-  EXPECT_THROW(map::ObstacleMap::load(dir + "/none.ot"), Error);
+  EXPECT_THROW(io::readObstacleMap(dir + "/junk.ot"), Error);
+  EXPECT_THROW(io::readObstacleMap(dir + "/none.ot"), Error);
   map::ObstacleMapOptions bad;
   bad.resolution_m = 0;
   try {

@@ -12,7 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "detect/onnx_model_check.hpp"
-#include "io/input_file.hpp"
+#include "util/input_file.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::detect {
@@ -106,7 +106,7 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
   std::string why;
   if (!o.IsValid(&why)) throw Error("ONNX detector options: " + why);
   const std::string& path = o.model_path;
-  const std::uintmax_t size = io::detail::requireInputFile(path, "model file");
+  const std::uintmax_t size = util::requireInputFile(path, "model file");
   if (size > kMaxModelBytes) throw Error(path + ": model file is " + std::to_string(size) + " bytes, more than 1 GB");
   std::string bytes(static_cast<size_t>(size), '\0');
   std::ifstream in(path, std::ios::binary);

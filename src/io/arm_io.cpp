@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "io/input_file.hpp"
+#include "util/input_file.hpp"
 #include "io/yaml_file.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/safe_output.hpp"
@@ -32,7 +32,7 @@ double parseNumber(const std::string& cell, const std::string& where, int field)
 }  // namespace
 
 std::array<std::vector<plan::AxisSample>, 3> readAxisPairsCsv(const std::string& path) {
-  detail::requireInputFile(path, "arm pairs file");
+  util::requireInputFile(path, "arm pairs file");
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open the arm pairs file");
   std::string line;

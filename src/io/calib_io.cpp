@@ -9,7 +9,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "io/input_file.hpp"
+#include "util/input_file.hpp"
 #include "io/yaml_file.hpp"
 #include "pomona/error.hpp"
 #include "pomona/pose.hpp"
@@ -19,7 +19,7 @@ namespace pomona::io {
 
 std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits, const PoseFileReading& reading) {
   if (!(reading.unit_m > 0) || !std::isfinite(reading.unit_m)) throw Error(path + ": the pose unit must be a positive number of metres");
-  detail::requireInputFile(path, "poses file");
+  util::requireInputFile(path, "poses file");
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open poses file");
   std::string line;

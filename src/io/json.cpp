@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "io/input_file.hpp"
+#include "util/input_file.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/safe_output.hpp"
 
@@ -17,7 +17,7 @@ namespace pomona::io {
 namespace {
 
 json parseFile(const std::string& path) {
-  detail::requireInputFile(path, "JSON file");
+  util::requireInputFile(path, "JSON file");
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open JSON file");
   try {

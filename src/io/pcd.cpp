@@ -16,7 +16,7 @@
 #include <pcl/io/lzf.h>
 #include <pcl/io/pcd_io.h>
 
-#include "io/input_file.hpp"
+#include "util/input_file.hpp"
 #include "pomona/depth_noise.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/pcl_adapter.hpp"
@@ -154,7 +154,7 @@ PcdHeader readPcdHeader(const std::string& path, const InputLimits& limits, std:
 }
 
 std::ifstream openPcd(const std::string& path) {
-  detail::requireInputFile(path, "PCD file");
+  util::requireInputFile(path, "PCD file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open PCD file");
   return in;
@@ -343,7 +343,7 @@ bool isOrganizedPcd(const std::string& path, const InputLimits& limits) {
 }
 
 std::string readPcdSensor(const std::string& path) {
-  detail::requireInputFile(path, "PCD file");
+  util::requireInputFile(path, "PCD file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open PCD file");
   std::string line;

@@ -9,7 +9,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "io/input_file.hpp"
+#include "util/input_file.hpp"
 #include "io/yaml_file.hpp"
 #include "pomona/depth_noise.hpp"
 #include "pomona/error.hpp"
@@ -65,7 +65,7 @@ bool declaredImageSize(const std::string& path, std::int64_t* w, std::int64_t* h
 // Decodes an image with every failure as a pomona::Error: missing, a declared size over the
 // limit, undecodable, or OpenCV refusing it.
 cv::Mat decodeImage(const std::string& path, const char* what, const InputLimits& limits) {
-  detail::requireInputFile(path, what);
+  util::requireInputFile(path, what);
   std::int64_t w = 0, h = 0, pixels = 0;
   if (declaredImageSize(path, &w, &h) && !checkedProduct(w, h, limits.max_image_pixels, &pixels))
     throw Error(path + ": " + what + " declares " + std::to_string(w) + "x" + std::to_string(h) +
@@ -236,7 +236,7 @@ void writeDepthPng(const std::string& path, const DepthImage& depth) {
 }
 
 Frame readFrameDir(const std::string& dir, const InputLimits& limits) {
-  detail::requireInputDirectory(dir, "an RGB-D frame directory");
+  util::requireInputDirectory(dir, "an RGB-D frame directory");
   Frame f;
   f.source = dir;
   const fs::path d(dir);

@@ -8,6 +8,7 @@
 #include <system_error>
 
 #include "pomona/error.hpp"
+#include "util/input_file.hpp"
 
 namespace fs = std::filesystem;
 
@@ -192,5 +193,7 @@ void writeTextFileAtomically(const std::string& path, const std::string& text, c
   file.write(text);
   file.commit();
 }
+
+bool isInputDirectory(const std::string& path) { return std::filesystem::is_directory(util::examine(path, "input")); }
 
 }  // namespace pomona::io

@@ -4,7 +4,7 @@
 #include <fstream>
 #include <vector>
 
-#include "io/input_file.hpp"
+#include "util/input_file.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::io::detail {
@@ -190,7 +190,7 @@ class YamlSubset {
 }  // namespace
 
 cv::FileStorage openYamlForReading(const std::string& path, const std::string& what) {
-  const std::uintmax_t size = requireInputFile(path, what);
+  const std::uintmax_t size = util::requireInputFile(path, what);
   // Text, and small: OpenCV's parser loops forever on an embedded NUL byte (found by
   // fuzz_handeye_yaml), and no calibration file is megabytes long.
   if (size > kMaxYamlBytes) throw Error(path + ": " + what + " is " + std::to_string(size) + " bytes; expected a small text file");

@@ -3,7 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
+#include <istream>
+#include <ostream>
 #include <array>
 #include <optional>
 #include <unordered_map>
@@ -14,7 +15,6 @@
 #include <octomap/OcTree.h>
 
 #include "pomona/error.hpp"
-#include "pomona/io/safe_output.hpp"
 
 namespace pomona::map {
 
@@ -416,17 +416,14 @@ std::vector<Eigen::Vector3d> ObstacleMap::occupiedCenters() const {
 
 double ObstacleMap::resolution() const { return tree_->t.getResolution(); }
 
-void ObstacleMap::save(const std::string& path) const {
-  io::writeFileAtomically(path, [&](const std::string& tmp) {
-    if (!tree_->t.write(tmp)) throw Error(path + ": cannot write the octree");
-  });
+void ObstacleMap::write(std::ostream& out, const std::string& name) const {
+  if (!tree_->t.write(out) || !out) throw Error(name + ": cannot write the octree");
 }
 
-ObstacleMap ObstacleMap::load(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) throw Error(path + ": octree file not found");
-  std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(path));
+ObstacleMap ObstacleMap::read(std::istream& in, const std::string& name) {
+  std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(in));
   auto* oc = dynamic_cast<octomap::OcTree*>(tree.get());
-  if (!oc) throw Error(path + ": not an OctoMap OcTree (.ot) file");
+  if (!oc) throw Error(name + ": not an OctoMap OcTree (.ot) file");
   ObstacleMapOptions o;
   o.resolution_m = oc->getResolution();
   ObstacleMap m(o);

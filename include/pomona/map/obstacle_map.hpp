@@ -24,6 +24,7 @@
 // (geometry_cue). The votes live beside the octree (save() writes the plain .ot that
 // OctoMap's tools read; the kinds are not saved).
 #include <cstdint>
+#include <iosfwd>
 #include <memory>
 #include <string>
 #include <vector>
@@ -95,8 +96,10 @@ class ObstacleMap {
   std::vector<Eigen::Vector3d> occupiedCenters() const;
   double resolution() const;
 
-  void save(const std::string& path) const;          // .ot (full probabilities); throws on failure
-  static ObstacleMap load(const std::string& path);  // throws naming the file
+  // OctoMap's .ot stream (full probabilities); files: io/obstacle_map_file.hpp. Throw
+  // pomona::Error on failure, naming `name`.
+  void write(std::ostream& out, const std::string& name) const;
+  static ObstacleMap read(std::istream& in, const std::string& name);
 
  private:
   struct Tree;

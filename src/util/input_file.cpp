@@ -1,14 +1,13 @@
-#include "io/input_file.hpp"
+#include "util/input_file.hpp"
 
 #include <filesystem>
 #include <system_error>
 
 #include "pomona/error.hpp"
-#include "pomona/io/safe_output.hpp"
 
 namespace fs = std::filesystem;
 
-namespace pomona::io::detail {
+namespace pomona::util {
 
 fs::file_status examine(const std::string& path, const std::string& what) {
   if (path.empty()) throw Error(what + ": empty path");
@@ -35,10 +34,4 @@ void requireInputDirectory(const std::string& path, const std::string& what) {
   if (!fs::is_directory(st)) throw Error(path + ": not a directory (expected " + what + ")");
 }
 
-}  // namespace pomona::io::detail
-
-namespace pomona::io {
-
-bool isInputDirectory(const std::string& path) { return fs::is_directory(detail::examine(path, "input")); }
-
-}  // namespace pomona::io
+}  // namespace pomona::util
