@@ -198,7 +198,7 @@ OneResult analyzeUnorganized(const AnalyzeArgs& a, const std::string& input, con
   const PipelineConfig config = sharedSettings(a);
   const HarvestOptions ho = config.harvestOptions(sensorPreset("realsense-d415").noise);
   OneResult r{io::FrameResult{}, map::ObstacleMap(ho.map), std::nullopt};
-  std::vector<fit::Sphere> spheres;
+  std::vector<Sphere> spheres;
   for (const auto& f : fruits) spheres.push_back({*f.center_m, f.radius_m});
   r.map.insertPlain(row, Pose::Identity(), spheres);
   const HarvestPlan hp = planOnMap(fruits, r.map, Eigen::Vector3d::Zero(), ho);

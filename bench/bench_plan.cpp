@@ -244,7 +244,7 @@ int main(int argc, char** argv) {
       // Map: fast against plain, fresh maps, same frame.
       if (n == 20) {
         map::ObstacleMap fast, plainm;
-        std::vector<fit::Sphere> spheres;
+        std::vector<Sphere> spheres;
         for (const auto& f : fruits) spheres.push_back({*f.center_m, f.radius_m});
         const auto sf = fast.insert(*r.frame.cloud, r.frame.intrinsics, Pose::Identity(), spheres);
         const auto sp = plainm.insertPlain(*r.frame.cloud, Pose::Identity(), spheres);

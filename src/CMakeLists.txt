@@ -1,6 +1,7 @@
 add_library(pomona SHARED
   types.cpp
   pose.cpp
+  geometry.cpp
   depth_noise.cpp
   io/rgbd_frame.cpp
   io/pcd.cpp
@@ -27,10 +28,10 @@ add_library(pomona SHARED
   report/ply_export.cpp
   cloud/organized_cloud.cpp
   cloud/lift.cpp
-  cloud/visibility_check.cpp
   cloud/noise_estimate.cpp
   cloud3d/find_apples.cpp
   fit/sphere_fit.cpp
+  fit/sphere_checks.cpp
   fit/baselines.cpp
   fit/pcl_ransac_sphere.cpp
   detect/detector.cpp

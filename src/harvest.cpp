@@ -138,7 +138,7 @@ HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::v
   std::string why;
   if (!o.IsValid(&why)) throw Error("harvest options: " + why);
   // Obstacles of this frame, with the fruits carved out; then the plan from the camera origin.
-  std::vector<fit::Sphere> spheres;
+  std::vector<Sphere> spheres;
   for (const Fruit& f : fruits)
     if (f.center_m && f.center_m->allFinite() && f.radius_m > 0) spheres.push_back({*f.center_m, f.radius_m});
   map::ObstacleMap m(o.map);

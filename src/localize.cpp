@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include "pomona/cloud/visibility_check.hpp"
+#include "pomona/fit/sphere_checks.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona {
@@ -22,9 +22,9 @@ bool LocalizeOptions::IsValid(std::string* why) const {
   return true;
 }
 
-double visibleFraction(const fit::Sphere& s, const Intrinsics& K, size_t n_inlier_pixels) {
+double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pixels) {
   // Expected silhouette: the ellipse inscribed in the sphere's exact image box, inside the image.
-  const Box img = fit::projectedBox(K, s);
+  const Box img = projectedBox(K, s);
   if (img.area() <= 0) return 0;
   const Eigen::Vector2d c = img.center();
   const double rx = img.width() / 2, ry = img.height() / 2;
@@ -69,9 +69,9 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   }
   all.insert(all.end(), pts.loose.points.begin(), pts.loose.points.end());
   all_px.insert(all_px.end(), pts.loose.pixels.begin(), pts.loose.pixels.end());
-  cloud::VisibilityCheckOptions vo;
+  fit::VisibilityCheckOptions vo;
   vo.depth_noise = o.fit.depth_noise;
-  const cloud::VisibilityCheck check(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, vo);
+  const fit::VisibilityCheck check(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, vo);
   fit::SphereFitResult r;
   for (size_t w = 0; w < window_idx.size(); ++w) {
     const bool have_ok = w > 0 && r.status == fit::SphereFitStatus::ok;

@@ -276,7 +276,7 @@ void Pipeline::fuse(Scene& s, const OrganizedCloud& cloud, const Intrinsics& K) 
 // This frame's points into the world map, every known fruit in front of the camera carved out.
 void Pipeline::updateMap(const Scene& s, const OrganizedCloud& cloud, const Intrinsics& K) {
   const Pose T_camera_world = s.T_world_camera.inverse();
-  std::vector<fit::Sphere> carve;
+  std::vector<Sphere> carve;
   for (const fusion::TrackedFruit& k : tracker_->fruits()) {
     const Eigen::Vector3d c = T_camera_world * k.center_m;
     if (c.z() > 0) carve.push_back({c, k.radius_m});

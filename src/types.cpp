@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pomona/lens_distortion.hpp"
+
 namespace pomona {
 
 bool Intrinsics::hasDistortion() const {
@@ -44,13 +46,10 @@ bool Intrinsics::IsValid(std::string* why) const {
 }
 
 namespace {
-// OpenCV's radial-tangential model on normalised coordinates.
 Eigen::Vector2d distort(const std::array<double, 5>& d, const Eigen::Vector2d& n) {
-  const double x = n.x(), y = n.y();
-  const double r2 = x * x + y * y;
-  const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
-  return {x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x),
-          y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y};
+  Eigen::Vector2d out;
+  distortNormalized(d, n.x(), n.y(), &out.x(), &out.y());
+  return out;
 }
 }  // namespace
 

@@ -1,9 +1,7 @@
-// cloud/lift and cloud/visibility_check: which points of a box are the apple's, and which
-// sphere hypotheses the depth image allows.
+// cloud/lift: which points of a box are the apple's.
 #include <gtest/gtest.h>
 
 #include "pomona/cloud/lift.hpp"
-#include "pomona/cloud/visibility_check.hpp"
 #include "scene_util.hpp"
 
 using namespace pomona;
@@ -104,66 +102,4 @@ TEST(Lift, EveryStatus) {
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("max_surfaces"), std::string::npos);
   EXPECT_TRUE(cloud::LiftOptions{}.IsValid(&why));
-}
-
-TEST(VisibilityCheck, RejectsSpheresTheDepthImageContradicts) {
-  const Intrinsics K = test::testIntrinsics();
-  const Eigen::Vector3d c(0, 0, 0.8), near(0.03, 0, 0.6);
-  test::AnalyticScene s;
-  s.balls.push_back({c, 0.04});
-  s.balls.push_back({near, 0.04});  // a nearer apple overlapping the target's box
-  s.background_z = 1.5;
-  const OrganizedCloud cloud = s.render(K);
-  const Box box = test::sphereBox(K, c, 0.04);
-  const cloud::VisibilityCheck check(cloud, K, box, 0.55, 0.055);
-  EXPECT_TRUE(check.admits({c, 0.04}));
-  // The nearer apple shows its own surface far outside the target's box.
-  EXPECT_FALSE(check.admits({near, 0.04}));
-  EXPECT_GT(check.evidence({near, 0.04}).outsideBox(), 0.25);
-  // A sphere floating in front of the apple: the apple is seen through it.
-  EXPECT_FALSE(check.admits({{0, 0, 0.7}, 0.04}));
-  EXPECT_GT(check.evidence({{0, 0, 0.7}, 0.04}).seeThrough(), 0.15);
-  // A sphere whose disc cannot hold the box.
-  EXPECT_FALSE(check.admits({{0.05, 0, 0.8}, 0.02}));
-}
-
-TEST(VisibilityCheck, TwoSidedOutlineRefutesASphereGrownIntoTouchingCanopy) {
-  // Canopy right behind the fruit's rim (a plane at its centre depth): a bigger sphere through
-  // the same cap reaches beyond the box where nothing nearer hides it, so it is refuted; the
-  // true sphere is admitted. (The allowance for loose, misregistered boxes, 5 % + 3 px a side,
-  // lets a sphere some 30 % too big pass on a fruit this size: see docs/benchmarks.md.)
-  const Intrinsics K = test::testIntrinsics(640, 480, 600);  // the apple ~26 px in radius
-  const Eigen::Vector3d c(0, 0, 0.8);
-  const double r = 0.035;
-  test::AnalyticScene s;
-  s.balls.push_back({c, r});
-  s.background_z = 0.8;
-  const OrganizedCloud cloud = s.render(K);
-  const Box box = test::sphereBox(K, c, r);
-  const cloud::VisibilityCheck check(cloud, K, box, 0.76, 0.065);
-  EXPECT_TRUE(check.admits({c, r}));
-  const fit::Sphere big{{0, 0, 0.765 + 0.05}, 0.05};  // same front point, radius 50 mm
-  const auto ev = check.evidence(big);
-  EXPECT_GT(ev.refutedSides(6, 0.5), 2);
-  EXPECT_FALSE(check.admits(big));
-}
-
-TEST(VisibilityCheck, TwoSidedOutlineAdmitsAFruitCutShortByAnOccluder) {
-  // A nearer patch hides the fruit's left part; the box covers the visible part only. The true
-  // sphere reaches beyond the box's left side, where the occluder hides it: admitted.
-  const Intrinsics K = test::testIntrinsics();
-  const Eigen::Vector3d c(0, 0, 0.8);
-  const double r = 0.035;
-  const Box full = test::sphereBox(K, c, r);
-  const int cut = static_cast<int>(full.center().x());
-  test::AnalyticScene s;
-  s.balls.push_back({c, r});
-  s.background_z = 1.2;
-  s.patches.push_back({0, 0, cut, K.height, 0.70});
-  const OrganizedCloud cloud = s.render(K);
-  Box box = full;
-  box.x0 = cut;
-  const cloud::VisibilityCheck check(cloud, K, box, 0.7, 0.065);
-  EXPECT_TRUE(check.admits({c, r}));
-  EXPECT_EQ(check.evidence({c, r}).refutedSides(6, 0.5), 0);
 }

@@ -183,7 +183,7 @@ TEST(ObstacleMap, SameMapOnOneOrTwoThreadsAndOnAFinerFrame) {
   map::ObstacleMapOptions one, two;
   two.threads = 2;
   map::ObstacleMap a(one), b(two);
-  const std::vector<fit::Sphere> fruit{{r.truth[0].center_m, r.truth[0].radius_m}};
+  const std::vector<Sphere> fruit{{r.truth[0].center_m, r.truth[0].radius_m}};
   for (int k = 0; k < 2; ++k) {  // the second insertion also casts free space through the first
     a.insert(*r.frame.cloud, r.frame.intrinsics, Pose::Identity(), fruit);
     b.insert(*r.frame.cloud, r.frame.intrinsics, Pose::Identity(), fruit);

@@ -28,6 +28,6 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
                     fit::SphereFitResult* fit = nullptr);
 
 // Share of the fitted sphere's projected disc (inside the image) covered by inlier pixels.
-double visibleFraction(const fit::Sphere& sphere, const Intrinsics& K, size_t n_inlier_pixels);
+double visibleFraction(const Sphere& sphere, const Intrinsics& K, size_t n_inlier_pixels);
 
 }  // namespace pomona

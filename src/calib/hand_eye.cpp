@@ -44,15 +44,6 @@ double rotationError(const Pose& a, const Pose& b) {
 }
 double translationError(const Pose& a, const Pose& b) { return (a.translation() - b.translation()).norm(); }
 
-Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
-Eigen::Matrix3d rotationFromVector(const Eigen::Vector3d& r) {
-  return r.norm() < 1e-15 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
-}
-
 namespace {
 
 void toParams(const Pose& T, double* p) {
@@ -84,10 +75,8 @@ struct CornerCost {
     T d[3] = {g[0] - x[3], g[1] - x[4], g[2] - x[5]}, c[3];
     ceres::AngleAxisRotatePoint(neg, d, c);
     const T xn = c[0] / c[2], yn = c[1] / c[2];
-    const T r2 = xn * xn + yn * yn;
-    const T radial = T(1) + T(d_[0]) * r2 + T(d_[1]) * r2 * r2 + T(d_[4]) * r2 * r2 * r2;
-    const T xd = xn * radial + T(2 * d_[2]) * xn * yn + T(d_[3]) * (r2 + T(2) * xn * xn);
-    const T yd = yn * radial + T(d_[2]) * (r2 + T(2) * yn * yn) + T(2 * d_[3]) * xn * yn;
+    T xd, yd;
+    distortNormalized(d_, xn, yn, &xd, &yd);
     res[0] = k[0] * xd + k[2] - T(uv_.x());
     res[1] = k[1] * yd + k[3] - T(uv_.y());
     return true;

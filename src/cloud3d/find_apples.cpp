@@ -191,7 +191,7 @@ Votes localVotes(const std::vector<Eigen::Vector3d>& p, const cluster::KdTree3& 
   for (const Eigen::Vector3d& q : p) {
     tree.radius(q, ball, &nb);
     if (nb.size() < 10) continue;
-    fit::Sphere s;
+    Sphere s;
     if (!fit::fitSphereAlgebraic(p, nb, &s)) continue;
     if (s.radius < 0.7 * o.min_radius_m || s.radius > 1.3 * o.max_radius_m) continue;
     double sq = 0;

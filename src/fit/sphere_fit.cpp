@@ -218,30 +218,6 @@ double designEffect(const std::vector<double>& e, const std::vector<Eigen::Vecto
 
 }  // namespace
 
-Box projectedBox(const Intrinsics& K, const Sphere& s) {
-  // Tangent directions in one plane: the sphere projects to a disc of radius r centred at
-  // (a, z); the tangent lines through the origin make angles atan2(a, z) -/+ asin(r / |(a, z)|).
-  auto extent = [&](double a, double z, double* lo, double* hi) {
-    const double n = std::hypot(a, z);
-    if (!(n > s.radius) || z <= 0) return false;
-    const double mid = std::atan2(a, z), half = std::asin(s.radius / n);
-    if (mid - half <= -M_PI / 2 || mid + half >= M_PI / 2) return false;  // reaches behind the image plane
-    *lo = std::tan(mid - half), *hi = std::tan(mid + half);
-    return true;
-  };
-  double x0, x1, y0, y1;
-  if (!extent(s.center.x(), s.center.z(), &x0, &x1) || !extent(s.center.y(), s.center.z(), &y0, &y1)) return {};
-  return {K.fx * x0 + K.cx, K.fy * y0 + K.cy, K.fx * x1 + K.cx, K.fy * y1 + K.cy};
-}
-
-bool SilhouetteConstraint::admits(const Sphere& s) const {
-  const Box d = projectedBox(K, s);
-  if (d.area() <= 0) return false;
-  const double tx = tolerance_fraction * box_px.width() + tolerance_px;
-  const double ty = tolerance_fraction * box_px.height() + tolerance_px;
-  return box_px.x0 >= d.x0 - tx && box_px.x1 <= d.x1 + tx && box_px.y0 >= d.y0 - ty && box_px.y1 <= d.y1 + ty;
-}
-
 namespace {
 
 // What every phase of one fit shares: the points, the options, each usable point's noise and

@@ -63,12 +63,12 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // A fruit's carve reach: radius + margin + 3 sigma(z) at its depth (see ObstacleMapOptions).
-double carveReach(const fit::Sphere& f, const ObstacleMapOptions& o) {
+double carveReach(const Sphere& f, const ObstacleMapOptions& o) {
   const double z = f.center.z();
   return f.radius + o.fruit_margin_m + 3 * o.depth_noise.sigma(z);
 }
 
-bool inFruit(const Eigen::Vector3d& p, const std::vector<fit::Sphere>& fruits, const ObstacleMapOptions& o) {
+bool inFruit(const Eigen::Vector3d& p, const std::vector<Sphere>& fruits, const ObstacleMapOptions& o) {
   for (const auto& f : fruits) {
     const double reach = carveReach(f, o);
     if ((p - f.center).squaredNorm() < reach * reach) return true;
@@ -167,7 +167,7 @@ void checkCloud(const OrganizedCloud& c) {
 }
 
 // Fruit voxels are targets: clear them (after the obstacles, so they win).
-void carveFruits(octomap::OcTree& t, const std::vector<fit::Sphere>& fruits, const Pose& T, double res, InsertStats* s) {
+void carveFruits(octomap::OcTree& t, const std::vector<Sphere>& fruits, const Pose& T, double res, InsertStats* s) {
   for (const auto& f : fruits) {
     if (!f.center.allFinite() || !(f.radius > 0)) continue;
     const Eigen::Vector3d c = T * f.center;
@@ -193,7 +193,7 @@ int ObstacleMap::pixelStride(const Intrinsics& K) const {
 }
 
 InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsics& full_K, const Pose& T,
-                                const std::vector<fit::Sphere>& fruits) {
+                                const std::vector<Sphere>& fruits) {
   checkCloud(full_cloud);
   if (full_K.width != full_cloud.width || full_K.height != full_cloud.height || !(full_K.fx > 0 && full_K.fy > 0))
     throw Error("obstacle map: intrinsics " + std::to_string(full_K.width) + "x" + std::to_string(full_K.height) +
@@ -227,7 +227,7 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
   for (const auto& f : fruits) {
     if (!f.center.allFinite() || !(f.radius > 0)) continue;
     const double reach = carveReach(f, options_);
-    const Box b = fit::projectedBox(K, {f.center, reach});
+    const Box b = projectedBox(K, {f.center, reach});
     if (b.area() <= 0) continue;
     const double r2 = reach * reach;
     for (int y = std::max(0, static_cast<int>(b.y0) - 1); y < std::min(cloud.height, static_cast<int>(b.y1) + 2); ++y)
@@ -343,7 +343,7 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
   return s;
 }
 
-InsertStats ObstacleMap::insertPlain(const OrganizedCloud& cloud, const Pose& T, const std::vector<fit::Sphere>& fruits) {
+InsertStats ObstacleMap::insertPlain(const OrganizedCloud& cloud, const Pose& T, const std::vector<Sphere>& fruits) {
   checkCloud(cloud);
   const auto t0 = Clock::now();
   InsertStats s;

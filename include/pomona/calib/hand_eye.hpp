@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "pomona/geometry.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona::calib {
@@ -113,9 +114,8 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
 // Rotation angle between two poses' rotations and distance between their translations.
 double rotationError(const Pose& a, const Pose& b);
 double translationError(const Pose& a, const Pose& b);
-// Rotation vector (angle-axis) of a rotation; the parameterisation of the covariance.
-Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R);
-// Its inverse: the rotation by |r| radians about r (identity for r = 0).
-Eigen::Matrix3d rotationFromVector(const Eigen::Vector3d& r);
+// Rotation vectors (geometry.hpp) parameterise the covariance.
+using pomona::rotationFromVector;
+using pomona::rotationVector;
 
 }  // namespace pomona::calib

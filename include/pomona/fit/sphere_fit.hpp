@@ -15,14 +15,13 @@
 #include <vector>
 
 #include "pomona/depth_noise.hpp"
+#include "pomona/fit/sphere_checks.hpp"
+#include "pomona/geometry.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona::fit {
 
-struct Sphere {
-  Eigen::Vector3d center = Eigen::Vector3d::Zero();
-  double radius = 0;
-};
+using pomona::Sphere;  // geometry.hpp
 
 // What a residual measures. kAlongRay: the depth error along each point's viewing ray from the
 // camera at the origin (the maximum-likelihood fit for one depth camera). kOrthogonal: the
@@ -84,32 +83,6 @@ struct SphereFitResult {
 // Kasa algebraic fit: least squares on |p|^2 = 2 c.p + (r^2 - |c|^2). Fails on < 4 points or
 // coplanar/collinear points.
 bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& indices, Sphere* out);
-
-// Exact bounding box of a sphere's perspective image (pinhole, distortion ignored): from the
-// lines through the camera centre tangent to the sphere's projections on the xz and yz
-// planes. Off-axis the image is an ellipse stretched radially (by ~1/cos of the view angle,
-// 27 % at 38 degrees), so f r / d alone would be too small. Empty box when the camera is
-// inside the sphere or it is behind the camera.
-Box projectedBox(const Intrinsics& K, const Sphere& sphere);
-
-// A test every sphere hypothesis must pass (RANSAC candidates and the algebraic refit), for
-// evidence the points alone do not carry: the detection box, the rest of the depth image.
-class SphereHypothesisCheck {
- public:
-  virtual ~SphereHypothesisCheck() = default;
-  virtual bool admits(const Sphere& sphere) const = 0;
-};
-
-// The detection box (of the visible part, or amodal) lies inside the bounding box of the
-// apple's projected disc. Spheres that break this, such as a neighbouring apple in front
-// whose surface fills a corner of the box, are not accepted.
-struct SilhouetteConstraint : SphereHypothesisCheck {
-  Intrinsics K;
-  Box box_px;
-  double tolerance_fraction = 0.15;  // of the box size, for loose detector boxes
-  double tolerance_px = 3.0;
-  bool admits(const Sphere& sphere) const override;
-};
 
 // pixels (optional, same size as points) enable the design-effect estimate for correlated
 // depth noise; without them the covariance assumes independent points. check (optional)

@@ -30,7 +30,7 @@
 #include <vector>
 
 #include "pomona/depth_noise.hpp"
-#include "pomona/fit/sphere_fit.hpp"
+#include "pomona/geometry.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona::map {
@@ -84,9 +84,9 @@ class ObstacleMap {
   // cloud in the camera frame with its intrinsics K; T_map_camera its pose; fruits (camera
   // frame) are carved out and their voxels marked free.
   InsertStats insert(const OrganizedCloud& cloud, const Intrinsics& K, const Pose& T_map_camera,
-                     const std::vector<fit::Sphere>& fruits = {});
+                     const std::vector<Sphere>& fruits = {});
   InsertStats insertPlain(const OrganizedCloud& cloud, const Pose& T_map_camera,
-                          const std::vector<fit::Sphere>& fruits = {});
+                          const std::vector<Sphere>& fruits = {});
 
   bool isOccupied(const Eigen::Vector3d& p_map) const;  // unknown = false
   int pixelStride(const Intrinsics& K) const;            // the grid insert() reads K's frames on

@@ -1,5 +1,9 @@
 #pragma once
-// Free-space test for an apple hypothesis: a sphere at c with radius r hides whatever lies
+// The tests a sphere hypothesis must pass besides fitting the points (fitSphere calls them on
+// every RANSAC candidate and refit): evidence the points alone do not carry.
+//
+// SilhouetteConstraint: the detection box against the sphere's projected box.
+// VisibilityCheck: free-space test for an apple hypothesis: a sphere at c with radius r hides whatever lies
 // behind it, so inside its projected disc the depth image may show the sphere itself or
 // something in front of it (a leaf), never a surface clearly behind it. A leaf or a bigger
 // "sphere" through leaf and apple fails this test; the true apple passes it however much of
@@ -8,10 +12,30 @@
 // (fit::SilhouetteConstraint).
 #include <vector>
 
-#include "pomona/fit/sphere_fit.hpp"
+#include "pomona/depth_noise.hpp"
+#include "pomona/geometry.hpp"
 #include "pomona/types.hpp"
 
-namespace pomona::cloud {
+namespace pomona::fit {
+
+// A test every sphere hypothesis must pass (RANSAC candidates and the algebraic refit), for
+// evidence the points alone do not carry: the detection box, the rest of the depth image.
+class SphereHypothesisCheck {
+ public:
+  virtual ~SphereHypothesisCheck() = default;
+  virtual bool admits(const Sphere& sphere) const = 0;
+};
+
+// The detection box (of the visible part, or amodal) lies inside the bounding box of the
+// apple's projected disc. Spheres that break this, such as a neighbouring apple in front
+// whose surface fills a corner of the box, are not accepted.
+struct SilhouetteConstraint : SphereHypothesisCheck {
+  Intrinsics K;
+  Box box_px;
+  double tolerance_fraction = 0.15;  // of the box size, for loose detector boxes
+  double tolerance_px = 3.0;
+  bool admits(const Sphere& sphere) const override;
+};
 
 struct VisibilityCheckOptions {
   double inner_disc = 0.85;          // test only inside this share of the disc radius (edges are noisy)
@@ -40,13 +64,13 @@ struct VisibilityCheckOptions {
   int max_samples = 6000;            // pixels sampled (a regular grid) around the box
 };
 
-class VisibilityCheck : public fit::SphereHypothesisCheck {
+class VisibilityCheck : public SphereHypothesisCheck {
  public:
   // Samples the cloud on a regular grid over the box grown by the largest disc a plausible
   // sphere (max_radius_m) at the box's nearest depth could project to.
   VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z_m,
                   double max_radius_m, const VisibilityCheckOptions& options = {});
-  bool admits(const fit::Sphere& sphere) const override;
+  bool admits(const Sphere& sphere) const override;
   struct Evidence {
     int tested = 0;        // sampled pixels inside the inner disc
     int behind = 0;        // ... clearly behind the sphere's front
@@ -62,7 +86,7 @@ class VisibilityCheck : public fit::SphereHypothesisCheck {
     double seeThrough() const { return tested ? double(behind) / tested : 0.0; }
     double outsideBox() const { return on_surface ? double(outside_box) / on_surface : 0.0; }
   };
-  Evidence evidence(const fit::Sphere& sphere) const;
+  Evidence evidence(const Sphere& sphere) const;
 
  private:
   struct Sample {
@@ -74,8 +98,8 @@ class VisibilityCheck : public fit::SphereHypothesisCheck {
   };
   std::vector<Sample> samples_;
   double step_px_ = 1;  // sample grid step
-  fit::SilhouetteConstraint box_;
+  SilhouetteConstraint box_;
   VisibilityCheckOptions o_;
 };
 
-}  // namespace pomona::cloud
+}  // namespace pomona::fit

@@ -1,9 +1,18 @@
-#include "pomona/cloud/visibility_check.hpp"
+#include "pomona/fit/sphere_checks.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-namespace pomona::cloud {
+namespace pomona::fit {
+
+bool SilhouetteConstraint::admits(const Sphere& s) const {
+  const Box d = projectedBox(K, s);
+  if (d.area() <= 0) return false;
+  const double tx = tolerance_fraction * box_px.width() + tolerance_px;
+  const double ty = tolerance_fraction * box_px.height() + tolerance_px;
+  return box_px.x0 >= d.x0 - tx && box_px.x1 <= d.x1 + tx && box_px.y0 >= d.y0 - ty && box_px.y1 <= d.y1 + ty;
+}
+
 
 VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z,
                                  double max_radius, const VisibilityCheckOptions& o)
@@ -28,7 +37,7 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
     }
 }
 
-VisibilityCheck::Evidence VisibilityCheck::evidence(const fit::Sphere& s) const {
+VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
   Evidence ev;
   const double d2 = s.center.squaredNorm() - s.radius * s.radius;
   if (!(d2 > 0)) {
@@ -37,7 +46,7 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const fit::Sphere& s) const 
   }
   // The sphere's image (an ellipse off-axis) approximated by the ellipse inscribed in its
   // exact bounding box, shrunk to inner_disc.
-  const Box img = fit::projectedBox(box_.K, s);
+  const Box img = projectedBox(box_.K, s);
   if (img.area() <= 0) {
     ev.tested = ev.behind = 1;
     return ev;
@@ -89,11 +98,11 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const fit::Sphere& s) const 
   return ev;
 }
 
-bool VisibilityCheck::admits(const fit::Sphere& s) const {
+bool VisibilityCheck::admits(const Sphere& s) const {
   if (!box_.admits(s)) return false;
   const Evidence ev = evidence(s);
   return ev.seeThrough() <= o_.max_see_through && ev.outsideBox() <= o_.max_outside_box &&
          ev.refutedSides(o_.side_min_samples, o_.side_min_hidden) == 0;
 }
 
-}  // namespace pomona::cloud
+}  // namespace pomona::fit

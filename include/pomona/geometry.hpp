@@ -1,0 +1,29 @@
+#pragma once
+// Geometry every stage shares, at the bottom of the include graph: the sphere an apple is
+// modelled as, its exact image box, rotation vectors (axis x angle), and OpenCV's lens
+// distortion (lens_distortion.hpp, below types.hpp because Intrinsics::project uses it).
+#include <Eigen/Core>
+
+#include "pomona/lens_distortion.hpp"
+#include "pomona/types.hpp"
+
+namespace pomona {
+
+struct Sphere {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  // metres, in the frame of the points
+  double radius = 0;                                 // metres
+};
+
+// Exact bounding box of a sphere's perspective image (pinhole, distortion ignored): from the
+// lines through the camera centre tangent to the sphere's projections on the xz and yz
+// planes. Off-axis the image is an ellipse stretched radially (by ~1/cos of the view angle,
+// 27 % at 38 degrees), so f r / d alone would be too small. Empty box when the camera is
+// inside the sphere or it is behind the camera.
+Box projectedBox(const Intrinsics& K, const Sphere& sphere);
+
+// Rotation vector (axis times angle, radians) of R; and its inverse, the rotation by |r|
+// radians about r (identity for r = 0).
+Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R);
+Eigen::Matrix3d rotationFromVector(const Eigen::Vector3d& r);
+
+}  // namespace pomona
