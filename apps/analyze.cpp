@@ -138,7 +138,7 @@ struct OneResult {
 void logTable(const io::FrameResult& fr, const Frame& f, size_t n_dets, const std::string& det_source,
               const std::string& model_from, const HarvestPlan& hp, const HarvestOptions& ho, std::ostream& log) {
   int ok = 0;
-  for (const auto& fruit : fr.fruits) ok += fruit.status == "ok";
+  for (const auto& fruit : fr.fruits) ok += fruit.status == FruitStatus::ok;
   log << f.source << ": " << f.intrinsics.width << "x" << f.intrinsics.height << ", " << n_dets << " detections ("
       << det_source << "), " << ok << " apples located\n";
   log << "  depth model: " << model_from << "\n";
@@ -149,7 +149,7 @@ void logTable(const io::FrameResult& fr, const Frame& f, size_t n_dets, const st
   for (const auto& s : hp.plan.skipped) log << "  skipped " << s.id << ": " << s.reason << "\n";
   log << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible  cluster  pick  clear  blocked_by\n";
   for (const auto& fruit : fr.fruits) {
-    log << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << fruit.status << std::right;
+    log << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << toString(fruit.status) << std::right;
     if (fruit.center_m) {
       const Eigen::Vector3d& c = *fruit.center_m;
       log << std::fixed << std::setprecision(3) << std::setw(8) << c.x() << std::setw(8) << c.y() << std::setw(8)
@@ -244,7 +244,7 @@ OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::
     logTable(r.fr, f, dets.size(), det_source, model_from, hp, ho, log);
   } else {
     int ok = 0;
-    for (const auto& fruit : r.fr.fruits) ok += fruit.status == "ok";
+    for (const auto& fruit : r.fr.fruits) ok += fruit.status == FruitStatus::ok;
     log << f.source << ": " << dets.size() << " detections, " << ok << " apples located, " << r.fr.clusters.size()
         << " picking clusters\n";
   }

@@ -62,9 +62,9 @@ void BatchSink::add(const io::FrameResult& frame) {
   if (!o_.ply.empty()) {
     io::FrameResult slim;
     for (const Fruit& f : frame.fruits) {
-      if (f.status != "ok" || !f.center_m) continue;
+      if (f.status != FruitStatus::ok || !f.center_m) continue;
       Fruit s;
-      s.status = "ok";
+      s.status = FruitStatus::ok;
       s.center_m = f.center_m;
       s.center_base_m = f.center_base_m;
       s.radius_m = f.radius_m;

@@ -142,7 +142,7 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
           const Eigen::Vector3d e = (f.center_m.value_or(Eigen::Vector3d::Zero()) - t.center_m) * 1e3;
           std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f r %.1f %s dr %.1f err %.1f %.1f %.1f\n", cam_name.c_str(),
                        static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(), 1 - t.visible_fraction,
-                       1e3 * t.radius_m, f.status.c_str(), 1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z());
+                       1e3 * t.radius_m, toString(f.status).c_str(), 1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z());
         }
       }
       auto b = fit::baselineHu2023(cloud, K, det.box_px);
@@ -250,7 +250,7 @@ int main(int argc, char** argv) {
         if (dump && !f.center_m)
           std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f FAIL %s\n", cam_name.c_str(),
                        static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(), 1 - t.visible_fraction,
-                       f.status.c_str());
+                       toString(f.status).c_str());
         if (dump && f.center_m) {
           const Eigen::Vector3d e = (*f.center_m - t.center_m) * 1e3, sg = f.center_sigma_m * 1e3;
           std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f err %.1f %.1f %.1f sig %.2f %.2f %.2f dr %.1f n %d\n",

@@ -38,7 +38,7 @@ std::vector<Fruit> truthFruits(const sim::Rendered& r) {
     if (t.visible_px < 50) continue;
     Fruit f;
     f.id = t.id;
-    f.status = "ok";
+    f.status = FruitStatus::ok;
     f.center_m = t.center_m;
     f.radius_m = t.radius_m;
     f.detection.box_px = t.box_px;

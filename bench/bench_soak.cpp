@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
     std::vector<Fruit> fruits = localizeFruits(*frame.cloud, frame.intrinsics, dets);
     planHarvest(*frame.cloud, frame.intrinsics, fruits);
-    for (const auto& fruit : fruits) located += fruit.status == "ok";
+    for (const auto& fruit : fruits) located += fruit.status == FruitStatus::ok;
     if (checkpoints.count(f)) {
       long peak = 0, now = 0;
       residentMemoryKb(&peak, &now);

@@ -104,7 +104,7 @@ Frame frameFrom(const U8& color, const py::array& depth, const py::object& K, do
 py::dict fruitDict(const Fruit& f, int fused_id) {
   py::dict d;
   d["id"] = f.id;
-  d["status"] = f.status;
+  d["status"] = toString(f.status);
   d["fruit_id"] = fused_id;
   d["box_xyxy_px"] = py::make_tuple(f.detection.box_px.x0, f.detection.box_px.y0, f.detection.box_px.x1, f.detection.box_px.y1);
   d["score"] = f.detection.score;

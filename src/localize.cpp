@@ -47,7 +47,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   cloud::FruitPoints pts = cloud::liftDetection(cloud, det, o.lift);
   f.n_points = static_cast<int>(pts.n_points());
   if (pts.status != cloud::LiftStatus::ok) {
-    f.status = cloud::toString(pts.status);
+    f.status = cloud::toFruitStatus(pts.status);
     if (points_out) *points_out = std::move(pts);
     return f;
   }
@@ -80,7 +80,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand);
   }
-  f.status = fit::toString(r.status);
+  f.status = fit::toFruitStatus(r.status);
   if (r.status == fit::SphereFitStatus::ok) {
     f.center_m = r.sphere.center;
     f.radius_m = r.sphere.radius;

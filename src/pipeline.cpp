@@ -292,7 +292,7 @@ void Pipeline::plan(Scene& s) const {
   for (const fusion::TrackedFruit& k : known) {
     Fruit w;
     w.id = "f" + std::to_string(k.id);
-    w.status = "ok";
+    w.status = FruitStatus::ok;
     w.center_m = k.center_m;
     w.radius_m = k.radius_m;
     world.push_back(w);

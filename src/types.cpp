@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
+#include "pomona/error.hpp"
 #include "pomona/lens_distortion.hpp"
 
 namespace pomona {
@@ -70,6 +72,36 @@ Eigen::Vector3d Intrinsics::ray(const Eigen::Vector2d& px) const {
 }
 
 Eigen::Vector3d Intrinsics::unproject(const Eigen::Vector2d& px, double z) const { return ray(px) * z; }
+
+namespace {
+constexpr std::pair<FruitStatus, const char*> kFruitStatusNames[] = {
+    {FruitStatus::ok, "ok"},
+    {FruitStatus::not_fitted, "not_fitted"},
+    {FruitStatus::invalid_box, "invalid_box"},
+    {FruitStatus::out_of_image, "out_of_image"},
+    {FruitStatus::no_valid_depth, "no_valid_depth"},
+    {FruitStatus::too_few_points, "too_few_points"},
+    {FruitStatus::degenerate, "degenerate"},
+    {FruitStatus::inconsistent, "inconsistent"},
+    {FruitStatus::not_converged, "not_converged"},
+    {FruitStatus::radius_out_of_bounds, "radius_out_of_bounds"},
+};
+}  // namespace
+
+std::string toString(FruitStatus s) {
+  for (const auto& [status, name] : kFruitStatusNames)
+    if (status == s) return name;
+  return "?";
+}
+
+FruitStatus parseFruitStatus(const std::string& n) {
+  std::string known;
+  for (const auto& [status, name] : kFruitStatusNames) {
+    if (n == name) return status;
+    known += (known.empty() ? "" : ", ") + std::string(name);
+  }
+  throw Error("unknown fruit status '" + n + "' (known: " + known + ")");
+}
 
 double iou(const Box& a, const Box& b) {
   const double ix = std::min(a.x1, b.x1) - std::max(a.x0, b.x0);

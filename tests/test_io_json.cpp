@@ -75,7 +75,7 @@ TEST(ResultsJson, RoundTripKeepsContractFields) {
   Fruit ok;
   ok.id = "a0";
   ok.detection.box_px = {1, 2, 30, 40};
-  ok.status = "ok";
+  ok.status = FruitStatus::ok;
   ok.center_m = Eigen::Vector3d(0.1, -0.2, 0.9);
   ok.radius_m = 0.036;
   ok.center_sigma_m = {0.001, 0.001, 0.002};
@@ -93,7 +93,7 @@ TEST(ResultsJson, RoundTripKeepsContractFields) {
   noise.cluster = -1, noise.pick_rank = -1, noise.approach_clear.reset(), noise.approach_dir_m.reset(), noise.blocked_by.clear();
   Fruit bad;
   bad.id = "a1";
-  bad.status = "too_few_points";
+  bad.status = FruitStatus::too_few_points;
   fr.fruits = {ok, bad, noise};
   fr.clusters = {{0, {"a0"}}};
   fr.pick_order = {"a0"};
@@ -118,9 +118,20 @@ TEST(ResultsJson, RoundTripKeepsContractFields) {
   EXPECT_FALSE(back[0].fruits[2].approach_clear.has_value());
   EXPECT_FALSE(j["frames"][0]["fruits"][1].contains("cluster"));  // not fitted: nothing to plan
   EXPECT_FALSE(back[0].fruits[1].center_m.has_value());
-  EXPECT_EQ(back[0].fruits[1].status, "too_few_points");
+  EXPECT_EQ(toString(back[0].fruits[1].status), "too_few_points");
   EXPECT_EQ(back[0].pick_order, std::vector<std::string>{"a0"});
   EXPECT_EQ(back[0].clusters[0].fruit_ids, std::vector<std::string>{"a0"});
+  // A status the library does not know is refused, naming the field.
+  std::string edited = text;
+  edited.replace(edited.find("\"too_few_points\""), 16, "\"squashed\"");
+  test::writeBytes(dir + "/bad_status.json", edited);
+  try {
+    io::readResultsJson(dir + "/bad_status.json");
+    ADD_FAILURE() << "unknown status accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("fruits[1].status"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("squashed"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ResultsJson, StreamedWriterWritesTheSameBytes) {
@@ -132,7 +143,7 @@ TEST(ResultsJson, StreamedWriterWritesTheSameBytes) {
   a.camera.fx = 600, a.camera.width = 640, a.camera.height = 480;
   Fruit ok;
   ok.id = "a0";
-  ok.status = "ok";
+  ok.status = FruitStatus::ok;
   ok.center_m = Eigen::Vector3d(0.1, -0.2, 0.9);
   ok.radius_m = 0.036;
   ok.cluster = 0;

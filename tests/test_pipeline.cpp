@@ -94,15 +94,15 @@ TEST(Localize, IdsStatusesAndBadDetections) {
   const std::vector<Fruit> fruits = localizeFruits(cloud, K, dets);
   ASSERT_EQ(fruits.size(), 6u);
   EXPECT_EQ(fruits[0].id, "apple-7");
-  ASSERT_EQ(fruits[0].status, "ok");
+  ASSERT_EQ(toString(fruits[0].status), "ok");
   EXPECT_LT((*fruits[0].center_m - c).norm(), 0.002);
   EXPECT_GT(fruits[0].visible_fraction, 0.8);
   EXPECT_EQ(fruits[1].id, "d1");
-  EXPECT_EQ(fruits[1].status, "invalid_box");
-  EXPECT_EQ(fruits[2].status, "out_of_image");
-  EXPECT_EQ(fruits[3].status, "invalid_box");
-  EXPECT_EQ(fruits[4].status, "invalid_box");
-  EXPECT_EQ(fruits[5].status, "inconsistent");
+  EXPECT_EQ(toString(fruits[1].status), "invalid_box");
+  EXPECT_EQ(toString(fruits[2].status), "out_of_image");
+  EXPECT_EQ(toString(fruits[3].status), "invalid_box");
+  EXPECT_EQ(toString(fruits[4].status), "invalid_box");
+  EXPECT_EQ(toString(fruits[5].status), "inconsistent");
   for (size_t i = 1; i < fruits.size(); ++i) EXPECT_FALSE(fruits[i].center_m.has_value());
 }
 
@@ -111,7 +111,7 @@ TEST(Localize, AllNanCloudAndBadArguments) {
   OrganizedCloud cloud = test::AnalyticScene{}.render(K);
   std::vector<Detection2D> dets(1);
   dets[0].box_px = {100, 100, 140, 140};
-  EXPECT_EQ(localizeFruits(cloud, K, dets)[0].status, "no_valid_depth");
+  EXPECT_EQ(toString(localizeFruits(cloud, K, dets)[0].status), "no_valid_depth");
   EXPECT_TRUE(localizeFruits(cloud, K, {}).empty());
   Intrinsics wrong = test::testIntrinsics(640, 480);
   EXPECT_THROW(localizeFruits(cloud, wrong, dets), Error);
@@ -134,7 +134,7 @@ TEST(Localize, AbsurdRadiusGetsAStatusNotACentre) {
   std::vector<Detection2D> dets(1);
   dets[0].box_px = test::sphereBox(K, c, 0.12);
   const Fruit f = localizeFruits(cloud, K, dets)[0];
-  EXPECT_NE(f.status, "ok");
+  EXPECT_NE(toString(f.status), "ok");
   EXPECT_FALSE(f.center_m.has_value());
 }
 

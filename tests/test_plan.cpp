@@ -121,7 +121,7 @@ TEST(Harvest, LeafyTreeIsPlannedThroughLeaves) {
   for (const auto& t : r.truth) {
     if (t.visible_px < 50) continue;
     Fruit f;
-    f.id = t.id, f.status = "ok", f.center_m = t.center_m, f.radius_m = t.radius_m, f.detection.box_px = t.box_px;
+    f.id = t.id, f.status = FruitStatus::ok, f.center_m = t.center_m, f.radius_m = t.radius_m, f.detection.box_px = t.box_px;
     fruits.push_back(f);
   }
   ASSERT_GE(fruits.size(), 6u);
@@ -258,14 +258,14 @@ TEST(Harvest, FillsClustersRanksAndCorridors) {
     s.balls.push_back({centres[i], 0.04});
     Fruit f;
     f.id = "f" + std::to_string(i);
-    f.status = "ok";
+    f.status = FruitStatus::ok;
     f.center_m = centres[i];
     f.radius_m = 0.04;
     fruits.push_back(f);
   }
   Fruit missing;
   missing.id = "nofit";
-  missing.status = "too_few_points";
+  missing.status = FruitStatus::too_few_points;
   fruits.push_back(missing);
   const HarvestPlan h = planHarvest(s.render(K), K, fruits);
   EXPECT_EQ(h.plan.order.size(), 4u);

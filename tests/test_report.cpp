@@ -26,7 +26,7 @@ namespace {
 Fruit locatedFruit(const std::string& id, const Eigen::Vector3d& c, double r, int cluster, int rank) {
   Fruit f;
   f.id = id;
-  f.status = "ok";
+  f.status = FruitStatus::ok;
   f.center_m = c;
   f.radius_m = r;
   f.cluster = cluster;
@@ -100,7 +100,7 @@ TEST(HtmlReport, CountsSizeClassesAndEscapes) {
   failed.error = "bad.pcd: truncated";
   frames.push_back(failed);
   frames[0].fruits.push_back(frames[0].fruits[0]);
-  frames[0].fruits.back().status = "too_few_points";  // not located: neither sized nor counted
+  frames[0].fruits.back().status = FruitStatus::too_few_points;  // not located: neither sized nor counted
   std::vector<report::ReportFrame> rf;
   for (const auto& f : frames) rf.push_back(report::reportFrame(f));
   EXPECT_EQ(report::sizeClassCounts(rf, {60, 65, 70, 75, 80}), (std::vector<size_t>{1, 2, 0, 0, 0, 2}));
@@ -177,7 +177,7 @@ TEST(Ply, PclReadsTheCloudAndOutwardSphereMeshes) {
   cloud.xyz[3].z() = std::nanf("");  // no depth: left out
   io::FrameResult fr = frameWith("f", {70, 80});
   fr.fruits.push_back(fr.fruits[0]);
-  fr.fruits.back().status = "too_few_points";  // not located: no sphere
+  fr.fruits.back().status = FruitStatus::too_few_points;  // not located: no sphere
   report::PlyOptions o;
   o.sphere_segments = 12;
   report::writeApplesPly(d + "/a.ply", {fr}, &cloud, o);

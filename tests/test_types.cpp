@@ -56,6 +56,20 @@ TEST(Intrinsics, IsValidNamesTheProblem) {
   EXPECT_FALSE(K.IsValid(&why));
 }
 
+TEST(FruitStatus, NamesRoundTripAndUnknownNamesAreRefused) {
+  for (FruitStatus st : {FruitStatus::ok, FruitStatus::not_fitted, FruitStatus::invalid_box, FruitStatus::out_of_image,
+                         FruitStatus::no_valid_depth, FruitStatus::too_few_points, FruitStatus::degenerate,
+                         FruitStatus::inconsistent, FruitStatus::not_converged, FruitStatus::radius_out_of_bounds})
+    EXPECT_EQ(parseFruitStatus(toString(st)), st) << toString(st);
+  EXPECT_EQ(toString(Fruit{}.status), "not_fitted");
+  try {
+    parseFruitStatus("fine");
+    ADD_FAILURE() << "accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("radius_out_of_bounds"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Box, IoU) {
   const Box a{0, 0, 10, 10}, b{5, 0, 15, 10}, c{20, 20, 30, 30};
   EXPECT_NEAR(iou(a, b), 50.0 / 150.0, 1e-12);

@@ -101,11 +101,30 @@ struct Frame {
   std::string sensor;  // depth sensor preset named by the input (pomona/depth_noise.hpp); "" = not said
 };
 
+// Why a detection did or did not become a located apple: ok, not_fitted (no stage ran), the
+// lift's failures (invalid_box .. too_few_points, cloud/lift.hpp) and the fit's (too_few_points
+// .. radius_out_of_bounds, fit/sphere_fit.hpp). Serialised as these names (results JSON, CSV).
+enum class FruitStatus {
+  ok,
+  not_fitted,
+  invalid_box,
+  out_of_image,
+  no_valid_depth,
+  too_few_points,
+  degenerate,
+  inconsistent,
+  not_converged,
+  radius_out_of_bounds,
+};
+std::string toString(FruitStatus s);
+// The status named `name`; throws pomona::Error listing the names when there is none.
+FruitStatus parseFruitStatus(const std::string& name);
+
 // A localised apple: what every stage adds up to. Fields match the results JSON.
 struct Fruit {
   std::string id;
   Detection2D detection;
-  std::string status = "not_fitted";  // "ok" or why not
+  FruitStatus status = FruitStatus::not_fitted;
   std::optional<Eigen::Vector3d> center_m;  // camera frame
   double radius_m = 0;
   Eigen::Vector3d center_sigma_m = Eigen::Vector3d::Zero();

@@ -33,6 +33,17 @@ std::string toString(LiftStatus s) {
   return "?";
 }
 
+FruitStatus toFruitStatus(LiftStatus s) {
+  switch (s) {
+    case LiftStatus::ok: return FruitStatus::ok;
+    case LiftStatus::invalid_box: return FruitStatus::invalid_box;
+    case LiftStatus::out_of_image: return FruitStatus::out_of_image;
+    case LiftStatus::no_valid_depth: return FruitStatus::no_valid_depth;
+    case LiftStatus::too_few_points: return FruitStatus::too_few_points;
+  }
+  return FruitStatus::not_fitted;
+}
+
 FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, const LiftOptions& o) {
   FruitPoints out;
   const Box& b = det.box_px;

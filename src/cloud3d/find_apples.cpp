@@ -266,7 +266,7 @@ Fruit toFruit(const Found& f, size_t k) {
   fr.id = "c" + std::to_string(k);
   fr.detection.id = fr.id;
   fr.detection.score = f.coverage;
-  fr.status = "ok";
+  fr.status = FruitStatus::ok;
   fr.center_m = f.fit.sphere.center;
   fr.radius_m = f.fit.sphere.radius;
   fr.center_sigma_m = f.fit.center_sigma_m;

@@ -48,6 +48,18 @@ std::string toString(SphereFitStatus s) {
   return "?";
 }
 
+FruitStatus toFruitStatus(SphereFitStatus s) {
+  switch (s) {
+    case SphereFitStatus::ok: return FruitStatus::ok;
+    case SphereFitStatus::too_few_points: return FruitStatus::too_few_points;
+    case SphereFitStatus::degenerate: return FruitStatus::degenerate;
+    case SphereFitStatus::inconsistent: return FruitStatus::inconsistent;
+    case SphereFitStatus::not_converged: return FruitStatus::not_converged;
+    case SphereFitStatus::radius_out_of_bounds: return FruitStatus::radius_out_of_bounds;
+  }
+  return FruitStatus::not_fitted;
+}
+
 bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& idx, Sphere* out) {
   if (idx.size() < 4) return false;
   // Centre the data for conditioning, then solve [2p 1] [c; k] = |p|^2 in the normal equations.

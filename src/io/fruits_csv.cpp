@@ -29,7 +29,7 @@ std::string fruitsCsvRows(const FrameResult& fr) {
   if (!fr.error.empty()) return cell(fr.source) + ",,,,,,,,,,,,," + cell(fr.error) + "\n";
   std::string out;
   for (const Fruit& f : fr.fruits) {
-    out += cell(fr.source) + "," + cell(f.id) + "," + cell(f.status) + ",";
+    out += cell(fr.source) + "," + cell(f.id) + "," + cell(toString(f.status)) + ",";
     if (f.center_m) {
       const Eigen::Vector3d& c = *f.center_m;
       const auto d = util::fixedDecimals;

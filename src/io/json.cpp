@@ -107,7 +107,7 @@ json fruitJson(const Fruit& f) {
   json j = {{"id", f.id},
             {"box_xyxy_px", {f.detection.box_px.x0, f.detection.box_px.y0, f.detection.box_px.x1, f.detection.box_px.y1}},
             {"score", f.detection.score},
-            {"status", f.status},
+            {"status", toString(f.status)},
             {"visible_fraction", f.visible_fraction},
             {"n_points", f.n_points}};
   if (f.center_m) {
@@ -312,7 +312,15 @@ std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
       f.detection = parseDetection(cf, fruits[k]);
       f.id = fruits[k].value("id", "");
       f.detection.id = f.id;
-      f.status = fruits[k].value("status", "");
+      if (fruits[k].contains("status")) {  // absent: not_fitted
+        const Ctx cs{path, cf.where + ".status"};
+        if (!fruits[k]["status"].is_string()) cs.fail("expected a string");
+        try {
+          f.status = parseFruitStatus(fruits[k]["status"].get<std::string>());
+        } catch (const Error& e) {
+          cs.fail(e.what());
+        }
+      }
       f.center_m = optVec3(cf, fruits[k], "center_m");
       f.center_base_m = optVec3(cf, fruits[k], "center_base_m");
       if (auto s = optVec3(cf, fruits[k], "center_sigma_m")) f.center_sigma_m = *s;

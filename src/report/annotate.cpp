@@ -90,7 +90,7 @@ ColorImage annotateFrame(const ColorImage& color, const io::FrameResult& result)
   const int thick = std::max(1, color.height / 400);
   for (const Fruit& f : result.fruits) {
     const Box& b = f.detection.box_px;
-    const bool located = f.status == "ok" && f.center_m.has_value();
+    const bool located = f.status == FruitStatus::ok && f.center_m.has_value();
     const cv::Scalar box_colour = !located ? kNotLocated : (f.pick_rank >= 0 ? kLocated : kNotPlanned);
     const cv::Point p0(static_cast<int>(std::lround(b.x0)), static_cast<int>(std::lround(b.y0)));
     const cv::Point p1(static_cast<int>(std::lround(b.x1)), static_cast<int>(std::lround(b.y1)));
@@ -104,7 +104,7 @@ ColorImage annotateFrame(const ColorImage& color, const io::FrameResult& result)
       text += " " + util::fixedDecimals(2000 * f.radius_m, 0) + "mm";
       if (f.pick_rank >= 0) text += " #" + std::to_string(f.pick_rank + 1);
     } else {
-      text += " " + f.status;
+      text += " " + toString(f.status);
     }
     label(img, text, cv::Point(p0.x, p0.y - 3), scale, box_colour);
   }

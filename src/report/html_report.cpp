@@ -145,7 +145,7 @@ ReportFrame reportFrame(const io::FrameResult& fr) {
   r.clusters = fr.clusters.size();
   r.planned = fr.pick_order.size();
   for (const auto& f : fr.fruits)
-    if (f.status == "ok" && f.center_m) r.diameters_mm.push_back(static_cast<float>(2000 * f.radius_m));
+    if (f.status == FruitStatus::ok && f.center_m) r.diameters_mm.push_back(static_cast<float>(2000 * f.radius_m));
   return r;
 }
 

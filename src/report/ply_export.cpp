@@ -82,7 +82,7 @@ void writeApplesPly(const std::string& path, const std::vector<io::FrameResult>&
       }
   for (size_t k = 0; k < frames.size(); ++k)
     for (const Fruit& f : frames[k].fruits) {
-      if (f.status != "ok" || !f.center_m || !(f.radius_m > 0)) continue;
+      if (f.status != FruitStatus::ok || !f.center_m || !(f.radius_m > 0)) continue;
       const std::optional<Eigen::Vector3d>& c = o.frame == PlyFrame::kBase ? f.center_base_m : f.center_m;
       if (!c || !c->allFinite()) continue;
       if (v.size() > static_cast<size_t>(INT32_MAX) - 20000) throw Error(path + ": too many vertices for one PLY file");

@@ -35,6 +35,7 @@ struct LiftOptions {
 
 enum class LiftStatus { ok, invalid_box, out_of_image, no_valid_depth, too_few_points };
 std::string toString(LiftStatus s);
+FruitStatus toFruitStatus(LiftStatus s);  // the same name
 
 // The points of one depth window.
 struct SurfacePoints {

@@ -63,6 +63,7 @@ struct SphereFitOptions {
 // (typically the apple has no depth of its own: a stereo shadow, a leaf's surface only).
 enum class SphereFitStatus { ok, too_few_points, degenerate, inconsistent, not_converged, radius_out_of_bounds };
 std::string toString(SphereFitStatus s);
+FruitStatus toFruitStatus(SphereFitStatus s);  // the same name
 
 struct SphereFitResult {
   SphereFitStatus status = SphereFitStatus::too_few_points;
