@@ -471,13 +471,11 @@ Pose closedFormHandEye(const std::vector<HandEyeView>& views, HandEyeMode mode, 
   return X;
 }
 
-HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsics& K, const HandEyeOptions& o) {
-  HandEyeResult res;
-  res.mode = o.mode;
-  res.intrinsics = K;
-  std::string why;
-  if (!o.IsValid(&why)) throw Error("hand-eye options: " + why);
-  if (!K.IsValid(&why)) throw Error("hand-eye intrinsics: " + why);
+namespace {
+
+// Views the solver can use: matching corner counts, finite poses and corners, translations an
+// arm can have. Throws pomona::Error naming the view.
+void checkViews(const std::vector<HandEyeView>& views) {
   for (const auto& v : views) {
     if (v.corners_px.size() != v.board_points.size() || v.corners_px.size() < 4)
       throw Error("hand-eye view '" + v.name + "': " + std::to_string(v.corners_px.size()) + " corners for " +
@@ -491,6 +489,106 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
     for (const auto& c : v.corners_px)
       if (!c.allFinite()) throw Error("hand-eye view '" + v.name + "': non-finite corner");
   }
+}
+
+// The start (again after each rejected view, so that an outlier's pull on the previous solution
+// cannot leave the solver in its basin): closed form for X on the used views; Y from the view
+// whose estimate is the median (in x); whitening from the options' sigmas, isotropic.
+Pose startSolve(const std::vector<HandEyeView>& views, const std::vector<bool>& use, const HandEyeOptions& o, Solve* s) {
+  std::vector<HandEyeView> used;
+  for (size_t v = 0; v < views.size(); ++v)
+    if (use[v]) used.push_back(views[v]);
+  const Pose X0 = closedFormHandEye(used, o.mode, ClosedFormMethod::park);
+  toParams(X0, s->x);
+  // Y_v = A_v^-1 * X * T_camera_board(v); take the one nearest the translation median.
+  std::vector<Pose> ys;
+  for (const auto& v : used) ys.push_back(gripperMotion(v, o.mode).inverse() * X0 * v.T_camera_board);
+  std::vector<double> tx;
+  for (const auto& y : ys) tx.push_back(y.translation().x());
+  std::vector<double> sorted = tx;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const size_t m = static_cast<size_t>(std::find(tx.begin(), tx.end(), sorted[sorted.size() / 2]) - tx.begin());
+  toParams(ys[m], s->y);
+  detail::Vec6 w;
+  w << Eigen::Vector3d::Constant(1 / o.view_rotation_sigma_rad), Eigen::Vector3d::Constant(1 / o.view_translation_sigma_m);
+  s->W.assign(views.size(), detail::Mat6(w.asDiagonal()));
+  s->noise = {};
+  s->noise.camera_rotation = std::pow(o.view_rotation_sigma_rad, 2);
+  s->noise.translation = std::pow(o.view_translation_sigma_m, 2);
+  return X0;
+}
+
+// Solves from the start; the pose objective then alternates fitting the noise model to the
+// residuals and solving again, twice.
+void solveAndRefine(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
+                    const HandEyeOptions& o, Solve* s) {
+  solveOnce(views, K, use, o, s, nullptr);
+  for (int i = 0; i < 2 && o.objective == HandEyeObjective::pose; ++i) {
+    reweight(views, K, use, o, s);
+    solveOnce(views, K, use, o, s, nullptr);
+  }
+}
+
+// Outlier views, one at a time until none is left (HandEyeOptions::outlier_chi2): the worst
+// view is rejected when its RMS is far above the median or (pose objective) its whitened
+// residual beyond what its noise explains; then the problem and the noise model are solved
+// again from a fresh start. Returns why each view was rejected ("" = kept).
+std::vector<std::string> rejectOutlierViews(const std::vector<HandEyeView>& views, const Intrinsics& K, std::vector<bool>* use,
+                                            const HandEyeOptions& o, Solve* s, HandEyeResult* res) {
+  const bool pose_objective = o.objective == HandEyeObjective::pose;
+  std::vector<std::string> rejected_because(views.size());
+  for (;;) {
+    const int n_used = static_cast<int>(std::count(use->begin(), use->end(), true));
+    // Far-off views first (by RMS): while they are in, the fitted noise model describes neither
+    // them nor the others, and whitened residuals mean little.
+    ViewOutlier worst = worstByRms(views, *use, o, pose_objective ? o.gross_outlier_factor : o.outlier_factor, *s);
+    if (worst.view < 0 && pose_objective) worst = worstByWhitenedResidual(views, K, *use, o, *s);
+    if (worst.view < 0) break;
+    if (n_used - 1 < o.min_views) {
+      res->warnings.push_back("view '" + views[static_cast<size_t>(worst.view)].name + "' looks like an outlier (" + worst.reason +
+                              ") but rejecting it would leave fewer than " + std::to_string(o.min_views) + " views: kept");
+      break;
+    }
+    (*use)[static_cast<size_t>(worst.view)] = false;
+    rejected_because[static_cast<size_t>(worst.view)] = worst.reason;
+    startSolve(views, *use, o, s);
+    solveAndRefine(views, K, *use, o, s);
+  }
+  return rejected_because;
+}
+
+// Per-view RMS and use, and a warning for each rejected view and for a kept view far above the
+// others (worth a look even when its pose is within the noise).
+void reportViews(const std::vector<HandEyeView>& views, const std::vector<bool>& use,
+                 const std::vector<std::string>& rejected_because, const HandEyeOptions& o, const Solve& s,
+                 HandEyeResult* res) {
+  for (size_t v = 0; v < views.size(); ++v) {
+    res->views[v].rms_px = s.view_rms[v];
+    res->views[v].used = use[v];
+    if (!use[v]) res->warnings.push_back("view '" + views[v].name + "' rejected: " + rejected_because[v]);
+  }
+  std::vector<double> kept;
+  for (size_t v = 0; v < views.size(); ++v)
+    if (use[v]) kept.push_back(s.view_rms[v]);
+  std::nth_element(kept.begin(), kept.begin() + kept.size() / 2, kept.end());
+  const double med = kept.empty() ? 0 : kept[kept.size() / 2];
+  for (size_t v = 0; v < views.size(); ++v)
+    if (use[v] && s.view_rms[v] > o.outlier_factor * med && s.view_rms[v] > o.min_outlier_px)
+      res->warnings.push_back("view '" + views[v].name + "' kept but its RMS " + fixedDecimals(s.view_rms[v], 2) + " px is " +
+                              fixedDecimals(s.view_rms[v] / med, 1) + "x the median of the kept views: check it");
+  res->views_used = static_cast<int>(std::count(use.begin(), use.end(), true));
+}
+
+}  // namespace
+
+HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsics& K, const HandEyeOptions& o) {
+  HandEyeResult res;
+  res.mode = o.mode;
+  res.intrinsics = K;
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("hand-eye options: " + why);
+  if (!K.IsValid(&why)) throw Error("hand-eye intrinsics: " + why);
+  checkViews(views);
   for (const auto& v : views) res.views.push_back({v.name, 0, true});
   if (static_cast<int>(views.size()) < o.min_views) {
     res.reason = std::to_string(views.size()) + " usable views (need at least " + std::to_string(o.min_views) + ")";
@@ -505,65 +603,9 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
   s.k[0] = K.fx, s.k[1] = K.fy, s.k[2] = K.cx, s.k[3] = K.cy;
   std::vector<bool> use(views.size(), true);
   const bool pose_objective = o.objective == HandEyeObjective::pose;
-  // Start (again after each rejected view, so that an outlier's pull on the previous solution
-  // cannot leave the solver in its basin): closed form for X on the used views; Y from the view
-  // whose estimate is the median (in x); whitening from the options' sigmas, isotropic.
-  auto start = [&] {
-    std::vector<HandEyeView> used;
-    for (size_t v = 0; v < views.size(); ++v)
-      if (use[v]) used.push_back(views[v]);
-    const Pose X0 = closedFormHandEye(used, o.mode, ClosedFormMethod::park);
-    toParams(X0, s.x);
-    // Y_v = A_v^-1 * X * T_camera_board(v); take the one nearest the translation median.
-    std::vector<Pose> ys;
-    for (const auto& v : used) ys.push_back(gripperMotion(v, o.mode).inverse() * X0 * v.T_camera_board);
-    std::vector<double> tx;
-    for (const auto& y : ys) tx.push_back(y.translation().x());
-    std::vector<double> sorted = tx;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const size_t m = static_cast<size_t>(std::find(tx.begin(), tx.end(), sorted[sorted.size() / 2]) - tx.begin());
-    toParams(ys[m], s.y);
-    detail::Vec6 w;
-    w << Eigen::Vector3d::Constant(1 / o.view_rotation_sigma_rad), Eigen::Vector3d::Constant(1 / o.view_translation_sigma_m);
-    s.W.assign(views.size(), detail::Mat6(w.asDiagonal()));
-    s.noise = {};
-    s.noise.camera_rotation = std::pow(o.view_rotation_sigma_rad, 2);
-    s.noise.translation = std::pow(o.view_translation_sigma_m, 2);
-    return X0;
-  };
-  res.X_initial = start();
-  // Pose objective: alternate solving and fitting the noise model to the residuals.
-  auto refine = [&](int rounds) {
-    for (int i = 0; i < rounds && pose_objective; ++i) {
-      reweight(views, K, use, o, &s);
-      solveOnce(views, K, use, o, &s, nullptr);
-    }
-  };
-  solveOnce(views, K, use, o, &s, nullptr);
-  refine(2);
-  // Outlier views, one at a time until none is left (HandEyeOptions::outlier_chi2): the worst
-  // view is rejected when its RMS is far above the median or (pose objective) its whitened
-  // residual beyond what its noise explains; then the problem and the noise model are solved
-  // again from a fresh start.
-  std::vector<std::string> rejected_because(views.size());
-  for (;;) {
-    const int n_used = static_cast<int>(std::count(use.begin(), use.end(), true));
-    // Far-off views first (by RMS): while they are in, the fitted noise model describes neither
-    // them nor the others, and whitened residuals mean little.
-    ViewOutlier worst = worstByRms(views, use, o, pose_objective ? o.gross_outlier_factor : o.outlier_factor, s);
-    if (worst.view < 0 && pose_objective) worst = worstByWhitenedResidual(views, K, use, o, s);
-    if (worst.view < 0) break;
-    if (n_used - 1 < o.min_views) {
-      res.warnings.push_back("view '" + views[static_cast<size_t>(worst.view)].name + "' looks like an outlier (" + worst.reason +
-                             ") but rejecting it would leave fewer than " + std::to_string(o.min_views) + " views: kept");
-      break;
-    }
-    use[static_cast<size_t>(worst.view)] = false;
-    rejected_because[static_cast<size_t>(worst.view)] = worst.reason;
-    start();
-    solveOnce(views, K, use, o, &s, nullptr);
-    refine(2);
-  }
+  res.X_initial = startSolve(views, use, o, &s);
+  solveAndRefine(views, K, use, o, &s);
+  const std::vector<std::string> rejected_because = rejectOutlierViews(views, K, &use, o, &s, &res);
   Eigen::Matrix<double, 6, 6> cov;
   if (pose_objective) reweight(views, K, use, o, &s);
   solveOnce(views, K, use, o, &s, &cov);
@@ -585,23 +627,7 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
   }
   res.noise = {std::sqrt(s.noise.robot_rotation), std::sqrt(s.noise.camera_rotation), std::sqrt(s.noise.translation),
                std::sqrt(s.noise.corner_px)};
-  for (size_t v = 0; v < views.size(); ++v) {
-    res.views[v].rms_px = s.view_rms[v];
-    res.views[v].used = use[v];
-    if (!use[v]) res.warnings.push_back("view '" + views[v].name + "' rejected: " + rejected_because[v]);
-  }
-  {  // a kept view far above the others is worth a look even when its pose is within the noise
-    std::vector<double> kept;
-    for (size_t v = 0; v < views.size(); ++v)
-      if (use[v]) kept.push_back(s.view_rms[v]);
-    std::nth_element(kept.begin(), kept.begin() + kept.size() / 2, kept.end());
-    const double med = kept.empty() ? 0 : kept[kept.size() / 2];
-    for (size_t v = 0; v < views.size(); ++v)
-      if (use[v] && s.view_rms[v] > o.outlier_factor * med && s.view_rms[v] > o.min_outlier_px)
-        res.warnings.push_back("view '" + views[v].name + "' kept but its RMS " + fixedDecimals(s.view_rms[v], 2) + " px is " +
-                               fixedDecimals(s.view_rms[v] / med, 1) + "x the median of the kept views: check it");
-  }
-  res.views_used = static_cast<int>(std::count(use.begin(), use.end(), true));
+  reportViews(views, use, rejected_because, o, s, &res);
   if (o.refine_intrinsics) res.intrinsics.fx = s.k[0], res.intrinsics.fy = s.k[1], res.intrinsics.cx = s.k[2], res.intrinsics.cy = s.k[3];
   if (!s.summary.IsSolutionUsable()) {
     res.reason = "Ceres: " + s.summary.message;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pomona/error.hpp"
+
 namespace pomona::cloud {
 
 bool LiftOptions::IsValid(std::string* why) const {
@@ -44,45 +46,59 @@ FruitStatus toFruitStatus(LiftStatus s) {
   return FruitStatus::not_fitted;
 }
 
-FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, const LiftOptions& o) {
-  FruitPoints out;
-  const Box& b = det.box_px;
+namespace {
+
+// Refuses boxes that are not boxes or not of this image; sets out->box_clipped otherwise.
+bool checkBox(const OrganizedCloud& cloud, const Box& b, FruitPoints* out) {
   if (!(std::isfinite(b.x0) && std::isfinite(b.y0) && std::isfinite(b.x1) && std::isfinite(b.y1)) || b.x1 <= b.x0 ||
       b.y1 <= b.y0) {
-    out.status = LiftStatus::invalid_box;
-    out.reason = "box must be finite with x1 > x0 and y1 > y0";
-    return out;
+    out->status = LiftStatus::invalid_box;
+    out->reason = "box must be finite with x1 > x0 and y1 > y0";
+    return false;
   }
   // Far larger than the image is no detection of this image (and its pixel counts would
   // overflow): an apple filling the whole view still has a box near the image size.
   if (b.width() > 4.0 * cloud.width || b.height() > 4.0 * cloud.height) {
-    out.status = LiftStatus::invalid_box;
-    out.reason = "box is more than 4x the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " image";
-    return out;
+    out->status = LiftStatus::invalid_box;
+    out->reason = "box is more than 4x the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " image";
+    return false;
   }
-  out.box_clipped = {std::max(b.x0, 0.0), std::max(b.y0, 0.0), std::min(b.x1, double(cloud.width)),
-                     std::min(b.y1, double(cloud.height))};
-  const Box& c = out.box_clipped;
+  out->box_clipped = {std::max(b.x0, 0.0), std::max(b.y0, 0.0), std::min(b.x1, double(cloud.width)),
+                      std::min(b.y1, double(cloud.height))};
+  const Box& c = out->box_clipped;
   if (c.x1 - c.x0 < 1 || c.y1 - c.y0 < 1) {
-    out.status = LiftStatus::out_of_image;
-    out.reason = "box lies outside the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " image";
-    return out;
+    out->status = LiftStatus::out_of_image;
+    out->reason = "box lies outside the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " image";
+    return false;
   }
+  return true;
+}
 
-  // Candidate pixels: inside the inflated inscribed ellipse of the (unclipped) box.
+// The candidate pixels on a grid of stride k: cell (gx, gy) is pixel (x0 + k gx, y0 + k gy);
+// z holds each cell's depth (0 = not a candidate), zs the candidates' depths.
+struct CandidateGrid {
+  int x0 = 0, y0 = 0, k = 1, bw = 0, bh = 0;
+  std::vector<float> z, zs;
+};
+
+// Candidates: pixels inside the inflated inscribed ellipse of the (unclipped) box b, on a grid
+// coarse enough to hold about max_candidates valid pixels.
+CandidateGrid sampleCandidates(const OrganizedCloud& cloud, const Box& b, const LiftOptions& o, FruitPoints* out) {
+  const Box& c = out->box_clipped;
   const double ex = 0.5 * b.width() * o.box_inflate, ey = 0.5 * b.height() * o.box_inflate;
   const Eigen::Vector2d ctr = b.center();
-  const int x0 = static_cast<int>(std::floor(c.x0)), x1 = static_cast<int>(std::ceil(c.x1));
-  const int y0 = static_cast<int>(std::floor(c.y0)), y1 = static_cast<int>(std::ceil(c.y1));
-  // Work on a grid of stride k: cell (gx, gy) is pixel (x0 + k gx, y0 + k gy).
+  CandidateGrid g;
+  g.x0 = static_cast<int>(std::floor(c.x0));
+  g.y0 = static_cast<int>(std::floor(c.y0));
+  const int x1 = static_cast<int>(std::ceil(c.x1)), y1 = static_cast<int>(std::ceil(c.y1));
   const double ellipse_px = 3.14159 * ex * ey;
   int k = o.max_candidates > 0 ? std::max(1, static_cast<int>(std::ceil(std::sqrt(ellipse_px / o.max_candidates)))) : 1;
   if (k > 1) {
     // Sparse depth (ToF in sunlight, stereo on foliage) leaves few valid pixels: size the grid
     // by the valid ones, measured on the coarse grid, so that sparse frames keep their points.
     long seen = 0, valid = 0;
-    for (int y = y0; y < y1; y += k)
-      for (int x = x0; x < x1; x += k) {
+    for (int y = g.y0; y < y1; y += k)
+      for (int x = g.x0; x < x1; x += k) {
         const double dx = (x + 0.5 - ctr.x()) / ex, dy = (y + 0.5 - ctr.y()) / ey;
         if (dx * dx + dy * dy > 1) continue;
         ++seen;
@@ -91,31 +107,27 @@ FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, c
     if (seen > 0)
       k = std::max(1, static_cast<int>(std::ceil(std::sqrt(ellipse_px * std::max(valid, 1L) / seen / o.max_candidates))));
   }
-  out.stride = k;
-  const int bw = (x1 - x0 + k - 1) / k, bh = (y1 - y0 + k - 1) / k;
-  std::vector<float> z(static_cast<size_t>(bw) * bh, 0.0f);  // 0 = not a candidate
-  std::vector<float> zs;
-  for (int gy = 0; gy < bh; ++gy)
-    for (int gx = 0; gx < bw; ++gx) {
-      const int x = x0 + k * gx, y = y0 + k * gy;
+  g.k = out->stride = k;
+  g.bw = (x1 - g.x0 + k - 1) / k, g.bh = (y1 - g.y0 + k - 1) / k;
+  g.z.assign(static_cast<size_t>(g.bw) * g.bh, 0.0f);
+  for (int gy = 0; gy < g.bh; ++gy)
+    for (int gx = 0; gx < g.bw; ++gx) {
+      const int x = g.x0 + k * gx, y = g.y0 + k * gy;
       const double dx = (x + 0.5 - ctr.x()) / ex, dy = (y + 0.5 - ctr.y()) / ey;
       if (dx * dx + dy * dy > 1) continue;
-      ++out.n_box_pixels;
+      ++out->n_box_pixels;
       const size_t i = cloud.index(x, y);
       if (!cloud.valid(i) || cloud.xyz[i].z() > o.max_depth_m) continue;
-      ++out.n_valid;
-      z[static_cast<size_t>(gy) * bw + gx] = cloud.xyz[i].z();
-      zs.push_back(cloud.xyz[i].z());
+      ++out->n_valid;
+      g.z[static_cast<size_t>(gy) * g.bw + gx] = cloud.xyz[i].z();
+      g.zs.push_back(cloud.xyz[i].z());
     }
-  if (out.n_valid == 0) {
-    out.status = LiftStatus::no_valid_depth;
-    out.reason = "no valid depth inside the box";
-    return out;
-  }
+  return g;
+}
 
-  // Depth windows: each spans the depth an apple can (max radius plus noise). Greedy: the
-  // window holding the most not-yet-covered points, then the next, up to max_surfaces.
-  std::sort(zs.begin(), zs.end());
+// Depth windows: each spans the depth an apple can (max radius plus noise). Greedy: the window
+// holding the most not-yet-covered points, then the next, up to max_surfaces. zs is sorted.
+std::vector<std::pair<double, double>> depthWindows(const std::vector<float>& zs, const LiftOptions& o) {
   const size_t n = zs.size();
   auto windowLength = [&](double z0) { return o.max_radius_m + o.window_margin_m + o.continuity_step_per_m2 * z0 * z0; };
   std::vector<bool> covered(n, false);
@@ -135,18 +147,24 @@ FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, c
     windows.emplace_back(lo, hi);
     for (size_t k = best_start; k < n && zs[k] <= hi; ++k) covered[k] = true;
   }
+  return windows;
+}
+
+// Continuity: a candidate with >= min_neighbours of its 8 grid neighbours at a similar depth
+// joins the surface of its depth window (or the loose points outside every window).
+void assignSurfaces(const OrganizedCloud& cloud, const CandidateGrid& g, const std::vector<std::pair<double, double>>& windows,
+                    const LiftOptions& o, FruitPoints* out) {
   auto windowOf = [&](float v) {
     for (size_t w = 0; w < windows.size(); ++w)
       if (v >= windows[w].first && v <= windows[w].second) return static_cast<int>(w);
     return -1;
   };
-
-  // Continuity: keep a pixel with >= min_neighbours of its 8 neighbours at a similar depth.
-  out.surfaces.resize(windows.size());
-  for (size_t w = 0; w < windows.size(); ++w) out.surfaces[w].near_m = windows[w].first, out.surfaces[w].far_m = windows[w].second;
+  out->surfaces.resize(windows.size());
+  for (size_t w = 0; w < windows.size(); ++w) out->surfaces[w].near_m = windows[w].first, out->surfaces[w].far_m = windows[w].second;
+  const int k = g.k, bw = g.bw, bh = g.bh;
   for (int y = 0; y < bh; ++y)
     for (int x = 0; x < bw; ++x) {
-      const float v = z[static_cast<size_t>(y) * bw + x];
+      const float v = g.z[static_cast<size_t>(y) * bw + x];
       if (v <= 0) continue;
       const int w = windowOf(v);
       const double step = k * (o.continuity_step_m + o.continuity_step_per_m2 * v * v);  // neighbours are k px away
@@ -154,27 +172,49 @@ FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, c
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
           if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= bw || y + dy >= bh) continue;
-          const float u = z[static_cast<size_t>(y + dy) * bw + x + dx];
+          const float u = g.z[static_cast<size_t>(y + dy) * bw + x + dx];
           near += u > 0 && std::abs(u - v) < step;
         }
       if (near < o.min_neighbours) continue;
-      const size_t i = cloud.index(x0 + k * x, y0 + k * y);
-      SurfacePoints& dst = w >= 0 ? out.surfaces[static_cast<size_t>(w)] : out.loose;
+      const size_t i = cloud.index(g.x0 + k * x, g.y0 + k * y);
+      SurfacePoints& dst = w >= 0 ? out->surfaces[static_cast<size_t>(w)] : out->loose;
       dst.points.push_back(cloud.xyz[i].cast<double>());
-      dst.pixels.emplace_back(x0 + k * x, y0 + k * y);
+      dst.pixels.emplace_back(g.x0 + k * x, g.y0 + k * y);
     }
-  const size_t total = out.n_points();
-  for (auto it = out.surfaces.begin(); it != out.surfaces.end();) {  // thin windows join the loose points
+}
+
+// Surfaces under min_points join the loose points; the rest, largest first.
+void dropThinSurfaces(const LiftOptions& o, FruitPoints* out) {
+  for (auto it = out->surfaces.begin(); it != out->surfaces.end();) {
     if (static_cast<int>(it->points.size()) >= o.min_points) {
       ++it;
       continue;
     }
-    out.loose.points.insert(out.loose.points.end(), it->points.begin(), it->points.end());
-    out.loose.pixels.insert(out.loose.pixels.end(), it->pixels.begin(), it->pixels.end());
-    it = out.surfaces.erase(it);
+    out->loose.points.insert(out->loose.points.end(), it->points.begin(), it->points.end());
+    out->loose.pixels.insert(out->loose.pixels.end(), it->pixels.begin(), it->pixels.end());
+    it = out->surfaces.erase(it);
   }
-  std::stable_sort(out.surfaces.begin(), out.surfaces.end(),
+  std::stable_sort(out->surfaces.begin(), out->surfaces.end(),
                    [](const SurfacePoints& a, const SurfacePoints& b) { return a.points.size() > b.points.size(); });
+}
+
+}  // namespace
+
+FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& det, const LiftOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("lift options: " + why);
+  FruitPoints out;
+  if (!checkBox(cloud, det.box_px, &out)) return out;
+  CandidateGrid grid = sampleCandidates(cloud, det.box_px, o, &out);
+  if (out.n_valid == 0) {
+    out.status = LiftStatus::no_valid_depth;
+    out.reason = "no valid depth inside the box";
+    return out;
+  }
+  std::sort(grid.zs.begin(), grid.zs.end());
+  assignSurfaces(cloud, grid, depthWindows(grid.zs, o), o, &out);
+  const size_t total = out.n_points();
+  dropThinSurfaces(o, &out);
   if (out.surfaces.empty()) {
     out.status = LiftStatus::too_few_points;
     out.reason = std::to_string(total) + " surface points after filtering, no depth window with " +

@@ -67,6 +67,7 @@ struct FruitPoints {
   }
 };
 
+// Bad boxes are a status (per detection); invalid options throw pomona::Error.
 FruitPoints liftDetection(const OrganizedCloud& cloud, const Detection2D& detection,
                           const LiftOptions& options = {});
 
