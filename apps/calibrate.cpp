@@ -120,21 +120,83 @@ Pose parsePoseGuess(const std::string& text, const std::string& flag) {
   return T;
 }
 
-}  // namespace
+struct HandEyeArgs {
+  PoseFileArgs files;
+  std::string mode = "eye-in-hand", out;
+  std::string objective = "pose";
+  std::string plot;
+  bool force = false;
+  int suggest = 0;
+};
 
-void addCalibrate(CLI::App& app, Runner& run) {
-  CLI::App* cal = app.add_subcommand("calibrate", "Calibrate the camera or the camera-to-arm transform");
-  addCalibrateArm(cal, run);
-  cal->require_subcommand(1);
-  struct Args {
-    PoseFileArgs files;
-    std::string mode = "eye-in-hand", out;
-    std::string objective = "pose";
-    std::string plot;
-    bool force = false;
-    int suggest = 0;
-  };
-  auto a = std::make_shared<Args>();
+// Prints the n poses suggestNextPoses finds, as poses-CSV rows with their predicted sigmas.
+void printSuggestedPoses(const std::vector<calib::HandEyeView>& views, const calib::HandEyeResult& r, const Intrinsics& K,
+                         const calib::BoardDefinition& board, int n) {
+  const auto next = calib::suggestNextPoses(views, r, K, board, n);
+  if (next.empty()) {
+    std::cout << "no feasible next pose found near the given ones (board in view, gripper within 0.1 m of the "
+                 "poses' box)\n";
+  } else {
+    std::cout << "next poses to add, best first (T_base_gripper: image,tx,ty,tz,qx,qy,qz,qw; metres), with the "
+                 "sigma of X predicted once each and the ones above are added:\n";
+    for (size_t k = 0; k < next.size(); ++k) {
+      char name[32];
+      std::snprintf(name, sizeof name, "next_%02zu.png", k + 1);
+      std::cout << poseRow(name, next[k].T_base_gripper) << "   # sigma t " << std::setprecision(2)
+                << next[k].sigma_translation_m.norm() * 1000 << " mm, r " << std::setprecision(3)
+                << next[k].sigma_rotation_rad.norm() * 180 / M_PI << " deg\n";
+    }
+  }
+}
+
+int runHandEye(const HandEyeArgs& a) {
+  const io::HandEyeImageSet in = loadHandEyeInputs(a.files, {{a.out, "--out"}, {a.plot, "--plot"}});
+  const auto& views = in.views;
+  const Intrinsics& K = in.K;
+  calib::HandEyeOptions o;
+  o.mode = calib::parseHandEyeMode(a.mode);
+  if (a.objective == "reprojection") o.objective = calib::HandEyeObjective::reprojection;
+  else if (a.objective != "pose") throw Error("--objective must be pose or reprojection");
+  const calib::HandEyeResult r = calib::solveHandEye(views, K, o);
+  std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, " << in.skipped.size()
+            << " without\n";
+  if (r.solved)
+    for (const auto& v : r.views) std::cout << "  " << v.name << ": RMS " << v.rms_px << " px" << (v.used ? "" : "  REJECTED") << "\n";
+  for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
+  // A fit the sensors cannot explain is a mistake in the inputs: say which, write nothing.
+  if (r.solved) {
+    const calib::HandEyeDiagnosis d = calib::diagnoseHandEye(views, K, o, r, in.robot_poses, in.view_rows);
+    if (!d.plausible) {
+      std::cout << "implausible fit: " << d.why << "\nreadings tried:\n" << std::setprecision(2);
+      for (const auto& alt : d.alternatives) {
+        std::cout << "  " << alt.description << ": ";
+        if (alt.ok) std::cout << "RMS " << alt.rms_px << " px" << (alt.plausible ? "" : " (still implausible)") << "\n";
+        else std::cout << "no solution\n";
+      }
+      if (!a.force) throw Error(d.message + " (nothing written; --force writes the result anyway)");
+      std::cout << "warning: " << d.message << " (written anyway: --force)\n";
+    }
+  }
+  if (!r.ok) throw Error("hand-eye calibration failed: " + r.reason);
+  io::writeHandEyeYaml(a.out, r);
+  if (!a.plot.empty()) writeResidualPlot(a.plot, r);
+  const Eigen::Vector3d t = r.X.translation() * 1000;
+  std::cout << (o.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera") << ": t = ["
+            << std::setprecision(1) << t.x() << ", " << t.y() << ", " << t.z() << "] mm (sigma "
+            << r.sigma_translation_m.norm() * 1000 << " mm), rotation sigma " << std::setprecision(3)
+            << r.sigma_rotation_rad.norm() * 180 / M_PI << " deg, RMS " << r.rms_reprojection_px << " px, "
+            << r.views_used << " views used\n";
+  std::cout << std::setprecision(2) << "noise the residuals show (per axis): robot rotation "
+            << r.noise.robot_rotation_rad * 180 / M_PI << " deg, board-pose rotation "
+            << r.noise.camera_rotation_rad * 180 / M_PI << " deg, translation " << r.noise.translation_m * 1000
+            << " mm, corners " << r.noise.corner_px << " px\n";
+  std::cout << "result: " << a.out << "\n";
+  if (a.suggest > 0) printSuggestedPoses(views, r, K, in.board, a.suggest);
+  return 0;
+}
+
+void addHandEye(CLI::App* cal, Runner& run) {
+  auto a = std::make_shared<HandEyeArgs>();
   CLI::App* he = cal->add_subcommand("handeye", "Hand-eye calibration (eye-in-hand or eye-to-hand) from board images and robot poses");
   addPoseFileOptions(he, a->files);
   he->add_option("--mode", a->mode, "eye-in-hand or eye-to-hand")->required();
@@ -144,70 +206,10 @@ void addCalibrate(CLI::App& app, Runner& run) {
   he->add_flag("--force", a->force, "Write the result even when the data contradict it (implausible noise)");
   he->add_option("--suggest", a->suggest, "Also print the N robot poses that would shrink the uncertainty most")
       ->check(CLI::Range(0, 100));
-  he->callback([a, &run] {
-    run = [a] {
-      const io::HandEyeImageSet in = loadHandEyeInputs(a->files, {{a->out, "--out"}, {a->plot, "--plot"}});
-      const auto& views = in.views;
-      const Intrinsics& K = in.K;
-      calib::HandEyeOptions o;
-      o.mode = calib::parseHandEyeMode(a->mode);
-      if (a->objective == "reprojection") o.objective = calib::HandEyeObjective::reprojection;
-      else if (a->objective != "pose") throw Error("--objective must be pose or reprojection");
-      const calib::HandEyeResult r = calib::solveHandEye(views, K, o);
-      std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, " << in.skipped.size()
-                << " without\n";
-      if (r.solved)
-        for (const auto& v : r.views) std::cout << "  " << v.name << ": RMS " << v.rms_px << " px" << (v.used ? "" : "  REJECTED") << "\n";
-      for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
-      // A fit the sensors cannot explain is a mistake in the inputs: say which, write nothing.
-      if (r.solved) {
-        const calib::HandEyeDiagnosis d = calib::diagnoseHandEye(views, K, o, r, in.robot_poses, in.view_rows);
-        if (!d.plausible) {
-          std::cout << "implausible fit: " << d.why << "\nreadings tried:\n" << std::setprecision(2);
-          for (const auto& alt : d.alternatives) {
-            std::cout << "  " << alt.description << ": ";
-            if (alt.ok) std::cout << "RMS " << alt.rms_px << " px" << (alt.plausible ? "" : " (still implausible)") << "\n";
-            else std::cout << "no solution\n";
-          }
-          if (!a->force) throw Error(d.message + " (nothing written; --force writes the result anyway)");
-          std::cout << "warning: " << d.message << " (written anyway: --force)\n";
-        }
-      }
-      if (!r.ok) throw Error("hand-eye calibration failed: " + r.reason);
-      io::writeHandEyeYaml(a->out, r);
-      if (!a->plot.empty()) writeResidualPlot(a->plot, r);
-      const Eigen::Vector3d t = r.X.translation() * 1000;
-      std::cout << (o.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera") << ": t = ["
-                << std::setprecision(1) << t.x() << ", " << t.y() << ", " << t.z() << "] mm (sigma "
-                << r.sigma_translation_m.norm() * 1000 << " mm), rotation sigma " << std::setprecision(3)
-                << r.sigma_rotation_rad.norm() * 180 / M_PI << " deg, RMS " << r.rms_reprojection_px << " px, "
-                << r.views_used << " views used\n";
-      std::cout << std::setprecision(2) << "noise the residuals show (per axis): robot rotation "
-                << r.noise.robot_rotation_rad * 180 / M_PI << " deg, board-pose rotation "
-                << r.noise.camera_rotation_rad * 180 / M_PI << " deg, translation " << r.noise.translation_m * 1000
-                << " mm, corners " << r.noise.corner_px << " px\n";
-      std::cout << "result: " << a->out << "\n";
-      if (a->suggest > 0) {
-        const auto next = calib::suggestNextPoses(views, r, K, in.board, a->suggest);
-        if (next.empty()) {
-          std::cout << "no feasible next pose found near the given ones (board in view, gripper within 0.1 m of the "
-                       "poses' box)\n";
-        } else {
-          std::cout << "next poses to add, best first (T_base_gripper: image,tx,ty,tz,qx,qy,qz,qw; metres), with the "
-                       "sigma of X predicted once each and the ones above are added:\n";
-          for (size_t k = 0; k < next.size(); ++k) {
-            char name[32];
-            std::snprintf(name, sizeof name, "next_%02zu.png", k + 1);
-            std::cout << poseRow(name, next[k].T_base_gripper) << "   # sigma t " << std::setprecision(2)
-                      << next[k].sigma_translation_m.norm() * 1000 << " mm, r " << std::setprecision(3)
-                      << next[k].sigma_rotation_rad.norm() * 180 / M_PI << " deg\n";
-          }
-        }
-      }
-      return 0;
-    };
-  });
+  he->callback([a, &run] { run = [a] { return runHandEye(*a); }; });
+}
 
+void addPlan(CLI::App* cal, Runner& run) {
   // plan: a full set of poses for a new installation, from rough guesses of X and Y.
   struct PlanArgs {
     std::string board, intrinsics, mode, camera_guess, board_guess, workspace, out;
@@ -246,17 +248,13 @@ void addCalibrate(CLI::App& app, Runner& run) {
       if (static_cast<int>(poses.size()) < pa->views)
         throw Error("only " + std::to_string(poses.size()) + " feasible poses found for " + std::to_string(pa->views) +
                     " views: is the board within 0.35-0.8 m of the camera inside the workspace? (check --workspace and the guesses)");
-      std::string csv = "image,tx,ty,tz,qx,qy,qz,qw\n";
+      std::vector<io::RobotPose> rows;
       for (size_t k = 0; k < poses.size(); ++k) {
         char name[32];
         std::snprintf(name, sizeof name, "view_%02zu.png", k);
-        csv += poseRow(name, poses[k].T_base_gripper) + "\n";
+        rows.push_back({name, poses[k].T_base_gripper, 0});
       }
-      io::writeFileAtomically(pa->out, [&](const std::string& tmp) {
-        std::ofstream f(tmp);
-        f << csv;
-        if (!f) throw Error(pa->out + ": cannot write");
-      });
+      io::writePosesCsv(pa->out, rows);
       std::cout << std::fixed << std::setprecision(2) << poses.size() << " poses written to " << pa->out
                 << "; predicted sigma of X with all of them (1 mrad / 1 mm robot, 0.3 px corners): "
                 << poses.back().sigma_translation_m.norm() * 1000 << " mm, " << std::setprecision(3)
@@ -265,6 +263,9 @@ void addCalibrate(CLI::App& app, Runner& run) {
     };
   });
 
+}
+
+void addCheck(CLI::App* cal, Runner& run) {
   // check: is a stored calibration still right? Predict a fresh set of views through it.
   struct CheckArgs {
     PoseFileArgs files;
@@ -303,6 +304,9 @@ void addCalibrate(CLI::App& app, Runner& run) {
     };
   });
 
+}
+
+void addCamera(CLI::App* cal, Runner& run) {
   struct CamArgs {
     std::string images, board, out;
   };
@@ -327,6 +331,18 @@ void addCalibrate(CLI::App& app, Runner& run) {
       return 0;
     };
   });
+}
+
+}  // namespace
+
+void addCalibrate(CLI::App& app, Runner& run) {
+  CLI::App* cal = app.add_subcommand("calibrate", "Calibrate the camera or the camera-to-arm transform");
+  addCalibrateArm(cal, run);
+  cal->require_subcommand(1);
+  addHandEye(cal, run);
+  addPlan(cal, run);
+  addCheck(cal, run);
+  addCamera(cal, run);
 }
 
 }  // namespace pomona::app
