@@ -160,23 +160,15 @@ bool SceneOptions::IsValid(std::string* why) const {
   return true;
 }
 
-Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
-  std::string why;
-  if (!o.IsValid(&why)) throw Error("scene options: " + why);
-  Rng rng(o.seed);
-  Scene s;
-  s.seed = o.seed;
-  s.background = o.background;
-  s.ground_y_m = rng.uniform(1.0, 1.4);
-  s.hedge_z_m = o.max_distance_m + rng.uniform(1.5, 2.5);
-  const Intrinsics& K = camera.intrinsics;
-  const double zmid = 0.5 * (o.min_distance_m + o.max_distance_m);
+namespace {
 
-  // Trunk behind the canopy, vertical, from above the image to the ground.
+// Trunk behind the canopy, vertical, from above the image to the ground; branches from the
+// trunk outwards into the canopy.
+void addTrunkAndBranches(const SceneOptions& o, const Intrinsics& K, double zmid, Rng& rng, Scene* scene) {
+  Scene& s = *scene;
   const double trunk_z = o.max_distance_m + rng.uniform(0.12, 0.25);
   const double trunk_x = rng.uniform(-0.25, 0.25) * trunk_z * K.width / K.fx;
   s.branches.push_back({"trunk", {trunk_x, -2.0, trunk_z}, {trunk_x, s.ground_y_m, trunk_z}, rng.uniform(0.05, 0.08)});
-  // Branches from the trunk outwards into the canopy.
   for (int i = 0; i < o.n_branches; ++i) {
     const double y0 = rng.uniform(-0.6, 0.5) * zmid;
     const Eigen::Vector3d p0(trunk_x, y0, trunk_z);
@@ -186,8 +178,12 @@ Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
     s.branches.push_back({"branch", p0, p1, rng.uniform(0.008, 0.025)});
   }
 
-  // Apples: centre pixel inside the image with a margin, depth uniform in range,
-  // no overlap with each other or with the wood.
+}
+
+// Apples: centre pixel inside the image with a margin, depth uniform in range, no overlap with
+// each other or with the wood.
+void placeApples(const SceneOptions& o, const Intrinsics& K, Rng& rng, Scene* scene) {
+  Scene& s = *scene;
   const double margin = 0.06;
   int attempts = 0;
   while (static_cast<int>(s.apples.size()) < o.n_apples && attempts < 200 * (o.n_apples + 1)) {
@@ -209,7 +205,11 @@ Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
     s.apples.push_back(a);
   }
 
-  // Occluding leaves: in front of an apple, offset so they cover about the drawn fraction.
+}
+
+// Occluding leaves: in front of an apple, offset so they cover about the drawn fraction.
+void addOccludingLeaves(const SceneOptions& o, Rng& rng, Scene* scene) {
+  Scene& s = *scene;
   for (const auto& a : s.apples) {
     const double target = rng.uniform(0, o.max_occlusion);
     if (target < 0.03) continue;
@@ -231,7 +231,11 @@ Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
     planeAxes(dir, rng.uniform(0, 2 * kPi), &e1, &e2);
     s.leaves.push_back(makeLeaf(rng, on_ray + 0.5 * (lo + hi) * e1, semi_u, semi_v, tilt));
   }
-  // Scattered leaves through the canopy volume (some behind apples, some in front of wood).
+}
+
+// Scattered leaves through the canopy volume (some behind apples, some in front of wood).
+void addScatteredLeaves(const SceneOptions& o, const Intrinsics& K, Rng& rng, Scene* scene) {
+  Scene& s = *scene;
   const int n_extra = static_cast<int>(std::round(o.leaves_per_apple * std::max(o.n_apples, 4)));
   for (int i = 0; i < n_extra; ++i) {
     const double z = rng.uniform(o.min_distance_m - 0.05, o.max_distance_m + 0.15);
@@ -243,7 +247,12 @@ Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
     if (!clash) s.leaves.push_back(leaf);
   }
 
-  // Artefacts draw from their own stream, so the scene without them is the same scene.
+}
+
+// Artefacts draw from their own stream, so the scene without them is the same scene: oblate
+// fruit, and canopy pressed against the fruit.
+void applyFruitArtefacts(const SceneOptions& o, Scene* scene) {
+  Scene& s = *scene;
   s.artefacts = o.artefacts;
   Rng art(o.seed * 0x9E3779B97F4A7C15ull + 0xA27);
   for (auto& a : s.apples) {
@@ -269,30 +278,53 @@ Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
       s.leaves.push_back(leaf);
     }
   }
-  // Trellis wires and posts, and green wood (own stream; kept clear of the fruit).
-  if (o.n_wires > 0 || o.n_posts > 0 || o.green_wood_fraction > 0) {
-    Rng wood(o.seed * 7919 + 17);
-    auto clear_of_apples = [&](const SimCylinder& c) {
-      for (const auto& a : s.apples)
-        if (segmentDistance(a.center_m, c.p0_m, c.p1_m) < a.radius_m + c.radius_m + 0.01) return false;
-      return true;
-    };
-    const double half_w = 0.7 * o.max_distance_m * K.width / K.fx;
-    for (int i = 0, tries = 0; i < o.n_wires && tries < 200; ++tries) {
-      const double y = wood.uniform(-0.5, 0.5) * zmid, z = wood.uniform(o.min_distance_m, o.max_distance_m);
-      SimCylinder w{"wire", {-half_w - 0.5, y, z}, {half_w + 0.5, y + wood.uniform(-0.03, 0.03), z}, 0.0015};
-      w.green = wood.chance(o.green_wood_fraction);
-      if (clear_of_apples(w)) s.branches.push_back(w), ++i;
-    }
-    for (int i = 0, tries = 0; i < o.n_posts && tries < 200; ++tries) {
-      const double z = wood.uniform(o.min_distance_m, o.max_distance_m + 0.2);
-      const double x = wood.uniform(-0.8, 0.8) * z * K.width / (2 * K.fx);  // inside the image at its depth
-      SimCylinder p{"post", {x, -2.0, z}, {x, s.ground_y_m, z}, 0.04};
-      if (clear_of_apples(p)) s.branches.push_back(p), ++i;
-    }
-    for (auto& c : s.branches)
-      if (c.kind == "branch" || c.kind == "trunk") c.green = wood.chance(o.green_wood_fraction);
+}
+
+// Trellis wires and posts, and green wood (own stream; kept clear of the fruit).
+void addTrellisAndGreenWood(const SceneOptions& o, const Intrinsics& K, double zmid, Scene* scene) {
+  Scene& s = *scene;
+  Rng wood(o.seed * 7919 + 17);
+  auto clear_of_apples = [&](const SimCylinder& c) {
+    for (const auto& a : s.apples)
+      if (segmentDistance(a.center_m, c.p0_m, c.p1_m) < a.radius_m + c.radius_m + 0.01) return false;
+    return true;
+  };
+  const double half_w = 0.7 * o.max_distance_m * K.width / K.fx;
+  for (int i = 0, tries = 0; i < o.n_wires && tries < 200; ++tries) {
+    const double y = wood.uniform(-0.5, 0.5) * zmid, z = wood.uniform(o.min_distance_m, o.max_distance_m);
+    SimCylinder w{"wire", {-half_w - 0.5, y, z}, {half_w + 0.5, y + wood.uniform(-0.03, 0.03), z}, 0.0015};
+    w.green = wood.chance(o.green_wood_fraction);
+    if (clear_of_apples(w)) s.branches.push_back(w), ++i;
   }
+  for (int i = 0, tries = 0; i < o.n_posts && tries < 200; ++tries) {
+    const double z = wood.uniform(o.min_distance_m, o.max_distance_m + 0.2);
+    const double x = wood.uniform(-0.8, 0.8) * z * K.width / (2 * K.fx);  // inside the image at its depth
+    SimCylinder p{"post", {x, -2.0, z}, {x, s.ground_y_m, z}, 0.04};
+    if (clear_of_apples(p)) s.branches.push_back(p), ++i;
+  }
+  for (auto& c : s.branches)
+    if (c.kind == "branch" || c.kind == "trunk") c.green = wood.chance(o.green_wood_fraction);
+}
+
+}  // namespace
+
+Scene generateScene(const SceneOptions& o, const CameraModel& camera) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("scene options: " + why);
+  Rng rng(o.seed);
+  Scene s;
+  s.seed = o.seed;
+  s.background = o.background;
+  s.ground_y_m = rng.uniform(1.0, 1.4);
+  s.hedge_z_m = o.max_distance_m + rng.uniform(1.5, 2.5);
+  const Intrinsics& K = camera.intrinsics;
+  const double zmid = 0.5 * (o.min_distance_m + o.max_distance_m);
+  addTrunkAndBranches(o, K, zmid, rng, &s);
+  placeApples(o, K, rng, &s);
+  addOccludingLeaves(o, rng, &s);
+  addScatteredLeaves(o, K, rng, &s);
+  applyFruitArtefacts(o, &s);
+  if ((o.n_wires > 0 || o.n_posts > 0 || o.green_wood_fraction > 0)) addTrellisAndGreenWood(o, K, zmid, &s);
   return s;
 }
 
