@@ -21,6 +21,32 @@ using sim::Variety;
 
 namespace {
 json vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+const char* const kLabels[] = {"none", "apple", "leaf", "branch", "trunk", "wire", "post", "ground", "hedge"};
+
+// Each pixel's label (kLabels' index) in all three channels.
+ColorImage labelsImage(const sim::Scene& scene, const sim::Rendered& r) {
+  ColorImage labels;
+  labels.width = r.frame.intrinsics.width, labels.height = r.frame.intrinsics.height;
+  labels.bgr.assign(static_cast<size_t>(labels.width) * labels.height * 3, 0);
+  for (size_t i = 0; i < r.surface.size() && 3 * i + 2 < labels.bgr.size(); ++i) {
+    std::uint8_t v = 0;
+    switch (r.surface[i]) {
+      case Surface::none: v = 0; break;
+      case Surface::apple: v = 1; break;
+      case Surface::leaf: v = 2; break;
+      case Surface::branch: {
+        const std::string& kind = scene.branches[static_cast<size_t>(r.object[i])].kind;
+        v = kind == "trunk" ? 4 : kind == "wire" ? 5 : kind == "post" ? 6 : 3;
+        break;
+      }
+      case Surface::ground: v = 7; break;
+      case Surface::hedge: v = 8; break;
+    }
+    labels.bgr[3 * i] = labels.bgr[3 * i + 1] = labels.bgr[3 * i + 2] = v;
+  }
+  return labels;
+}
 }  // namespace
 
 void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::CameraModel& camera, const sim::Rendered& r) {
@@ -58,31 +84,9 @@ void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::C
     j["branches"].push_back({{"kind", c.kind}, {"p0_m", vec3(c.p0_m)}, {"p1_m", vec3(c.p1_m)}, {"radius_m", c.radius_m},
                              {"green", c.green}, {"rigid", true}});
   // What each pixel shows (issue 13): labels.png, the label in every channel.
-  static const char* kLabels[] = {"none", "apple", "leaf", "branch", "trunk", "wire", "post", "ground", "hedge"};
   j["labels"] = {{"file", "labels.png"}, {"values", json::object()}};
   for (int k = 0; k < 9; ++k) j["labels"]["values"][std::to_string(k)] = kLabels[k];
-  {
-    ColorImage labels;
-    labels.width = r.frame.intrinsics.width, labels.height = r.frame.intrinsics.height;
-    labels.bgr.assign(static_cast<size_t>(labels.width) * labels.height * 3, 0);
-    for (size_t i = 0; i < r.surface.size() && 3 * i + 2 < labels.bgr.size(); ++i) {
-      std::uint8_t v = 0;
-      switch (r.surface[i]) {
-        case Surface::none: v = 0; break;
-        case Surface::apple: v = 1; break;
-        case Surface::leaf: v = 2; break;
-        case Surface::branch: {
-          const std::string& kind = scene.branches[static_cast<size_t>(r.object[i])].kind;
-          v = kind == "trunk" ? 4 : kind == "wire" ? 5 : kind == "post" ? 6 : 3;
-          break;
-        }
-        case Surface::ground: v = 7; break;
-        case Surface::hedge: v = 8; break;
-      }
-      labels.bgr[3 * i] = labels.bgr[3 * i + 1] = labels.bgr[3 * i + 2] = v;
-    }
-    writeColorImage((std::filesystem::path(dir) / "labels.png").string(), labels);
-  }
+  writeColorImage((std::filesystem::path(dir) / "labels.png").string(), labelsImage(scene, r));
   j["leaves"] = json::array();
   for (const auto& l : scene.leaves)
     j["leaves"].push_back({{"center_m", vec3(l.center_m)}, {"axis_u", vec3(l.axis_u)}, {"axis_v", vec3(l.axis_v)},
@@ -100,13 +104,7 @@ void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::C
   writeDetectionsJson((std::filesystem::path(dir) / "detections.json").string(), dets);
 
   const std::string path = (std::filesystem::path(dir) / "truth.json").string();
-  writeFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    if (!out) throw Error(path + ": cannot open for writing");
-    out << j.dump(1) << "\n";
-    out.close();
-    if (!out) throw Error(path + ": write failed (disk full?)");
-  });
+  writeTextFileAtomically(path, j.dump(1) + "\n", "truth file");
 }
 
 std::vector<AppleTruth> readTruthJson(const std::string& path) {
