@@ -116,7 +116,8 @@ DepthNoise depthModel(const AnalyzeArgs& a, const Frame& f, std::string& from) {
   } else {
     const std::string name = !a.sensor.empty() ? a.sensor : (!f.sensor.empty() ? f.sensor : "realsense-d415");
     noise = sensorPreset(name).noise;
-    from = name + (!a.sensor.empty() ? " (--sensor)" : (!f.sensor.empty() ? " (named by the input)" : " (default; pass --sensor)"));
+    from = name + (!a.sensor.empty() ? " (--sensor)"
+                                     : (!f.sensor.empty() ? " (named by the input)" : " (default; pass --sensor)"));
   }
   if (!a.no_noise_estimate) {
     const cloud::NoiseEstimate est = cloud::estimateDepthNoise(*f.cloud, noise);
@@ -147,9 +148,11 @@ void logTable(const io::FrameResult& fr, const Frame& f, size_t n_dets, const st
       << std::setprecision(1) << hp.plan.time_s << " s at " << ho.plan.speed_m_s * 1000 << " mm/s), "
       << hp.plan.skipped.size() << " skipped\n";
   for (const auto& s : hp.plan.skipped) log << "  skipped " << s.id << ": " << s.reason << "\n";
-  log << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible  cluster  pick  clear  blocked_by\n";
+  log << "  id        status                 x_m     y_m     z_m    diam_mm  sigma_mm  visible  cluster  pick  clear  "
+         "blocked_by\n";
   for (const auto& fruit : fr.fruits) {
-    log << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << toString(fruit.status) << std::right;
+    log << "  " << std::left << std::setw(9) << fruit.id << " " << std::setw(20) << toString(fruit.status)
+        << std::right;
     if (fruit.center_m) {
       const Eigen::Vector3d& c = *fruit.center_m;
       log << std::fixed << std::setprecision(3) << std::setw(8) << c.x() << std::setw(8) << c.y() << std::setw(8)
@@ -267,7 +270,8 @@ void drawProgress(size_t k, size_t n, double seconds) {
   constexpr int kWidth = 28;
   const int filled = static_cast<int>(kWidth * k / std::max<size_t>(n, 1));
   const double rate = k / std::max(seconds, 1e-9);
-  std::fprintf(stderr, "\r[%s%s] %zu/%zu  %.1f frames/s  ETA %.0f s   ", std::string(static_cast<size_t>(filled), '#').c_str(),
+  std::fprintf(stderr, "\r[%s%s] %zu/%zu  %.1f frames/s  ETA %.0f s   ",
+               std::string(static_cast<size_t>(filled), '#').c_str(),
                std::string(static_cast<size_t>(kWidth - filled), '-').c_str(), k, n, rate,
                static_cast<double>(n - k) / std::max(rate, 1e-9));
   std::fflush(stderr);
@@ -296,7 +300,8 @@ size_t analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_came
     if (sink_error) return;
     pending.emplace(i, std::make_pair(std::move(fr), std::move(line)));
     try {
-      for (auto it = pending.begin(); it != pending.end() && it->first == committed; it = pending.erase(it), ++committed) {
+      for (auto it = pending.begin(); it != pending.end() && it->first == committed;
+           it = pending.erase(it), ++committed) {
         failed += !it->second.first.error.empty();
         sink.add(it->second.first);
         if (!a.quiet) {
@@ -309,7 +314,8 @@ size_t analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_came
       next = n;  // the workers stop
       return;
     }
-    if (progress) drawProgress(committed, n, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (progress)
+      drawProgress(committed, n, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   };
   // The first detector is made here: a detector that cannot be built (a bad --model) is the
   // command's error, not every input's.
@@ -365,7 +371,8 @@ int runAnalyze(AnalyzeArgs& a) {
   if (!single && !a.detections.empty())
     throw Error("--detections applies to one input (it holds one frame's boxes); " + std::to_string(a.inputs.size()) +
                 " inputs given");
-  if (!single && !a.map_out.empty()) throw Error("--map-out applies to one input (each frame's map is in its camera frame)");
+  if (!single && !a.map_out.empty())
+    throw Error("--map-out applies to one input (each frame's map is in its camera frame)");
   std::vector<io::NamedPath> outputs = batchOutputPaths(a.outputs);
   outputs.push_back({a.map_out, "--map-out"});
   io::checkOutputPaths(inputsOf(a), outputs);
@@ -379,13 +386,15 @@ int runAnalyze(AnalyzeArgs& a) {
     std::set<std::string> names;
     for (const auto& input : a.inputs)
       if (!names.insert(report::annotatedImageName(input)).second)
-        throw Error("--images: two inputs map to one image name (" + report::annotatedImageName(input) + "); rename one");
+        throw Error("--images: two inputs map to one image name (" + report::annotatedImageName(input) +
+                    "); rename one");
   }
   if (!a.gripper_pose.empty() && a.hand_eye.empty())
     throw Error("--gripper-pose needs --hand-eye FILE (the pose maps the camera into the base frame through it)");
   if (!(a.min_radius > 0 && a.min_radius < a.max_radius && a.max_radius < 1))
     throw Error("--min-radius and --max-radius: need 0 < min < max < 1 (metres)");
-  if (!(a.map_resolution >= 0.001 && a.map_resolution <= 0.5)) throw Error("--map-resolution: must be in [0.001, 0.5] metres");
+  if (!(a.map_resolution >= 0.001 && a.map_resolution <= 0.5))
+    throw Error("--map-resolution: must be in [0.001, 0.5] metres");
   if (!(a.gripper_radius > 0 && a.gripper_radius < 1)) throw Error("--gripper-radius: must be in (0, 1) metres");
   std::optional<Pose> T_base_camera;
   if (!a.hand_eye.empty()) {
@@ -394,7 +403,8 @@ int runAnalyze(AnalyzeArgs& a) {
                                : std::optional<Pose>(poseFromXyzQuaternion(a.gripper_pose, "--gripper-pose",
                                                                            inputLimits().max_pose_translation_m));
     const io::HandEyeFile he = io::readHandEyeYaml(a.hand_eye);
-    T_base_camera = cameraInBase(he.mode, he.T, T_base_gripper, a.hand_eye, "--gripper-pose (T_base_gripper, tx ty tz qx qy qz qw)");
+    T_base_camera = cameraInBase(he.mode, he.T, T_base_gripper, a.hand_eye,
+                                 "--gripper-pose (T_base_gripper, tx ty tz qx qy qz qw)");
   }
   if (single) return analyzeSingle(a, T_base_camera);
   double seconds = 0;
@@ -407,8 +417,7 @@ int runAnalyze(AnalyzeArgs& a) {
     std::cout << " (shard " << shard_info.index << "/" << shard_info.count << " of " << shard_info.inputs_total << ")";
   std::cout << ", " << n - failed << " analysed, " << failed << " failed in " << std::fixed << std::setprecision(2)
             << seconds << " s (" << std::setprecision(1) << static_cast<double>(n) / std::max(seconds, 1e-9)
-            << " frames/s on " << a.jobs << " job"
-            << (a.jobs > 1 ? "s" : "") << ")";
+            << " frames/s on " << a.jobs << " job" << (a.jobs > 1 ? "s" : "") << ")";
   if (!a.outputs.out.empty()) std::cout << "; results: " << a.outputs.out;
   if (!a.outputs.csv.empty()) std::cout << "; fruits: " << a.outputs.csv;
   std::cout << "\n";
@@ -419,22 +428,26 @@ int runAnalyze(AnalyzeArgs& a) {
 
 void addAnalyze(CLI::App& app, Runner& run) {
   auto a = std::make_shared<AnalyzeArgs>();
-  CLI::App* cmd = app.add_subcommand("analyze", "Locate and size every detected apple in frame directories or organized PCDs");
+  CLI::App* cmd =
+      app.add_subcommand("analyze", "Locate and size every detected apple in frame directories or organized PCDs");
   cmd->add_option("inputs", a->inputs,
-                  "RGB-D frame directories, organized .pcd files, directories of them, or quoted globs (one keeps the full report)");
+                  "RGB-D frame directories, organized .pcd files, directories of them, or quoted globs (one keeps the "
+                  "full report)");
   cmd->add_option("--list", a->list, "A file of inputs, one per line (blank lines and # comments skipped)");
   addBatchOutputOptions(cmd, a->outputs);
   cmd->add_option("--images", a->images, "Directory for an annotated PNG per frame (created when missing)");
-  cmd->add_option("--shard", a->shard, "Analyse shard K of N of the sorted inputs (K/N); merge with `pomona report merge`");
+  cmd->add_option("--shard", a->shard,
+                  "Analyse shard K of N of the sorted inputs (K/N); merge with `pomona report merge`");
   cmd->add_option("--jobs", a->jobs, "Inputs analysed in parallel")->capture_default_str()->check(CLI::Range(1, 256));
   cmd->add_flag("--quiet", a->quiet, "No per-input lines and no progress (the summary line stays)");
   cmd->add_option("--detections", a->detections, "Detections JSON (box_xyxy_px per apple); default: run --detector");
   cmd->add_option("--intrinsics", a->intrinsics, "Intrinsics YAML for a PCD input (default: recovered from the grid)");
   cmd->add_option("--min-radius", a->min_radius, "Smallest plausible apple radius, metres")->capture_default_str();
   cmd->add_option("--max-radius", a->max_radius, "Largest plausible apple radius, metres")->capture_default_str();
-  cmd->add_option("--sensor", a->sensor,
-                  "Depth sensor preset for the noise model (" + sensorPresetNames() +
-                      "); default: the input's own (intrinsics.yaml 'sensor', a PCD '# sensor:' comment), else realsense-d415");
+  cmd->add_option(
+      "--sensor", a->sensor,
+      "Depth sensor preset for the noise model (" + sensorPresetNames() +
+          "); default: the input's own (intrinsics.yaml 'sensor', a PCD '# sensor:' comment), else realsense-d415");
   cmd->add_option("--depth-noise", a->depth_noise,
                   "Depth noise sigma(z) = A + B z^2 (metres): A B, instead of a sensor preset")
       ->expected(2);
@@ -444,7 +457,8 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_option("--gripper-radius", a->gripper_radius, "Approach corridor radius, metres")->capture_default_str();
   cmd->add_option("--map-out", a->map_out, "Write the obstacle octree (.ot)");
   cmd->add_option("--hand-eye", a->hand_eye, "Hand-eye result YAML: fruits also in the arm base frame (center_base_m)");
-  cmd->add_option("--gripper-pose", a->gripper_pose, "T_base_gripper at capture, tx ty tz qx qy qz qw (eye-in-hand)")->expected(7);
+  cmd->add_option("--gripper-pose", a->gripper_pose, "T_base_gripper at capture, tx ty tz qx qy qz qw (eye-in-hand)")
+      ->expected(7);
   addDetectorOptions(cmd, a->det);
   cmd->callback([a, &run] { run = [a] { return runAnalyze(*a); }; });
 }

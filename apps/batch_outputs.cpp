@@ -94,7 +94,8 @@ void BatchSink::finish(const io::ShardInfo& shard, std::ostream& log) {
       p.frame = located > 0 && in_base == located ? report::PlyFrame::kBase : report::PlyFrame::kCamera;
     }
     report::writeApplesPly(o_.ply, ply_, cloud_, p);
-    log << "ply: " << o_.ply << " (" << (p.frame == report::PlyFrame::kBase ? "arm base frame" : "camera frame") << ")\n";
+    log << "ply: " << o_.ply << " (" << (p.frame == report::PlyFrame::kBase ? "arm base frame" : "camera frame")
+        << ")\n";
   }
 }
 

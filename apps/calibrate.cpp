@@ -42,7 +42,8 @@ void writeResidualPlot(const std::string& path, const calib::HandEyeResult& r) {
                   r.views[i].used ? cv::Scalar(180, 120, 40) : cv::Scalar(40, 40, 220), cv::FILLED);
     cv::putText(img, std::to_string(i), {x + 8, h - margin + 16}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0));
   }
-  cv::line(img, {margin, ypx(r.rms_reprojection_px)}, {img.cols - margin, ypx(r.rms_reprojection_px)}, cv::Scalar(0, 150, 0), 1);
+  cv::line(img, {margin, ypx(r.rms_reprojection_px)}, {img.cols - margin, ypx(r.rms_reprojection_px)},
+           cv::Scalar(0, 150, 0), 1);
   char title[160];
   std::snprintf(title, sizeof title, "RMS per view, px (line: all, %.2f)", r.rms_reprojection_px);
   cv::putText(img, title, {margin, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
@@ -59,10 +60,12 @@ struct PoseFileArgs {
 
 void addPoseFileOptions(CLI::App* cmd, PoseFileArgs& a) {
   cmd->add_option("--images", a.images, "Directory of board images named in the poses CSV")->required();
-  cmd->add_option("--poses", a.poses, "Robot poses CSV: image,tx,ty,tz,qx,qy,qz,qw (T_base_gripper, metres)")->required();
+  cmd->add_option("--poses", a.poses, "Robot poses CSV: image,tx,ty,tz,qx,qy,qz,qw (T_base_gripper, metres)")
+      ->required();
   cmd->add_option("--board", a.board, "Board YAML: type, cols, rows (inner corners), square_m")->required();
   cmd->add_option("--intrinsics", a.intrinsics, "Camera intrinsics YAML")->required();
-  cmd->add_flag("--poses-inverted", a.poses_inverted, "The CSV rows are T_gripper_base (the inverse of what is expected)");
+  cmd->add_flag("--poses-inverted", a.poses_inverted,
+                "The CSV rows are T_gripper_base (the inverse of what is expected)");
   cmd->add_option("--quaternion-order", a.quaternion_order, "Order of the four quaternion columns: xyzw or wxyz")
       ->check(CLI::IsMember({"xyzw", "wxyz"}))
       ->capture_default_str();
@@ -113,7 +116,8 @@ std::vector<double> parseNumberList(const std::string& text, const std::string& 
 
 Pose parsePoseGuess(const std::string& text, const std::string& flag) {
   const std::vector<double> v = parseNumberList(text, flag, "x,y,z[,rx,ry,rz] in metres and radians");
-  if (v.size() != 3 && v.size() != 6) throw Error(flag + ": expected 3 or 6 numbers (x,y,z[,rx,ry,rz]), got " + std::to_string(v.size()));
+  if (v.size() != 3 && v.size() != 6)
+    throw Error(flag + ": expected 3 or 6 numbers (x,y,z[,rx,ry,rz]), got " + std::to_string(v.size()));
   Pose T = Pose::Identity();
   T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
   if (v.size() == 6) T.linear() = calib::rotationFromVector({v[3], v[4], v[5]});
@@ -130,8 +134,8 @@ struct HandEyeArgs {
 };
 
 // Prints the n poses suggestNextPoses finds, as poses-CSV rows with their predicted sigmas.
-void printSuggestedPoses(const std::vector<calib::HandEyeView>& views, const calib::HandEyeResult& r, const Intrinsics& K,
-                         const calib::BoardDefinition& board, int n) {
+void printSuggestedPoses(const std::vector<calib::HandEyeView>& views, const calib::HandEyeResult& r,
+                         const Intrinsics& K, const calib::BoardDefinition& board, int n) {
   const auto next = calib::suggestNextPoses(views, r, K, board, n);
   if (next.empty()) {
     std::cout << "no feasible next pose found near the given ones (board in view, gripper within 0.1 m of the "
@@ -155,13 +159,16 @@ int runHandEye(const HandEyeArgs& a) {
   const Intrinsics& K = in.K;
   calib::HandEyeOptions o;
   o.mode = calib::parseHandEyeMode(a.mode);
-  if (a.objective == "reprojection") o.objective = calib::HandEyeObjective::reprojection;
-  else if (a.objective != "pose") throw Error("--objective must be pose or reprojection");
+  if (a.objective == "reprojection")
+    o.objective = calib::HandEyeObjective::reprojection;
+  else if (a.objective != "pose")
+    throw Error("--objective must be pose or reprojection");
   const calib::HandEyeResult r = calib::solveHandEye(views, K, o);
-  std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, " << in.skipped.size()
-            << " without\n";
+  std::cout << std::fixed << std::setprecision(3) << "views: " << views.size() << " with the board, "
+            << in.skipped.size() << " without\n";
   if (r.solved)
-    for (const auto& v : r.views) std::cout << "  " << v.name << ": RMS " << v.rms_px << " px" << (v.used ? "" : "  REJECTED") << "\n";
+    for (const auto& v : r.views)
+      std::cout << "  " << v.name << ": RMS " << v.rms_px << " px" << (v.used ? "" : "  REJECTED") << "\n";
   for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
   // A fit the sensors cannot explain is a mistake in the inputs: say which, write nothing.
   if (r.solved) {
@@ -170,8 +177,10 @@ int runHandEye(const HandEyeArgs& a) {
       std::cout << "implausible fit: " << d.why << "\nreadings tried:\n" << std::setprecision(2);
       for (const auto& alt : d.alternatives) {
         std::cout << "  " << alt.description << ": ";
-        if (alt.ok) std::cout << "RMS " << alt.rms_px << " px" << (alt.plausible ? "" : " (still implausible)") << "\n";
-        else std::cout << "no solution\n";
+        if (alt.ok)
+          std::cout << "RMS " << alt.rms_px << " px" << (alt.plausible ? "" : " (still implausible)") << "\n";
+        else
+          std::cout << "no solution\n";
       }
       if (!a.force) throw Error(d.message + " (nothing written; --force writes the result anyway)");
       std::cout << "warning: " << d.message << " (written anyway: --force)\n";
@@ -197,7 +206,8 @@ int runHandEye(const HandEyeArgs& a) {
 
 void addHandEye(CLI::App* cal, Runner& run) {
   auto a = std::make_shared<HandEyeArgs>();
-  CLI::App* he = cal->add_subcommand("handeye", "Hand-eye calibration (eye-in-hand or eye-to-hand) from board images and robot poses");
+  CLI::App* he = cal->add_subcommand(
+      "handeye", "Hand-eye calibration (eye-in-hand or eye-to-hand) from board images and robot poses");
   addPoseFileOptions(he, a->files);
   he->add_option("--mode", a->mode, "eye-in-hand or eye-to-hand")->required();
   he->add_option("--objective", a->objective, "pose (default) or reprojection")->capture_default_str();
@@ -216,16 +226,21 @@ void addPlan(CLI::App* cal, Runner& run) {
     int views = 12;
   };
   auto pa = std::make_shared<PlanArgs>();
-  CLI::App* plan = cal->add_subcommand("plan", "Propose the robot poses of a new hand-eye set (the most informative views)");
+  CLI::App* plan =
+      cal->add_subcommand("plan", "Propose the robot poses of a new hand-eye set (the most informative views)");
   plan->add_option("--board", pa->board, "Board YAML")->required();
   plan->add_option("--intrinsics", pa->intrinsics, "Camera intrinsics YAML")->required();
   plan->add_option("--mode", pa->mode, "eye-in-hand or eye-to-hand")->required();
   plan->add_option("--camera-guess", pa->camera_guess,
                    "Rough camera pose x,y,z[,rx,ry,rz] (metres, rotation vector in radians): T_gripper_camera "
-                   "(eye-in-hand) or T_base_camera (eye-to-hand)")->required();
+                   "(eye-in-hand) or T_base_camera (eye-to-hand)")
+      ->required();
   plan->add_option("--board-guess", pa->board_guess,
-                   "Rough board pose x,y,z[,rx,ry,rz]: T_base_board (eye-in-hand) or T_gripper_board (eye-to-hand)")->required();
-  plan->add_option("--workspace", pa->workspace, "Gripper position box xmin,ymin,zmin,xmax,ymax,zmax (metres, base frame)")->required();
+                   "Rough board pose x,y,z[,rx,ry,rz]: T_base_board (eye-in-hand) or T_gripper_board (eye-to-hand)")
+      ->required();
+  plan->add_option("--workspace", pa->workspace,
+                   "Gripper position box xmin,ymin,zmin,xmax,ymax,zmax (metres, base frame)")
+      ->required();
   plan->add_option("--views", pa->views, "Number of poses")->check(CLI::Range(3, 100))->capture_default_str();
   plan->add_option("--out", pa->out, "Poses CSV to write (image,tx,ty,tz,qx,qy,qz,qw; images view_NN.png)")->required();
   plan->callback([pa, &run] {
@@ -234,10 +249,12 @@ void addPlan(CLI::App* cal, Runner& run) {
       const calib::BoardDefinition board = io::readBoardYaml(pa->board, inputLimits());
       const Intrinsics K = io::readIntrinsicsYaml(pa->intrinsics).intrinsics;
       const calib::HandEyeMode mode = calib::parseHandEyeMode(pa->mode);
-      const Pose X = parsePoseGuess(pa->camera_guess, "--camera-guess"), Y = parsePoseGuess(pa->board_guess, "--board-guess");
+      const Pose X = parsePoseGuess(pa->camera_guess, "--camera-guess"),
+                 Y = parsePoseGuess(pa->board_guess, "--board-guess");
       calib::PosePlanOptions po;
       {
-        const std::vector<double> w = parseNumberList(pa->workspace, "--workspace", "xmin,ymin,zmin,xmax,ymax,zmax in metres");
+        const std::vector<double> w =
+            parseNumberList(pa->workspace, "--workspace", "xmin,ymin,zmin,xmax,ymax,zmax in metres");
         if (w.size() != 6) throw Error("--workspace: expected 6 numbers xmin,ymin,zmin,xmax,ymax,zmax");
         po.workspace_min = Eigen::Vector3d(w[0], w[1], w[2]);
         po.workspace_max = Eigen::Vector3d(w[3], w[4], w[5]);
@@ -247,7 +264,8 @@ void addPlan(CLI::App* cal, Runner& run) {
       const auto poses = calib::planPoses(mode, X, Y, K, board, pa->views, {}, po);
       if (static_cast<int>(poses.size()) < pa->views)
         throw Error("only " + std::to_string(poses.size()) + " feasible poses found for " + std::to_string(pa->views) +
-                    " views: is the board within 0.35-0.8 m of the camera inside the workspace? (check --workspace and the guesses)");
+                    " views: is the board within 0.35-0.8 m of the camera inside the workspace? (check --workspace and "
+                    "the guesses)");
       std::vector<io::RobotPose> rows;
       for (size_t k = 0; k < poses.size(); ++k) {
         char name[32];
@@ -262,7 +280,6 @@ void addPlan(CLI::App* cal, Runner& run) {
       return 0;
     };
   });
-
 }
 
 void addCheck(CLI::App* cal, Runner& run) {
@@ -277,7 +294,8 @@ void addCheck(CLI::App* cal, Runner& run) {
   CLI::App* check = cal->add_subcommand("check", "Check a stored hand-eye calibration against fresh board views");
   addPoseFileOptions(check, ca->files);
   check->add_option("--calibration", ca->calibration, "Hand-eye result YAML (from calibrate handeye)")->required();
-  check->add_flag("--board-unmoved", ca->board_unmoved, "The board is where it was at calibration: use its stored pose");
+  check->add_flag("--board-unmoved", ca->board_unmoved,
+                  "The board is where it was at calibration: use its stored pose");
   check->add_option("--tolerance-px", ca->tolerance_px,
                     "Median prediction error that counts as drift (default: 3x the calibration's RMS, at least 2 px)");
   check->callback([ca, &run] {
@@ -287,8 +305,8 @@ void addCheck(CLI::App* cal, Runner& run) {
       const io::HandEyeImageSet in = loadHandEyeInputs(ca->files, {});
       if (ca->board_unmoved && !cal_file.has_board)
         throw Error(ca->calibration + ": no stored board pose (T_base_board / T_gripper_board) for --board-unmoved");
-      const calib::HandEyeCheck c =
-          calib::checkHandEye(in.views, in.K, cal_file.mode, cal_file.T, ca->board_unmoved ? &cal_file.T_board : nullptr);
+      const calib::HandEyeCheck c = calib::checkHandEye(in.views, in.K, cal_file.mode, cal_file.T,
+                                                        ca->board_unmoved ? &cal_file.T_board : nullptr);
       const double tol = ca->tolerance_px > 0 ? ca->tolerance_px : std::max(2.0, 3 * cal_file.rms_reprojection_px);
       std::cout << std::fixed << std::setprecision(2);
       for (const auto& v : c.views) std::cout << "  " << v.name << ": " << v.rms_px << " px, " << v.mean_mm << " mm\n";
@@ -296,14 +314,14 @@ void addCheck(CLI::App* cal, Runner& run) {
                 << (c.board_refit ? "board pose re-estimated" : "stored board pose") << "): median " << c.median_rms_px
                 << " px / " << c.median_mm << " mm, worst " << c.max_rms_px << " px; tolerance " << tol << " px\n";
       if (c.median_rms_px > tol) {
-        std::cout << "DRIFT: the stored calibration no longer predicts the views (mount moved or knocked?): recalibrate\n";
+        std::cout
+            << "DRIFT: the stored calibration no longer predicts the views (mount moved or knocked?): recalibrate\n";
         return 3;
       }
       std::cout << "OK: the stored calibration holds\n";
       return 0;
     };
   });
-
 }
 
 void addCamera(CLI::App* cal, Runner& run) {
@@ -326,8 +344,9 @@ void addCamera(CLI::App* cal, Runner& run) {
       for (const auto& s : cc.skipped) std::cout << "  " << s.image << ": skipped (" << s.reason << ")\n";
       const Intrinsics& K = cc.calibration.intrinsics;
       io::writeIntrinsicsYaml(c->out, K, 0.001);
-      std::cout << std::fixed << std::setprecision(2) << cc.calibration.n_views << " views, RMS " << cc.calibration.rms_px << " px: fx " << K.fx << " fy "
-                << K.fy << " cx " << K.cx << " cy " << K.cy << "\nresult: " << c->out << "\n";
+      std::cout << std::fixed << std::setprecision(2) << cc.calibration.n_views << " views, RMS "
+                << cc.calibration.rms_px << " px: fx " << K.fx << " fy " << K.fy << " cx " << K.cx << " cy " << K.cy
+                << "\nresult: " << c->out << "\n";
       return 0;
     };
   });

@@ -22,7 +22,7 @@ void addDetect(CLI::App& app, Runner& run);
 void addEval(CLI::App& app, Runner& run);
 void addCalibrate(CLI::App& app, Runner& run);
 void addConfig(CLI::App& app, Runner& run);
-void addReport(CLI::App& app, Runner& run);  // report.cpp: report merge
+void addReport(CLI::App& app, Runner& run);              // report.cpp: report merge
 void addCalibrateArm(CLI::App* calibrate, Runner& run);  // calibrate_arm.cpp
 
 }  // namespace pomona::app

@@ -44,9 +44,12 @@ void addDetect(CLI::App& app, Runner& run) {
         all.push_back(std::move(im));
       }
       if (!a->out.empty()) {
-        if (dir) io::writeDetectionsJson(a->out, all);
-        else io::writeDetectionsJson(a->out, all.front().detections);
-        std::cout << total << " detections in " << files.size() << " image(s) (" << detector->name() << "): " << a->out << "\n";
+        if (dir)
+          io::writeDetectionsJson(a->out, all);
+        else
+          io::writeDetectionsJson(a->out, all.front().detections);
+        std::cout << total << " detections in " << files.size() << " image(s) (" << detector->name() << "): " << a->out
+                  << "\n";
       }
       return 0;
     };

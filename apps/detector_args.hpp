@@ -13,7 +13,9 @@ using DetectorArgs = detect::DetectorConfig;
 
 void addDetectorOptions(CLI::App* cmd, DetectorArgs& a);
 // Errors name the command-line flags (--score, --model, ...).
-inline std::unique_ptr<detect::Detector> makeDetectorFromFlags(const DetectorArgs& a) { return detect::makeDetector(a, "--"); }
+inline std::unique_ptr<detect::Detector> makeDetectorFromFlags(const DetectorArgs& a) {
+  return detect::makeDetector(a, "--");
+}
 using detect::defaultScoreThreshold;
 
 }  // namespace pomona::app

@@ -39,7 +39,8 @@ size_t mergeShards(const std::vector<std::string>& paths, BatchSink& sink, size_
                   std::to_string(r.frames.size()) + " frames but its block of the " + std::to_string(total) +
                   " inputs has " + std::to_string(expected) + " (an incomplete or edited file?)");
     if (!path_of.emplace(r.shard.index, p).second)
-      throw Error(p + ": shard " + std::to_string(r.shard.index) + " given twice (also " + path_of[r.shard.index] + ")");
+      throw Error(p + ": shard " + std::to_string(r.shard.index) + " given twice (also " + path_of[r.shard.index] +
+                  ")");
   }
   for (int k = 1; k <= count; ++k)
     if (!path_of.count(k))

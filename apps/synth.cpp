@@ -27,12 +27,15 @@ void addSynthCalib(CLI::App* parent, Runner& run) {
   cmd->add_option("--mode", a->mode, "eye-in-hand or eye-to-hand")->capture_default_str();
   cmd->add_option("--camera", a->camera, "Camera model")->capture_default_str();
   cmd->add_option("--views", a->views, "Number of robot poses / images")->capture_default_str();
-  cmd->add_option("--board", a->board, "chessboard (9x6 inner corners, 30 mm) or charuco (same, 22 mm DICT_4X4_50 markers)")
+  cmd->add_option("--board", a->board,
+                  "chessboard (9x6 inner corners, 30 mm) or charuco (same, 22 mm DICT_4X4_50 markers)")
       ->check(CLI::IsMember({"chessboard", "charuco"}))
       ->capture_default_str();
   cmd->add_option("--seed", a->seed, "Random seed")->capture_default_str();
-  cmd->add_option("--robot-rotation-noise", a->robot_rot, "Robot pose noise, radians per axis (1 sigma)")->capture_default_str();
-  cmd->add_option("--robot-translation-noise", a->robot_trans, "Robot pose noise, metres per axis")->capture_default_str();
+  cmd->add_option("--robot-rotation-noise", a->robot_rot, "Robot pose noise, radians per axis (1 sigma)")
+      ->capture_default_str();
+  cmd->add_option("--robot-translation-noise", a->robot_trans, "Robot pose noise, metres per axis")
+      ->capture_default_str();
   cmd->add_option("--grey-noise", a->grey_noise, "Image noise, grey levels (1 sigma)")->capture_default_str();
   cmd->add_option("--out", a->out, "Output directory (new or empty, unless --force)")->required();
   cmd->add_flag("--force", a->force, "Write into a non-empty --out directory, replacing files of the same names");
@@ -81,11 +84,13 @@ void addSynth(CLI::App& app, Runner& run) {
   cmd->add_option("--distance", a->distance, "Apple depth range MIN MAX in metres")->expected(2)->capture_default_str();
   cmd->add_option("--occlusion", a->occlusion, "Maximum leaf cover per apple, 0..0.9")->capture_default_str();
   cmd->add_option("--background", a->background, "sky (ground + sky), hedge, none")->capture_default_str();
-  cmd->add_option("--leaves-per-apple", a->leaves_per_apple, "Leaves scattered over the canopy per apple, 0..50")->capture_default_str();
+  cmd->add_option("--leaves-per-apple", a->leaves_per_apple, "Leaves scattered over the canopy per apple, 0..50")
+      ->capture_default_str();
   cmd->add_option("--branches", a->branches, "Branches from the trunk, 0..50")->capture_default_str();
   cmd->add_option("--wires", a->wires, "Trellis wires across the canopy, 0..20")->capture_default_str();
   cmd->add_option("--posts", a->posts, "Posts, 0..10")->capture_default_str();
-  cmd->add_option("--green-wood", a->green_wood, "Share of branches, trunk and wires painted leaf-green (moss, coating), 0..1")
+  cmd->add_option("--green-wood", a->green_wood,
+                  "Share of branches, trunk and wires painted leaf-green (moss, coating), 0..1")
       ->capture_default_str();
   std::string art_names = "none";
   for (const auto& n : sim::artefactNames()) art_names += ", " + n;
@@ -117,7 +122,8 @@ void addSynth(CLI::App& app, Runner& run) {
       for (const auto& t : r.truth) visible += t.visible_px > 0;
       std::cout << "wrote " << a->out << ": " << camera.name << " " << camera.intrinsics.width << "x"
                 << camera.intrinsics.height << ", " << scene.apples.size() << " apples (" << visible << " visible), "
-                << scene.leaves.size() << " leaves, " << scene.branches.size() << " rigid (trunk, branches, wires, posts)\n";
+                << scene.leaves.size() << " leaves, " << scene.branches.size()
+                << " rigid (trunk, branches, wires, posts)\n";
       return 0;
     };
   });

@@ -51,7 +51,7 @@ DataSet loadValidation(const std::string& dir, const std::set<std::string>& val)
     photos.insert(photo);
     d.images.push_back(io::readColorImage((fs::path(dir) / "images" / (n + ".jpg")).string()));
     d.truth.push_back(io::readYoloLabels((fs::path(dir) / "labels" / (n + ".txt")).string(), d.images.back().width,
-                                             d.images.back().height));
+                                         d.images.back().height));
     d.n_truth += d.truth.back().size();
   }
   d.n_photos = photos.size();
@@ -106,7 +106,8 @@ void fragmentsAndMerges(const std::vector<std::vector<Detection2D>>& pred, const
                         double threshold, size_t* fragments, size_t* merges) {
   *fragments = *merges = 0;
   auto inter = [](const Box& a, const Box& b) {
-    return std::max(0.0, std::min(a.x1, b.x1) - std::max(a.x0, b.x0)) * std::max(0.0, std::min(a.y1, b.y1) - std::max(a.y0, b.y0));
+    return std::max(0.0, std::min(a.x1, b.x1) - std::max(a.x0, b.x0)) *
+           std::max(0.0, std::min(a.y1, b.y1) - std::max(a.y0, b.y0));
   };
   for (size_t i = 0; i < truth.size(); ++i)
     for (const auto& d : pred[i]) {
@@ -120,8 +121,10 @@ void fragmentsAndMerges(const std::vector<std::vector<Detection2D>>& pred, const
         covered += in >= 0.5 * t.area();
       }
       if (best < 0.1 || best >= 0.5) continue;
-      if (covered >= 2) ++*merges;
-      else if (inside >= 0.8) ++*fragments;
+      if (covered >= 2)
+        ++*merges;
+      else if (inside >= 0.8)
+        ++*fragments;
     }
 }
 
@@ -139,7 +142,8 @@ void stitchFrames(const DataSet& d, std::vector<ColorImage>* frames, std::vector
       for (int y = 0; y < std::min(c.height, 720); ++y)
         for (int x = 0; x < std::min(c.width, 640); ++x)
           for (int ch = 0; ch < 3; ++ch)
-            f.bgr[(static_cast<size_t>(y) * 1280 + ox + x) * 3 + ch] = c.bgr[(static_cast<size_t>(y) * c.width + x) * 3 + ch];
+            f.bgr[(static_cast<size_t>(y) * 1280 + ox + x) * 3 + ch] =
+                c.bgr[(static_cast<size_t>(y) * c.width + x) * 3 + ch];
       for (const Box& b : d.truth[i + k]) t.push_back({b.x0 + ox, b.y0, b.x1 + ox, b.y1});
     }
     frames->push_back(std::move(f));
@@ -169,10 +173,11 @@ void tiledFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
   if (frames.empty()) return;
   size_t n_truth = 0;
   for (const auto& t : truth) n_truth += t.size();
-  std::printf("\n### %s, 1280x720 frames (two crops side by side): %zu frames, %zu labelled apples\n\n| built-in model | "
-              "passes per frame | AP50 | precision | recall | F1 | recall < 32 px | 32-64 px | >= 64 px | ms per frame |\n"
-              "|---|---|---|---|---|---|---|---|---|---|\n",
-              d.name.c_str(), frames.size(), n_truth);
+  std::printf(
+      "\n### %s, 1280x720 frames (two crops side by side): %zu frames, %zu labelled apples\n\n| built-in model | "
+      "passes per frame | AP50 | precision | recall | F1 | recall < 32 px | 32-64 px | >= 64 px | ms per frame |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n",
+      d.name.c_str(), frames.size(), n_truth);
   for (detect::TilingMode mode : {detect::TilingMode::off, detect::TilingMode::automatic}) {
     detect::OnnxYoloOptions o = builtin;
     o.tiling.mode = mode;
@@ -182,7 +187,8 @@ void tiledFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
     e.timed->detect(frames.front());
     const auto t0 = std::chrono::steady_clock::now();
     for (const auto& im : frames) e.timed->detect(im);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / frames.size();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / frames.size();
     const auto m = detect::evaluateDetections(pred, truth, e.threshold);
     const size_t passes = static_cast<const detect::OnnxYoloDetector&>(*e.timed).passesFor(1280, 720).size();
     std::printf("| %s | %zu | %.3f | %.3f | %.3f | %.3f", e.name.c_str(), passes, m.ap50, m.precision, m.recall, m.f1);
@@ -205,7 +211,8 @@ int main(int argc, char** argv) {
   std::vector<int> sizes;
   app.add_option("--data", data, "YOLO data set directories (images/, labels/)")->capture_default_str();
   app.add_option("--split", split, "Training record with val_photos")->capture_default_str();
-  app.add_option("--compare", compare, "Another applenet ONNX to score beside the built-in one (e.g. the previous model)");
+  app.add_option("--compare", compare,
+                 "Another applenet ONNX to score beside the built-in one (e.g. the previous model)");
   app.add_option("--sizes", sizes, "Extra input sizes for the built-in model (multiples of 32)");
   CLI11_PARSE(app, argc, argv);
   cv::setNumThreads(1);  // latency on one core
@@ -230,29 +237,33 @@ int main(int argc, char** argv) {
     detect::OnnxYoloOptions o = builtin;
     o.model_path = compare;
     o.layout = detect::YoloLayout::automatic;
-    entries.push_back(onnxEntry(fs::path(compare).filename().string() + ", " + std::to_string(o.input_width) + " px", o));
+    entries.push_back(
+        onnxEntry(fs::path(compare).filename().string() + ", " + std::to_string(o.input_width) + " px", o));
   }
   detect::ColourDetectorOptions c;
   const double c_thr = c.detect.score_threshold;
   auto c_timed = std::make_unique<detect::ColourDetector>(c);
   c.detect.score_threshold = 0.001;
-  entries.push_back({"colour fallback (no weights)", std::make_unique<detect::ColourDetector>(c), std::move(c_timed), c_thr});
+  entries.push_back(
+      {"colour fallback (no weights)", std::make_unique<detect::ColourDetector>(c), std::move(c_timed), c_thr});
 
-  std::printf("# Detection benchmark\n\nValidation crops (640x640) of the held-out photos in %s; one core "
-              "(cv::setNumThreads(1)); latency at the operating score threshold, decoded image in memory to boxes out; "
-              "recall by the labelled apple's longer side at the operating threshold, IoU 0.5.\n",
-              fs::path(split).filename().string().c_str());
+  std::printf(
+      "# Detection benchmark\n\nValidation crops (640x640) of the held-out photos in %s; one core "
+      "(cv::setNumThreads(1)); latency at the operating score threshold, decoded image in memory to boxes out; "
+      "recall by the labelled apple's longer side at the operating threshold, IoU 0.5.\n",
+      fs::path(split).filename().string().c_str());
   for (const auto& dir : data) {
     const DataSet d = loadValidation(dir, val);
     if (d.images.empty()) {
       std::printf("\n## %s: no validation crops (none of its photos is in the split)\n", d.name.c_str());
       continue;
     }
-    std::printf("\n## %s: %zu crops from %zu photos, %zu labelled apples\n\n| detector | AP50 | precision | recall | F1 | "
-                "score threshold | recall < 24 px | 24-32 px | 32-64 px | >= 64 px | alone | touching (IoU < 0.1) | "
-                "overlapping | fragments / merges per 100 apples | ms per image |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
-                d.name.c_str(), d.images.size(), d.n_photos, d.n_truth);
+    std::printf(
+        "\n## %s: %zu crops from %zu photos, %zu labelled apples\n\n| detector | AP50 | precision | recall | F1 | "
+        "score threshold | recall < 24 px | 24-32 px | 32-64 px | >= 64 px | alone | touching (IoU < 0.1) | "
+        "overlapping | fragments / merges per 100 apples | ms per image |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        d.name.c_str(), d.images.size(), d.n_photos, d.n_truth);
     for (auto& e : entries) {
       std::vector<std::vector<Detection2D>> pred;
       for (const auto& im : d.images) pred.push_back(e.ranked->detect(im));

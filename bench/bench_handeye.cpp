@@ -30,8 +30,7 @@ namespace {
 const calib::ClosedFormMethod kCv[] = {calib::ClosedFormMethod::tsai, calib::ClosedFormMethod::park,
                                        calib::ClosedFormMethod::horaud, calib::ClosedFormMethod::andreff,
                                        calib::ClosedFormMethod::daniilidis};
-const char* kNames[] = {"pomona", "cv tsai", "cv park", "cv horaud", "cv andreff", "cv daniilidis",
-                        "Cramér–Rao bound"};
+const char* kNames[] = {"pomona", "cv tsai", "cv park", "cv horaud", "cv andreff", "cv daniilidis", "Cramér–Rao bound"};
 constexpr int kRows = 7;  // the bound last
 
 double pct(std::vector<double> v, double p) {
@@ -99,10 +98,11 @@ void print(const std::string& label, const char* mode, const Row& row) {
   const double park_r = pct(row.rot_deg[2], 0.5), park_t = pct(row.trans_mm[2], 0.5);
   for (int m = 0; m < kRows; ++m) {
     if (row.rot_deg[m].empty()) continue;
-    std::printf("| %s | %s | %s | %.4f | %.4f | %.3f | %.3f | %.2f / %.2f | %s |\n", label.c_str(), mode, kNames[m],
-                pct(row.rot_deg[m], 0.5), pct(row.rot_deg[m], 0.95), pct(row.trans_mm[m], 0.5), pct(row.trans_mm[m], 0.95),
-                pct(row.rot_deg[m], 0.5) / park_r, pct(row.trans_mm[m], 0.5) / park_t,
-                m == 0 ? (pctString(row.covered, row.n_cov) + " % (" + std::to_string(row.failed) + " failed)").c_str() : "-");
+    std::printf(
+        "| %s | %s | %s | %.4f | %.4f | %.3f | %.3f | %.2f / %.2f | %s |\n", label.c_str(), mode, kNames[m],
+        pct(row.rot_deg[m], 0.5), pct(row.rot_deg[m], 0.95), pct(row.trans_mm[m], 0.5), pct(row.trans_mm[m], 0.95),
+        pct(row.rot_deg[m], 0.5) / park_r, pct(row.trans_mm[m], 0.5) / park_t,
+        m == 0 ? (pctString(row.covered, row.n_cov) + " % (" + std::to_string(row.failed) + " failed)").c_str() : "-");
   }
   g_summary.push_back({label, mode, pct(row.rot_deg[0], 0.5) / park_r, pct(row.trans_mm[0], 0.5) / park_t,
                        pct(row.rot_deg[0], 0.5) / pct(row.rot_deg[kRows - 1], 0.5),
@@ -132,7 +132,8 @@ void runRegime(const Regime& g, int trials) {
       addTrial(set, &row);
       std::vector<Eigen::Matrix<double, 6, 6>> cam_cov;
       if (g.pnp)
-        for (const auto& C : set.T_camera_board_true) cam_cov.push_back(bench::pnpCovariance(set.K, C, set.board.objectPoints(), g.pixel_px));
+        for (const auto& C : set.T_camera_board_true)
+          cam_cov.push_back(bench::pnpCovariance(set.K, C, set.board.objectPoints(), g.pixel_px));
       addBound(set, {g.robot_rad, g.robot_m, g.pnp ? 0 : g.camera_rad, g.pnp ? 0 : g.camera_m}, o.seed, &row, cam_cov);
     }
     print(g.label, calib::toString(mode).c_str(), row);
@@ -144,12 +145,15 @@ void runRegime(const Regime& g, int trials) {
 // 10 views solved; reported: the solver's translation sigma of X (norm of the per-axis sigmas),
 // its translation error, and the sigma predicted from the truth.
 void runSuggestion(int trials) {
-  std::printf("\n## Next-pose suggestion (issue 14)\n\n%d sets per mode: 6 views (robot 1 mrad / 1 mm, PnP from 0.3 px "
-              "corners), then 4 views suggested by `suggestNextPoses` or 4 drawn at random from the same feasible "
-              "candidates (board in view, gripper in the workspace), observed with the same noise and solved with all "
-              "10 views. Medians over sets.\n\n"
-              "| mode | 4 added poses | sigma t_X mm (solver) | error t_X mm | sigma t_X mm (from truth) | sigma r_X mrad (solver) |\n"
-              "|---|---|---|---|---|---|\n", trials);
+  std::printf(
+      "\n## Next-pose suggestion (issue 14)\n\n%d sets per mode: 6 views (robot 1 mrad / 1 mm, PnP from 0.3 px "
+      "corners), then 4 views suggested by `suggestNextPoses` or 4 drawn at random from the same feasible "
+      "candidates (board in view, gripper in the workspace), observed with the same noise and solved with all "
+      "10 views. Medians over sets.\n\n"
+      "| mode | 4 added poses | sigma t_X mm (solver) | error t_X mm | sigma t_X mm (from truth) | sigma r_X mrad "
+      "(solver) |\n"
+      "|---|---|---|---|---|---|\n",
+      trials);
   for (auto mode : {calib::HandEyeMode::eye_in_hand, calib::HandEyeMode::eye_to_hand}) {
     std::vector<double> sig[2], err[2], pred[2], rot[2], ratio;
     for (int t = 0; t < trials; ++t) {
@@ -203,8 +207,8 @@ void runSuggestion(int trials) {
     }
     const char* names[2] = {"suggested", "random feasible"};
     for (int which = 0; which < 2; ++which)
-      std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f |\n", calib::toString(mode).c_str(), names[which], pct(sig[which], 0.5),
-                  pct(err[which], 0.5), pct(pred[which], 0.5), pct(rot[which], 0.5));
+      std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f |\n", calib::toString(mode).c_str(), names[which],
+                  pct(sig[which], 0.5), pct(err[which], 0.5), pct(pred[which], 0.5), pct(rot[which], 0.5));
     std::printf("| %s | suggested / random, paired median of the solver's sigma t_X | %.3f | | | |\n",
                 calib::toString(mode).c_str(), pct(ratio, 0.5));
   }
@@ -214,22 +218,30 @@ void runSuggestion(int trials) {
 
 int main(int argc, char** argv) {
   int trials = 100, image_trials = 10;
-  CLI::App app{"Hand-eye benchmark: Pomona against OpenCV's five closed-form methods and the Cramér–Rao bound (markdown on stdout)"};
+  CLI::App app{
+      "Hand-eye benchmark: Pomona against OpenCV's five closed-form methods and the Cramér–Rao bound (markdown on "
+      "stdout)"};
   app.add_option("--trials", trials, "Sets per pose-level row")->check(CLI::Range(1, 100000))->capture_default_str();
-  app.add_option("--image-trials", image_trials, "Sets per image row (0: none)")->check(CLI::Range(0, 100000))->capture_default_str();
+  app.add_option("--image-trials", image_trials, "Sets per image row (0: none)")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
   int suggest_trials = 50;
   std::string only;
-  app.add_option("--only", only, "Run only the rows whose noise label contains this text (\"images\" for the image rows)");
+  app.add_option("--only", only,
+                 "Run only the rows whose noise label contains this text (\"images\" for the image rows)");
   app.add_option("--suggest-trials", suggest_trials, "Sets per mode for the next-pose suggestion (0: none)")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  std::printf("# Hand-eye benchmark\n\n%d trials per pose row, %d per image row, 10 poses, 9x6 board of 30 mm squares, "
-              "realsense-d415 intrinsics. Errors of X (T_gripper_camera or T_base_camera); \"/ park\": median rotation / "
-              "translation error over Park's (each method fixed on every set). Cramér–Rao bound: 50 draws per trial from "
-              "N(0, bound of that trial's set).\n\n"
-              "| noise | mode | method | rot median deg | rot p95 deg | trans median mm | trans p95 mm | / park (rot / trans) | 3σ coverage |\n"
-              "|---|---|---|---|---|---|---|---|---|\n", trials, image_trials);
+  std::printf(
+      "# Hand-eye benchmark\n\n%d trials per pose row, %d per image row, 10 poses, 9x6 board of 30 mm squares, "
+      "realsense-d415 intrinsics. Errors of X (T_gripper_camera or T_base_camera); \"/ park\": median rotation / "
+      "translation error over Park's (each method fixed on every set). Cramér–Rao bound: 50 draws per trial from "
+      "N(0, bound of that trial's set).\n\n"
+      "| noise | mode | method | rot median deg | rot p95 deg | trans median mm | trans p95 mm | / park (rot / trans) "
+      "| 3σ coverage |\n"
+      "|---|---|---|---|---|---|---|---|---|\n",
+      trials, image_trials);
   const std::vector<Regime> regimes = {
       {"OpenCV test 0.5x", 0.0005, 0.0005, 0.001, 0.0025, 0, false},
       {"OpenCV test 1x", 0.001, 0.001, 0.002, 0.005, 0, false},
@@ -269,7 +281,9 @@ int main(int argc, char** argv) {
         seen.T_base_gripper_true.push_back(set.T_base_gripper_true[v]);
         seen.T_camera_board_true.push_back(set.T_camera_board_true[v]);
         for (size_t i = 0; i < ob.corners_px.size(); ++i)  // detection error against the true projection
-          sq += (ob.corners_px[i] - set.K.project(set.T_camera_board_true[v] * set.board.objectPoints()[i])).squaredNorm(), ++n_corners;
+          sq += (ob.corners_px[i] - set.K.project(set.T_camera_board_true[v] * set.board.objectPoints()[i]))
+                    .squaredNorm(),
+              ++n_corners;
         view.corners_px = ob.corners_px;
         view.T_camera_board = ob.T_camera_board;
         views.push_back(view);
@@ -286,8 +300,10 @@ int main(int argc, char** argv) {
     if (image_trials > 0) print("images, grey noise 3, robot 1 mrad / 1 mm", calib::toString(mode).c_str(), row);
     if (lost) std::printf("| | | (%d board views not found) | | | | | | |\n", lost);
   }
-  std::printf("\n## Summary: Pomona's median error over Park's and over the bound\n\n"
-              "| noise | mode | rot / park | trans / park | rot / bound | trans / bound | 3σ coverage |\n|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "\n## Summary: Pomona's median error over Park's and over the bound\n\n"
+      "| noise | mode | rot / park | trans / park | rot / bound | trans / bound | 3σ coverage "
+      "|\n|---|---|---|---|---|---|---|\n");
   for (const Summary& m : g_summary)
     std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f | %.1f %% |\n", m.label.c_str(), m.mode.c_str(), m.rot_vs_park,
                 m.trans_vs_park, m.rot_vs_bound, m.trans_vs_bound, m.coverage);

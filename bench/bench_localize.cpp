@@ -101,10 +101,11 @@ int occBin(double occ) { return occ < 0.3 ? 0 : (occ < 0.6 ? 1 : (occ <= 0.8 ? 2
 // Artefact rows: pooled over 0.4-1.2 m and up to 60 % leaf cover. Methods: 0 Pomona with the
 // sensor's preset, 1 Pomona with the D415 default tightened by the frame estimate, 2 hu2023,
 // 3 andriyanov2023.
-bool g_dump = false;                 // --dump: one line per fit on stderr
+bool g_dump = false;                   // --dump: one line per fit on stderr
 std::vector<std::string> g_artefacts;  // --artefact: rows for these only
 
-std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts& art, int scenes, int apples, std::uint64_t seed) {
+std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts& art, int scenes, int apples,
+                               std::uint64_t seed) {
   const sim::CameraModel cam = sim::cameraModel(cam_name);
   std::vector<Stats> out(4);
   for (int k = 0; k < 2 * scenes; ++k) {
@@ -126,7 +127,8 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
       Detection2D det;
       det.box_px = t.box_px;
       det.id = t.id;
-      auto record = [&](int m, bool ok, const Eigen::Vector3d& c, double radius, const Eigen::Vector3d& sigma, double ms) {
+      auto record = [&](int m, bool ok, const Eigen::Vector3d& c, double radius, const Eigen::Vector3d& sigma,
+                        double ms) {
         Sample smp;
         smp.ok = ok, smp.ms = ms;
         if (ok) smp.err = c - t.center_m, smp.diam_err = 2 * (radius - t.radius_m), smp.sigma = sigma;
@@ -137,12 +139,14 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
         const auto t0 = Clock::now();
         const Fruit f = localizeFruit(cloud, K, det, *lo);
         const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-        record(m++, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m, ms);
+        record(m++, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m,
+               ms);
         if (g_dump && m == 1) {
           const Eigen::Vector3d e = (f.center_m.value_or(Eigen::Vector3d::Zero()) - t.center_m) * 1e3;
-          std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f r %.1f %s dr %.1f err %.1f %.1f %.1f\n", cam_name.c_str(),
-                       static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(), 1 - t.visible_fraction,
-                       1e3 * t.radius_m, toString(f.status).c_str(), 1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z());
+          std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f r %.1f %s dr %.1f err %.1f %.1f %.1f\n",
+                       cam_name.c_str(), static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(),
+                       1 - t.visible_fraction, 1e3 * t.radius_m, toString(f.status).c_str(),
+                       1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z());
         }
       }
       auto b = fit::baselineHu2023(cloud, K, det.box_px);
@@ -155,13 +159,15 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
 }
 
 void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
-  std::printf("## Real-sensor artefacts (issue 12): 0.4-1.2 m, up to 60 %% leaf cover\n\n"
-              "%d scenes x %d apples per camera and artefact, seeds %llu..; truth boxes as drawn on colour. "
-              "pomona = the sensor's preset noise model; pomona (no sensor) = the D415 default tightened by the "
-              "frame's noise estimate. Diameter bias = mean(estimate - truth); truth diameter is the equatorial one.\n\n"
-              "| camera | artefact | method | n | RMSE x | RMSE y | RMSE z | diam MAE | diam bias | fail %% | ms | 3σ cover %% |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
-              scenes, apples, static_cast<unsigned long long>(seed));
+  std::printf(
+      "## Real-sensor artefacts (issue 12): 0.4-1.2 m, up to 60 %% leaf cover\n\n"
+      "%d scenes x %d apples per camera and artefact, seeds %llu..; truth boxes as drawn on colour. "
+      "pomona = the sensor's preset noise model; pomona (no sensor) = the D415 default tightened by the "
+      "frame's noise estimate. Diameter bias = mean(estimate - truth); truth diameter is the equatorial one.\n\n"
+      "| camera | artefact | method | n | RMSE x | RMSE y | RMSE z | diam MAE | diam bias | fail %% | ms | 3σ cover %% "
+      "|\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+      scenes, apples, static_cast<unsigned long long>(seed));
   const char* names[] = {"pomona", "pomona (no sensor)", "hu2023 (s000)", "andriyanov2023 (s001)"};
   for (const std::string cam : {"realsense-d415", "azure-kinect"}) {
     std::vector<std::string> arts = {"none"};
@@ -171,9 +177,10 @@ void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
       const std::vector<Stats> st = artefactRow(cam, sim::artefactsByName(a), scenes, apples, seed);
       for (size_t m = 0; m < st.size(); ++m) {
         const Stats& x = st[m];
-        std::printf("| %s | %s | %s | %d | %.1f | %.1f | %.1f | %.1f | %+.1f | %.1f | %.3f | %s |\n", cam.c_str(), a.c_str(), names[m],
-                    x.n(), 1e3 * x.rmse(0), 1e3 * x.rmse(1), 1e3 * x.rmse(2), 1e3 * x.diamMae(), 1e3 * x.diamBias(), x.failPct(),
-                    m < 2 ? x.msPer() : NAN, m < 2 ? std::to_string(static_cast<int>(std::round(x.coverage3()))).c_str() : "-");
+        std::printf("| %s | %s | %s | %d | %.1f | %.1f | %.1f | %.1f | %+.1f | %.1f | %.3f | %s |\n", cam.c_str(),
+                    a.c_str(), names[m], x.n(), 1e3 * x.rmse(0), 1e3 * x.rmse(1), 1e3 * x.rmse(2), 1e3 * x.diamMae(),
+                    1e3 * x.diamBias(), x.failPct(), m < 2 ? x.msPer() : NAN,
+                    m < 2 ? std::to_string(static_cast<int>(std::round(x.coverage3()))).c_str() : "-");
       }
     }
   }
@@ -188,24 +195,29 @@ int main(int argc, char** argv) {
   bool dump = false, only_artefacts = false;  // dump: one line per Pomona fit on stderr (diagnosis)
   double common_error = fit::SphereFitOptions{}.common_error_fraction;
   CLI::App app{"Localisation benchmark: Pomona against the papers' methods on generated scenes (markdown on stdout)"};
-  app.add_option("--scenes", scenes, "Scenes per camera and distance bin")->check(CLI::Range(1, 1000))->capture_default_str();
+  app.add_option("--scenes", scenes, "Scenes per camera and distance bin")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   app.add_option("--apples", apples, "Apples per scene")->check(CLI::Range(1, 200))->capture_default_str();
   app.add_option("--seed", seed, "First scene seed")->capture_default_str();
   app.add_option("--artefact-scenes", artefact_scenes, "Scenes per distance bin in the artefact section (0 = skip it)")
-      ->check(CLI::Range(0, 1000))->capture_default_str();
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
   app.add_flag("--only-artefacts", only_artefacts, "Print the artefact section only");
   app.add_option("--common-error", common_error, "SphereFitOptions::common_error_fraction")->capture_default_str();
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
-  app.add_option("--artefact", g_artefacts, "Artefact rows for these names only (default: none, each, all)")->delimiter(',');
+  app.add_option("--artefact", g_artefacts, "Artefact rows for these names only (default: none, each, all)")
+      ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   g_dump = dump;
   if (only_artefacts) {
     printArtefactSection(std::max(artefact_scenes, 1), apples, seed);
     return 0;
   }
-  std::printf("# Localisation benchmark\n\n%d scenes x %d apples per camera and distance bin, seeds %llu.., "
-              "leaf cover up to 80 %%; truth boxes (visible part) as detections.\n\n",
-              scenes, apples, static_cast<unsigned long long>(seed));
+  std::printf(
+      "# Localisation benchmark\n\n%d scenes x %d apples per camera and distance bin, seeds %llu.., "
+      "leaf cover up to 80 %%; truth boxes (visible part) as detections.\n\n",
+      scenes, apples, static_cast<unsigned long long>(seed));
   // [camera][dist][occ][method]
   std::map<std::string, std::vector<std::vector<std::vector<Stats>>>> all;
   for (const std::string cam_name : {"realsense-d415", "azure-kinect", "zed2"}) {
@@ -235,7 +247,8 @@ int main(int argc, char** argv) {
         det.box_px = t.box_px;
         det.id = t.id;
         auto& cell = table[static_cast<size_t>(db)][static_cast<size_t>(ob)];
-        auto record = [&](int m, bool ok, const Eigen::Vector3d& c, double radius, const Eigen::Vector3d& sigma, double ms) {
+        auto record = [&](int m, bool ok, const Eigen::Vector3d& c, double radius, const Eigen::Vector3d& sigma,
+                          double ms) {
           Sample s;
           s.ok = ok;
           s.ms = ms;
@@ -246,7 +259,8 @@ int main(int argc, char** argv) {
         auto t0 = Clock::now();
         const Fruit f = localizeFruit(cloud, K, det, lo, &pts);
         double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-        record(0, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m, ms);
+        record(0, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m,
+               ms);
         if (dump && !f.center_m)
           std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f FAIL %s\n", cam_name.c_str(),
                        static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(), 1 - t.visible_fraction,
@@ -255,7 +269,8 @@ int main(int argc, char** argv) {
           const Eigen::Vector3d e = (*f.center_m - t.center_m) * 1e3, sg = f.center_sigma_m * 1e3;
           std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f err %.1f %.1f %.1f sig %.2f %.2f %.2f dr %.1f n %d\n",
                        cam_name.c_str(), static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(),
-                       1 - t.visible_fraction, e.x(), e.y(), e.z(), sg.x(), sg.y(), sg.z(), 1e3 * (f.radius_m - t.radius_m), f.n_points);
+                       1 - t.visible_fraction, e.x(), e.y(), e.z(), sg.x(), sg.y(), sg.z(),
+                       1e3 * (f.radius_m - t.radius_m), f.n_points);
         }
         t0 = Clock::now();
         auto b = fit::baselineHu2023(cloud, K, det.box_px);
@@ -267,43 +282,58 @@ int main(int argc, char** argv) {
         record(2, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), ms);
         t0 = Clock::now();
         // PCL's RANSAC on the same lifted points (every depth window).
-        b = !pts.surfaces.empty() ? fit::baselinePclRansacSphere(pts.allPoints(), lo.fit.min_radius_m, lo.fit.max_radius_m,
-                                                                    3 * sim::depthSigma(cam, t.center_m.z()) + 0.001)
-                                   : fit::BaselineResult{};
+        b = !pts.surfaces.empty()
+                ? fit::baselinePclRansacSphere(pts.allPoints(), lo.fit.min_radius_m, lo.fit.max_radius_m,
+                                               3 * sim::depthSigma(cam, t.center_m.z()) + 0.001)
+                : fit::BaselineResult{};
         ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
         record(3, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), ms);
       }
     }
   }
 
-  std::printf("Errors in mm; time per apple in ms on one core (Pomona: lift + fit; PCL RANSAC: fit on Pomona's lifted points).\n\n");
+  std::printf(
+      "Errors in mm; time per apple in ms on one core (Pomona: lift + fit; PCL RANSAC: fit on Pomona's lifted "
+      "points).\n\n");
   for (const auto& [cam, table] : all) {
-    std::printf("## %s\n\n| distance m | leaf cover %% | method | n | RMSE x | RMSE y | RMSE z | max | diam MAE | fail %% | ms | 3σ cover %% |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|---|\n", cam.c_str());
+    std::printf(
+        "## %s\n\n| distance m | leaf cover %% | method | n | RMSE x | RMSE y | RMSE z | max | diam MAE | fail %% | ms "
+        "| 3σ cover %% |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        cam.c_str());
     for (int d = 0; d < 3; ++d)
       for (int o = 0; o < 3; ++o)
         for (int m = 0; m < 4; ++m) {
           const Stats& s = table[static_cast<size_t>(d)][static_cast<size_t>(o)][static_cast<size_t>(m)];
           if (s.n() == 0) continue;
-          std::printf("| %s | %s | %s | %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.3f | %s |\n", kDist[d], kOcc[o], kMethods[m],
-                      s.n(), 1e3 * s.rmse(0), 1e3 * s.rmse(1), 1e3 * s.rmse(2), 1e3 * s.maxAbs(), 1e3 * s.diamMae(),
-                      s.failPct(), s.msPer(), m == 0 ? std::to_string(static_cast<int>(std::round(s.coverage3()))).c_str() : "-");
+          std::printf("| %s | %s | %s | %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.3f | %s |\n", kDist[d],
+                      kOcc[o], kMethods[m], s.n(), 1e3 * s.rmse(0), 1e3 * s.rmse(1), 1e3 * s.rmse(2), 1e3 * s.maxAbs(),
+                      1e3 * s.diamMae(), s.failPct(), s.msPer(),
+                      m == 0 ? std::to_string(static_cast<int>(std::round(s.coverage3()))).c_str() : "-");
         }
     std::printf("\n");
   }
   // Target summary: RealSense, 0.4-1.2 m, up to 60 % leaf cover.
-  std::printf("## Target check: realsense-d415, 0.4-1.2 m, up to 60 %% leaf cover\n\n| method | n | RMSE x | RMSE y | RMSE z | diam MAE | fail %% | ms | 3σ cover %% |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "## Target check: realsense-d415, 0.4-1.2 m, up to 60 %% leaf cover\n\n| method | n | RMSE x | RMSE y | RMSE z | "
+      "diam MAE | fail %% | ms | 3σ cover %% |\n|---|---|---|---|---|---|---|---|---|\n");
   Stats pooled[4];
   for (int d = 0; d < 2; ++d)
     for (int o = 0; o < 2; ++o)
       for (int m = 0; m < 4; ++m)
-        for (const auto& x : all["realsense-d415"][static_cast<size_t>(d)][static_cast<size_t>(o)][static_cast<size_t>(m)].s) pooled[m].add(x);
+        for (const auto& x :
+             all["realsense-d415"][static_cast<size_t>(d)][static_cast<size_t>(o)][static_cast<size_t>(m)].s)
+          pooled[m].add(x);
   for (int m = 0; m < 4; ++m)
-    std::printf("| %s | %d | %.2f | %.2f | %.2f | %.2f | %.1f | %.3f | %s |\n", kMethods[m], pooled[m].n(), 1e3 * pooled[m].rmse(0),
-                1e3 * pooled[m].rmse(1), 1e3 * pooled[m].rmse(2), 1e3 * pooled[m].diamMae(), pooled[m].failPct(), pooled[m].msPer(),
+    std::printf("| %s | %d | %.2f | %.2f | %.2f | %.2f | %.1f | %.3f | %s |\n", kMethods[m], pooled[m].n(),
+                1e3 * pooled[m].rmse(0), 1e3 * pooled[m].rmse(1), 1e3 * pooled[m].rmse(2), 1e3 * pooled[m].diamMae(),
+                pooled[m].failPct(), pooled[m].msPer(),
                 m == 0 ? std::to_string(pooled[m].coverage3()).substr(0, 4).c_str() : "-");
-  std::printf("\nCentre RMSE (mean over axes) ratio baseline / Pomona: hu2023 %.1fx, andriyanov2023 %.1fx, pcl-ransac %.1fx\n\n",
-              pooled[1].rmse3() / pooled[0].rmse3(), pooled[2].rmse3() / pooled[0].rmse3(), pooled[3].rmse3() / pooled[0].rmse3());
+  std::printf(
+      "\nCentre RMSE (mean over axes) ratio baseline / Pomona: hu2023 %.1fx, andriyanov2023 %.1fx, pcl-ransac "
+      "%.1fx\n\n",
+      pooled[1].rmse3() / pooled[0].rmse3(), pooled[2].rmse3() / pooled[0].rmse3(),
+      pooled[3].rmse3() / pooled[0].rmse3());
   if (artefact_scenes > 0) printArtefactSection(artefact_scenes, apples, seed);
   return 0;
 }

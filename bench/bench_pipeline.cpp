@@ -53,7 +53,7 @@ Latency runLatency(int width, int threads, int frames, int apples, bool given_bo
   cv::setNumThreads(threads);  // the detector's (OpenCV DNN) pool, which the pipeline's tasks share
   PipelineConfig c;
   c.threads = threads;
-  c.fusion.enabled = false;  // independent frames: every frame plans all of its apples
+  c.fusion.enabled = false;                     // independent frames: every frame plans all of its apples
   if (given_boxes) c.detector.kind = "colour";  // not run: no model to load
   Pipeline p(c);
   Latency l;
@@ -82,7 +82,8 @@ Latency runLatency(int width, int threads, int frames, int apples, bool given_bo
     // After detection: what a controller waits for once the boxes are known (the noise
     // estimate is counted only where it does not overlap the detector).
     const bool overlapped = threads >= 2 && !given_boxes;
-    l.after_detection.push_back((overlapped ? 0 : s.times_ms.prepare) + s.times_ms.localize + s.times_ms.fusion + s.times_ms.plan);
+    l.after_detection.push_back((overlapped ? 0 : s.times_ms.prepare) + s.times_ms.localize + s.times_ms.fusion +
+                                s.times_ms.plan);
     l.apples += static_cast<double>(s.fruits.size()) / frames;
     for (const Fruit& f : s.fruits) l.located += f.center_m ? 1.0 / frames : 0.0;
   }
@@ -91,20 +92,22 @@ Latency runLatency(int width, int threads, int frames, int apples, bool given_bo
 
 void latencySection(int frames, int apples) {
   std::printf("## Whole-frame latency by stage (median ms over %d frames, %d apples per tree)\n\n", frames, apples);
-  std::printf("| frame | threads | detections | located | detect | cloud + noise | lift + fit | fusion | map update | "
-              "clusters + plan | after detection, no map (target <= 5 on 1 thread) | whole frame (target <= 33 on 2) |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| frame | threads | detections | located | detect | cloud + noise | lift + fit | fusion | map update | "
+      "clusters + plan | after detection, no map (target <= 5 on 1 thread) | whole frame (target <= 33 on 2) |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (int width : {640, 1280})
     for (int threads : {1, 2}) {
       const Latency l = runLatency(width, threads, frames, apples, false);
       std::printf("| %s | %d | %.1f | %.1f | %.1f | %.1f%s | %.1f | %.2f | %.1f | %.1f | %.1f | %.1f |\n",
-                  width == 640 ? "640x480" : "1280x720", threads, l.apples, l.located, median(l.detect), median(l.prepare),
-                  threads >= 2 ? " (during detect)" : "", median(l.localize), median(l.fusion), median(l.map), median(l.plan),
-                  median(l.after_detection), median(l.total));
+                  width == 640 ? "640x480" : "1280x720", threads, l.apples, l.located, median(l.detect),
+                  median(l.prepare), threads >= 2 ? " (during detect)" : "", median(l.localize), median(l.fusion),
+                  median(l.map), median(l.plan), median(l.after_detection), median(l.total));
     }
-  std::printf("\nThe same trees at 640x480 with every apple of >= 50 visible pixels as a given box (no detector):\n\n"
-              "| threads | boxes | located | cloud + noise | lift + fit | clusters + plan | after detection, no map |\n"
-              "|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "\nThe same trees at 640x480 with every apple of >= 50 visible pixels as a given box (no detector):\n\n"
+      "| threads | boxes | located | cloud + noise | lift + fit | clusters + plan | after detection, no map |\n"
+      "|---|---|---|---|---|---|---|\n");
   for (int threads : {1, 2}) {
     const Latency l = runLatency(640, threads, frames, apples, true);
     std::printf("| %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", threads, l.apples, l.located, median(l.prepare),
@@ -114,9 +117,12 @@ void latencySection(int frames, int apples) {
 }
 
 void fusionSection(int sequences, int views) {
-  std::printf("## Fusion over frames (%d sequences x %d views, eye-in-hand arm poses, truth boxes)\n\n", sequences, views);
-  std::printf("| trees | fused apples (>= 3 views) | single-frame error mm | fused error mm | ratio | fruits | duplicates | "
-              "merged (correct fits) | merged (a misfit) | close pairs (< 2.5 r) |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("## Fusion over frames (%d sequences x %d views, eye-in-hand arm poses, truth boxes)\n\n", sequences,
+              views);
+  std::printf(
+      "| trees | fused apples (>= 3 views) | single-frame error mm | fused error mm | ratio | fruits | duplicates | "
+      "merged (correct fits) | merged (a misfit) | close pairs (< 2.5 r) "
+      "|\n|---|---|---|---|---|---|---|---|---|---|\n");
   for (int dense = 0; dense < 2; ++dense) {
     test::FusionEval total;
     for (int k = 0; k < sequences; ++k) {
@@ -129,10 +135,11 @@ void fusionSection(int sequences, int views) {
       mv.seed = so.seed;
       total.add(test::evaluateFusion(so, mv, "realsense-d415", PipelineConfig{}));
     }
-    std::printf("| %s | %d | %.2f | %.2f | %.2f | %d | %d (%.1f %%) | %d | %d | %d |\n", dense ? "crowded (60 apples)" : "20 apples",
-                total.fused_n, total.singleMean() * 1000, total.fusedMean() * 1000, total.fusedMean() / total.singleMean(),
-                total.known, total.duplicates, 100.0 * total.duplicates / std::max(1, total.known), total.merged,
-                total.merged_misfit, total.merge_risk_pairs);
+    std::printf("| %s | %d | %.2f | %.2f | %.2f | %d | %d (%.1f %%) | %d | %d | %d |\n",
+                dense ? "crowded (60 apples)" : "20 apples", total.fused_n, total.singleMean() * 1000,
+                total.fusedMean() * 1000, total.fusedMean() / total.singleMean(), total.known, total.duplicates,
+                100.0 * total.duplicates / std::max(1, total.known), total.merged, total.merged_misfit,
+                total.merge_risk_pairs);
   }
   std::printf("\n");
 }
@@ -144,7 +151,9 @@ int main(int argc, char** argv) {
   int frames = 10, apples = 20, sequences = 10, views = 6;
   app.add_option("--frames", frames, "Frames per latency row")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--apples", apples, "Apples per generated tree")->capture_default_str()->check(CLI::Range(1, 200));
-  app.add_option("--sequences", sequences, "Multi-view sequences per fusion row")->capture_default_str()->check(CLI::Range(1, 1000));
+  app.add_option("--sequences", sequences, "Multi-view sequences per fusion row")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
   app.add_option("--views", views, "Views per sequence")->capture_default_str()->check(CLI::Range(2, 50));
   CLI11_PARSE(app, argc, argv);
   latencySection(frames, apples);

@@ -77,7 +77,8 @@ bool corridorHitsBranch(const sim::Scene& scene, const Eigen::Vector3d& c, doubl
 void runLeafy(int trees, std::uint64_t seed, bool hazards) {
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   struct Side {
-    int eligible = 0, planned_eligible = 0, planned = 0, through_branch = 0, fruits = 0, blocked_leaves = 0, blocked_branch = 0;
+    int eligible = 0, planned_eligible = 0, planned = 0, through_branch = 0, fruits = 0, blocked_leaves = 0,
+        blocked_branch = 0;
   } side[4];
   long tp[4] = {}, fp[4] = {}, fn[4] = {}, tn[4] = {};
   double leaves = 0;
@@ -147,17 +148,21 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
     }
   }
   if (hazards)
-    std::printf("\n### The same trees with trellis wires, a post and green wood\n\n3 wires (1.5 mm radius), 1 post (4 cm) "
-                "per tree; 30 %% of branches, trunk and wires leaf-green (moss, coating): rigid, but leaf-coloured. What the "
-                "colour cue alone gets wrong.\n\n");
+    std::printf(
+        "\n### The same trees with trellis wires, a post and green wood\n\n3 wires (1.5 mm radius), 1 post (4 cm) "
+        "per tree; 30 %% of branches, trunk and wires leaf-green (moss, coating): rigid, but leaf-coloured. What the "
+        "colour cue alone gets wrong.\n\n");
   else
-    std::printf("\n## Leafy trees (issue 13)\n\n%d trees, 7-15 apples, 6-12 branches, %.0f leaves per tree on average (14 per "
-                "apple over the canopy, 6 per apple at its rim, leaf cover up to 60 %%), realsense-d415 frames, truth apples "
-                "as fruits. \"Clear of branches\": the straight corridor along the camera ray misses every truth branch, "
-                "trunk, wire and post (gripper radius 3 cm, standoff 15 cm).\n\n", trees, leaves / std::max(1, trees));
+    std::printf(
+        "\n## Leafy trees (issue 13)\n\n%d trees, 7-15 apples, 6-12 branches, %.0f leaves per tree on average (14 per "
+        "apple over the canopy, 6 per apple at its rim, leaf cover up to 60 %%), realsense-d415 frames, truth apples "
+        "as fruits. \"Clear of branches\": the straight corridor along the camera ray misses every truth branch, "
+        "trunk, wire and post (gripper radius 3 cm, standoff 15 cm).\n\n",
+        trees, leaves / std::max(1, trees));
   std::printf(
-              "| voxel kinds | fruits | clear of branches | of those planned | planned | planned through a branch | skipped: leaves | skipped: branch |\n"
-              "|---|---|---|---|---|---|---|---|\n");
+      "| voxel kinds | fruits | clear of branches | of those planned | planned | planned through a branch | skipped: "
+      "leaves | skipped: branch |\n"
+      "|---|---|---|---|---|---|---|---|\n");
   const char* label[4] = {"all rigid (before issue 13)", "colour only (excess green)",
                           "colour + segment length (default)", "segment length only (frame without colour)"};
   for (int on = 0; on < 4; ++on) {
@@ -167,11 +172,12 @@ void runLeafy(int trees, std::uint64_t seed, bool hazards) {
                 100.0 * sd.through_branch / std::max(1, sd.planned), sd.blocked_leaves, sd.blocked_branch);
   }
   for (int on = 1; on < 4; ++on)
-    std::printf("%sVoxel kinds (%s) against the rendered labels (occupied voxels whose pixels are mostly leaf or branch): "
-                "rigid precision %.3f, recall %.3f; soft precision %.3f, recall %.3f (%ld voxels).\n",
-                on == 1 ? "\n" : "", label[on], double(tp[on]) / std::max(1L, tp[on] + fp[on]),
-                double(tp[on]) / std::max(1L, tp[on] + fn[on]), double(tn[on]) / std::max(1L, tn[on] + fn[on]),
-                double(tn[on]) / std::max(1L, tn[on] + fp[on]), tp[on] + fp[on] + fn[on] + tn[on]);
+    std::printf(
+        "%sVoxel kinds (%s) against the rendered labels (occupied voxels whose pixels are mostly leaf or branch): "
+        "rigid precision %.3f, recall %.3f; soft precision %.3f, recall %.3f (%ld voxels).\n",
+        on == 1 ? "\n" : "", label[on], double(tp[on]) / std::max(1L, tp[on] + fp[on]),
+        double(tp[on]) / std::max(1L, tp[on] + fn[on]), double(tn[on]) / std::max(1L, tn[on] + fn[on]),
+        double(tn[on]) / std::max(1L, tn[on] + fp[on]), tp[on] + fp[on] + fn[on] + tn[on]);
 }
 
 }  // namespace
@@ -182,16 +188,21 @@ int main(int argc, char** argv) {
   CLI::App app{"Planning and mapping benchmark on generated trees (markdown on stdout)"};
   app.add_option("--trees", trees, "Trees per apple count")->check(CLI::Range(1, 10000))->capture_default_str();
   app.add_option("--seed", seed, "First scene seed")->capture_default_str();
-  app.add_option("--leafy-trees", leafy_trees, "Leafy trees (issue 13; 0: none)")->check(CLI::Range(0, 10000))->capture_default_str();
+  app.add_option("--leafy-trees", leafy_trees, "Leafy trees (issue 13; 0: none)")
+      ->check(CLI::Range(0, 10000))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   const int sizes[] = {5, 10, 12, 20, 40, 60};
   const char* names[] = {"pomona", "s002", "s001 (Q-learning)", "sequential", "random"};
   constexpr int kMethods = 5;
-  std::printf("# Planning benchmark\n\n%d generated trees per size (realsense-d415 frames, seeds %llu..), truth "
-              "apples as fruits, obstacles from the rendered cloud.\n\n",
-              trees, static_cast<unsigned long long>(seed));
-  std::printf("| apples | method | planned | path m | time s @100 mm/s | blocked picks | planning ms | vs s002 |\n|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "# Planning benchmark\n\n%d generated trees per size (realsense-d415 frames, seeds %llu..), truth "
+      "apples as fruits, obstacles from the rendered cloud.\n\n",
+      trees, static_cast<unsigned long long>(seed));
+  std::printf(
+      "| apples | method | planned | path m | time s @100 mm/s | blocked picks | planning ms | vs s002 "
+      "|\n|---|---|---|---|---|---|---|---|\n");
   double map_fast_ms = 0, map_plain_ms = 0, agree_sum = 0, extra_sum = 0;
   int map_n = 0;
   double gap_sum = 0;
@@ -219,11 +230,11 @@ int main(int argc, char** argv) {
       for (const auto& f : fruits) fs.push_back({f.id, *f.center_m, f.radius_m});
       const std::vector<plan::PickTarget>& targets = hp.targets;
       {
-        const plan::PickPlan plans[kMethods] = {plan::planPicking(targets), plan::planS002(targets), plan::planS001(targets),
-                                                plan::planSequential(targets), plan::planRandom(targets)};
-        s001_ran += std::none_of(plans[2].skipped.begin(), plans[2].skipped.end(), [](const plan::Skipped& k) {
-          return k.reason.rfind("s001 does not run", 0) == 0;
-        });
+        const plan::PickPlan plans[kMethods] = {plan::planPicking(targets), plan::planS002(targets),
+                                                plan::planS001(targets), plan::planSequential(targets),
+                                                plan::planRandom(targets)};
+        s001_ran += std::none_of(plans[2].skipped.begin(), plans[2].skipped.end(),
+                                 [](const plan::Skipped& k) { return k.reason.rfind("s001 does not run", 0) == 0; });
         for (int mth = 0; mth < kMethods; ++mth) {
           int blocked = 0;
           replayApproaches(fs, plans[mth].order, m, Eigen::Vector3d::Zero(), ho.approach, &blocked);
@@ -269,15 +280,22 @@ int main(int argc, char** argv) {
                     plan::PlanOptions{}.s001_max_fruits, trees - s001_ran, trees);
         continue;
       }
-      std::printf("| %d | %s | %.1f | %.2f | %.1f | %.2f | %.3f | %+.1f %% |\n", n, names[mth], double(acc[mth].n) / trees,
-                  acc[mth].path / trees, acc[mth].time / trees, acc[mth].blocked / trees, acc[mth].ms / trees,
-                  100 * (acc[mth].path / acc[1].path - 1));
+      std::printf("| %d | %s | %.1f | %.2f | %.1f | %.2f | %.3f | %+.1f %% |\n", n, names[mth],
+                  double(acc[mth].n) / trees, acc[mth].path / trees, acc[mth].time / trees, acc[mth].blocked / trees,
+                  acc[mth].ms / trees, 100 * (acc[mth].path / acc[1].path - 1));
     }
   }
-  std::printf("\nHeuristic (NN + 2-opt + Or-opt) against Held-Karp where it runs: mean gap %.2f %% over %d trees.\n", 100 * gap_sum / std::max(1, gap_n), gap_n);
-  std::printf("\n## Obstacle map, 640x480 frame, 1 cm voxels, 2 m range (%d frames)\n\n| insertion | ms per frame | occupied voxels of plain found | extra voxels |\n|---|---|---|---|\n", map_n);
-  std::printf("| fast (Pomona) | %.1f | %.1f %% | %.1f %% |\n| plain insertPointCloud | %.1f | 100 %% | 0 %% |\n\nSpeed-up %.1fx.\n",
-              map_fast_ms / map_n, 100 * agree_sum / map_n, 100 * extra_sum / map_n, map_plain_ms / map_n, map_plain_ms / map_fast_ms);
+  std::printf("\nHeuristic (NN + 2-opt + Or-opt) against Held-Karp where it runs: mean gap %.2f %% over %d trees.\n",
+              100 * gap_sum / std::max(1, gap_n), gap_n);
+  std::printf(
+      "\n## Obstacle map, 640x480 frame, 1 cm voxels, 2 m range (%d frames)\n\n| insertion | ms per frame | occupied "
+      "voxels of plain found | extra voxels |\n|---|---|---|---|\n",
+      map_n);
+  std::printf(
+      "| fast (Pomona) | %.1f | %.1f %% | %.1f %% |\n| plain insertPointCloud | %.1f | 100 %% | 0 %% |\n\nSpeed-up "
+      "%.1fx.\n",
+      map_fast_ms / map_n, 100 * agree_sum / map_n, 100 * extra_sum / map_n, map_plain_ms / map_n,
+      map_plain_ms / map_fast_ms);
   if (leafy_trees > 0) runLeafy(leafy_trees, seed, false), runLeafy(leafy_trees, seed, true);
   return 0;
 }

@@ -26,9 +26,12 @@ namespace {
 void residentMemoryKb(long* peak, long* now) {
   std::ifstream in("/proc/self/status");
   for (std::string key; in >> key;) {
-    if (key == "VmHWM:") in >> *peak;
-    else if (key == "VmRSS:") in >> *now;
-    else in.ignore(1 << 12, '\n');
+    if (key == "VmHWM:")
+      in >> *peak;
+    else if (key == "VmRSS:")
+      in >> *now;
+    else
+      in.ignore(1 << 12, '\n');
   }
 }
 
@@ -39,7 +42,9 @@ int main(int argc, char** argv) {
   int frames = 10000, scenes = 8;
   std::string camera_name = "realsense-d415";
   app.add_option("--frames", frames, "Frames to process")->check(CLI::Range(1, 10000000))->capture_default_str();
-  app.add_option("--scenes", scenes, "Distinct rendered scenes to cycle over")->check(CLI::Range(1, 1000))->capture_default_str();
+  app.add_option("--scenes", scenes, "Distinct rendered scenes to cycle over")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   app.add_option("--camera", camera_name, "Camera model")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
@@ -55,11 +60,14 @@ int main(int argc, char** argv) {
   std::set<int> checkpoints{1, 10, 100, 1000, 2000, 5000, 10000, frames};
   long peak0 = 0, now0 = 0;
   residentMemoryKb(&peak0, &now0);
-  std::printf("# Soak\n\n%d frames, %d scenes of 20 apples cycled (%s %dx%d): built-in detector, localizeFruits, planHarvest "
-              "(fresh obstacle map per frame), OpenCV and Ceres at their default threads.\nAfter setup: peak %.1f MB, resident %.1f MB.\n\n"
-              "| frames | peak RSS (MB) | resident (MB) | apples located (total) | ms per frame (since last row) |\n|---|---|---|---|---|\n",
-              frames, scenes, camera.name.c_str(), camera.intrinsics.width, camera.intrinsics.height, peak0 / 1024.0,
-              now0 / 1024.0);
+  std::printf(
+      "# Soak\n\n%d frames, %d scenes of 20 apples cycled (%s %dx%d): built-in detector, localizeFruits, planHarvest "
+      "(fresh obstacle map per frame), OpenCV and Ceres at their default threads.\nAfter setup: peak %.1f MB, resident "
+      "%.1f MB.\n\n"
+      "| frames | peak RSS (MB) | resident (MB) | apples located (total) | ms per frame (since last row) "
+      "|\n|---|---|---|---|---|\n",
+      frames, scenes, camera.name.c_str(), camera.intrinsics.width, camera.intrinsics.height, peak0 / 1024.0,
+      now0 / 1024.0);
   std::size_t located = 0;
   auto t_last = std::chrono::steady_clock::now();
   int f_last = 0;

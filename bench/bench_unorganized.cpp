@@ -115,8 +115,10 @@ int main(int argc, char** argv) {
   int scenes = 10, views = 6, apples = 12, first_seed = 1;
   cloud3d::FindApplesOptions fo;
   app.add_option("--scenes", scenes)->capture_default_str();
-  app.add_option("--first-seed", first_seed, "Scene seeds first_seed .. first_seed + scenes - 1")->capture_default_str();
-  app.add_option("--max-outside-ratio", fo.max_outside_ratio, "findApples' wood test (large = off)")->capture_default_str();
+  app.add_option("--first-seed", first_seed, "Scene seeds first_seed .. first_seed + scenes - 1")
+      ->capture_default_str();
+  app.add_option("--max-outside-ratio", fo.max_outside_ratio, "findApples' wood test (large = off)")
+      ->capture_default_str();
   app.add_option("--views", views)->capture_default_str();
   app.add_option("--apples", apples)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -130,7 +132,8 @@ int main(int argc, char** argv) {
     const sim::Scene world = sim::generateScene(so, cam);
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();
     for (const auto& a : world.apples) centre += a.center_m / static_cast<double>(world.apples.size());
-    const sim::MergedCloud m = sim::renderMergedCloud(world, cam, sim::aroundPoses(centre, centre.z(), views), 1000 * so.seed);
+    const sim::MergedCloud m =
+        sim::renderMergedCloud(world, cam, sim::aroundPoses(centre, centre.z(), views), 1000 * so.seed);
     points += m.cloud.size();
     std::vector<Eigen::Vector3d> pts;
     for (const auto& p : m.cloud.xyz) pts.push_back(p.cast<double>());
@@ -153,11 +156,13 @@ int main(int argc, char** argv) {
     score(b, world.apples, coverage, pcl_s);
     std::printf("scene %d: %zu points, %s\n", s, m.cloud.size(), r.summary().c_str());
   }
-  std::printf("\n%d scenes, %d views each, %d apples per tree, %.0f k points per merged cloud on average\n\n", scenes, views,
-              apples, points / 1000.0 / scenes);
-  std::printf("| method | recall (>= 50 %% covered) | precision | diameter MAE, mm | centre error, mm | ms per cloud |\n");
+  std::printf("\n%d scenes, %d views each, %d apples per tree, %.0f k points per merged cloud on average\n\n", scenes,
+              views, apples, points / 1000.0 / scenes);
+  std::printf(
+      "| method | recall (>= 50 %% covered) | precision | diameter MAE, mm | centre error, mm | ms per cloud |\n");
   std::printf("| --- | --- | --- | --- | --- | --- |\n");
-  for (const auto& [name, s] : std::map<std::string, Score>{{"pomona findApples", ours}, {"PCL region growing + SACMODEL_SPHERE", pcl_s}})
+  for (const auto& [name, s] :
+       std::map<std::string, Score>{{"pomona findApples", ours}, {"PCL region growing + SACMODEL_SPHERE", pcl_s}})
     std::printf("| %s | %.3f (%d/%d) | %.3f (%d/%d) | %.2f | %.2f | %.0f |\n", name.c_str(),
                 static_cast<double>(s.found_visible) / std::max(1, s.truth_visible), s.found_visible, s.truth_visible,
                 static_cast<double>(s.correct) / std::max(1, s.estimates), s.correct, s.estimates,

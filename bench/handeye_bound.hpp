@@ -31,7 +31,8 @@ inline Eigen::Matrix<double, 6, 6> pnpCovariance(const pomona::Intrinsics& K, co
   Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
   for (const auto& P : board_points) {
     auto project = [&](const Eigen::Matrix<double, 6, 1>& p) {
-      const Eigen::Vector3d q = T_camera_board.linear() * pomona::calib::rotationFromVector(p.head<3>()) * P + T_camera_board.translation() + p.tail<3>();
+      const Eigen::Vector3d q = T_camera_board.linear() * pomona::calib::rotationFromVector(p.head<3>()) * P +
+                                T_camera_board.translation() + p.tail<3>();
       return Eigen::Vector2d(K.fx * q.x() / q.z() + K.cx, K.fy * q.y() / q.z() + K.cy);
     };
     Eigen::Matrix<double, 2, 6> J;
@@ -73,7 +74,8 @@ inline Eigen::Matrix<double, 6, 6> handEyeCramerRao(const pomona::sim::CalibSet&
       const Pose A = set.mode == pomona::calib::HandEyeMode::eye_in_hand ? Pose(B.inverse()) : B;
       const Pose C = X.inverse() * A * Y;
       Vec6 r;
-      r << pomona::calib::rotationVector(C_obs.linear().transpose() * C.linear()), C.translation() - C_obs.translation();
+      r << pomona::calib::rotationVector(C_obs.linear().transpose() * C.linear()),
+          C.translation() - C_obs.translation();
       return r;
     };
     const double h = 1e-6;

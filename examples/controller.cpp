@@ -43,7 +43,8 @@ Args parse(int argc, char** argv) {
       a.frames.push_back(s);
     }
   }
-  if (a.frames.empty()) throw pomona::Error("usage: pomona_controller_example [--config F] [--hand-eye F --gripper-pose ...] FRAME_DIR...");
+  if (a.frames.empty())
+    throw pomona::Error("usage: pomona_controller_example [--config F] [--hand-eye F --gripper-pose ...] FRAME_DIR...");
   return a;
 }
 
@@ -51,7 +52,8 @@ Args parse(int argc, char** argv) {
 
 int main(int argc, char** argv) try {
   const Args a = parse(argc, argv);
-  pomona::PipelineConfig config = a.config.empty() ? pomona::PipelineConfig{} : pomona::io::readPipelineConfig(a.config);
+  pomona::PipelineConfig config =
+      a.config.empty() ? pomona::PipelineConfig{} : pomona::io::readPipelineConfig(a.config);
   if (!a.hand_eye.empty()) config.hand_eye_file = a.hand_eye;
   pomona::Pipeline pipeline(config);
   std::optional<pomona::Pose> T_base_gripper;

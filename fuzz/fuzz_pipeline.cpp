@@ -33,13 +33,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, size_t size) {
     Detection2D d;
     const int mode = in.ConsumeIntegralInRange(0, 3);
     if (mode == 3) {  // any finite doubles (a detections JSON may hold 1e300)
-      d.box_px = {in.ConsumeFloatingPoint<double>(), in.ConsumeFloatingPoint<double>(), in.ConsumeFloatingPoint<double>(),
-                  in.ConsumeFloatingPoint<double>()};
+      d.box_px = {in.ConsumeFloatingPoint<double>(), in.ConsumeFloatingPoint<double>(),
+                  in.ConsumeFloatingPoint<double>(), in.ConsumeFloatingPoint<double>()};
     } else {
       const double scale = mode == 0 ? 1e6 : 1.0;  // sometimes far outside the image
       d.box_px = {in.ConsumeFloatingPointInRange(-1.0, 1.0) * scale * K.width,
                   in.ConsumeFloatingPointInRange(-1.0, 1.0) * scale * K.height,
-                  in.ConsumeFloatingPointInRange(-1.0, 2.0) * K.width, in.ConsumeFloatingPointInRange(-1.0, 2.0) * K.height};
+                  in.ConsumeFloatingPointInRange(-1.0, 2.0) * K.width,
+                  in.ConsumeFloatingPointInRange(-1.0, 2.0) * K.height};
     }
     d.score = in.ConsumeProbability<double>();
     d.id = "f" + std::to_string(i);

@@ -37,8 +37,10 @@ inline std::vector<std::string> splitParts(const std::uint8_t* data, size_t size
   size_t at = 0;
   for (size_t k = 0; k + 1 < n; ++k) {
     std::uint32_t len = 0;
-    if (size - at >= 4) std::memcpy(&len, data + at, 4), at += 4;
-    else at = size;
+    if (size - at >= 4)
+      std::memcpy(&len, data + at, 4), at += 4;
+    else
+      at = size;
     len = static_cast<std::uint32_t>(std::min<size_t>(len, size - at));
     parts.emplace_back(reinterpret_cast<const char*>(data + at), len);
     at += len;

@@ -45,7 +45,8 @@ Pose poseFrom(const py::object& o, const std::string& field) {
     checkPose(T, field);
     return T;
   }
-  if (a.ndim() == 1 && a.shape(0) == 7) return poseFromXyzQuaternion(std::vector<double>(a.data(), a.data() + 7), field);
+  if (a.ndim() == 1 && a.shape(0) == 7)
+    return poseFromXyzQuaternion(std::vector<double>(a.data(), a.data() + 7), field);
   throw Error(field + ": expected a 4x4 matrix or 7 numbers tx ty tz qx qy qz qw");
 }
 
@@ -56,7 +57,8 @@ Intrinsics intrinsicsFrom(const py::object& K_obj, int width, int height) {
     const py::dict d = K_obj.cast<py::dict>();
     for (const char* key : {"fx", "fy", "cx", "cy"})
       if (!d.contains(key)) throw Error(std::string("K: the dict needs fx, fy, cx, cy (missing ") + key + ")");
-    K.fx = d["fx"].cast<double>(), K.fy = d["fy"].cast<double>(), K.cx = d["cx"].cast<double>(), K.cy = d["cy"].cast<double>();
+    K.fx = d["fx"].cast<double>(), K.fy = d["fy"].cast<double>(), K.cx = d["cx"].cast<double>(),
+    K.cy = d["cy"].cast<double>();
     if (d.contains("distortion")) {
       const auto dist = d["distortion"].cast<std::vector<double>>();
       if (dist.size() != 5) throw Error("K: distortion must be 5 numbers k1 k2 p1 p2 k3");
@@ -64,7 +66,8 @@ Intrinsics intrinsicsFrom(const py::object& K_obj, int width, int height) {
     }
   } else {
     const auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(K_obj);
-    if (!a || a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3) throw Error("K: expected a 3x3 camera matrix or a dict");
+    if (!a || a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3)
+      throw Error("K: expected a 3x3 camera matrix or a dict");
     K.fx = a.at(0, 0), K.fy = a.at(1, 1), K.cx = a.at(0, 2), K.cy = a.at(1, 2);
   }
   std::string why;
@@ -81,7 +84,8 @@ Frame frameFrom(const U8& color, const py::array& depth, const py::object& K, do
   f.color.width = w, f.color.height = h;
   f.color.bgr.assign(color.data(), color.data() + color.size());
   if (depth.ndim() != 2 || depth.shape(0) != h || depth.shape(1) != w)
-    throw Error("depth: expected an HxW array of the colour image's size (" + std::to_string(w) + "x" + std::to_string(h) + ")");
+    throw Error("depth: expected an HxW array of the colour image's size (" + std::to_string(w) + "x" +
+                std::to_string(h) + ")");
   if (!(std::isfinite(depth_scale) && depth_scale > 0)) throw Error("depth_scale: must be > 0 metres per unit");
   f.depth.width = w, f.depth.height = h, f.depth.scale_m = depth_scale;
   if (py::isinstance<py::array_t<std::uint16_t>>(depth)) {
@@ -106,7 +110,8 @@ py::dict fruitDict(const Fruit& f, int fused_id) {
   d["id"] = f.id;
   d["status"] = toString(f.status);
   d["fruit_id"] = fused_id;
-  d["box_xyxy_px"] = py::make_tuple(f.detection.box_px.x0, f.detection.box_px.y0, f.detection.box_px.x1, f.detection.box_px.y1);
+  d["box_xyxy_px"] =
+      py::make_tuple(f.detection.box_px.x0, f.detection.box_px.y0, f.detection.box_px.x1, f.detection.box_px.y1);
   d["score"] = f.detection.score;
   d["center_m"] = vec(f.center_m);
   d["center_base_m"] = vec(f.center_base_m);
@@ -194,16 +199,21 @@ PYBIND11_MODULE(pomona, m) {
   py::class_<PipelineConfig>(m, "PipelineConfig", "The one configuration of a Pipeline (see `pomona config --dump`)")
       .def(py::init<>())
       .def_static("load", &io::readPipelineConfig, py::arg("path"))
-      .def("save", [](const PipelineConfig& c, const std::string& p) { io::writePipelineConfig(p, c); }, py::arg("path"))
+      .def(
+          "save", [](const PipelineConfig& c, const std::string& p) { io::writePipelineConfig(p, c); }, py::arg("path"))
       .def("dump", &io::pipelineConfigYaml)
-      .def("is_valid", [](const PipelineConfig& c) {
-        std::string why;
-        const bool ok = c.IsValid(&why);
-        return py::make_tuple(ok, why);
-      })
-      .def_property("sensor", [](const PipelineConfig& c) { return c.sensor; }, &PipelineConfig::setSensor,
-                    "depth sensor preset; setting it sets the depth noise model")
-      .def_property("depth_noise", [](const PipelineConfig& c) {
+      .def("is_valid",
+           [](const PipelineConfig& c) {
+             std::string why;
+             const bool ok = c.IsValid(&why);
+             return py::make_tuple(ok, why);
+           })
+      .def_property(
+          "sensor", [](const PipelineConfig& c) { return c.sensor; }, &PipelineConfig::setSensor,
+          "depth sensor preset; setting it sets the depth noise model")
+      .def_property(
+          "depth_noise",
+          [](const PipelineConfig& c) {
             return py::make_tuple(c.depth_noise.sigma0_m, c.depth_noise.per_m, c.depth_noise.per_m2);
           },
           [](PipelineConfig& c, const std::tuple<double, double, double>& n) {
@@ -212,93 +222,107 @@ PYBIND11_MODULE(pomona, m) {
           },
           "(sigma0_m, per_m, per_m2): sigma(z) = sigma0_m + per_m z + per_m2 z^2")
       .def_readwrite("estimate_noise", &PipelineConfig::estimate_noise)
-      .def_property("radius_min_m", [](const PipelineConfig& c) { return c.radius.min_m; },
-                    [](PipelineConfig& c, double v) { c.radius.min_m = v; })
-      .def_property("radius_max_m", [](const PipelineConfig& c) { return c.radius.max_m; },
-                    [](PipelineConfig& c, double v) { c.radius.max_m = v; })
-      .def_property("detector", [](const PipelineConfig& c) { return c.detector.kind; },
-                    [](PipelineConfig& c, const std::string& v) { c.detector.kind = v; }, "builtin, colour or onnx")
-      .def_property("model", [](const PipelineConfig& c) { return c.detector.model; },
-                    [](PipelineConfig& c, const std::string& v) { c.detector.model = v; })
-      .def_property("score", [](const PipelineConfig& c) { return c.detector.score; },
-                    [](PipelineConfig& c, double v) { c.detector.score = v; })
+      .def_property(
+          "radius_min_m", [](const PipelineConfig& c) { return c.radius.min_m; },
+          [](PipelineConfig& c, double v) { c.radius.min_m = v; })
+      .def_property(
+          "radius_max_m", [](const PipelineConfig& c) { return c.radius.max_m; },
+          [](PipelineConfig& c, double v) { c.radius.max_m = v; })
+      .def_property(
+          "detector", [](const PipelineConfig& c) { return c.detector.kind; },
+          [](PipelineConfig& c, const std::string& v) { c.detector.kind = v; }, "builtin, colour or onnx")
+      .def_property(
+          "model", [](const PipelineConfig& c) { return c.detector.model; },
+          [](PipelineConfig& c, const std::string& v) { c.detector.model = v; })
+      .def_property(
+          "score", [](const PipelineConfig& c) { return c.detector.score; },
+          [](PipelineConfig& c, double v) { c.detector.score = v; })
       .def_readwrite("map_resolution_m", &PipelineConfig::map_resolution_m)
       .def_readwrite("gripper_radius_m", &PipelineConfig::gripper_radius_m)
       .def_readwrite("standoff_m", &PipelineConfig::standoff_m)
       .def_readwrite("hand_eye_file", &PipelineConfig::hand_eye_file)
       .def_readwrite("threads", &PipelineConfig::threads)
-      .def_property("fusion", [](const PipelineConfig& c) { return c.fusion.enabled; },
-                    [](PipelineConfig& c, bool v) { c.fusion.enabled = v; }, "fuse fruits over frames");
+      .def_property(
+          "fusion", [](const PipelineConfig& c) { return c.fusion.enabled; },
+          [](PipelineConfig& c, bool v) { c.fusion.enabled = v; }, "fuse fruits over frames");
 
   py::class_<Pipeline>(m, "Pipeline", "Frames in, fruits and gripper targets out (one instance per thread)")
       .def(py::init<const PipelineConfig&>(), py::arg("config") = PipelineConfig{})
-      .def("process",
-           [](Pipeline& p, const U8& color, const py::array& depth, const py::object& K, const py::object& pose,
-              double depth_scale, const py::object& detections) {
-             const Frame f = frameFrom(color, depth, K, depth_scale);
-             const std::optional<Pose> T = optionalPose(pose);
-             Scene s;
-             if (detections.is_none()) {
-               py::gil_scoped_release release;
-               s = p.process(f, T);
-             } else {
-               const auto dets = detectionsFrom(detections);
-               py::gil_scoped_release release;
-               s = p.process(f, dets, T);
-             }
-             return sceneDict(s);
-           },
-           py::arg("color"), py::arg("depth"), py::arg("K"), py::arg("pose") = py::none(), py::arg("depth_scale") = 0.001,
-           py::arg("detections") = py::none(),
-           "color HxWx3 uint8 BGR, depth HxW uint16 (x depth_scale m) or float metres, K 3x3 or dict; pose "
-           "T_base_gripper (4x4 or tx ty tz qx qy qz qw) for an eye-in-hand camera")
-      .def("process_path",
-           [](Pipeline& p, const std::string& path, const py::object& pose) {
-             const Frame f = io::readFrameInput(path);
-             const std::optional<Pose> T = optionalPose(pose);
-             Scene s;
-             {
-               py::gil_scoped_release release;
-               s = p.process(f, T);
-             }
-             return sceneDict(s);
-           },
-           py::arg("path"), py::arg("pose") = py::none(), "a frame directory or organized PCD")
+      .def(
+          "process",
+          [](Pipeline& p, const U8& color, const py::array& depth, const py::object& K, const py::object& pose,
+             double depth_scale, const py::object& detections) {
+            const Frame f = frameFrom(color, depth, K, depth_scale);
+            const std::optional<Pose> T = optionalPose(pose);
+            Scene s;
+            if (detections.is_none()) {
+              py::gil_scoped_release release;
+              s = p.process(f, T);
+            } else {
+              const auto dets = detectionsFrom(detections);
+              py::gil_scoped_release release;
+              s = p.process(f, dets, T);
+            }
+            return sceneDict(s);
+          },
+          py::arg("color"), py::arg("depth"), py::arg("K"), py::arg("pose") = py::none(),
+          py::arg("depth_scale") = 0.001, py::arg("detections") = py::none(),
+          "color HxWx3 uint8 BGR, depth HxW uint16 (x depth_scale m) or float metres, K 3x3 or dict; pose "
+          "T_base_gripper (4x4 or tx ty tz qx qy qz qw) for an eye-in-hand camera")
+      .def(
+          "process_path",
+          [](Pipeline& p, const std::string& path, const py::object& pose) {
+            const Frame f = io::readFrameInput(path);
+            const std::optional<Pose> T = optionalPose(pose);
+            Scene s;
+            {
+              py::gil_scoped_release release;
+              s = p.process(f, T);
+            }
+            return sceneDict(s);
+          },
+          py::arg("path"), py::arg("pose") = py::none(), "a frame directory or organized PCD")
       .def("mark_picked", &Pipeline::markPicked, py::arg("fruit_id"))
       .def("reset", &Pipeline::reset)
       .def_property_readonly("calibrated", &Pipeline::calibrated)
-      .def("set_hand_eye",
-           [](Pipeline& p, const std::string& mode, const py::object& T) {
-             p.setHandEye(calib::parseHandEyeMode(mode), poseFrom(T, "hand-eye transform"));
-           },
-           py::arg("mode"), py::arg("T"), "eye-in-hand: T_gripper_camera; eye-to-hand: T_base_camera");
+      .def(
+          "set_hand_eye",
+          [](Pipeline& p, const std::string& mode, const py::object& T) {
+            p.setHandEye(calib::parseHandEyeMode(mode), poseFrom(T, "hand-eye transform"));
+          },
+          py::arg("mode"), py::arg("T"), "eye-in-hand: T_gripper_camera; eye-to-hand: T_base_camera");
 
   py::class_<plan::CartesianArm>(m, "CartesianArm", "Per-axis steps = k * position + offset (calib/arm_axes_*.yaml)")
       .def_static("load", &io::readCartesianArmYaml, py::arg("path"))
-      .def("to_steps", [](const plan::CartesianArm& a, const std::vector<double>& p) {
-             if (p.size() != 3) throw Error("to_steps: expected x, y, z in metres");
-             return a.toSteps({p[0], p[1], p[2]});
-           }, py::arg("position_m"));
+      .def(
+          "to_steps",
+          [](const plan::CartesianArm& a, const std::vector<double>& p) {
+            if (p.size() != 3) throw Error("to_steps: expected x, y, z in metres");
+            return a.toSteps({p[0], p[1], p[2]});
+          },
+          py::arg("position_m"));
 
-  m.def("read_frame",
-        [](const std::string& path) {
-          const Frame f = io::readFrameInput(path);
-          py::dict d;
-          py::array_t<std::uint8_t> color({f.color.height, f.color.width, 3});
-          std::copy(f.color.bgr.begin(), f.color.bgr.end(), color.mutable_data());
-          d["color"] = color;
-          const DepthImage depth = f.depth.empty() ? cloud::depthFromCloud(*f.cloud) : f.depth;
-          py::array_t<std::uint16_t> dep({depth.height, depth.width});
-          std::copy(depth.raw.begin(), depth.raw.end(), dep.mutable_data());
-          d["depth"] = dep;
-          d["depth_scale"] = depth.scale_m;
-          const Intrinsics& K = f.intrinsics;
-          d["K"] = py::dict(py::arg("fx") = K.fx, py::arg("fy") = K.fy, py::arg("cx") = K.cx, py::arg("cy") = K.cy,
-                            py::arg("distortion") = std::vector<double>(K.distortion.begin(), K.distortion.end()));
-          return d;
-        },
-        py::arg("path"), "a frame directory or organized PCD as {color, depth, depth_scale, K}");
-  m.def("pose_from_xyz_quaternion",
-        [](const std::vector<double>& v) { return poseArray(poseFromXyzQuaternion(v, "pose")); }, py::arg("values"),
-        "tx ty tz qx qy qz qw (metres; quaternion x y z w) as a 4x4 matrix");
+  m.def(
+      "read_frame",
+      [](const std::string& path) {
+        const Frame f = io::readFrameInput(path);
+        py::dict d;
+        py::array_t<std::uint8_t> color({f.color.height, f.color.width, 3});
+        std::copy(f.color.bgr.begin(), f.color.bgr.end(), color.mutable_data());
+        d["color"] = color;
+        const DepthImage depth = f.depth.empty() ? cloud::depthFromCloud(*f.cloud) : f.depth;
+        py::array_t<std::uint16_t> dep({depth.height, depth.width});
+        std::copy(depth.raw.begin(), depth.raw.end(), dep.mutable_data());
+        d["depth"] = dep;
+        d["depth_scale"] = depth.scale_m;
+        const Intrinsics& K = f.intrinsics;
+        d["K"] = py::dict(py::arg("fx") = K.fx, py::arg("fy") = K.fy, py::arg("cx") = K.cx, py::arg("cy") = K.cy,
+                          py::arg("distortion") = std::vector<double>(K.distortion.begin(), K.distortion.end()));
+        return d;
+      },
+      py::arg("path"), "a frame directory or organized PCD as {color, depth, depth_scale, K}");
+  m.def(
+      "pose_from_xyz_quaternion",
+      [](const std::vector<double>& v) { return poseArray(poseFromXyzQuaternion(v, "pose")); }, py::arg("values"),
+      "tx ty tz qx qy qz qw (metres; quaternion x y z w) as a 4x4 matrix");
 }

@@ -34,15 +34,25 @@ const std::vector<SensorPreset>& sensorPresets() {
   // length, plus a floor for the aligned-to-colour resampling. ToF: a floor plus a term linear
   // in z, from published characterisations (see docs/simulation.md).
   static const std::vector<SensorPreset> presets = {
-      {"realsense-d415", DepthSensorKind::active_stereo, {0.001, 0.0, 0.0025},
+      {"realsense-d415",
+       DepthSensorKind::active_stereo,
+       {0.001, 0.0, 0.0025},
        "Intel D400 datasheet RMS formula, B = 55 mm, subpixel 0.08 px, f ~ 615 px (640x480)"},
-      {"realsense-d435", DepthSensorKind::active_stereo, {0.001, 0.0, 0.0035},
+      {"realsense-d435",
+       DepthSensorKind::active_stereo,
+       {0.001, 0.0, 0.0035},
        "Intel D400 datasheet RMS formula, B = 50 mm, subpixel 0.08 px, f ~ 430 px (wider field)"},
-      {"azure-kinect", DepthSensorKind::time_of_flight, {0.0008, 0.0012, 0.0},
+      {"azure-kinect",
+       DepthSensorKind::time_of_flight,
+       {0.0008, 0.0012, 0.0},
        "Toelgyessy et al. 2021 (Sensors 21:413): random error 1-2 mm at 1 m; plus spatially correlated error"},
-      {"realsense-l515", DepthSensorKind::time_of_flight, {0.0007, 0.0008, 0.0},
+      {"realsense-l515",
+       DepthSensorKind::time_of_flight,
+       {0.0007, 0.0008, 0.0},
        "Intel L515 datasheet: < 1 mm random error at 1 m (indoor)"},
-      {"zed2", DepthSensorKind::passive_stereo, {0.001, 0.0, 0.0055},
+      {"zed2",
+       DepthSensorKind::passive_stereo,
+       {0.001, 0.0, 0.0055},
        "stereo RMS formula, B = 120 mm, disparity noise 0.35 px, f ~ 528 px (HD720)"},
   };
   return presets;

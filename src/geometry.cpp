@@ -28,7 +28,8 @@ Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R) {
 }
 
 Eigen::Matrix3d rotationFromVector(const Eigen::Vector3d& r) {
-  return r.norm() < 1e-15 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
+  return r.norm() < 1e-15 ? Eigen::Matrix3d::Identity()
+                          : Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
 }
 
 }  // namespace pomona

@@ -7,10 +7,14 @@ namespace pomona {
 bool HarvestOptions::IsValid(std::string* why) const {
   std::string w;
   const char* stage = nullptr;
-  if (!cluster.IsValid(&w)) stage = "cluster";
-  else if (!map.IsValid(&w)) stage = "map";
-  else if (!approach.IsValid(&w)) stage = "approach";
-  else if (!plan.IsValid(&w)) stage = "plan";
+  if (!cluster.IsValid(&w))
+    stage = "cluster";
+  else if (!map.IsValid(&w))
+    stage = "map";
+  else if (!approach.IsValid(&w))
+    stage = "approach";
+  else if (!plan.IsValid(&w))
+    stage = "plan";
   if (stage && why) *why = std::string(stage) + ": " + w;
   return stage == nullptr;
 }
@@ -30,8 +34,9 @@ plan::CorridorVoxels voxelsAround(const plan::FruitSphere& f, const map::Obstacl
 }
 
 // Replays an order with each fruit's voxels already queried.
-std::vector<plan::ApproachResult> replay(const std::vector<plan::FruitSphere>& fruits, const std::vector<plan::CorridorVoxels>& voxels,
-                                         const std::vector<int>& order, const plan::ApproachOptions& o, int* blocked) {
+std::vector<plan::ApproachResult> replay(const std::vector<plan::FruitSphere>& fruits,
+                                         const std::vector<plan::CorridorVoxels>& voxels, const std::vector<int>& order,
+                                         const plan::ApproachOptions& o, int* blocked) {
   std::vector<bool> picked(fruits.size(), false);
   std::vector<plan::ApproachResult> out;
   int n_blocked = 0;
@@ -56,15 +61,17 @@ void setApproach(Fruit& f, const plan::ApproachResult& a) {
 
 }  // namespace
 
-std::vector<plan::ApproachResult> replayApproaches(const std::vector<plan::FruitSphere>& fruits, const std::vector<int>& order,
-                                                   const map::ObstacleMap& m, const Eigen::Vector3d& cam,
-                                                   const plan::ApproachOptions& o, int* blocked) {
+std::vector<plan::ApproachResult> replayApproaches(const std::vector<plan::FruitSphere>& fruits,
+                                                   const std::vector<int>& order, const map::ObstacleMap& m,
+                                                   const Eigen::Vector3d& cam, const plan::ApproachOptions& o,
+                                                   int* blocked) {
   std::vector<plan::CorridorVoxels> voxels;
   for (const auto& f : fruits) voxels.push_back(voxelsAround(f, m, cam, o));
   return replay(fruits, voxels, order, o, blocked);
 }
 
-HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, const Eigen::Vector3d& cam, const HarvestOptions& o) {
+HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, const Eigen::Vector3d& cam,
+                      const HarvestOptions& o) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("harvest options: " + why);
   HarvestPlan h;
@@ -85,7 +92,8 @@ HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, con
   h.clusters.resize(static_cast<size_t>(db.n_clusters));
   for (size_t k = 0; k < located.size(); ++k) {
     fruits[static_cast<size_t>(located[k])].cluster = db.labels[k];
-    if (db.labels[k] >= 0) h.clusters[static_cast<size_t>(db.labels[k])].push_back(fruits[static_cast<size_t>(located[k])].id);
+    if (db.labels[k] >= 0)
+      h.clusters[static_cast<size_t>(db.labels[k])].push_back(fruits[static_cast<size_t>(located[k])].id);
   }
   // Corridors with every fruit present; precedence where only fruits block.
   std::vector<plan::PickTarget> targets(located.size());
@@ -106,8 +114,8 @@ HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, con
     if (!a.clear && !a.blocked_by_fruits_only) {
       t.reachable = false;
       t.reason = a.blocked_by == plan::Blocker::leaves
-                     ? "every corridor passes more leaves than the budget (" + std::to_string(a.leaf_voxels) + " leaf voxels in the cheapest, budget " +
-                           std::to_string(o.approach.leaf_budget_voxels) + ")"
+                     ? "every corridor passes more leaves than the budget (" + std::to_string(a.leaf_voxels) +
+                           " leaf voxels in the cheapest, budget " + std::to_string(o.approach.leaf_budget_voxels) + ")"
                      : "every corridor blocked by a branch, trunk, post or wire (" + std::to_string(a.blocking_voxels) +
                            " voxels in the clearest)";
     }
@@ -133,8 +141,8 @@ HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, con
   return h;
 }
 
-HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Fruit>& fruits, const HarvestOptions& o,
-                        map::ObstacleMap* map_out) {
+HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Fruit>& fruits,
+                        const HarvestOptions& o, map::ObstacleMap* map_out) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("harvest options: " + why);
   // Obstacles of this frame, with the fruits carved out; then the plan from the camera origin.

@@ -29,8 +29,10 @@ double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pix
   const Eigen::Vector2d c = img.center();
   const double rx = img.width() / 2, ry = img.height() / 2;
   long expected = 0;
-  const int x0 = std::max(0, static_cast<int>(std::floor(img.x0))), x1 = std::min(K.width - 1, static_cast<int>(std::ceil(img.x1)));
-  const int y0 = std::max(0, static_cast<int>(std::floor(img.y0))), y1 = std::min(K.height - 1, static_cast<int>(std::ceil(img.y1)));
+  const int x0 = std::max(0, static_cast<int>(std::floor(img.x0))),
+            x1 = std::min(K.width - 1, static_cast<int>(std::ceil(img.x1)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(img.y0))),
+            y1 = std::min(K.height - 1, static_cast<int>(std::ceil(img.y1)));
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x) {
       const double dx = (x - c.x()) / rx, dy = (y - c.y()) / ry;  // pixel (x, y) is the ray K.ray({x, y})
@@ -39,8 +41,8 @@ double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pix
   return expected > 0 ? std::min(1.0, static_cast<double>(n_inlier_pixels) / expected) : 0.0;
 }
 
-Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det,
-                    const LocalizeOptions& o, cloud::FruitPoints* points_out, fit::SphereFitResult* fit_out) {
+Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det, const LocalizeOptions& o,
+                    cloud::FruitPoints* points_out, fit::SphereFitResult* fit_out) {
   Fruit f;
   f.detection = det;
   f.id = det.id;
@@ -100,8 +102,8 @@ std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics&
   if (!o.IsValid(&why)) throw Error("localize options: " + why);
   if (!K.IsValid(&why)) throw Error("intrinsics: " + why);
   if (cloud.width != K.width || cloud.height != K.height)
-    throw Error("cloud is " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " but intrinsics are " +
-                std::to_string(K.width) + "x" + std::to_string(K.height));
+    throw Error("cloud is " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) +
+                " but intrinsics are " + std::to_string(K.width) + "x" + std::to_string(K.height));
   std::vector<Fruit> out;
   out.reserve(dets.size());
   for (size_t i = 0; i < dets.size(); ++i) {

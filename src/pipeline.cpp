@@ -34,14 +34,17 @@ void checkFrame(const Frame& f) {
     if (f.cloud->width != w || f.cloud->height != h)
       throw Error("frame.cloud: is " + size(f.cloud->width, f.cloud->height) + " but the intrinsics are " + size(w, h));
     if (f.cloud->xyz.size() != static_cast<size_t>(w) * h)
-      throw Error("frame.cloud: holds " + std::to_string(f.cloud->xyz.size()) + " points for a " + size(w, h) + " grid");
+      throw Error("frame.cloud: holds " + std::to_string(f.cloud->xyz.size()) + " points for a " + size(w, h) +
+                  " grid");
     if (!f.cloud->bgr.empty() && f.cloud->bgr.size() != f.cloud->xyz.size())
       throw Error("frame.cloud: holds " + std::to_string(f.cloud->bgr.size()) + " colours for " +
                   std::to_string(f.cloud->xyz.size()) + " points (none, or one per point)");
   }
-  if (!f.depth.empty() && (f.depth.width != w || f.depth.height != h || f.depth.raw.size() != static_cast<size_t>(w) * h))
+  if (!f.depth.empty() &&
+      (f.depth.width != w || f.depth.height != h || f.depth.raw.size() != static_cast<size_t>(w) * h))
     throw Error("frame.depth: is " + size(f.depth.width, f.depth.height) + " but the intrinsics are " + size(w, h));
-  if (!f.color.empty() && (f.color.width != w || f.color.height != h || f.color.bgr.size() != 3 * static_cast<size_t>(w) * h))
+  if (!f.color.empty() &&
+      (f.color.width != w || f.color.height != h || f.color.bgr.size() != 3 * static_cast<size_t>(w) * h))
     throw Error("frame.color: is " + size(f.color.width, f.color.height) + " but the intrinsics are " + size(w, h));
   if (f.color.empty() && !f.cloud) throw Error("frame.color: empty (a depth frame needs its colour image)");
 }
@@ -59,15 +62,18 @@ std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsic
   localizeFruits(cloud, K, {}, o);
   std::vector<Fruit> out(dets.size());
   std::vector<std::exception_ptr> errors(dets.size());
-  cv::parallel_for_(cv::Range(0, static_cast<int>(dets.size())), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) {
-      try {
-        out[static_cast<size_t>(i)] = localizeFruit(cloud, K, dets[static_cast<size_t>(i)], o);
-      } catch (...) {
-        errors[static_cast<size_t>(i)] = std::current_exception();
-      }
-    }
-  }, static_cast<double>(dets.size()));
+  cv::parallel_for_(
+      cv::Range(0, static_cast<int>(dets.size())),
+      [&](const cv::Range& r) {
+        for (int i = r.start; i < r.end; ++i) {
+          try {
+            out[static_cast<size_t>(i)] = localizeFruit(cloud, K, dets[static_cast<size_t>(i)], o);
+          } catch (...) {
+            errors[static_cast<size_t>(i)] = std::current_exception();
+          }
+        }
+      },
+      static_cast<double>(dets.size()));
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
   return out;
@@ -157,7 +163,8 @@ void Pipeline::prepare(const Frame& frame, Prepared& p) const {
   const Clock::time_point t0 = Clock::now();
   if (!frame.cloud) p.built = cloud::cloudFromDepth(frame.depth, frame.color, frame.intrinsics);
   p.cloud = frame.cloud ? &*frame.cloud : &*p.built;
-  p.noise = config_.estimate_noise ? cloud::estimateDepthNoise(*p.cloud, config_.depth_noise).noise : config_.depth_noise;
+  p.noise =
+      config_.estimate_noise ? cloud::estimateDepthNoise(*p.cloud, config_.depth_noise).noise : config_.depth_noise;
   p.ms = msSince(t0);
 }
 
@@ -192,8 +199,10 @@ Scene Pipeline::process(const Frame& frame, const std::optional<Pose>& T_base_gr
     throw;
   }
   const double detect_ms = msSince(t0);
-  if (preparing.joinable()) preparing.join();
-  else prepare(frame, prep);
+  if (preparing.joinable())
+    preparing.join();
+  else
+    prepare(frame, prep);
   if (prepare_error) std::rethrow_exception(prepare_error);
   for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
   Scene s = run(frame, prep, dets, T_world_camera);
@@ -202,7 +211,8 @@ Scene Pipeline::process(const Frame& frame, const std::optional<Pose>& T_base_gr
   return s;
 }
 
-Scene Pipeline::process(const Frame& frame, const std::vector<Detection2D>& dets, const std::optional<Pose>& T_base_gripper) {
+Scene Pipeline::process(const Frame& frame, const std::vector<Detection2D>& dets,
+                        const std::optional<Pose>& T_base_gripper) {
   checkFrame(frame);
   const Pose T_world_camera = cameraPose(T_base_gripper);
   const Clock::time_point t0 = Clock::now();
@@ -213,7 +223,8 @@ Scene Pipeline::process(const Frame& frame, const std::vector<Detection2D>& dets
   return s;
 }
 
-Scene Pipeline::run(const Frame& frame, const Prepared& prep, const std::vector<Detection2D>& dets, const Pose& T_world_camera) {
+Scene Pipeline::run(const Frame& frame, const Prepared& prep, const std::vector<Detection2D>& dets,
+                    const Pose& T_world_camera) {
   Scene s;
   s.frame = frame_++;
   s.world_frame = hand_eye_ ? "base" : "camera";
@@ -221,7 +232,8 @@ Scene Pipeline::run(const Frame& frame, const Prepared& prep, const std::vector<
   s.depth_noise = prep.noise;
   s.times_ms.prepare = prep.ms;
   Clock::time_point t = Clock::now();
-  s.fruits = localizeParallel(*prep.cloud, frame.intrinsics, dets, config_.localizeOptions(s.depth_noise), config_.threads);
+  s.fruits =
+      localizeParallel(*prep.cloud, frame.intrinsics, dets, config_.localizeOptions(s.depth_noise), config_.threads);
   s.times_ms.localize = msSince(t);
   t = Clock::now();
   fuse(s, *prep.cloud, frame.intrinsics);
@@ -301,8 +313,9 @@ void Pipeline::plan(Scene& s) const {
   ho.plan.start_m = s.T_world_camera.translation();
   const HarvestPlan hp = planOnMap(world, *map_, s.T_world_camera.translation(), ho);
   for (size_t i = 0; i < world.size(); ++i)
-    s.known.push_back({known[i].id, known[i].center_m, known[i].centerSigma(), known[i].radius_m, known[i].radius_sigma_m,
-                       known[i].n_views, known[i].last_frame == s.frame, world[i].cluster, world[i].pick_rank});
+    s.known.push_back({known[i].id, known[i].center_m, known[i].centerSigma(), known[i].radius_m,
+                       known[i].radius_sigma_m, known[i].n_views, known[i].last_frame == s.frame, world[i].cluster,
+                       world[i].pick_rank});
   s.clusters.resize(hp.clusters.size());
   for (size_t c = 0; c < hp.clusters.size(); ++c)
     for (const std::string& name : hp.clusters[c]) s.clusters[c].push_back(std::stoi(name.substr(1)));

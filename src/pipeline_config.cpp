@@ -59,10 +59,14 @@ bool PipelineConfig::IsValid(std::string* why) const {
   if (!depth_noise.IsValid(why)) return false;
   if (!radius.IsValid(why)) return false;
   if (!detector.IsValid(&w, "detector.")) return fail(why, w);
-  if (!(positive(map_resolution_m) && map_resolution_m <= 0.5)) return fail(why, "map_resolution_m: must be in (0, 0.5] metres");
-  if (!(positive(map_max_range_m) && map_max_range_m <= 100)) return fail(why, "map_max_range_m: must be in (0, 100] metres");
-  if (!(positive(gripper_radius_m) && gripper_radius_m < 1)) return fail(why, "gripper_radius_m: must be in (0, 1) metres");
-  if (!(std::isfinite(standoff_m) && standoff_m >= 0 && standoff_m < 2)) return fail(why, "standoff_m: must be in [0, 2) metres");
+  if (!(positive(map_resolution_m) && map_resolution_m <= 0.5))
+    return fail(why, "map_resolution_m: must be in (0, 0.5] metres");
+  if (!(positive(map_max_range_m) && map_max_range_m <= 100))
+    return fail(why, "map_max_range_m: must be in (0, 100] metres");
+  if (!(positive(gripper_radius_m) && gripper_radius_m < 1))
+    return fail(why, "gripper_radius_m: must be in (0, 1) metres");
+  if (!(std::isfinite(standoff_m) && standoff_m >= 0 && standoff_m < 2))
+    return fail(why, "standoff_m: must be in [0, 2) metres");
   if (leaf_budget_voxels < 0) return fail(why, "leaf_budget_voxels: must be >= 0");
   if (!positive(arm_speed_m_s)) return fail(why, "arm_speed_m_s: must be > 0");
   if (!fusion.IsValid(&w)) return fail(why, "fusion." + w);

@@ -19,8 +19,7 @@ bool Intrinsics::IsValid(std::string* why) const {
     return false;
   };
   if (width <= 0 || height <= 0)
-    return fail("width and height must be positive (got " + std::to_string(width) + "x" +
-                std::to_string(height) + ")");
+    return fail("width and height must be positive (got " + std::to_string(width) + "x" + std::to_string(height) + ")");
   if (!(std::isfinite(fx) && fx > 0)) return fail("fx must be positive and finite (got " + std::to_string(fx) + ")");
   if (!(std::isfinite(fy) && fy > 0)) return fail("fy must be positive and finite (got " + std::to_string(fy) + ")");
   if (!std::isfinite(cx) || !std::isfinite(cy)) return fail("cx and cy must be finite");
@@ -39,8 +38,9 @@ bool Intrinsics::IsValid(std::string* why) const {
       if (r * (1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2) >= rd_max) break;
       if (1 + 3 * k1 * r2 + 5 * k2 * r2 * r2 + 7 * k3 * r2 * r2 * r2 <= 0 || r > 20)
         return fail("distortion (k1 " + std::to_string(k1) + ", k2 " + std::to_string(k2) + ", k3 " +
-                    std::to_string(k3) + ") folds the image: the radial mapping stops increasing at normalised radius " +
-                    std::to_string(r) + ", inside the image corners (" + std::to_string(rd_max) +
+                    std::to_string(k3) +
+                    ") folds the image: the radial mapping stops increasing at normalised radius " + std::to_string(r) +
+                    ", inside the image corners (" + std::to_string(rd_max) +
                     "); check the coefficients and their order (k1 k2 p1 p2 k3)");
     }
   }

@@ -17,13 +17,13 @@ namespace pomona::test {
 struct FusionEval {
   double single_error_sum = 0;  // world-frame centre error of single-frame fits (apples fused >= 3 times)
   int single_n = 0;
-  double fused_error_sum = 0;   // of the fused centres of the same apples
+  double fused_error_sum = 0;  // of the fused centres of the same apples
   int fused_n = 0;
-  int known = 0;                // fused fruits at the end
-  int duplicates = 0;           // fused fruits beyond the first of one truth apple
-  int merged = 0;               // fused fruits that took correct fits (within a radius) of two truth apples
-  int merged_misfit = 0;        // ... that took a fit of another apple that was off by more than its radius
-  int merge_risk_pairs = 0;     // truth pairs closer than 2.5 radii (both observed): merge tests
+  int known = 0;             // fused fruits at the end
+  int duplicates = 0;        // fused fruits beyond the first of one truth apple
+  int merged = 0;            // fused fruits that took correct fits (within a radius) of two truth apples
+  int merged_misfit = 0;     // ... that took a fit of another apple that was off by more than its radius
+  int merge_risk_pairs = 0;  // truth pairs closer than 2.5 radii (both observed): merge tests
   double singleMean() const { return single_n ? single_error_sum / single_n : 0; }
   double fusedMean() const { return fused_n ? fused_error_sum / fused_n : 0; }
   void add(const FusionEval& o) {
@@ -42,8 +42,8 @@ inline Pose simHandEye() {
   return T;
 }
 
-inline FusionEval evaluateFusion(const sim::SceneOptions& so, const sim::MultiViewOptions& mv, const std::string& camera,
-                                 PipelineConfig config) {
+inline FusionEval evaluateFusion(const sim::SceneOptions& so, const sim::MultiViewOptions& mv,
+                                 const std::string& camera, PipelineConfig config) {
   const sim::CameraModel cam = sim::cameraModel(camera);
   const sim::Scene world = sim::generateScene(so, cam);
   Eigen::Vector3d look = Eigen::Vector3d::Zero();
@@ -57,8 +57,8 @@ inline FusionEval evaluateFusion(const sim::SceneOptions& so, const sim::MultiVi
   T_base_world.translation() = Eigen::Vector3d(0.4, 0.1, -0.2);
   std::map<std::string, size_t> truth_index;
   for (size_t i = 0; i < world.apples.size(); ++i) truth_index[world.apples[i].id] = i;
-  std::map<int, std::map<std::string, bool>> truth_of;            // fused id -> truth ids observed (any fit correct?)
-  std::map<std::string, std::vector<double>> single_errors;       // truth id -> single-frame errors
+  std::map<int, std::map<std::string, bool>> truth_of;       // fused id -> truth ids observed (any fit correct?)
+  std::map<std::string, std::vector<double>> single_errors;  // truth id -> single-frame errors
   Scene last;
   for (size_t v = 0; v < views.size(); ++v) {
     const sim::Rendered r = sim::render(sim::sceneInView(world, views[v]), cam, so.seed * 1000 + v);

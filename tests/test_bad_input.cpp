@@ -39,9 +39,9 @@ constexpr bool kSanitized = false;
 #endif
 
 struct CliRun {
-  int code = -1;         // exit code; -1 when killed by a signal or the time limit
-  std::string out;       // stdout + stderr
-  long max_rss_kb = 0;   // peak resident memory of the process
+  int code = -1;        // exit code; -1 when killed by a signal or the time limit
+  std::string out;      // stdout + stderr
+  long max_rss_kb = 0;  // peak resident memory of the process
   bool hung = false;
 };
 
@@ -228,8 +228,9 @@ TEST_F(BadInput, OutputOverAnInputIsRefused) {
   expect("detect " + fr() + "/color.png --detector colour --out " + fr() + "/color.png", 2, "input image");
   expect(handeye(cal_dir() + "/poses.csv", "--out " + cal_dir() + "/poses.csv"), 2, "--poses file");
   expect(handeye(cal_dir() + "/poses.csv", "--out " + cal_dir() + "/board.yaml"), 2, "--board file");
-  expect(handeye(cal_dir() + "/poses.csv", "--out " + cal_dir() + "/r.yaml --plot " + cal_dir() + "/images/view_00.png"),
-         2, "input image");
+  expect(
+      handeye(cal_dir() + "/poses.csv", "--out " + cal_dir() + "/r.yaml --plot " + cal_dir() + "/images/view_00.png"),
+      2, "input image");
   expect("calibrate camera --images " + cal_dir() + "/images --board " + cal_dir() + "/board.yaml --out " + cal_dir() +
              "/images/view_01.png",
          2, "input image");
@@ -285,8 +286,8 @@ TEST_F(BadInput, AbsurdPoseTranslations) {
 TEST_F(BadInput, PcdHeadersThatLie) {
   const std::string d = scratch("pcd");
   // binary_compressed claiming 256 MB from a 100-byte payload: refused before PCL decompresses.
-  std::string lzf = pcdHeader("x y z rgb", "4 4 4 4", "F F F U", "WIDTH 4000\nHEIGHT 4000\nPOINTS 16000000",
-                              "binary_compressed");
+  std::string lzf =
+      pcdHeader("x y z rgb", "4 4 4 4", "F F F U", "WIDTH 4000\nHEIGHT 4000\nPOINTS 16000000", "binary_compressed");
   const std::uint32_t sizes[2] = {100, 256000000};
   lzf += std::string(reinterpret_cast<const char*>(sizes), 8) + std::string(100, '\x01');
   writeBytes(d + "/lzf.pcd", lzf);
@@ -299,12 +300,15 @@ TEST_F(BadInput, PcdHeadersThatLie) {
   writeBytes(d + "/ovf.pcd", pcdHeader("x y z", "4 4 4", "F F F", "WIDTH 9223372036854775807\nHEIGHT 3", "binary"));
   expect("analyze " + d + "/ovf.pcd", 2, "WIDTH");
   // x y z as double or uint8: PCL would read zeros.
-  writeBytes(d + "/f8.pcd", pcdHeader("x y z", "8 8 8", "F F F", "WIDTH 2\nHEIGHT 2", "ascii") + "1 2 3\n1 2 3\n1 2 3\n1 2 3\n");
+  writeBytes(d + "/f8.pcd",
+             pcdHeader("x y z", "8 8 8", "F F F", "WIDTH 2\nHEIGHT 2", "ascii") + "1 2 3\n1 2 3\n1 2 3\n1 2 3\n");
   expect("analyze " + d + "/f8.pcd", 2, "32-bit floats");
-  writeBytes(d + "/u1.pcd", pcdHeader("x y z", "1 1 1", "U U U", "WIDTH 2\nHEIGHT 2", "ascii") + "1 2 3\n1 2 3\n1 2 3\n1 2 3\n");
+  writeBytes(d + "/u1.pcd",
+             pcdHeader("x y z", "1 1 1", "U U U", "WIDTH 2\nHEIGHT 2", "ascii") + "1 2 3\n1 2 3\n1 2 3\n1 2 3\n");
   expect("analyze " + d + "/u1.pcd", 2, "32-bit floats");
   // Junk tokens in ASCII data.
-  writeBytes(d + "/junk.pcd", pcdHeader("x y z", "4 4 4", "F F F", "WIDTH 2\nHEIGHT 2", "ascii") + "1 2 3\n1 x 3\n1 2 3\n1 2 3\n");
+  writeBytes(d + "/junk.pcd",
+             pcdHeader("x y z", "4 4 4", "F F F", "WIDTH 2\nHEIGHT 2", "ascii") + "1 2 3\n1 x 3\n1 2 3\n1 2 3\n");
   expect("analyze " + d + "/junk.pcd", 2, "not a number");
 }
 
@@ -314,8 +318,8 @@ TEST_F(BadInput, UnboundedAllocationsAreRefused) {
   expect(handeye(cal_dir() + "/poses.csv", "--out " + d + "/x.yaml", d + "/board.yaml"), 2, "more than the limit");
   expect("calibrate camera --images " + cal_dir() + "/images --board " + d + "/board.yaml --out " + d + "/x.yaml", 2,
          "more than the limit");
-  expect("detect " + root_ + "/in.png --detector onnx --model " + pomona::test::sourcePath("data/models/applenet.onnx") +
-             " --input-size 100000",
+  expect("detect " + root_ + "/in.png --detector onnx --model " +
+             pomona::test::sourcePath("data/models/applenet.onnx") + " --input-size 100000",
          2, "exceeds 4096");
   writeBytes(d + "/big.png", pngHeader(100000, 100000));
   expect("detect " + d + "/big.png --detector colour", 2, "declares 100000x100000");
@@ -326,8 +330,9 @@ TEST_F(BadInput, UnboundedAllocationsAreRefused) {
 
 TEST_F(BadInput, AbsurdDetectionsGetAStatus) {
   const std::string d = scratch("absurd") + "/d.json";
-  writeBytes(d, "{\"detections\": [{\"box_xyxy_px\": [-1e300, -1e300, 1e300, 1e300]}, {\"box_xyxy_px\": [10, 10, 5, 5]},"
-                " {\"box_xyxy_px\": [700, 500, 900, 900]}, {\"box_xyxy_px\": [100, 100, 100.0000001, 100.0000001]}]}");
+  writeBytes(d,
+             "{\"detections\": [{\"box_xyxy_px\": [-1e300, -1e300, 1e300, 1e300]}, {\"box_xyxy_px\": [10, 10, 5, 5]},"
+             " {\"box_xyxy_px\": [700, 500, 900, 900]}, {\"box_xyxy_px\": [100, 100, 100.0000001, 100.0000001]}]}");
   const CliRun r = expect("analyze " + fr() + " --detections " + d, 0, "invalid_box");
   EXPECT_NE(r.out.find("out_of_image"), std::string::npos) << r.out;
   writeBytes(d, "{\"detections\": [{\"box_xyxy_px\": [1, 2, 3]}]}");
@@ -377,20 +382,23 @@ TEST_F(BadInput, EmptyOrAbsurdDepthIsSaid) {
 
 TEST_F(BadInput, NonFiniteAndOutOfRangeNumbers) {
   const std::string he = scratch("he") + "/he.yaml";
-  writeBytes(he, "%YAML:1.0\n---\nmode: eye_in_hand\nT_gripper_camera: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
-                 "   data: [ 1., 0., 0., 0.05, 0., 1., 0., 0., 0., 0., 1., 0.1, 0., 0., 0., 1. ]\n");
+  writeBytes(he,
+             "%YAML:1.0\n---\nmode: eye_in_hand\nT_gripper_camera: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+             "   data: [ 1., 0., 0., 0.05, 0., 1., 0., 0., 0., 0., 1., 0.1, 0., 0., 0., 1. ]\n");
   const std::string out = root_ + "/scratch/he/r.json";
   expect("analyze " + fr() + " --hand-eye " + he + " --gripper-pose 0 0 0 nan 0 0 1 --out " + out, 2,
          "--gripper-pose: value 4 is not finite");
   expect("analyze " + fr() + " --hand-eye " + he + " --gripper-pose nan 0 0 0 0 0 1 --out " + out, 2, "not finite");
-  expect("analyze " + fr() + " --hand-eye " + he + " --gripper-pose 1e30 0 0 0 0 0 1 --out " + out, 2, "beyond the limit");
+  expect("analyze " + fr() + " --hand-eye " + he + " --gripper-pose 1e30 0 0 0 0 0 1 --out " + out, 2,
+         "beyond the limit");
   EXPECT_FALSE(fs::exists(out));
   const std::string labels = scratch("labels");
   writeBytes(labels + "/color.txt", "0 0.5 0.5 0.1 0.1\n");
   expect("eval detect --images " + fr() + " --labels " + labels + " --detector colour --match-iou 0", 2, "--match-iou");
   // Flags: a NaN never falls through to a default, a typo never runs for hours.
   expect("analyze " + fr() + " --score nan", 2, "--score");
-  expect("analyze " + fr() + " --detector colour --map-resolution 1e-9", 2, "--map-resolution: must be in [0.001, 0.5] metres");
+  expect("analyze " + fr() + " --detector colour --map-resolution 1e-9", 2,
+         "--map-resolution: must be in [0.001, 0.5] metres");
   expect("analyze " + fr() + " --detector colour --min-radius nan", 2, "--min-radius");
   expect("synth calib --grey-noise nan --out " + scratch("greynan") + "/set", 2, "--grey-noise");
   expect("--max-pixels -5 detect " + root_ + "/in.png", 2, "max_image_pixels");

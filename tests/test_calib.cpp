@@ -54,7 +54,7 @@ TEST_P(HandEyeBothModes, RecoversTruthWithHonestSigmas) {
     ho.mode = o.mode;
     const calib::HandEyeResult r = calib::solveHandEye(set.views, set.K, ho);
     ASSERT_TRUE(r.ok) << r.reason;
-    EXPECT_LT(calib::rotationError(r.X, set.X_true), 0.015);     // ~0.2 deg median at this noise
+    EXPECT_LT(calib::rotationError(r.X, set.X_true), 0.015);  // ~0.2 deg median at this noise
     EXPECT_LT(calib::translationError(r.X, set.X_true), 0.03);
     const Eigen::Vector3d dr = calib::rotationVector(r.X.linear()) - calib::rotationVector(set.X_true.linear());
     const Eigen::Vector3d dt = r.X.translation() - set.X_true.translation();
@@ -67,7 +67,8 @@ TEST_P(HandEyeBothModes, RecoversTruthWithHonestSigmas) {
 TEST_P(HandEyeBothModes, NoiseFreeIsExact) {
   sim::CalibSetOptions o;
   o.mode = GetParam();
-  o.robot_rotation_noise_rad = o.robot_translation_noise_m = o.camera_rotation_noise_rad = o.camera_translation_noise_m = 0;
+  o.robot_rotation_noise_rad = o.robot_translation_noise_m = o.camera_rotation_noise_rad =
+      o.camera_translation_noise_m = 0;
   const sim::CalibSet set = sim::generateCalibSet(o);
   for (auto obj : {calib::HandEyeObjective::pose, calib::HandEyeObjective::reprojection}) {
     calib::HandEyeOptions ho;
@@ -154,7 +155,8 @@ TEST(HandEye, OutliersAreRejectedUntilNoneIsLeft) {
   sim::CalibSet set = sim::generateCalibSet(o);
   for (int v : {2, 8}) {
     set.views[v].T_base_gripper.translation() += Eigen::Vector3d(0.025, -0.025, 0.025) * (v == 2 ? 1 : -1);  // 4.3 cm
-    set.views[v].T_base_gripper.linear() = set.views[v].T_base_gripper.linear() * calib::rotationFromVector({0.0872, 0, 0});
+    set.views[v].T_base_gripper.linear() =
+        set.views[v].T_base_gripper.linear() * calib::rotationFromVector({0.0872, 0, 0});
   }
   const auto r = calib::solveHandEye(set.views, set.K, {});
   ASSERT_TRUE(r.ok) << r.reason;
@@ -162,7 +164,8 @@ TEST(HandEye, OutliersAreRejectedUntilNoneIsLeft) {
   EXPECT_FALSE(r.views[8].used);
   EXPECT_EQ(r.views_used, 10);
   int reasons = 0;
-  for (const auto& w : r.warnings) reasons += w.find("rejected: its board pose disagrees with the robot's") != std::string::npos;
+  for (const auto& w : r.warnings)
+    reasons += w.find("rejected: its board pose disagrees with the robot's") != std::string::npos;
   EXPECT_EQ(reasons, 2);
   EXPECT_LT(calib::translationError(r.X, set.X_true), 0.004);
   EXPECT_LT(calib::rotationError(r.X, set.X_true), 0.004);
@@ -203,9 +206,11 @@ TEST_P(HandEyeMistakes, EachMistakeIsNamed) {
   };
   // The other mode.
   calib::HandEyeOptions wrong = ho;
-  wrong.mode = o.mode == calib::HandEyeMode::eye_in_hand ? calib::HandEyeMode::eye_to_hand : calib::HandEyeMode::eye_in_hand;
-  expectNamed(diagnose(set.views, wrong), calib::PoseMistake::other_mode,
-              o.mode == calib::HandEyeMode::eye_in_hand ? "rerun with --mode eye-in-hand" : "rerun with --mode eye-to-hand");
+  wrong.mode =
+      o.mode == calib::HandEyeMode::eye_in_hand ? calib::HandEyeMode::eye_to_hand : calib::HandEyeMode::eye_in_hand;
+  expectNamed(
+      diagnose(set.views, wrong), calib::PoseMistake::other_mode,
+      o.mode == calib::HandEyeMode::eye_in_hand ? "rerun with --mode eye-in-hand" : "rerun with --mode eye-to-hand");
   // Inverted poses.
   auto views = set.views;
   for (auto& v : views) v.T_base_gripper = v.T_base_gripper.inverse();
@@ -215,9 +220,10 @@ TEST_P(HandEyeMistakes, EachMistakeIsNamed) {
   for (auto& v : views) {
     const Eigen::Quaterniond q(v.T_base_gripper.linear());
     v.T_base_gripper.linear() = Eigen::Quaterniond(q.z(), q.w(), q.x(), q.y()).normalized().toRotationMatrix();
-    EXPECT_LT(calib::rotationError(calib::reinterpretRobotPose(v.T_base_gripper, calib::PoseMistake::quaternion_wxyz),
-                                   Pose(Pose::Identity()) * Pose(Eigen::Translation3d(v.T_base_gripper.translation()) * q)),
-              1e-9);
+    EXPECT_LT(
+        calib::rotationError(calib::reinterpretRobotPose(v.T_base_gripper, calib::PoseMistake::quaternion_wxyz),
+                             Pose(Pose::Identity()) * Pose(Eigen::Translation3d(v.T_base_gripper.translation()) * q)),
+        1e-9);
   }
   expectNamed(diagnose(views, ho), calib::PoseMistake::quaternion_wxyz, "--quaternion-order wxyz");
   // Millimetres.
@@ -238,8 +244,9 @@ TEST_P(HandEyeMistakes, EachMistakeIsNamed) {
   sim::CalibSetOptions junk = o;
   junk.seed = 99;
   const auto other = sim::generateCalibSet(junk);
-  for (size_t i = 0; i < views.size(); ++i) views[i].T_camera_board = other.views[(i * 5) % views.size()].T_camera_board,
-                                             views[i].corners_px = other.views[(i * 5) % views.size()].corners_px;
+  for (size_t i = 0; i < views.size(); ++i)
+    views[i].T_camera_board = other.views[(i * 5) % views.size()].T_camera_board,
+    views[i].corners_px = other.views[(i * 5) % views.size()].corners_px;
   const auto nonsense = diagnose(views, ho);
   EXPECT_FALSE(nonsense.plausible);
   EXPECT_EQ(nonsense.best, -1);
@@ -289,7 +296,8 @@ TEST(HandEyePlanning, SuggestedPosesBeatRandomOnes) {
     ratio.push_back(st_next.norm() / st_random.norm());
     // Observed and solved: the suggested set's solver sigma is below the 6-view one.
     auto views = set.views;
-    for (size_t k = 0; k < 4; ++k) views.push_back(sim::observeCalibView(set, next[k].T_base_gripper, o, seed * 7 + k, "n"));
+    for (size_t k = 0; k < 4; ++k)
+      views.push_back(sim::observeCalibView(set, next[k].T_base_gripper, o, seed * 7 + k, "n"));
     const auto r10 = calib::solveHandEye(views, set.K, {});
     ASSERT_TRUE(r10.ok);
     EXPECT_LT(r10.sigma_translation_m.norm(), 0.85 * r6.sigma_translation_m.norm());
@@ -452,12 +460,14 @@ TEST(CalibFiles, HostileYamlGivesErrorsNotCrashes) {
     }
     return "";
   };
-  test::writeBytes(dir + "/b.yaml", "%YAML:1.0\n---\ntype: charuco\ncols: 9\nrows: 6\nsquare_m: 0.03\nmarker_m: 5.022\n");
+  test::writeBytes(dir + "/b.yaml",
+                   "%YAML:1.0\n---\ntype: charuco\ncols: 9\nrows: 6\nsquare_m: 0.03\nmarker_m: 5.022\n");
   EXPECT_NE(errorOf([&] { io::readBoardYaml(dir + "/b.yaml"); }).find("marker_m"), std::string::npos);
   test::writeBytes(dir + "/big.yaml", "%YAML:1.0\n---\ntype: chessboard\ncols: 5000\nrows: 6\nsquare_m: 0.03\n");
   EXPECT_NE(errorOf([&] { io::readBoardYaml(dir + "/big.yaml"); }).find("limit"), std::string::npos);
-  test::writeBytes(dir + "/he.yaml", "%YAML:1.0\n---\nmode: eye_to_hand\nT_base_camera: !!opencv-matrix\n   rows: 4\n"
-                                     "   cols: 4000000000\n   dt: d\n   data: [ 1., 0., 0., 0. ]\n");
+  test::writeBytes(dir + "/he.yaml",
+                   "%YAML:1.0\n---\nmode: eye_to_hand\nT_base_camera: !!opencv-matrix\n   rows: 4\n"
+                   "   cols: 4000000000\n   dt: d\n   data: [ 1., 0., 0., 0. ]\n");
   EXPECT_NE(errorOf([&] { io::readHandEyeYaml(dir + "/he.yaml"); }).find("4x4"), std::string::npos)
       << errorOf([&] { io::readHandEyeYaml(dir + "/he.yaml"); });
 }
@@ -472,8 +482,10 @@ TEST(CalibFiles, YamlParserHazardsAreRefused) {
     for (const auto& e : fs::directory_iterator(pomona::test::sourcePath(std::string("fuzz/regressions/") + kind))) {
       const std::string f = e.path().string();
       try {
-        if (std::string(kind) == "board_yaml") io::readBoardYaml(f);
-        else io::readHandEyeYaml(f);
+        if (std::string(kind) == "board_yaml")
+          io::readBoardYaml(f);
+        else
+          io::readHandEyeYaml(f);
         ADD_FAILURE() << f << " was accepted";
       } catch (const Error& err) {
         EXPECT_NE(std::string(err.what()).find(f), std::string::npos) << err.what();

@@ -35,7 +35,9 @@ CliRun cli(const std::string& args) {
 
 TEST(Cli, HelpForEverySubcommand) {
   EXPECT_EQ(cli("--help").code, 0);
-  for (const char* sub : {"synth", "synth calib", "analyze", "detect", "eval detect", "calibrate handeye", "calibrate camera", "calibrate plan", "calibrate check", "calibrate arm", "config", "report merge"}) {
+  for (const char* sub :
+       {"synth", "synth calib", "analyze", "detect", "eval detect", "calibrate handeye", "calibrate camera",
+        "calibrate plan", "calibrate check", "calibrate arm", "config", "report merge"}) {
     const CliRun r = cli(std::string(sub) + " --help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_NE(r.out.find("--"), std::string::npos) << sub;
@@ -83,7 +85,8 @@ TEST(Cli, AnalyzeReadsBundledSamples) {
   const CliRun bad = cli("analyze " + d415 + " --detections " + d415 + "/detections.json --sensor kinect-v1");
   EXPECT_EQ(bad.code, 2) << bad.out;
   EXPECT_NE(bad.out.find("azure-kinect"), std::string::npos) << bad.out;
-  const CliRun both = cli("analyze " + d415 + " --detections " + d415 + "/detections.json --sensor zed2 --depth-noise 0.001 0.002");
+  const CliRun both =
+      cli("analyze " + d415 + " --detections " + d415 + "/detections.json --sensor zed2 --depth-noise 0.001 0.002");
   EXPECT_EQ(both.code, 2) << both.out;
 }
 
@@ -93,10 +96,11 @@ TEST(Cli, DetectWithTheColourFallbackAndATinyOnnxModel) {
   CliRun r = cli("detect " + img + " --detector colour --out " + dir + "/d.json");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(pomona::test::readBytes(dir + "/d.json").find("box_xyxy_px"), std::string::npos);
-  r = cli("detect " + img + " --detector onnx --model " + pomona::test::sourcePath("tests/data/models/yolov8_tiny.onnx") +
-          " --input-size 64 --out " + dir + "/t.json");
+  r = cli("detect " + img + " --detector onnx --model " +
+          pomona::test::sourcePath("tests/data/models/yolov8_tiny.onnx") + " --input-size 64 --out " + dir + "/t.json");
   EXPECT_EQ(r.code, 0) << r.out;
-  r = cli("detect " + img + " --detector onnx --model " + pomona::test::sourcePath("tests/data/models/not_a_model.onnx"));
+  r = cli("detect " + img + " --detector onnx --model " +
+          pomona::test::sourcePath("tests/data/models/not_a_model.onnx"));
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("not_a_model.onnx"), std::string::npos) << r.out;
   r = cli("detect /nonexistent.png --detector colour");
@@ -110,19 +114,22 @@ TEST(Cli, SynthCalibThenCalibrateHandEye) {
   const std::string dir = pomona::test::scratch("cli_calib");
   CliRun r = cli("synth calib --mode eye-to-hand --views 8 --out " + dir);
   ASSERT_EQ(r.code, 0) << r.out;
-  const std::string args = "calibrate handeye --images " + dir + "/images --poses " + dir + "/poses.csv --board " + dir +
-                           "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " + dir + "/he.yaml --plot " + dir + "/residuals.png";
+  const std::string args = "calibrate handeye --images " + dir + "/images --poses " + dir + "/poses.csv --board " +
+                           dir + "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " +
+                           dir + "/he.yaml --plot " + dir + "/residuals.png";
   r = cli(args);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("T_base_camera"), std::string::npos) << r.out;
   EXPECT_NE(pomona::test::readBytes(dir + "/he.yaml").find("quaternion_xyzw"), std::string::npos);
   EXPECT_EQ(pomona::test::readBytes(dir + "/residuals.png").substr(1, 3), "PNG");
   // A row naming a missing image: the row is named.
-  pomona::test::writeBytes(dir + "/poses_bad.csv", "image,tx,ty,tz,qx,qy,qz,qw\n" + [] {
-    std::string rows;
-    for (int i = 0; i < 7; ++i) rows += "view_0" + std::to_string(i) + ".png,0," + std::to_string(i) + ",0,0,0,0,1\n";
-    return rows + "missing.png,1,1,1,0,0,0,1\n";
-  }());
+  pomona::test::writeBytes(
+      dir + "/poses_bad.csv", "image,tx,ty,tz,qx,qy,qz,qw\n" + [] {
+        std::string rows;
+        for (int i = 0; i < 7; ++i)
+          rows += "view_0" + std::to_string(i) + ".png,0," + std::to_string(i) + ",0,0,0,0,1\n";
+        return rows + "missing.png,1,1,1,0,0,0,1\n";
+      }());
   r = cli("calibrate handeye --images " + dir + "/images --poses " + dir + "/poses_bad.csv --board " + dir +
           "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " + dir + "/x.yaml");
   EXPECT_EQ(r.code, 2);
@@ -134,8 +141,8 @@ TEST(Cli, SynthCalibThenCalibrateHandEye) {
   EXPECT_NE(r.out.find("next_01.png,"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("next_02.png,"), std::string::npos) << r.out;
   // Issue 14: calibrate check holds for the calibration, and reports drift of a knocked mount.
-  const std::string check_args = "calibrate check --images " + dir + "/images --poses " + dir + "/poses.csv --board " + dir +
-                                 "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --calibration ";
+  const std::string check_args = "calibrate check --images " + dir + "/images --poses " + dir + "/poses.csv --board " +
+                                 dir + "/board.yaml --intrinsics " + dir + "/intrinsics.yaml --calibration ";
   r = cli(check_args + dir + "/he.yaml");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("OK: the stored calibration holds"), std::string::npos) << r.out;
@@ -156,17 +163,19 @@ TEST(Cli, SynthCalibThenCalibrateHandEye) {
   // Issue 14: a plan for a new installation, readable as a poses file.
   r = cli("calibrate plan --board " + dir + "/board.yaml --intrinsics " + dir +
           "/intrinsics.yaml --mode eye-to-hand --camera-guess 1.2,0,0.45,0,1.5708,0 --board-guess 0,0,0.08 "
-          "--workspace=-0.5,-1,-0.5,2.5,1,1.5 --views 8 --out " + dir + "/plan.csv");
+          "--workspace=-0.5,-1,-0.5,2.5,1,1.5 --views 8 --out " +
+          dir + "/plan.csv");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(pomona::io::readPosesCsv(dir + "/plan.csv").size(), 8u);
   r = cli("calibrate plan --board " + dir + "/board.yaml --intrinsics " + dir +
           "/intrinsics.yaml --mode eye-to-hand --camera-guess 1.2,0 --board-guess 0,0,0.08 "
-          "--workspace=-0.5,-1,-0.5,2.5,1,1.5 --out " + dir + "/plan2.csv");
+          "--workspace=-0.5,-1,-0.5,2.5,1,1.5 --out " +
+          dir + "/plan2.csv");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("--camera-guess: expected 3 or 6 numbers"), std::string::npos) << r.out;
   // Issue 14: the installer's mistakes stop the run, name the mistake and write nothing.
-  const std::string base = "calibrate handeye --images " + dir + "/images --board " + dir + "/board.yaml --intrinsics " + dir +
-                           "/intrinsics.yaml ";
+  const std::string base = "calibrate handeye --images " + dir + "/images --board " + dir +
+                           "/board.yaml --intrinsics " + dir + "/intrinsics.yaml ";
   r = cli(base + "--poses " + dir + "/poses.csv --mode eye-in-hand --out " + dir + "/wrong_mode.yaml");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("rerun with --mode eye-to-hand"), std::string::npos) << r.out;
@@ -177,8 +186,8 @@ TEST(Cli, SynthCalibThenCalibrateHandEye) {
       const pomona::Pose inv = p.T_base_gripper.inverse();
       const Eigen::Quaterniond q(inv.linear());
       char row[256];
-      std::snprintf(row, sizeof row, "%s,%.10f,%.10f,%.10f,%.10f,%.10f,%.10f,%.10f\n", p.image.c_str(), inv.translation().x(),
-                    inv.translation().y(), inv.translation().z(), q.x(), q.y(), q.z(), q.w());
+      std::snprintf(row, sizeof row, "%s,%.10f,%.10f,%.10f,%.10f,%.10f,%.10f,%.10f\n", p.image.c_str(),
+                    inv.translation().x(), inv.translation().y(), inv.translation().z(), q.x(), q.y(), q.z(), q.w());
       csv += row;
     }
     pomona::test::writeBytes(dir + "/poses_inverted.csv", csv);
@@ -188,18 +197,21 @@ TEST(Cli, SynthCalibThenCalibrateHandEye) {
   EXPECT_NE(r.out.find("poses look inverted"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("rerun with --poses-inverted"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir + "/inverted.yaml"));
-  r = cli(base + "--poses " + dir + "/poses_inverted.csv --poses-inverted --mode eye-to-hand --out " + dir + "/inverted.yaml");
+  r = cli(base + "--poses " + dir + "/poses_inverted.csv --poses-inverted --mode eye-to-hand --out " + dir +
+          "/inverted.yaml");
   EXPECT_EQ(r.code, 0) << r.out;
   r = cli(base + "--poses " + dir + "/poses_inverted.csv --force --mode eye-to-hand --out " + dir + "/forced.yaml");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("written anyway: --force"), std::string::npos) << r.out;
   EXPECT_TRUE(std::filesystem::exists(dir + "/forced.yaml"));
   // A wrong board size: never found.
-  pomona::test::writeBytes(dir + "/board7.yaml", "%YAML:1.0\n---\ntype: chessboard\ncols: 7\nrows: 5\nsquare_m: 0.03\n");
+  pomona::test::writeBytes(dir + "/board7.yaml",
+                           "%YAML:1.0\n---\ntype: chessboard\ncols: 7\nrows: 5\nsquare_m: 0.03\n");
   r = cli("calibrate handeye --images " + dir + "/images --poses " + dir + "/poses.csv --board " + dir +
           "/board7.yaml --intrinsics " + dir + "/intrinsics.yaml --mode eye-to-hand --out " + dir + "/x.yaml");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.out.find("not found in the first 3 images; is the inner-corner count right?"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("not found in the first 3 images; is the inner-corner count right?"), std::string::npos)
+      << r.out;
 }
 
 TEST(Cli, AnalyzeFillsClustersAndPickOrder) {
@@ -313,7 +325,8 @@ TEST(Cli, AnalyzeBatchWritesAnnotatedImagesReportAndPly) {
   for (int i : {0, 2}) {
     ASSERT_FALSE(frames[static_cast<size_t>(i)].annotated_png.empty());
     EXPECT_GT(pomona::test::readBytes(frames[static_cast<size_t>(i)].annotated_png).size(), 1000u);
-    EXPECT_NE(html.find("href=\"img/" + std::filesystem::path(frames[static_cast<size_t>(i)].annotated_png).filename().string()),
+    EXPECT_NE(html.find("href=\"img/" +
+                        std::filesystem::path(frames[static_cast<size_t>(i)].annotated_png).filename().string()),
               std::string::npos);
   }
   EXPECT_NE(html.find("f15.pcd"), std::string::npos);
@@ -367,19 +380,24 @@ TEST(Cli, ShardsRunWithGnuParallelAndTheSlurmScript) {
                           " --shard {}/2 --out " + d + "/shard{}.json ::: 1 2 > " + d + "/parallel.log 2>&1";
   EXPECT_NE(std::system(cmd.c_str()), 0);  // shard 1 holds the corrupt file: parallel passes its exit 1 on
   ASSERT_EQ(cli("report merge " + d + "/shard1.json " + d + "/shard2.json --out " + d + "/merged.json --csv " + d +
-                "/merged.csv").code, 0);
+                "/merged.csv")
+                .code,
+            0);
   EXPECT_EQ(pomona::test::readBytes(d + "/all.json"), pomona::test::readBytes(d + "/merged.json"));
   EXPECT_EQ(pomona::test::readBytes(d + "/all.csv"), pomona::test::readBytes(d + "/merged.csv"));
   // The Slurm array script: tasks 1 and 2 of 2 over a list file, then the merge.
   pomona::test::writeBytes(d + "/list.txt", d + "/frames\n");
   for (int k : {1, 2}) {
-    const std::string task = "SLURM_ARRAY_TASK_ID=" + std::to_string(k) + " SLURM_ARRAY_TASK_COUNT=2 POMONA=" +
-                             std::string(POMONA_CLI) + " " + pomona::test::sourcePath("scripts/analyze-slurm.sbatch") +
-                             " " + d + "/list.txt " + d + "/slurm --detector colour > " + d + "/slurm" + std::to_string(k) + ".log 2>&1";
+    const std::string task = "SLURM_ARRAY_TASK_ID=" + std::to_string(k) +
+                             " SLURM_ARRAY_TASK_COUNT=2 POMONA=" + std::string(POMONA_CLI) + " " +
+                             pomona::test::sourcePath("scripts/analyze-slurm.sbatch") + " " + d + "/list.txt " + d +
+                             "/slurm --detector colour > " + d + "/slurm" + std::to_string(k) + ".log 2>&1";
     EXPECT_EQ(std::system(task.c_str()), 0) << pomona::test::readBytes(d + "/slurm" + std::to_string(k) + ".log");
   }
   ASSERT_EQ(cli("report merge " + d + "/slurm/shards/shard1.json " + d + "/slurm/shards/shard2.json --csv " + d +
-                "/slurm.csv").code, 0);
+                "/slurm.csv")
+                .code,
+            0);
   EXPECT_EQ(pomona::test::readBytes(d + "/all.csv"), pomona::test::readBytes(d + "/slurm.csv"));
 }
 
@@ -400,7 +418,8 @@ TEST(Cli, AnalyzeAnUnorganizedCloudFindsApplesIn3d) {
   row.xyz = merged.cloud.xyz;
   row.bgr = merged.cloud.bgr;
   pomona::io::writeOrganizedPcd(d + "/merged.pcd", row);
-  const CliRun r = cli("analyze " + d + "/merged.pcd --out " + d + "/r.json --report " + d + "/r.html --ply " + d + "/a.ply");
+  const CliRun r =
+      cli("analyze " + d + "/merged.pcd --out " + d + "/r.json --report " + d + "/r.html --ply " + d + "/a.ply");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("apples located in 3D"), std::string::npos) << r.out;
   const auto frames = pomona::io::readResultsJson(d + "/r.json");

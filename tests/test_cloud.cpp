@@ -104,7 +104,6 @@ TEST(IntrinsicsRecovery, DistortedGridIsRejected) {
 
 // ---- depth noise measured in the frame ------------------------------------------------------
 
-
 TEST(NoiseEstimate, TightensAModelMeantForAnotherSensorAndNeverWidens) {
   const sim::CameraModel cam = sim::cameraModel("azure-kinect");
   sim::SceneOptions o;

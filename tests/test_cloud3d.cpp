@@ -56,7 +56,8 @@ TEST(FindApples3d, RecallAndSizeOnAMergedTree) {
   for (std::uint64_t seed : {3u, 4u}) {
     const MergedScene m = mergedScene(seed, 6);
     cloud3d::FindApplesOptions o;
-    o.voxel_m = 0.004;  // coarser than the automatic grid on this cropped tree (~2.5 mm), for speed; the bench uses the automatic one
+    o.voxel_m = 0.004;  // coarser than the automatic grid on this cropped tree (~2.5 mm), for speed; the bench uses the
+                        // automatic one
     const cloud3d::FindApplesResult r = cloud3d::findApples(m.merged.cloud, o);
     EXPECT_GT(r.point_noise_m, 0) << r.summary();
     std::vector<bool> used(m.world.apples.size(), false);
@@ -80,7 +81,8 @@ TEST(FindApples3d, RecallAndSizeOnAMergedTree) {
   ASSERT_GT(visible, 10);
   EXPECT_GE(static_cast<double>(found) / visible, 0.9) << found << " of " << visible;
   EXPECT_LE(abs_diam / found, 3.0);
-  EXPECT_GE(static_cast<double>(correct) / estimates, 0.65) << correct << " of " << estimates << " estimates are apples";
+  EXPECT_GE(static_cast<double>(correct) / estimates, 0.65)
+      << correct << " of " << estimates << " estimates are apples";
 }
 
 TEST(FindApples3d, CoverageOfAHemisphereIsAboutHalf) {

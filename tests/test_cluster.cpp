@@ -13,7 +13,8 @@ using namespace pomona;
 
 namespace {
 
-std::vector<Eigen::Vector3d> blobs(unsigned seed, int per_blob, const std::vector<Eigen::Vector3d>& centres, double spread) {
+std::vector<Eigen::Vector3d> blobs(unsigned seed, int per_blob, const std::vector<Eigen::Vector3d>& centres,
+                                   double spread) {
   std::mt19937 g(seed);
   std::normal_distribution<double> n(0, spread);
   std::vector<Eigen::Vector3d> p;
@@ -63,7 +64,8 @@ TEST(Dbscan, AutomaticParametersFindTheClusters) {
   EXPECT_EQ(r.labels[24], -1);
   EXPECT_EQ(r.labels[25], -1);
   for (int b = 0; b < 3; ++b)
-    for (int i = 1; i < 8; ++i) EXPECT_EQ(r.labels[static_cast<size_t>(8 * b + i)], r.labels[static_cast<size_t>(8 * b)]);
+    for (int i = 1; i < 8; ++i)
+      EXPECT_EQ(r.labels[static_cast<size_t>(8 * b + i)], r.labels[static_cast<size_t>(8 * b)]);
   EXPECT_FALSE(r.k_distances.empty());
   EXPECT_TRUE(std::is_sorted(r.k_distances.begin(), r.k_distances.end()));
 }

@@ -274,7 +274,7 @@ TEST(OnnxYolo, MalformedModelFilesAreRefusedBeforeOpenCV) {
 // The fcos layout (the built-in model's raw head): softplus distances in strides from the cell
 // centre and a logit; checked against a hand-made tensor.
 TEST(YoloDecode, FcosGridDecodesExactBoxes) {
-  const int GW = 4, GH = 3, S = 16;  // a 64 x 48 input
+  const int GW = 4, GH = 3, S = 16;           // a 64 x 48 input
   std::vector<float> t(5 * GW * GH, -10.0f);  // all logits very low
   auto set = [&](int ch, int gx, int gy, float v) { t[static_cast<size_t>(ch) * GW * GH + gy * GW + gx] = v; };
   const auto inv_softplus = [](double y) { return static_cast<float>(std::log(std::expm1(y))); };
@@ -368,10 +368,10 @@ TEST(Tiling, TilesMapBackToTheImageAndMergeByOneNms) {
     if (d.class_id == 0) x0.push_back(d.box_px.x0);
   std::sort(x0.begin(), x0.end());
   ASSERT_EQ(x0.size(), 4u);
-  EXPECT_NEAR(x0[0], 12, 1e-4);       // tile at 0
-  EXPECT_NEAR(x0[1], 12 / 0.5, 1e-4); // the whole image
-  EXPECT_NEAR(x0[2], 32 + 12, 1e-4);  // tile at 32
-  EXPECT_NEAR(x0[3], 64 + 12, 1e-4);  // tile at 64
+  EXPECT_NEAR(x0[0], 12, 1e-4);        // tile at 0
+  EXPECT_NEAR(x0[1], 12 / 0.5, 1e-4);  // the whole image
+  EXPECT_NEAR(x0[2], 32 + 12, 1e-4);   // tile at 32
+  EXPECT_NEAR(x0[3], 64 + 12, 1e-4);   // tile at 64
   // Two passes over the same pixels give one box: a 64 x 64 image in "on" mode is one pass.
   EXPECT_EQ(det.passesFor(64, 64).size(), 1u);
 }
@@ -400,7 +400,8 @@ TEST(Tiling, BuiltinModelKeepsSmallApplesOnLargeImages) {
     for (const auto& a : r.truth)
       if (a.visible_fraction >= 0.5 && a.box_px.area() > 0) {
         truth.push_back({a.box_px.x0 + ox, a.box_px.y0 + oy, a.box_px.x1 + ox, a.box_px.y1 + oy});
-        at_native_scale += std::any_of(dets.begin(), dets.end(), [&](const Detection2D& d) { return iou(d.box_px, a.box_px) >= 0.5; });
+        at_native_scale +=
+            std::any_of(dets.begin(), dets.end(), [&](const Detection2D& d) { return iou(d.box_px, a.box_px) >= 0.5; });
       }
   }
   ASSERT_GE(truth.size(), 20u);
@@ -424,7 +425,8 @@ TEST(Tiling, BuiltinModelKeepsSmallApplesOnLargeImages) {
   const int with_tiles = found(tiled.detect(big), &dup_tiled);
   EXPECT_GE(with_tiles, one_pass + 0.25 * truth.size()) << one_pass << " in one pass";
   // Tiles give back what the model finds at its trained scale (each frame alone).
-  EXPECT_GE(with_tiles, 0.9 * at_native_scale) << with_tiles << " of " << truth.size() << ", " << at_native_scale << " alone";
+  EXPECT_GE(with_tiles, 0.9 * at_native_scale)
+      << with_tiles << " of " << truth.size() << ", " << at_native_scale << " alone";
   EXPECT_LE(dup_tiled, 0.05 * truth.size());
   std::printf("tiling: %d of %zu apples in one pass, %d with tiles (%d duplicated), %d in the frames alone\n", one_pass,
               truth.size(), with_tiles, dup_tiled, at_native_scale);

@@ -144,8 +144,7 @@ TEST(Fusion, MultiViewSequencesBeatSingleFrames) {
   std::cout << "fused " << total.fused_n << " apples: " << total.fusedMean() * 1000 << " mm vs single-frame "
             << total.singleMean() * 1000 << " mm over " << total.single_n << " fits; " << total.known << " fruits, "
             << total.duplicates << " duplicates, " << total.merged << " merged (" << total.merged_misfit
-            << " holding a misfit), " << total.merge_risk_pairs
-            << " close pairs\n";
+            << " holding a misfit), " << total.merge_risk_pairs << " close pairs\n";
   ASSERT_GT(total.fused_n, 20);
   EXPECT_LE(total.fusedMean(), 0.6 * total.singleMean())
       << "fused " << total.fusedMean() * 1000 << " mm vs single " << total.singleMean() * 1000 << " mm";

@@ -25,7 +25,8 @@ Frame smallFrame() {
   for (size_t i = 0; i < f.color.bgr.size(); ++i) f.color.bgr[i] = static_cast<std::uint8_t>(i * 7);
   f.depth.width = 32, f.depth.height = 24;
   f.depth.raw.resize(32 * 24);
-  for (size_t i = 0; i < f.depth.raw.size(); ++i) f.depth.raw[i] = static_cast<std::uint16_t>(i % 5 == 0 ? 0 : 500 + 37 * i);
+  for (size_t i = 0; i < f.depth.raw.size(); ++i)
+    f.depth.raw[i] = static_cast<std::uint16_t>(i % 5 == 0 ? 0 : 500 + 37 * i);
   return f;
 }
 

@@ -90,7 +90,8 @@ TEST(ResultsJson, RoundTripKeepsContractFields) {
   // carries every planning field: -1 and null.
   Fruit noise = ok;
   noise.id = "a2";
-  noise.cluster = -1, noise.pick_rank = -1, noise.approach_clear.reset(), noise.approach_dir_m.reset(), noise.blocked_by.clear();
+  noise.cluster = -1, noise.pick_rank = -1, noise.approach_clear.reset(), noise.approach_dir_m.reset(),
+  noise.blocked_by.clear();
   Fruit bad;
   bad.id = "a1";
   bad.status = FruitStatus::too_few_points;

@@ -132,14 +132,18 @@ TEST(Pcd, UnorganizedRejectedWhereOrganizedRequired) {
 TEST(Pcd, HeaderInconsistencies) {
   const std::string dir = test::scratch("pcd_hdr");
   const std::string head = "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n";
-  test::writeBytes(dir + "/a.pcd", head + "WIDTH 2\nHEIGHT 2\nPOINTS 5\nDATA ascii\n1 2 3\n1 2 3\n1 2 3\n1 2 3\n1 2 3\n");
+  test::writeBytes(dir + "/a.pcd",
+                   head + "WIDTH 2\nHEIGHT 2\nPOINTS 5\nDATA ascii\n1 2 3\n1 2 3\n1 2 3\n1 2 3\n1 2 3\n");
   EXPECT_NE(errorOf(dir + "/a.pcd").find("POINTS"), std::string::npos);
   test::writeBytes(dir + "/b.pcd", head + "WIDTH 2\nHEIGHT 2\nPOINTS 4\nDATA ascii\n1 2 3\n1 2\n1 2 3\n1 2 3\n");
   EXPECT_NE(errorOf(dir + "/b.pcd").find("row 2"), std::string::npos);
-  test::writeBytes(dir + "/c.pcd", "VERSION .7\nFIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 2\nPOINTS 2\nDATA ascii\n1 2 3\n1 2 3\n");
+  test::writeBytes(dir + "/c.pcd",
+                   "VERSION .7\nFIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 2\nPOINTS 2\nDATA "
+                   "ascii\n1 2 3\n1 2 3\n");
   EXPECT_NE(errorOf(dir + "/c.pcd").find("x y z"), std::string::npos);
   // XYZ only (no colour) organized: readable, black colour.
-  test::writeBytes(dir + "/d.pcd", head + "WIDTH 2\nHEIGHT 2\nPOINTS 4\nDATA ascii\n1 2 3\nnan nan nan\n1 2 3\n1 2 4\n");
+  test::writeBytes(dir + "/d.pcd",
+                   head + "WIDTH 2\nHEIGHT 2\nPOINTS 4\nDATA ascii\n1 2 3\nnan nan nan\n1 2 3\n1 2 4\n");
   const OrganizedCloud d = io::readOrganizedPcd(dir + "/d.pcd");
   EXPECT_EQ(d.countValid(), 3u);
   EXPECT_EQ(d.bgr[0][0], 0);
@@ -190,7 +194,8 @@ TEST(Pcd, OwnReaderAgreesWithPclOnValidFiles) {
     }
   }
   // The payload that misled PCL: header keys inside binary data are data to Pomona.
-  const std::string hdr = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4\nHEIGHT 3\nPOINTS 12\nDATA binary\n";
+  const std::string hdr =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4\nHEIGHT 3\nPOINTS 12\nDATA binary\n";
   std::string body = "\nWIDTH 100000\nHEIGHT 10000\nPOINTS 1000000000\nFIELDS a b\n";
   body.resize(144, '\0');
   test::writeBytes(dir + "/keys_in_data.pcd", hdr + body);

@@ -112,8 +112,9 @@ TEST(SafeOutput, DirectoryIsAllOrNothing) {
   EXPECT_EQ(readBytes(out + "/images/view_00.png"), "new");
   // A file where the user has a directory is refused, not deleted.
   fs::create_directories(out + "/truth.json");
-  EXPECT_THROW(io::writeDirectoryAtomically(out, true, [](const std::string& tmp) { writeBytes(tmp + "/truth.json", "{}"); }),
-               Error);
+  EXPECT_THROW(
+      io::writeDirectoryAtomically(out, true, [](const std::string& tmp) { writeBytes(tmp + "/truth.json", "{}"); }),
+      Error);
   EXPECT_TRUE(fs::is_directory(out + "/truth.json"));
   EXPECT_EQ(entries(parent), 1u);
 }
@@ -123,7 +124,8 @@ TEST(InputLimits, CheckedProductAndValidation) {
   EXPECT_TRUE(io::checkedProduct(640, 480, 1'000'000, &p));
   EXPECT_EQ(p, 307200);
   EXPECT_FALSE(io::checkedProduct(100000, 100000, 64'000'000, &p));
-  EXPECT_FALSE(io::checkedProduct(std::numeric_limits<std::int64_t>::max(), 3, std::numeric_limits<std::int64_t>::max(), &p));
+  EXPECT_FALSE(
+      io::checkedProduct(std::numeric_limits<std::int64_t>::max(), 3, std::numeric_limits<std::int64_t>::max(), &p));
   EXPECT_FALSE(io::checkedProduct(-1, 3, 100, &p));
   io::InputLimits l;
   std::string why;

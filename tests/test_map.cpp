@@ -53,9 +53,12 @@ TEST(ObstacleMap, LeafVoxelsAreSoftEverythingElseRigid) {
   for (int y = 0; y < cloud.height; ++y)
     for (int x = 0; x < cloud.width; ++x) {
       auto& c = cloud.bgr[cloud.index(x, y)];
-      if (x < cloud.width / 3) c = {50, 130, 60};            // leaf green (BGR)
-      else if (x < 2 * cloud.width / 3) c = {48, 68, 96};    // bark brown
-      else c = {6, 10, 8};                                   // deep shadow: colour says nothing
+      if (x < cloud.width / 3)
+        c = {50, 130, 60};  // leaf green (BGR)
+      else if (x < 2 * cloud.width / 3)
+        c = {48, 68, 96};  // bark brown
+      else
+        c = {6, 10, 8};  // deep shadow: colour says nothing
     }
   const double xl = K.ray({K.width / 6.0, K.height / 2.0}).x() / K.ray({K.width / 6.0, K.height / 2.0}).z();
   const double xr = K.ray({K.width / 2.0, K.height / 2.0}).x() / K.ray({K.width / 2.0, K.height / 2.0}).z();
@@ -136,8 +139,11 @@ TEST(ObstacleMap, FruitsAreCarvedOut) {
   map::ObstacleMap with, without;
   with.insert(cloud, K, Pose::Identity());
   without.insert(cloud, K, Pose::Identity(), {{c, 0.04}});
-  EXPECT_GT(with.occupiedIn(c - Eigen::Vector3d::Constant(0.06), c + Eigen::Vector3d::Constant(0.06)).centers_m.size(), 20u);
-  EXPECT_EQ(without.occupiedIn(c - Eigen::Vector3d::Constant(0.06), c + Eigen::Vector3d::Constant(0.06)).centers_m.size(), 0u);
+  EXPECT_GT(with.occupiedIn(c - Eigen::Vector3d::Constant(0.06), c + Eigen::Vector3d::Constant(0.06)).centers_m.size(),
+            20u);
+  EXPECT_EQ(
+      without.occupiedIn(c - Eigen::Vector3d::Constant(0.06), c + Eigen::Vector3d::Constant(0.06)).centers_m.size(),
+      0u);
 }
 
 TEST(ObstacleMap, SecondViewClearsWhatTheFirstSawAsOccupied) {

@@ -84,7 +84,7 @@ TEST(Localize, IdsStatusesAndBadDetections) {
   s.background_z = 1.5;
   const OrganizedCloud cloud = s.render(K, 0.001);
   std::vector<Detection2D> dets(6);
-  dets[5].box_px = {10, 10, 40, 40};      // a box on the flat background: no apple there
+  dets[5].box_px = {10, 10, 40, 40};  // a box on the flat background: no apple there
   dets[0].box_px = test::sphereBox(K, c, 0.04);
   dets[0].id = "apple-7";
   dets[1].box_px = {10, 10, 5, 5};        // inverted
@@ -173,7 +173,8 @@ PipelineConfig colourConfig() {
 
 // A scratch directory of this test's own (ctest runs tests in parallel processes).
 std::string scratchForTest(const std::string& what) {
-  return test::scratch(std::string("cfg_") + ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" + what);
+  return test::scratch(std::string("cfg_") + ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
+                       what);
 }
 
 std::string writeText(const std::string& name, const std::string& text) {
@@ -236,8 +237,8 @@ TEST(PipelineConfig, YamlRoundTripAndDumpListsEveryKey) {
 TEST(PipelineConfig, SensorSetsNoiseUnlessNoiseIsGiven) {
   const PipelineConfig a = io::readPipelineConfig(writeText("a.yaml", "%YAML:1.0\n---\nsensor: \"azure-kinect\"\n"));
   EXPECT_EQ(a.depth_noise.per_m, sensorPreset("azure-kinect").noise.per_m);
-  const PipelineConfig b =
-      io::readPipelineConfig(writeText("b.yaml", "%YAML:1.0\n---\ndepth_noise:\n   sigma0_m: 0.002\n   per_m2: 0.001\n"));
+  const PipelineConfig b = io::readPipelineConfig(
+      writeText("b.yaml", "%YAML:1.0\n---\ndepth_noise:\n   sigma0_m: 0.002\n   per_m2: 0.001\n"));
   EXPECT_EQ(b.sensor, "custom");
   EXPECT_EQ(b.depth_noise.sigma0_m, 0.002);
 }
@@ -247,8 +248,9 @@ TEST(PipelineConfig, BadYamlNamesKeyAndType) {
               "key 'radius.min_m': expected a number, got a string");
   expectError([] { io::readPipelineConfig(writeText("u.yaml", "%YAML:1.0\n---\nradious:\n   min_m: 0.02\n")); },
               "key 'radious': unknown key");
-  expectError([] { io::readPipelineConfig(writeText("n.yaml", "%YAML:1.0\n---\ndepth_noise:\n   sigma0_m: -0.001\n")); },
-              "depth_noise.sigma0_m");
+  expectError(
+      [] { io::readPipelineConfig(writeText("n.yaml", "%YAML:1.0\n---\ndepth_noise:\n   sigma0_m: -0.001\n")); },
+      "depth_noise.sigma0_m");
   expectError([] { io::readPipelineConfig(writeText("i.yaml", "%YAML:1.0\n---\nthreads: 1.5\n")); },
               "key 'threads': expected an integer, got a number");
   expectError([] { io::readPipelineConfig(writeText("s.yaml", "%YAML:1.0\n---\nsensor: \"kinect\"\n")); },
@@ -312,10 +314,12 @@ TEST(Pipeline, EyeInHandNeedsThePoseAndBadInputNamesTheField) {
   expectError([&] { p.process(s.frame, s.dets); }, "T_base_gripper");
   Pose nan_pose = Pose::Identity();
   nan_pose.translation().x() = std::nan("");
-  expectError([&] { p.process(s.frame, s.dets, nan_pose); }, "T_base_gripper: not a rigid transform: has a non-finite entry");
+  expectError([&] { p.process(s.frame, s.dets, nan_pose); },
+              "T_base_gripper: not a rigid transform: has a non-finite entry");
   Pose sheared = Pose::Identity();
   sheared.linear()(0, 1) = 0.2;
-  expectError([&] { p.process(s.frame, s.dets, sheared); }, "T_base_gripper: not a rigid transform: rotation is not orthonormal");
+  expectError([&] { p.process(s.frame, s.dets, sheared); },
+              "T_base_gripper: not a rigid transform: rotation is not orthonormal");
   expectError([&] { p.process(Frame{}, s.dets, Pose::Identity()); }, "frame.intrinsics");
   Frame empty;
   empty.intrinsics = s.frame.intrinsics;
@@ -377,7 +381,7 @@ TEST(Pipeline, CloudOnlyFramesWithAndWithoutColour) {
   for (const Fruit& f : with_colour.fruits) located += f.center_m.has_value();
   EXPECT_GE(located, 3);
   EXPECT_NO_THROW(p.process(cloud_only));  // the detector sees the points' colours
-  cloud_only.cloud->bgr.clear();            // a cloud without colour: geometry only
+  cloud_only.cloud->bgr.clear();           // a cloud without colour: geometry only
   Pipeline q(colourConfig());
   EXPECT_EQ(q.process(cloud_only, s.dets).fruits.size(), s.dets.size());
   EXPECT_NO_THROW(q.process(cloud_only));

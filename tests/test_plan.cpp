@@ -25,7 +25,8 @@ std::vector<PickTarget> randomTargets(int n, unsigned seed) {
   for (int i = 0; i < n; ++i) {
     t[static_cast<size_t>(i)].id = "f" + std::to_string(i);
     t[static_cast<size_t>(i)].position_m = {u(g), u(g), z(g)};
-    t[static_cast<size_t>(i)].pixel = {300 + 600 * t[static_cast<size_t>(i)].position_m.x(), 240 + 600 * t[static_cast<size_t>(i)].position_m.y()};
+    t[static_cast<size_t>(i)].pixel = {300 + 600 * t[static_cast<size_t>(i)].position_m.x(),
+                                       240 + 600 * t[static_cast<size_t>(i)].position_m.y()};
   }
   return t;
 }
@@ -78,7 +79,8 @@ TEST(Approach, LeavesCostBranchesBlock) {
   std::vector<Eigen::Vector3d> leaf;
   for (int i = -2; i <= 2; ++i)
     for (int j = -1; j <= 1; ++j) leaf.emplace_back(0.01 * i, 0.01 * j, 0.9);
-  ApproachResult r = checkApproach(f, {}, leaf, 0.01, Eigen::Vector3d::Zero(), axis_only, std::vector<bool>(leaf.size(), true));
+  ApproachResult r =
+      checkApproach(f, {}, leaf, 0.01, Eigen::Vector3d::Zero(), axis_only, std::vector<bool>(leaf.size(), true));
   EXPECT_TRUE(r.clear);
   EXPECT_EQ(r.leaf_voxels, 15);
   EXPECT_EQ(r.blocked_by, Blocker::none);
@@ -121,7 +123,8 @@ TEST(Harvest, LeafyTreeIsPlannedThroughLeaves) {
   for (const auto& t : r.truth) {
     if (t.visible_px < 50) continue;
     Fruit f;
-    f.id = t.id, f.status = FruitStatus::ok, f.center_m = t.center_m, f.radius_m = t.radius_m, f.detection.box_px = t.box_px;
+    f.id = t.id, f.status = FruitStatus::ok, f.center_m = t.center_m, f.radius_m = t.radius_m,
+    f.detection.box_px = t.box_px;
     fruits.push_back(f);
   }
   ASSERT_GE(fruits.size(), 6u);
@@ -150,7 +153,7 @@ TEST(Planner, S001QLearningBaseline) {
   std::vector<PickTarget> t(3);
   t[0].id = "far", t[0].position_m = {-0.4, -0.4, 1};  // upper left
   t[1].id = "mid", t[1].position_m = {0.0, 0.0, 1};
-  t[2].id = "near", t[2].position_m = {0.4, 0.4, 1};   // lower right, next to the start
+  t[2].id = "near", t[2].position_m = {0.4, 0.4, 1};  // lower right, next to the start
   const PickPlan p = planS001(t);
   EXPECT_EQ(p.method, "s001");
   ASSERT_EQ(p.order.size(), 3u) << (p.skipped.empty() ? "" : p.skipped[0].reason);
@@ -194,15 +197,15 @@ TEST(Planner, HeldKarpIsOptimalAndHeuristicClose) {
 
 TEST(Planner, PrecedenceAndSkips) {
   auto t = randomTargets(6, 5);
-  t[1].pick_after = {4};           // 4 blocks 1's only corridor
+  t[1].pick_after = {4};  // 4 blocks 1's only corridor
   t[2].reachable = false;
   t[2].reason = "branch in the way";
-  t[3].pick_after = {2};           // waits on an unreachable fruit
+  t[3].pick_after = {2};  // waits on an unreachable fruit
   t[5].position_m.x() = std::nan("");
   t[5].reachable = true;
   const PickPlan p = planPicking(t);
   EXPECT_TRUE(p.precedence_ok);
-  EXPECT_EQ(p.order.size(), 3u);   // 0, 1, 4
+  EXPECT_EQ(p.order.size(), 3u);  // 0, 1, 4
   ASSERT_EQ(p.skipped.size(), 3u);
   auto pos = [&](int i) { return std::find(p.order.begin(), p.order.end(), i) - p.order.begin(); };
   EXPECT_LT(pos(4), pos(1));

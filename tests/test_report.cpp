@@ -147,9 +147,10 @@ TEST(HtmlReport, OpensInAHeadlessBrowser) {
   test::writeBytes(d + "/broken.html", "<!DOCTYPE html><html><body><script>nosuchfunction();</script></body></html>");
   auto browse = [&](const std::string& page, const std::string& shot) {
     const std::string log = d + "/" + shot + ".log";
-    const std::string cmd = "timeout 120 chromium --headless --no-sandbox --disable-gpu --no-first-run --user-data-dir=" +
-                            d + "/profile --window-size=1000,900 --enable-logging=stderr --v=0 --screenshot=" + d + "/" +
-                            shot + " file://" + d + "/" + page + " > " + log + " 2>&1";
+    const std::string cmd =
+        "timeout 120 chromium --headless --no-sandbox --disable-gpu --no-first-run --user-data-dir=" + d +
+        "/profile --window-size=1000,900 --enable-logging=stderr --v=0 --screenshot=" + d + "/" + shot + " file://" +
+        d + "/" + page + " > " + log + " 2>&1";
     EXPECT_EQ(std::system(cmd.c_str()), 0) << test::readBytes(log);
     return test::readBytes(log);
   };

@@ -145,7 +145,8 @@ TEST(Sim, UnoccludedCentreDepthIsZMinusRadiusWithinNoise) {
       const double sigma = sim::depthSigma(cam, expected);
       EXPECT_NEAR(raw * r.frame.depth.scale_m, expected, 5 * sigma + 0.0015 + (cam.disparity_step_px > 0 ? 0.004 : 0))
           << camera << " " << t.id;
-      EXPECT_NEAR(raw * r.frame.depth.scale_m, t.center_m.z() - t.radius_m, 5 * sigma + 0.0015 + t.radius_m * (1 - cos_angle) + 0.004);
+      EXPECT_NEAR(raw * r.frame.depth.scale_m, t.center_m.z() - t.radius_m,
+                  5 * sigma + 0.0015 + t.radius_m * (1 - cos_angle) + 0.004);
       ++checked;
     }
     EXPECT_GE(checked, 3) << camera;

@@ -82,7 +82,6 @@ TEST(Box, IoU) {
 
 // ---- depth noise models -------------------------------------------------------------------
 
-
 TEST(DepthNoise, PresetsAreValidAndNamed) {
   for (const auto& p : sensorPresets()) {
     std::string why;

@@ -15,7 +15,7 @@ enum class DepthSensorKind { active_stereo, time_of_flight, passive_stereo };
 std::string toString(DepthSensorKind k);
 
 struct DepthNoise {
-  double sigma0_m = 0.001;   // RealSense D415 defaults (active stereo)
+  double sigma0_m = 0.001;  // RealSense D415 defaults (active stereo)
   double per_m = 0.0;
   double per_m2 = 0.0025;
   double sigma(double z_m) const { return sigma0_m + per_m * z_m + per_m2 * z_m * z_m; }
@@ -26,10 +26,10 @@ struct DepthNoise {
 };
 
 struct SensorPreset {
-  std::string name;     // e.g. "azure-kinect"
+  std::string name;  // e.g. "azure-kinect"
   DepthSensorKind kind = DepthSensorKind::active_stereo;
   DepthNoise noise;
-  std::string source;   // where the numbers come from (datasheet, paper, measurement)
+  std::string source;  // where the numbers come from (datasheet, paper, measurement)
 };
 
 // realsense-d415 (the default), realsense-d435, azure-kinect, realsense-l515, zed2.

@@ -18,7 +18,7 @@ struct HarvestOptions {
   cluster::DbscanOptions cluster;
   map::ObstacleMapOptions map;
   plan::ApproachOptions approach;
-  plan::PlanOptions plan;          // start_m defaults to the camera origin
+  plan::PlanOptions plan;  // start_m defaults to the camera origin
   bool IsValid(std::string* why) const;
 };
 
@@ -29,15 +29,15 @@ struct HarvestPlan {
   // indices refer to this vector), and the fruit index of each. Baselines plan on the same.
   std::vector<plan::PickTarget> targets;
   std::vector<int> target_fruit;
-  std::vector<plan::ApproachResult> approaches;    // per fruit (index-aligned); at its pick time when planned
+  std::vector<plan::ApproachResult> approaches;  // per fruit (index-aligned); at its pick time when planned
   map::InsertStats map_stats;
-  int blocked_chosen = 0;                          // planned picks whose corridor is blocked at pick time
+  int blocked_chosen = 0;  // planned picks whose corridor is blocked at pick time
 };
 
 // Fills cluster, approach_clear and pick_rank of every fruit with a centre (status "ok").
 // cloud is the frame's organized cloud (camera frame), K its intrinsics. The map is returned in map_out if given.
-HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Fruit>& fruits, const HarvestOptions& options = {},
-                        map::ObstacleMap* map_out = nullptr);
+HarvestPlan planHarvest(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Fruit>& fruits,
+                        const HarvestOptions& options = {}, map::ObstacleMap* map_out = nullptr);
 
 // The same on a map already built (an obstacle map fused over frames): fruits, map and
 // view_origin_m (the camera position, whose side corridors approach from) in one frame; the

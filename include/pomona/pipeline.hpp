@@ -60,16 +60,16 @@ struct StageTimes {
 };
 
 struct Scene {
-  int frame = 0;                                // 0, 1, 2, ... per process() call
-  std::string world_frame = "camera";           // "base" when calibrated
+  int frame = 0;                       // 0, 1, 2, ... per process() call
+  std::string world_frame = "camera";  // "base" when calibrated
   Pose T_world_camera = Pose::Identity();
-  DepthNoise depth_noise;                       // the model used for this frame
-  std::vector<Fruit> fruits;                    // this frame's detections, camera frame (+ base)
-  std::vector<int> fruit_ids;                   // per fruit: its fused fruit id (-1 = not located)
-  std::vector<KnownFruit> known;                // every fruit not yet picked
-  std::vector<std::vector<int>> clusters;       // known fruit ids per picking cluster
-  std::vector<GripperTarget> targets;           // pick order, first to last
-  std::vector<plan::Skipped> skipped;           // known fruits not planned, with why (id as "f<id>")
+  DepthNoise depth_noise;                  // the model used for this frame
+  std::vector<Fruit> fruits;               // this frame's detections, camera frame (+ base)
+  std::vector<int> fruit_ids;              // per fruit: its fused fruit id (-1 = not located)
+  std::vector<KnownFruit> known;           // every fruit not yet picked
+  std::vector<std::vector<int>> clusters;  // known fruit ids per picking cluster
+  std::vector<GripperTarget> targets;      // pick order, first to last
+  std::vector<plan::Skipped> skipped;      // known fruits not planned, with why (id as "f<id>")
   double path_length_m = 0;
   std::string plan_method;
   StageTimes times_ms;

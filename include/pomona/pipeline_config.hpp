@@ -30,13 +30,13 @@ struct PipelineConfig {
   bool estimate_noise = true;  // tighten depth_noise per frame by the noise measured in it (never widen)
   RadiusRange radius;
   detect::DetectorConfig detector;
-  double map_resolution_m = 0.01;   // obstacle octree voxel edge
-  double map_max_range_m = 2.0;     // farther points are not mapped
-  bool classify_leaves = true;      // leaf voxels (soft) vs branches, posts, wires (rigid)
-  double gripper_radius_m = 0.03;   // approach corridor radius
-  double standoff_m = 0.15;         // pre-grasp distance before the fruit surface
-  int leaf_budget_voxels = 40;      // leaf voxels a corridor may push through
-  double arm_speed_m_s = 0.1;       // for reported path times
+  double map_resolution_m = 0.01;  // obstacle octree voxel edge
+  double map_max_range_m = 2.0;    // farther points are not mapped
+  bool classify_leaves = true;     // leaf voxels (soft) vs branches, posts, wires (rigid)
+  double gripper_radius_m = 0.03;  // approach corridor radius
+  double standoff_m = 0.15;        // pre-grasp distance before the fruit surface
+  int leaf_budget_voxels = 40;     // leaf voxels a corridor may push through
+  double arm_speed_m_s = 0.1;      // for reported path times
   fusion::FusionOptions fusion;
   // Hand-eye result YAML (`pomona calibrate handeye`); "" = uncalibrated: targets in the camera
   // frame, and frames are fused as if the camera did not move.

@@ -18,8 +18,8 @@ using Pose = Eigen::Isometry3d;  // always named T_target_source at use sites
 
 // Pinhole camera with optional OpenCV (k1 k2 p1 p2 k3) distortion.
 struct Intrinsics {
-  int width = 0;   // px
-  int height = 0;  // px
+  int width = 0;                          // px
+  int height = 0;                         // px
   double fx = 0, fy = 0, cx = 0, cy = 0;  // px
   std::array<double, 5> distortion{};     // k1 k2 p1 p2 k3; all zero = none
 
@@ -75,8 +75,8 @@ struct DepthImage {
 // Organized point cloud in the camera frame: one point per pixel, NaN where no depth.
 struct OrganizedCloud {
   int width = 0, height = 0;
-  std::vector<Eigen::Vector3f> xyz;                 // metres
-  std::vector<std::array<std::uint8_t, 3>> bgr;     // colour per point
+  std::vector<Eigen::Vector3f> xyz;              // metres
+  std::vector<std::array<std::uint8_t, 3>> bgr;  // colour per point
   size_t index(int x, int y) const { return static_cast<size_t>(y) * width + x; }
   bool valid(size_t i) const { return std::isfinite(xyz[i].z()) && xyz[i].z() > 0; }
   size_t countValid() const;
@@ -95,7 +95,7 @@ struct PointCloud {
 struct Frame {
   std::string source;  // where it came from (directory or file)
   ColorImage color;
-  DepthImage depth;    // empty for a cloud-only (ZED-style) frame
+  DepthImage depth;  // empty for a cloud-only (ZED-style) frame
   Intrinsics intrinsics;
   std::optional<OrganizedCloud> cloud;
   std::string sensor;  // depth sensor preset named by the input (pomona/depth_noise.hpp); "" = not said

@@ -21,8 +21,10 @@ bool BoardDefinition::IsValid(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  if (type != "chessboard" && type != "charuco") return fail("type '" + type + "' is not supported (chessboard, charuco)");
-  if (type == "charuco" && !(marker_m > 0 && marker_m < square_m)) return fail("charuco: marker_m must be in (0, square_m)");
+  if (type != "chessboard" && type != "charuco")
+    return fail("type '" + type + "' is not supported (chessboard, charuco)");
+  if (type == "charuco" && !(marker_m > 0 && marker_m < square_m))
+    return fail("charuco: marker_m must be in (0, square_m)");
   if (cols < 3 || rows < 3) return fail("cols and rows (inner corners) must be >= 3");
   if (cols > kMaxBoardSide || rows > kMaxBoardSide)
     return fail("cols and rows (inner corners) must be <= " + std::to_string(kMaxBoardSide) + " (got " +
@@ -52,9 +54,12 @@ namespace pomona::calib::detail {
 
 cv::Ptr<cv::aruco::CharucoBoard> charucoBoard(const BoardDefinition& b) {
   static const std::pair<const char*, cv::aruco::PREDEFINED_DICTIONARY_NAME> names[] = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},     {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},     {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},     {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
+      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
+      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
+      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
       {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL}};
   for (const auto& [name, id] : names)
     if (b.dictionary == name) {
@@ -124,8 +129,12 @@ BoardObservation detectBoard(const ColorImage& image, const BoardDefinition& b, 
     for (int r = 0; r < b.rows; ++r)
       for (int c = 0; c < b.cols; ++c) {
         const cv::Point2f& p = corners[static_cast<size_t>(r * b.cols + c)];
-        if (c + 1 < b.cols) spacing = std::min(spacing, static_cast<double>(cv::norm(corners[static_cast<size_t>(r * b.cols + c + 1)] - p)));
-        if (r + 1 < b.rows) spacing = std::min(spacing, static_cast<double>(cv::norm(corners[static_cast<size_t>((r + 1) * b.cols + c)] - p)));
+        if (c + 1 < b.cols)
+          spacing =
+              std::min(spacing, static_cast<double>(cv::norm(corners[static_cast<size_t>(r * b.cols + c + 1)] - p)));
+        if (r + 1 < b.rows)
+          spacing =
+              std::min(spacing, static_cast<double>(cv::norm(corners[static_cast<size_t>((r + 1) * b.cols + c)] - p)));
       }
     const int half = std::clamp(static_cast<int>(0.4 * spacing), 2, 20);
     cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1),
@@ -142,8 +151,8 @@ BoardObservation detectBoard(const ColorImage& image, const BoardDefinition& b, 
   return o;
 }
 
-bool estimateBoardPose(const std::vector<Eigen::Vector3d>& object_points, const std::vector<Eigen::Vector2d>& corners_px,
-                       const Intrinsics& K, Pose* T, double* rms_px) {
+bool estimateBoardPose(const std::vector<Eigen::Vector3d>& object_points,
+                       const std::vector<Eigen::Vector2d>& corners_px, const Intrinsics& K, Pose* T, double* rms_px) {
   if (object_points.size() != corners_px.size() || object_points.size() < 4) return false;
   std::vector<cv::Point3d> obj;
   std::vector<cv::Point2d> img;

@@ -42,7 +42,8 @@ CameraCalibration calibrateCamera(const std::vector<BoardObservation>& obs, int 
   for (int k = 0; k < 5 && k < dist.cols * dist.rows; ++k) K.distortion[static_cast<size_t>(k)] = dist.at<double>(k);
   std::string why;
   if (!K.IsValid(&why) || !std::isfinite(out.rms_px))
-    throw Error("camera calibration gave no usable intrinsics (" + why + "): more views, covering the image corners, are needed");
+    throw Error("camera calibration gave no usable intrinsics (" + why +
+                "): more views, covering the image corners, are needed");
   out.n_views = static_cast<int>(obj.size());
   return out;
 }

@@ -69,7 +69,9 @@ struct CornerCost {
     ceres::AngleAxisRotatePoint(y, P, q);
     for (int i = 0; i < 3; ++i) q[i] += y[3 + i];
     T g[3];  // A * q
-    for (int i = 0; i < 3; ++i) g[i] = T(A_.linear()(i, 0)) * q[0] + T(A_.linear()(i, 1)) * q[1] + T(A_.linear()(i, 2)) * q[2] + T(A_.translation()[i]);
+    for (int i = 0; i < 3; ++i)
+      g[i] = T(A_.linear()(i, 0)) * q[0] + T(A_.linear()(i, 1)) * q[1] + T(A_.linear()(i, 2)) * q[2] +
+             T(A_.translation()[i]);
     // X^-1 * g = R_x^T (g - t_x): rotate by -r_x.
     const T neg[3] = {-x[0], -x[1], -x[2]};
     T d[3] = {g[0] - x[3], g[1] - x[4], g[2] - x[5]}, c[3];
@@ -138,14 +140,15 @@ std::string degeneracy(const std::vector<HandEyeView>& views, const HandEyeOptio
   if (max_angle < o.min_rotation_rad)
     return "too little rotation between robot poses (largest " + std::to_string(max_angle * 180 / M_PI) + " deg)";
   if (max_axis_spread < o.min_axis_angle_rad)
-    return "rotation axes too parallel (spread " + std::to_string(max_axis_spread * 180 / M_PI) + " deg): X is not observable";
+    return "rotation axes too parallel (spread " + std::to_string(max_axis_spread * 180 / M_PI) +
+           " deg): X is not observable";
   return "";
 }
 
 struct Solve {
   double x[6], y[6], k[4];
-  std::vector<detail::Mat6> W;     // pose objective: per-view whitening, from the noise model
-  detail::ViewNoiseLevels noise;    // its fitted levels
+  std::vector<detail::Mat6> W;    // pose objective: per-view whitening, from the noise model
+  detail::ViewNoiseLevels noise;  // its fitted levels
   std::vector<double> view_rms;
   double rms = 0;
   ceres::Solver::Summary summary;
@@ -160,8 +163,8 @@ void solveOnce(const std::vector<HandEyeView>& views, const Intrinsics& K, const
     if (!use[v]) continue;
     const Pose A = gripperMotion(views[v], o.mode);
     if (o.objective == HandEyeObjective::pose) {
-      auto* cost = new ceres::AutoDiffCostFunction<PoseCost, 6, 6, 6>(
-          new PoseCost(A, views[v].T_camera_board, s->W[v]));
+      auto* cost =
+          new ceres::AutoDiffCostFunction<PoseCost, 6, 6, 6>(new PoseCost(A, views[v].T_camera_board, s->W[v]));
       blocks[v].push_back(problem.AddResidualBlock(cost, new ceres::HuberLoss(3.0), s->x, s->y));
       continue;
     }
@@ -301,7 +304,8 @@ NoiseFit fitNoise(const ViewResiduals& rv, const HandEyeOptions& o, const detail
       if (include[j] && j != skip) r.push_back(rv.r[j]), sh.push_back(rv.shapes[j]);
     const double n = 6.0 * static_cast<double>(r.size());
     if (r.size() >= 2)
-      detail::fitNoiseLevels(r, sh, o.view_rotation_sigma_rad, o.view_translation_sigma_m, std::max(0.1, (n - 12) / n), levels);
+      detail::fitNoiseLevels(r, sh, o.view_rotation_sigma_rad, o.view_translation_sigma_m, std::max(0.1, (n - 12) / n),
+                             levels);
   };
   NoiseFit out;
   out.levels = start;
@@ -310,7 +314,8 @@ NoiseFit fitNoise(const ViewResiduals& rv, const HandEyeOptions& o, const detail
   // options' units, is within 3x the median, a choice no minority of outliers can move.
   std::vector<double> size(V);
   for (size_t k = 0; k < V; ++k)
-    size[k] = rv.r[k].head<3>().norm() / o.view_rotation_sigma_rad + rv.r[k].tail<3>().norm() / o.view_translation_sigma_m;
+    size[k] =
+        rv.r[k].head<3>().norm() / o.view_rotation_sigma_rad + rv.r[k].tail<3>().norm() / o.view_translation_sigma_m;
   std::vector<double> sorted = size;
   std::nth_element(sorted.begin(), sorted.begin() + V / 2, sorted.end());
   std::vector<bool> include(V);
@@ -327,7 +332,9 @@ NoiseFit fitNoise(const ViewResiduals& rv, const HandEyeOptions& o, const detail
       next[k] = out.d2[k] <= o.outlier_chi2;
     }
     // Keep at least half the views (and 4) in the fit: past that the model, not the views, is off.
-    if (static_cast<size_t>(std::count(next.begin(), next.end(), true)) < std::max<size_t>(4, (V + 1) / 2) || next == include) break;
+    if (static_cast<size_t>(std::count(next.begin(), next.end(), true)) < std::max<size_t>(4, (V + 1) / 2) ||
+        next == include)
+      break;
     include = next;
   }
   // The levels the solver whitens with: maximum likelihood with the supported terms chosen.
@@ -338,8 +345,8 @@ NoiseFit fitNoise(const ViewResiduals& rv, const HandEyeOptions& o, const detail
       if (include[j]) r.push_back(rv.r[j]), sh.push_back(rv.shapes[j]);
     const double n = 6.0 * static_cast<double>(r.size());
     if (r.size() >= 2)
-      detail::fitNoiseLevelsSelected(r, sh, o.view_rotation_sigma_rad, o.view_translation_sigma_m, std::max(0.1, (n - 12) / n),
-                                     floor, &out.levels);
+      detail::fitNoiseLevelsSelected(r, sh, o.view_rotation_sigma_rad, o.view_translation_sigma_m,
+                                     std::max(0.1, (n - 12) / n), floor, &out.levels);
   }
   return out;
 }
@@ -370,8 +377,8 @@ struct ViewOutlier {
 // Pose objective: each used view's squared whitened residual r^T S^-1 r, S from noise levels
 // fitted without it (fitNoise), about chi-square with 6 degrees of freedom for a good view. The
 // worst beyond options.outlier_chi2 is returned.
-ViewOutlier worstByWhitenedResidual(const std::vector<HandEyeView>& views, const Intrinsics& K, const std::vector<bool>& use,
-                                    const HandEyeOptions& o, const Solve& s) {
+ViewOutlier worstByWhitenedResidual(const std::vector<HandEyeView>& views, const Intrinsics& K,
+                                    const std::vector<bool>& use, const HandEyeOptions& o, const Solve& s) {
   const ViewResiduals rv = viewResiduals(views, K, use, o, s);
   if (rv.r.size() < 4) return {};
   const NoiseFit nf = fitNoise(rv, o, s.noise);
@@ -386,7 +393,8 @@ ViewOutlier worstByWhitenedResidual(const std::vector<HandEyeView>& views, const
     if (nf.d2[k] > worst_d2) {
       worst_d2 = nf.d2[k];
       worst.view = static_cast<int>(rv.view[k]);
-      worst.reason = "its board pose disagrees with the robot's by " + fixedDecimals(rv.r[k].tail<3>().norm() * 1000, 1) + " mm / " +
+      worst.reason = "its board pose disagrees with the robot's by " +
+                     fixedDecimals(rv.r[k].tail<3>().norm() * 1000, 1) + " mm / " +
                      fixedDecimals(rv.r[k].head<3>().norm() * 180 / M_PI, 2) + " deg, whitened residual^2 " +
                      fixedDecimals(nf.d2[k], 1) + " (limit " + fixedDecimals(o.outlier_chi2, 1) + "), RMS " +
                      fixedDecimals(s.view_rms[rv.view[k]], 2) + " px";
@@ -410,14 +418,15 @@ ViewOutlier worstByRms(const std::vector<HandEyeView>& views, const std::vector<
     if (use[v] && s.view_rms[v] > worst_rms) {
       worst_rms = s.view_rms[v];
       worst.view = static_cast<int>(v);
-      worst.reason = "RMS " + fixedDecimals(s.view_rms[v], 2) + " px, " + fixedDecimals(s.view_rms[v] / std::max(med, 1e-12), 1) +
-                     "x the median of the used views";
+      worst.reason = "RMS " + fixedDecimals(s.view_rms[v], 2) + " px, " +
+                     fixedDecimals(s.view_rms[v] / std::max(med, 1e-12), 1) + "x the median of the used views";
     }
   if (worst.view >= 0) {
     const HandEyeView& w = views[static_cast<size_t>(worst.view)];
-    const detail::Vec6 r = detail::poseResidual(fromParams(s.x), gripperMotion(w, o.mode), fromParams(s.y), w.T_camera_board);
-    worst.reason = "its board pose disagrees with the robot's by " + fixedDecimals(r.tail<3>().norm() * 1000, 1) + " mm / " +
-                   fixedDecimals(r.head<3>().norm() * 180 / M_PI, 2) + " deg, " + worst.reason;
+    const detail::Vec6 r =
+        detail::poseResidual(fromParams(s.x), gripperMotion(w, o.mode), fromParams(s.y), w.T_camera_board);
+    worst.reason = "its board pose disagrees with the robot's by " + fixedDecimals(r.tail<3>().norm() * 1000, 1) +
+                   " mm / " + fixedDecimals(r.head<3>().norm() * 180 / M_PI, 2) + " deg, " + worst.reason;
   }
   return worst;
 }
@@ -433,8 +442,11 @@ double poseErrorShare(const std::vector<HandEyeView>& views, const Intrinsics& K
     if (!use[v]) continue;
     const detail::ViewNoiseShapes sh = detail::viewNoiseShapes(views[v], o.mode, X, Y, K);
     const double z2 = std::pow(views[v].T_camera_board.translation().norm(), 2);
-    auto trace = [&](const detail::Mat6& m) { return z2 * m.topLeftCorner<3, 3>().trace() + m.bottomRightCorner<3, 3>().trace(); };
-    const double pose = trace(s.noise.robot_rotation * sh.robot_rotation) + trace(s.noise.translation * sh.translation) +
+    auto trace = [&](const detail::Mat6& m) {
+      return z2 * m.topLeftCorner<3, 3>().trace() + m.bottomRightCorner<3, 3>().trace();
+    };
+    const double pose = trace(s.noise.robot_rotation * sh.robot_rotation) +
+                        trace(s.noise.translation * sh.translation) +
                         trace(s.noise.camera_rotation * sh.camera_rotation);
     pose_part += pose;
     all += pose + trace(s.noise.corner_px * sh.pnp);
@@ -494,7 +506,8 @@ void checkViews(const std::vector<HandEyeView>& views) {
 // The start (again after each rejected view, so that an outlier's pull on the previous solution
 // cannot leave the solver in its basin): closed form for X on the used views; Y from the view
 // whose estimate is the median (in x); whitening from the options' sigmas, isotropic.
-Pose startSolve(const std::vector<HandEyeView>& views, const std::vector<bool>& use, const HandEyeOptions& o, Solve* s) {
+Pose startSolve(const std::vector<HandEyeView>& views, const std::vector<bool>& use, const HandEyeOptions& o,
+                Solve* s) {
   std::vector<HandEyeView> used;
   for (size_t v = 0; v < views.size(); ++v)
     if (use[v]) used.push_back(views[v]);
@@ -510,7 +523,8 @@ Pose startSolve(const std::vector<HandEyeView>& views, const std::vector<bool>& 
   const size_t m = static_cast<size_t>(std::find(tx.begin(), tx.end(), sorted[sorted.size() / 2]) - tx.begin());
   toParams(ys[m], s->y);
   detail::Vec6 w;
-  w << Eigen::Vector3d::Constant(1 / o.view_rotation_sigma_rad), Eigen::Vector3d::Constant(1 / o.view_translation_sigma_m);
+  w << Eigen::Vector3d::Constant(1 / o.view_rotation_sigma_rad),
+      Eigen::Vector3d::Constant(1 / o.view_translation_sigma_m);
   s->W.assign(views.size(), detail::Mat6(w.asDiagonal()));
   s->noise = {};
   s->noise.camera_rotation = std::pow(o.view_rotation_sigma_rad, 2);
@@ -533,8 +547,9 @@ void solveAndRefine(const std::vector<HandEyeView>& views, const Intrinsics& K, 
 // view is rejected when its RMS is far above the median or (pose objective) its whitened
 // residual beyond what its noise explains; then the problem and the noise model are solved
 // again from a fresh start. Returns why each view was rejected ("" = kept).
-std::vector<std::string> rejectOutlierViews(const std::vector<HandEyeView>& views, const Intrinsics& K, std::vector<bool>* use,
-                                            const HandEyeOptions& o, Solve* s, HandEyeResult* res) {
+std::vector<std::string> rejectOutlierViews(const std::vector<HandEyeView>& views, const Intrinsics& K,
+                                            std::vector<bool>* use, const HandEyeOptions& o, Solve* s,
+                                            HandEyeResult* res) {
   const bool pose_objective = o.objective == HandEyeObjective::pose;
   std::vector<std::string> rejected_because(views.size());
   for (;;) {
@@ -545,8 +560,9 @@ std::vector<std::string> rejectOutlierViews(const std::vector<HandEyeView>& view
     if (worst.view < 0 && pose_objective) worst = worstByWhitenedResidual(views, K, *use, o, *s);
     if (worst.view < 0) break;
     if (n_used - 1 < o.min_views) {
-      res->warnings.push_back("view '" + views[static_cast<size_t>(worst.view)].name + "' looks like an outlier (" + worst.reason +
-                              ") but rejecting it would leave fewer than " + std::to_string(o.min_views) + " views: kept");
+      res->warnings.push_back("view '" + views[static_cast<size_t>(worst.view)].name + "' looks like an outlier (" +
+                              worst.reason + ") but rejecting it would leave fewer than " +
+                              std::to_string(o.min_views) + " views: kept");
       break;
     }
     (*use)[static_cast<size_t>(worst.view)] = false;
@@ -574,8 +590,9 @@ void reportViews(const std::vector<HandEyeView>& views, const std::vector<bool>&
   const double med = kept.empty() ? 0 : kept[kept.size() / 2];
   for (size_t v = 0; v < views.size(); ++v)
     if (use[v] && s.view_rms[v] > o.outlier_factor * med && s.view_rms[v] > o.min_outlier_px)
-      res->warnings.push_back("view '" + views[v].name + "' kept but its RMS " + fixedDecimals(s.view_rms[v], 2) + " px is " +
-                              fixedDecimals(s.view_rms[v] / med, 1) + "x the median of the kept views: check it");
+      res->warnings.push_back("view '" + views[v].name + "' kept but its RMS " + fixedDecimals(s.view_rms[v], 2) +
+                              " px is " + fixedDecimals(s.view_rms[v] / med, 1) +
+                              "x the median of the kept views: check it");
   res->views_used = static_cast<int>(std::count(use.begin(), use.end(), true));
 }
 
@@ -621,23 +638,27 @@ HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsi
     reweight(views, K, use, o, &s);
     const double share = poseErrorShare(views, K, use, o, s);
     if (share > 0.5)
-      res.warnings.push_back("--objective reprojection treats the corners as the only error, but " + fixedDecimals(100 * share, 0) +
-                             " % of the board-pose variance comes from pose errors (robot or board pose), not corner noise: "
-                             "the pose objective (the default) is the right model here");
+      res.warnings.push_back(
+          "--objective reprojection treats the corners as the only error, but " + fixedDecimals(100 * share, 0) +
+          " % of the board-pose variance comes from pose errors (robot or board pose), not corner noise: "
+          "the pose objective (the default) is the right model here");
   }
   res.noise = {std::sqrt(s.noise.robot_rotation), std::sqrt(s.noise.camera_rotation), std::sqrt(s.noise.translation),
                std::sqrt(s.noise.corner_px)};
   reportViews(views, use, rejected_because, o, s, &res);
-  if (o.refine_intrinsics) res.intrinsics.fx = s.k[0], res.intrinsics.fy = s.k[1], res.intrinsics.cx = s.k[2], res.intrinsics.cy = s.k[3];
+  if (o.refine_intrinsics)
+    res.intrinsics.fx = s.k[0], res.intrinsics.fy = s.k[1], res.intrinsics.cx = s.k[2], res.intrinsics.cy = s.k[3];
   if (!s.summary.IsSolutionUsable()) {
     res.reason = "Ceres: " + s.summary.message;
     return res;
   }
-  if (s.covariance_failed || !cov.allFinite() || !res.X.matrix().allFinite() || !std::isfinite(res.rms_reprojection_px)) {
+  if (s.covariance_failed || !cov.allFinite() || !res.X.matrix().allFinite() ||
+      !std::isfinite(res.rms_reprojection_px)) {
     res.reason = "the solution or its covariance is not finite (poses or corners with absurd values?)";
     return res;
   }
-  if (res.views_used < 6) res.warnings.push_back("only " + std::to_string(res.views_used) + " views used: 10 or more give a steadier result");
+  if (res.views_used < 6)
+    res.warnings.push_back("only " + std::to_string(res.views_used) + " views used: 10 or more give a steadier result");
   res.ok = true;
   return res;
 }

@@ -39,11 +39,12 @@ HandEyeCheck checkHandEye(const std::vector<HandEyeView>& views, const Intrinsic
                           const Pose* Y_stored) {
   std::string why;
   if (!K.IsValid(&why)) throw Error("hand-eye check intrinsics: " + why);
-  if (views.size() < 2) throw Error("hand-eye check: " + std::to_string(views.size()) + " views with the board (need 2 or more)");
+  if (views.size() < 2)
+    throw Error("hand-eye check: " + std::to_string(views.size()) + " views with the board (need 2 or more)");
   if (!X.matrix().allFinite()) throw Error("hand-eye check: the stored calibration is not finite");
   for (const auto& v : views)
-    if (v.corners_px.size() != v.board_points.size() || v.corners_px.empty() || !v.T_base_gripper.matrix().allFinite() ||
-        !v.T_camera_board.matrix().allFinite())
+    if (v.corners_px.size() != v.board_points.size() || v.corners_px.empty() ||
+        !v.T_base_gripper.matrix().allFinite() || !v.T_camera_board.matrix().allFinite())
       throw Error("hand-eye check: view '" + v.name + "' has mismatched corners or non-finite poses");
   HandEyeCheck out;
   if (Y_stored) {
@@ -51,7 +52,8 @@ HandEyeCheck checkHandEye(const std::vector<HandEyeView>& views, const Intrinsic
     out.board_refit = false;
   } else {
     std::vector<Pose> ys;
-    for (const auto& v : views) ys.push_back(detail::gripperMotion(mode, v.T_base_gripper).inverse() * X * v.T_camera_board);
+    for (const auto& v : views)
+      ys.push_back(detail::gripperMotion(mode, v.T_base_gripper).inverse() * X * v.T_camera_board);
     out.Y = meanPose(ys);
   }
   const Pose Xi = X.inverse();

@@ -30,21 +30,21 @@ std::string implausibility(const HandEyeResult& r, const HandEyePlausibility& l)
   std::string why;
   auto add = [&](const std::string& s) { why += (why.empty() ? "" : "; ") + s; };
   if (r.noise.robot_rotation_rad > l.max_robot_rotation_rad)
-    add("the residuals need " + util::fixedDecimals(r.noise.robot_rotation_rad * 180 / M_PI, 2) + " deg of robot rotation error (limit " +
-        util::fixedDecimals(l.max_robot_rotation_rad * 180 / M_PI, 2) + ")");
+    add("the residuals need " + util::fixedDecimals(r.noise.robot_rotation_rad * 180 / M_PI, 2) +
+        " deg of robot rotation error (limit " + util::fixedDecimals(l.max_robot_rotation_rad * 180 / M_PI, 2) + ")");
   if (r.noise.camera_rotation_rad > l.max_camera_rotation_rad)
     add(util::fixedDecimals(r.noise.camera_rotation_rad * 180 / M_PI, 2) + " deg of board-pose rotation error (limit " +
         util::fixedDecimals(l.max_camera_rotation_rad * 180 / M_PI, 2) + ")");
   if (r.noise.translation_m > l.max_translation_m)
-    add(util::fixedDecimals(r.noise.translation_m * 1000, 1) + " mm of translation error (limit " + util::fixedDecimals(l.max_translation_m * 1000, 1) + ")");
+    add(util::fixedDecimals(r.noise.translation_m * 1000, 1) + " mm of translation error (limit " +
+        util::fixedDecimals(l.max_translation_m * 1000, 1) + ")");
   return why;
 }
 
 Pose reinterpretRobotPose(const Pose& B, PoseMistake mistake) {
   Pose out = B;
   switch (mistake) {
-    case PoseMistake::inverted_poses:
-      return B.inverse();
+    case PoseMistake::inverted_poses: return B.inverse();
     case PoseMistake::quaternion_wxyz: {
       // Read as (x, y, z, w) = (a, b, c, d) from columns that held (w, x, y, z) = (a, b, c, d).
       // The sign of q is free: -q re-read is minus the re-read q, the same rotation.
@@ -52,13 +52,10 @@ Pose reinterpretRobotPose(const Pose& B, PoseMistake mistake) {
       out.linear() = Eigen::Quaterniond(q.x(), q.y(), q.z(), q.w()).normalized().toRotationMatrix();
       return out;
     }
-    case PoseMistake::millimetres:
-      out.translation() *= 1e-3;
-      return out;
+    case PoseMistake::millimetres: out.translation() *= 1e-3; return out;
     case PoseMistake::none:
     case PoseMistake::other_mode:
-    case PoseMistake::pairing_shift:
-      return out;
+    case PoseMistake::pairing_shift: return out;
   }
   return out;
 }
@@ -73,9 +70,11 @@ HandEyeDiagnosis diagnoseHandEye(const std::vector<HandEyeView>& views, const In
   std::vector<Pose> robot_poses = robot_poses_in;
   std::vector<int> view_rows = view_rows_in;
   if (robot_poses.empty())
-    for (size_t i = 0; i < views.size(); ++i) robot_poses.push_back(views[i].T_base_gripper), view_rows.push_back(static_cast<int>(i));
+    for (size_t i = 0; i < views.size(); ++i)
+      robot_poses.push_back(views[i].T_base_gripper), view_rows.push_back(static_cast<int>(i));
   for (int row : view_rows)
-    if (row < 0 || row >= static_cast<int>(robot_poses.size())) throw Error("diagnoseHandEye: a view row is outside the pose rows");
+    if (row < 0 || row >= static_cast<int>(robot_poses.size()))
+      throw Error("diagnoseHandEye: a view row is outside the pose rows");
 
   HandEyeDiagnosis d;
   d.why = result.ok ? implausibility(result, limits) : "the solve failed: " + result.reason;
@@ -126,13 +125,14 @@ HandEyeDiagnosis diagnoseHandEye(const std::vector<HandEyeView>& views, const In
       vs.back().T_base_gripper = robot_poses[static_cast<size_t>(row)];
     }
     trial(vs, o.mode, PoseMistake::pairing_shift, shift,
-          "each image paired with the pose " + std::to_string(std::abs(shift)) + " row" + (std::abs(shift) > 1 ? "s" : "") +
-              (shift > 0 ? " below" : " above") + " its own");
+          "each image paired with the pose " + std::to_string(std::abs(shift)) + " row" +
+              (std::abs(shift) > 1 ? "s" : "") + (shift > 0 ? " below" : " above") + " its own");
   }
-  std::stable_sort(d.alternatives.begin(), d.alternatives.end(), [](const HandEyeAlternative& a, const HandEyeAlternative& b) {
-    if (a.ok != b.ok) return a.ok;
-    return a.rms_px < b.rms_px;
-  });
+  std::stable_sort(d.alternatives.begin(), d.alternatives.end(),
+                   [](const HandEyeAlternative& a, const HandEyeAlternative& b) {
+                     if (a.ok != b.ok) return a.ok;
+                     return a.rms_px < b.rms_px;
+                   });
   const double given_rms = result.ok ? result.rms_reprojection_px : INFINITY;
   for (size_t i = 0; i < d.alternatives.size(); ++i) {
     const HandEyeAlternative& a = d.alternatives[i];
@@ -141,7 +141,8 @@ HandEyeDiagnosis diagnoseHandEye(const std::vector<HandEyeView>& views, const In
       break;
     }
   }
-  const std::string given = result.ok ? "RMS " + util::fixedDecimals(result.rms_reprojection_px, 2) + " px as given" : "no fit as given";
+  const std::string given =
+      result.ok ? "RMS " + util::fixedDecimals(result.rms_reprojection_px, 2) + " px as given" : "no fit as given";
   if (d.best < 0) {
     d.message = "the data contradict a rigid hand-eye solution (" + d.why + "; " + given +
                 "), and none of the usual mistakes (the other mode, inverted poses, w x y z quaternions, millimetres, "
@@ -153,12 +154,14 @@ HandEyeDiagnosis diagnoseHandEye(const std::vector<HandEyeView>& views, const In
   const std::string fit = "RMS " + util::fixedDecimals(b.rms_px, 2) + " px if read so, " + given;  // for w x y z and mm
   switch (b.mistake) {
     case PoseMistake::inverted_poses:
-      d.message = "poses look inverted (T_gripper_base given, T_base_gripper expected): RMS " + util::fixedDecimals(b.rms_px, 2) +
-                  " px if read as T_gripper_base, " + given + "; rerun with --poses-inverted";
+      d.message = "poses look inverted (T_gripper_base given, T_base_gripper expected): RMS " +
+                  util::fixedDecimals(b.rms_px, 2) + " px if read as T_gripper_base, " + given +
+                  "; rerun with --poses-inverted";
       break;
     case PoseMistake::other_mode:
-      d.message = "the setup looks " + modeFlag(b.mode) + ", not " + modeFlag(o.mode) + ": RMS " + util::fixedDecimals(b.rms_px, 2) +
-                  " px with --mode " + modeFlag(b.mode) + ", " + given + "; rerun with --mode " + modeFlag(b.mode);
+      d.message = "the setup looks " + modeFlag(b.mode) + ", not " + modeFlag(o.mode) + ": RMS " +
+                  util::fixedDecimals(b.rms_px, 2) + " px with --mode " + modeFlag(b.mode) + ", " + given +
+                  "; rerun with --mode " + modeFlag(b.mode);
       break;
     case PoseMistake::quaternion_wxyz:
       d.message = "quaternions look written w x y z (the columns expect x y z w): " + fit +
@@ -169,11 +172,10 @@ HandEyeDiagnosis diagnoseHandEye(const std::vector<HandEyeView>& views, const In
       break;
     case PoseMistake::pairing_shift:
       d.message = "images and poses look paired " + std::to_string(std::abs(b.pairing_shift)) + " row" +
-                  (std::abs(b.pairing_shift) > 1 ? "s" : "") + " off: RMS " + util::fixedDecimals(b.rms_px, 2) + " px with " +
-                  b.description + ", " + given + "; fix the image column of the poses CSV";
+                  (std::abs(b.pairing_shift) > 1 ? "s" : "") + " off: RMS " + util::fixedDecimals(b.rms_px, 2) +
+                  " px with " + b.description + ", " + given + "; fix the image column of the poses CSV";
       break;
-    case PoseMistake::none:
-      break;
+    case PoseMistake::none: break;
   }
   return d;
 }

@@ -74,7 +74,8 @@ std::vector<PlannedPose> greedy(Mat12 F, HandEyeMode mode, const Pose& X, const 
   const std::vector<Eigen::Vector3d> P = board.objectPoints();
   std::vector<Mat12> info;
   info.reserve(candidates.size());
-  for (const auto& c : candidates) info.push_back(viewInformation(mode, X, Y, c.T_base_gripper, c.T_camera_board, K, P, levels));
+  for (const auto& c : candidates)
+    info.push_back(viewInformation(mode, X, Y, c.T_base_gripper, c.T_camera_board, K, P, levels));
   std::vector<PlannedPose> out;
   std::vector<bool> taken(candidates.size(), false);
   for (int k = 0; k < n; ++k) {
@@ -105,7 +106,8 @@ bool PosePlanOptions::IsValid(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  if (!workspace_min.allFinite() || !workspace_max.allFinite() || (workspace_max.array() <= workspace_min.array()).any())
+  if (!workspace_min.allFinite() || !workspace_max.allFinite() ||
+      (workspace_max.array() <= workspace_min.array()).any())
     return fail("workspace_max must exceed workspace_min on every axis");
   if (!(min_distance_m > 0 && max_distance_m > min_distance_m)) return fail("0 < min_distance_m < max_distance_m");
   if (!(max_tilt_rad >= 0 && max_tilt_rad < 1.4 && max_roll_rad >= 0 && max_roll_rad <= M_PI))
@@ -120,7 +122,8 @@ PosePlanOptions workspaceAround(const std::vector<HandEyeView>& views, PosePlanO
   if (views.empty()) throw Error("workspaceAround: no views");
   if (!(o.workspace_margin_m >= 0)) throw Error("pose plan options: workspace_margin_m must be >= 0");
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (const auto& v : views) lo = lo.cwiseMin(v.T_base_gripper.translation()), hi = hi.cwiseMax(v.T_base_gripper.translation());
+  for (const auto& v : views)
+    lo = lo.cwiseMin(v.T_base_gripper.translation()), hi = hi.cwiseMax(v.T_base_gripper.translation());
   o.workspace_min = lo - Eigen::Vector3d::Constant(o.workspace_margin_m);
   o.workspace_max = hi + Eigen::Vector3d::Constant(o.workspace_margin_m);
   return o;
@@ -183,21 +186,24 @@ std::vector<PlannedPose> suggestNextPoses(const std::vector<HandEyeView>& views,
     if (result.views[v].used)
       F += viewInformation(result.mode, result.X, result.Y, views[v].T_base_gripper, views[v].T_camera_board, K,
                            views[v].board_points, levels);
-  std::vector<PlannedPose> candidates =
-      given.empty() ? candidatePoses(result.mode, result.X, result.Y, K, board, o.workspace_from_views ? workspaceAround(views, o) : o)
-                    : given;
+  std::vector<PlannedPose> candidates = given.empty()
+                                            ? candidatePoses(result.mode, result.X, result.Y, K, board,
+                                                             o.workspace_from_views ? workspaceAround(views, o) : o)
+                                            : given;
   return greedy(F, result.mode, result.X, result.Y, K, board, n, levels, o, std::move(candidates));
 }
 
 std::vector<PlannedPose> planPoses(HandEyeMode mode, const Pose& X, const Pose& Y, const Intrinsics& K,
-                                   const BoardDefinition& board, int n, const PlanNoise& noise, const PosePlanOptions& o) {
+                                   const BoardDefinition& board, int n, const PlanNoise& noise,
+                                   const PosePlanOptions& o) {
   if (n < 3) throw Error("planPoses: a hand-eye set needs 3 or more poses (10 or more recommended)");
   if (!X.matrix().allFinite() || !Y.matrix().allFinite()) throw Error("planPoses: non-finite guess of X or Y");
   return greedy(weakPrior(), mode, X, Y, K, board, n, levelsOf(noise), o, candidatePoses(mode, X, Y, K, board, o));
 }
 
 void predictedSigmas(HandEyeMode mode, const Pose& X, const Pose& Y, const Intrinsics& K, const BoardDefinition& board,
-                     const std::vector<Pose>& B, const PlanNoise& noise, Eigen::Vector3d* sigma_t, Eigen::Vector3d* sigma_r) {
+                     const std::vector<Pose>& B, const PlanNoise& noise, Eigen::Vector3d* sigma_t,
+                     Eigen::Vector3d* sigma_r) {
   const detail::ViewNoiseLevels levels = levelsOf(noise);
   const std::vector<Eigen::Vector3d> P = board.objectPoints();
   Mat12 F = weakPrior();

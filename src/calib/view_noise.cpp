@@ -25,7 +25,8 @@ Vec6 poseResidual(const Pose& X, const Pose& A, const Pose& Y, const Pose& C_obs
   return r;
 }
 
-ViewNoiseShapes viewNoiseShapes(const HandEyeView& view, HandEyeMode mode, const Pose& X, const Pose& Y, const Intrinsics& K) {
+ViewNoiseShapes viewNoiseShapes(const HandEyeView& view, HandEyeMode mode, const Pose& X, const Pose& Y,
+                                const Intrinsics& K) {
   ViewNoiseShapes s;
   const double h = 1e-6;
   // Robot rotation: the gripper pose B = T_base_gripper turns by Exp(w) in its own frame;
@@ -35,7 +36,9 @@ ViewNoiseShapes viewNoiseShapes(const HandEyeView& view, HandEyeMode mode, const
   for (int k = 0; k < 3; ++k) {
     Eigen::Vector3d d = Eigen::Vector3d::Zero();
     d[k] = h;
-    J.col(k) = (poseResidual(X, motion(d), Y, view.T_camera_board) - poseResidual(X, motion(-d), Y, view.T_camera_board)) / (2 * h);
+    J.col(k) =
+        (poseResidual(X, motion(d), Y, view.T_camera_board) - poseResidual(X, motion(-d), Y, view.T_camera_board)) /
+        (2 * h);
   }
   s.robot_rotation = J * J.transpose();
   s.camera_rotation.setZero();
@@ -46,7 +49,8 @@ ViewNoiseShapes viewNoiseShapes(const HandEyeView& view, HandEyeMode mode, const
   Mat6 H = Mat6::Zero();
   for (const Eigen::Vector3d& P : view.board_points) {
     auto project = [&](const Vec6& p) {
-      return K.project(view.T_camera_board.linear() * rotationFromVector(p.head<3>()) * P + view.T_camera_board.translation() + p.tail<3>());
+      return K.project(view.T_camera_board.linear() * rotationFromVector(p.head<3>()) * P +
+                       view.T_camera_board.translation() + p.tail<3>());
     };
     Eigen::Matrix<double, 2, 6> Jc;
     for (int k = 0; k < 6; ++k) {
@@ -93,8 +97,10 @@ bool fitNoiseLevels(const std::vector<Vec6>& residuals, const std::vector<ViewNo
   Eigen::VectorXd b(21 * static_cast<Eigen::Index>(V));
   Eigen::Index row = 0;
   for (size_t v = 0; v < V; ++v) {
-    const Mat6 obs = Dn * (residuals[v] * residuals[v].transpose() - dof_fraction * levels->corner_px * shapes[v].pnp) * Dn;
-    const Mat6 t[3] = {Dn * shapes[v].robot_rotation * Dn, Dn * shapes[v].camera_rotation * Dn, Dn * shapes[v].translation * Dn};
+    const Mat6 obs =
+        Dn * (residuals[v] * residuals[v].transpose() - dof_fraction * levels->corner_px * shapes[v].pnp) * Dn;
+    const Mat6 t[3] = {Dn * shapes[v].robot_rotation * Dn, Dn * shapes[v].camera_rotation * Dn,
+                       Dn * shapes[v].translation * Dn};
     for (int i = 0; i < 6; ++i)
       for (int j = i; j < 6; ++j, ++row) {
         const double w = i == j ? 1.0 : std::sqrt(2.0);  // Frobenius norm: off-diagonals count twice
@@ -139,8 +145,9 @@ double negLogLik(const std::vector<Vec6>& r, const std::vector<ViewNoiseShapes>&
                  double corner, double f, const Mat6& floor) {
   double L = 0;
   for (size_t v = 0; v < r.size(); ++v) {
-    const Mat6 S = f * (theta[0] * sh[v].robot_rotation + theta[1] * sh[v].camera_rotation + theta[2] * sh[v].translation +
-                        corner * sh[v].pnp) + floor;
+    const Mat6 S = f * (theta[0] * sh[v].robot_rotation + theta[1] * sh[v].camera_rotation +
+                        theta[2] * sh[v].translation + corner * sh[v].pnp) +
+                   floor;
     const Eigen::LDLT<Mat6> ldlt(S);
     if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 0).all()) return INFINITY;
     L += 0.5 * (ldlt.vectorD().array().log().sum() + r[v].dot(ldlt.solve(r[v])));
@@ -194,15 +201,18 @@ Eigen::Vector3d fitML(const std::vector<Vec6>& r, const std::vector<ViewNoiseSha
 
 }  // namespace
 
-bool fitNoiseLevelsSelected(const std::vector<Vec6>& residuals, const std::vector<ViewNoiseShapes>& shapes, double scale_r,
-                            double scale_t, double dof_fraction, const Mat6& floor, ViewNoiseLevels* levels) {
+bool fitNoiseLevelsSelected(const std::vector<Vec6>& residuals, const std::vector<ViewNoiseShapes>& shapes,
+                            double scale_r, double scale_t, double dof_fraction, const Mat6& floor,
+                            ViewNoiseLevels* levels) {
   ViewNoiseLevels start = *levels;
   if (!fitNoiseLevels(residuals, shapes, scale_r, scale_t, dof_fraction, &start)) return false;
   // (The empty set of terms is a candidate below: the corners may explain everything.)
   // Starting values for a term the moment fit dropped: a small share of the units' scale.
   const Eigen::Vector3d floor_theta(1e-2 * scale_r * scale_r, 1e-2 * scale_r * scale_r, 1e-2 * scale_t * scale_t);
-  const Eigen::Vector3d theta0 = Eigen::Vector3d(start.robot_rotation, start.camera_rotation, start.translation).cwiseMax(floor_theta);
-  const double penalty = 0.5 * std::log(6.0 * static_cast<double>(residuals.size()));  // BIC, per parameter, in -log L units
+  const Eigen::Vector3d theta0 =
+      Eigen::Vector3d(start.robot_rotation, start.camera_rotation, start.translation).cwiseMax(floor_theta);
+  const double penalty =
+      0.5 * std::log(6.0 * static_cast<double>(residuals.size()));  // BIC, per parameter, in -log L units
   double best = INFINITY;
   Eigen::Vector3d best_theta = Eigen::Vector3d::Zero();
   for (int mask = 0; mask < 8; ++mask) {

@@ -39,7 +39,8 @@ Vec6 poseResidual(const Pose& X, const Pose& A, const Pose& Y, const Pose& C_obs
 struct ViewNoiseShapes {
   Mat6 robot_rotation, camera_rotation, translation, pnp;
 };
-ViewNoiseShapes viewNoiseShapes(const HandEyeView& view, HandEyeMode mode, const Pose& X, const Pose& Y, const Intrinsics& K);
+ViewNoiseShapes viewNoiseShapes(const HandEyeView& view, HandEyeMode mode, const Pose& X, const Pose& Y,
+                                const Intrinsics& K);
 
 // Variances per axis (rad^2, m^2, px^2).
 struct ViewNoiseLevels {
@@ -65,7 +66,8 @@ bool fitNoiseLevels(const std::vector<Vec6>& residuals, const std::vector<ViewNo
 // camera-rotation term that the PnP term already covers takes a share of the residual and
 // blurs the whitening (issue 14: 1.22x Park with an accurate robot). floor: the diagonal
 // added to every S_v (as the solver whitens). Returns false as fitNoiseLevels does.
-bool fitNoiseLevelsSelected(const std::vector<Vec6>& residuals, const std::vector<ViewNoiseShapes>& shapes, double scale_r,
-                            double scale_t, double dof_fraction, const Mat6& floor, ViewNoiseLevels* levels);
+bool fitNoiseLevelsSelected(const std::vector<Vec6>& residuals, const std::vector<ViewNoiseShapes>& shapes,
+                            double scale_r, double scale_t, double dof_fraction, const Mat6& floor,
+                            ViewNoiseLevels* levels);
 
 }  // namespace pomona::calib::detail

@@ -20,7 +20,8 @@ bool LiftOptions::IsValid(std::string* why) const {
   if (!(continuity_step_m > 0 && continuity_step_per_m2 >= 0)) return fail("continuity steps must be positive");
   if (min_neighbours < 0 || min_neighbours > 8) return fail("min_neighbours must be in 0..8");
   if (min_points < 4) return fail("min_points must be at least 4");
-  if (max_candidates != 0 && max_candidates < 4 * min_points) return fail("max_candidates must be 0 or >= 4 * min_points");
+  if (max_candidates != 0 && max_candidates < 4 * min_points)
+    return fail("max_candidates must be 0 or >= 4 * min_points");
   return true;
 }
 
@@ -60,7 +61,8 @@ bool checkBox(const OrganizedCloud& cloud, const Box& b, FruitPoints* out) {
   // overflow): an apple filling the whole view still has a box near the image size.
   if (b.width() > 4.0 * cloud.width || b.height() > 4.0 * cloud.height) {
     out->status = LiftStatus::invalid_box;
-    out->reason = "box is more than 4x the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " image";
+    out->reason =
+        "box is more than 4x the " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) + " image";
     return false;
   }
   out->box_clipped = {std::max(b.x0, 0.0), std::max(b.y0, 0.0), std::min(b.x1, double(cloud.width)),
@@ -105,7 +107,8 @@ CandidateGrid sampleCandidates(const OrganizedCloud& cloud, const Box& b, const 
         valid += cloud.valid(cloud.index(x, y));
       }
     if (seen > 0)
-      k = std::max(1, static_cast<int>(std::ceil(std::sqrt(ellipse_px * std::max(valid, 1L) / seen / o.max_candidates))));
+      k = std::max(1,
+                   static_cast<int>(std::ceil(std::sqrt(ellipse_px * std::max(valid, 1L) / seen / o.max_candidates))));
   }
   g.k = out->stride = k;
   g.bw = (x1 - g.x0 + k - 1) / k, g.bh = (y1 - g.y0 + k - 1) / k;
@@ -129,7 +132,9 @@ CandidateGrid sampleCandidates(const OrganizedCloud& cloud, const Box& b, const 
 // holding the most not-yet-covered points, then the next, up to max_surfaces. zs is sorted.
 std::vector<std::pair<double, double>> depthWindows(const std::vector<float>& zs, const LiftOptions& o) {
   const size_t n = zs.size();
-  auto windowLength = [&](double z0) { return o.max_radius_m + o.window_margin_m + o.continuity_step_per_m2 * z0 * z0; };
+  auto windowLength = [&](double z0) {
+    return o.max_radius_m + o.window_margin_m + o.continuity_step_per_m2 * z0 * z0;
+  };
   std::vector<bool> covered(n, false);
   std::vector<std::pair<double, double>> windows;
   for (int w = 0; w < o.max_surfaces; ++w) {
@@ -152,15 +157,16 @@ std::vector<std::pair<double, double>> depthWindows(const std::vector<float>& zs
 
 // Continuity: a candidate with >= min_neighbours of its 8 grid neighbours at a similar depth
 // joins the surface of its depth window (or the loose points outside every window).
-void assignSurfaces(const OrganizedCloud& cloud, const CandidateGrid& g, const std::vector<std::pair<double, double>>& windows,
-                    const LiftOptions& o, FruitPoints* out) {
+void assignSurfaces(const OrganizedCloud& cloud, const CandidateGrid& g,
+                    const std::vector<std::pair<double, double>>& windows, const LiftOptions& o, FruitPoints* out) {
   auto windowOf = [&](float v) {
     for (size_t w = 0; w < windows.size(); ++w)
       if (v >= windows[w].first && v <= windows[w].second) return static_cast<int>(w);
     return -1;
   };
   out->surfaces.resize(windows.size());
-  for (size_t w = 0; w < windows.size(); ++w) out->surfaces[w].near_m = windows[w].first, out->surfaces[w].far_m = windows[w].second;
+  for (size_t w = 0; w < windows.size(); ++w)
+    out->surfaces[w].near_m = windows[w].first, out->surfaces[w].far_m = windows[w].second;
   const int k = g.k, bw = g.bw, bh = g.bh;
   for (int y = 0; y < bh; ++y)
     for (int x = 0; x < bw; ++x) {

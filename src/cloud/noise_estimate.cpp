@@ -26,7 +26,9 @@ std::string NoiseEstimate::summary() const {
   if (!estimated) {
     std::snprintf(buf, sizeof buf, "depth noise not estimated (%d smooth samples); model kept", samples);
   } else {
-    std::snprintf(buf, sizeof buf, "depth noise from the frame: high-pass %.2f x model over %d samples; model scaled by %.2f (sigma at 1 m %.2f mm)",
+    std::snprintf(buf, sizeof buf,
+                  "depth noise from the frame: high-pass %.2f x model over %d samples; model scaled by %.2f (sigma at "
+                  "1 m %.2f mm)",
                   ratio_hp, samples, scale, 1e3 * noise.sigma(1.0));
   }
   return buf;
@@ -42,7 +44,9 @@ NoiseEstimate estimateDepthNoise(const OrganizedCloud& cloud, const DepthNoise& 
   const double cells = double(cloud.width - 2) * (cloud.height - 2);
   const int step = std::max(1, static_cast<int>(std::sqrt(cells / o.max_samples)));
   std::vector<double> ratio;  // |second difference| / (sqrt(6) sigma_model(z))
-  auto z = [&](int x, int y) { return cloud.valid(cloud.index(x, y)) ? double(cloud.xyz[cloud.index(x, y)].z()) : 0.0; };
+  auto z = [&](int x, int y) {
+    return cloud.valid(cloud.index(x, y)) ? double(cloud.xyz[cloud.index(x, y)].z()) : 0.0;
+  };
   auto take = [&](double a, double b, double c) {
     if (a <= 0 || b <= 0 || c <= 0) return;
     if (std::abs(a - b) > o.max_step_m || std::abs(c - b) > o.max_step_m) return;

@@ -41,8 +41,8 @@ OrganizedCloud cloudFromDepth(const DepthImage& depth, const ColorImage& color, 
       if (distorted) {
         c.xyz[i] = K.unproject({x, y}, z).cast<float>();
       } else {
-        c.xyz[i] = Eigen::Vector3f(static_cast<float>((x - K.cx) / K.fx) * z,
-                                   static_cast<float>((y - K.cy) / K.fy) * z, z);
+        c.xyz[i] =
+            Eigen::Vector3f(static_cast<float>((x - K.cx) / K.fx) * z, static_cast<float>((y - K.cy) / K.fy) * z, z);
       }
     }
   }
@@ -176,8 +176,8 @@ std::vector<std::string> depthWarnings(const OrganizedCloud& cloud, const std::s
   const double fraction = double(z.size()) / double(cloud.xyz.size());
   char buf[256];
   if (fraction < 0.01) {
-    std::snprintf(buf, sizeof buf, "%s: only %zu of %zu pixels have depth (%.2f %%): nothing can be located", source.c_str(),
-                  z.size(), cloud.xyz.size(), 100 * fraction);
+    std::snprintf(buf, sizeof buf, "%s: only %zu of %zu pixels have depth (%.2f %%): nothing can be located",
+                  source.c_str(), z.size(), cloud.xyz.size(), 100 * fraction);
     out.push_back(buf);
   }
   if (!z.empty()) {

@@ -44,7 +44,8 @@ Voxelized voxelGrid(const PointCloud& c, const std::vector<size_t>& finite, doub
   for (size_t k = 0; k < sum.size(); ++k) {
     v.p.push_back(sum[k] / count[k]);
     const Eigen::Vector3d m = col[k] / count[k];
-    v.bgr.push_back({static_cast<std::uint8_t>(m[0]), static_cast<std::uint8_t>(m[1]), static_cast<std::uint8_t>(m[2])});
+    v.bgr.push_back(
+        {static_cast<std::uint8_t>(m[0]), static_cast<std::uint8_t>(m[1]), static_cast<std::uint8_t>(m[2])});
   }
   return v;
 }
@@ -66,7 +67,6 @@ double medianSpacing(const std::vector<Eigen::Vector3d>& p) {
   return d.empty() ? 0 : median(std::move(d));
 }
 
-
 const std::vector<Eigen::Vector3d>& fibonacciDirections() {
   static const std::vector<Eigen::Vector3d> dirs = [] {
     std::vector<Eigen::Vector3d> d;
@@ -86,7 +86,8 @@ const std::vector<Eigen::Vector3d>& fibonacciDirections() {
 // w about a cylinder of radius r gives ~ (w / r)^2 / 3, 0.07 at the 5 mm inlier threshold on
 // r = 50 mm). An apple's cap keeps it above 0.1 down to 12 % coverage (a cap of half-angle a
 // gives (1 - (1 + cos a + cos^2 a) / 3) / 2), a sphere seen all round 1/3.
-bool coversMoreThanABand(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& idx, const Eigen::Vector3d& c) {
+bool coversMoreThanABand(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& idx,
+                         const Eigen::Vector3d& c) {
   Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
   int n = 0;
   for (int i : idx) {
@@ -110,7 +111,8 @@ bool FindApplesOptions::IsValid(std::string* why) const {
   if (!(min_radius_m > 0 && max_radius_m > min_radius_m && max_radius_m < 1))
     return fail("radius bounds: need 0 < min < max < 1 metres");
   if (!(voxel_m >= 0 && voxel_m < min_radius_m)) return fail("voxel_m: need 0 (automatic) or (0, min radius)");
-  if (!(neighbourhood_fraction >= 0.3 && neighbourhood_fraction <= 2)) return fail("neighbourhood_fraction: need [0.3, 2]");
+  if (!(neighbourhood_fraction >= 0.3 && neighbourhood_fraction <= 2))
+    return fail("neighbourhood_fraction: need [0.3, 2]");
   if (!(vote_eps_fraction > 0 && vote_eps_fraction <= 1)) return fail("vote_eps_fraction: need (0, 1]");
   if (min_votes < 3) return fail("min_votes: need >= 3");
   if (!(min_coverage >= 0 && min_coverage <= 1)) return fail("min_coverage: need [0, 1]");
@@ -126,7 +128,8 @@ std::string FindApplesResult::summary() const {
   return b;
 }
 
-double sphereCoverage(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& idx, const Eigen::Vector3d& c) {
+double sphereCoverage(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& idx,
+                      const Eigen::Vector3d& c) {
   const auto& dirs = fibonacciDirections();
   std::vector<char> hit(dirs.size(), 0);
   for (int i : idx) {
@@ -175,7 +178,8 @@ double chooseVoxel(const PointCloud& cloud, const std::vector<size_t>& finite, c
   std::vector<Eigen::Vector3d> sample;
   const size_t step = std::max<size_t>(1, finite.size() / 200000);
   for (size_t k = 0; k < finite.size(); k += step) sample.push_back(cloud.xyz[finite[k]].cast<double>());
-  return std::clamp(medianSpacing(sample) * std::sqrt(static_cast<double>(step)), o.min_radius_m / 10, o.min_radius_m / 4);
+  return std::clamp(medianSpacing(sample) * std::sqrt(static_cast<double>(step)), o.min_radius_m / 10,
+                    o.min_radius_m / 4);
 }
 
 // Step 2: each point's neighbourhood sphere (Kasa), kept when its radius is plausible.
@@ -209,8 +213,8 @@ struct Found {
 };
 
 // Step 4 for one vote cluster: the robust fit on the shell of points around its median vote.
-std::optional<Found> fitCandidate(const std::vector<Eigen::Vector3d>& p, const cluster::KdTree3& tree, const Votes& votes,
-                                  const std::vector<int>& members, const fit::SphereFitOptions& fo,
+std::optional<Found> fitCandidate(const std::vector<Eigen::Vector3d>& p, const cluster::KdTree3& tree,
+                                  const Votes& votes, const std::vector<int>& members, const fit::SphereFitOptions& fo,
                                   const FindApplesOptions& o) {
   std::vector<double> cx, cy, cz, rr;
   for (int k : members) {
@@ -246,7 +250,8 @@ std::optional<Found> fitCandidate(const std::vector<Eigen::Vector3d>& p, const c
 // Step 5: apples do not interpenetrate; of two spheres overlapping by more than 30 % of their
 // radii the better supported stays. The survivors in a deterministic order: by x, y, z.
 std::vector<const Found*> keepApart(std::vector<Found>& found) {
-  std::stable_sort(found.begin(), found.end(), [](const Found& a, const Found& b) { return a.fit.n_inliers > b.fit.n_inliers; });
+  std::stable_sort(found.begin(), found.end(),
+                   [](const Found& a, const Found& b) { return a.fit.n_inliers > b.fit.n_inliers; });
   std::vector<const Found*> kept;
   for (const Found& f : found) {
     bool clash = false;
@@ -289,12 +294,14 @@ FindApplesResult findApples(const PointCloud& cloud, const FindApplesOptions& o)
   std::vector<size_t> finite;
   for (size_t i = 0; i < cloud.xyz.size(); ++i)
     if (cloud.xyz[i].allFinite() && cloud.xyz[i].cwiseAbs().maxCoeff() < 1e4f) finite.push_back(i);
-  if (finite.size() < 10) throw Error("find apples in 3D: " + std::to_string(finite.size()) + " finite points (need 10)");
+  if (finite.size() < 10)
+    throw Error("find apples in 3D: " + std::to_string(finite.size()) + " finite points (need 10)");
   res.voxel_m = chooseVoxel(cloud, finite, o);
   const Voxelized v = voxelGrid(cloud, finite, res.voxel_m);
   if (v.p.size() > o.max_points)
-    throw Error("find apples in 3D: " + std::to_string(v.p.size()) + " points on a " + std::to_string(res.voxel_m * 1000) +
-                " mm grid, more than max_points " + std::to_string(o.max_points) + " (give a larger voxel)");
+    throw Error("find apples in 3D: " + std::to_string(v.p.size()) + " points on a " +
+                std::to_string(res.voxel_m * 1000) + " mm grid, more than max_points " + std::to_string(o.max_points) +
+                " (give a larger voxel)");
   res.points_used = v.p.size();
   const cluster::KdTree3 tree(v.p);
   const Votes votes = localVotes(v.p, tree, o);

@@ -67,8 +67,10 @@ std::vector<double> KdTree3::knnSquaredDistances(const Eigen::Vector3d& q, int k
     if (n.axis < 0) {
       for (int i = n.begin; i < n.end; ++i) {
         const double d2 = (pts_[order_[i]] - q).squaredNorm();
-        if (static_cast<int>(best.size()) < k) best.push(d2);
-        else if (d2 < best.top()) best.pop(), best.push(d2);
+        if (static_cast<int>(best.size()) < k)
+          best.push(d2);
+        else if (d2 < best.top())
+          best.pop(), best.push(d2);
       }
       continue;
     }

@@ -82,7 +82,8 @@ std::vector<Detection2D> ColourDetector::detect(const ColorImage& image, const D
       const double y0 = r.y - 1 + core_stats.at<int>(c, cv::CC_STAT_TOP) - t;
       const double x1 = x0 + core_stats.at<int>(c, cv::CC_STAT_WIDTH) + 2 * t;
       const double y1 = y0 + core_stats.at<int>(c, cv::CC_STAT_HEIGHT) + 2 * t;
-      Box b{std::max(0.0, x0), std::max(0.0, y0), std::min(double(image.width), x1), std::min(double(image.height), y1)};
+      Box b{std::max(0.0, x0), std::max(0.0, y0), std::min(double(image.width), x1),
+            std::min(double(image.height), y1)};
       if (b.area() < o_.min_area_px) continue;
       // Fill: blob pixels inside the box, over its area (a disc fills 0.785).
       const cv::Rect br(static_cast<int>(b.x0), static_cast<int>(b.y0),

@@ -19,10 +19,13 @@ bool DetectorConfig::IsValid(std::string* why, const std::string& p) const {
   if (std::isnan(score) || score > 1) return fail(p + "score must be in [0, 1]");
   if (!(iou > 0 && iou <= 1)) return fail(p + "iou must be in (0, 1]");
   if (input_size < 0 || input_size % 32 != 0) return fail(p + "input-size must be a positive multiple of 32");
-  if (tiling != "off" && tiling != "auto" && tiling != "on") return fail(p + "tiling: '" + tiling + "' is not one of off, auto, on");
-  if (tile_size < 0 || tile_size > 1 << 16) return fail(p + "tile-size must be 0 (the detector's own) or 1..65536 pixels");
+  if (tiling != "off" && tiling != "auto" && tiling != "on")
+    return fail(p + "tiling: '" + tiling + "' is not one of off, auto, on");
+  if (tile_size < 0 || tile_size > 1 << 16)
+    return fail(p + "tile-size must be 0 (the detector's own) or 1..65536 pixels");
   if (max_detections <= 0) return fail(p + "max-detections must be positive");
-  if (kind == "builtin" && !model.empty()) return fail(p + "model needs the onnx detector (the built-in model is fixed)");
+  if (kind == "builtin" && !model.empty())
+    return fail(p + "model needs the onnx detector (the built-in model is fixed)");
   if (kind == "onnx" && model.empty()) return fail("the onnx detector needs " + p + "model FILE.onnx");
   return true;
 }

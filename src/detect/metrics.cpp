@@ -22,7 +22,8 @@ DetectionMetrics evaluateDetections(const std::vector<std::vector<Detection2D>>&
     m.n_truth += static_cast<int>(truth[i].size());
     std::vector<size_t> order(pred[i].size());
     for (size_t k = 0; k < order.size(); ++k) order[k] = k;
-    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return pred[i][a].score > pred[i][b].score; });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return pred[i][a].score > pred[i][b].score; });
     std::vector<bool> used(truth[i].size(), false);
     for (size_t k : order) {
       const Detection2D& d = pred[i][k];

@@ -62,9 +62,7 @@ std::vector<Detection2D> nonMaximumSuppression(std::vector<Detection2D> dets, co
         case NmsMethod::soft_linear:
           if (ov >= o.iou_threshold) score[i] *= 1 - ov;
           break;
-        case NmsMethod::soft_gaussian:
-          score[i] *= std::exp(-ov * ov / o.sigma);
-          break;
+        case NmsMethod::soft_gaussian: score[i] *= std::exp(-ov * ov / o.sigma); break;
       }
       if (o.method != NmsMethod::hard && score[i] < o.min_score) alive[i] = false;
     }

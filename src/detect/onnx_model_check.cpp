@@ -72,10 +72,19 @@ class Message {
 // Bytes per element of an ONNX TensorProto.DataType with a fixed size; 0 for others.
 int elementSize(std::uint64_t type) {
   switch (type) {
-    case 2: case 3: case 9: return 1;             // uint8, int8, bool
-    case 4: case 5: case 10: case 16: return 2;   // uint16, int16, float16, bfloat16
-    case 1: case 6: case 12: return 4;            // float, int32, uint32
-    case 7: case 11: case 13: return 8;           // int64, double, uint64
+    case 2:
+    case 3:
+    case 9: return 1;  // uint8, int8, bool
+    case 4:
+    case 5:
+    case 10:
+    case 16: return 2;  // uint16, int16, float16, bfloat16
+    case 1:
+    case 6:
+    case 12: return 4;  // float, int32, uint32
+    case 7:
+    case 11:
+    case 13: return 8;  // int64, double, uint64
     default: return 0;
   }
 }
@@ -191,8 +200,10 @@ class Checker {
       }
       std::uint64_t v;
       while (!s.done())
-        if (!s.varint(&v)) return false;
-        else ++typed;
+        if (!s.varint(&v))
+          return false;
+        else
+          ++typed;
       return true;
     };
     forEach(m, "tensor", [&](std::uint64_t field, int wire, Message& msg) {
@@ -207,17 +218,19 @@ class Checker {
             Message s(nullptr, nullptr);
             if (wire != kBytes || !msg.bytes(&s)) return false;
             while (!s.done())
-              if (!s.varint(&v)) return false;
-              else dim(v);
+              if (!s.varint(&v))
+                return false;
+              else
+                dim(v);
             return true;
           }
         case 2: return wire == kVarint && msg.varint(&type);
         case 8: return wire == kBytes && string(msg, &name);
-        case 4: return countPacked(msg, wire, 4);   // float_data
-        case 5: return countPacked(msg, wire, 0);   // int32_data
-        case 6: ++typed; return msg.skip(wire);     // string_data
-        case 7: return countPacked(msg, wire, 0);   // int64_data
-        case 9: {                                   // raw_data
+        case 4: return countPacked(msg, wire, 4);  // float_data
+        case 5: return countPacked(msg, wire, 0);  // int32_data
+        case 6: ++typed; return msg.skip(wire);    // string_data
+        case 7: return countPacked(msg, wire, 0);  // int64_data
+        case 9: {                                  // raw_data
           Message s(nullptr, nullptr);
           if (wire != kBytes || !msg.bytes(&s)) return false;
           has_raw = true;
@@ -226,7 +239,7 @@ class Checker {
         }
         case 10: return countPacked(msg, wire, 8);  // double_data
         case 11: return countPacked(msg, wire, 0);  // uint64_data
-        case 14:                                     // data_location: 1 = EXTERNAL
+        case 14:                                    // data_location: 1 = EXTERNAL
           if (wire != kVarint || !msg.varint(&v)) return false;
           external = v == 1;
           return true;
@@ -238,8 +251,8 @@ class Checker {
       const int es = elementSize(type);
       if (es == 0) fail("a tensor has raw data of data type " + std::to_string(type) + ", which has no fixed size");
       if (raw != elements * static_cast<std::uint64_t>(es))
-        fail("a tensor declares " + std::to_string(elements) + " elements of " + std::to_string(es) + " bytes but holds " +
-             std::to_string(raw) + " bytes");
+        fail("a tensor declares " + std::to_string(elements) + " elements of " + std::to_string(es) +
+             " bytes but holds " + std::to_string(raw) + " bytes");
     } else if (typed != elements && !(typed == 0 && elements == 0)) {
       fail("a tensor declares " + std::to_string(elements) + " elements but holds " + std::to_string(typed));
     }

@@ -110,7 +110,8 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
   if (size > kMaxModelBytes) throw Error(path + ": model file is " + std::to_string(size) + " bytes, more than 1 GB");
   std::string bytes(static_cast<size_t>(size), '\0');
   std::ifstream in(path, std::ios::binary);
-  if (!in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) throw Error(path + ": cannot read the model file");
+  if (!in.read(bytes.data(), static_cast<std::streamsize>(bytes.size())))
+    throw Error(path + ": cannot read the model file");
   detail::checkOnnxModel(bytes, path);
   try {
     net_->net = cv::dnn::readNetFromONNX(bytes.data(), bytes.size());
@@ -148,8 +149,8 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
   }
   for (int c : o.detect.classes)
     if (c >= num_classes_)
-      throw Error(path + ": class " + std::to_string(c) + " asked for, but the model has " + std::to_string(num_classes_) +
-                  " classes (0.." + std::to_string(num_classes_ - 1) + ")");
+      throw Error(path + ": class " + std::to_string(c) + " asked for, but the model has " +
+                  std::to_string(num_classes_) + " classes (0.." + std::to_string(num_classes_ - 1) + ")");
 }
 
 OnnxYoloDetector::~OnnxYoloDetector() = default;
@@ -213,8 +214,9 @@ std::vector<Detection2D> OnnxYoloDetector::detect(const ColorImage& image, const
   // One NMS over every pass: the same apple seen by two tiles and the whole image is one box.
   std::vector<Detection2D> kept = nonMaximumSuppression(std::move(cand), options_.nms);
   for (Detection2D& d : kept)
-    d.class_name = d.class_id < static_cast<int>(options_.class_names.size()) ? options_.class_names[static_cast<size_t>(d.class_id)]
-                                                                           : "class" + std::to_string(d.class_id);
+    d.class_name = d.class_id < static_cast<int>(options_.class_names.size())
+                       ? options_.class_names[static_cast<size_t>(d.class_id)]
+                       : "class" + std::to_string(d.class_id);
   return applyDetectOptions(std::move(kept), options_.detect);
 }
 
@@ -244,9 +246,9 @@ OnnxYoloOptions builtinModelOptions() {
   // score instead of deleting it measured AP50 0.909 / F1 0.880 against 0.906 / 0.878 for hard
   // NMS at IoU 0.5 on the validation photos (MODEL_CARD.md).
   o.nms.method = NmsMethod::soft_gaussian;
-  o.nms.iou_threshold = 0.5;  // used if a caller switches back to hard NMS
+  o.nms.iou_threshold = 0.5;        // used if a caller switches back to hard NMS
   o.detect.score_threshold = 0.35;  // near the best F1 on the validation photos (MODEL_CARD.md)
-  o.tiling.tile_px = 640;  // its training crops: tiles of 640 image px reach the network at the trained scale
+  o.tiling.tile_px = 640;           // its training crops: tiles of 640 image px reach the network at the trained scale
   return o;
 }
 

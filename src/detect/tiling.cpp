@@ -44,7 +44,8 @@ std::vector<int> tileStarts(int length, int t, double overlap) {
   const double step = t * (1 - overlap);
   const int n = static_cast<int>(std::ceil((length - t) / step - 1e-9)) + 1;
   std::vector<int> starts(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) starts[static_cast<size_t>(i)] = static_cast<int>(std::lround(double(i) * (length - t) / (n - 1)));
+  for (int i = 0; i < n; ++i)
+    starts[static_cast<size_t>(i)] = static_cast<int>(std::lround(double(i) * (length - t) / (n - 1)));
   return starts;
 }
 

@@ -43,14 +43,17 @@ int yoloxGridCount(int w, int h) {
 }  // namespace
 
 YoloLayout detectLayout(const TensorView& t, int input_w, int input_h) {
-  if (t.dims.size() == 4 && t.dims[0] == 1 && t.dims[1] >= 5 && t.dims[2] >= 1 && t.dims[3] >= 1) return YoloLayout::fcos;
+  if (t.dims.size() == 4 && t.dims[0] == 1 && t.dims[1] >= 5 && t.dims[2] >= 1 && t.dims[3] >= 1)
+    return YoloLayout::fcos;
   if (t.dims.size() != 3 || t.dims[0] != 1 || t.dims[1] < 1 || t.dims[2] < 1)
-    throw Error("YOLO output shape " + shapeString(t) + " is not 1 x N x (5+C) (YOLOv5/YOLOX) or 1 x (4+C) x N (YOLOv8)");
+    throw Error("YOLO output shape " + shapeString(t) +
+                " is not 1 x N x (5+C) (YOLOv5/YOLOX) or 1 x (4+C) x N (YOLOv8)");
   if (t.dims[1] < t.dims[2]) {
     if (t.dims[1] < 5) throw Error("YOLO output shape " + shapeString(t) + ": a YOLOv8 layout needs 4 + C >= 5 rows");
     return YoloLayout::yolov8;
   }
-  if (t.dims[2] < 6) throw Error("YOLO output shape " + shapeString(t) + ": a YOLOv5/YOLOX layout needs 5 + C >= 6 columns");
+  if (t.dims[2] < 6)
+    throw Error("YOLO output shape " + shapeString(t) + ": a YOLOv5/YOLOX layout needs 5 + C >= 6 columns");
   return t.dims[1] == yoloxGridCount(input_w, input_h) ? YoloLayout::yolox : YoloLayout::yolov5;
 }
 
@@ -113,7 +116,8 @@ std::vector<Detection2D> decodeYolo(const TensorView& t, YoloLayout l, int input
   const int N = t.dims[1], W = t.dims[2];
   if (l == YoloLayout::yolox && N != yoloxGridCount(input_w, input_h))
     throw Error("YOLOX output has " + std::to_string(N) + " rows but a " + std::to_string(input_w) + "x" +
-                std::to_string(input_h) + " input at strides 8/16/32 gives " + std::to_string(yoloxGridCount(input_w, input_h)));
+                std::to_string(input_h) + " input at strides 8/16/32 gives " +
+                std::to_string(yoloxGridCount(input_w, input_h)));
   int row = 0;
   auto decodeRow = [&](const float* p, double cx, double cy, double w, double h) {
     int best = 0;

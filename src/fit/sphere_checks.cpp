@@ -13,7 +13,6 @@ bool SilhouetteConstraint::admits(const Sphere& s) const {
   return box_px.x0 >= d.x0 - tx && box_px.x1 <= d.x1 + tx && box_px.y0 >= d.y0 - ty && box_px.y1 <= d.y1 + ty;
 }
 
-
 VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z,
                                  double max_radius, const VisibilityCheckOptions& o)
     : o_(o) {
@@ -21,8 +20,10 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
   box_.box_px = box;
   // A plausible sphere centred in the box reaches at most its image radius (stretched off-axis) beyond it.
   const double grow = nearest_z > 0 ? 1.3 * std::max(K.fx, K.fy) * max_radius / nearest_z : 0.0;
-  const int x0 = std::max(0, static_cast<int>(box.x0 - grow)), x1 = std::min(cloud.width, static_cast<int>(box.x1 + grow) + 1);
-  const int y0 = std::max(0, static_cast<int>(box.y0 - grow)), y1 = std::min(cloud.height, static_cast<int>(box.y1 + grow) + 1);
+  const int x0 = std::max(0, static_cast<int>(box.x0 - grow)),
+            x1 = std::min(cloud.width, static_cast<int>(box.x1 + grow) + 1);
+  const int y0 = std::max(0, static_cast<int>(box.y0 - grow)),
+            y1 = std::min(cloud.height, static_cast<int>(box.y1 + grow) + 1);
   if (x1 <= x0 || y1 <= y0) return;
   const double area = double(x1 - x0) * (y1 - y0);
   const int step = std::max(1, static_cast<int>(std::ceil(std::sqrt(area / std::max(1, o.max_samples)))));

@@ -201,7 +201,8 @@ double designEffect(const std::vector<double>& e, const std::vector<Eigen::Vecto
   var /= static_cast<double>(n - 1);
   if (!(var > 0)) return 1.0;
   int x0 = px[0].x(), y0 = px[0].y(), x1 = x0, y1 = y0;
-  for (const auto& p : px) x0 = std::min(x0, p.x()), y0 = std::min(y0, p.y()), x1 = std::max(x1, p.x()), y1 = std::max(y1, p.y());
+  for (const auto& p : px)
+    x0 = std::min(x0, p.x()), y0 = std::min(y0, p.y()), x1 = std::max(x1, p.x()), y1 = std::max(y1, p.y());
   double worst = 1.0;
   std::vector<std::pair<double, int>> tiles;
   for (int tile : {4, 8, 16}) {
@@ -236,8 +237,8 @@ namespace {
 // inlier threshold, and the residual, inlier and cost rules.
 struct FitProblem {
   FitProblem(const std::vector<Eigen::Vector3d>& points, const SphereFitOptions& options)
-      : pts(points), o(options), along_ray(options.residual == SphereResidual::kAlongRay),
-        sigma(points.size(), 1.0), thr(points.size(), 0.0) {
+      : pts(points), o(options), along_ray(options.residual == SphereResidual::kAlongRay), sigma(points.size(), 1.0),
+        thr(points.size(), 0.0) {
     for (size_t i = 0; i < pts.size(); ++i)
       if (usable(pts[i])) finite.push_back(static_cast<int>(i));
     for (int i : finite) {
@@ -330,14 +331,15 @@ bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const s
   }
   if (!std::isfinite(best_cost)) {
     res.status = check ? SphereFitStatus::inconsistent : SphereFitStatus::degenerate;
-    res.reason = check ? "no sphere with a plausible radius, facing the camera and passing the image checks, fits the points"
-                       : "no sphere with a plausible radius facing the camera fits the points";
+    res.reason =
+        check ? "no sphere with a plausible radius, facing the camera and passing the image checks, fits the points"
+              : "no sphere with a plausible radius facing the camera fits the points";
     return false;
   }
   *inliers = P.selectInliers(*best);
   Sphere alg;
-  if (fitSphereAlgebraic(P.pts, *inliers, &alg) && alg.radius > 0.9 * o.min_radius_m && alg.radius < 1.1 * o.max_radius_m &&
-      (!check || check->admits(alg))) {
+  if (fitSphereAlgebraic(P.pts, *inliers, &alg) && alg.radius > 0.9 * o.min_radius_m &&
+      alg.radius < 1.1 * o.max_radius_m && (!check || check->admits(alg))) {
     // The refit replaces the winner when its robust cost is lower, not when it has more inliers.
     if (P.msac(alg, score_set, kInf) <= P.msac(*best, score_set, kInf)) *best = alg, *inliers = P.selectInliers(alg);
   }
@@ -348,7 +350,8 @@ bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const s
 // weights, radius clamped to its bounds) from the hypothesis; returns (cx, cy, cz, r).
 Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, std::vector<int>& inliers) {
   const SphereFitOptions& o = P.o;
-  Eigen::Vector4d x(best.center.x(), best.center.y(), best.center.z(), std::clamp(best.radius, o.min_radius_m, o.max_radius_m));
+  Eigen::Vector4d x(best.center.x(), best.center.y(), best.center.z(),
+                    std::clamp(best.radius, o.min_radius_m, o.max_radius_m));
   for (int round = 0; round < o.refine_rounds && static_cast<int>(inliers.size()) >= o.min_points; ++round) {
     const std::vector<int> u = P.strided(inliers);
     for (int it = 0; it < 6; ++it) {
@@ -385,8 +388,8 @@ Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, std::vector
 // The covariance of the polished problem, scaled to the data and floored for error common to
 // the whole fruit (res.covariance and the sigmas); false when the problem is rank-deficient.
 // e: the inliers' whitened residuals; n_used: the points Ceres saw.
-bool addCovariance(const FitProblem& P, ceres::Problem& problem, double* xc, size_t n_used, const std::vector<double>& e,
-                   const std::vector<Eigen::Vector2i>* pixels, SphereFitResult& res) {
+bool addCovariance(const FitProblem& P, ceres::Problem& problem, double* xc, size_t n_used,
+                   const std::vector<double>& e, const std::vector<Eigen::Vector2i>* pixels, SphereFitResult& res) {
   const SphereFitOptions& o = P.o;
   ceres::Covariance::Options copts;
   copts.algorithm_type = ceres::DENSE_SVD;

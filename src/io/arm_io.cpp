@@ -41,7 +41,8 @@ std::array<std::vector<plan::AxisSample>, 3> readAxisPairsCsv(const std::string&
   std::string header;
   for (char c : line)
     if (c != ' ') header += c;
-  if (header != "axis,position_mm,steps") throw Error(path + ":1: header is '" + line + "', expected axis,position_mm,steps");
+  if (header != "axis,position_mm,steps")
+    throw Error(path + ":1: header is '" + line + "', expected axis,position_mm,steps");
   std::array<std::vector<plan::AxisSample>, 3> out;
   size_t rows = 0;
   for (int n = 2; std::getline(in, line); ++n) {
@@ -52,7 +53,8 @@ std::array<std::vector<plan::AxisSample>, 3> readAxisPairsCsv(const std::string&
     std::stringstream ss(line);
     for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
     const std::string where = path + ":" + std::to_string(n) + ": ";
-    if (f.size() != 3) throw Error(where + "expected 3 fields (axis,position_mm,steps), got " + std::to_string(f.size()));
+    if (f.size() != 3)
+      throw Error(where + "expected 3 fields (axis,position_mm,steps), got " + std::to_string(f.size()));
     std::string axis;
     for (char c : f[0])
       if (c != ' ' && c != '\t') axis += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -75,12 +77,14 @@ void writeCartesianArmYaml(const std::string& path, const plan::CartesianArm& ar
   writeFileAtomically(path, [&](const std::string& tmp) {
     cv::FileStorage fs(tmp, cv::FileStorage::WRITE);
     if (!fs.isOpened()) throw Error(path + ": cannot write");
-    fs.writeComment("Cartesian arm axes (pomona calibrate arm): steps = steps_per_m * position_m + offset_steps, "
-                    "base frame, metres; workspace [min_m, max_m]; residuals of the least-squares fit in steps");
+    fs.writeComment(
+        "Cartesian arm axes (pomona calibrate arm): steps = steps_per_m * position_m + offset_steps, "
+        "base frame, metres; workspace [min_m, max_m]; residuals of the least-squares fit in steps");
     for (size_t k = 0; k < 3; ++k) {
       const plan::AxisModel& a = arm.axes[k];
-      fs << kAxes[k] << "{" << "steps_per_m" << a.steps_per_m << "offset_steps" << a.offset_steps << "min_m" << a.min_m
-         << "max_m" << a.max_m << "n_samples" << a.n_samples << "rms_residual_steps" << a.rms_residual_steps
+      fs << kAxes[k] << "{"
+         << "steps_per_m" << a.steps_per_m << "offset_steps" << a.offset_steps << "min_m" << a.min_m << "max_m"
+         << a.max_m << "n_samples" << a.n_samples << "rms_residual_steps" << a.rms_residual_steps
          << "max_residual_steps" << a.max_residual_steps << "}";
     }
     fs.release();
@@ -92,7 +96,8 @@ plan::CartesianArm readCartesianArmYaml(const std::string& path) {
   plan::CartesianArm arm;
   for (size_t k = 0; k < 3; ++k) {
     const cv::FileNode n = fs[kAxes[k]];
-    if (n.empty() || !n.isMap()) throw Error(path + ": missing section '" + kAxes[k] + "' (steps_per_m, offset_steps, min_m, max_m)");
+    if (n.empty() || !n.isMap())
+      throw Error(path + ": missing section '" + kAxes[k] + "' (steps_per_m, offset_steps, min_m, max_m)");
     plan::AxisModel& a = arm.axes[k];
     a.name = kAxes[k];
     auto number = [&](const char* key, bool required, double* out) {
@@ -101,7 +106,8 @@ plan::CartesianArm readCartesianArmYaml(const std::string& path) {
         if (required) throw Error(path + ": '" + std::string(kAxes[k]) + "." + key + "' is missing");
         return;
       }
-      if (!v.isReal() && !v.isInt()) throw Error(path + ": '" + std::string(kAxes[k]) + "." + key + "' must be a number");
+      if (!v.isReal() && !v.isInt())
+        throw Error(path + ": '" + std::string(kAxes[k]) + "." + key + "' must be a number");
       *out = static_cast<double>(v);
     };
     number("steps_per_m", true, &a.steps_per_m);

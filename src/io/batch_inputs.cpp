@@ -34,7 +34,8 @@ bool isFrameDirectory(const std::string& dir) {
 
 bool isPcd(const fs::path& p) {
   std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".pcd";
 }
 
@@ -61,8 +62,9 @@ std::vector<std::string> framesInside(const std::string& dir) {
   }
   if (ec) throw Error(dir + ": cannot list the directory (" + ec.message() + ")");
   if (out.empty())
-    throw Error(dir + ": neither a frame directory (intrinsics.yaml, color.png, depth.png) nor a directory of frame "
-                      "directories or .pcd files");
+    throw Error(dir +
+                ": neither a frame directory (intrinsics.yaml, color.png, depth.png) nor a directory of frame "
+                "directories or .pcd files");
   return out;
 }
 

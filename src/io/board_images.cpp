@@ -52,13 +52,15 @@ HandEyeImageSet readHandEyeImageSet(const HandEyeImageFiles& f, const InputLimit
     in.view_rows.push_back(static_cast<int>(row));
   }
   if (in.views.empty())
-    throw Error("the " + std::to_string(in.board.cols) + "x" + std::to_string(in.board.rows) + " board was found in none of the " +
-                std::to_string(poses.size()) + " images (wrong board size in " + f.board + "?)");
+    throw Error("the " + std::to_string(in.board.cols) + "x" + std::to_string(in.board.rows) +
+                " board was found in none of the " + std::to_string(poses.size()) + " images (wrong board size in " +
+                f.board + "?)");
   return in;
 }
 
-CameraImagesCalibration calibrateCameraFromImages(const std::vector<std::string>& files, const calib::BoardDefinition& board,
-                                                  const std::string& board_name, const InputLimits& limits) {
+CameraImagesCalibration calibrateCameraFromImages(const std::vector<std::string>& files,
+                                                  const calib::BoardDefinition& board, const std::string& board_name,
+                                                  const InputLimits& limits) {
   CameraImagesCalibration out;
   std::vector<calib::BoardObservation> observations;
   int w = 0, h = 0;
@@ -72,7 +74,8 @@ CameraImagesCalibration calibrateCameraFromImages(const std::vector<std::string>
     observations.push_back(finder.find(im, guess));
     if (!observations.back().found) out.skipped.push_back({f, observations.back().reason});
   }
-  const std::string where = files.empty() ? std::string("no images") : std::filesystem::path(files[0]).parent_path().string();
+  const std::string where =
+      files.empty() ? std::string("no images") : std::filesystem::path(files[0]).parent_path().string();
   out.calibration = calib::calibrateCamera(observations, w, h, where);
   return out;
 }

@@ -16,7 +16,8 @@ calib::BoardDefinition readBoardYaml(const std::string& path, const InputLimits&
     return fs[key];
   };
   b.type = static_cast<std::string>(need("type"));
-  if (!need("cols").isInt() || !need("rows").isInt()) throw Error(path + ": cols and rows must be integers (inner corners)");
+  if (!need("cols").isInt() || !need("rows").isInt())
+    throw Error(path + ": cols and rows must be integers (inner corners)");
   b.cols = static_cast<int>(fs["cols"]);
   b.rows = static_cast<int>(fs["rows"]);
   if (b.cols > limits.max_board_side || b.rows > limits.max_board_side)
@@ -26,7 +27,8 @@ calib::BoardDefinition readBoardYaml(const std::string& path, const InputLimits&
   if (!need("square_m").isReal() && !fs["square_m"].isInt()) throw Error(path + ": square_m must be a number (metres)");
   b.square_m = static_cast<double>(fs["square_m"]);
   if (b.type == "charuco") {
-    if (!need("marker_m").isReal() && !fs["marker_m"].isInt()) throw Error(path + ": marker_m must be a number (metres)");
+    if (!need("marker_m").isReal() && !fs["marker_m"].isInt())
+      throw Error(path + ": marker_m must be a number (metres)");
     b.marker_m = static_cast<double>(fs["marker_m"]);
     if (!fs["dictionary"].empty()) b.dictionary = static_cast<std::string>(fs["dictionary"]);
   }

@@ -17,8 +17,10 @@
 
 namespace pomona::io {
 
-std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits, const PoseFileReading& reading) {
-  if (!(reading.unit_m > 0) || !std::isfinite(reading.unit_m)) throw Error(path + ": the pose unit must be a positive number of metres");
+std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& limits,
+                                    const PoseFileReading& reading) {
+  if (!(reading.unit_m > 0) || !std::isfinite(reading.unit_m))
+    throw Error(path + ": the pose unit must be a positive number of metres");
   util::requireInputFile(path, "poses file");
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open poses file");
@@ -29,9 +31,11 @@ std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& 
   for (char c : line)
     if (c != ' ') header += c;
   bool wxyz = reading.quaternion_wxyz;
-  if (header == "image,tx,ty,tz,qw,qx,qy,qz") wxyz = true;  // the header names the order
+  if (header == "image,tx,ty,tz,qw,qx,qy,qz")
+    wxyz = true;  // the header names the order
   else if (header != "image,tx,ty,tz,qx,qy,qz,qw")
-    throw Error(path + ":1: header is '" + line + "', expected image,tx,ty,tz,qx,qy,qz,qw (or image,tx,ty,tz,qw,qx,qy,qz)");
+    throw Error(path + ":1: header is '" + line +
+                "', expected image,tx,ty,tz,qx,qy,qz,qw (or image,tx,ty,tz,qw,qx,qy,qz)");
   std::vector<RobotPose> out;
   std::set<std::string> names;
   for (int n = 2; std::getline(in, line); ++n) {
@@ -41,27 +45,33 @@ std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& 
     std::stringstream ss(line);
     for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
     const std::string where = path + ":" + std::to_string(n) + ": ";
-    if (f.size() != 8) throw Error(where + "expected 8 fields (image,tx,ty,tz,qx,qy,qz,qw), got " + std::to_string(f.size()));
+    if (f.size() != 8)
+      throw Error(where + "expected 8 fields (image,tx,ty,tz,qx,qy,qz,qw), got " + std::to_string(f.size()));
     double v[7];
     for (int k = 0; k < 7; ++k) {
       try {
         size_t used = 0;
         v[k] = std::stod(f[static_cast<size_t>(k + 1)], &used);
-        if (f[static_cast<size_t>(k + 1)].find_first_not_of(" \t", used) != std::string::npos) throw std::invalid_argument("trailing");
+        if (f[static_cast<size_t>(k + 1)].find_first_not_of(" \t", used) != std::string::npos)
+          throw std::invalid_argument("trailing");
       } catch (const std::exception&) {
-        throw Error(where + "field " + std::to_string(k + 2) + " ('" + f[static_cast<size_t>(k + 1)] + "') is not a number");
+        throw Error(where + "field " + std::to_string(k + 2) + " ('" + f[static_cast<size_t>(k + 1)] +
+                    "') is not a number");
       }
       if (!std::isfinite(v[k])) throw Error(where + "field " + std::to_string(k + 2) + " is not finite");
     }
     // Eigen's constructor takes w, x, y, z.
-    const Eigen::Quaterniond q = wxyz ? Eigen::Quaterniond(v[3], v[4], v[5], v[6]) : Eigen::Quaterniond(v[6], v[3], v[4], v[5]);
+    const Eigen::Quaterniond q =
+        wxyz ? Eigen::Quaterniond(v[3], v[4], v[5], v[6]) : Eigen::Quaterniond(v[6], v[3], v[4], v[5]);
     if (std::abs(q.norm() - 1) > 1e-3)
-      throw Error(where + "quaternion (" + (wxyz ? "w x y z" : "x y z w") + ") has norm " + std::to_string(q.norm()) + ", expected 1");
+      throw Error(where + "quaternion (" + (wxyz ? "w x y z" : "x y z w") + ") has norm " + std::to_string(q.norm()) +
+                  ", expected 1");
     for (int k = 0; k < 3; ++k) v[k] *= reading.unit_m;
     const double t_norm = Eigen::Vector3d(v[0], v[1], v[2]).norm();
     if (t_norm > limits.max_pose_translation_m)
       throw Error(where + "translation " + std::to_string(t_norm) + " m is beyond the limit of " +
-                  std::to_string(limits.max_pose_translation_m) + " m (tx ty tz are metres: millimetres given? then --poses-unit mm)");
+                  std::to_string(limits.max_pose_translation_m) +
+                  " m (tx ty tz are metres: millimetres given? then --poses-unit mm)");
     RobotPose p;
     p.image = f[0];
     p.line = n;
@@ -109,18 +119,26 @@ void writeHandEye(cv::FileStorage& fs, const calib::HandEyeResult& r) {
   const Eigen::Quaterniond q(r.X.linear());
   fs << "translation_m" << std::vector<double>{r.X.translation().x(), r.X.translation().y(), r.X.translation().z()};
   fs << "quaternion_xyzw" << std::vector<double>{q.x(), q.y(), q.z(), q.w()};
-  fs << "sigma_rotation_rad" << std::vector<double>{r.sigma_rotation_rad.x(), r.sigma_rotation_rad.y(), r.sigma_rotation_rad.z()};
-  fs << "sigma_translation_m" << std::vector<double>{r.sigma_translation_m.x(), r.sigma_translation_m.y(), r.sigma_translation_m.z()};
+  fs << "sigma_rotation_rad"
+     << std::vector<double>{r.sigma_rotation_rad.x(), r.sigma_rotation_rad.y(), r.sigma_rotation_rad.z()};
+  fs << "sigma_translation_m"
+     << std::vector<double>{r.sigma_translation_m.x(), r.sigma_translation_m.y(), r.sigma_translation_m.z()};
   fs << "rms_reprojection_px" << r.rms_reprojection_px;
   fs << "views_used" << r.views_used;
   // What the residuals say about the inputs (pose objective): per axis, 1 sigma.
-  fs << "estimated_noise" << "{" << "robot_rotation_rad" << r.noise.robot_rotation_rad << "camera_rotation_rad"
-     << r.noise.camera_rotation_rad << "translation_m" << r.noise.translation_m << "corner_px" << r.noise.corner_px << "}";
-  fs << "warnings" << "[";
+  fs << "estimated_noise"
+     << "{"
+     << "robot_rotation_rad" << r.noise.robot_rotation_rad << "camera_rotation_rad" << r.noise.camera_rotation_rad
+     << "translation_m" << r.noise.translation_m << "corner_px" << r.noise.corner_px << "}";
+  fs << "warnings"
+     << "[";
   for (const auto& w : r.warnings) fs << w;
   fs << "]";
-  fs << "views" << "[";
-  for (const auto& v : r.views) fs << "{" << "name" << v.name << "rms_px" << v.rms_px << "used" << int(v.used) << "}";
+  fs << "views"
+     << "[";
+  for (const auto& v : r.views)
+    fs << "{"
+       << "name" << v.name << "rms_px" << v.rms_px << "used" << int(v.used) << "}";
   fs << "]";
 }
 
@@ -132,8 +150,8 @@ void writePosesCsv(const std::string& path, const std::vector<RobotPose>& poses)
   for (const RobotPose& p : poses) {
     const Eigen::Quaterniond q(p.T_base_gripper.linear());
     const Eigen::Vector3d t = p.T_base_gripper.translation();
-    csv << p.image << "," << t.x() << "," << t.y() << "," << t.z() << "," << q.x() << "," << q.y() << "," << q.z() << ","
-        << q.w() << "\n";
+    csv << p.image << "," << t.x() << "," << t.y() << "," << t.z() << "," << q.x() << "," << q.y() << "," << q.z()
+        << "," << q.w() << "\n";
   }
   writeTextFileAtomically(path, csv.str(), "poses file");
 }

@@ -33,7 +33,8 @@ void writeCalibSetDir(const std::string& dir, const sim::CalibSet& set, double n
     if (!fs_truth.isOpened()) throw Error(truth_path + ": cannot write");
     cv::Mat X(4, 4, CV_64F), Y(4, 4, CV_64F);
     for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) X.at<double>(r, c) = set.X_true.matrix()(r, c), Y.at<double>(r, c) = set.Y_true.matrix()(r, c);
+      for (int c = 0; c < 4; ++c)
+        X.at<double>(r, c) = set.X_true.matrix()(r, c), Y.at<double>(r, c) = set.Y_true.matrix()(r, c);
     fs_truth << "mode" << calib::toString(set.mode);
     fs_truth << (set.mode == calib::HandEyeMode::eye_in_hand ? "T_gripper_camera" : "T_base_camera") << X;
     fs_truth << (set.mode == calib::HandEyeMode::eye_in_hand ? "T_base_board" : "T_gripper_board") << Y;

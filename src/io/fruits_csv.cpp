@@ -18,11 +18,11 @@ std::string cell(const std::string& s) {
   return q + "\"";
 }
 
-
 }  // namespace
 
 std::string fruitsCsvHeader() {
-  return "frame,id,status,x_m,y_m,z_m,diameter_mm,sigma_x_mm,sigma_y_mm,sigma_z_mm,visible_fraction,cluster,pick_rank,error\n";
+  return "frame,id,status,x_m,y_m,z_m,diameter_mm,sigma_x_mm,sigma_y_mm,sigma_z_mm,visible_fraction,cluster,pick_rank,"
+         "error\n";
 }
 
 std::string fruitsCsvRows(const FrameResult& fr) {

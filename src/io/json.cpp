@@ -70,13 +70,17 @@ Detection2D parseDetection(const Ctx& c, const json& j) {
   if (box == j.end()) c.fail("missing 'box_xyxy_px' ([x0, y0, x1, y1] in pixels)");
   if (!box->is_array() || box->size() != 4) Ctx{c.file, c.where + ".box_xyxy_px"}.fail("expected [x0, y0, x1, y1]");
   double v[4];
-  for (int i = 0; i < 4; ++i) v[i] = number(Ctx{c.file, c.where + ".box_xyxy_px[" + std::to_string(i) + "]"}, (*box)[i]);
+  for (int i = 0; i < 4; ++i)
+    v[i] = number(Ctx{c.file, c.where + ".box_xyxy_px[" + std::to_string(i) + "]"}, (*box)[i]);
   d.box_px = {v[0], v[1], v[2], v[3]};
   if (auto s = j.find("score"); s != j.end()) d.score = number(Ctx{c.file, c.where + ".score"}, *s);
   if (auto s = j.find("id"); s != j.end()) {
-    if (s->is_string()) d.id = s->get<std::string>();
-    else if (s->is_number_integer()) d.id = std::to_string(s->get<long long>());
-    else Ctx{c.file, c.where + ".id"}.fail("expected a string");
+    if (s->is_string())
+      d.id = s->get<std::string>();
+    else if (s->is_number_integer())
+      d.id = std::to_string(s->get<long long>());
+    else
+      Ctx{c.file, c.where + ".id"}.fail("expected a string");
   }
   if (auto s = j.find("class"); s != j.end()) {
     if (!s->is_string()) Ctx{c.file, c.where + ".class"}.fail("expected a string");
@@ -104,12 +108,13 @@ json detectionJson(const Detection2D& d) {
 json vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 json fruitJson(const Fruit& f) {
-  json j = {{"id", f.id},
-            {"box_xyxy_px", {f.detection.box_px.x0, f.detection.box_px.y0, f.detection.box_px.x1, f.detection.box_px.y1}},
-            {"score", f.detection.score},
-            {"status", toString(f.status)},
-            {"visible_fraction", f.visible_fraction},
-            {"n_points", f.n_points}};
+  json j = {
+      {"id", f.id},
+      {"box_xyxy_px", {f.detection.box_px.x0, f.detection.box_px.y0, f.detection.box_px.x1, f.detection.box_px.y1}},
+      {"score", f.detection.score},
+      {"status", toString(f.status)},
+      {"visible_fraction", f.visible_fraction},
+      {"n_points", f.n_points}};
   if (f.center_m) {
     j["center_m"] = vec3(*f.center_m);
     j["radius_m"] = f.radius_m;
@@ -122,10 +127,14 @@ json fruitJson(const Fruit& f) {
   // one: cluster -1 (noise), pick_rank -1 (skipped), null when planning did not run.
   if (f.center_m || f.cluster >= 0) j["cluster"] = f.cluster;
   if (f.center_m || f.pick_rank >= 0) j["pick_rank"] = f.pick_rank;
-  if (f.approach_clear) j["approach_clear"] = *f.approach_clear;
-  else if (f.center_m) j["approach_clear"] = nullptr;
-  if (!f.blocked_by.empty()) j["blocked_by"] = f.blocked_by;
-  else if (f.center_m) j["blocked_by"] = nullptr;
+  if (f.approach_clear)
+    j["approach_clear"] = *f.approach_clear;
+  else if (f.center_m)
+    j["approach_clear"] = nullptr;
+  if (!f.blocked_by.empty())
+    j["blocked_by"] = f.blocked_by;
+  else if (f.center_m)
+    j["blocked_by"] = nullptr;
   if (f.approach_dir_m) j["approach_dir_m"] = vec3(*f.approach_dir_m), j["approach_cost"] = f.approach_cost;
   if (f.approach_dir_base) j["approach_dir_base"] = vec3(*f.approach_dir_base);
   return j;
@@ -135,8 +144,12 @@ json frameJson(const FrameResult& fr) {
   if (!fr.error.empty()) return {{"source", fr.source}, {"error", fr.error}};
   json jf = {{"source", fr.source},
              {"camera",
-              {{"fx", fr.camera.fx}, {"fy", fr.camera.fy}, {"cx", fr.camera.cx}, {"cy", fr.camera.cy},
-               {"width", fr.camera.width}, {"height", fr.camera.height}}},
+              {{"fx", fr.camera.fx},
+               {"fy", fr.camera.fy},
+               {"cx", fr.camera.cx},
+               {"cy", fr.camera.cy},
+               {"width", fr.camera.width},
+               {"height", fr.camera.height}}},
              {"fruits", json::array()},
              {"clusters", json::array()},
              {"pick_order", fr.pick_order}};
@@ -187,9 +200,12 @@ std::vector<Detection2D> readDetectionsJson(const std::string& path, const Input
   const json j = parseFile(path);
   const Ctx root{path, "$"};
   const json* list = nullptr;
-  if (j.is_object() && j.contains("detections")) list = &j["detections"];
-  else if (j.is_array()) list = &j;
-  else root.fail("expected {\"detections\": [...]}");
+  if (j.is_object() && j.contains("detections"))
+    list = &j["detections"];
+  else if (j.is_array())
+    list = &j;
+  else
+    root.fail("expected {\"detections\": [...]}");
   if (!list->is_array()) Ctx{path, "$.detections"}.fail("expected an array");
   if (list->size() > static_cast<size_t>(limits.max_detections))
     Ctx{path, "$.detections"}.fail(std::to_string(list->size()) + " detections, more than the limit of " +
@@ -289,7 +305,8 @@ std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
     const Ctx c{path, "$.frames[" + std::to_string(i) + "]"};
     if (!jf.is_object()) c.fail("expected an object");
     FrameResult fr;
-    if (auto src = jf.find("source"); src != jf.end() && !src->is_string()) Ctx{path, c.where + ".source"}.fail("expected a string");
+    if (auto src = jf.find("source"); src != jf.end() && !src->is_string())
+      Ctx{path, c.where + ".source"}.fail("expected a string");
     fr.source = jf.value("source", "");
     if (auto err = jf.find("error"); err != jf.end()) {
       if (!err->is_string()) Ctx{path, c.where + ".error"}.fail("expected a string");
@@ -351,7 +368,8 @@ std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
         const json& jc = jf["clusters"][k];
         const Ctx ck{path, c.where + ".clusters[" + std::to_string(k) + "]"};
         if (!jc.is_object()) ck.fail("expected an object");
-        fr.clusters.push_back({optInt(ck, jc, "id", 0, -1, kMaxInt), jc.value("fruit_ids", std::vector<std::string>{})});
+        fr.clusters.push_back(
+            {optInt(ck, jc, "id", 0, -1, kMaxInt), jc.value("fruit_ids", std::vector<std::string>{})});
       }
     }
     if (jf.contains("pick_order")) fr.pick_order = jf["pick_order"].get<std::vector<std::string>>();
@@ -375,7 +393,8 @@ ShardInfo parseShardInfo(const std::string& path, const json& j) {
   s.index = optInt(c, *it, "index", 0, 1, kMaxShards);
   if (s.count == 0 || s.index == 0 || s.index > s.count) c.fail("expected 1 <= index <= count");
   const double total = optNumber(c, *it, "inputs_total", -1.0);
-  if (total < 0 || total != std::floor(total) || total > 1e15) Ctx{path, "$.shard.inputs_total"}.fail("expected a count");
+  if (total < 0 || total != std::floor(total) || total > 1e15)
+    Ctx{path, "$.shard.inputs_total"}.fail("expected a count");
   s.inputs_total = static_cast<size_t>(total);
   return s;
 }
@@ -388,8 +407,8 @@ FrameResult frameResult(const std::string& source, const Intrinsics& camera, std
   for (size_t c = 0; c < clusters.size(); ++c) fr.clusters.push_back({static_cast<int>(c), clusters[c]});
   for (int i : pick_order) {
     if (i < 0 || static_cast<size_t>(i) >= fruits.size())
-      throw Error("frame result: pick order index " + std::to_string(i) + " is outside the " + std::to_string(fruits.size()) +
-                  " fruits");
+      throw Error("frame result: pick order index " + std::to_string(i) + " is outside the " +
+                  std::to_string(fruits.size()) + " fruits");
     fr.pick_order.push_back(fruits[static_cast<size_t>(i)].id);
   }
   fr.fruits = std::move(fruits);

@@ -33,7 +33,9 @@ struct PcdHeader {
   std::streamoff data_offset = 0;
   std::int64_t point_step = 0;  // bytes per point, checked
   bool has(const std::string& f) const { return std::find(fields.begin(), fields.end(), f) != fields.end(); }
-  size_t index(const std::string& f) const { return static_cast<size_t>(std::find(fields.begin(), fields.end(), f) - fields.begin()); }
+  size_t index(const std::string& f) const {
+    return static_cast<size_t>(std::find(fields.begin(), fields.end(), f) - fields.begin());
+  }
 };
 
 // One header value: an integer in [lo, hi], or an error naming the line.
@@ -74,7 +76,8 @@ PcdHeader readPcdHeader(const std::string& path, const InputLimits& limits, std:
     // PCL re-parses this header: each key once, FIELDS before what sizes it, so that both
     // parsers read the same layout (a second FIELDS line made them disagree).
     if (!seen.insert(key).second)
-      throw Error(path + ": line " + std::to_string(line_no) + ": PCD header key " + key.substr(0, 40) + " appears twice");
+      throw Error(path + ": line " + std::to_string(line_no) + ": PCD header key " + key.substr(0, 40) +
+                  " appears twice");
     if ((key == "SIZE" || key == "TYPE" || key == "COUNT") && !seen.count("FIELDS"))
       throw Error(path + ": line " + std::to_string(line_no) + ": PCD header " + key + " comes before FIELDS");
     auto ints = [&](std::vector<int>& v, std::int64_t hi) {
@@ -123,7 +126,8 @@ PcdHeader readPcdHeader(const std::string& path, const InputLimits& limits, std:
     // allocate terabytes).
     const std::string& t = h.types[i];
     const int s = h.sizes[i];
-    const bool ok = (t == "F" && (s == 4 || s == 8)) || ((t == "U" || t == "I") && (s == 1 || s == 2 || s == 4 || s == 8));
+    const bool ok =
+        (t == "F" && (s == 4 || s == 8)) || ((t == "U" || t == "I") && (s == 1 || s == 2 || s == 4 || s == 8));
     if (!ok)
       throw Error(path + ": PCD field '" + h.fields[i].substr(0, 40) + "' has TYPE '" + t.substr(0, 8) + "' SIZE " +
                   std::to_string(s) + " (expected F with 4 or 8, or U/I with 1, 2, 4 or 8)");
@@ -144,7 +148,8 @@ PcdHeader readPcdHeader(const std::string& path, const InputLimits& limits, std:
     const size_t i = h.index(f);
     if (h.types[i] != "F" || h.sizes[i] != 4 || h.counts[i] != 1)
       throw Error(path + ": PCD field '" + f + "' is TYPE " + h.types[i] + " SIZE " + std::to_string(h.sizes[i]) +
-                  " COUNT " + std::to_string(h.counts[i]) + "; Pomona reads x y z as 32-bit floats (TYPE F SIZE 4 COUNT 1)");
+                  " COUNT " + std::to_string(h.counts[i]) +
+                  "; Pomona reads x y z as 32-bit floats (TYPE F SIZE 4 COUNT 1)");
   }
   for (const char* f : {"rgb", "rgba"})
     if (h.has(f) && h.sizes[h.index(f)] != 4)
@@ -185,8 +190,8 @@ PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
       throw Error(path + ": truncated PCD: compressed payload is " + std::to_string(payload - 8) +
                   " bytes, header says " + std::to_string(sizes[0]));
     if (static_cast<std::streamoff>(sizes[1]) != expected)
-      throw Error(path + ": corrupt PCD: uncompressed size " + std::to_string(sizes[1]) + " != " +
-                  std::to_string(expected) + " expected from the header");
+      throw Error(path + ": corrupt PCD: uncompressed size " + std::to_string(sizes[1]) +
+                  " != " + std::to_string(expected) + " expected from the header");
     // LZF expands at most ~100x (a 2-byte back-reference covers 264 bytes): a payload that claims
     // more is corrupt, and would have PCL decompress for minutes first.
     if (static_cast<std::int64_t>(sizes[1]) > 128 * static_cast<std::int64_t>(sizes[0]) + 1024)
@@ -204,8 +209,8 @@ PcdHeader checkPcd(const std::string& path, const InputLimits& limits) {
       std::string t;
       while (ss >> t) {
         if (!isNumberToken(t))
-          throw Error(path + ": corrupt PCD: data row " + std::to_string(rows + 1) + " has a token '" + t.substr(0, 40) +
-                      "' that is not a number");
+          throw Error(path + ": corrupt PCD: data row " + std::to_string(rows + 1) + " has a token '" +
+                      t.substr(0, 40) + "' that is not a number");
         ++n;
       }
       if (n != tokens_per_row && in.peek() == std::char_traits<char>::eof() && rows + 1 < h.points)
@@ -273,7 +278,8 @@ OrganizedCloud load(const std::string& path, bool require_organized, const Input
     // Token index of each field (COUNT > 1 fields take several tokens); checkPcd has checked
     // that every row has them all and that each is a number.
     std::vector<size_t> first_token(h.fields.size());
-    for (size_t i = 1; i < h.fields.size(); ++i) first_token[i] = first_token[i - 1] + static_cast<size_t>(h.counts[i - 1]);
+    for (size_t i = 1; i < h.fields.size(); ++i)
+      first_token[i] = first_token[i - 1] + static_cast<size_t>(h.counts[i - 1]);
     const size_t tx = first_token[h.index("x")], ty = first_token[h.index("y")], tz = first_token[h.index("z")];
     const size_t tc = colour.empty() ? 0 : first_token[h.index(colour)];
     const std::string ctype = colour.empty() ? "" : h.types[h.index(colour)];
@@ -310,8 +316,8 @@ OrganizedCloud load(const std::string& path, bool require_organized, const Input
       throw Error(path + ": truncated PCD: compressed payload shorter than its size prefix");
     const unsigned got = pcl::lzfDecompress(packed.data(), sizes[0], data.data(), static_cast<unsigned>(data.size()));
     if (got != data.size())
-      throw Error(path + ": corrupt PCD: the compressed payload decompresses to " + std::to_string(got) + " bytes, not " +
-                  std::to_string(data.size()));
+      throw Error(path + ": corrupt PCD: the compressed payload decompresses to " + std::to_string(got) +
+                  " bytes, not " + std::to_string(data.size()));
   } else if (!in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(data.size()))) {
     throw Error(path + ": truncated PCD: binary payload shorter than the header declares");
   }
@@ -355,16 +361,19 @@ std::string readPcdSensor(const std::string& path) {
     ss >> key >> name;
     if (key != "sensor:" && key != "sensor") continue;
     if (!findSensorPreset(name))
-      throw Error(path + ": header comment 'sensor' is '" + name.substr(0, 60) + "', expected one of: " + sensorPresetNames());
+      throw Error(path + ": header comment 'sensor' is '" + name.substr(0, 60) +
+                  "', expected one of: " + sensorPresetNames());
     return name;
   }
   return "";
 }
 
-void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud, PcdEncoding encoding, const std::string& sensor) {
+void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud, PcdEncoding encoding,
+                       const std::string& sensor) {
   if (cloud.empty() || cloud.xyz.size() != static_cast<size_t>(cloud.width) * cloud.height)
     throw Error(path + ": refusing to write an empty or inconsistent cloud");
-  if (!sensor.empty() && !findSensorPreset(sensor)) throw Error(path + ": unknown sensor '" + sensor + "' for the header comment");
+  if (!sensor.empty() && !findSensorPreset(sensor))
+    throw Error(path + ": unknown sensor '" + sensor + "' for the header comment");
   const pcl::PointCloud<pcl::PointXYZRGB> pc = toPcl(cloud);
   writeFileAtomically(path, [&](const std::string& tmp) {
     pcl::PCDWriter writer;

@@ -18,7 +18,7 @@ namespace {
 using Ref = std::variant<double*, int*, bool*, std::string*, std::vector<int>*>;
 
 struct Field {
-  std::string key;      // "section.name" or "name"
+  std::string key;  // "section.name" or "name"
   Ref ref;
   std::string comment;  // what it is, with its unit
 };
@@ -28,7 +28,8 @@ std::vector<Field> fieldsOf(PipelineConfig& c) {
   detect::DetectorConfig& d = c.detector;
   return {
       {"sensor", &c.sensor, "depth sensor preset: " + sensorPresetNames() + ", or custom (depth_noise as given)"},
-      {"depth_noise.sigma0_m", &c.depth_noise.sigma0_m, "depth noise sigma(z) = sigma0_m + per_m z + per_m2 z^2 (1 sigma, metres)"},
+      {"depth_noise.sigma0_m", &c.depth_noise.sigma0_m,
+       "depth noise sigma(z) = sigma0_m + per_m z + per_m2 z^2 (1 sigma, metres)"},
       {"depth_noise.per_m", &c.depth_noise.per_m, "linear term (time of flight)"},
       {"depth_noise.per_m2", &c.depth_noise.per_m2, "quadratic term (stereo)"},
       {"estimate_noise", &c.estimate_noise, "tighten the model per frame by the noise measured in it (never widened)"},
@@ -39,24 +40,31 @@ std::vector<Field> fieldsOf(PipelineConfig& c) {
       {"detector.layout", &d.layout, "onnx output layout: auto, yolov5, yolov8, yolo11, yolox"},
       {"detector.nms", &d.nms, "hard, soft-linear or soft-gaussian; empty = the detector's own"},
       {"detector.input_size", &d.input_size, "network input side in pixels, a multiple of 32; 0 = the detector's own"},
-      {"detector.tiling", &d.tiling, "images larger than the network's field: off, auto or on (overlapping tiles, one NMS)"},
-      {"detector.tile_size", &d.tile_size, "tile side in image pixels; 0 = the detector's own (builtin 640, onnx its input side)"},
+      {"detector.tiling", &d.tiling,
+       "images larger than the network's field: off, auto or on (overlapping tiles, one NMS)"},
+      {"detector.tile_size", &d.tile_size,
+       "tile side in image pixels; 0 = the detector's own (builtin 640, onnx its input side)"},
       {"detector.score", &d.score, "score threshold in [0, 1]; negative = the detector's own"},
       {"detector.iou", &d.iou, "NMS IoU threshold (onnx)"},
       {"detector.classes", &d.classes, "class ids kept (e.g. [ 47 ] for COCO apple); empty = all"},
       {"detector.max_detections", &d.max_detections, "most detections per frame"},
       {"map_resolution_m", &c.map_resolution_m, "obstacle octree voxel edge, metres"},
       {"map_max_range_m", &c.map_max_range_m, "points farther from the camera are not mapped, metres"},
-      {"classify_leaves", &c.classify_leaves, "leaf voxels are soft (a gripper may push through a few); false = all rigid"},
+      {"classify_leaves", &c.classify_leaves,
+       "leaf voxels are soft (a gripper may push through a few); false = all rigid"},
       {"gripper_radius_m", &c.gripper_radius_m, "approach corridor radius, metres"},
       {"standoff_m", &c.standoff_m, "pre-grasp distance before the fruit surface, metres"},
       {"leaf_budget_voxels", &c.leaf_budget_voxels, "leaf voxels a corridor may pass through (0 = leaves block)"},
       {"arm_speed_m_s", &c.arm_speed_m_s, "arm speed for reported path times, m/s"},
       {"fusion.enabled", &c.fusion.enabled, "fuse each apple's fits over frames into one fruit with a stable id"},
-      {"fusion.gate_chi2", &c.fusion.gate_chi2, "Mahalanobis distance^2 (3 dof) beyond which a view is down-weighted; 16.27 = 99.9 %"},
-      {"fusion.distinct_radii", &c.fusion.distinct_radii, "centres at least this many (smaller) radii apart are different apples"},
-      {"fusion.drop_after_misses", &c.fusion.drop_after_misses, "a fruit missed this often, and more often than seen, is dropped (0 = never)"},
-      {"fusion.pose_sigma_m", &c.fusion.pose_sigma_m, "per-view error the fit sigmas do not hold (arm + hand-eye), metres"},
+      {"fusion.gate_chi2", &c.fusion.gate_chi2,
+       "Mahalanobis distance^2 (3 dof) beyond which a view is down-weighted; 16.27 = 99.9 %"},
+      {"fusion.distinct_radii", &c.fusion.distinct_radii,
+       "centres at least this many (smaller) radii apart are different apples"},
+      {"fusion.drop_after_misses", &c.fusion.drop_after_misses,
+       "a fruit missed this often, and more often than seen, is dropped (0 = never)"},
+      {"fusion.pose_sigma_m", &c.fusion.pose_sigma_m,
+       "per-view error the fit sigmas do not hold (arm + hand-eye), metres"},
       {"hand_eye_file", &c.hand_eye_file, "hand-eye result YAML; empty = uncalibrated (targets in the camera frame)"},
       {"threads", &c.threads, "fruits fitted in parallel per frame"},
   };
@@ -108,9 +116,12 @@ struct Reader {
       if (!n.isInt()) fail(key, "expected an integer" + got);
       **i = static_cast<int>(n);
     } else if (auto* b = std::get_if<bool*>(&ref)) {
-      if (n.isInt() && (static_cast<int>(n) == 0 || static_cast<int>(n) == 1)) **b = static_cast<int>(n) == 1;
-      else if (n.isString() && (n.string() == "true" || n.string() == "false")) **b = n.string() == "true";
-      else fail(key, "expected true or false" + got);
+      if (n.isInt() && (static_cast<int>(n) == 0 || static_cast<int>(n) == 1))
+        **b = static_cast<int>(n) == 1;
+      else if (n.isString() && (n.string() == "true" || n.string() == "false"))
+        **b = n.string() == "true";
+      else
+        fail(key, "expected true or false" + got);
     } else if (auto* s = std::get_if<std::string*>(&ref)) {
       if (!n.isString()) fail(key, "expected a string" + got);
       **s = n.string();
@@ -203,7 +214,8 @@ std::string pipelineConfigYaml(const PipelineConfig& config) {
       if (auto* s = std::get_if<std::string*>(&r)) {
         for (char ch : **s)
           if (ch == '"' || ch == '\\' || ch == '\n' || ch == '\r')
-            throw Error("pipeline config: a string value holds a quote, backslash or line break, which YAML here cannot store");
+            throw Error(
+                "pipeline config: a string value holds a quote, backslash or line break, which YAML here cannot store");
         return "\"" + **s + "\"";
       }
       std::string l = "[";
@@ -213,7 +225,8 @@ std::string pipelineConfigYaml(const PipelineConfig& config) {
     };
     value = show(f.ref);
     def = show(default_fields[k].ref);
-    out << indent << "# " << f.comment << " (default " << def << ")\n" << indent << leafOf(f.key) << ": " << value << "\n";
+    out << indent << "# " << f.comment << " (default " << def << ")\n"
+        << indent << leafOf(f.key) << ": " << value << "\n";
   }
   return out.str();
 }

@@ -29,8 +29,8 @@ bool declaredImageSize(const std::string& path, std::int64_t* w, std::int64_t* h
   if (!in.read(reinterpret_cast<char*>(b.data()), b.size())) return false;
   auto be32 = [&](size_t i) { return (std::int64_t(b[i]) << 24) | (b[i + 1] << 16) | (b[i + 2] << 8) | b[i + 3]; };
   auto le32 = [&](size_t i) {
-    return static_cast<std::int32_t>(std::uint32_t(b[i]) | (std::uint32_t(b[i + 1]) << 8) | (std::uint32_t(b[i + 2]) << 16) |
-                                     (std::uint32_t(b[i + 3]) << 24));
+    return static_cast<std::int32_t>(std::uint32_t(b[i]) | (std::uint32_t(b[i + 1]) << 8) |
+                                     (std::uint32_t(b[i + 2]) << 16) | (std::uint32_t(b[i + 3]) << 24));
   };
   static const unsigned char png[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   if (std::memcmp(b.data(), png, 8) == 0) {
@@ -84,15 +84,13 @@ cv::Mat decodeImage(const std::string& path, const char* what, const InputLimits
   return m;
 }
 
-double readNumber(const cv::FileStorage& fs, const std::string& path, const char* key, bool required,
-                  double fallback) {
+double readNumber(const cv::FileStorage& fs, const std::string& path, const char* key, bool required, double fallback) {
   const cv::FileNode node = fs[key];
   if (node.empty()) {
     if (required) throw Error(path + ": field '" + key + "' is missing (expected a number)");
     return fallback;
   }
-  if (!node.isReal() && !node.isInt())
-    throw Error(path + ": field '" + key + "' must be a number");
+  if (!node.isReal() && !node.isInt()) throw Error(path + ": field '" + key + "' must be a number");
   const double v = static_cast<double>(node);
   if (!std::isfinite(v)) throw Error(path + ": field '" + key + "' must be a finite number");
   return v;
@@ -134,10 +132,12 @@ CameraFile readIntrinsicsYaml(const std::string& path) {
     if (!model.empty() && model.isString()) out.model = static_cast<std::string>(model);
     const cv::FileNode sensor = fs["sensor"];
     if (!sensor.empty()) {
-      if (!sensor.isString()) throw Error(path + ": field 'sensor' must be a string (one of: " + sensorPresetNames() + ")");
+      if (!sensor.isString())
+        throw Error(path + ": field 'sensor' must be a string (one of: " + sensorPresetNames() + ")");
       out.sensor = static_cast<std::string>(sensor);
       if (!findSensorPreset(out.sensor))
-        throw Error(path + ": field 'sensor' is '" + out.sensor.substr(0, 60) + "', expected one of: " + sensorPresetNames());
+        throw Error(path + ": field 'sensor' is '" + out.sensor.substr(0, 60) +
+                    "', expected one of: " + sensorPresetNames());
     } else if (findSensorPreset(out.model)) {
       out.sensor = out.model;
     }
@@ -151,8 +151,7 @@ CameraFile readIntrinsicsYaml(const std::string& path) {
   return out;
 }
 
-void writeIntrinsicsYaml(const std::string& path, const Intrinsics& K, double depth_scale,
-                         const std::string& model) {
+void writeIntrinsicsYaml(const std::string& path, const Intrinsics& K, double depth_scale, const std::string& model) {
   writeFileAtomically(path, [&](const std::string& tmp) {
     cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened()) throw Error(path + ": cannot be opened for writing");
@@ -161,7 +160,8 @@ void writeIntrinsicsYaml(const std::string& path, const Intrinsics& K, double de
     fs << "fx" << K.fx << "fy" << K.fy << "cx" << K.cx << "cy" << K.cy;
     fs << "depth_scale" << depth_scale;
     if (K.hasDistortion()) {
-      fs << "distortion" << "[";
+      fs << "distortion"
+         << "[";
       for (double d : K.distortion) fs << d;
       fs << "]";
     }
@@ -254,8 +254,8 @@ Frame readFrameDir(const std::string& dir, const InputLimits& limits) {
                 " does not match intrinsics.yaml (" + std::to_string(K.width) + "x" + std::to_string(K.height) + ")");
   if (f.depth.width != K.width || f.depth.height != K.height)
     throw Error((d / "depth.png").string() + ": size " + std::to_string(f.depth.width) + "x" +
-                std::to_string(f.depth.height) + " does not match intrinsics.yaml (" + std::to_string(K.width) +
-                "x" + std::to_string(K.height) + ")");
+                std::to_string(f.depth.height) + " does not match intrinsics.yaml (" + std::to_string(K.width) + "x" +
+                std::to_string(K.height) + ")");
   return f;
 }
 

@@ -133,8 +133,9 @@ void writeDirectoryAtomically(const std::string& dir, bool overwrite,
   if (exists) {
     if (!fs::is_directory(target, ec)) throw Error(dir + ": exists and is not a directory");
     if (!fs::is_empty(target, ec) && !overwrite)
-      throw Error(dir + ": directory is not empty; refusing to write into it (its files would be replaced: use --force "
-                        "to allow that, or choose a new directory)");
+      throw Error(dir +
+                  ": directory is not empty; refusing to write into it (its files would be replaced: use --force "
+                  "to allow that, or choose a new directory)");
   }
   const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
   fs::create_directories(parent, ec);

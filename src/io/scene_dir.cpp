@@ -49,11 +49,12 @@ ColorImage labelsImage(const sim::Scene& scene, const sim::Rendered& r) {
 }
 }  // namespace
 
-void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::CameraModel& camera, const sim::Rendered& r) {
+void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::CameraModel& camera,
+                   const sim::Rendered& r) {
   writeFrameDir(dir, r.frame, camera.name);
   const std::string pcd = (std::filesystem::path(dir) / "cloud.pcd").string();
   writeOrganizedPcd(pcd, *r.frame.cloud, PcdEncoding::binary_compressed,
-                       findSensorPreset(camera.name) ? camera.name : "");
+                    findSensorPreset(camera.name) ? camera.name : "");
 
   json j;
   j["camera"] = camera.name;
@@ -71,8 +72,10 @@ void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::C
               {"visible_fraction", t.visible_fraction},
               {"visible_px", t.visible_px},
               {"silhouette_px", t.silhouette_px}};
-    if (t.visible_px > 0) a["box_xyxy_px"] = {t.box_px.x0, t.box_px.y0, t.box_px.x1, t.box_px.y1};
-    else a["box_xyxy_px"] = nullptr;
+    if (t.visible_px > 0)
+      a["box_xyxy_px"] = {t.box_px.x0, t.box_px.y0, t.box_px.x1, t.box_px.y1};
+    else
+      a["box_xyxy_px"] = nullptr;
     if (k < scene.apples.size() && scene.apples[k].polar_ratio != 1.0) {  // oblate: radius_m is the equatorial one
       a["polar_ratio"] = scene.apples[k].polar_ratio;
       a["axis"] = vec3(scene.apples[k].axis);
@@ -81,16 +84,23 @@ void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::C
   }
   j["branches"] = json::array();  // every kind is rigid: a gripper must not pass through it
   for (const auto& c : scene.branches)
-    j["branches"].push_back({{"kind", c.kind}, {"p0_m", vec3(c.p0_m)}, {"p1_m", vec3(c.p1_m)}, {"radius_m", c.radius_m},
-                             {"green", c.green}, {"rigid", true}});
+    j["branches"].push_back({{"kind", c.kind},
+                             {"p0_m", vec3(c.p0_m)},
+                             {"p1_m", vec3(c.p1_m)},
+                             {"radius_m", c.radius_m},
+                             {"green", c.green},
+                             {"rigid", true}});
   // What each pixel shows (issue 13): labels.png, the label in every channel.
   j["labels"] = {{"file", "labels.png"}, {"values", json::object()}};
   for (int k = 0; k < 9; ++k) j["labels"]["values"][std::to_string(k)] = kLabels[k];
   writeColorImage((std::filesystem::path(dir) / "labels.png").string(), labelsImage(scene, r));
   j["leaves"] = json::array();
   for (const auto& l : scene.leaves)
-    j["leaves"].push_back({{"center_m", vec3(l.center_m)}, {"axis_u", vec3(l.axis_u)}, {"axis_v", vec3(l.axis_v)},
-                           {"semi_u_m", l.semi_u_m}, {"semi_v_m", l.semi_v_m}});
+    j["leaves"].push_back({{"center_m", vec3(l.center_m)},
+                           {"axis_u", vec3(l.axis_u)},
+                           {"axis_v", vec3(l.axis_v)},
+                           {"semi_u_m", l.semi_u_m},
+                           {"semi_v_m", l.semi_v_m}});
   // Truth boxes as detections (ids = truth ids): the input `pomona analyze` needs when the
   // detector is not under test.
   std::vector<Detection2D> dets;

@@ -41,7 +41,9 @@ class YamlSubset {
                 " (expected OpenCV-style YAML: key: value lines)");
   }
 
-  static bool keyChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'; }
+  static bool keyChar(char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+  }
   static bool keyStart(char c) { return std::isalpha(static_cast<unsigned char>(c)) || c == '_'; }
   static bool scalarChar(char c) { return keyChar(c) || c == '+' || c == '/' || c == ' '; }
 
@@ -66,15 +68,19 @@ class YamlSubset {
         --depth_;
         return i + 1;
       }
-      if (c == '"' || c == '\'') i = quoted(s, i, n);
-      else if (c == ',' || scalarChar(c)) ++i;
-      else fail(n, std::string("unexpected '") + printable(c) + "' in a list");
+      if (c == '"' || c == '\'')
+        i = quoted(s, i, n);
+      else if (c == ',' || scalarChar(c))
+        ++i;
+      else
+        fail(n, std::string("unexpected '") + printable(c) + "' in a list");
     }
     return i;  // continues on the next line
   }
 
   static std::string printable(char c) {
-    return std::isprint(static_cast<unsigned char>(c)) ? std::string(1, c) : "\\x" + std::to_string(int(static_cast<unsigned char>(c)));
+    return std::isprint(static_cast<unsigned char>(c)) ? std::string(1, c)
+                                                       : "\\x" + std::to_string(int(static_cast<unsigned char>(c)));
   }
 
   // What follows "key:" or "-": empty, a scalar, a quoted string, a tag, a list, "{}". True
@@ -108,7 +114,8 @@ class YamlSubset {
     if (depth_ > 0) {  // inside a list opened on an earlier line
       size_t j = listItems(line, i, n);
       while (j < line.size() && line[j] == ' ') ++j;
-      if (j < line.size() && line[j] != '#') fail(n, std::string("unexpected '") + printable(line[j]) + "' after the list");
+      if (j < line.size() && line[j] != '#')
+        fail(n, std::string("unexpected '") + printable(line[j]) + "' after the list");
       return;
     }
     if (i == line.size() || line[i] == '#') return;
@@ -172,7 +179,8 @@ class YamlSubset {
   // "key:" from i; returns the index after the colon.
   size_t key(const std::string& s, size_t i, int n) const {
     const size_t start = i;
-    if (i < s.size() && (s[i] == '"' || s[i] == '\'')) i = quoted(s, i, n);
+    if (i < s.size() && (s[i] == '"' || s[i] == '\''))
+      i = quoted(s, i, n);
     else if (i < s.size() && keyStart(s[i]))
       while (i < s.size() && keyChar(s[i])) ++i;
     if (i == start || i >= s.size() || s[i] != ':' || (i + 1 < s.size() && s[i + 1] != ' '))
@@ -182,8 +190,8 @@ class YamlSubset {
 
   const std::string& path_;
   const std::string& what_;
-  int depth_ = 0;          // open '[' lists
-  bool opened_ = false;    // the previous line opened a block
+  int depth_ = 0;        // open '[' lists
+  bool opened_ = false;  // the previous line opened a block
   std::vector<Block> blocks_;
 };
 
@@ -193,12 +201,14 @@ cv::FileStorage openYamlForReading(const std::string& path, const std::string& w
   const std::uintmax_t size = util::requireInputFile(path, what);
   // Text, and small: OpenCV's parser loops forever on an embedded NUL byte (found by
   // fuzz_handeye_yaml), and no calibration file is megabytes long.
-  if (size > kMaxYamlBytes) throw Error(path + ": " + what + " is " + std::to_string(size) + " bytes; expected a small text file");
+  if (size > kMaxYamlBytes)
+    throw Error(path + ": " + what + " is " + std::to_string(size) + " bytes; expected a small text file");
   {
     std::ifstream in(path, std::ios::binary);
     std::string text(static_cast<size_t>(size), '\0');
     if (!in.read(text.data(), static_cast<std::streamsize>(size))) throw Error(path + ": cannot read " + what);
-    if (text.find('\0') != std::string::npos) throw Error(path + ": " + what + " contains a NUL byte (not a text file)");
+    if (text.find('\0') != std::string::npos)
+      throw Error(path + ": " + what + " contains a NUL byte (not a text file)");
     YamlSubset(path, what).check(text);
   }
   cv::FileStorage fs;
@@ -211,7 +221,8 @@ cv::FileStorage openYamlForReading(const std::string& path, const std::string& w
   }
   if (!fs.isOpened()) throw Error(path + ": cannot open " + what + " as OpenCV YAML/XML");
   // Keys are looked up on the root: OpenCV asserts (throws past callers) when it is a list.
-  if (!fs.root().isMap()) throw Error(path + ": " + what + " must be a YAML mapping of keys (found a list or a scalar)");
+  if (!fs.root().isMap())
+    throw Error(path + ": " + what + " must be a YAML mapping of keys (found a list or a scalar)");
   return fs;
 }
 
@@ -219,7 +230,8 @@ cv::Mat readSmallMatrix(const cv::FileNode& node, const std::string& path, const
   const std::string shape = std::to_string(rows) + "x" + std::to_string(cols);
   if (node.empty()) throw Error(path + ": missing '" + key + "' (a " + shape + " matrix)");
   if (!node.isMap() || !node["rows"].isInt() || !node["cols"].isInt() || static_cast<int>(node["rows"]) != rows ||
-      static_cast<int>(node["cols"]) != cols || !node["data"].isSeq() || static_cast<int>(node["data"].size()) != rows * cols)
+      static_cast<int>(node["cols"]) != cols || !node["data"].isSeq() ||
+      static_cast<int>(node["data"].size()) != rows * cols)
     throw Error(path + ": '" + key + "' must be a " + shape + " !!opencv-matrix");
   cv::Mat m;
   try {
@@ -227,7 +239,8 @@ cv::Mat readSmallMatrix(const cv::FileNode& node, const std::string& path, const
   } catch (const cv::Exception& e) {
     throw Error(path + ": '" + key + "' is not a readable matrix (" + e.err + ")");
   }
-  if (m.rows != rows || m.cols != cols || m.channels() != 1) throw Error(path + ": '" + key + "' must be a " + shape + " matrix");
+  if (m.rows != rows || m.cols != cols || m.channels() != 1)
+    throw Error(path + ": '" + key + "' must be a " + shape + " matrix");
   m.convertTo(m, CV_64F);
   return m;
 }

@@ -93,7 +93,8 @@ std::vector<bool> leafSizedSegments(const OrganizedCloud& c, const Intrinsics& K
     usable[i] = c.valid(i) && !skip[i];
   }
   auto find = [&](std::int32_t i) {
-    while (parent[static_cast<size_t>(i)] != i) i = parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
+    while (parent[static_cast<size_t>(i)] != i)
+      i = parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
     return i;
   };
   // Neighbours join when their depth step is within 3 sigma of the difference of two noisy
@@ -197,7 +198,8 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
   checkCloud(full_cloud);
   if (full_K.width != full_cloud.width || full_K.height != full_cloud.height || !(full_K.fx > 0 && full_K.fy > 0))
     throw Error("obstacle map: intrinsics " + std::to_string(full_K.width) + "x" + std::to_string(full_K.height) +
-                " do not match the " + std::to_string(full_cloud.width) + "x" + std::to_string(full_cloud.height) + " cloud");
+                " do not match the " + std::to_string(full_cloud.width) + "x" + std::to_string(full_cloud.height) +
+                " cloud");
   const auto t0 = Clock::now();
   // A frame finer than the map needs is read on a pixel grid of stride k: pixel (x, y) of the
   // grid is pixel (k x, k y) of the frame, so the grid's intrinsics are f / k and c / k.
@@ -210,7 +212,8 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
     for (int y = 0; y < full_cloud.height; y += k)
       for (int x = 0; x < full_cloud.width; x += k) {
         strided->xyz.push_back(full_cloud.xyz[full_cloud.index(x, y)]);
-        if (full_cloud.bgr.size() == full_cloud.xyz.size()) strided->bgr.push_back(full_cloud.bgr[full_cloud.index(x, y)]);
+        if (full_cloud.bgr.size() == full_cloud.xyz.size())
+          strided->bgr.push_back(full_cloud.bgr[full_cloud.index(x, y)]);
       }
     grid_K.width = strided->width, grid_K.height = strided->height;
     grid_K.fx /= k, grid_K.fy /= k, grid_K.cx /= k, grid_K.cy /= k;
@@ -231,7 +234,8 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
     if (b.area() <= 0) continue;
     const double r2 = reach * reach;
     for (int y = std::max(0, static_cast<int>(b.y0) - 1); y < std::min(cloud.height, static_cast<int>(b.y1) + 2); ++y)
-      for (int x = std::max(0, static_cast<int>(b.x0) - 1); x < std::min(cloud.width, static_cast<int>(b.x1) + 2); ++x) {
+      for (int x = std::max(0, static_cast<int>(b.x0) - 1); x < std::min(cloud.width, static_cast<int>(b.x1) + 2);
+           ++x) {
         const size_t i = cloud.index(x, y);
         if (cloud.valid(i) && (cloud.xyz[i].cast<double>() - f.center).squaredNorm() < r2) carve[i] = true;
       }
@@ -310,9 +314,12 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
     }
   };
   if (options_.threads >= 2) {
-    cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
-      for (int task = r.start; task < r.end; ++task) run(task);
-    }, 2);
+    cv::parallel_for_(
+        cv::Range(0, 2),
+        [&](const cv::Range& r) {
+          for (int task = r.start; task < r.end; ++task) run(task);
+        },
+        2);
   } else {
     run(0);
     run(1);

@@ -14,7 +14,8 @@ bool ApproachOptions::IsValid(std::string* why) const {
     return false;
   };
   if (!(gripper_radius_m > 0) || !(standoff_m > 0)) return fail("gripper_radius_m and standoff_m must be positive");
-  if (!(cone_half_angle_rad >= 0 && cone_half_angle_rad < M_PI / 2)) return fail("cone_half_angle_rad must be in [0, pi/2)");
+  if (!(cone_half_angle_rad >= 0 && cone_half_angle_rad < M_PI / 2))
+    return fail("cone_half_angle_rad must be in [0, pi/2)");
   if (rings < 0 || per_ring < 1) return fail("rings >= 0 and per_ring >= 1");
   if (axis && !(axis->allFinite() && axis->norm() > 1e-9)) return fail("axis must be a finite non-zero vector");
   if (!(voxel_inflation >= 0)) return fail("voxel_inflation must be >= 0");
@@ -73,9 +74,11 @@ CorridorVoxels corridorVoxels(const FruitSphere& f, const std::vector<Eigen::Vec
                               const Eigen::Vector3d& cam, const ApproachOptions& o, const std::vector<bool>& soft) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("approach options: " + why);
-  if (!f.center_m.allFinite() || !(f.radius_m > 0)) throw Error("approach: fruit '" + f.id + "' has no finite centre and radius");
+  if (!f.center_m.allFinite() || !(f.radius_m > 0))
+    throw Error("approach: fruit '" + f.id + "' has no finite centre and radius");
   if (!soft.empty() && soft.size() != voxels.size())
-    throw Error("approach: " + std::to_string(soft.size()) + " voxel kinds for " + std::to_string(voxels.size()) + " voxels");
+    throw Error("approach: " + std::to_string(soft.size()) + " voxel kinds for " + std::to_string(voxels.size()) +
+                " voxels");
   const double vr = o.voxel_inflation * voxel;
   const double reach = vr + o.gripper_radius_m;  // a voxel closer than this to the segment blocks it
   // Voxels relative to the fruit centre, its own surface voxels dropped. With q = p - c, the
@@ -124,7 +127,8 @@ CorridorVoxels corridorVoxels(const FruitSphere& f, const std::vector<Eigen::Vec
   return c;
 }
 
-ApproachResult checkApproach(const CorridorVoxels& c, const std::vector<FruitSphere>& others, const ApproachOptions& o) {
+ApproachResult checkApproach(const CorridorVoxels& c, const std::vector<FruitSphere>& others,
+                             const ApproachOptions& o) {
   const FruitSphere& f = c.fruit;
   ApproachResult best;
   best.clearance_m = -std::numeric_limits<double>::infinity();
@@ -154,9 +158,12 @@ ApproachResult checkApproach(const CorridorVoxels& c, const std::vector<FruitSph
     // Prefer clear; among clear the fewest leaves, then more clearance; among blocked the most
     // clearance. The axis comes first, so ties keep it.
     bool better;
-    if (clear != best.clear) better = clear;
-    else if (clear && n_leaf != best.leaf_voxels) better = n_leaf < best.leaf_voxels;
-    else better = clearance > best.clearance_m;
+    if (clear != best.clear)
+      better = clear;
+    else if (clear && n_leaf != best.leaf_voxels)
+      better = n_leaf < best.leaf_voxels;
+    else
+      better = clearance > best.clearance_m;
     if (better) {
       best.clear = clear;
       best.direction = d;
@@ -168,7 +175,7 @@ ApproachResult checkApproach(const CorridorVoxels& c, const std::vector<FruitSph
     }
   }
   if (best.clear) best.blocked_by_fruits_only = false, best.fruit_only_blockers.clear();
-  best.blocked_by = best.clear                   ? Blocker::none
+  best.blocked_by = best.clear                    ? Blocker::none
                     : best.blocked_by_fruits_only ? Blocker::fruit
                     : some_rigid_free             ? Blocker::leaves
                                                   : Blocker::branch;

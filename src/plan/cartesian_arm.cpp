@@ -25,7 +25,8 @@ bool AxisModel::IsValid(std::string* why) const {
   if (!(std::isfinite(steps_per_m) && steps_per_m != 0)) return fail("steps_per_m must be finite and non-zero");
   if (!std::isfinite(offset_steps)) return fail("offset_steps must be finite");
   if (!(std::isfinite(min_m) && std::isfinite(max_m) && min_m < max_m)) return fail("need min_m < max_m (metres)");
-  if (std::abs(steps(min_m)) > 1e15 || std::abs(steps(max_m)) > 1e15) return fail("steps over the workspace exceed 1e15");
+  if (std::abs(steps(min_m)) > 1e15 || std::abs(steps(max_m)) > 1e15)
+    return fail("steps over the workspace exceed 1e15");
   return true;
 }
 
@@ -48,7 +49,8 @@ AxisModel fitAxisModel(const std::string& name, const std::vector<AxisSample>& s
     sps += (a.position_m - mean_p) * (a.steps - mean_s);
     lo = std::min(lo, a.position_m), hi = std::max(hi, a.position_m);
   }
-  if (hi - lo < 1e-4) throw Error(where + "every pair is at the same position (" + mm(lo) + "): measure at least two positions");
+  if (hi - lo < 1e-4)
+    throw Error(where + "every pair is at the same position (" + mm(lo) + "): measure at least two positions");
   m.steps_per_m = sps / spp;
   m.offset_steps = mean_s - m.steps_per_m * mean_p;
   if (!(std::abs(m.steps_per_m) > 0)) throw Error(where + "the steps do not change with position (steps_per_m = 0)");
@@ -77,7 +79,9 @@ bool CartesianArm::reachable(const Eigen::Vector3d& p, std::string* why) const {
       return false;
     }
     if (p[k] < a.min_m || p[k] > a.max_m) {
-      if (why) *why = "target " + a.name + " = " + mm(p[k]) + " is outside the arm's " + a.name + " range [" + mm(a.min_m) + ", " + mm(a.max_m) + "]";
+      if (why)
+        *why = "target " + a.name + " = " + mm(p[k]) + " is outside the arm's " + a.name + " range [" + mm(a.min_m) +
+               ", " + mm(a.max_m) + "]";
       return false;
     }
   }

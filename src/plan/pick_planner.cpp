@@ -23,7 +23,8 @@ bool PlanOptions::IsValid(std::string* why) const {
   if (exact_max_fruits < 0 || exact_max_fruits > 16) return fail("exact_max_fruits must be in 0..16");
   if (improve_rounds < 0) return fail("improve_rounds must be >= 0");
   if (!(s002_sigma_m > 0)) return fail("s002_sigma_m must be positive");
-  if (s001_max_fruits < 0 || s001_max_fruits > 14) return fail("s001_max_fruits must be in 0..14 (its table has 100 x 2^n states)");
+  if (s001_max_fruits < 0 || s001_max_fruits > 14)
+    return fail("s001_max_fruits must be in 0..14 (its table has 100 x 2^n states)");
   if (s001_episodes < 1 || s001_episodes > 10000000) return fail("s001_episodes must be in 1..1e7");
   return true;
 }
@@ -31,7 +32,8 @@ bool PlanOptions::IsValid(std::string* why) const {
 double pathLength(const std::vector<PickTarget>& t, const std::vector<int>& order, const Eigen::Vector3d& start) {
   double len = 0;
   Eigen::Vector3d at = start;
-  for (int i : order) len += (t[static_cast<size_t>(i)].position_m - at).norm(), at = t[static_cast<size_t>(i)].position_m;
+  for (int i : order)
+    len += (t[static_cast<size_t>(i)].position_m - at).norm(), at = t[static_cast<size_t>(i)].position_m;
   return len;
 }
 
@@ -64,8 +66,10 @@ std::vector<int> pickable(const std::vector<PickTarget>& t, const PlanOptions& o
   std::vector<int> state(n, 1);  // 1 = pickable so far
   std::vector<std::string> reason(n);
   for (size_t i = 0; i < n; ++i) {
-    if (!t[i].reachable) state[i] = 0, reason[i] = t[i].reason.empty() ? "unreachable" : t[i].reason;
-    else if (!t[i].position_m.allFinite()) state[i] = 0, reason[i] = "position is not finite";
+    if (!t[i].reachable)
+      state[i] = 0, reason[i] = t[i].reason.empty() ? "unreachable" : t[i].reason;
+    else if (!t[i].position_m.allFinite())
+      state[i] = 0, reason[i] = "position is not finite";
   }
   for (bool changed = true; changed;) {  // a fruit waiting on an unpickable one is unpickable
     changed = false;
@@ -73,7 +77,8 @@ std::vector<int> pickable(const std::vector<PickTarget>& t, const PlanOptions& o
       if (!state[i]) continue;
       for (int p : t[i].pick_after)
         if (!state[static_cast<size_t>(p)]) {
-          state[i] = 0, reason[i] = "waits on '" + t[static_cast<size_t>(p)].id + "', which cannot be picked", changed = true;
+          state[i] = 0, reason[i] = "waits on '" + t[static_cast<size_t>(p)].id + "', which cannot be picked",
+          changed = true;
           break;
         }
     }
@@ -97,8 +102,10 @@ std::vector<int> pickable(const std::vector<PickTarget>& t, const PlanOptions& o
   std::vector<int> out;
   for (size_t i = 0; i < n; ++i) {
     if (state[i] && !done[i]) state[i] = 0, reason[i] = "blocked in a cycle of fruits that block each other";
-    if (state[i]) out.push_back(static_cast<int>(i));
-    else plan->skipped.push_back({t[i].id, reason[i]});
+    if (state[i])
+      out.push_back(static_cast<int>(i));
+    else
+      plan->skipped.push_back({t[i].id, reason[i]});
   }
   return out;
 }
@@ -117,14 +124,20 @@ std::vector<int> heldKarp(const std::vector<PickTarget>& t, const std::vector<in
   for (int k = 0; k < m; ++k) local[static_cast<size_t>(idx[static_cast<size_t>(k)])] = k;
   std::vector<unsigned> need(static_cast<size_t>(m), 0);
   for (int k = 0; k < m; ++k)
-    for (int p : t[static_cast<size_t>(idx[static_cast<size_t>(k)])].pick_after) need[static_cast<size_t>(k)] |= 1u << local[static_cast<size_t>(p)];
-  auto d = [&](int a, int b) { return (t[static_cast<size_t>(idx[static_cast<size_t>(a)])].position_m - t[static_cast<size_t>(idx[static_cast<size_t>(b)])].position_m).norm(); };
+    for (int p : t[static_cast<size_t>(idx[static_cast<size_t>(k)])].pick_after)
+      need[static_cast<size_t>(k)] |= 1u << local[static_cast<size_t>(p)];
+  auto d = [&](int a, int b) {
+    return (t[static_cast<size_t>(idx[static_cast<size_t>(a)])].position_m -
+            t[static_cast<size_t>(idx[static_cast<size_t>(b)])].position_m)
+        .norm();
+  };
   const size_t full = size_t(1) << m;
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<double> dp(full * static_cast<size_t>(m), inf);
   std::vector<signed char> prev(full * static_cast<size_t>(m), -1);
   for (int k = 0; k < m; ++k)
-    if (need[static_cast<size_t>(k)] == 0) dp[(size_t(1) << k) * m + k] = (t[static_cast<size_t>(idx[static_cast<size_t>(k)])].position_m - start).norm();
+    if (need[static_cast<size_t>(k)] == 0)
+      dp[(size_t(1) << k) * m + k] = (t[static_cast<size_t>(idx[static_cast<size_t>(k)])].position_m - start).norm();
   for (size_t mask = 1; mask < full; ++mask)
     for (int j = 0; j < m; ++j) {
       const double c = dp[mask * m + j];
@@ -151,7 +164,8 @@ std::vector<int> heldKarp(const std::vector<PickTarget>& t, const std::vector<in
 }
 
 // Nearest neighbour among the fruits whose predecessors are all picked.
-std::vector<int> nearestNeighbour(const std::vector<PickTarget>& t, const std::vector<int>& idx, const Eigen::Vector3d& start) {
+std::vector<int> nearestNeighbour(const std::vector<PickTarget>& t, const std::vector<int>& idx,
+                                  const Eigen::Vector3d& start) {
   std::vector<int> order;
   std::vector<bool> picked(t.size(), false), pending(t.size(), false);
   for (int i : idx) pending[static_cast<size_t>(i)] = true;
@@ -177,7 +191,9 @@ std::vector<int> nearestNeighbour(const std::vector<PickTarget>& t, const std::v
 void improve(const std::vector<PickTarget>& t, std::vector<int>* order, const PlanOptions& o) {
   const int n = static_cast<int>(order->size());
   if (n < 3) return;
-  auto pos = [&](int k) -> const Eigen::Vector3d& { return k < 0 ? o.start_m : t[static_cast<size_t>((*order)[static_cast<size_t>(k)])].position_m; };
+  auto pos = [&](int k) -> const Eigen::Vector3d& {
+    return k < 0 ? o.start_m : t[static_cast<size_t>((*order)[static_cast<size_t>(k)])].position_m;
+  };
   auto dist = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return (a - b).norm(); };
   for (int round = 0; round < o.improve_rounds; ++round) {
     bool better = false;
@@ -188,8 +204,10 @@ void improve(const std::vector<PickTarget>& t, std::vector<int>* order, const Pl
         const double after = dist(pos(i - 1), pos(j)) + (j + 1 < n ? dist(pos(i), pos(j + 1)) : 0);
         if (after >= before - 1e-12) continue;
         std::reverse(order->begin() + i, order->begin() + j + 1);
-        if (respectsPrecedence(t, *order)) better = true;
-        else std::reverse(order->begin() + i, order->begin() + j + 1);
+        if (respectsPrecedence(t, *order))
+          better = true;
+        else
+          std::reverse(order->begin() + i, order->begin() + j + 1);
       }
     for (int len = 1; len <= 3; ++len)
       for (int i = 0; i + len <= n; ++i) {
@@ -197,7 +215,9 @@ void improve(const std::vector<PickTarget>& t, std::vector<int>* order, const Pl
         std::vector<int> rest(order->begin(), order->begin() + i);
         rest.insert(rest.end(), order->begin() + i + len, order->end());
         const std::vector<int> run(order->begin() + i, order->begin() + i + len);
-        auto at = [&](int k) -> const Eigen::Vector3d& { return k < 0 ? o.start_m : t[static_cast<size_t>(rest[static_cast<size_t>(k)])].position_m; };
+        auto at = [&](int k) -> const Eigen::Vector3d& {
+          return k < 0 ? o.start_m : t[static_cast<size_t>(rest[static_cast<size_t>(k)])].position_m;
+        };
         const Eigen::Vector3d& first = t[static_cast<size_t>(run.front())].position_m;
         const Eigen::Vector3d& last = t[static_cast<size_t>(run.back())].position_m;
         const int m = static_cast<int>(rest.size());
@@ -244,7 +264,8 @@ PickPlan planS002(const std::vector<PickTarget>& t, const PlanOptions& o) {
   // Clusters (noise: one cluster per fruit), weighted by the Gaussian of the centroid's
   // distance from the camera (eq. 7), highest weight (nearest) first.
   std::map<long, std::vector<int>> clusters;
-  for (int i : idx) clusters[t[static_cast<size_t>(i)].cluster >= 0 ? t[static_cast<size_t>(i)].cluster : -1 - i].push_back(i);
+  for (int i : idx)
+    clusters[t[static_cast<size_t>(i)].cluster >= 0 ? t[static_cast<size_t>(i)].cluster : -1 - i].push_back(i);
   struct C {
     double weight;
     Eigen::Vector3d centroid;
@@ -261,7 +282,8 @@ PickPlan planS002(const std::vector<PickTarget>& t, const PlanOptions& o) {
   for (auto& c : cs) {
     // Outermost first: farthest from the cluster centroid (ties: nearer the camera).
     std::stable_sort(c.members.begin(), c.members.end(), [&](int a, int b) {
-      const double da = (t[static_cast<size_t>(a)].position_m - c.centroid).norm(), db = (t[static_cast<size_t>(b)].position_m - c.centroid).norm();
+      const double da = (t[static_cast<size_t>(a)].position_m - c.centroid).norm(),
+                   db = (t[static_cast<size_t>(b)].position_m - c.centroid).norm();
       if (std::abs(da - db) > 1e-9) return da > db;
       return t[static_cast<size_t>(a)].position_m.z() < t[static_cast<size_t>(b)].position_m.z();
     });
@@ -290,7 +312,8 @@ PickPlan planRandom(const std::vector<PickTarget>& t, const PlanOptions& o) {
   p.method = "random";
   p.order = pickable(t, o, &p);
   Rng rng(o.seed);
-  for (size_t i = p.order.size(); i > 1; --i) std::swap(p.order[i - 1], p.order[static_cast<size_t>(rng.uniform() * i)]);
+  for (size_t i = p.order.size(); i > 1; --i)
+    std::swap(p.order[i - 1], p.order[static_cast<size_t>(rng.uniform() * i)]);
   finish(t, o, &p, t0);
   return p;
 }
@@ -303,9 +326,10 @@ PickPlan planS001(const std::vector<PickTarget>& t, const PlanOptions& o) {
   const int n = static_cast<int>(idx.size());
   if (n > o.s001_max_fruits) {
     for (int i : idx)
-      p.skipped.push_back({t[static_cast<size_t>(i)].id, "s001 does not run on " + std::to_string(n) +
-                                                             " fruits (its Q table has 100 x 2^n states; s001_max_fruits " +
-                                                             std::to_string(o.s001_max_fruits) + ")"});
+      p.skipped.push_back(
+          {t[static_cast<size_t>(i)].id, "s001 does not run on " + std::to_string(n) +
+                                             " fruits (its Q table has 100 x 2^n states; s001_max_fruits " +
+                                             std::to_string(o.s001_max_fruits) + ")"});
     finish(t, o, &p, t0);
     return p;
   }
@@ -379,7 +403,8 @@ PickPlan planS001(const std::vector<PickTarget>& t, const PlanOptions& o) {
     if (picked >= 0) p.order.push_back(idx[static_cast<size_t>(picked)]);
   }
   for (int k = 0; k < n; ++k)
-    if (!(mask >> k & 1)) p.skipped.push_back({t[static_cast<size_t>(idx[static_cast<size_t>(k)])].id, "s001's policy never picks it"});
+    if (!(mask >> k & 1))
+      p.skipped.push_back({t[static_cast<size_t>(idx[static_cast<size_t>(k)])].id, "s001's policy never picks it"});
   finish(t, o, &p, t0);
   return p;
 }

@@ -67,14 +67,13 @@ void label(cv::Mat& img, const std::string& text, cv::Point org, double scale, c
   cv::putText(img, text, org, cv::FONT_HERSHEY_SIMPLEX, scale, colour, thick, cv::LINE_AA);
 }
 
-
 }  // namespace
 
 std::array<std::uint8_t, 3> clusterColour(int cluster) {
   // Okabe–Ito's colour-blind-safe sky blue, yellow, reddish purple and blue, then white, cyan and
   // magenta (B, G, R): none is a box's green, orange or red, so outline and status never clash.
-  static const std::array<std::uint8_t, 3> kPalette[] = {{233, 180, 86}, {66, 228, 240}, {167, 121, 204}, {178, 114, 0},
-                                                         {240, 240, 240}, {255, 255, 0}, {255, 0, 255}};
+  static const std::array<std::uint8_t, 3> kPalette[] = {
+      {233, 180, 86}, {66, 228, 240}, {167, 121, 204}, {178, 114, 0}, {240, 240, 240}, {255, 255, 0}, {255, 0, 255}};
   if (cluster < 0) return {150, 150, 150};
   return kPalette[static_cast<size_t>(cluster) % (sizeof kPalette / sizeof kPalette[0])];
 }
@@ -99,8 +98,7 @@ ColorImage annotateFrame(const ColorImage& color, const io::FrameResult& result)
     if (located) {
       const auto cc = clusterColour(f.cluster);
       const std::vector<cv::Point> outline = sphereOutline(result.camera, *f.center_m, f.radius_m);
-      if (!outline.empty())
-        cv::polylines(img, outline, true, cv::Scalar(cc[0], cc[1], cc[2]), thick + 1, cv::LINE_AA);
+      if (!outline.empty()) cv::polylines(img, outline, true, cv::Scalar(cc[0], cc[1], cc[2]), thick + 1, cv::LINE_AA);
       text += " " + util::fixedDecimals(2000 * f.radius_m, 0) + "mm";
       if (f.pick_rank >= 0) text += " #" + std::to_string(f.pick_rank + 1);
     } else {
@@ -109,10 +107,12 @@ ColorImage annotateFrame(const ColorImage& color, const io::FrameResult& result)
     label(img, text, cv::Point(p0.x, p0.y - 3), scale, box_colour);
   }
   // The legend, shrunk to the image's width.
-  const std::string legend = "box: green located, orange not planned, red not located | outline: cluster | #n: pick order";
+  const std::string legend =
+      "box: green located, orange not planned, red not located | outline: cluster | #n: pick order";
   double legend_scale = scale * 0.8;
-  while (legend_scale > 0.2 &&
-         cv::getTextSize(legend, cv::FONT_HERSHEY_SIMPLEX, legend_scale, std::max(1, static_cast<int>(std::lround(legend_scale * 2))), nullptr).width > img.cols - 8)
+  while (legend_scale > 0.2 && cv::getTextSize(legend, cv::FONT_HERSHEY_SIMPLEX, legend_scale,
+                                               std::max(1, static_cast<int>(std::lround(legend_scale * 2))), nullptr)
+                                       .width > img.cols - 8)
     legend_scale *= 0.9;
   label(img, legend, cv::Point(4, img.rows - 4), legend_scale, cv::Scalar(235, 235, 235));
   return fromMat(img);

@@ -30,7 +30,6 @@ std::string esc(const std::string& s) {
   return o;
 }
 
-
 // Numbers in the page: the library's one fixed-decimals formatter, under a short name.
 std::string num(double v, int decimals) { return util::fixedDecimals(v, decimals); }
 
@@ -156,7 +155,8 @@ std::vector<size_t> sizeClassCounts(const std::vector<ReportFrame>& frames, cons
   return counts;
 }
 
-std::string htmlReport(const std::vector<io::FrameResult>& frames, const ReportOptions& o, const std::string& report_path) {
+std::string htmlReport(const std::vector<io::FrameResult>& frames, const ReportOptions& o,
+                       const std::string& report_path) {
   std::vector<ReportFrame> r;
   r.reserve(frames.size());
   for (const auto& f : frames) r.push_back(reportFrame(f));
@@ -192,14 +192,16 @@ std::string htmlReport(const std::vector<ReportFrame>& frames, const ReportOptio
   const std::vector<size_t> counts = sizeClassCounts(frames, o.size_class_edges_mm);
   for (size_t i = 0; i < counts.size(); ++i)
     h += "<tr><td>" + className(o.size_class_edges_mm, i) + "</td><td>" + std::to_string(counts[i]) + "</td><td>" +
-         (d.empty() ? std::string("&ndash;") : num(100.0 * static_cast<double>(counts[i]) / static_cast<double>(d.size()), 1) + " %") +
+         (d.empty() ? std::string("&ndash;")
+                    : num(100.0 * static_cast<double>(counts[i]) / static_cast<double>(d.size()), 1) + " %") +
          "</td></tr>\n";
   h += "</table>\n<h2>Frames</h2>\n<table id=\"frames\">\n<tr><th>frame</th><th>detections</th><th>apples located</th>"
        "<th>mean diameter, mm</th><th>clusters</th><th>planned</th><th>picture</th></tr>\n";
   int thumbs = 0;
   for (const auto& fr : frames) {
     if (!fr.error.empty()) {
-      h += "<tr class=\"failed\"><td>" + esc(fr.source) + "</td><td colspan=\"6\">failed: " + esc(fr.error) + "</td></tr>\n";
+      h += "<tr class=\"failed\"><td>" + esc(fr.source) + "</td><td colspan=\"6\">failed: " + esc(fr.error) +
+           "</td></tr>\n";
       continue;
     }
     const std::vector<float>& fd = fr.diameters_mm;
@@ -216,7 +218,8 @@ std::string htmlReport(const std::vector<ReportFrame>& frames, const ReportOptio
   if (failed) {
     h += "<h2>Failures</h2>\n<table id=\"failures\">\n<tr><th>input</th><th>reason</th></tr>\n";
     for (const auto& fr : frames)
-      if (!fr.error.empty()) h += "<tr class=\"failed\"><td>" + esc(fr.source) + "</td><td>" + esc(fr.error) + "</td></tr>\n";
+      if (!fr.error.empty())
+        h += "<tr class=\"failed\"><td>" + esc(fr.source) + "</td><td>" + esc(fr.error) + "</td></tr>\n";
     h += "</table>\n";
   }
   return h + "</body>\n</html>\n";

@@ -33,7 +33,8 @@ void addSphere(const Eigen::Vector3d& c, double r, int seg, const std::array<std
   const int rings = seg / 2;
   const auto base = static_cast<std::int32_t>(v.size());
   auto add = [&](const Eigen::Vector3d& p) {
-    v.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), bgr[2], bgr[1], bgr[0], frame});
+    v.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), bgr[2], bgr[1],
+                 bgr[0], frame});
   };
   add(c + Eigen::Vector3d(0, 0, r));
   for (int i = 1; i < rings; ++i) {

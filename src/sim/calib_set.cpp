@@ -86,14 +86,16 @@ CalibSet generateCalibSet(const CalibSetOptions& o) {
   set.Y_true = Pose::Identity();
   if (o.mode == calib::HandEyeMode::eye_in_hand) {
     set.X_true.linear() = rotationFromVector({rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.3, 0.3)});
-    set.X_true.translation() = Eigen::Vector3d(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(0.05, 0.12));
+    set.X_true.translation() =
+        Eigen::Vector3d(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(0.05, 0.12));
     set.Y_true.linear() = rotationFromVector({M_PI, 0, rng.uniform(-0.5, 0.5)});  // board face up on the table
     set.Y_true.translation() = Eigen::Vector3d(rng.uniform(0.4, 0.6), rng.uniform(-0.2, 0.2), 0.0);
   } else {
     set.X_true.linear() = rotationFromVector({rng.uniform(-0.3, 0.3), M_PI / 2 + rng.uniform(-0.2, 0.2), 0});
     set.X_true.translation() = Eigen::Vector3d(rng.uniform(1.0, 1.4), rng.uniform(-0.3, 0.3), rng.uniform(0.3, 0.6));
     set.Y_true.linear() = rotationFromVector({rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2)});
-    set.Y_true.translation() = Eigen::Vector3d(rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), rng.uniform(0.05, 0.1));
+    set.Y_true.translation() =
+        Eigen::Vector3d(rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), rng.uniform(0.05, 0.1));
   }
   const std::vector<Eigen::Vector3d> P = o.board.objectPoints();
   const Eigen::Vector3d centre((o.board.cols - 1) * o.board.square_m / 2, (o.board.rows - 1) * o.board.square_m / 2, 0);
@@ -114,7 +116,7 @@ CalibSet generateCalibSet(const CalibSetOptions& o) {
       if (inside) break;
     }
     const Pose B = o.mode == calib::HandEyeMode::eye_in_hand ? set.Y_true * C.inverse() * set.X_true.inverse()
-                                                              : set.X_true * C * set.Y_true.inverse();
+                                                             : set.X_true * C * set.Y_true.inverse();
     set.T_base_gripper_true.push_back(B);
     set.T_camera_board_true.push_back(C);
     char name[32];
@@ -124,7 +126,8 @@ CalibSet generateCalibSet(const CalibSetOptions& o) {
   return set;
 }
 
-ColorImage renderBoardImage(const Intrinsics& K, const calib::BoardDefinition& b, const Pose& T, double noise, std::uint64_t seed) {
+ColorImage renderBoardImage(const Intrinsics& K, const calib::BoardDefinition& b, const Pose& T, double noise,
+                            std::uint64_t seed) {
   ColorImage im;
   im.width = K.width, im.height = K.height;
   im.bgr.assign(static_cast<size_t>(K.width) * K.height * 3, 0);

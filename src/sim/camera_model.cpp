@@ -60,10 +60,8 @@ std::vector<std::string> cameraModelNames() { return {"realsense-d415", "azure-k
 double depthSigma(const CameraModel& m, double z) {
   switch (m.sensor) {
     case DepthSensor::active_stereo:
-    case DepthSensor::passive_stereo:
-      return z * z * m.subpixel_sigma_px / (m.intrinsics.fx * m.baseline_m);
-    case DepthSensor::time_of_flight:
-      return m.tof_sigma0_m + m.tof_sigma_per_m * z;
+    case DepthSensor::passive_stereo: return z * z * m.subpixel_sigma_px / (m.intrinsics.fx * m.baseline_m);
+    case DepthSensor::time_of_flight: return m.tof_sigma0_m + m.tof_sigma_per_m * z;
   }
   return 0;
 }

@@ -9,8 +9,10 @@ namespace pomona::sim {
 
 bool MultiViewOptions::IsValid(std::string* why) const {
   auto ok = [](double v, double hi) { return std::isfinite(v) && v >= 0 && v <= hi; };
-  if (n_views < 1 || n_views > 1000 || !ok(lateral_m, 2) || !ok(vertical_m, 2) || !ok(depth_m, 1) || !ok(max_yaw_rad, 1.5)) {
-    if (why) *why = "multi-view options: need 1..1000 views, offsets in [0, 2] m (depth [0, 1]) and yaw in [0, 1.5] rad";
+  if (n_views < 1 || n_views > 1000 || !ok(lateral_m, 2) || !ok(vertical_m, 2) || !ok(depth_m, 1) ||
+      !ok(max_yaw_rad, 1.5)) {
+    if (why)
+      *why = "multi-view options: need 1..1000 views, offsets in [0, 2] m (depth [0, 1]) and yaw in [0, 1.5] rad";
     return false;
   }
   return true;

@@ -115,8 +115,8 @@ Eigen::Vector3d appleColour(const SimApple& a, const Eigen::Vector3d& n, const E
 struct Trace {
   int W = 0, H = 0;
   size_t N = 0;
-  std::vector<Eigen::Vector3d> ray;     // (x/z, y/z, 1) through each pixel
-  std::vector<double> zbuf;             // kInf = nothing
+  std::vector<Eigen::Vector3d> ray;  // (x/z, y/z, 1) through each pixel
+  std::vector<double> zbuf;          // kInf = nothing
   std::vector<Eigen::Vector3d> normal;
   void put(Rendered* r, size_t i, double z, Surface s, int obj, const Eigen::Vector3d& n) {
     if (z >= zbuf[i]) return;
@@ -166,12 +166,14 @@ Trace traceScene(const Scene& scene, const Intrinsics& K, Rendered* out) {
       for (int x = b.x0; x < b.x1; ++x) {
         const size_t i = static_cast<size_t>(y) * W + x;
         double z;
-        if (hitLeaf(ray[i], l, n, &z)) put(i, z, Surface::leaf, static_cast<int>(k), n.dot(ray[i]) < 0 ? n : Eigen::Vector3d(-n));
+        if (hitLeaf(ray[i], l, n, &z))
+          put(i, z, Surface::leaf, static_cast<int>(k), n.dot(ray[i]) < 0 ? n : Eigen::Vector3d(-n));
       }
   }
   for (size_t k = 0; k < scene.branches.size(); ++k) {
     const SimCylinder& c = scene.branches[k];
-    const Eigen::Vector3d lo = c.p0_m.cwiseMin(c.p1_m).array() - c.radius_m, hi = c.p0_m.cwiseMax(c.p1_m).array() + c.radius_m;
+    const Eigen::Vector3d lo = c.p0_m.cwiseMin(c.p1_m).array() - c.radius_m,
+                          hi = c.p0_m.cwiseMax(c.p1_m).array() + c.radius_m;
     const PixelBox b = project(K, lo, hi);
     for (int y = b.y0; y < b.y1; ++y)
       for (int x = b.x0; x < b.x1; ++x) {
@@ -187,14 +189,17 @@ Trace traceScene(const Scene& scene, const Intrinsics& K, Rendered* out) {
     const Eigen::Vector3d& d = ray[i];
     const double z_ground = d.y() > 1e-6 ? scene.ground_y_m / d.y() : kInf;
     const double z_hedge = scene.background == Background::hedge ? scene.hedge_z_m : kInf;
-    if (z_ground < std::min(z_hedge, 40.0)) put(i, z_ground, Surface::ground, 0, Eigen::Vector3d(0, -1, 0));
-    else if (z_hedge < kInf) put(i, z_hedge, Surface::hedge, 0, Eigen::Vector3d(0, 0, -1));
+    if (z_ground < std::min(z_hedge, 40.0))
+      put(i, z_ground, Surface::ground, 0, Eigen::Vector3d(0, -1, 0));
+    else if (z_hedge < kInf)
+      put(i, z_hedge, Surface::hedge, 0, Eigen::Vector3d(0, 0, -1));
   }
   return tr;
 }
 
 // Lambert shading (light along L) with a specular highlight on apples, textured by value noise.
-Eigen::Vector3d surfaceColour(const Scene& scene, const Rendered& r, const Trace& tr, const Eigen::Vector3d& L, size_t i, int y) {
+Eigen::Vector3d surfaceColour(const Scene& scene, const Rendered& r, const Trace& tr, const Eigen::Vector3d& L,
+                              size_t i, int y) {
   const Eigen::Vector3d& d = tr.ray[i];
   const Eigen::Vector3d p = tr.zbuf[i] < kInf ? Eigen::Vector3d(tr.zbuf[i] * d) : Eigen::Vector3d::Zero();
   const Eigen::Vector3d& n = tr.normal[i];
@@ -220,7 +225,7 @@ Eigen::Vector3d surfaceColour(const Scene& scene, const Rendered& r, const Trace
       const SimCylinder& w = scene.branches[static_cast<size_t>(r.object[i])];
       const double bark = valueNoise(p.x() * 60, p.y() * 15, p.z() * 60, scene.seed + 5);
       // Bark brown, steel grey; moss or green coating (BGR) as leaf-like as a leaf.
-      const Eigen::Vector3d base = w.green ? Eigen::Vector3d(55, 125, 70)
+      const Eigen::Vector3d base = w.green                                  ? Eigen::Vector3d(55, 125, 70)
                                    : (w.kind == "wire" || w.kind == "post") ? Eigen::Vector3d(120, 122, 126)
                                                                             : Eigen::Vector3d(48, 68, 96);
       c = base * (0.7 + 0.5 * bark) * (0.35 + 0.65 * diffuse);
@@ -237,8 +242,9 @@ Eigen::Vector3d surfaceColour(const Scene& scene, const Rendered& r, const Trace
       break;
     }
     case Surface::none:
-      c = scene.background == Background::none ? Eigen::Vector3d(18, 18, 18)
-                                               : Eigen::Vector3d(240, 205, 165) + (y / double(H)) * Eigen::Vector3d(10, 25, 45);
+      c = scene.background == Background::none
+              ? Eigen::Vector3d(18, 18, 18)
+              : Eigen::Vector3d(240, 205, 165) + (y / double(H)) * Eigen::Vector3d(10, 25, 45);
       break;
   }
   return c;
@@ -254,7 +260,8 @@ void shadeColour(const Scene& scene, const Trace& tr, Rng& noise, Rendered* r) {
     for (int x = 0; x < tr.W; ++x) {
       const Eigen::Vector3d c = surfaceColour(scene, *r, tr, L, static_cast<size_t>(y) * tr.W + x, y);
       std::uint8_t* px = img.at(x, y);
-      for (int k = 0; k < 3; ++k) px[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k] + 2.0 * noise.normal()), 0L, 255L));
+      for (int k = 0; k < 3; ++k)
+        px[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k] + 2.0 * noise.normal()), 0L, 255L));
     }
 }
 
@@ -269,8 +276,10 @@ bool misregisterColour(const Artefacts& art, ColorImage* image) {
   const std::vector<std::uint8_t> src = img.bgr;
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
-      const Eigen::Vector2d q = (Eigen::Vector2d(x + 0.5, y + 0.5) - mid - art.colour_shift_px) / art.colour_scale + mid;
-      const int sx = std::clamp(static_cast<int>(std::floor(q.x())), 0, W - 1), sy = std::clamp(static_cast<int>(std::floor(q.y())), 0, H - 1);
+      const Eigen::Vector2d q =
+          (Eigen::Vector2d(x + 0.5, y + 0.5) - mid - art.colour_shift_px) / art.colour_scale + mid;
+      const int sx = std::clamp(static_cast<int>(std::floor(q.x())), 0, W - 1),
+                sy = std::clamp(static_cast<int>(std::floor(q.y())), 0, H - 1);
       std::copy_n(&src[3 * (static_cast<size_t>(sy) * W + sx)], 3, img.at(x, y));
     }
   return true;
@@ -304,15 +313,16 @@ void flyingPixels(const Trace& tr, const CameraModel& camera, Rng& noise, std::v
       if (z[i] <= 0) continue;
       double farthest = z[i];
       for (size_t j : {i - 1, i + 1, i - W, i + W}) farthest = std::max(farthest, z[j] > 0 ? z[j] : z[i]);
-      if (farthest - z[i] > 0.05 && noise.chance(camera.flying_pixel_prob)) mixed[i] = z[i] + noise.uniform(0.15, 0.85) * (farthest - z[i]);
+      if (farthest - z[i] > 0.05 && noise.chance(camera.flying_pixel_prob))
+        mixed[i] = z[i] + noise.uniform(0.15, 0.85) * (farthest - z[i]);
     }
   z.swap(mixed);
 }
 
 // Depth edges (a jump of more than 4 cm, or surface next to none): no depth within the
 // invalid band of the edge, then a ring of foreground pixels mixed with the background.
-void silhouetteBands(const Trace& tr, const Artefacts& art, const Rendered& r, Rng& art_noise, std::vector<double>* depth,
-                     std::vector<bool>* invalid_px) {
+void silhouetteBands(const Trace& tr, const Artefacts& art, const Rendered& r, Rng& art_noise,
+                     std::vector<double>* depth, std::vector<bool>* invalid_px) {
   std::vector<double>& z = *depth;
   std::vector<bool>& invalid = *invalid_px;
   const int W = tr.W, H = tr.H;
@@ -352,8 +362,10 @@ void silhouetteBands(const Trace& tr, const Artefacts& art, const Rendered& r, R
   }
   for (size_t i = 0; i < N; ++i) {
     if (dist[i] < 0) continue;
-    if (dist[i] < band) invalid[i] = true;
-    else if (z[i] > 0 && far[i] - z[i] > 0.04) z[i] += art_noise.uniform(0.05, 0.35) * std::min(far[i] - z[i], 0.3);
+    if (dist[i] < band)
+      invalid[i] = true;
+    else if (z[i] > 0 && far[i] - z[i] > 0.04)
+      z[i] += art_noise.uniform(0.05, 0.35) * std::min(far[i] - z[i], 0.3);
   }
 }
 
@@ -383,7 +395,8 @@ void noisyDepth(const Trace& tr, const CameraModel& camera, const Artefacts& art
       const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);
       const double tx = gx - ix, ty = gy - iy;
       auto g = [&](int a, int b) { return grid[static_cast<size_t>(iy + b) * gw + ix + a]; };
-      const double smooth = 1.5 * ((1 - tx) * (1 - ty) * g(0, 0) + tx * (1 - ty) * g(1, 0) + (1 - tx) * ty * g(0, 1) + tx * ty * g(1, 1));
+      const double smooth =
+          1.5 * ((1 - tx) * (1 - ty) * g(0, 0) + tx * (1 - ty) * g(1, 0) + (1 - tx) * ty * g(0, 1) + tx * ty * g(1, 1));
       double zn = z[i] + depthSigma(camera, z[i]) * (wf * white + cf * smooth);
       if (stereo && camera.disparity_step_px > 0 && zn > 0) {
         const double disp = std::round(fB / zn / camera.disparity_step_px) * camera.disparity_step_px;
@@ -402,7 +415,8 @@ void truthFromLabels(const Scene& scene, const Trace& tr, bool misregistered, Rn
   const Artefacts& art = scene.artefacts;
   const int W = tr.W, H = tr.H;
   const Eigen::Vector2d mid(W / 2.0, H / 2.0);
-  std::vector<int> x0(scene.apples.size(), W), y0(scene.apples.size(), H), x1(scene.apples.size(), -1), y1(scene.apples.size(), -1);
+  std::vector<int> x0(scene.apples.size(), W), y0(scene.apples.size(), H), x1(scene.apples.size(), -1),
+      y1(scene.apples.size(), -1);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const size_t i = static_cast<size_t>(y) * W + x;
@@ -417,7 +431,9 @@ void truthFromLabels(const Scene& scene, const Trace& tr, bool misregistered, Rn
     if (t.visible_px == 0) continue;
     Box b{double(x0[k]), double(y0[k]), double(x1[k] + 1), double(y1[k] + 1)};
     if (misregistered) {  // the box is drawn on the colour image
-      auto map = [&](double x, double y) { return Eigen::Vector2d((Eigen::Vector2d(x, y) - mid) * art.colour_scale + mid + art.colour_shift_px); };
+      auto map = [&](double x, double y) {
+        return Eigen::Vector2d((Eigen::Vector2d(x, y) - mid) * art.colour_scale + mid + art.colour_shift_px);
+      };
       const Eigen::Vector2d p0 = map(b.x0, b.y0), p1 = map(b.x1, b.y1);
       b = {p0.x(), p0.y(), p1.x(), p1.y()};
     }
@@ -452,18 +468,21 @@ Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noi
   for (size_t i = 0; i < N; ++i)
     if (tr.zbuf[i] < kInf) r.true_depth_m[i] = static_cast<float>(tr.zbuf[i]);
   std::vector<double> z(tr.zbuf);
-  for (auto& v : z) if (v == kInf) v = 0;
+  for (auto& v : z)
+    if (v == kInf) v = 0;
   const double fB = K.fx * camera.baseline_m;
   std::vector<bool> invalid(N, false);
   const bool stereo = camera.sensor != DepthSensor::time_of_flight;
   if (stereo && camera.occlusion_shadow) stereoShadow(tr, fB, z, &invalid);
   if (camera.sensor == DepthSensor::time_of_flight && camera.flying_pixel_prob > 0) flyingPixels(tr, camera, noise, &z);
-  if (art.silhouette_invalid_px > 0 || art.silhouette_mixed_px > 0) silhouetteBands(tr, art, r, art_noise, &z, &invalid);
+  if (art.silhouette_invalid_px > 0 || art.silhouette_mixed_px > 0)
+    silhouetteBands(tr, art, r, art_noise, &z, &invalid);
   if (art.sunlit_dropout > 0) {
     // Skin facing the sun saturates a ToF sensor (and washes out a projector's pattern).
     const Eigen::Vector3d L = scene.light_dir.normalized();
     for (size_t i = 0; i < N; ++i)
-      if (r.surface[i] == Surface::apple && tr.normal[i].dot(L) > 0.75 && art_noise.chance(art.sunlit_dropout)) invalid[i] = true;
+      if (r.surface[i] == Surface::apple && tr.normal[i].dot(L) > 0.75 && art_noise.chance(art.sunlit_dropout))
+        invalid[i] = true;
   }
   noisyDepth(tr, camera, art, z, invalid, fB, noise, &r.frame.depth);
 

@@ -35,9 +35,7 @@ void planeAxes(const Eigen::Vector3d& n, double angle, Eigen::Vector3d* u, Eigen
   *v = n.cross(*u);
 }
 
-Eigen::Vector3d leafColour(Rng& rng) {
-  return {rng.uniform(25, 70), rng.uniform(100, 165), rng.uniform(35, 90)};
-}
+Eigen::Vector3d leafColour(Rng& rng) { return {rng.uniform(25, 70), rng.uniform(100, 165), rng.uniform(35, 90)}; }
 
 // A leaf disc, facing the camera within tilt_max, at centre c.
 SimLeaf makeLeaf(Rng& rng, const Eigen::Vector3d& c, double semi_u, double semi_v, double tilt_max) {
@@ -47,7 +45,8 @@ SimLeaf makeLeaf(Rng& rng, const Eigen::Vector3d& c, double semi_u, double semi_
   const double tilt = rng.uniform(0, tilt_max), az = rng.uniform(0, 2 * kPi);
   Eigen::Vector3d a, b;
   planeAxes(to_cam, 0, &a, &b);
-  const Eigen::Vector3d n = (std::cos(tilt) * to_cam + std::sin(tilt) * (std::cos(az) * a + std::sin(az) * b)).normalized();
+  const Eigen::Vector3d n =
+      (std::cos(tilt) * to_cam + std::sin(tilt) * (std::cos(az) * a + std::sin(az) * b)).normalized();
   planeAxes(n, rng.uniform(0, kPi), &leaf.axis_u, &leaf.axis_v);
   leaf.semi_u_m = semi_u;
   leaf.semi_v_m = semi_v;
@@ -59,8 +58,9 @@ SimLeaf makeLeaf(Rng& rng, const Eigen::Vector3d& c, double semi_u, double semi_
 
 bool Artefacts::any() const {
   return canopy_leaves_per_apple > 0 || max_flattening > 0 || colour_shift_px.norm() > 0 || colour_scale != 1.0 ||
-         box_grow_x != 0 || box_grow_y != 0 || box_jitter_px > 0 || silhouette_invalid_px > 0 || silhouette_mixed_px > 0 ||
-         correlated_fraction >= 0 || correlation_px != 8 || sunlit_dropout > 0 || dropout_prob >= 0;
+         box_grow_x != 0 || box_grow_y != 0 || box_jitter_px > 0 || silhouette_invalid_px > 0 ||
+         silhouette_mixed_px > 0 || correlated_fraction >= 0 || correlation_px != 8 || sunlit_dropout > 0 ||
+         dropout_prob >= 0;
 }
 
 bool Artefacts::IsValid(std::string* why) const {
@@ -68,11 +68,14 @@ bool Artefacts::IsValid(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  if (canopy_leaves_per_apple < 0 || canopy_leaves_per_apple > 12) return fail("canopy leaves per apple must be in 0..12");
+  if (canopy_leaves_per_apple < 0 || canopy_leaves_per_apple > 12)
+    return fail("canopy leaves per apple must be in 0..12");
   if (!(max_flattening >= 0 && max_flattening <= 0.5)) return fail("max_flattening must be in 0..0.5");
-  if (!colour_shift_px.allFinite() || colour_shift_px.norm() > 50) return fail("colour shift must be finite and under 50 px");
+  if (!colour_shift_px.allFinite() || colour_shift_px.norm() > 50)
+    return fail("colour shift must be finite and under 50 px");
   if (!(colour_scale >= 0.8 && colour_scale <= 1.25)) return fail("colour scale must be in 0.8..1.25");
-  if (!(box_grow_x >= -0.5 && box_grow_x <= 1 && box_grow_y >= -0.5 && box_grow_y <= 1)) return fail("box growth must be in -0.5..1");
+  if (!(box_grow_x >= -0.5 && box_grow_x <= 1 && box_grow_y >= -0.5 && box_grow_y <= 1))
+    return fail("box growth must be in -0.5..1");
   if (!(box_jitter_px >= 0 && box_jitter_px <= 20)) return fail("box jitter must be in 0..20 px");
   if (silhouette_invalid_px < 0 || silhouette_invalid_px > 20 || silhouette_mixed_px < 0 || silhouette_mixed_px > 5)
     return fail("silhouette bands: invalid 0..20 px, mixed 0..5 px");
@@ -86,22 +89,22 @@ bool Artefacts::IsValid(std::string* why) const {
 Artefacts realWorldArtefacts() {
   // Sizes measured on real Azure Kinect frames of Fuji apples at 1.0-1.6 m (issue 12).
   Artefacts a;
-  a.canopy_leaves_per_apple = 4;           // 68 % of the ring 1.05-1.35 r has depth in the lift window
-  a.max_flattening = 0.15;                 // Fuji: height / width ~ 0.85-1
-  a.colour_shift_px = {0.0, -6.5};         // depth centre 6.5 px below the colour box centre
-  a.colour_scale = 1.01;                   // horizontal offset varying with column (-8..+12 px)
+  a.canopy_leaves_per_apple = 4;             // 68 % of the ring 1.05-1.35 r has depth in the lift window
+  a.max_flattening = 0.15;                   // Fuji: height / width ~ 0.85-1
+  a.colour_shift_px = {0.0, -6.5};           // depth centre 6.5 px below the colour box centre
+  a.colour_scale = 1.01;                     // horizontal offset varying with column (-8..+12 px)
   a.box_grow_x = 0.06, a.box_grow_y = 0.12;  // annotated boxes 6 % wider, 12 % taller
   a.box_jitter_px = 1.5;
   a.silhouette_invalid_px = 5, a.silhouette_mixed_px = 1;
   a.correlated_fraction = 0.9, a.correlation_px = 8;  // autocorrelation 0.94 / 0.70 / 0.39 at 1 / 4 / 8 px
   a.sunlit_dropout = 0.8;
-  a.dropout_prob = 0.3;                    // 27 % of pixels with valid depth (canopy, range, sun)
+  a.dropout_prob = 0.3;  // 27 % of pixels with valid depth (canopy, range, sun)
   return a;
 }
 
 std::vector<std::string> artefactNames() {
-  return {"canopy", "misregistration", "loose_boxes", "silhouette_bands", "correlated_noise", "sunlit_dropouts", "oblate",
-          "sparse_depth", "all"};
+  return {"canopy", "misregistration", "loose_boxes", "silhouette_bands", "correlated_noise", "sunlit_dropouts",
+          "oblate", "sparse_depth",    "all"};
 }
 
 namespace {
@@ -110,15 +113,24 @@ namespace {
 void applyArtefact(const std::string& name, Artefacts* a) {
   const Artefacts all = realWorldArtefacts();
   if (name == "none") return;
-  if (name == "all") *a = all;
-  else if (name == "canopy") a->canopy_leaves_per_apple = all.canopy_leaves_per_apple;
-  else if (name == "misregistration") a->colour_shift_px = all.colour_shift_px, a->colour_scale = all.colour_scale;
-  else if (name == "loose_boxes") a->box_grow_x = all.box_grow_x, a->box_grow_y = all.box_grow_y, a->box_jitter_px = all.box_jitter_px;
-  else if (name == "silhouette_bands") a->silhouette_invalid_px = all.silhouette_invalid_px, a->silhouette_mixed_px = all.silhouette_mixed_px;
-  else if (name == "correlated_noise") a->correlated_fraction = all.correlated_fraction, a->correlation_px = all.correlation_px;
-  else if (name == "sunlit_dropouts") a->sunlit_dropout = all.sunlit_dropout;
-  else if (name == "oblate") a->max_flattening = all.max_flattening;
-  else if (name == "sparse_depth") a->dropout_prob = all.dropout_prob;
+  if (name == "all")
+    *a = all;
+  else if (name == "canopy")
+    a->canopy_leaves_per_apple = all.canopy_leaves_per_apple;
+  else if (name == "misregistration")
+    a->colour_shift_px = all.colour_shift_px, a->colour_scale = all.colour_scale;
+  else if (name == "loose_boxes")
+    a->box_grow_x = all.box_grow_x, a->box_grow_y = all.box_grow_y, a->box_jitter_px = all.box_jitter_px;
+  else if (name == "silhouette_bands")
+    a->silhouette_invalid_px = all.silhouette_invalid_px, a->silhouette_mixed_px = all.silhouette_mixed_px;
+  else if (name == "correlated_noise")
+    a->correlated_fraction = all.correlated_fraction, a->correlation_px = all.correlation_px;
+  else if (name == "sunlit_dropouts")
+    a->sunlit_dropout = all.sunlit_dropout;
+  else if (name == "oblate")
+    a->max_flattening = all.max_flattening;
+  else if (name == "sparse_depth")
+    a->dropout_prob = all.dropout_prob;
   else {
     std::string known = "none";
     for (const auto& n : artefactNames()) known += ", " + n;
@@ -153,7 +165,8 @@ bool SceneOptions::IsValid(std::string* why) const {
     return fail("radius range must satisfy 0.005 < min <= max < 0.2 m");
   if (!(leaves_per_apple >= 0 && leaves_per_apple <= 50)) return fail("leaves per apple must be in 0..50");
   if (n_branches < 0 || n_branches > 50) return fail("branches must be in 0..50");
-  if (n_wires < 0 || n_wires > 20 || n_posts < 0 || n_posts > 10) return fail("wires must be in 0..20 and posts in 0..10");
+  if (n_wires < 0 || n_wires > 20 || n_posts < 0 || n_posts > 10)
+    return fail("wires must be in 0..20 and posts in 0..10");
   if (!(green_wood_fraction >= 0 && green_wood_fraction <= 1)) return fail("green_wood_fraction must be in 0..1");
   std::string w;
   if (!artefacts.IsValid(&w)) return fail("artefacts: " + w);
@@ -177,7 +190,6 @@ void addTrunkAndBranches(const SceneOptions& o, const Intrinsics& K, double zmid
                              rng.uniform(o.min_distance_m, o.max_distance_m));
     s.branches.push_back({"branch", p0, p1, rng.uniform(0.008, 0.025)});
   }
-
 }
 
 // Apples: centre pixel inside the image with a margin, depth uniform in range, no overlap with
@@ -196,7 +208,8 @@ void placeApples(const SceneOptions& o, const Intrinsics& K, Rng& rng, Scene* sc
     if (a.center_m.y() + a.radius_m > s.ground_y_m - 0.05) continue;
     bool clash = false;
     for (const auto& b : s.apples) clash |= (b.center_m - a.center_m).norm() < a.radius_m + b.radius_m + 0.004;
-    for (const auto& c : s.branches) clash |= segmentDistance(a.center_m, c.p0_m, c.p1_m) < a.radius_m + c.radius_m + 0.005;
+    for (const auto& c : s.branches)
+      clash |= segmentDistance(a.center_m, c.p0_m, c.p1_m) < a.radius_m + c.radius_m + 0.005;
     if (clash) continue;
     const double pick = rng.uniform();
     a.variety = pick < 0.45 ? Variety::red : (pick < 0.7 ? Variety::green : Variety::bicolour);
@@ -204,7 +217,6 @@ void placeApples(const SceneOptions& o, const Intrinsics& K, Rng& rng, Scene* sc
     a.id = "a" + std::to_string(s.apples.size());
     s.apples.push_back(a);
   }
-
 }
 
 // Occluding leaves: in front of an apple, offset so they cover about the drawn fraction.
@@ -246,7 +258,6 @@ void addScatteredLeaves(const SceneOptions& o, const Intrinsics& K, Rng& rng, Sc
     for (const auto& a : s.apples) clash |= (a.center_m - c).norm() < a.radius_m + semi_u + 0.003;
     if (!clash) s.leaves.push_back(leaf);
   }
-
 }
 
 // Artefacts draw from their own stream, so the scene without them is the same scene: oblate
@@ -259,7 +270,8 @@ void applyFruitArtefacts(const SceneOptions& o, Scene* scene) {
     if (o.artefacts.max_flattening > 0) {
       a.polar_ratio = 1 - art.uniform(0, o.artefacts.max_flattening);
       const double tilt = art.uniform(0, 0.45), az = art.uniform(0, 2 * kPi);  // stem up within ~25 degrees
-      a.axis = Eigen::Vector3d(std::sin(tilt) * std::cos(az), -std::cos(tilt), std::sin(tilt) * std::sin(az)).normalized();
+      a.axis =
+          Eigen::Vector3d(std::sin(tilt) * std::cos(az), -std::cos(tilt), std::sin(tilt) * std::sin(az)).normalized();
     }
     // Canopy pressed against the fruit: leaves beside its rim, at depths from a little in
     // front of its centre to a little behind, reaching into its outline.
@@ -268,8 +280,8 @@ void applyFruitArtefacts(const SceneOptions& o, Scene* scene) {
       Eigen::Vector3d e1, e2;
       planeAxes(dir, art.uniform(0, 2 * kPi), &e1, &e2);
       const double semi_u = a.radius_m * art.uniform(0.8, 1.3), semi_v = semi_u * art.uniform(0.45, 0.7);
-      const Eigen::Vector3d c = a.center_m + e1 * (a.radius_m + semi_u * art.uniform(0.2, 0.7)) +
-                                dir * (a.radius_m * art.uniform(-0.5, 0.4));
+      const Eigen::Vector3d c =
+          a.center_m + e1 * (a.radius_m + semi_u * art.uniform(0.2, 0.7)) + dir * (a.radius_m * art.uniform(-0.5, 0.4));
       SimLeaf leaf = makeLeaf(art, c, semi_u, semi_v, 0.6);
       // Lying against the fruit: the blade's long axis runs around the rim (e2, in its plane).
       const Eigen::Vector3d n = leaf.axis_u.cross(leaf.axis_v).normalized();

@@ -15,9 +15,9 @@ struct BoardDefinition {
   std::string type = "chessboard";  // "chessboard" or "charuco"
   int cols = 9, rows = 6;           // inner corners (a ChArUco board has cols+1 x rows+1 squares)
   double square_m = 0.025;
-  double marker_m = 0;              // ChArUco: ArUco marker side, < square_m
+  double marker_m = 0;                     // ChArUco: ArUco marker side, < square_m
   std::string dictionary = "DICT_4X4_50";  // ChArUco: OpenCV predefined dictionary name
-  bool IsValid(std::string* why) const;  // a ChArUco board's dictionary included
+  bool IsValid(std::string* why) const;    // a ChArUco board's dictionary included
   // Corner positions in the board frame (z = 0), row-major, metres: corner k = (k % cols, k / cols)
   // squares from the first inner corner. A ChArUco corner id is the same index.
   std::vector<Eigen::Vector3d> objectPoints() const;
@@ -25,11 +25,11 @@ struct BoardDefinition {
 
 struct BoardObservation {
   bool found = false;
-  std::string reason;                      // when not found
-  std::vector<Eigen::Vector2d> corners_px; // detected corners
-  std::vector<int> corner_ids;             // their indices into objectPoints() (all, in order, for a chessboard)
+  std::string reason;                          // when not found
+  std::vector<Eigen::Vector2d> corners_px;     // detected corners
+  std::vector<int> corner_ids;                 // their indices into objectPoints() (all, in order, for a chessboard)
   std::vector<Eigen::Vector3d> object_points;  // objectPoints()[corner_ids[i]]
-  Pose T_camera_board = Pose::Identity();  // by PnP (iterative, distortion applied)
+  Pose T_camera_board = Pose::Identity();      // by PnP (iterative, distortion applied)
   double pnp_rms_px = 0;
 };
 
@@ -39,8 +39,9 @@ BoardObservation detectBoard(const ColorImage& image, const BoardDefinition& boa
 
 // The board pose from corners by PnP (OpenCV iterative, distortion applied); false when PnP
 // fails or fewer than 4 corners. rms_px: the corners' reprojection RMS at that pose.
-bool estimateBoardPose(const std::vector<Eigen::Vector3d>& object_points, const std::vector<Eigen::Vector2d>& corners_px,
-                       const Intrinsics& K, Pose* T_camera_board, double* rms_px = nullptr);
+bool estimateBoardPose(const std::vector<Eigen::Vector3d>& object_points,
+                       const std::vector<Eigen::Vector2d>& corners_px, const Intrinsics& K, Pose* T_camera_board,
+                       double* rms_px = nullptr);
 
 // Pinhole projection with OpenCV's distortion (k1 k2 p1 p2 k3); no checks.
 Eigen::Vector2d projectPoint(const Intrinsics& K, const Eigen::Vector3d& p_camera);

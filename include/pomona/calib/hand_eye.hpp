@@ -10,7 +10,8 @@
 // pose objective the inverse information of the whitened problem scaled by the reduced
 // chi-square; with the reprojection objective the cluster-robust (sandwich)
 // estimate with views as clusters, since robot-pose error is shared by a view's corners. Outlier
-// views are rejected one at a time and the problem re-solved (HandEyeOptions::outlier_chi2). A degeneracy check fails or warns when the motions cannot determine X.
+// views are rejected one at a time and the problem re-solved (HandEyeOptions::outlier_chi2). A degeneracy check fails
+// or warns when the motions cannot determine X.
 #include <string>
 #include <vector>
 
@@ -24,11 +25,11 @@ HandEyeMode parseHandEyeMode(const std::string& s);  // "eye-in-hand" | "eye_in_
 std::string toString(HandEyeMode m);                 // "eye_in_hand" | "eye_to_hand"
 
 struct HandEyeView {
-  std::string name;                          // image or row name, for reports
-  Pose T_base_gripper = Pose::Identity();    // robot pose, metres
-  std::vector<Eigen::Vector3d> board_points; // board frame
-  std::vector<Eigen::Vector2d> corners_px;   // observed, same order
-  Pose T_camera_board = Pose::Identity();    // PnP of this view (initialisation)
+  std::string name;                           // image or row name, for reports
+  Pose T_base_gripper = Pose::Identity();     // robot pose, metres
+  std::vector<Eigen::Vector3d> board_points;  // board frame
+  std::vector<Eigen::Vector2d> corners_px;    // observed, same order
+  Pose T_camera_board = Pose::Identity();     // PnP of this view (initialisation)
 };
 
 // What the joint refinement minimises:
@@ -50,8 +51,8 @@ struct HandEyeOptions {
   // residuals (HandEyeNoiseEstimate) and solves again with it.
   double view_rotation_sigma_rad = 0.002;
   double view_translation_sigma_m = 0.005;
-  double huber_px = 1.0;             // robust loss scale on corner residuals
-  bool refine_intrinsics = false;    // fx fy cx cy jointly (distortion kept)
+  double huber_px = 1.0;           // robust loss scale on corner residuals
+  bool refine_intrinsics = false;  // fx fy cx cy jointly (distortion kept)
   // Outlier views are rejected one at a time, worst first, until none is left.
   //   reprojection objective: a view with RMS > outlier_factor * median RMS (and > min_outlier_px);
   //   pose objective: first a far-off view, RMS > gross_outlier_factor * median (a view's RMS
@@ -86,21 +87,21 @@ struct HandEyeNoiseEstimate {
 
 struct HandEyeResult {
   bool ok = false;
-  std::string reason;                     // when not ok
-  bool solved = false;                    // a solve ran (false: refused before, e.g. too few views); views' RMS are its
+  std::string reason;   // when not ok
+  bool solved = false;  // a solve ran (false: refused before, e.g. too few views); views' RMS are its
   HandEyeMode mode = HandEyeMode::eye_in_hand;
-  Pose X = Pose::Identity();              // T_gripper_camera or T_base_camera
-  Pose Y = Pose::Identity();              // T_base_board or T_gripper_board
-  Pose X_initial = Pose::Identity();      // closed-form start
-  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Zero();   // of X's rotation vector, 1 sigma
-  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Zero();  // of X's translation, 1 sigma
+  Pose X = Pose::Identity();                                                     // T_gripper_camera or T_base_camera
+  Pose Y = Pose::Identity();                                                     // T_base_board or T_gripper_board
+  Pose X_initial = Pose::Identity();                                             // closed-form start
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Zero();                  // of X's rotation vector, 1 sigma
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Zero();                 // of X's translation, 1 sigma
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // (rotation vector, translation)
   double rms_reprojection_px = 0;
-  HandEyeNoiseEstimate noise;             // fitted to the final residuals (either objective)
+  HandEyeNoiseEstimate noise;  // fitted to the final residuals (either objective)
   std::vector<ViewResidual> views;
   int views_used = 0;
   std::vector<std::string> warnings;
-  Intrinsics intrinsics;                  // refined when asked, else the input
+  Intrinsics intrinsics;  // refined when asked, else the input
 };
 
 // OpenCV's closed-form solvers (cv::calibrateHandEye) on the views' robot and PnP board poses,
@@ -109,7 +110,8 @@ struct HandEyeResult {
 enum class ClosedFormMethod { tsai, park, horaud, andreff, daniilidis };
 Pose closedFormHandEye(const std::vector<HandEyeView>& views, HandEyeMode mode, ClosedFormMethod method);
 
-HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsics& K, const HandEyeOptions& options = {});
+HandEyeResult solveHandEye(const std::vector<HandEyeView>& views, const Intrinsics& K,
+                           const HandEyeOptions& options = {});
 
 // Rotation angle between two poses' rotations and distance between their translations.
 double rotationError(const Pose& a, const Pose& b);

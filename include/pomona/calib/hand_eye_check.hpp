@@ -13,13 +13,13 @@ namespace pomona::calib {
 
 struct HandEyeCheckView {
   std::string name;
-  double rms_px = 0;    // predicted against seen corners
-  double mean_mm = 0;   // predicted corners against the PnP corners, 3D, camera frame
+  double rms_px = 0;   // predicted against seen corners
+  double mean_mm = 0;  // predicted corners against the PnP corners, 3D, camera frame
 };
 
 struct HandEyeCheck {
   std::vector<HandEyeCheckView> views;
-  Pose Y = Pose::Identity();       // the board pose used (re-estimated or the stored one)
+  Pose Y = Pose::Identity();  // the board pose used (re-estimated or the stored one)
   bool board_refit = true;
   double median_rms_px = 0, median_mm = 0, max_rms_px = 0;
 };

@@ -37,20 +37,20 @@ enum class PoseMistake { none, other_mode, inverted_poses, quaternion_wxyz, mill
 
 struct HandEyeAlternative {
   PoseMistake mistake = PoseMistake::none;
-  int pairing_shift = 0;         // pairing_shift: image k read with pose row k + shift
+  int pairing_shift = 0;                        // pairing_shift: image k read with pose row k + shift
   HandEyeMode mode = HandEyeMode::eye_in_hand;  // the mode solved under
   bool ok = false;
-  double rms_px = 0;             // reprojection RMS of the alternative's fit
+  double rms_px = 0;  // reprojection RMS of the alternative's fit
   bool plausible = false;
-  std::string description;       // "poses read as T_gripper_base", ...
+  std::string description;  // "poses read as T_gripper_base", ...
 };
 
 struct HandEyeDiagnosis {
-  bool plausible = true;         // the fit as given is explained by the sensors
-  std::string why;               // when not: which fitted noise is too large
+  bool plausible = true;                         // the fit as given is explained by the sensors
+  std::string why;                               // when not: which fitted noise is too large
   std::vector<HandEyeAlternative> alternatives;  // all tried, lowest RMS first
-  int best = -1;                 // index of the alternative that explains the data, or -1
-  std::string message;           // for the user: the likely mistake and how to rerun
+  int best = -1;                                 // index of the alternative that explains the data, or -1
+  std::string message;                           // for the user: the likely mistake and how to rerun
 };
 
 // The robot pose as read under a mistake: inverted, its quaternion re-read from w x y z, or its

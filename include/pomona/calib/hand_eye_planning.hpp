@@ -27,11 +27,11 @@ struct PosePlanOptions {
   bool workspace_from_views = true;
   double workspace_margin_m = 0.1;
   double min_distance_m = 0.35, max_distance_m = 0.8;  // camera to board centre
-  double max_tilt_rad = 0.7;      // board normal against the optical axis (40 deg)
-  double max_roll_rad = 1.6;      // about the optical axis
-  double margin_px = 20;          // every corner this far inside the image
-  double lever_m = 0.25;          // weight of X's rotation variance in the criterion
-  int candidates = 1500;          // viewpoints sampled
+  double max_tilt_rad = 0.7;                           // board normal against the optical axis (40 deg)
+  double max_roll_rad = 1.6;                           // about the optical axis
+  double margin_px = 20;                               // every corner this far inside the image
+  double lever_m = 0.25;                               // weight of X's rotation variance in the criterion
+  int candidates = 1500;                               // viewpoints sampled
   std::uint64_t seed = 1;
   bool IsValid(std::string* why) const;
 };
@@ -44,7 +44,7 @@ struct PlanNoise {
 
 struct PlannedPose {
   Pose T_base_gripper = Pose::Identity();
-  Pose T_camera_board = Pose::Identity();  // what the camera should then see
+  Pose T_camera_board = Pose::Identity();                         // what the camera should then see
   Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Zero();  // of X, with this and all earlier poses added
   Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Zero();
 };
@@ -74,7 +74,7 @@ std::vector<PlannedPose> planPoses(HandEyeMode mode, const Pose& X_guess, const 
 // 1-sigma of X's translation and rotation (right perturbation, as the Cramér–Rao bound) that a
 // set of gripper poses gives, with the noise model above: for comparing sets of poses.
 void predictedSigmas(HandEyeMode mode, const Pose& X, const Pose& Y, const Intrinsics& K, const BoardDefinition& board,
-                     const std::vector<Pose>& T_base_gripper, const PlanNoise& noise, Eigen::Vector3d* sigma_translation_m,
-                     Eigen::Vector3d* sigma_rotation_rad);
+                     const std::vector<Pose>& T_base_gripper, const PlanNoise& noise,
+                     Eigen::Vector3d* sigma_translation_m, Eigen::Vector3d* sigma_rotation_rad);
 
 }  // namespace pomona::calib

@@ -28,11 +28,11 @@ struct NoiseEstimateOptions {
 };
 
 struct NoiseEstimate {
-  bool estimated = false;     // false: too few smooth pixels; model left as it was
-  int samples = 0;            // second differences used
-  double ratio_hp = 0;        // robust sigma_hp / sigma_model(z) (median over pixels)
-  double scale = 1;           // applied to the model: <= 1
-  DepthNoise noise;           // the model after tightening
+  bool estimated = false;       // false: too few smooth pixels; model left as it was
+  int samples = 0;              // second differences used
+  double ratio_hp = 0;          // robust sigma_hp / sigma_model(z) (median over pixels)
+  double scale = 1;             // applied to the model: <= 1
+  DepthNoise noise;             // the model after tightening
   std::string summary() const;  // one line for logs
 };
 

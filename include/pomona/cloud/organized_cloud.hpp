@@ -20,24 +20,23 @@ DepthImage depthFromCloud(const OrganizedCloud& cloud, double scale_m = 0.001);
 
 struct IntrinsicsRecovery {
   bool ok = false;
-  std::string reason;        // why not, when !ok
-  Intrinsics intrinsics;     // pinhole, no distortion
-  double rms_px = 0;         // reprojection RMS of valid points under the recovered model
+  std::string reason;     // why not, when !ok
+  Intrinsics intrinsics;  // pinhole, no distortion
+  double rms_px = 0;      // reprojection RMS of valid points under the recovered model
   double max_px = 0;
   size_t n_points = 0;
 };
 
 struct IntrinsicsRecoveryOptions {
-  size_t min_points = 100;     // valid points needed
-  double max_rms_px = 0.5;     // above this the grid is not a pinhole projection
+  size_t min_points = 100;  // valid points needed
+  double max_rms_px = 0.5;  // above this the grid is not a pinhole projection
   bool IsValid(std::string* why) const;
 };
 
 // Least squares over valid pixels: u = fx * x/z + cx, v = fy * y/z + cy (two independent
 // 2-parameter linear fits). Fails with a reason when too few points, degenerate spread,
 // or the fit's RMS shows the grid is not a pinhole projection.
-IntrinsicsRecovery recoverIntrinsics(const OrganizedCloud& cloud,
-                                     const IntrinsicsRecoveryOptions& options = {});
+IntrinsicsRecovery recoverIntrinsics(const OrganizedCloud& cloud, const IntrinsicsRecoveryOptions& options = {});
 
 // The frame's cloud: the stored one or one built from depth (and cached in the frame).
 const OrganizedCloud& ensureCloud(Frame& frame);

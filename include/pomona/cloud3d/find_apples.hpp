@@ -32,7 +32,7 @@ struct FindApplesOptions {
   // Points just outside the sphere (2 inlier thresholds to 1.35 r) per inlier, at most: a
   // surface that goes on past the sphere is wood (a knot, a branch end), not fruit.
   double max_outside_ratio = 0.15;
-  size_t max_points = 4000000;          // after the voxel grid; more is an error (pick a larger voxel)
+  size_t max_points = 4000000;  // after the voxel grid; more is an error (pick a larger voxel)
   bool IsValid(std::string* why = nullptr) const;
 };
 
@@ -41,7 +41,7 @@ struct FindApplesResult {
   double voxel_m = 0;         // used
   double point_noise_m = 0;   // measured (median local-fit RMS), the fit's sigma
   size_t points_in = 0, points_used = 0;
-  int candidates = 0;         // vote clusters tried
+  int candidates = 0;  // vote clusters tried
   std::string summary() const;
 };
 

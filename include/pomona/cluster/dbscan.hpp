@@ -14,21 +14,21 @@
 namespace pomona::cluster {
 
 struct DbscanOptions {
-  double eps_m = 0;   // neighbourhood radius, metres; 0 = automatic (k-distance knee)
-  int min_pts = 0;    // neighbours (the point included) that make a core point; 0 = k + 1
-  int dim = 3;        // for the automatic k = 2 dim - 1
+  double eps_m = 0;         // neighbourhood radius, metres; 0 = automatic (k-distance knee)
+  int min_pts = 0;          // neighbours (the point included) that make a core point; 0 = k + 1
+  int dim = 3;              // for the automatic k = 2 dim - 1
   double min_eps_m = 1e-4;  // automatic Eps is clamped to at least this (duplicate points)
   bool IsValid(std::string* why) const;
 };
 
 struct DbscanResult {
-  std::vector<int> labels;       // per input point: cluster id 0.., or -1 = noise
+  std::vector<int> labels;  // per input point: cluster id 0.., or -1 = noise
   int n_clusters = 0;
-  double eps_m = 0;              // used
-  int min_pts = 0;               // used
-  int k = 0;                     // k of the k-distance curve (automatic mode)
+  double eps_m = 0;                 // used
+  int min_pts = 0;                  // used
+  int k = 0;                        // k of the k-distance curve (automatic mode)
   std::vector<double> k_distances;  // sorted ascending (automatic mode)
-  std::string note;              // how the parameters were chosen
+  std::string note;                 // how the parameters were chosen
 };
 
 // Throws pomona::Error on invalid options or non-finite points.

@@ -17,9 +17,9 @@ class KdTree3 {
 
  private:
   struct Node {
-    int begin, end;     // range in order_
+    int begin, end;  // range in order_
     int left = -1, right = -1;
-    int axis = -1;      // -1 = leaf
+    int axis = -1;  // -1 = leaf
     double split = 0;
   };
   int build(int begin, int end, int depth);

@@ -10,14 +10,14 @@ namespace pomona::detect {
 
 struct ColourDetectorOptions {
   // HSV in OpenCV units (H 0..180, S and V 0..255).
-  int red_hue_low = 12;          // hue <= this or >= red_hue_high is red (defaults: best AP50 on a sweep over AppleBBCH81)
+  int red_hue_low = 12;  // hue <= this or >= red_hue_high is red (defaults: best AP50 on a sweep over AppleBBCH81)
   int red_hue_high = 165;
   int min_saturation = 60;
   int min_value = 50;
-  int min_area_px = 200;         // smallest blob kept
-  double max_area_fraction = 0.25;  // largest blob kept, of the image area
-  double min_fill = 0.45;        // blob area / box area (a disc fills 0.785)
-  double max_aspect = 2.2;       // box side ratio
+  int min_area_px = 200;                              // smallest blob kept
+  double max_area_fraction = 0.25;                    // largest blob kept, of the image area
+  double min_fill = 0.45;                             // blob area / box area (a disc fills 0.785)
+  double max_aspect = 2.2;                            // box side ratio
   double min_radius_m = 0.025, max_radius_m = 0.055;  // with depth: plausible apple radii
   DetectOptions detect;
   bool IsValid(std::string* why) const;

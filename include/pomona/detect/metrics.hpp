@@ -11,7 +11,7 @@ namespace pomona::detect {
 
 struct DetectionMetrics {
   int n_images = 0, n_truth = 0, n_detections = 0;
-  int true_positives = 0;         // at the operating threshold
+  int true_positives = 0;  // at the operating threshold
   double precision = 0, recall = 0, f1 = 0;
   double ap50 = 0;
 };

@@ -17,10 +17,10 @@ std::string toString(NmsMethod m);
 
 struct NmsOptions {
   NmsMethod method = NmsMethod::hard;
-  double iou_threshold = 0.45;     // hard and linear: overlap that suppresses / decays
-  double sigma = 0.5;              // gaussian decay width
-  double min_score = 0.001;        // Soft-NMS: boxes decayed below this are dropped
-  bool class_agnostic = false;     // false: boxes of different classes never suppress each other
+  double iou_threshold = 0.45;  // hard and linear: overlap that suppresses / decays
+  double sigma = 0.5;           // gaussian decay width
+  double min_score = 0.001;     // Soft-NMS: boxes decayed below this are dropped
+  bool class_agnostic = false;  // false: boxes of different classes never suppress each other
   bool IsValid(std::string* why) const;
 };
 

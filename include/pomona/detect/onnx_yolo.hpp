@@ -19,12 +19,12 @@ struct OnnxYoloOptions {
   std::string model_path;
   int input_width = 640, input_height = 640;  // network input (px); the image is letterboxed into it
   YoloLayout layout = YoloLayout::automatic;
-  bool swap_rb = true;            // the network wants RGB (Ultralytics, YOLOX-ONNX wants BGR: false)
-  double input_scale = 1.0 / 255; // pixel value multiplier
-  int pad_value = 114;            // letterbox border grey
+  bool swap_rb = true;                   // the network wants RGB (Ultralytics, YOLOX-ONNX wants BGR: false)
+  double input_scale = 1.0 / 255;        // pixel value multiplier
+  int pad_value = 114;                   // letterbox border grey
   std::vector<std::string> class_names;  // optional; detection class_name, else "class<id>"
-  NmsOptions nms;                 // within a pass and across the passes of a tiled image
-  TilingOptions tiling;           // images larger than the network's field (tiling.hpp)
+  NmsOptions nms;                        // within a pass and across the passes of a tiled image
+  TilingOptions tiling;                  // images larger than the network's field (tiling.hpp)
   DetectOptions detect;
   bool IsValid(std::string* why) const;
 };

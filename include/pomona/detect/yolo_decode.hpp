@@ -34,7 +34,6 @@ int numClasses(const TensorView& t, YoloLayout layout);
 
 // Every candidate with score >= min_score (best class per candidate). class_id indexes the
 // model's classes.
-std::vector<Detection2D> decodeYolo(const TensorView& t, YoloLayout layout, int input_w, int input_h,
-                                    double min_score);
+std::vector<Detection2D> decodeYolo(const TensorView& t, YoloLayout layout, int input_w, int input_h, double min_score);
 
 }  // namespace pomona::detect

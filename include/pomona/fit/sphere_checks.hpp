@@ -38,11 +38,11 @@ struct SilhouetteConstraint : SphereHypothesisCheck {
 };
 
 struct VisibilityCheckOptions {
-  double inner_disc = 0.85;          // test only inside this share of the disc radius (edges are noisy)
-  double margin_m = 0.01;            // "clearly behind": more than margin + noise_sigmas * sigma(z)
+  double inner_disc = 0.85;  // test only inside this share of the disc radius (edges are noisy)
+  double margin_m = 0.01;    // "clearly behind": more than margin + noise_sigmas * sigma(z)
   double noise_sigmas = 3.0;
-  DepthNoise depth_noise;            // as in SphereFitOptions
-  double max_see_through = 0.15;     // largest share of tested pixels allowed behind the sphere
+  DepthNoise depth_noise;         // as in SphereFitOptions
+  double max_see_through = 0.15;  // largest share of tested pixels allowed behind the sphere
   // The box bounds the detected apple's visible part: a sphere whose own surface shows
   // (depth matches its front) well outside the box is some other object, such as a nearer
   // apple overlapping the box. Largest share of the sphere's surface pixels allowed outside
@@ -60,8 +60,8 @@ struct VisibilityCheckOptions {
   double side_allowance_px = 3.0;
   int side_min_samples = 6;
   double side_min_hidden = 0.5;
-  double hidden_margin_m = 0.002;    // "nearer": in front of the sphere by 3 sigma(z) + this
-  int max_samples = 6000;            // pixels sampled (a regular grid) around the box
+  double hidden_margin_m = 0.002;  // "nearer": in front of the sphere by 3 sigma(z) + this
+  int max_samples = 6000;          // pixels sampled (a regular grid) around the box
 };
 
 class VisibilityCheck : public SphereHypothesisCheck {
@@ -72,10 +72,10 @@ class VisibilityCheck : public SphereHypothesisCheck {
                   double max_radius_m, const VisibilityCheckOptions& options = {});
   bool admits(const Sphere& sphere) const override;
   struct Evidence {
-    int tested = 0;        // sampled pixels inside the inner disc
-    int behind = 0;        // ... clearly behind the sphere's front
-    int on_surface = 0;    // ... at the sphere's front, within noise
-    int outside_box = 0;   // on_surface pixels outside the grown box
+    int tested = 0;                     // sampled pixels inside the inner disc
+    int behind = 0;                     // ... clearly behind the sphere's front
+    int on_surface = 0;                 // ... at the sphere's front, within noise
+    int outside_box = 0;                // on_surface pixels outside the grown box
     int side_tested[4] = {0, 0, 0, 0};  // samples in the disc beyond the left, top, right, bottom side
     int side_hidden[4] = {0, 0, 0, 0};  // ... of them with something nearer in front
     int refutedSides(int min_samples, double min_hidden) const {
@@ -93,8 +93,8 @@ class VisibilityCheck : public SphereHypothesisCheck {
     Eigen::Vector2d px;
     Eigen::Vector3d ray;  // (x/z, y/z, 1)
     double z;
-    double ray2;          // |ray|^2
-    double noise;         // noise_sigmas * sigma(z)
+    double ray2;   // |ray|^2
+    double noise;  // noise_sigmas * sigma(z)
   };
   std::vector<Sample> samples_;
   double step_px_ = 1;  // sample grid step

@@ -34,27 +34,27 @@ struct SphereFitOptions {
   // kOrthogonal: the points' noise, 1 sigma in metres (depth_noise is then not used; estimate
   // it from the cloud, as cloud3d/find_apples.hpp does).
   double point_noise_m = 0.002;
-  double min_radius_m = 0.025;      // hard bounds on the radius
-  double max_radius_m = 0.065;      // 130 mm: real fruit up to 120 mm is never at the bound
-  double prior_radius_m = 0.037;    // weak prior that steadies small caps (0 sigma = off)
+  double min_radius_m = 0.025;    // hard bounds on the radius
+  double max_radius_m = 0.065;    // 130 mm: real fruit up to 120 mm is never at the bound
+  double prior_radius_m = 0.037;  // weak prior that steadies small caps (0 sigma = off)
   double prior_sigma_m = 0.010;
   // Per-point depth noise sigma(z) (pomona/depth_noise.hpp; RealSense D415 by default, set it
   // from the sensor preset); residuals are whitened by it.
   DepthNoise depth_noise;
-  double inlier_sigmas = 3.0;       // inlier when |residual| < this * sigma(z) + inlier_floor_m
+  double inlier_sigmas = 3.0;  // inlier when |residual| < this * sigma(z) + inlier_floor_m
   double inlier_floor_m = 0.001;
-  double huber_sigmas = 1.5;        // robust loss scale, in sigmas
+  double huber_sigmas = 1.5;  // robust loss scale, in sigmas
   int ransac_iterations = 80;
-  int ransac_score_points = 120;    // RANSAC scores on a fixed subsample
-  int max_solver_points = 250;      // Ceres sees at most this many inliers (evenly strided)
-  int refine_rounds = 3;            // fit / re-select inliers rounds
+  int ransac_score_points = 120;  // RANSAC scores on a fixed subsample
+  int max_solver_points = 250;    // Ceres sees at most this many inliers (evenly strided)
+  int refine_rounds = 3;          // fit / re-select inliers rounds
   int min_points = 20;
   int max_solver_iterations = 25;
   // Sigma floor for error shared by all of a fruit's points (correlated stereo noise, depth
   // bias): this share of sigma(z) at the centre is added to every axis and to the radius.
   // Chosen so that 3 sigma covers >= 95 % of errors in bench_localize (docs/benchmarks.md).
   double common_error_fraction = 0.3;
-  std::uint64_t seed = 1;           // RANSAC sampling (deterministic)
+  std::uint64_t seed = 1;  // RANSAC sampling (deterministic)
   bool IsValid(std::string* why) const;
 };
 
@@ -67,18 +67,18 @@ FruitStatus toFruitStatus(SphereFitStatus s);  // the same name
 
 struct SphereFitResult {
   SphereFitStatus status = SphereFitStatus::too_few_points;
-  std::string reason;                 // why, when not ok
+  std::string reason;  // why, when not ok
   Sphere sphere;
   Eigen::Vector3d center_sigma_m = Eigen::Vector3d::Zero();
   double radius_sigma_m = 0;
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  // (cx, cy, cz, r), metres^2
-  double rms_residual_m = 0;          // over inliers
-  double robust_cost = 0;             // truncated quadratic (MSAC) cost over all points, in thresholds
+  double rms_residual_m = 0;                             // over inliers
+  double robust_cost = 0;  // truncated quadratic (MSAC) cost over all points, in thresholds
   double inlier_ratio = 0;
   int n_points = 0, n_inliers = 0;
-  std::vector<int> inliers;           // indices into the input points
+  std::vector<int> inliers;  // indices into the input points
   int solver_iterations = 0;
-  double design_effect = 1;           // covariance inflation for correlated noise
+  double design_effect = 1;  // covariance inflation for correlated noise
 };
 
 // Kasa algebraic fit: least squares on |p|^2 = 2 c.p + (r^2 - |c|^2). Fails on < 4 points or
@@ -91,7 +91,6 @@ bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points, const std::v
 // (one depth window, say) while inliers are still chosen from all points.
 SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& points, const SphereFitOptions& options = {},
                           const std::vector<Eigen::Vector2i>* pixels = nullptr,
-                          const SphereHypothesisCheck* check = nullptr,
-                          const std::vector<int>* sample_from = nullptr);
+                          const SphereHypothesisCheck* check = nullptr, const std::vector<int>* sample_from = nullptr);
 
 }  // namespace pomona::fit

@@ -25,32 +25,32 @@
 namespace pomona::fusion {
 
 struct FusionOptions {
-  bool enabled = true;           // false: each frame's fruits stand alone (no ids carried over)
-  double gate_chi2 = 16.27;      // chi-square(3 dof) at 99.9 %: beyond, the observation is down-weighted
-  double distinct_radii = 1.5;   // centres at least this many (smaller) radii apart are different apples
+  bool enabled = true;          // false: each frame's fruits stand alone (no ids carried over)
+  double gate_chi2 = 16.27;     // chi-square(3 dof) at 99.9 %: beyond, the observation is down-weighted
+  double distinct_radii = 1.5;  // centres at least this many (smaller) radii apart are different apples
   // Error shared by all of one view's fruits that the fit's sigmas do not hold: the arm's pose
   // repeatability and the hand-eye error (1 sigma per axis, metres).
   double pose_sigma_m = 0.002;
-  int drop_after_misses = 2;     // 0 = never drop
+  int drop_after_misses = 2;  // 0 = never drop
   bool IsValid(std::string* why) const;
 };
 
 struct FruitObservation {
-  Eigen::Vector3d center_m = Eigen::Vector3d::Zero();               // world frame
+  Eigen::Vector3d center_m = Eigen::Vector3d::Zero();                  // world frame
   Eigen::Matrix3d covariance_m2 = Eigen::Matrix3d::Identity() * 1e-6;  // of the centre, world frame
   double radius_m = 0;
   double radius_sigma_m = 0;
 };
 
 struct TrackedFruit {
-  int id = -1;  // stable over frames, never reused
+  int id = -1;                                         // stable over frames, never reused
   Eigen::Vector3d center_m = Eigen::Vector3d::Zero();  // world frame
   Eigen::Matrix3d covariance_m2 = Eigen::Matrix3d::Zero();
   double radius_m = 0;
   double radius_sigma_m = 0;
-  int n_views = 0;                // observations fused
-  int n_downweighted = 0;         // of those, outside the gate
-  int n_misses = 0;               // frames that should have seen it and did not
+  int n_views = 0;         // observations fused
+  int n_downweighted = 0;  // of those, outside the gate
+  int n_misses = 0;        // frames that should have seen it and did not
   int first_frame = 0, last_frame = 0;
   Eigen::Vector3d centerSigma() const { return covariance_m2.diagonal().cwiseMax(0).cwiseSqrt(); }
 };

@@ -24,8 +24,8 @@ BatchInputs expandBatchInputs(const std::vector<std::string>& named);
 
 // Shard K of N (1-based) of a batch.
 struct Shard {
-  int index = 1;  // K
-  int count = 1;  // N
+  int index = 1;                                   // K
+  int count = 1;                                   // N
   bool IsValid(std::string* why = nullptr) const;  // 1 <= K <= N <= 1,000,000
 };
 

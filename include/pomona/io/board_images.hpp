@@ -30,9 +30,9 @@ struct HandEyeImageSet {
   calib::BoardDefinition board;
   Intrinsics K;
   std::vector<calib::HandEyeView> views;  // images with the board, pose row order
-  std::vector<int> view_rows;      // pose row of each view (for the pairing-shift diagnosis)
-  std::vector<Pose> robot_poses;   // every row, file order
-  std::vector<SkippedImage> skipped;  // images without the board
+  std::vector<int> view_rows;             // pose row of each view (for the pairing-shift diagnosis)
+  std::vector<Pose> robot_poses;          // every row, file order
+  std::vector<SkippedImage> skipped;      // images without the board
 };
 
 // Every file readHandEyeImageSet reads, named (so that no output replaces one).

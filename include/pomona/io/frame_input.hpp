@@ -14,8 +14,7 @@ namespace pomona::io {
 // intrinsics_path applies to a PCD only (a frame directory has its own; giving one is an
 // error). Throws pomona::Error naming the file: unreadable input, intrinsics whose size does
 // not match the cloud, a grid whose intrinsics cannot be recovered.
-Frame readFrameInput(const std::string& path, const std::string& intrinsics_path = "",
-                     const InputLimits& limits = {});
+Frame readFrameInput(const std::string& path, const std::string& intrinsics_path = "", const InputLimits& limits = {});
 
 // Image files (.jpg .jpeg .png .bmp, any case) of a directory, sorted by name. Throws
 // pomona::Error naming the directory when it is not one or cannot be listed.

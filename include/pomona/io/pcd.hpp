@@ -20,8 +20,8 @@ OrganizedCloud readPcd(const std::string& path, const InputLimits& limits = {});
 // to the reader); header errors as readPcd's.
 bool isOrganizedPcd(const std::string& path, const InputLimits& limits = {});
 // sensor (optional): a depth sensor preset name, stored as the header comment "# sensor: NAME".
-void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud,
-                       PcdEncoding encoding = PcdEncoding::binary, const std::string& sensor = "");
+void writeOrganizedPcd(const std::string& path, const OrganizedCloud& cloud, PcdEncoding encoding = PcdEncoding::binary,
+                       const std::string& sensor = "");
 // The sensor a PCD's header comment "# sensor: NAME" names (pomona/depth_noise.hpp), "" when
 // it names none; an unknown name is an error naming the file and the known presets.
 std::string readPcdSensor(const std::string& path);

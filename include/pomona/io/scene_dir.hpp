@@ -13,7 +13,8 @@ namespace pomona::io {
 // Writes DIR/{color.png, depth.png, intrinsics.yaml, cloud.pcd, truth.json, labels.png,
 // detections.json}; detections.json holds the truth boxes of apples with at least 20 visible
 // pixels. Each file through a temporary in DIR, renamed.
-void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::CameraModel& camera, const sim::Rendered& r);
+void writeSceneDir(const std::string& dir, const sim::Scene& scene, const sim::CameraModel& camera,
+                   const sim::Rendered& r);
 
 // The apples of a truth.json written by writeSceneDir. Throws pomona::Error naming the file.
 std::vector<sim::AppleTruth> readTruthJson(const std::string& path);

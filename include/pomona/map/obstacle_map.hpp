@@ -36,8 +36,8 @@
 namespace pomona::map {
 
 struct ObstacleMapOptions {
-  double resolution_m = 0.01;   // voxel edge
-  double max_range_m = 2.0;     // points farther from the sensor are ignored
+  double resolution_m = 0.01;  // voxel edge
+  double max_range_m = 2.0;    // points farther from the sensor are ignored
   // Points within radius + fruit_margin_m + 3 sigma(z) of a fruit's sphere are carved out: the
   // fruit's own noisy surface points must not become obstacles in front of it. sigma(z) is
   // the sensor's depth noise at the fruit's depth (as in SphereFitOptions).
@@ -88,7 +88,7 @@ class ObstacleMap {
   InsertStats insertPlain(const OrganizedCloud& cloud, const Pose& T_map_camera,
                           const std::vector<Sphere>& fruits = {});
 
-  bool isOccupied(const Eigen::Vector3d& p_map) const;  // unknown = false
+  bool isOccupied(const Eigen::Vector3d& p_map) const;   // unknown = false
   int pixelStride(const Intrinsics& K) const;            // the grid insert() reads K's frames on
   VoxelKind kindAt(const Eigen::Vector3d& p_map) const;  // rigid unless the soft votes win
   size_t numOccupied() const;

@@ -20,14 +20,14 @@
 namespace pomona::plan {
 
 struct ApproachOptions {
-  double gripper_radius_m = 0.03;   // corridor radius
-  double standoff_m = 0.15;         // pre-grasp distance before the fruit surface
-  double cone_half_angle_rad = 0.6; // candidate directions within this angle of the axis
-  int rings = 3;                    // rings of directions in the cone (0 = the axis only)
-  int per_ring = 8;                 // directions per ring
+  double gripper_radius_m = 0.03;    // corridor radius
+  double standoff_m = 0.15;          // pre-grasp distance before the fruit surface
+  double cone_half_angle_rad = 0.6;  // candidate directions within this angle of the axis
+  int rings = 3;                     // rings of directions in the cone (0 = the axis only)
+  int per_ring = 8;                  // directions per ring
   // Cone axis: the camera ray through the fruit (travel from the camera side), unless set.
   std::optional<Eigen::Vector3d> axis;  // travel direction, same frame as the fruits
-  double voxel_inflation = 0.5;     // voxels count as spheres of this many voxel edges
+  double voxel_inflation = 0.5;         // voxels count as spheres of this many voxel edges
   // Leaf voxels a corridor may pass through: 40 is about two 6 x 3 cm leaves at 1 cm voxels
   // lying across a 6 cm gripper's path. 0: leaves block like branches.
   int leaf_budget_voxels = 40;
@@ -48,12 +48,12 @@ struct ApproachResult {
   bool clear = false;
   Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  // travel direction of the chosen corridor
   Eigen::Vector3d pregrasp_m = Eigen::Vector3d::Zero();
-  double clearance_m = 0;           // free distance beyond the gripper radius (negative = blocked)
-  std::vector<std::string> blocking_fruits;  // of the chosen direction
-  int blocking_voxels = 0;                   // of the chosen direction (rigid, plus leaves over the budget)
-  int leaf_voxels = 0;                       // leaf voxels the chosen corridor pushes through: its cost
-  Blocker blocked_by = Blocker::none;        // none when clear; else the least that blocks every direction
-  bool blocked_by_fruits_only = false;       // some direction is blocked by fruits and nothing else
+  double clearance_m = 0;                        // free distance beyond the gripper radius (negative = blocked)
+  std::vector<std::string> blocking_fruits;      // of the chosen direction
+  int blocking_voxels = 0;                       // of the chosen direction (rigid, plus leaves over the budget)
+  int leaf_voxels = 0;                           // leaf voxels the chosen corridor pushes through: its cost
+  Blocker blocked_by = Blocker::none;            // none when clear; else the least that blocks every direction
+  bool blocked_by_fruits_only = false;           // some direction is blocked by fruits and nothing else
   std::vector<std::string> fruit_only_blockers;  // ... the fewest such fruits
 };
 
@@ -75,8 +75,8 @@ struct CorridorVoxels {
   std::vector<double> rigid_clearance_m;    // per direction; +inf when no rigid voxel is near
 };
 CorridorVoxels corridorVoxels(const FruitSphere& fruit, const std::vector<Eigen::Vector3d>& occupied_voxels,
-                              double voxel_size_m, const Eigen::Vector3d& camera_origin, const ApproachOptions& options = {},
-                              const std::vector<bool>& soft_voxels = {});
+                              double voxel_size_m, const Eigen::Vector3d& camera_origin,
+                              const ApproachOptions& options = {}, const std::vector<bool>& soft_voxels = {});
 // checkApproach on precomputed voxels (options as given to corridorVoxels).
 ApproachResult checkApproach(const CorridorVoxels& voxels, const std::vector<FruitSphere>& others,
                              const ApproachOptions& options = {});

@@ -20,7 +20,7 @@ struct AxisSample {
 };
 
 struct AxisModel {
-  std::string name;             // "x", "y" or "z"
+  std::string name;  // "x", "y" or "z"
   double steps_per_m = 0;
   double offset_steps = 0;
   double min_m = 0, max_m = 0;  // workspace along this axis
@@ -36,7 +36,8 @@ struct AxisModel {
 // Least squares over the samples: at least 2 distinct positions (3 for a residual to mean
 // anything). The workspace is the measured range unless min_m < max_m are given (a model is
 // only trusted where it was measured). Throws pomona::Error naming the axis.
-AxisModel fitAxisModel(const std::string& name, const std::vector<AxisSample>& samples, double min_m = 0, double max_m = 0);
+AxisModel fitAxisModel(const std::string& name, const std::vector<AxisSample>& samples, double min_m = 0,
+                       double max_m = 0);
 
 struct CartesianArm {
   std::array<AxisModel, 3> axes;  // base x, y, z

@@ -19,23 +19,23 @@ struct PickTarget {
   std::string id;
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  // where the arm goes (fruit centre)
   bool reachable = true;
-  std::string reason;               // when not reachable
-  std::vector<int> pick_after;      // indices of targets that must be picked before this one
+  std::string reason;                               // when not reachable
+  std::vector<int> pick_after;                      // indices of targets that must be picked before this one
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // image position, for the scan-order baseline
-  int cluster = -1;                 // for the s002 baseline (-1 = its own cluster)
+  int cluster = -1;                                 // for the s002 baseline (-1 = its own cluster)
 };
 
 struct PlanOptions {
   Eigen::Vector3d start_m = Eigen::Vector3d::Zero();  // the arm's start (camera origin by default)
-  double speed_m_s = 0.1;           // arm speed for reported times (paper s002: 100 mm/s)
-  int exact_max_fruits = 12;        // Held-Karp up to this many reachable fruits
-  int improve_rounds = 50;          // 2-opt / Or-opt passes at most
-  double s002_sigma_m = 0.5;        // Gaussian width of the s002 distance weight (eq. 7)
+  double speed_m_s = 0.1;                             // arm speed for reported times (paper s002: 100 mm/s)
+  int exact_max_fruits = 12;                          // Held-Karp up to this many reachable fruits
+  int improve_rounds = 50;                            // 2-opt / Or-opt passes at most
+  double s002_sigma_m = 0.5;                          // Gaussian width of the s002 distance weight (eq. 7)
   // s001 (Andriyanov 2023): Q-learning over (grid cell, picked set), so 100 x 2^n states: it
   // runs up to s001_max_fruits fruits and skips them all beyond.
   int s001_max_fruits = 10;
   int s001_episodes = 20000;
-  std::uint64_t seed = 1;           // random baseline
+  std::uint64_t seed = 1;  // random baseline
   bool IsValid(std::string* why) const;
 };
 
@@ -45,13 +45,13 @@ struct Skipped {
 };
 
 struct PickPlan {
-  std::vector<int> order;           // target indices, first to last
-  std::vector<Skipped> skipped;     // unreachable, with a reason
-  double path_length_m = 0;         // start -> first -> ... -> last
-  double time_s = 0;                // path_length / speed
+  std::vector<int> order;        // target indices, first to last
+  std::vector<Skipped> skipped;  // unreachable, with a reason
+  double path_length_m = 0;      // start -> first -> ... -> last
+  double time_s = 0;             // path_length / speed
   double planning_ms = 0;
-  std::string method;               // "held-karp", "nn+2opt+oropt", "s002", "sequential", "random"
-  bool precedence_ok = true;        // every pick_after constraint holds
+  std::string method;         // "held-karp", "nn+2opt+oropt", "s002", "sequential", "random"
+  bool precedence_ok = true;  // every pick_after constraint holds
 };
 
 // Throws pomona::Error on invalid options, NaN positions of reachable targets, duplicate

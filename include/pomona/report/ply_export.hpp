@@ -19,8 +19,8 @@ enum class PlyFrame {
 
 struct PlyOptions {
   PlyFrame frame = PlyFrame::kCamera;
-  int sphere_segments = 16;  // around the axis; rings = segments / 2
-  int cloud_stride = 1;      // every stride-th pixel of the cloud in x and y
+  int sphere_segments = 16;                        // around the axis; rings = segments / 2
+  int cloud_stride = 1;                            // every stride-th pixel of the cloud in x and y
   bool IsValid(std::string* why = nullptr) const;  // segments in [4, 128], stride in [1, 64]
 };
 

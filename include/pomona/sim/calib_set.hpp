@@ -15,11 +15,11 @@ namespace pomona::sim {
 struct CalibSetOptions {
   calib::HandEyeMode mode = calib::HandEyeMode::eye_in_hand;
   int n_views = 10;
-  double robot_rotation_noise_rad = 0.001;     // per axis, 1 sigma
+  double robot_rotation_noise_rad = 0.001;  // per axis, 1 sigma
   double robot_translation_noise_m = 0.001;
-  double camera_rotation_noise_rad = 0.002;    // on the board pose before its corners are projected
+  double camera_rotation_noise_rad = 0.002;  // on the board pose before its corners are projected
   double camera_translation_noise_m = 0.005;
-  double pixel_noise_px = 0.0;                 // on each corner
+  double pixel_noise_px = 0.0;  // on each corner
   // The camera's board pose as a real camera gets it: PnP from the corners (true projection
   // plus pixel_noise_px), so its error is PnP's anisotropic one (depth worst); the camera
   // noise levels above are then unused.
@@ -34,7 +34,7 @@ struct CalibSet {
   calib::HandEyeMode mode;
   Intrinsics K;
   calib::BoardDefinition board;
-  Pose X_true, Y_true;                    // T_gripper_camera / T_base_board, or T_base_camera / T_gripper_board
+  Pose X_true, Y_true;  // T_gripper_camera / T_base_board, or T_base_camera / T_gripper_board
   std::vector<Pose> T_base_gripper_true;
   std::vector<Pose> T_camera_board_true;
   std::vector<calib::HandEyeView> views;  // noisy robot poses, noisy corners and board poses

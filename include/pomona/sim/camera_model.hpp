@@ -24,16 +24,16 @@ struct CameraModel {
   double max_range_m = 10.0;     // farther: no depth
   // Stereo
   double baseline_m = 0.055;
-  double subpixel_sigma_px = 0.08;     // disparity noise, 1 sigma
-  double disparity_step_px = 0;        // quantisation step of disparity (0 = none)
-  double correlated_fraction = 0.5;    // share of the noise variance that is spatially smooth
-  bool occlusion_shadow = true;        // background seen by one imager only: no depth
+  double subpixel_sigma_px = 0.08;   // disparity noise, 1 sigma
+  double disparity_step_px = 0;      // quantisation step of disparity (0 = none)
+  double correlated_fraction = 0.5;  // share of the noise variance that is spatially smooth
+  bool occlusion_shadow = true;      // background seen by one imager only: no depth
   // Time of flight
   double tof_sigma0_m = 0.0;
   double tof_sigma_per_m = 0.0;
-  double flying_pixel_prob = 0.0;      // at a depth edge, chance the pixel mixes both depths
+  double flying_pixel_prob = 0.0;  // at a depth edge, chance the pixel mixes both depths
   // All
-  double dropout_prob = 0.005;         // random invalid pixels
+  double dropout_prob = 0.005;  // random invalid pixels
 };
 
 // Known names: "realsense-d415", "azure-kinect", "zed2". Throws pomona::Error otherwise.

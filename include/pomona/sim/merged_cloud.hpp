@@ -16,12 +16,12 @@ namespace pomona::sim {
 std::vector<Pose> aroundPoses(const Eigen::Vector3d& centre_m, double distance_m, int n_views);
 
 struct MergedCloud {
-  PointCloud cloud;              // world frame (the scene's own), every view's valid pixels
-  std::vector<int> apple;        // per point: index of the scene apple it shows, -1 = something else
+  PointCloud cloud;        // world frame (the scene's own), every view's valid pixels
+  std::vector<int> apple;  // per point: index of the scene apple it shows, -1 = something else
 };
 
 // Renders the scene from every pose (noise seeds noise_seed + view) and merges the views.
-MergedCloud renderMergedCloud(const Scene& world_scene, const CameraModel& camera, const std::vector<Pose>& T_world_camera,
-                              std::uint64_t noise_seed);
+MergedCloud renderMergedCloud(const Scene& world_scene, const CameraModel& camera,
+                              const std::vector<Pose>& T_world_camera, std::uint64_t noise_seed);
 
 }  // namespace pomona::sim

@@ -12,11 +12,11 @@
 namespace pomona::sim {
 
 struct MultiViewOptions {
-  int n_views = 5;              // including view 0 (the identity)
-  double lateral_m = 0.12;      // camera x offsets drawn from [-lateral_m, lateral_m]
-  double vertical_m = 0.06;     // camera y offsets
-  double depth_m = 0.05;        // camera z offsets
-  double max_yaw_rad = 0.2;     // turn about the camera's vertical axis, towards the tree centre
+  int n_views = 5;           // including view 0 (the identity)
+  double lateral_m = 0.12;   // camera x offsets drawn from [-lateral_m, lateral_m]
+  double vertical_m = 0.06;  // camera y offsets
+  double depth_m = 0.05;     // camera z offsets
+  double max_yaw_rad = 0.2;  // turn about the camera's vertical axis, towards the tree centre
   std::uint64_t seed = 1;
   bool IsValid(std::string* why) const;
 };

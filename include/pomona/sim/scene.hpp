@@ -16,8 +16,8 @@ enum class Background { sky_ground, hedge, none };  // none = no depth and dark 
 struct SimApple {
   std::string id;
   Eigen::Vector3d center_m;
-  double radius_m = 0.04;          // equatorial radius (what a caliper's largest diameter gives)
-  double polar_ratio = 1.0;        // polar / equatorial radius: < 1 is an oblate fruit
+  double radius_m = 0.04;                            // equatorial radius (what a caliper's largest diameter gives)
+  double polar_ratio = 1.0;                          // polar / equatorial radius: < 1 is an oblate fruit
   Eigen::Vector3d axis = -Eigen::Vector3d::UnitY();  // stem-calyx axis (unit; y down, so stem up)
   Variety variety = Variety::red;
   Eigen::Vector3d blush_dir = Eigen::Vector3d::UnitX();  // bicolour: red side faces this way
@@ -40,20 +40,20 @@ struct SimCylinder {
 // Azure Kinect frames of Fuji apples); each is off by default, realWorldArtefacts() turns all on.
 struct Artefacts {
   // Scene
-  int canopy_leaves_per_apple = 0;     // leaves pressed against the fruit's rim, at its depth
-  double max_flattening = 0;           // apples oblate: polar_ratio drawn from [1 - this, 1]
+  int canopy_leaves_per_apple = 0;  // leaves pressed against the fruit's rim, at its depth
+  double max_flattening = 0;        // apples oblate: polar_ratio drawn from [1 - this, 1]
   // Colour vs depth and the boxes drawn on colour
   Eigen::Vector2d colour_shift_px = Eigen::Vector2d::Zero();  // colour content moved by this vs depth
-  double colour_scale = 1.0;           // colour magnified by this about the image centre vs depth
+  double colour_scale = 1.0;              // colour magnified by this about the image centre vs depth
   double box_grow_x = 0, box_grow_y = 0;  // annotated boxes wider / taller than the fruit (total share)
-  double box_jitter_px = 0;            // 1-sigma jitter of each box edge
+  double box_jitter_px = 0;               // 1-sigma jitter of each box edge
   // Depth
-  int silhouette_invalid_px = 0;       // band of no depth either side of a depth edge
-  int silhouette_mixed_px = 0;         // then this many px of foreground mixed with background
-  double correlated_fraction = -1;     // replaces the camera's share of smooth noise (>= 0)
-  int correlation_px = 8;              // grid cell of the smooth noise
-  double sunlit_dropout = 0;           // chance that fruit skin facing the light has no depth
-  double dropout_prob = -1;            // replaces the camera's random dropout (>= 0)
+  int silhouette_invalid_px = 0;    // band of no depth either side of a depth edge
+  int silhouette_mixed_px = 0;      // then this many px of foreground mixed with background
+  double correlated_fraction = -1;  // replaces the camera's share of smooth noise (>= 0)
+  int correlation_px = 8;           // grid cell of the smooth noise
+  double sunlit_dropout = 0;        // chance that fruit skin facing the light has no depth
+  double dropout_prob = -1;         // replaces the camera's random dropout (>= 0)
   bool any() const;
   bool IsValid(std::string* why) const;
 };
@@ -71,20 +71,20 @@ struct Scene {
   std::vector<SimLeaf> leaves;
   std::vector<SimCylinder> branches;
   Background background = Background::sky_ground;
-  double ground_y_m = 1.2;   // ground plane y = ground_y_m (camera frame, y down)
-  double hedge_z_m = 3.5;    // hedge background plane z = hedge_z_m
+  double ground_y_m = 1.2;  // ground plane y = ground_y_m (camera frame, y down)
+  double hedge_z_m = 3.5;   // hedge background plane z = hedge_z_m
   Eigen::Vector3d light_dir = Eigen::Vector3d(-0.3, -0.8, -0.5).normalized();  // towards the light
   std::uint64_t seed = 1;
-  Artefacts artefacts;       // applied by render() (the scene-level ones are already in the geometry)
+  Artefacts artefacts;  // applied by render() (the scene-level ones are already in the geometry)
 };
 
 struct SceneOptions {
   std::uint64_t seed = 1;
-  int n_apples = 12;               // 1..200
-  double min_distance_m = 0.5;     // apple centre depth range
+  int n_apples = 12;            // 1..200
+  double min_distance_m = 0.5;  // apple centre depth range
   double max_distance_m = 1.2;
-  double max_occlusion = 0.5;      // leaf cover per apple drawn from [0, max_occlusion], 0..0.9
-  double leaves_per_apple = 3.0;   // extra leaves scattered over the canopy
+  double max_occlusion = 0.5;     // leaf cover per apple drawn from [0, max_occlusion], 0..0.9
+  double leaves_per_apple = 3.0;  // extra leaves scattered over the canopy
   double min_radius_m = 0.030, max_radius_m = 0.045;
   int n_branches = 5;
   // Issue 13: what a colour classifier gets wrong. Trellis wires (horizontal, 1.5 mm radius, at
