@@ -61,7 +61,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, size_t size) {
     if (fruits.size() != dets.size()) __builtin_trap();
     planHarvest(cloud, K, fruits);
     for (const auto& f : fruits) {
-      if (f.status.empty()) __builtin_trap();
+      if (toString(f.status) == "?") __builtin_trap();  // a status the library can name
       if (f.center_m && (!f.center_m->allFinite() || !std::isfinite(f.radius_m))) __builtin_trap();
     }
   } catch (const Error&) {
