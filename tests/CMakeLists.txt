@@ -43,6 +43,12 @@ if(TARGET pomona_cli)
   add_dependencies(test_bad_input pomona_cli)
 endif()
 
+# The folder include graph (scripts/include_graph.py) has no include from a lower layer to a higher one.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME include_graph_layers COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/include_graph.py --check)
+endif()
+
 # The installed package works for an outside project: install into a scratch prefix,
 # then configure, build and run tests/consumer against it.
 set(_prefix ${CMAKE_CURRENT_BINARY_DIR}/install_check)
