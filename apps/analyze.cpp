@@ -66,21 +66,6 @@ struct AnalyzeArgs {
   DetectorArgs det;
 };
 
-// --list FILE: one input per line; blank lines and lines starting with # are skipped.
-std::vector<std::string> readInputList(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path + ": cannot read the --list file");
-  std::vector<std::string> out;
-  for (std::string line; std::getline(in, line);) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const size_t b = line.find_first_not_of(" \t");
-    if (b == std::string::npos || line[b] == '#') continue;
-    out.push_back(line.substr(b, line.find_last_not_of(" \t") - b + 1));
-  }
-  if (out.empty()) throw Error(path + ": the --list file names no input");
-  return out;
-}
-
 // What this run reads, so that no output can replace it.
 std::vector<io::NamedPath> inputsOf(const AnalyzeArgs& a) {
   std::vector<io::NamedPath> in;
@@ -353,7 +338,7 @@ size_t analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_came
 int runAnalyze(AnalyzeArgs& a) {
   std::vector<std::string> named = a.inputs;
   if (!a.list.empty()) {
-    const std::vector<std::string> listed = readInputList(a.list);
+    const std::vector<std::string> listed = io::readInputList(a.list);
     named.insert(named.end(), listed.begin(), listed.end());
   }
   if (named.empty()) throw Error("analyze: give an input (frame directory or .pcd), or --list FILE");

@@ -1,12 +1,9 @@
 // pomona eval detect: precision, recall, F1 and AP50 of a detector against YOLO labels.
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <set>
-
-#include <nlohmann/json.hpp>
 
 #include "commands.hpp"
 #include "pomona/io/frame_input.hpp"
@@ -18,31 +15,7 @@
 
 namespace pomona::app {
 
-namespace {
-
-// Validation photos from a training record (applenet.train.json "val_photos"): a crop
-// NAME = <photo>_<n> belongs to photo <photo>.
-std::set<std::string> readValPhotos(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw Error(path + ": split file not found or not a regular file");
-  std::ifstream in(path);
-  if (!in) throw Error(path + ": cannot open split file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
-    throw Error(path + ": invalid JSON (" + std::string(e.what()) + ")");
-  }
-  if (!j.contains("val_photos") || !j["val_photos"].is_array()) throw Error(path + ": expected an array 'val_photos'");
-  std::set<std::string> s;
-  for (const auto& p : j["val_photos"]) {
-    if (!p.is_string()) throw Error(path + ": val_photos must hold strings");
-    s.insert(p.get<std::string>());
-  }
-  return s;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 void addEval(CLI::App& app, Runner& run) {
   CLI::App* eval = app.add_subcommand("eval", "Evaluate a stage against labelled data");
@@ -73,7 +46,7 @@ void addEval(CLI::App& app, Runner& run) {
       const auto detector = makeDetectorFromFlags(low);
       const double operating = a->det.score >= 0 ? a->det.score : defaultScoreThreshold(a->det);
       std::set<std::string> photos;
-      if (!a->split.empty()) photos = readValPhotos(a->split);
+      if (!a->split.empty()) photos = io::readValidationPhotos(a->split);
       std::vector<std::vector<Detection2D>> pred;
       std::vector<std::vector<Box>> truth;
       double ms = 0;

@@ -10,20 +10,19 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <set>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include "pomona/detect/colour_detector.hpp"
 #include "pomona/detect/metrics.hpp"
 #include "pomona/io/yolo_labels.hpp"
 #include "pomona/detect/onnx_yolo.hpp"
+#include "pomona/error.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 
 using namespace pomona;
@@ -216,14 +215,13 @@ int main(int argc, char** argv) {
   app.add_option("--sizes", sizes, "Extra input sizes for the built-in model (multiples of 32)");
   CLI11_PARSE(app, argc, argv);
   cv::setNumThreads(1);  // latency on one core
-  std::ifstream in(split);
-  if (!in) {
-    std::fprintf(stderr, "bench_detect: cannot open %s\n", split.c_str());
+  std::set<std::string> val;
+  try {
+    val = io::readValidationPhotos(split);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "bench_detect: %s\n", e.what());
     return 2;
   }
-  const nlohmann::json meta = nlohmann::json::parse(in);
-  std::set<std::string> val;
-  for (const auto& p : meta["val_photos"]) val.insert(p.get<std::string>());
 
   std::vector<Entry> entries;
   const detect::OnnxYoloOptions builtin = detect::builtinModelOptions();

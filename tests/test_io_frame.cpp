@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <set>
 
 #include "pomona/error.hpp"
 #include "pomona/io/batch_inputs.hpp"
@@ -210,4 +211,18 @@ TEST(YoloLabels, ReadsBoxesAndNamesTheBadLine) {
     EXPECT_NE(std::string(e.what()).find("bad.txt:1"), std::string::npos) << e.what();
   }
   EXPECT_THROW(io::readYoloLabels(dir + "/none.txt", 10, 10), Error);
+}
+
+TEST(YoloLabels, ValidationPhotosOfATrainingRecord) {
+  const std::string dir = test::scratch("val_photos");
+  test::writeBytes(dir + "/train.json", R"({"val_photos": ["p1", "p7"], "n_train": 3})");
+  EXPECT_EQ(io::readValidationPhotos(dir + "/train.json"), (std::set<std::string>{"p1", "p7"}));
+  test::writeBytes(dir + "/bad.json", R"({"val": []})");
+  try {
+    io::readValidationPhotos(dir + "/bad.json");
+    ADD_FAILURE() << "accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("val_photos"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(io::readValidationPhotos(dir + "/none.json"), Error);
 }

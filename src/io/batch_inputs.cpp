@@ -3,6 +3,7 @@
 #include <glob.h>
 
 #include <algorithm>
+#include <fstream>
 #include <filesystem>
 
 #include "pomona/error.hpp"
@@ -130,6 +131,20 @@ std::vector<std::string> shardInputs(const std::vector<std::string>& sorted, con
   const size_t k = static_cast<size_t>(shard.index), N = static_cast<size_t>(shard.count);
   const size_t begin = (k - 1) * n / N, end = k * n / N;
   return {sorted.begin() + static_cast<std::ptrdiff_t>(begin), sorted.begin() + static_cast<std::ptrdiff_t>(end)};
+}
+
+std::vector<std::string> readInputList(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot read the --list file");
+  std::vector<std::string> out;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const size_t b = line.find_first_not_of(" \t");
+    if (b == std::string::npos || line[b] == '#') continue;
+    out.push_back(line.substr(b, line.find_last_not_of(" \t") - b + 1));
+  }
+  if (out.empty()) throw Error(path + ": the --list file names no input");
+  return out;
 }
 
 }  // namespace pomona::io

@@ -1,8 +1,11 @@
 #include "pomona/io/yolo_labels.hpp"
 
 #include <filesystem>
+#include <set>
 #include <fstream>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "pomona/error.hpp"
 
@@ -26,6 +29,26 @@ std::vector<Box> readYoloLabels(const std::string& path, int w, int h) {
     boxes.push_back({(cx - bw / 2) * w, (cy - bh / 2) * h, (cx + bw / 2) * w, (cy + bh / 2) * h});
   }
   return boxes;
+}
+
+std::set<std::string> readValidationPhotos(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw Error(path + ": split file not found or not a regular file");
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open split file");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw Error(path + ": invalid JSON (" + std::string(e.what()) + ")");
+  }
+  if (!j.contains("val_photos") || !j["val_photos"].is_array()) throw Error(path + ": expected an array 'val_photos'");
+  std::set<std::string> s;
+  for (const auto& p : j["val_photos"]) {
+    if (!p.is_string()) throw Error(path + ": val_photos must hold strings");
+    s.insert(p.get<std::string>());
+  }
+  return s;
 }
 
 }  // namespace pomona::io

@@ -22,6 +22,11 @@ struct BatchInputs {
 // nothing or a directory holds no frame input.
 BatchInputs expandBatchInputs(const std::vector<std::string>& named);
 
+// An input list (`analyze --list FILE`): one input per line; blank lines and lines starting
+// with # are skipped, surrounding blanks trimmed. Throws pomona::Error naming the file when it
+// cannot be read or names no input.
+std::vector<std::string> readInputList(const std::string& path);
+
 // Shard K of N (1-based) of a batch.
 struct Shard {
   int index = 1;                                   // K
