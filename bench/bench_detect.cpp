@@ -164,6 +164,18 @@ Entry onnxEntry(const std::string& name, detect::OnnxYoloOptions o) {
   return {name, std::make_unique<detect::OnnxYoloDetector>(o), std::move(timed), thr};
 }
 
+// Every image through the ranked detector (for AP), then the timed one after a warm-up: the
+// predictions, and the milliseconds per image at the operating threshold.
+std::vector<std::vector<Detection2D>> runEntry(Entry& e, const std::vector<ColorImage>& images, double* ms) {
+  std::vector<std::vector<Detection2D>> pred;
+  for (const auto& im : images) pred.push_back(e.ranked->detect(im));
+  e.timed->detect(images.front());  // warm-up
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const auto& im : images) e.timed->detect(im);
+  *ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / images.size();
+  return pred;
+}
+
 // The built-in model on 1280 x 720 frames, one pass against tiles (auto), same frames, same run.
 void tiledFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
   std::vector<ColorImage> frames;
@@ -181,13 +193,8 @@ void tiledFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
     detect::OnnxYoloOptions o = builtin;
     o.tiling.mode = mode;
     Entry e = onnxEntry(mode == detect::TilingMode::off ? "one pass (tiling off)" : "tiled (auto)", o);
-    std::vector<std::vector<Detection2D>> pred;
-    for (const auto& im : frames) pred.push_back(e.ranked->detect(im));
-    e.timed->detect(frames.front());
-    const auto t0 = std::chrono::steady_clock::now();
-    for (const auto& im : frames) e.timed->detect(im);
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / frames.size();
+    double ms = 0;
+    const std::vector<std::vector<Detection2D>> pred = runEntry(e, frames, &ms);
     const auto m = detect::evaluateDetections(pred, truth, e.threshold);
     const size_t passes = static_cast<const detect::OnnxYoloDetector&>(*e.timed).passesFor(1280, 720).size();
     std::printf("| %s | %zu | %.3f | %.3f | %.3f | %.3f", e.name.c_str(), passes, m.ap50, m.precision, m.recall, m.f1);
@@ -263,13 +270,8 @@ int main(int argc, char** argv) {
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         d.name.c_str(), d.images.size(), d.n_photos, d.n_truth);
     for (auto& e : entries) {
-      std::vector<std::vector<Detection2D>> pred;
-      for (const auto& im : d.images) pred.push_back(e.ranked->detect(im));
-      e.timed->detect(d.images.front());  // warm-up
-      const auto t0 = std::chrono::steady_clock::now();
-      for (const auto& im : d.images) e.timed->detect(im);
-      const double ms =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / d.images.size();
+      double ms = 0;
+      const std::vector<std::vector<Detection2D>> pred = runEntry(e, d.images, &ms);
       const auto m = detect::evaluateDetections(pred, d.truth, e.threshold);
       std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.2f", e.name.c_str(), m.ap50, m.precision, m.recall, m.f1,
                   e.threshold);
