@@ -68,6 +68,15 @@ add_library(pomona SHARED
   sim/multi_view.cpp
   sim/merged_cloud.cpp
 )
+if(POMONA_BUILD_FUZZ)
+  # The numeric stages compare computed values (loop indices, residuals, depths), not input
+  # bytes, so libFuzzer's comparison tracing finds nothing a byte mutation can use there; it
+  # cost 40 % of fuzz_pipeline's time (perf). Edge coverage stays on; the readers keep tracing.
+  set_source_files_properties(cloud/organized_cloud.cpp cloud/lift.cpp cloud/noise_estimate.cpp
+    fit/sphere_fit.cpp fit/sphere_checks.cpp cluster/kdtree.cpp cluster/dbscan.cpp map/obstacle_map.cpp
+    plan/approach.cpp plan/pick_planner.cpp localize.cpp harvest.cpp geometry.cpp depth_noise.cpp types.cpp
+    PROPERTIES COMPILE_OPTIONS -fno-sanitize-coverage=trace-cmp)
+endif()
 add_library(pomona::pomona ALIAS pomona)
 set_target_properties(pomona PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
                                         EXPORT_NAME pomona)
