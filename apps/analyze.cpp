@@ -36,6 +36,7 @@
 #include "pomona/io/batch_inputs.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/io/frame_input.hpp"
+#include "pomona/io/image_file.hpp"
 #include "pomona/io/json.hpp"
 #include "pomona/io/pcd.hpp"
 #include "pomona/localize.hpp"
@@ -225,7 +226,7 @@ OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::
   addBaseFrame(fruits, T_base_camera);
   r.fr = io::frameResult(f.source, f.intrinsics, std::move(fruits), hp.clusters, hp.plan.order);
   if (const std::string png = annotatedPath(a, input); !png.empty()) {
-    report::writePng(png, report::annotateFrame(f.color, r.fr));
+    io::writeColorImage(png, report::annotateFrame(f.color, r.fr));
     r.fr.annotated_png = png;
   }
   if (table) {

@@ -8,7 +8,6 @@
 #include <sstream>
 
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "commands.hpp"
@@ -22,6 +21,7 @@
 #include "pomona/calib/hand_eye_planning.hpp"
 #include "pomona/error.hpp"
 #include "pomona/io/calib_io.hpp"
+#include "pomona/io/image_file.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 
 namespace pomona::app {
@@ -31,7 +31,10 @@ namespace {
 // Per-view reprojection RMS as a bar chart (rejected views in red), with the overall RMS line.
 void writeResidualPlot(const std::string& path, const calib::HandEyeResult& r) {
   const int bar = 36, h = 300, margin = 40, w = margin * 2 + bar * static_cast<int>(r.views.size());
-  cv::Mat img(h, std::max(w, 320), CV_8UC3, cv::Scalar(255, 255, 255));
+  ColorImage plot;  // drawn in place by OpenCV, written by io/image_file
+  plot.width = std::max(w, 320), plot.height = h;
+  plot.bgr.assign(static_cast<size_t>(plot.width) * plot.height * 3, 255);
+  cv::Mat img(plot.height, plot.width, CV_8UC3, plot.bgr.data());
   double top = r.rms_reprojection_px;
   for (const auto& v : r.views) top = std::max(top, v.rms_px);
   top = std::max(top * 1.15, 1e-6);
@@ -47,9 +50,7 @@ void writeResidualPlot(const std::string& path, const calib::HandEyeResult& r) {
   char title[160];
   std::snprintf(title, sizeof title, "RMS per view, px (line: all, %.2f)", r.rms_reprojection_px);
   cv::putText(img, title, {margin, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
-  io::writeFileAtomically(path, [&](const std::string& tmp) {
-    if (!cv::imwrite(tmp, img)) throw Error(path + ": cannot write the residual plot (a .png name?)");
-  });
+  io::writeColorImage(path, plot);
 }
 
 struct PoseFileArgs {

@@ -4,6 +4,7 @@ add_library(pomona SHARED
   geometry.cpp
   depth_noise.cpp
   io/rgbd_frame.cpp
+  io/image_file.cpp
   io/pcd.cpp
   io/pcl_adapter.cpp
   io/json.cpp
@@ -23,6 +24,7 @@ add_library(pomona SHARED
   io/calib_set_dir.cpp
   io/board_images.cpp
   io/obstacle_map_file.cpp
+  io/ply_mesh.cpp
   report/annotate.cpp
   report/html_report.cpp
   report/ply_export.cpp

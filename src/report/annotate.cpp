@@ -4,12 +4,9 @@
 #include <cmath>
 #include <cstdio>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "pomona/error.hpp"
-#include "pomona/io/rgbd_frame.hpp"
-#include "pomona/io/safe_output.hpp"
 #include "util/format.hpp"
 
 namespace pomona::report {
@@ -133,41 +130,6 @@ std::string annotatedImageName(const std::string& input) {
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
   return last + "-" + hex + ".png";
-}
-
-std::vector<std::uint8_t> encodePng(const ColorImage& image) {
-  std::vector<std::uint8_t> out;
-  if (image.empty() || !cv::imencode(".png", wrap(image), out)) throw Error("cannot encode a PNG image");
-  return out;
-}
-
-std::vector<std::uint8_t> encodeJpeg(const ColorImage& image, int max_width, int quality) {
-  if (image.empty() || max_width < 1) throw Error("cannot encode a JPEG image (empty image or width limit < 1)");
-  cv::Mat m = wrap(image);
-  cv::Mat small;
-  if (m.cols > max_width) {
-    const int h = std::max(1, static_cast<int>(std::lround(m.rows * static_cast<double>(max_width) / m.cols)));
-    cv::resize(m, small, cv::Size(max_width, h), 0, 0, cv::INTER_AREA);
-  } else {
-    small = m;
-  }
-  std::vector<std::uint8_t> out;
-  if (!cv::imencode(".jpg", small, out, {cv::IMWRITE_JPEG_QUALITY, std::clamp(quality, 1, 100)}))
-    throw Error("cannot encode a JPEG image");
-  return out;
-}
-
-ColorImage readImageOrEmpty(const std::string& path, const io::InputLimits& limits) {
-  try {
-    return io::readColorImage(path, limits);
-  } catch (const std::exception&) {  // pomona::Error and what OpenCV may throw on a bad file
-    return {};
-  }
-}
-
-void writePng(const std::string& path, const ColorImage& image) {
-  const std::vector<std::uint8_t> png = encodePng(image);
-  io::writeTextFileAtomically(path, std::string(png.begin(), png.end()), "the annotated image");
 }
 
 }  // namespace pomona::report

@@ -7,8 +7,8 @@
 
 #include "pomona/error.hpp"
 #include "util/format.hpp"
+#include "pomona/io/image_file.hpp"
 #include "pomona/io/safe_output.hpp"
-#include "pomona/report/annotate.hpp"
 
 namespace pomona::report {
 
@@ -103,9 +103,10 @@ std::string thumbnailCell(const ReportFrame& fr, const std::string& report_dir, 
   const fs::path png = fs::absolute(fr.annotated_png, ec).lexically_normal();
   const std::string link = png.lexically_relative(fs::absolute(report_dir, ec).lexically_normal()).generic_string();
   std::string cell = "<td><a href=\"" + esc(link) + "\">";
-  const ColorImage im = want ? readImageOrEmpty(fr.annotated_png) : ColorImage{};
+  const ColorImage im = want ? io::readColorImageOrEmpty(fr.annotated_png) : ColorImage{};
   if (!im.empty())
-    cell += "<img alt=\"" + esc(fr.source) + "\" src=\"data:image/jpeg;base64," + base64(encodeJpeg(im, width)) + "\">";
+    cell +=
+        "<img alt=\"" + esc(fr.source) + "\" src=\"data:image/jpeg;base64," + base64(io::encodeJpeg(im, width)) + "\">";
   else
     cell += want ? "image missing" : "image";
   return cell + "</a></td>";

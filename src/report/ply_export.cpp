@@ -1,35 +1,19 @@
 #include "pomona/report/ply_export.hpp"
 
 #include <cmath>
-#include <cstring>
 
 #include "pomona/error.hpp"
-#include "pomona/io/safe_output.hpp"
+#include "pomona/io/ply_mesh.hpp"
 #include "pomona/report/annotate.hpp"
 
 namespace pomona::report {
 
 namespace {
 
-struct Vertex {
-  float x, y, z;
-  std::uint8_t r, g, b;
-  std::int32_t frame;
-};
-
-void put(std::string& out, const void* p, size_t n) { out.append(static_cast<const char*>(p), n); }
-
-bool littleEndian() {
-  const std::uint16_t one = 1;
-  std::uint8_t first;
-  std::memcpy(&first, &one, 1);
-  return first == 1;
-}
-
 // A UV sphere: a pole, rings of `seg` vertices, the other pole; triangles between them, wound
 // counter-clockwise seen from outside (normals point out).
 void addSphere(const Eigen::Vector3d& c, double r, int seg, const std::array<std::uint8_t, 3>& bgr, int frame,
-               std::vector<Vertex>& v, std::vector<std::array<std::int32_t, 3>>& f) {
+               std::vector<io::PlyVertex>& v, std::vector<std::array<std::int32_t, 3>>& f) {
   const int rings = seg / 2;
   const auto base = static_cast<std::int32_t>(v.size());
   auto add = [&](const Eigen::Vector3d& p) {
@@ -70,9 +54,10 @@ void writeApplesPly(const std::string& path, const std::vector<io::FrameResult>&
   if (!o.IsValid(&why)) throw Error(path + ": " + why);
   if (cloud && o.frame == PlyFrame::kBase)
     throw Error(path + ": a cloud is in its camera frame; it cannot go into a PLY of base-frame apples");
-  if (!littleEndian()) throw Error(path + ": PLY export writes little-endian data and this machine is big-endian");
-  std::vector<Vertex> v;
-  std::vector<std::array<std::int32_t, 3>> faces;
+  io::PlyMesh mesh;
+  mesh.comment = std::string("pomona fitted apples, metres, ") +
+                 (o.frame == PlyFrame::kBase ? "arm base frame" : "camera optical frame (x right, y down, z forward)");
+  std::vector<io::PlyVertex>& v = mesh.vertices;
   if (cloud)
     for (int y = 0; y < cloud->height; y += o.cloud_stride)
       for (int x = 0; x < cloud->width; x += o.cloud_stride) {
@@ -87,23 +72,9 @@ void writeApplesPly(const std::string& path, const std::vector<io::FrameResult>&
       const std::optional<Eigen::Vector3d>& c = o.frame == PlyFrame::kBase ? f.center_base_m : f.center_m;
       if (!c || !c->allFinite()) continue;
       if (v.size() > static_cast<size_t>(INT32_MAX) - 20000) throw Error(path + ": too many vertices for one PLY file");
-      addSphere(*c, f.radius_m, o.sphere_segments, clusterColour(f.cluster), static_cast<int>(k), v, faces);
+      addSphere(*c, f.radius_m, o.sphere_segments, clusterColour(f.cluster), static_cast<int>(k), v, mesh.faces);
     }
-  std::string out = "ply\nformat binary_little_endian 1.0\ncomment pomona fitted apples, metres, ";
-  out += o.frame == PlyFrame::kBase ? "arm base frame\n" : "camera optical frame (x right, y down, z forward)\n";
-  out += "element vertex " + std::to_string(v.size()) +
-         "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
-         "property uchar blue\nproperty int frame\nelement face " +
-         std::to_string(faces.size()) + "\nproperty list uchar int vertex_indices\nend_header\n";
-  out.reserve(out.size() + v.size() * 19 + faces.size() * 13);
-  for (const Vertex& p : v) {
-    put(out, &p.x, 4), put(out, &p.y, 4), put(out, &p.z, 4);
-    put(out, &p.r, 1), put(out, &p.g, 1), put(out, &p.b, 1);
-    put(out, &p.frame, 4);
-  }
-  const std::uint8_t three = 3;
-  for (const auto& t : faces) put(out, &three, 1), put(out, t.data(), 12);
-  io::writeTextFileAtomically(path, out, "the PLY file");
+  io::writePly(path, mesh);
 }
 
 }  // namespace pomona::report

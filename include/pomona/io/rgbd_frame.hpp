@@ -5,6 +5,7 @@
 // Every reader throws pomona::Error naming the file and what was wrong.
 #include <string>
 
+#include "pomona/io/image_file.hpp"  // the colour and depth images
 #include "pomona/io/input_limits.hpp"
 #include "pomona/types.hpp"
 
@@ -22,13 +23,6 @@ struct CameraFile {
 CameraFile readIntrinsicsYaml(const std::string& path);
 void writeIntrinsicsYaml(const std::string& path, const Intrinsics& K, double depth_scale,
                          const std::string& model = "");
-
-// Image readers refuse (before decoding, where the header says) more than limits.max_image_pixels.
-ColorImage readColorImage(const std::string& path, const InputLimits& limits = {});
-void writeColorImage(const std::string& path, const ColorImage& image);
-// Requires a 16-bit single-channel PNG; scale_m is stored in the returned image.
-DepthImage readDepthPng(const std::string& path, double scale_m, const InputLimits& limits = {});
-void writeDepthPng(const std::string& path, const DepthImage& depth);
 
 // Reads a frame directory; checks that colour, depth and intrinsics sizes agree.
 // The organized cloud is not built here (see cloud/organized_cloud.hpp).

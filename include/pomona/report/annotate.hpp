@@ -1,6 +1,7 @@
 #pragma once
 // Annotated pictures of a frame's results (`pomona analyze --images`): what a grower or an
 // engineer looks at to see what the pipeline found.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -23,15 +24,6 @@ ColorImage annotateFrame(const ColorImage& color, const io::FrameResult& result)
 // input path, then ".png". The same input gets the same name in any run or shard; two inputs
 // with the same last component (row1/f7, row2/f7) get different ones.
 std::string annotatedImageName(const std::string& input);
-
-// PNG and JPEG encodings; JPEG scaled down (never up) to at most max_width pixels wide.
-std::vector<std::uint8_t> encodePng(const ColorImage& image);
-std::vector<std::uint8_t> encodeJpeg(const ColorImage& image, int max_width, int quality = 80);
-// Reads a PNG/JPEG within the limits; an empty image when the file cannot be read (reports show
-// it as missing rather than fail).
-ColorImage readImageOrEmpty(const std::string& path, const io::InputLimits& limits = {});
-// Writes a PNG through a temporary (io/safe_output.hpp); errors name the file.
-void writePng(const std::string& path, const ColorImage& image);
 
 // The colour (B, G, R) of cluster c in every picture and in the PLY (-1 = noise: grey).
 std::array<std::uint8_t, 3> clusterColour(int cluster);

@@ -1,9 +1,9 @@
 #pragma once
-// The fitted apples as a coloured PLY mesh (`pomona analyze --ply`) that CloudCompare and
-// MeshLab open: binary little-endian, vertices (float x y z in metres, uchar red green blue,
-// int frame = index of the frame in the results) and triangle faces (list uchar int
-// vertex_indices). The cloud's points come first as vertices no face uses, then one sphere mesh
-// per located apple in its cluster's colour (report/annotate.hpp's palette; grey = noise).
+// The fitted apples as a coloured PLY mesh (`pomona analyze --ply`; the byte layout is
+// io/ply_mesh.hpp's) that CloudCompare and MeshLab open: binary little-endian, vertices (float x y z in metres, uchar
+// red green blue, int frame = index of the frame in the results) and triangle faces (list uchar int vertex_indices).
+// The cloud's points come first as vertices no face uses, then one sphere mesh per located apple in its cluster's
+// colour (report/annotate.hpp's palette; grey = noise).
 #include <string>
 #include <vector>
 
