@@ -452,14 +452,7 @@ TEST(Board, CharucoCornersAndPose) {
 // error path for a marker larger than its square, and a garbled matrix size asked for 64 GB.
 TEST(CalibFiles, HostileYamlGivesErrorsNotCrashes) {
   const std::string dir = test::scratch("calib_hostile");
-  auto errorOf = [](auto&& f) -> std::string {
-    try {
-      f();
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "";
-  };
+  using test::errorOf;
   test::writeBytes(dir + "/b.yaml",
                    "%YAML:1.0\n---\ntype: charuco\ncols: 9\nrows: 6\nsquare_m: 0.03\nmarker_m: 5.022\n");
   EXPECT_NE(errorOf([&] { io::readBoardYaml(dir + "/b.yaml"); }).find("marker_m"), std::string::npos);

@@ -8,6 +8,7 @@
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/fit/sphere_fit.hpp"
 #include "scene_util.hpp"
+#include "test_util.hpp"
 
 using namespace pomona;
 using pomona::test::sphereDepth;
@@ -135,14 +136,14 @@ TEST(SphereFit, StatusPaths) {
   const auto rbound = fit::fitSphere(pts, bounds);
   EXPECT_EQ(rbound.status, fit::SphereFitStatus::radius_out_of_bounds) << rbound.reason;
   EXPECT_NE(rbound.reason.find("bound"), std::string::npos);
-  // invalid options are reported, not used
+  // invalid options are the caller's error: thrown, naming the option, never used
   fit::SphereFitOptions bad;
   bad.min_radius_m = 0.07;  // above the default max
   std::string why;
   EXPECT_FALSE(bad.IsValid(&why));
-  const auto ro = fit::fitSphere(pts, bad);
-  EXPECT_EQ(ro.status, fit::SphereFitStatus::degenerate);
-  EXPECT_NE(ro.reason.find("options"), std::string::npos);
+  EXPECT_NE(test::errorOf([&] { fit::fitSphere(pts, bad); }).find("radius bounds"), std::string::npos);
+  const std::vector<Eigen::Vector2i> two_pixels(2, Eigen::Vector2i::Zero());
+  EXPECT_NE(test::errorOf([&] { fit::fitSphere(pts, {}, &two_pixels); }).find("pixels for"), std::string::npos);
   EXPECT_EQ(fit::toString(fit::SphereFitStatus::not_converged), "not_converged");
 }
 

@@ -1,9 +1,11 @@
 #pragma once
-// Helpers shared by the tests: scratch directories and file bytes.
+// Helpers shared by the tests: scratch directories, file bytes, error messages.
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
+
+#include "pomona/error.hpp"
 
 namespace pomona::test {
 
@@ -23,6 +25,17 @@ inline std::string readBytes(const std::string& path) {
 inline void writeBytes(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary);
   out << bytes;
+}
+
+// The message of the pomona::Error that f() throws; "" when it throws none.
+template <typename F>
+std::string errorOf(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 inline std::string sourcePath(const std::string& rel) { return std::string(POMONA_SOURCE_DIR) + "/" + rel; }

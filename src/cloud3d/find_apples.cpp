@@ -322,6 +322,7 @@ FindApplesResult findApples(const PointCloud& cloud, const FindApplesOptions& o)
   fo.min_radius_m = o.min_radius_m;
   fo.max_radius_m = o.max_radius_m;
   fo.prior_sigma_m = 0;  // a cloud that covers more than a cap needs no radius prior
+  if (!fo.IsValid(&why)) throw Error("find apples in 3D: fit options from the cloud: " + why);
   std::vector<Found> found;
   for (const auto& m : members)
     if (auto f = fitCandidate(v.p, tree, votes, m, fo, o)) found.push_back(std::move(*f));

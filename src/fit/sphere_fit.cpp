@@ -7,6 +7,7 @@
 #include <ceres/ceres.h>
 #include <Eigen/Dense>
 
+#include "pomona/error.hpp"
 #include "util/rng.hpp"
 
 namespace pomona::fit {
@@ -504,11 +505,10 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   SphereFitResult res;
   res.n_points = static_cast<int>(pts.size());
   std::string why;
-  if (!o.IsValid(&why)) {
-    res.status = SphereFitStatus::degenerate;
-    res.reason = "options: " + why;
-    return res;
-  }
+  if (!o.IsValid(&why)) throw Error("sphere fit options: " + why);  // bad options are the caller's error
+  if (pixels && pixels->size() != pts.size())
+    throw Error("sphere fit: " + std::to_string(pixels->size()) + " pixels for " + std::to_string(pts.size()) +
+                " points (expected one per point)");
   const FitProblem P(pts, o);
   if (static_cast<int>(P.finite.size()) < o.min_points) {
     res.status = SphereFitStatus::too_few_points;

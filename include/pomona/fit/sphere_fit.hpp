@@ -58,7 +58,7 @@ struct SphereFitOptions {
   bool IsValid(std::string* why) const;
 };
 
-// degenerate: the points cannot determine a sphere (options invalid, rank-deficient);
+// degenerate: the points cannot determine a sphere (rank-deficient: coplanar, collinear);
 // inconsistent: no sphere of plausible radius fits the points and passes the image checks
 // (typically the apple has no depth of its own: a stereo shadow, a leaf's surface only).
 enum class SphereFitStatus { ok, too_few_points, degenerate, inconsistent, not_converged, radius_out_of_bounds };
@@ -88,7 +88,9 @@ bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points, const std::v
 // pixels (optional, same size as points) enable the design-effect estimate for correlated
 // depth noise; without them the covariance assumes independent points. check (optional)
 // vets every hypothesis. sample_from (optional) restricts RANSAC's samples to these indices
-// (one depth window, say) while inliers are still chosen from all points.
+// (one depth window, say) while inliers are still chosen from all points. Throws pomona::Error
+// when the options are not valid (SphereFitOptions::IsValid) or pixels and points differ in
+// size; every outcome for valid input is a status with a reason.
 SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& points, const SphereFitOptions& options = {},
                           const std::vector<Eigen::Vector2i>* pixels = nullptr,
                           const SphereHypothesisCheck* check = nullptr, const std::vector<int>* sample_from = nullptr);
