@@ -9,9 +9,12 @@
 #include <set>
 
 #include "pomona/error.hpp"
+#include "util/index.hpp"
 #include "util/rng.hpp"
 
 namespace pomona::plan {
+
+using util::item;
 
 bool PlanOptions::IsValid(std::string* why) const {
   auto fail = [&](const char* m) {
@@ -32,17 +35,16 @@ bool PlanOptions::IsValid(std::string* why) const {
 double pathLength(const std::vector<PickTarget>& t, const std::vector<int>& order, const Eigen::Vector3d& start) {
   double len = 0;
   Eigen::Vector3d at = start;
-  for (int i : order)
-    len += (t[static_cast<size_t>(i)].position_m - at).norm(), at = t[static_cast<size_t>(i)].position_m;
+  for (int i : order) len += (item(t, i).position_m - at).norm(), at = item(t, i).position_m;
   return len;
 }
 
 bool respectsPrecedence(const std::vector<PickTarget>& t, const std::vector<int>& order) {
   std::vector<int> pos(t.size(), -1);
-  for (size_t k = 0; k < order.size(); ++k) pos[static_cast<size_t>(order[k])] = static_cast<int>(k);
+  for (size_t k = 0; k < order.size(); ++k) item(pos, order[k]) = static_cast<int>(k);
   for (int i : order)
-    for (int p : t[static_cast<size_t>(i)].pick_after)
-      if (pos[static_cast<size_t>(p)] < 0 || pos[static_cast<size_t>(p)] > pos[static_cast<size_t>(i)]) return false;
+    for (int p : item(t, i).pick_after)
+      if (item(pos, p) < 0 || item(pos, p) > item(pos, i)) return false;
   return true;
 }
 
@@ -76,9 +78,8 @@ std::vector<int> pickable(const std::vector<PickTarget>& t, const PlanOptions& o
     for (size_t i = 0; i < n; ++i) {
       if (!state[i]) continue;
       for (int p : t[i].pick_after)
-        if (!state[static_cast<size_t>(p)]) {
-          state[i] = 0, reason[i] = "waits on '" + t[static_cast<size_t>(p)].id + "', which cannot be picked",
-          changed = true;
+        if (!item(state, p)) {
+          state[i] = 0, reason[i] = "waits on '" + item(t, p).id + "', which cannot be picked", changed = true;
           break;
         }
     }
@@ -93,7 +94,7 @@ std::vector<int> pickable(const std::vector<PickTarget>& t, const PlanOptions& o
   while (!ready.empty()) {
     const int k = ready.back();
     ready.pop_back();
-    done[static_cast<size_t>(k)] = 1;
+    item(done, k) = 1;
     for (size_t i = 0; i < n; ++i)
       if (state[i] && !done[i])
         for (int p : t[i].pick_after)
@@ -121,29 +122,23 @@ void finish(const std::vector<PickTarget>& t, const PlanOptions& o, PickPlan* p,
 std::vector<int> heldKarp(const std::vector<PickTarget>& t, const std::vector<int>& idx, const Eigen::Vector3d& start) {
   const int m = static_cast<int>(idx.size());
   std::vector<int> local(t.size(), -1);
-  for (int k = 0; k < m; ++k) local[static_cast<size_t>(idx[static_cast<size_t>(k)])] = k;
+  for (int k = 0; k < m; ++k) item(local, item(idx, k)) = k;
   std::vector<unsigned> need(static_cast<size_t>(m), 0);
   for (int k = 0; k < m; ++k)
-    for (int p : t[static_cast<size_t>(idx[static_cast<size_t>(k)])].pick_after)
-      need[static_cast<size_t>(k)] |= 1u << local[static_cast<size_t>(p)];
-  auto d = [&](int a, int b) {
-    return (t[static_cast<size_t>(idx[static_cast<size_t>(a)])].position_m -
-            t[static_cast<size_t>(idx[static_cast<size_t>(b)])].position_m)
-        .norm();
-  };
+    for (int p : item(t, item(idx, k)).pick_after) item(need, k) |= 1u << item(local, p);
+  auto d = [&](int a, int b) { return (item(t, item(idx, a)).position_m - item(t, item(idx, b)).position_m).norm(); };
   const size_t full = size_t(1) << m;
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<double> dp(full * static_cast<size_t>(m), inf);
   std::vector<signed char> prev(full * static_cast<size_t>(m), -1);
   for (int k = 0; k < m; ++k)
-    if (need[static_cast<size_t>(k)] == 0)
-      dp[(size_t(1) << k) * m + k] = (t[static_cast<size_t>(idx[static_cast<size_t>(k)])].position_m - start).norm();
+    if (item(need, k) == 0) dp[(size_t(1) << k) * m + k] = (item(t, item(idx, k)).position_m - start).norm();
   for (size_t mask = 1; mask < full; ++mask)
     for (int j = 0; j < m; ++j) {
       const double c = dp[mask * m + j];
       if (c == inf) continue;
       for (int k = 0; k < m; ++k) {
-        if (mask & (size_t(1) << k) || (need[static_cast<size_t>(k)] & ~mask)) continue;
+        if (mask & (size_t(1) << k) || (item(need, k) & ~mask)) continue;
         const size_t nm = mask | (size_t(1) << k);
         const double v = c + d(j, k);
         if (v < dp[nm * m + k]) dp[nm * m + k] = v, prev[nm * m + k] = static_cast<signed char>(j);
@@ -154,7 +149,7 @@ std::vector<int> heldKarp(const std::vector<PickTarget>& t, const std::vector<in
     if (dp[(full - 1) * m + j] < dp[(full - 1) * m + last]) last = j;
   std::vector<int> order;
   for (size_t mask = full - 1; last >= 0;) {
-    order.push_back(idx[static_cast<size_t>(last)]);
+    order.push_back(item(idx, last));
     const int p = prev[mask * m + last];
     mask &= ~(size_t(1) << last);
     last = p;
@@ -168,21 +163,21 @@ std::vector<int> nearestNeighbour(const std::vector<PickTarget>& t, const std::v
                                   const Eigen::Vector3d& start) {
   std::vector<int> order;
   std::vector<bool> picked(t.size(), false), pending(t.size(), false);
-  for (int i : idx) pending[static_cast<size_t>(i)] = true;
+  for (int i : idx) item(pending, i) = true;
   Eigen::Vector3d at = start;
   for (size_t step = 0; step < idx.size(); ++step) {
     int best = -1;
     double bd = std::numeric_limits<double>::infinity();
     for (int i : idx) {
-      if (!pending[static_cast<size_t>(i)]) continue;
+      if (!item(pending, i)) continue;
       bool ok = true;
-      for (int p : t[static_cast<size_t>(i)].pick_after) ok &= picked[static_cast<size_t>(p)];
-      const double dd = (t[static_cast<size_t>(i)].position_m - at).norm();
+      for (int p : item(t, i).pick_after) ok &= item(picked, p);
+      const double dd = (item(t, i).position_m - at).norm();
       if (ok && dd < bd) bd = dd, best = i;
     }
     order.push_back(best);
-    picked[static_cast<size_t>(best)] = true, pending[static_cast<size_t>(best)] = false;
-    at = t[static_cast<size_t>(best)].position_m;
+    item(picked, best) = true, item(pending, best) = false;
+    at = item(t, best).position_m;
   }
   return order;
 }
@@ -191,9 +186,7 @@ std::vector<int> nearestNeighbour(const std::vector<PickTarget>& t, const std::v
 void improve(const std::vector<PickTarget>& t, std::vector<int>* order, const PlanOptions& o) {
   const int n = static_cast<int>(order->size());
   if (n < 3) return;
-  auto pos = [&](int k) -> const Eigen::Vector3d& {
-    return k < 0 ? o.start_m : t[static_cast<size_t>((*order)[static_cast<size_t>(k)])].position_m;
-  };
+  auto pos = [&](int k) -> const Eigen::Vector3d& { return k < 0 ? o.start_m : item(t, item(*order, k)).position_m; };
   auto dist = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return (a - b).norm(); };
   for (int round = 0; round < o.improve_rounds; ++round) {
     bool better = false;
@@ -216,10 +209,10 @@ void improve(const std::vector<PickTarget>& t, std::vector<int>* order, const Pl
         rest.insert(rest.end(), order->begin() + i + len, order->end());
         const std::vector<int> run(order->begin() + i, order->begin() + i + len);
         auto at = [&](int k) -> const Eigen::Vector3d& {
-          return k < 0 ? o.start_m : t[static_cast<size_t>(rest[static_cast<size_t>(k)])].position_m;
+          return k < 0 ? o.start_m : item(t, item(rest, k)).position_m;
         };
-        const Eigen::Vector3d& first = t[static_cast<size_t>(run.front())].position_m;
-        const Eigen::Vector3d& last = t[static_cast<size_t>(run.back())].position_m;
+        const Eigen::Vector3d& first = item(t, run.front()).position_m;
+        const Eigen::Vector3d& last = item(t, run.back()).position_m;
         const int m = static_cast<int>(rest.size());
         const double removed = dist(at(i - 1), first) + (i < m ? dist(last, at(i)) - dist(at(i - 1), at(i)) : 0);
         for (int j = -1; j < m; ++j) {  // insert after rest[j]
@@ -264,8 +257,7 @@ PickPlan planS002(const std::vector<PickTarget>& t, const PlanOptions& o) {
   // Clusters (noise: one cluster per fruit), weighted by the Gaussian of the centroid's
   // distance from the camera (eq. 7), highest weight (nearest) first.
   std::map<long, std::vector<int>> clusters;
-  for (int i : idx)
-    clusters[t[static_cast<size_t>(i)].cluster >= 0 ? t[static_cast<size_t>(i)].cluster : -1 - i].push_back(i);
+  for (int i : idx) clusters[item(t, i).cluster >= 0 ? item(t, i).cluster : -1 - i].push_back(i);
   struct C {
     double weight;
     Eigen::Vector3d centroid;
@@ -274,7 +266,7 @@ PickPlan planS002(const std::vector<PickTarget>& t, const PlanOptions& o) {
   std::vector<C> cs;
   for (auto& [key, m] : clusters) {
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (int i : m) c += t[static_cast<size_t>(i)].position_m;
+    for (int i : m) c += item(t, i).position_m;
     c /= double(m.size());
     cs.push_back({std::exp(-(c - o.start_m).squaredNorm() / (2 * o.s002_sigma_m * o.s002_sigma_m)), c, m});
   }
@@ -282,10 +274,9 @@ PickPlan planS002(const std::vector<PickTarget>& t, const PlanOptions& o) {
   for (auto& c : cs) {
     // Outermost first: farthest from the cluster centroid (ties: nearer the camera).
     std::stable_sort(c.members.begin(), c.members.end(), [&](int a, int b) {
-      const double da = (t[static_cast<size_t>(a)].position_m - c.centroid).norm(),
-                   db = (t[static_cast<size_t>(b)].position_m - c.centroid).norm();
+      const double da = (item(t, a).position_m - c.centroid).norm(), db = (item(t, b).position_m - c.centroid).norm();
       if (std::abs(da - db) > 1e-9) return da > db;
-      return t[static_cast<size_t>(a)].position_m.z() < t[static_cast<size_t>(b)].position_m.z();
+      return item(t, a).position_m.z() < item(t, b).position_m.z();
     });
     p.order.insert(p.order.end(), c.members.begin(), c.members.end());
   }
@@ -299,7 +290,7 @@ PickPlan planSequential(const std::vector<PickTarget>& t, const PlanOptions& o) 
   p.method = "sequential";
   p.order = pickable(t, o, &p);
   std::stable_sort(p.order.begin(), p.order.end(), [&](int a, int b) {  // image rows top to bottom, then columns
-    const auto &pa = t[static_cast<size_t>(a)].pixel, &pb = t[static_cast<size_t>(b)].pixel;
+    const auto &pa = item(t, a).pixel, &pb = item(t, b).pixel;
     return pa.y() != pb.y() ? pa.y() < pb.y() : pa.x() < pb.x();
   });
   finish(t, o, &p, t0);
@@ -318,49 +309,83 @@ PickPlan planRandom(const std::vector<PickTarget>& t, const PlanOptions& o) {
   return p;
 }
 
-PickPlan planS001(const std::vector<PickTarget>& t, const PlanOptions& o) {
-  const auto t0 = Clock::now();
-  PickPlan p;
-  p.method = "s001";
-  const std::vector<int> idx = pickable(t, o, &p);
-  const int n = static_cast<int>(idx.size());
-  if (n > o.s001_max_fruits) {
-    for (int i : idx)
-      p.skipped.push_back(
-          {t[static_cast<size_t>(i)].id, "s001 does not run on " + std::to_string(n) +
-                                             " fruits (its Q table has 100 x 2^n states; s001_max_fruits " +
-                                             std::to_string(o.s001_max_fruits) + ")"});
-    finish(t, o, &p, t0);
-    return p;
+namespace {
+
+// Paper s001's picking task as a grid world: a 10 x 10 grid over the fruits' extent (x right,
+// y down), the agent starting lower right; actions left, right, up, down and pick; rewards
+// +10 for a pick, -5 for picking an empty cell, -1 per move and -10 for moving away from a cell
+// whose fruit still hangs (it knocks it). The Q table has one entry per cell, set of picked
+// fruits and action, so it is learnt for at most s001_max_fruits fruits.
+class S001GridWorld {
+ public:
+  static constexpr int G = 10, A = 5, kPick = 4;
+
+  S001GridWorld(const std::vector<PickTarget>& t, const std::vector<int>& idx, std::uint64_t seed)
+      : n_(static_cast<int>(idx.size())), all_((1 << n_) - 1), max_steps_(40 * (n_ + 1) * G), rng_(seed) {
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+    for (int i : idx) {
+      const Eigen::Vector3d& q = item(t, i).position_m;
+      x0 = std::min(x0, q.x()), x1 = std::max(x1, q.x()), y0 = std::min(y0, q.y()), y1 = std::max(y1, q.y());
+    }
+    auto cellOf = [&](double v, double lo, double hi) {
+      return hi > lo ? std::clamp(static_cast<int>((v - lo) / (hi - lo) * G), 0, G - 1) : G / 2;
+    };
+    for (int i : idx) {
+      const Eigen::Vector3d& q = item(t, i).position_m;
+      cell_.push_back(cellOf(q.y(), y0, y1) * G + cellOf(q.x(), x0, x1));
+    }
+    Q_.assign(static_cast<size_t>(G * G) * (static_cast<size_t>(all_) + 1) * A, 0.f);
   }
-  // The grid: x right, y down over the fruits' extent; the agent starts lower right.
-  constexpr int G = 10;
-  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-  for (int i : idx) {
-    const Eigen::Vector3d& q = t[static_cast<size_t>(i)].position_m;
-    x0 = std::min(x0, q.x()), x1 = std::max(x1, q.x()), y0 = std::min(y0, q.y()), y1 = std::max(y1, q.y());
+
+  // Epsilon-greedy Q-learning (eq. 8: Q += alpha (r + gamma max Q' - Q)).
+  void learn(int episodes) {
+    const double alpha = 0.005, gamma = 0.9, epsilon = 0.1;
+    for (int e = 0; e < episodes && n_ > 0; ++e) {
+      int c = kStart, mask = 0;
+      for (int s = 0; s < max_steps_ && mask != all_; ++s) {
+        const int a = rng_.chance(epsilon) ? rng_.integer(0, A - 1) : greedy(c, mask);
+        int nc = c, nmask = mask, picked;
+        const double r = step(&nc, &nmask, a, &picked);
+        float next = 0;
+        if (nmask != all_) {
+          next = q(nc, nmask, 0);
+          for (int b = 1; b < A; ++b) next = std::max(next, q(nc, nmask, b));
+        }
+        q(c, mask, a) += static_cast<float>(alpha * (r + gamma * next - q(c, mask, a)));
+        c = nc, mask = nmask;
+      }
+    }
   }
-  auto cellOf = [&](double v, double lo, double hi) {
-    return hi > lo ? std::clamp(static_cast<int>((v - lo) / (hi - lo) * G), 0, G - 1) : G / 2;
-  };
-  std::vector<int> cell(static_cast<size_t>(n));
-  for (int k = 0; k < n; ++k) {
-    const Eigen::Vector3d& q = t[static_cast<size_t>(idx[static_cast<size_t>(k)])].position_m;
-    cell[static_cast<size_t>(k)] = cellOf(q.y(), y0, y1) * G + cellOf(q.x(), x0, x1);
+
+  // The learnt route: the greedy policy's picks in order (positions in idx); *picked_mask
+  // holds who was picked.
+  std::vector<int> route(int* picked_mask) {
+    std::vector<int> order;
+    int c = kStart, mask = 0;
+    for (int s = 0; s < max_steps_ && mask != all_; ++s) {
+      int picked;
+      step(&c, &mask, greedy(c, mask), &picked);
+      if (picked >= 0) order.push_back(picked);
+    }
+    *picked_mask = mask;
+    return order;
   }
-  const int start = (G - 1) * G + (G - 1), all = (1 << n) - 1, A = 5;
-  const double alpha = 0.005, gamma = 0.9, epsilon = 0.1;
-  std::vector<float> Q(static_cast<size_t>(G * G) * (static_cast<size_t>(all) + 1) * A, 0.f);
-  auto q = [&](int c, int mask, int a) -> float& { return Q[(static_cast<size_t>(mask) * G * G + c) * A + a]; };
-  auto hanging = [&](int c, int mask) {  // first unpicked fruit in cell c, or -1
-    for (int k = 0; k < n; ++k)
-      if (!(mask >> k & 1) && cell[static_cast<size_t>(k)] == c) return k;
+
+ private:
+  static constexpr int kStart = (G - 1) * G + (G - 1);
+
+  float& q(int c, int mask, int a) { return Q_[(static_cast<size_t>(mask) * G * G + c) * A + a]; }
+
+  int hanging(int c, int mask) const {  // first unpicked fruit in cell c, or -1
+    for (int k = 0; k < n_; ++k)
+      if (!(mask >> k & 1) && item(cell_, k) == c) return k;
     return -1;
-  };
+  }
+
   // One step: returns the reward; updates cell, mask and the fruit picked (or -1).
-  auto step = [&](int* c, int* mask, int a, int* picked) {
+  double step(int* c, int* mask, int a, int* picked) const {
     *picked = -1;
-    if (a == 4) {
+    if (a == kPick) {
       const int k = hanging(*c, *mask);
       if (k < 0) return -5.0;
       *mask |= 1 << k, *picked = k;
@@ -371,40 +396,43 @@ PickPlan planS001(const std::vector<PickTarget>& t, const PlanOptions& o) {
     const double knock = hanging(*c, *mask) >= 0 && (nr * G + nc) != *c ? -10.0 : 0.0;
     *c = nr * G + nc;
     return -1.0 + knock;
-  };
-  Rng rng(o.seed);
-  auto greedy = [&](int c, int mask) {
+  }
+
+  int greedy(int c, int mask) {  // ties broken at random
     int best = 0;
     for (int a = 1; a < A; ++a)
-      if (q(c, mask, a) > q(c, mask, best) || (q(c, mask, a) == q(c, mask, best) && rng.chance(0.5))) best = a;
+      if (q(c, mask, a) > q(c, mask, best) || (q(c, mask, a) == q(c, mask, best) && rng_.chance(0.5))) best = a;
     return best;
-  };
-  const int max_steps = 40 * (n + 1) * G;
-  for (int e = 0; e < o.s001_episodes && n > 0; ++e) {
-    int c = start, mask = 0;
-    for (int s = 0; s < max_steps && mask != all; ++s) {
-      const int a = rng.chance(epsilon) ? rng.integer(0, A - 1) : greedy(c, mask);
-      int nc = c, nmask = mask, picked;
-      const double r = step(&nc, &nmask, a, &picked);
-      float next = 0;
-      if (nmask != all) {
-        next = q(nc, nmask, 0);
-        for (int b = 1; b < A; ++b) next = std::max(next, q(nc, nmask, b));
-      }
-      q(c, mask, a) += static_cast<float>(alpha * (r + gamma * next - q(c, mask, a)));  // eq. 8
-      c = nc, mask = nmask;
-    }
   }
-  // The learnt route: the greedy policy's picks, in order.
-  int c = start, mask = 0;
-  for (int s = 0; s < max_steps && mask != all; ++s) {
-    int picked;
-    step(&c, &mask, greedy(c, mask), &picked);
-    if (picked >= 0) p.order.push_back(idx[static_cast<size_t>(picked)]);
+
+  int n_, all_, max_steps_;
+  std::vector<int> cell_;  // per fruit
+  std::vector<float> Q_;
+  Rng rng_;
+};
+
+}  // namespace
+
+PickPlan planS001(const std::vector<PickTarget>& t, const PlanOptions& o) {
+  const auto t0 = Clock::now();
+  PickPlan p;
+  p.method = "s001";
+  const std::vector<int> idx = pickable(t, o, &p);
+  const int n = static_cast<int>(idx.size());
+  if (n > o.s001_max_fruits) {
+    for (int i : idx)
+      p.skipped.push_back({item(t, i).id, "s001 does not run on " + std::to_string(n) +
+                                              " fruits (its Q table has 100 x 2^n states; s001_max_fruits " +
+                                              std::to_string(o.s001_max_fruits) + ")"});
+    finish(t, o, &p, t0);
+    return p;
   }
+  S001GridWorld world(t, idx, o.seed);
+  world.learn(o.s001_episodes);
+  int mask = 0;
+  for (int k : world.route(&mask)) p.order.push_back(item(idx, k));
   for (int k = 0; k < n; ++k)
-    if (!(mask >> k & 1))
-      p.skipped.push_back({t[static_cast<size_t>(idx[static_cast<size_t>(k)])].id, "s001's policy never picks it"});
+    if (!(mask >> k & 1)) p.skipped.push_back({item(t, item(idx, k)).id, "s001's policy never picks it"});
   finish(t, o, &p, t0);
   return p;
 }
