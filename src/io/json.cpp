@@ -293,92 +293,99 @@ int optInt(const Ctx& c, const json& j, const char* key, int fallback, int lo, i
   return static_cast<int>(v);
 }
 
+// One fruit of a frame (cf names it: $.frames[i].fruits[k]): its detection, status and every
+// optional field, each checked.
+Fruit parseFruit(const Ctx& cf, const json& jf) {
+  constexpr int kMaxInt = std::numeric_limits<int>::max();
+  Fruit f;
+  f.detection = parseDetection(cf, jf);
+  f.id = jf.value("id", "");
+  f.detection.id = f.id;
+  if (jf.contains("status")) {  // absent: not_fitted
+    const Ctx cs{cf.file, cf.where + ".status"};
+    if (!jf["status"].is_string()) cs.fail("expected a string");
+    try {
+      f.status = parseFruitStatus(jf["status"].get<std::string>());
+    } catch (const Error& e) {
+      cs.fail(e.what());
+    }
+  }
+  f.center_m = optVec3(cf, jf, "center_m");
+  f.center_base_m = optVec3(cf, jf, "center_base_m");
+  if (auto s = optVec3(cf, jf, "center_sigma_m")) f.center_sigma_m = *s;
+  f.radius_m = optNumber(cf, jf, "radius_m", 0.0);
+  f.radius_sigma_m = optNumber(cf, jf, "radius_sigma_m", 0.0);
+  f.visible_fraction = optNumber(cf, jf, "visible_fraction", 0.0);
+  f.n_points = optInt(cf, jf, "n_points", 0, 0, kMaxInt);
+  f.cluster = optInt(cf, jf, "cluster", -1, -1, kMaxInt);
+  f.pick_rank = optInt(cf, jf, "pick_rank", -1, -1, kMaxInt);
+  if (jf.contains("approach_clear") && !jf["approach_clear"].is_null()) {
+    if (!jf["approach_clear"].is_boolean()) cf.fail("approach_clear: expected true, false or null");
+    f.approach_clear = jf["approach_clear"].get<bool>();
+  }
+  if (jf.contains("blocked_by") && !jf["blocked_by"].is_null()) {
+    const json& b = jf["blocked_by"];
+    if (!b.is_string() || (b != "none" && b != "leaves" && b != "branch" && b != "fruit"))
+      cf.fail("blocked_by: expected none, leaves, branch, fruit or null");
+    f.blocked_by = b.get<std::string>();
+  }
+  f.approach_dir_m = optVec3(cf, jf, "approach_dir_m");
+  f.approach_dir_base = optVec3(cf, jf, "approach_dir_base");
+  f.approach_cost = optNumber(cf, jf, "approach_cost", 0.0);
+  return f;
+}
+
+// One frame of a results file (c names it: $.frames[i]).
+FrameResult parseFrameResult(const Ctx& c, const json& jf) {
+  const std::string& path = c.file;
+  constexpr int kMaxInt = std::numeric_limits<int>::max();
+  if (!jf.is_object()) c.fail("expected an object");
+  FrameResult fr;
+  if (auto src = jf.find("source"); src != jf.end() && !src->is_string())
+    Ctx{path, c.where + ".source"}.fail("expected a string");
+  fr.source = jf.value("source", "");
+  if (auto err = jf.find("error"); err != jf.end()) {
+    if (!err->is_string()) Ctx{path, c.where + ".error"}.fail("expected a string");
+    fr.error = err->get<std::string>();
+  }
+  if (auto cam = jf.find("camera"); cam != jf.end() && cam->is_object()) {
+    const Ctx cc{path, c.where + ".camera"};
+    fr.camera.fx = optNumber(cc, *cam, "fx", 0.0);
+    fr.camera.fy = optNumber(cc, *cam, "fy", 0.0);
+    fr.camera.cx = optNumber(cc, *cam, "cx", 0.0);
+    fr.camera.cy = optNumber(cc, *cam, "cy", 0.0);
+    fr.camera.width = optInt(cc, *cam, "width", 0, 0, kMaxInt);
+    fr.camera.height = optInt(cc, *cam, "height", 0, 0, kMaxInt);
+  }
+  const json& fruits = jf.contains("fruits") ? jf["fruits"] : json::array();
+  if (!fruits.is_array()) Ctx{path, c.where + ".fruits"}.fail("expected an array");
+  for (size_t k = 0; k < fruits.size(); ++k)
+    fr.fruits.push_back(parseFruit({path, c.where + ".fruits[" + std::to_string(k) + "]"}, fruits[k]));
+  if (jf.contains("clusters")) {
+    if (!jf["clusters"].is_array()) Ctx{path, c.where + ".clusters"}.fail("expected an array");
+    for (size_t k = 0; k < jf["clusters"].size(); ++k) {
+      const json& jc = jf["clusters"][k];
+      const Ctx ck{path, c.where + ".clusters[" + std::to_string(k) + "]"};
+      if (!jc.is_object()) ck.fail("expected an object");
+      fr.clusters.push_back({optInt(ck, jc, "id", 0, -1, kMaxInt), jc.value("fruit_ids", std::vector<std::string>{})});
+    }
+  }
+  if (jf.contains("pick_order")) fr.pick_order = jf["pick_order"].get<std::vector<std::string>>();
+  if (auto png = jf.find("annotated_png"); png != jf.end()) {
+    if (!png->is_string()) Ctx{path, c.where + ".annotated_png"}.fail("expected a string");
+    fr.annotated_png = png->get<std::string>();
+  }
+  return fr;
+}
+
 }  // namespace
 
 std::vector<FrameResult> parseResults(const std::string& path, const json& j) {
   if (!j.is_object() || !j.contains("frames") || !j["frames"].is_array())
     Ctx{path, "$"}.fail("expected {\"frames\": [...]}");
-  constexpr int kMaxInt = std::numeric_limits<int>::max();
   std::vector<FrameResult> out;
-  for (size_t i = 0; i < j["frames"].size(); ++i) {
-    const json& jf = j["frames"][i];
-    const Ctx c{path, "$.frames[" + std::to_string(i) + "]"};
-    if (!jf.is_object()) c.fail("expected an object");
-    FrameResult fr;
-    if (auto src = jf.find("source"); src != jf.end() && !src->is_string())
-      Ctx{path, c.where + ".source"}.fail("expected a string");
-    fr.source = jf.value("source", "");
-    if (auto err = jf.find("error"); err != jf.end()) {
-      if (!err->is_string()) Ctx{path, c.where + ".error"}.fail("expected a string");
-      fr.error = err->get<std::string>();
-    }
-    if (auto cam = jf.find("camera"); cam != jf.end() && cam->is_object()) {
-      const Ctx cc{path, c.where + ".camera"};
-      fr.camera.fx = optNumber(cc, *cam, "fx", 0.0);
-      fr.camera.fy = optNumber(cc, *cam, "fy", 0.0);
-      fr.camera.cx = optNumber(cc, *cam, "cx", 0.0);
-      fr.camera.cy = optNumber(cc, *cam, "cy", 0.0);
-      fr.camera.width = optInt(cc, *cam, "width", 0, 0, kMaxInt);
-      fr.camera.height = optInt(cc, *cam, "height", 0, 0, kMaxInt);
-    }
-    const json& fruits = jf.contains("fruits") ? jf["fruits"] : json::array();
-    if (!fruits.is_array()) Ctx{path, c.where + ".fruits"}.fail("expected an array");
-    for (size_t k = 0; k < fruits.size(); ++k) {
-      const Ctx cf{path, c.where + ".fruits[" + std::to_string(k) + "]"};
-      Fruit f;
-      f.detection = parseDetection(cf, fruits[k]);
-      f.id = fruits[k].value("id", "");
-      f.detection.id = f.id;
-      if (fruits[k].contains("status")) {  // absent: not_fitted
-        const Ctx cs{path, cf.where + ".status"};
-        if (!fruits[k]["status"].is_string()) cs.fail("expected a string");
-        try {
-          f.status = parseFruitStatus(fruits[k]["status"].get<std::string>());
-        } catch (const Error& e) {
-          cs.fail(e.what());
-        }
-      }
-      f.center_m = optVec3(cf, fruits[k], "center_m");
-      f.center_base_m = optVec3(cf, fruits[k], "center_base_m");
-      if (auto s = optVec3(cf, fruits[k], "center_sigma_m")) f.center_sigma_m = *s;
-      f.radius_m = optNumber(cf, fruits[k], "radius_m", 0.0);
-      f.radius_sigma_m = optNumber(cf, fruits[k], "radius_sigma_m", 0.0);
-      f.visible_fraction = optNumber(cf, fruits[k], "visible_fraction", 0.0);
-      f.n_points = optInt(cf, fruits[k], "n_points", 0, 0, kMaxInt);
-      f.cluster = optInt(cf, fruits[k], "cluster", -1, -1, kMaxInt);
-      f.pick_rank = optInt(cf, fruits[k], "pick_rank", -1, -1, kMaxInt);
-      if (fruits[k].contains("approach_clear") && !fruits[k]["approach_clear"].is_null()) {
-        if (!fruits[k]["approach_clear"].is_boolean()) cf.fail("approach_clear: expected true, false or null");
-        f.approach_clear = fruits[k]["approach_clear"].get<bool>();
-      }
-      if (fruits[k].contains("blocked_by") && !fruits[k]["blocked_by"].is_null()) {
-        const json& b = fruits[k]["blocked_by"];
-        if (!b.is_string() || (b != "none" && b != "leaves" && b != "branch" && b != "fruit"))
-          cf.fail("blocked_by: expected none, leaves, branch, fruit or null");
-        f.blocked_by = b.get<std::string>();
-      }
-      f.approach_dir_m = optVec3(cf, fruits[k], "approach_dir_m");
-      f.approach_dir_base = optVec3(cf, fruits[k], "approach_dir_base");
-      f.approach_cost = optNumber(cf, fruits[k], "approach_cost", 0.0);
-      fr.fruits.push_back(f);
-    }
-    if (jf.contains("clusters")) {
-      if (!jf["clusters"].is_array()) Ctx{path, c.where + ".clusters"}.fail("expected an array");
-      for (size_t k = 0; k < jf["clusters"].size(); ++k) {
-        const json& jc = jf["clusters"][k];
-        const Ctx ck{path, c.where + ".clusters[" + std::to_string(k) + "]"};
-        if (!jc.is_object()) ck.fail("expected an object");
-        fr.clusters.push_back(
-            {optInt(ck, jc, "id", 0, -1, kMaxInt), jc.value("fruit_ids", std::vector<std::string>{})});
-      }
-    }
-    if (jf.contains("pick_order")) fr.pick_order = jf["pick_order"].get<std::vector<std::string>>();
-    if (auto png = jf.find("annotated_png"); png != jf.end()) {
-      if (!png->is_string()) Ctx{path, c.where + ".annotated_png"}.fail("expected a string");
-      fr.annotated_png = png->get<std::string>();
-    }
-    out.push_back(fr);
-  }
+  for (size_t i = 0; i < j["frames"].size(); ++i)
+    out.push_back(parseFrameResult({path, "$.frames[" + std::to_string(i) + "]"}, j["frames"][i]));
   return out;
 }
 

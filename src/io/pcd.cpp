@@ -58,11 +58,8 @@ bool isNumberToken(const std::string& t) {
   return !t.empty() && *end == '\0';
 }
 
-// Parses and checks the header and the payload size. PCL's own reader would print and
-// sometimes read past a truncated payload; this gives one clear error instead.
-// The header alone, checked (keys, field layout, declared sizes within the limits); in is left
-// at the DATA line's end.
-PcdHeader readPcdHeader(const std::string& path, const InputLimits& limits, std::ifstream& in) {
+// The header lines up to DATA, each key checked as it is read; in is left at the DATA line's end.
+PcdHeader readHeaderLines(const std::string& path, const InputLimits& limits, std::ifstream& in) {
   PcdHeader h;
   std::string line;
   int line_no = 0;
@@ -114,6 +111,12 @@ PcdHeader readPcdHeader(const std::string& path, const InputLimits& limits, std:
     }
     if (line_no > 64) break;
   }
+  return h;
+}
+
+// The field layout and declared sizes: types PCL sizes correctly, WIDTH x HEIGHT = POINTS
+// within the limits (checked arithmetic), x y z as 32-bit floats, packed colour in 4 bytes.
+void checkHeaderLayout(const std::string& path, const InputLimits& limits, PcdHeader& h) {
   if (h.data.empty()) throw Error(path + ": not a PCD file (no DATA line in the header)");
   if (h.fields.empty() || h.sizes.size() != h.fields.size())
     throw Error(path + ": PCD header FIELDS and SIZE disagree or are missing");
@@ -155,6 +158,15 @@ PcdHeader readPcdHeader(const std::string& path, const InputLimits& limits, std:
     if (h.has(f) && h.sizes[h.index(f)] != 4)
       throw Error(path + ": PCD field '" + f + "' must be 4 bytes (packed colour)");
   for (size_t i = 0; i < h.fields.size(); ++i) h.point_step += std::int64_t(h.sizes[i]) * h.counts[i];
+}
+
+// Parses and checks the header and the payload size. PCL's own reader would print and
+// sometimes read past a truncated payload; this gives one clear error instead.
+// The header alone, checked (keys, field layout, declared sizes within the limits); in is left
+// at the DATA line's end.
+PcdHeader readPcdHeader(const std::string& path, const InputLimits& limits, std::ifstream& in) {
+  PcdHeader h = readHeaderLines(path, limits, in);
+  checkHeaderLayout(path, limits, h);
   return h;
 }
 
