@@ -104,10 +104,6 @@ double recallByOverlap(const std::vector<std::vector<Detection2D>>& pred, const 
 void fragmentsAndMerges(const std::vector<std::vector<Detection2D>>& pred, const std::vector<std::vector<Box>>& truth,
                         double threshold, size_t* fragments, size_t* merges) {
   *fragments = *merges = 0;
-  auto inter = [](const Box& a, const Box& b) {
-    return std::max(0.0, std::min(a.x1, b.x1) - std::max(a.x0, b.x0)) *
-           std::max(0.0, std::min(a.y1, b.y1) - std::max(a.y0, b.y0));
-  };
   for (size_t i = 0; i < truth.size(); ++i)
     for (const auto& d : pred[i]) {
       if (d.score < threshold) continue;
@@ -115,7 +111,7 @@ void fragmentsAndMerges(const std::vector<std::vector<Detection2D>>& pred, const
       int covered = 0;
       for (const Box& t : truth[i]) {
         best = std::max(best, iou(d.box_px, t));
-        const double in = inter(d.box_px, t);
+        const double in = intersectionArea(d.box_px, t);
         inside = std::max(inside, in / std::max(d.box_px.area(), 1e-9));
         covered += in >= 0.5 * t.area();
       }

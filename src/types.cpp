@@ -103,11 +103,15 @@ FruitStatus parseFruitStatus(const std::string& n) {
   throw Error("unknown fruit status '" + n + "' (known: " + known + ")");
 }
 
-double iou(const Box& a, const Box& b) {
+double intersectionArea(const Box& a, const Box& b) {
   const double ix = std::min(a.x1, b.x1) - std::max(a.x0, b.x0);
   const double iy = std::min(a.y1, b.y1) - std::max(a.y0, b.y0);
-  if (ix <= 0 || iy <= 0) return 0.0;
-  const double inter = ix * iy;
+  return ix > 0 && iy > 0 ? ix * iy : 0.0;
+}
+
+double iou(const Box& a, const Box& b) {
+  const double inter = intersectionArea(a, b);
+  if (inter <= 0) return 0.0;
   const double uni = a.area() + b.area() - inter;
   return uni > 0 ? inter / uni : 0.0;
 }

@@ -43,6 +43,7 @@ struct Box {
   double area() const { return width() > 0 && height() > 0 ? width() * height() : 0.0; }
   Eigen::Vector2d center() const { return {(x0 + x1) / 2, (y0 + y1) / 2}; }
 };
+double intersectionArea(const Box& a, const Box& b);  // square pixels; 0 when they do not overlap
 double iou(const Box& a, const Box& b);
 
 struct Detection2D {
