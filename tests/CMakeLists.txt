@@ -28,6 +28,7 @@ pomona_test(test_fit)
 pomona_test(test_pipeline)
 pomona_test(test_detect)
 pomona_test(test_cluster)
+target_include_directories(test_cluster PRIVATE ${PROJECT_SOURCE_DIR}/src)  # the private kd-tree
 pomona_test(test_map)
 pomona_test(test_plan)
 pomona_test(test_fusion)

@@ -6,7 +6,7 @@
 #include <random>
 
 #include "pomona/cluster/dbscan.hpp"
-#include "pomona/cluster/kdtree.hpp"
+#include "cluster/kdtree.hpp"
 #include "pomona/error.hpp"
 
 using namespace pomona;

@@ -10,7 +10,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "pomona/cluster/dbscan.hpp"
-#include "pomona/cluster/kdtree.hpp"
+#include "cluster/kdtree.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::cloud3d {

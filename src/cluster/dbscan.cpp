@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "pomona/cluster/kdtree.hpp"
+#include "cluster/kdtree.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::cluster {

@@ -1,4 +1,4 @@
-#include "pomona/cluster/kdtree.hpp"
+#include "cluster/kdtree.hpp"
 
 #include <algorithm>
 #include <queue>

@@ -1,5 +1,6 @@
 #pragma once
 // A static 3D kd-tree over a point set (indices into it): k-nearest and radius queries.
+// Private to the library (DBSCAN, the 3D apple finder); the tests reach it through src/.
 // Built once in O(n log n); the points must outlive the tree.
 #include <vector>
 
