@@ -88,15 +88,6 @@ io::HandEyeImageSet loadHandEyeInputs(const PoseFileArgs& a, const std::vector<i
   return in;
 }
 
-// Poses as CSV rows (T_base_gripper, metres, quaternion x y z w), to paste into a poses file.
-std::string poseRow(const std::string& image, const Pose& T) {
-  const Eigen::Quaterniond q(T.linear());
-  char row[320];
-  std::snprintf(row, sizeof row, "%s,%.6f,%.6f,%.6f,%.8f,%.8f,%.8f,%.8f", image.c_str(), T.translation().x(),
-                T.translation().y(), T.translation().z(), q.x(), q.y(), q.z(), q.w());
-  return row;
-}
-
 // "x,y,z[,rx,ry,rz]": translation in metres, rotation vector in radians.
 // Comma-separated finite numbers; `form` says what was expected, for the error.
 std::vector<double> parseNumberList(const std::string& text, const std::string& flag, const std::string& form) {
@@ -147,7 +138,7 @@ void printSuggestedPoses(const std::vector<calib::HandEyeView>& views, const cal
     for (size_t k = 0; k < next.size(); ++k) {
       char name[32];
       std::snprintf(name, sizeof name, "next_%02zu.png", k + 1);
-      std::cout << poseRow(name, next[k].T_base_gripper) << "   # sigma t " << std::setprecision(2)
+      std::cout << io::posesCsvRow({name, next[k].T_base_gripper}) << "   # sigma t " << std::setprecision(2)
                 << next[k].sigma_translation_m.norm() * 1000 << " mm, r " << std::setprecision(3)
                 << next[k].sigma_rotation_rad.norm() * 180 / M_PI << " deg\n";
     }

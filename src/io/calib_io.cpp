@@ -144,16 +144,19 @@ void writeHandEye(cv::FileStorage& fs, const calib::HandEyeResult& r) {
 
 }  // namespace
 
+std::string posesCsvRow(const RobotPose& p) {
+  const Eigen::Quaterniond q(p.T_base_gripper.linear());
+  const Eigen::Vector3d t = p.T_base_gripper.translation();
+  std::ostringstream row;
+  row << std::setprecision(10) << p.image << "," << t.x() << "," << t.y() << "," << t.z() << "," << q.x() << ","
+      << q.y() << "," << q.z() << "," << q.w();
+  return row.str();
+}
+
 void writePosesCsv(const std::string& path, const std::vector<RobotPose>& poses) {
-  std::ostringstream csv;
-  csv << "image,tx,ty,tz,qx,qy,qz,qw\n" << std::setprecision(10);
-  for (const RobotPose& p : poses) {
-    const Eigen::Quaterniond q(p.T_base_gripper.linear());
-    const Eigen::Vector3d t = p.T_base_gripper.translation();
-    csv << p.image << "," << t.x() << "," << t.y() << "," << t.z() << "," << q.x() << "," << q.y() << "," << q.z()
-        << "," << q.w() << "\n";
-  }
-  writeTextFileAtomically(path, csv.str(), "poses file");
+  std::string csv = "image,tx,ty,tz,qx,qy,qz,qw\n";
+  for (const RobotPose& p : poses) csv += posesCsvRow(p) + "\n";
+  writeTextFileAtomically(path, csv, "poses file");
 }
 
 void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& r) {

@@ -33,6 +33,8 @@ std::vector<RobotPose> readPosesCsv(const std::string& path, const InputLimits& 
 // Rows image,tx,ty,tz,qx,qy,qz,qw (T_base_gripper, metres, quaternion x y z w; 10 significant
 // digits), the layout readPosesCsv reads; through a temporary file, renamed.
 void writePosesCsv(const std::string& path, const std::vector<RobotPose>& poses);
+// One such row, no newline (what `calibrate handeye --suggest` prints to paste into the file).
+std::string posesCsvRow(const RobotPose& pose);
 
 void writeHandEyeYaml(const std::string& path, const calib::HandEyeResult& result);
 // The camera-to-arm transform of a result file: T_gripper_camera (eye-in-hand) or
