@@ -1,8 +1,11 @@
 #include "pomona/harvest.hpp"
 
 #include "pomona/error.hpp"
+#include "util/index.hpp"
 
 namespace pomona {
+
+using util::item;
 
 bool HarvestOptions::IsValid(std::string* why) const {
   std::string w;
@@ -44,9 +47,9 @@ std::vector<plan::ApproachResult> replay(const std::vector<plan::FruitSphere>& f
     std::vector<plan::FruitSphere> remaining;
     for (size_t k = 0; k < fruits.size(); ++k)
       if (!picked[k] && static_cast<int>(k) != i) remaining.push_back(fruits[k]);
-    out.push_back(plan::checkApproach(voxels[static_cast<size_t>(i)], remaining, o));
+    out.push_back(plan::checkApproach(item(voxels, i), remaining, o));
     n_blocked += !out.back().clear;
-    picked[static_cast<size_t>(i)] = true;
+    item(picked, i) = true;
   }
   if (blocked) *blocked = n_blocked;
   return out;
@@ -91,9 +94,8 @@ HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, con
   const cluster::DbscanResult db = cluster::dbscan(centres, o.cluster);
   h.clusters.resize(static_cast<size_t>(db.n_clusters));
   for (size_t k = 0; k < located.size(); ++k) {
-    fruits[static_cast<size_t>(located[k])].cluster = db.labels[k];
-    if (db.labels[k] >= 0)
-      h.clusters[static_cast<size_t>(db.labels[k])].push_back(fruits[static_cast<size_t>(located[k])].id);
+    item(fruits, located[k]).cluster = db.labels[k];
+    if (db.labels[k] >= 0) item(h.clusters, db.labels[k]).push_back(item(fruits, located[k]).id);
   }
   // Corridors with every fruit present; precedence where only fruits block.
   std::vector<plan::PickTarget> targets(located.size());
@@ -106,7 +108,7 @@ HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, con
       if (j != k) others.push_back(fs[j]);
     const plan::ApproachResult a = plan::checkApproach(voxels[k], others, o.approach);
     plan::PickTarget& t = targets[k];
-    const Fruit& f = fruits[static_cast<size_t>(located[k])];
+    const Fruit& f = item(fruits, located[k]);
     t.id = f.id;
     t.position_m = *f.center_m;
     t.cluster = db.labels[k];
@@ -123,17 +125,17 @@ HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, con
       for (const std::string& id : a.fruit_only_blockers)
         for (size_t j = 0; j < fs.size(); ++j)
           if (fs[j].id == id) t.pick_after.push_back(static_cast<int>(j));
-    h.approaches[static_cast<size_t>(located[k])] = a;
-    setApproach(fruits[static_cast<size_t>(located[k])], a);
+    item(h.approaches, located[k]) = a;
+    setApproach(item(fruits, located[k]), a);
   }
   h.plan = plan::planPicking(targets, o.plan);
   // Map plan indices (into located) back to fruit indices; corridors at pick time.
   const std::vector<plan::ApproachResult> at_pick = replay(fs, voxels, h.plan.order, o.approach, &h.blocked_chosen);
   for (size_t r = 0; r < h.plan.order.size(); ++r) {
-    const int fi = located[static_cast<size_t>(h.plan.order[r])];
-    fruits[static_cast<size_t>(fi)].pick_rank = static_cast<int>(r);
-    setApproach(fruits[static_cast<size_t>(fi)], at_pick[r]);
-    h.approaches[static_cast<size_t>(fi)] = at_pick[r];
+    const int fi = item(located, h.plan.order[r]);
+    item(fruits, fi).pick_rank = static_cast<int>(r);
+    setApproach(item(fruits, fi), at_pick[r]);
+    item(h.approaches, fi) = at_pick[r];
     h.plan.order[r] = fi;
   }
   h.targets = std::move(targets);

@@ -12,8 +12,11 @@
 #include "pomona/cluster/dbscan.hpp"
 #include "cluster/kdtree.hpp"
 #include "pomona/error.hpp"
+#include "util/index.hpp"
 
 namespace pomona::cloud3d {
+
+using util::item;
 
 namespace {
 
@@ -91,7 +94,7 @@ bool coversMoreThanABand(const std::vector<Eigen::Vector3d>& pts, const std::vec
   Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
   int n = 0;
   for (int i : idx) {
-    const Eigen::Vector3d d = pts[static_cast<size_t>(i)] - c;
+    const Eigen::Vector3d d = item(pts, i) - c;
     if (!(d.norm() > 0)) continue;
     m += d.normalized() * d.normalized().transpose();
     ++n;
@@ -133,7 +136,7 @@ double sphereCoverage(const std::vector<Eigen::Vector3d>& points, const std::vec
   const auto& dirs = fibonacciDirections();
   std::vector<char> hit(dirs.size(), 0);
   for (int i : idx) {
-    const Eigen::Vector3d d = points[static_cast<size_t>(i)] - c;
+    const Eigen::Vector3d d = item(points, i) - c;
     if (!(d.norm() > 0)) continue;
     size_t best = 0;
     double best_dot = -2;
@@ -199,7 +202,7 @@ Votes localVotes(const std::vector<Eigen::Vector3d>& p, const cluster::KdTree3& 
     if (!fit::fitSphereAlgebraic(p, nb, &s)) continue;
     if (s.radius < 0.7 * o.min_radius_m || s.radius > 1.3 * o.max_radius_m) continue;
     double sq = 0;
-    for (int k : nb) sq += std::pow((p[static_cast<size_t>(k)] - s.center).norm() - s.radius, 2);
+    for (int k : nb) sq += std::pow((item(p, k) - s.center).norm() - s.radius, 2);
     v.centre.push_back(s.center);
     v.radius.push_back(s.radius);
     v.rms.push_back(std::sqrt(sq / static_cast<double>(nb.size())));
@@ -218,8 +221,8 @@ std::optional<Found> fitCandidate(const std::vector<Eigen::Vector3d>& p, const c
                                   const FindApplesOptions& o) {
   std::vector<double> cx, cy, cz, rr;
   for (int k : members) {
-    const Eigen::Vector3d& c = votes.centre[static_cast<size_t>(k)];
-    cx.push_back(c.x()), cy.push_back(c.y()), cz.push_back(c.z()), rr.push_back(votes.radius[static_cast<size_t>(k)]);
+    const Eigen::Vector3d& c = item(votes.centre, k);
+    cx.push_back(c.x()), cy.push_back(c.y()), cz.push_back(c.z()), rr.push_back(item(votes.radius, k));
   }
   const Eigen::Vector3d c0(median(cx), median(cy), median(cz));
   const double r0 = median(rr);
@@ -231,7 +234,7 @@ std::optional<Found> fitCandidate(const std::vector<Eigen::Vector3d>& p, const c
   tree.radius(c0, outer, &nb);
   std::vector<Eigen::Vector3d> pts;
   for (int k : nb)
-    if ((p[static_cast<size_t>(k)] - c0).norm() > 0.5 * r0) pts.push_back(p[static_cast<size_t>(k)]);
+    if ((item(p, k) - c0).norm() > 0.5 * r0) pts.push_back(item(p, k));
   fit::SphereFitResult f = fit::fitSphere(pts, fo);
   if (f.status != fit::SphereFitStatus::ok) return std::nullopt;
   const double cov = sphereCoverage(pts, f.inliers, f.sphere.center);
@@ -242,7 +245,7 @@ std::optional<Found> fitCandidate(const std::vector<Eigen::Vector3d>& p, const c
   const double r = f.sphere.radius, t = fo.inlier_sigmas * fo.point_noise_m + fo.inlier_floor_m;
   tree.radius(f.sphere.center, 1.35 * r, &nb);
   size_t outside = 0;
-  for (int k : nb) outside += (p[static_cast<size_t>(k)] - f.sphere.center).norm() > r + 2 * t;
+  for (int k : nb) outside += (item(p, k) - f.sphere.center).norm() > r + 2 * t;
   if (static_cast<double>(outside) > o.max_outside_ratio * f.n_inliers) return std::nullopt;
   return Found{std::move(f), cov};
 }
@@ -315,7 +318,7 @@ FindApplesResult findApples(const PointCloud& cloud, const FindApplesOptions& o)
   res.candidates = groups.n_clusters;
   std::vector<std::vector<int>> members(static_cast<size_t>(groups.n_clusters));
   for (size_t k = 0; k < votes.centre.size(); ++k)
-    if (groups.labels[k] >= 0) members[static_cast<size_t>(groups.labels[k])].push_back(static_cast<int>(k));
+    if (groups.labels[k] >= 0) item(members, groups.labels[k]).push_back(static_cast<int>(k));
   fit::SphereFitOptions fo;
   fo.residual = fit::SphereResidual::kOrthogonal;
   fo.point_noise_m = res.point_noise_m;
