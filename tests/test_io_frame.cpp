@@ -9,6 +9,7 @@
 
 #include "pomona/error.hpp"
 #include "pomona/io/batch_inputs.hpp"
+#include "pomona/io/image_file.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 #include "pomona/io/yolo_labels.hpp"
 #include "test_util.hpp"
@@ -55,6 +56,31 @@ TEST(FrameDir, RoundTripIsBitExact) {
   EXPECT_DOUBLE_EQ(g.intrinsics.fx, 30);
   EXPECT_DOUBLE_EQ(g.intrinsics.cy, 11.5);
   EXPECT_EQ(g.intrinsics.width, 32);
+}
+
+// io/image_file: the in-memory encodings decode to what went in (PNG exactly; JPEG scaled down
+// to the width asked for, never up), and an unreadable file reads as an empty image where a
+// report only wants to show it missing.
+TEST(ImageFile, EncodingsRoundTrip) {
+  const std::string dir = test::scratch("image_file");
+  const ColorImage im = smallFrame().color;
+  const std::vector<std::uint8_t> png = io::encodePng(im);
+  test::writeBytes(dir + "/a.png", std::string(png.begin(), png.end()));
+  EXPECT_EQ(io::readColorImage(dir + "/a.png").bgr, im.bgr);
+  const std::vector<std::uint8_t> small = io::encodeJpeg(im, 16), same = io::encodeJpeg(im, 100);
+  test::writeBytes(dir + "/s.jpg", std::string(small.begin(), small.end()));
+  test::writeBytes(dir + "/t.jpg", std::string(same.begin(), same.end()));
+  const ColorImage s = io::readColorImage(dir + "/s.jpg"), t = io::readColorImage(dir + "/t.jpg");
+  EXPECT_EQ(s.width, 16);
+  EXPECT_EQ(s.height, 12);
+  EXPECT_EQ(t.width, 32);
+  EXPECT_THROW(io::encodePng(ColorImage{}), Error);
+  EXPECT_THROW(io::encodeJpeg(im, 0), Error);
+  test::writeBytes(dir + "/bad.png", "not a png");
+  EXPECT_TRUE(io::readColorImageOrEmpty(dir + "/bad.png").empty());
+  EXPECT_TRUE(io::readColorImageOrEmpty(dir + "/missing.png").empty());
+  expectError([&] { io::writeColorImage(dir + "/a.unknown", im); }, {"a.unknown", "cannot write colour image"});
+  EXPECT_FALSE(std::filesystem::exists(dir + "/a.unknown"));
 }
 
 TEST(FrameDir, DistortionAndScaleSurvive) {

@@ -12,6 +12,7 @@
 #include <pcl/conversions.h>
 
 #include "pomona/error.hpp"
+#include "pomona/io/ply_mesh.hpp"
 #include "pomona/io/rgbd_frame.hpp"
 #include "pomona/report/annotate.hpp"
 #include "pomona/report/html_report.hpp"
@@ -201,4 +202,28 @@ TEST(Ply, PclReadsTheCloudAndOutwardSphereMeshes) {
     EXPECT_NEAR((v(0) - c).norm(), fr.fruits[sphere].radius_m, 1e-6);
   }
   EXPECT_THROW(report::writeApplesPly(d + "/b.ply", {fr}, &cloud, {report::PlyFrame::kBase}), Error);
+}
+
+// io/ply_mesh: the byte layout on its own (one vertex is 19 bytes, one face 13), and meshes it
+// cannot write faithfully refused before a file is made.
+TEST(Ply, MeshBytesAndRefusals) {
+  io::PlyMesh m;
+  m.comment = "three points";
+  m.vertices = {{0, 0, 1, 255, 0, 0, 0}, {1, 0, 1, 0, 255, 0, 0}, {0, 1, 1, 0, 0, 255, 2}};
+  m.faces = {{0, 1, 2}};
+  const std::string bytes = io::plyBytes(m);
+  const size_t header = bytes.find("end_header\n") + 11;
+  ASSERT_NE(header, std::string::npos + 11);
+  EXPECT_NE(bytes.find("comment three points\nelement vertex 3\n"), std::string::npos);
+  EXPECT_EQ(bytes.size() - header, 3 * 19 + 13u);
+  EXPECT_EQ(static_cast<unsigned char>(bytes[header + 12]), 255);  // the first vertex's red
+  const std::string d = test::scratch("report_ply_bad");
+  io::PlyMesh bad = m;
+  bad.faces = {{0, 1, 3}};
+  EXPECT_NE(test::errorOf([&] { io::writePly(d + "/bad.ply", bad); }).find("outside the 3 vertices"),
+            std::string::npos);
+  bad = m;
+  bad.comment = "two\nlines";
+  EXPECT_NE(test::errorOf([&] { io::writePly(d + "/bad.ply", bad); }).find("one line"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(d + "/bad.ply"));
 }

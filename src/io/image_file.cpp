@@ -124,8 +124,7 @@ ColorImage readColorImage(const std::string& path, const InputLimits& limits) {
 
 void writeColorImage(const std::string& path, const ColorImage& image) {
   if (image.empty()) throw Error(path + ": refusing to write an empty colour image");
-  writeImage(path, cv::Mat(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data())),
-             "colour image");
+  writeImage(path, wrap(image), "colour image");
 }
 
 DepthImage readDepthPng(const std::string& path, double scale_m, const InputLimits& limits) {
