@@ -46,11 +46,50 @@ TEST(FruitTracker, DistinctApplesAreNeverMerged) {
   const int a = t.update({obs({0, 0, 1}, 0.05)}, 0).at(0);
   const int b = t.update({obs({0.06, 0, 1}, 0.05)}, 1).at(0);
   EXPECT_NE(a, b);
-  // Two apples in one frame each keep their own fruit (one-to-one, nearest first).
-  const std::vector<int> ids = t.update({obs({0.059, 0, 1}, 0.002), obs({0.001, 0, 1}, 0.002)}, 2);
+  // Two apples in one frame each keep their own fruit (one-to-one, nearest first): the first fit
+  // is within 1.5 radii of both fruits and takes the nearer, b.
+  const std::vector<int> ids = t.update({obs({0.035, 0, 1}, 0.002), obs({-0.03, 0, 1}, 0.002)}, 2);
   EXPECT_EQ(ids[0], b);
   EXPECT_EQ(ids[1], a);
   EXPECT_EQ(t.fruits().size(), 2u);
+}
+
+TEST(FruitTracker, TwoFitsOfOneAppleInOneFrameShareItsFruit) {
+  // Crowded canopies: a neighbour's box fits the same apple. Two fits 3 mm apart cannot be two
+  // apples: one fruit, one id, fused once (the two fits share the frame's points).
+  fusion::FruitTracker t;
+  const std::vector<int> first = t.update({obs({0, 0, 1}, 0.003), obs({0.003, 0, 1}, 0.002)}, 0);
+  EXPECT_EQ(first[0], first[1]);
+  ASSERT_EQ(t.fruits().size(), 1u);
+  EXPECT_NEAR(t.fruits()[0].center_m.x(), 0.003, 1e-12) << "the more certain fit founds the fruit";
+  const std::vector<int> next = t.update({obs({0.001, 0, 1}, 0.002), obs({0.002, 0, 1}, 0.002)}, 1);
+  EXPECT_EQ(next[0], first[0]);
+  EXPECT_EQ(next[1], first[0]);
+  EXPECT_EQ(t.fruits().size(), 1u);
+  EXPECT_EQ(t.fruits()[0].n_views, 2);
+}
+
+TEST(FruitTracker, FruitsThatFusionBringsTogetherAreMerged) {
+  // Two fruits 6.5 cm apart (more than 1.5 radii), both uncertain; a sure fit between them joins
+  // the nearer, which moves to within 1.5 radii of the other: one apple, one fruit, with the
+  // views of both.
+  fusion::FusionOptions o;
+  o.pose_sigma_m = 0;
+  fusion::FruitTracker t(o);
+  const std::vector<int> ab = t.update({obs({0, 0, 1}, 0.01), obs({0.065, 0, 1}, 0.01)}, 0);
+  ASSERT_NE(ab[0], ab[1]);
+  for (int k = 1; k <= 2; ++k) t.update({obs({0.065, 0, 1}, 0.01)}, k);  // b seen again: more views
+  ASSERT_EQ(t.fruits().size(), 2u);
+  const std::vector<int> ids = t.update({obs({0.024, 0, 1}, 0.0005)}, 3);  // joins a (nearer)
+  ASSERT_EQ(t.fruits().size(), 1u);
+  EXPECT_EQ(ids[0], ab[1]) << "the fruit with more views keeps its id";
+  EXPECT_EQ(t.fruits()[0].n_views, 5);
+  EXPECT_EQ(t.fruits()[0].first_frame, 0);
+  EXPECT_EQ(t.fruits()[0].last_frame, 3);
+  // Fruits that stay 1.5 radii apart are never merged, however uncertain.
+  fusion::FruitTracker u(o);
+  u.update({obs({0, 0, 1}, 0.05), obs({0.0601, 0, 1}, 0.05)}, 0);
+  EXPECT_EQ(u.fruits().size(), 2u);
 }
 
 TEST(FruitTracker, OutlierViewIsDownWeighted) {

@@ -84,6 +84,45 @@ void fuseScalar(double& x, double& sigma, double xo, double sigma_o) {
 
 }  // namespace
 
+const TrackedFruit* FruitTracker::sameApple(const Eigen::Vector3d& c, double r) const {
+  const TrackedFruit* best = nullptr;
+  double best_d = 0;
+  for (const TrackedFruit& f : fruits_) {
+    const double d = (c - f.center_m).norm();
+    if (d < options_.distinct_radii * std::min(r, f.radius_m) && (!best || d < best_d)) best = &f, best_d = d;
+  }
+  return best;
+}
+
+// Fusion moves centres, so two fruits can end up closer than two apples can be: they are one
+// apple (seen through two fits that did not agree at first). The one with fewer views (the
+// later on a tie) joins the other: information-weighted, views and misses added.
+void FruitTracker::mergeSameApples(std::vector<int>* ids) {
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (size_t a = 0; a < fruits_.size() && !merged; ++a)
+      for (size_t b = a + 1; b < fruits_.size() && !merged; ++b) {
+        TrackedFruit &fa = fruits_[a], &fb = fruits_[b];
+        if ((fa.center_m - fb.center_m).norm() >= options_.distinct_radii * std::min(fa.radius_m, fb.radius_m))
+          continue;
+        const bool a_stays = fa.n_views >= fb.n_views;
+        TrackedFruit &keep = a_stays ? fa : fb, &gone = a_stays ? fb : fa;
+        const Eigen::Matrix3d Pk = keep.covariance_m2.inverse(), Pg = gone.covariance_m2.inverse();
+        const Eigen::Matrix3d P = (Pk + Pg).inverse();
+        keep.center_m = P * (Pk * keep.center_m + Pg * gone.center_m);
+        keep.covariance_m2 = (P + P.transpose()) / 2;
+        fuseScalar(keep.radius_m, keep.radius_sigma_m, gone.radius_m, gone.radius_sigma_m);
+        keep.n_views += gone.n_views, keep.n_downweighted += gone.n_downweighted, keep.n_misses += gone.n_misses;
+        keep.first_frame = std::min(keep.first_frame, gone.first_frame);
+        keep.last_frame = std::max(keep.last_frame, gone.last_frame);
+        for (int& id : *ids)
+          if (id == gone.id) id = keep.id;
+        fruits_.erase(fruits_.begin() + static_cast<std::ptrdiff_t>(a_stays ? b : a));
+        merged = true;
+      }
+  }
+}
+
 std::vector<int> FruitTracker::update(const std::vector<FruitObservation>& obs, int frame) {
   for (size_t i = 0; i < obs.size(); ++i) checkObservation(obs[i], i);
   std::vector<int> ids(obs.size(), -1);
@@ -122,8 +161,20 @@ std::vector<int> FruitTracker::update(const std::vector<FruitObservation>& obs, 
     f.last_frame = frame;
   }
   if (!options_.enabled) fruits_.clear();
-  for (size_t i = 0; i < obs.size(); ++i) {
-    if (ids[i] >= 0) continue;
+  // The rest: a fit within distinct_radii of a fruit is that apple even when the fruit already
+  // took another of this frame's fits (in a crowded canopy a neighbour's box can fit the same
+  // apple); it gets that fruit's id and is not fused a second time (it shares the frame's
+  // points and errors). Only a fit with no fruit near founds one, the most certain first.
+  std::vector<size_t> rest;
+  for (size_t i = 0; i < obs.size(); ++i)
+    if (ids[i] < 0) rest.push_back(i);
+  std::stable_sort(rest.begin(), rest.end(),
+                   [&](size_t a, size_t b) { return obs[a].covariance_m2.trace() < obs[b].covariance_m2.trace(); });
+  for (size_t i : rest) {
+    if (const TrackedFruit* same = options_.enabled ? sameApple(obs[i].center_m, obs[i].radius_m) : nullptr) {
+      ids[i] = same->id;
+      continue;
+    }
     TrackedFruit f;
     f.id = next_id_++;
     f.center_m = obs[i].center_m;
@@ -135,6 +186,7 @@ std::vector<int> FruitTracker::update(const std::vector<FruitObservation>& obs, 
     fruits_.push_back(f);
     ids[i] = f.id;
   }
+  if (options_.enabled) mergeSameApples(&ids);
   return ids;
 }
 

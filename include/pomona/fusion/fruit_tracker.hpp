@@ -5,7 +5,10 @@
 // Association is geometric first: two distinct apples cannot interpenetrate, so their centres
 // are at least r1 + r2 > 2 r_min apart, and an observation whose centre lies within
 // distinct_radii * r_min (1.5 < 2) of a known fruit can only be that fruit. Within a frame the
-// pairing is one-to-one, nearest (in Mahalanobis distance) first.
+// pairing is one-to-one, nearest (in Mahalanobis distance) first; a second fit of the same
+// frame within that distance of a fruit is the same apple (two boxes fitted one apple) and takes
+// its id without being fused. So no two fruits are ever that close: fruits that fusion brings
+// closer are merged into the one with more views.
 // Fusion is information-weighted (the product of the Gaussians):
 //   P = (P_f^-1 + R^-1)^-1,  c = P (P_f^-1 c_f + R^-1 c_o),
 // with R the fit's covariance plus pose_sigma_m^2 per axis. An observation whose Mahalanobis
@@ -73,6 +76,10 @@ class FruitTracker {
   void clear();
 
  private:
+  const TrackedFruit* sameApple(const Eigen::Vector3d& center_m,
+                                double radius_m) const;  // nearest within distinct_radii
+  void mergeSameApples(std::vector<int>* ids);
+
   FusionOptions options_;
   std::vector<TrackedFruit> fruits_;
   int next_id_ = 0;
