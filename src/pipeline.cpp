@@ -261,26 +261,42 @@ void Pipeline::fuse(Scene& s, const OrganizedCloud& cloud, const Intrinsics& K) 
   const std::vector<int> ids = tracker_->update(obs, s.frame);
   s.fruit_ids.assign(s.fruits.size(), -1);
   for (size_t k = 0; k < ids.size(); ++k) s.fruit_ids[obs_fruit[k]] = ids[k];
-  // Known fruits this frame should have seen: in front of the camera, inside the image, with the
-  // depth at the centre's pixel not in front of the fruit's near surface (nothing occludes it).
+  // Known fruits this frame should have seen: in front of the camera, and over at least half of
+  // the sampled pixels of its disc (the centre and eight around it at half its radius) with
+  // valid depth, nothing in front of its surface there: a fruit hidden behind another apple or
+  // a leaf takes no miss. (The centre pixel alone kept phantom fits whose centre lies behind a
+  // real apple they overlap.)
   const Pose T_camera_world = s.T_world_camera.inverse();
+  const Eigen::Vector3d axis_z = T_camera_world.linear().row(2).transpose();
+  const double sp = config_.fusion.pose_sigma_m;
   std::vector<int> missed;
   for (const fusion::TrackedFruit& k : tracker_->fruits()) {
     if (k.last_frame == s.frame) continue;
     const Eigen::Vector3d c = T_camera_world * k.center_m;
     if (c.z() <= k.radius_m) continue;
     const Eigen::Vector2d px = K.project(c);
-    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
-    if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
-    const size_t i = cloud.index(u, v);
-    if (!cloud.valid(i)) continue;
-    // Occluded: a surface in front of the near side by more than 3 sigma of the depth noise,
-    // the fruit's own position and the pose error together.
-    const double near_z = c.z() - k.radius_m, sd = s.depth_noise.sigma(near_z), sp = config_.fusion.pose_sigma_m;
-    const Eigen::Vector3d axis_z = T_camera_world.linear().row(2).transpose();
-    const double sz2 = axis_z.dot(k.covariance_m2 * axis_z);
-    if (cloud.xyz[i].z() < near_z - 3 * std::sqrt(sd * sd + sp * sp + std::max(0.0, sz2))) continue;
-    missed.push_back(k.id);
+    const double r_px = K.fx * k.radius_m / c.z();
+    const double sz2 = std::max(0.0, axis_z.dot(k.covariance_m2 * axis_z));
+    int valid = 0, occluded = 0;
+    for (int j = -1; j < 8; ++j) {
+      const Eigen::Vector2d q =
+          j < 0 ? px : px + 0.5 * r_px * Eigen::Vector2d(std::cos(j * M_PI / 4), std::sin(j * M_PI / 4));
+      const int u = static_cast<int>(std::lround(q.x())), v = static_cast<int>(std::lround(q.y()));
+      if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
+      const size_t i = cloud.index(u, v);
+      if (!cloud.valid(i)) continue;
+      // Depth of the sphere's near surface along this pixel's ray (the centre's near side where
+      // the ray misses it).
+      const Eigen::Vector3d d = K.ray(q).normalized();
+      const double b = d.dot(c), disc = b * b - (c.squaredNorm() - k.radius_m * k.radius_m);
+      const double near_z = disc > 0 ? (b - std::sqrt(disc)) * d.z() : c.z() - k.radius_m;
+      // Occluded: a surface in front of it by more than 3 sigma of the depth noise, the fruit's
+      // own position and the pose error together.
+      const double sd = s.depth_noise.sigma(near_z);
+      ++valid;
+      occluded += cloud.xyz[i].z() < near_z - 3 * std::sqrt(sd * sd + sp * sp + sz2);
+    }
+    if (valid > 0 && 2 * occluded <= valid) missed.push_back(k.id);
   }
   tracker_->miss(missed);
 }
