@@ -261,11 +261,10 @@ void Pipeline::fuse(Scene& s, const OrganizedCloud& cloud, const Intrinsics& K) 
   const std::vector<int> ids = tracker_->update(obs, s.frame);
   s.fruit_ids.assign(s.fruits.size(), -1);
   for (size_t k = 0; k < ids.size(); ++k) s.fruit_ids[obs_fruit[k]] = ids[k];
-  // Known fruits this frame should have seen: in front of the camera, and over at least half of
-  // the sampled pixels of its disc (the centre and eight around it at half its radius) with
-  // valid depth, nothing in front of its surface there: a fruit hidden behind another apple or
-  // a leaf takes no miss. (The centre pixel alone kept phantom fits whose centre lies behind a
-  // real apple they overlap.)
+  // Known fruits this frame should have seen: in front of the camera, the centre inside the
+  // image, and over at least half of the sampled pixels of its disc (the centre and eight around it at half its radius)
+  // with valid depth, nothing in front of its surface there: a fruit hidden behind another apple or a leaf takes no
+  // miss. (The centre pixel alone kept phantom fits whose centre lies behind a real apple they overlap.)
   const Pose T_camera_world = s.T_world_camera.inverse();
   const Eigen::Vector3d axis_z = T_camera_world.linear().row(2).transpose();
   const double sp = config_.fusion.pose_sigma_m;
@@ -275,6 +274,7 @@ void Pipeline::fuse(Scene& s, const OrganizedCloud& cloud, const Intrinsics& K) 
     const Eigen::Vector3d c = T_camera_world * k.center_m;
     if (c.z() <= k.radius_m) continue;
     const Eigen::Vector2d px = K.project(c);
+    if (!(px.x() >= -0.5 && px.y() >= -0.5 && px.x() < K.width - 0.5 && px.y() < K.height - 0.5)) continue;
     const double r_px = K.fx * k.radius_m / c.z();
     const double sz2 = std::max(0.0, axis_z.dot(k.covariance_m2 * axis_z));
     int valid = 0, occluded = 0;
