@@ -16,10 +16,11 @@
 // scaled by d^2 / gate_chi2 (a Huber-type weight), so a bad fit pulls little and a bad first
 // view cannot lock the fruit out of later, better ones.
 // A fruit the camera should have seen but that no observation joined takes a miss (the caller
-// decides what "should have seen" means: Pipeline asks that it project into the image with
-// nothing in front of it). A fruit with at least drop_after_misses misses, and more misses than
-// views, is dropped: a bad fit that made a phantom fruit beside the real one is seen once and
-// then missed, while a real fruit seen in most frames stays through an occasional miss.
+// decides what "should have seen" means: Pipeline asks that its centre project into the image
+// and nothing stand in front of at least half of its disc). A fruit with at least
+// drop_after_misses misses, and more misses than views, is dropped: a bad fit that made a
+// phantom fruit beside the real one is seen once and then missed, while a real fruit seen in
+// most frames stays through an occasional miss.
 #include <string>
 #include <vector>
 
