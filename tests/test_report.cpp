@@ -212,8 +212,9 @@ TEST(Ply, MeshBytesAndRefusals) {
   m.vertices = {{0, 0, 1, 255, 0, 0, 0}, {1, 0, 1, 0, 255, 0, 0}, {0, 1, 1, 0, 0, 255, 2}};
   m.faces = {{0, 1, 2}};
   const std::string bytes = io::plyBytes(m);
-  const size_t header = bytes.find("end_header\n") + 11;
-  ASSERT_NE(header, std::string::npos + 11);
+  const size_t end = bytes.find("end_header\n");
+  ASSERT_NE(end, std::string::npos);
+  const size_t header = end + 11;
   EXPECT_NE(bytes.find("comment three points\nelement vertex 3\n"), std::string::npos);
   EXPECT_EQ(bytes.size() - header, 3 * 19 + 13u);
   EXPECT_EQ(static_cast<unsigned char>(bytes[header + 12]), 255);  // the first vertex's red
