@@ -82,6 +82,15 @@ void fuseScalar(double& x, double& sigma, double xo, double sigma_o) {
   sigma = std::sqrt(1 / (a + b));
 }
 
+// Information-weighted product of two Gaussians (the centre): P = (P^-1 + R^-1)^-1,
+// c = P (P^-1 c + R^-1 c_o).
+void fuseCentre(Eigen::Vector3d& c, Eigen::Matrix3d& P, const Eigen::Vector3d& co, const Eigen::Matrix3d& R) {
+  const Eigen::Matrix3d Pi = P.inverse(), Ri = R.inverse();
+  const Eigen::Matrix3d F = (Pi + Ri).inverse();
+  c = F * (Pi * c + Ri * co);
+  P = (F + F.transpose()) / 2;
+}
+
 }  // namespace
 
 const TrackedFruit* FruitTracker::sameApple(const Eigen::Vector3d& c, double r) const {
@@ -107,10 +116,7 @@ void FruitTracker::mergeSameApples(std::vector<int>* ids) {
           continue;
         const bool a_stays = fa.n_views >= fb.n_views;
         TrackedFruit &keep = a_stays ? fa : fb, &gone = a_stays ? fb : fa;
-        const Eigen::Matrix3d Pk = keep.covariance_m2.inverse(), Pg = gone.covariance_m2.inverse();
-        const Eigen::Matrix3d P = (Pk + Pg).inverse();
-        keep.center_m = P * (Pk * keep.center_m + Pg * gone.center_m);
-        keep.covariance_m2 = (P + P.transpose()) / 2;
+        fuseCentre(keep.center_m, keep.covariance_m2, gone.center_m, gone.covariance_m2);
         fuseScalar(keep.radius_m, keep.radius_sigma_m, gone.radius_m, gone.radius_sigma_m);
         keep.n_views += gone.n_views, keep.n_downweighted += gone.n_downweighted, keep.n_misses += gone.n_misses;
         keep.first_frame = std::min(keep.first_frame, gone.first_frame);
@@ -152,10 +158,7 @@ std::vector<int> FruitTracker::update(const std::vector<FruitObservation>& obs, 
       radius_sigma *= std::sqrt(d2 / options_.gate_chi2);
       ++f.n_downweighted;
     }
-    const Eigen::Matrix3d Pi = f.covariance_m2.inverse(), Ri = R.inverse();
-    const Eigen::Matrix3d P = (Pi + Ri).inverse();
-    f.center_m = P * (Pi * f.center_m + Ri * obs[i].center_m);
-    f.covariance_m2 = (P + P.transpose()) / 2;
+    fuseCentre(f.center_m, f.covariance_m2, obs[i].center_m, R);
     fuseScalar(f.radius_m, f.radius_sigma_m, obs[i].radius_m, radius_sigma);
     ++f.n_views;
     f.last_frame = frame;
