@@ -122,37 +122,59 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
     LocalizeOptions preset, fallback;
     preset.fit.depth_noise = sensorPreset(cam_name).noise;
     fallback.fit.depth_noise = cloud::estimateDepthNoise(cloud, DepthNoise{}).noise;
+    // The frame's detections: every truth box with some visible fruit (the per-frame box
+    // alignment learns from all of them); scored: those in range and up to 60 % hidden.
+    std::vector<Detection2D> dets;
+    std::vector<const sim::AppleTruth*> scored;
     for (const auto& t : r.truth) {
-      if (t.visible_px < 20 || 1 - t.visible_fraction > 0.6 || t.center_m.z() < 0.4 || t.center_m.z() > 1.2) continue;
+      if (t.visible_px < 20) continue;
       Detection2D det;
       det.box_px = t.box_px;
       det.id = t.id;
-      auto record = [&](int m, bool ok, const Eigen::Vector3d& c, double radius, const Eigen::Vector3d& sigma,
-                        double ms) {
-        Sample smp;
-        smp.ok = ok, smp.ms = ms;
-        if (ok) smp.err = c - t.center_m, smp.diam_err = 2 * (radius - t.radius_m), smp.sigma = sigma;
-        out[static_cast<size_t>(m)].add(smp);
-      };
-      int m = 0;
-      for (const LocalizeOptions* lo : {&preset, &fallback}) {
-        const auto t0 = Clock::now();
-        const Fruit f = localizeFruit(cloud, K, det, *lo);
-        const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-        record(m++, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m,
-               ms);
-        if (g_dump && m == 1) {
+      dets.push_back(det);
+      const bool in_range = 1 - t.visible_fraction <= 0.6 && t.center_m.z() >= 0.4 && t.center_m.z() <= 1.2;
+      scored.push_back(in_range ? &t : nullptr);
+    }
+    auto record = [&](int m, const sim::AppleTruth& t, bool ok, const Eigen::Vector3d& c, double radius,
+                      const Eigen::Vector3d& sigma, double ms) {
+      Sample smp;
+      smp.ok = ok, smp.ms = ms;
+      if (ok) smp.err = c - t.center_m, smp.diam_err = 2 * (radius - t.radius_m), smp.sigma = sigma;
+      out[static_cast<size_t>(m)].add(smp);
+    };
+    int m = 0;
+    for (const LocalizeOptions* lo : {&preset, &fallback}) {
+      const auto t0 = Clock::now();
+      const std::vector<Fruit> fruits = localizeFruits(cloud, K, dets, *lo);
+      const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count() /
+                        static_cast<double>(std::max<size_t>(1, dets.size()));
+      for (size_t i = 0; i < dets.size(); ++i) {
+        if (!scored[i]) continue;
+        const sim::AppleTruth& t = *scored[i];
+        const Fruit& f = fruits[i];
+        record(m, t, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m,
+               f.center_sigma_m, ms);
+        if (g_dump && m == 0) {
           const Eigen::Vector3d e = (f.center_m.value_or(Eigen::Vector3d::Zero()) - t.center_m) * 1e3;
-          std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f r %.1f %s dr %.1f err %.1f %.1f %.1f\n",
+          const Box fit_px = f.center_m ? projectedBox(K, {*f.center_m, f.radius_m}) : Box{};
+          const Box true_px = projectedBox(K, {t.center_m, t.radius_m});
+          std::fprintf(stderr,
+                       "%s seed %llu %s z %.2f occ %.2f r %.1f %s dr %.1f err %.1f %.1f %.1f box %.1f %.1f fit %.1f "
+                       "%.1f truth %.1f %.1f\n",
                        cam_name.c_str(), static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(),
                        1 - t.visible_fraction, 1e3 * t.radius_m, toString(f.status).c_str(),
-                       1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z());
+                       1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z(), dets[i].box_px.width(),
+                       dets[i].box_px.height(), fit_px.width(), fit_px.height(), true_px.width(), true_px.height());
         }
       }
-      auto b = fit::baselineHu2023(cloud, K, det.box_px);
-      record(2, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
-      b = fit::baselineAndriyanov2023(cloud, K, det.box_px);
-      record(3, b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
+      ++m;
+    }
+    for (size_t i = 0; i < dets.size(); ++i) {
+      if (!scored[i]) continue;
+      auto b = fit::baselineHu2023(cloud, K, dets[i].box_px);
+      record(2, *scored[i], b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
+      b = fit::baselineAndriyanov2023(cloud, K, dets[i].box_px);
+      record(3, *scored[i], b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
     }
   }
   return out;
@@ -174,7 +196,15 @@ void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
     for (const auto& n : sim::artefactNames()) arts.push_back(n);
     if (!g_artefacts.empty()) arts = g_artefacts;
     for (const auto& a : arts) {
-      const std::vector<Stats> st = artefactRow(cam, sim::artefactsByName(a), scenes, apples, seed);
+      // "a+b": several artefacts together (diagnosis of interactions).
+      std::vector<std::string> parts;
+      for (size_t from = 0;;) {
+        const size_t plus = a.find('+', from);
+        parts.push_back(a.substr(from, plus == std::string::npos ? std::string::npos : plus - from));
+        if (plus == std::string::npos) break;
+        from = plus + 1;
+      }
+      const std::vector<Stats> st = artefactRow(cam, sim::artefactsByNames(parts), scenes, apples, seed);
       for (size_t m = 0; m < st.size(); ++m) {
         const Stats& x = st[m];
         std::printf("| %s | %s | %s | %d | %.1f | %.1f | %.1f | %.1f | %+.1f | %.1f | %.3f | %s |\n", cam.c_str(),
@@ -206,7 +236,7 @@ int main(int argc, char** argv) {
   app.add_flag("--only-artefacts", only_artefacts, "Print the artefact section only");
   app.add_option("--common-error", common_error, "SphereFitOptions::common_error_fraction")->capture_default_str();
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
-  app.add_option("--artefact", g_artefacts, "Artefact rows for these names only (default: none, each, all)")
+  app.add_option("--artefact", g_artefacts, "Artefact rows for these names only (default: none, each, all; a+b = both together)")
       ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   g_dump = dump;

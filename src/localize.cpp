@@ -19,6 +19,16 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = "fit: " + w;
     return false;
   }
+  if (!align.IsValid(&w)) {
+    if (why) *why = "align: " + w;
+    return false;
+  }
+  const BoxAlignment& a = box_alignment;
+  if (!(a.offset_px.allFinite() && a.width_ratio >= 0.5 && a.width_ratio <= 2 && a.height_ratio >= 0.5 &&
+        a.height_ratio <= 2)) {
+    if (why) *why = "box_alignment: offset must be finite and size ratios in 0.5..2";
+    return false;
+  }
   return true;
 }
 
@@ -46,7 +56,9 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   Fruit f;
   f.detection = det;
   f.id = det.id;
-  cloud::FruitPoints pts = cloud::liftDetection(cloud, det, o.lift);
+  Detection2D aligned = det;
+  aligned.box_px = o.box_alignment.apply(det.box_px);
+  cloud::FruitPoints pts = cloud::liftDetection(cloud, aligned, o.lift);
   f.n_points = static_cast<int>(pts.n_points());
   if (pts.status != cloud::LiftStatus::ok) {
     f.status = cloud::toFruitStatus(pts.status);
@@ -96,21 +108,38 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   return f;
 }
 
+std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o, const LocalizePass& pass,
+                                   BoxAlignment* alignment_out) {
+  std::vector<Fruit> fruits = pass(o);
+  LocalizeOptions used = o;
+  const BoxAlignment residual = estimateBoxAlignment(fruits, K, o.box_alignment, o.align);
+  if (worthRealigning(residual, o.align)) {
+    used.box_alignment = o.box_alignment.followedBy(residual);
+    fruits = pass(used);
+  }
+  if (alignment_out) *alignment_out = used.box_alignment;
+  return fruits;
+}
+
 std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics& K,
-                                  const std::vector<Detection2D>& dets, const LocalizeOptions& o) {
+                                  const std::vector<Detection2D>& dets, const LocalizeOptions& o,
+                                  BoxAlignment* alignment_out) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("localize options: " + why);
   if (!K.IsValid(&why)) throw Error("intrinsics: " + why);
   if (cloud.width != K.width || cloud.height != K.height)
     throw Error("cloud is " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) +
                 " but intrinsics are " + std::to_string(K.width) + "x" + std::to_string(K.height));
-  std::vector<Fruit> out;
-  out.reserve(dets.size());
-  for (size_t i = 0; i < dets.size(); ++i) {
-    out.push_back(localizeFruit(cloud, K, dets[i], o));
-    if (out.back().id.empty()) out.back().id = "d" + std::to_string(i);
-  }
-  return out;
+  auto pass = [&](const LocalizeOptions& lo) {
+    std::vector<Fruit> out;
+    out.reserve(dets.size());
+    for (size_t i = 0; i < dets.size(); ++i) {
+      out.push_back(localizeFruit(cloud, K, dets[i], lo));
+      if (out.back().id.empty()) out.back().id = "d" + std::to_string(i);
+    }
+    return out;
+  };
+  return localizeAligned(K, o, pass, alignment_out);
 }
 
 }  // namespace pomona

@@ -53,30 +53,33 @@ void checkFrame(const Frame& f) {
 // differ in cost by 10x). Each fit is independent and seeded by the options, so the result does
 // not depend on the thread count.
 std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsics& K, std::vector<Detection2D> dets,
-                                    const LocalizeOptions& o, int threads) {
+                                    const LocalizeOptions& o, int threads, BoxAlignment* alignment_out) {
   for (size_t i = 0; i < dets.size(); ++i)
     if (dets[i].id.empty()) dets[i].id = "d" + std::to_string(i);
   const int n = std::max(1, std::min<int>(threads, static_cast<int>(dets.size())));
-  if (n == 1) return localizeFruits(cloud, K, dets, o);
+  if (n == 1) return localizeFruits(cloud, K, dets, o, alignment_out);
   // The checks localizeFruits makes, once, before any thread starts.
   localizeFruits(cloud, K, {}, o);
-  std::vector<Fruit> out(dets.size());
-  std::vector<std::exception_ptr> errors(dets.size());
-  cv::parallel_for_(
-      cv::Range(0, static_cast<int>(dets.size())),
-      [&](const cv::Range& r) {
-        for (int i = r.start; i < r.end; ++i) {
-          try {
-            out[static_cast<size_t>(i)] = localizeFruit(cloud, K, dets[static_cast<size_t>(i)], o);
-          } catch (...) {
-            errors[static_cast<size_t>(i)] = std::current_exception();
+  auto pass = [&](const LocalizeOptions& lo) {
+    std::vector<Fruit> out(dets.size());
+    std::vector<std::exception_ptr> errors(dets.size());
+    cv::parallel_for_(
+        cv::Range(0, static_cast<int>(dets.size())),
+        [&](const cv::Range& r) {
+          for (int i = r.start; i < r.end; ++i) {
+            try {
+              out[static_cast<size_t>(i)] = localizeFruit(cloud, K, dets[static_cast<size_t>(i)], lo);
+            } catch (...) {
+              errors[static_cast<size_t>(i)] = std::current_exception();
+            }
           }
-        }
-      },
-      static_cast<double>(dets.size()));
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
-  return out;
+        },
+        static_cast<double>(dets.size()));
+    for (const auto& e : errors)
+      if (e) std::rethrow_exception(e);
+    return out;
+  };
+  return localizeAligned(K, o, pass, alignment_out);
 }
 
 fusion::FruitObservation observationOf(const Fruit& f, const Pose& T_world_camera) {
@@ -232,8 +235,10 @@ Scene Pipeline::run(const Frame& frame, const Prepared& prep, const std::vector<
   s.depth_noise = prep.noise;
   s.times_ms.prepare = prep.ms;
   Clock::time_point t = Clock::now();
-  s.fruits =
-      localizeParallel(*prep.cloud, frame.intrinsics, dets, config_.localizeOptions(s.depth_noise), config_.threads);
+  LocalizeOptions lo = config_.localizeOptions(s.depth_noise);
+  if (config_.align_boxes) lo.box_alignment = box_alignment_;  // the camera and detector did not change
+  s.fruits = localizeParallel(*prep.cloud, frame.intrinsics, dets, lo, config_.threads, &s.box_alignment);
+  if (config_.align_boxes) box_alignment_ = s.box_alignment;
   s.times_ms.localize = msSince(t);
   t = Clock::now();
   fuse(s, *prep.cloud, frame.intrinsics);

@@ -35,6 +35,7 @@ LocalizeOptions PipelineConfig::localizeOptions(const DepthNoise& noise) const {
   o.fit.min_radius_m = radius.min_m;
   o.fit.max_radius_m = radius.max_m;
   o.fit.depth_noise = noise;
+  o.align.enabled = align_boxes;
   return o;
 }
 

@@ -2,9 +2,11 @@
 // Locating apples in one frame: detections + organized cloud -> fitted fruits (camera frame).
 // A robot controller usually calls Pipeline (pipeline.hpp), which runs this per frame.
 // Stages (each readable on its own): lift (cloud/lift.hpp) -> sphere fit (fit/sphere_fit.hpp).
+#include <functional>
 #include <string>
 #include <vector>
 
+#include "pomona/box_alignment.hpp"
 #include "pomona/cloud/lift.hpp"
 #include "pomona/fit/sphere_fit.hpp"
 #include "pomona/types.hpp"
@@ -14,15 +16,30 @@ namespace pomona {
 struct LocalizeOptions {
   cloud::LiftOptions lift;
   fit::SphereFitOptions fit;
+  // Boxes are moved and resized by box_alignment before lifting (identity by default; a
+  // Pipeline carries the last frame's estimate). align: the per-frame estimate of the rest.
+  BoxAlignment box_alignment;
+  BoxAlignmentOptions align;
   bool IsValid(std::string* why) const;
 };
 
-// One Fruit per detection, in order, ids carried through (or "d<index>" when empty).
-// A fruit that cannot be fitted keeps its entry with a status saying why and no centre.
+// One Fruit per detection, in order, ids carried through (or "d<index>" when empty), each with
+// its detection as given. A fruit that cannot be fitted keeps its entry with a status saying
+// why and no centre. Two passes when the boxes prove misaligned (localizeAligned);
+// alignment_out (optional): the alignment the returned fits used.
 std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics& K,
-                                  const std::vector<Detection2D>& detections, const LocalizeOptions& options = {});
+                                  const std::vector<Detection2D>& detections, const LocalizeOptions& options = {},
+                                  BoxAlignment* alignment_out = nullptr);
 
-// A single detection; also returns the lifted points and the fit for inspection.
+// The two passes of localizeFruits for callers that run the fits themselves (in parallel, say):
+// fit every detection with options.box_alignment, estimate the residual alignment from those
+// fits, and when it is worth it (worthRealigning) fit again with the two composed.
+using LocalizePass = std::function<std::vector<Fruit>(const LocalizeOptions&)>;
+std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& options, const LocalizePass& pass,
+                                   BoxAlignment* alignment_out = nullptr);
+
+// A single detection, its box aligned by options.box_alignment; also returns the lifted points
+// and the fit for inspection.
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& detection,
                     const LocalizeOptions& options, cloud::FruitPoints* points = nullptr,
                     fit::SphereFitResult* fit = nullptr);

@@ -64,6 +64,7 @@ struct Scene {
   std::string world_frame = "camera";  // "base" when calibrated
   Pose T_world_camera = Pose::Identity();
   DepthNoise depth_noise;                  // the model used for this frame
+  BoxAlignment box_alignment;              // how the boxes were moved onto the depth (identity: as detected)
   std::vector<Fruit> fruits;               // this frame's detections, camera frame (+ base)
   std::vector<int> fruit_ids;              // per fruit: its fused fruit id (-1 = not located)
   std::vector<KnownFruit> known;           // every fruit not yet picked
@@ -122,6 +123,7 @@ class Pipeline {
   std::unique_ptr<map::ObstacleMap> map_;
   std::optional<HandEye> hand_eye_;
   int frame_ = 0;
+  BoxAlignment box_alignment_;  // the last frame's estimate, the next frame's start
 };
 
 }  // namespace pomona

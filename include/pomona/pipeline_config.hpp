@@ -28,6 +28,10 @@ struct PipelineConfig {
   std::string sensor = "realsense-d415";
   DepthNoise depth_noise = sensorPreset("realsense-d415").noise;
   bool estimate_noise = true;  // tighten depth_noise per frame by the noise measured in it (never widen)
+  // Estimate how the detector's boxes sit on the depth image (colour-depth offset, boxes drawn
+  // loose) from each frame's fits and refit with the boxes aligned (box_alignment.hpp); the
+  // estimate carries over to the next frame.
+  bool align_boxes = true;
   RadiusRange radius;
   detect::DetectorConfig detector;
   double map_resolution_m = 0.01;  // obstacle octree voxel edge

@@ -33,6 +33,8 @@ std::vector<Field> fieldsOf(PipelineConfig& c) {
       {"depth_noise.per_m", &c.depth_noise.per_m, "linear term (time of flight)"},
       {"depth_noise.per_m2", &c.depth_noise.per_m2, "quadratic term (stereo)"},
       {"estimate_noise", &c.estimate_noise, "tighten the model per frame by the noise measured in it (never widened)"},
+      {"align_boxes", &c.align_boxes,
+       "estimate the colour-depth offset and box looseness from each frame's fits, and refit with aligned boxes"},
       {"radius.min_m", &c.radius.min_m, "smallest plausible apple radius, metres (lift window, fit bounds)"},
       {"radius.max_m", &c.radius.max_m, "largest plausible apple radius, metres"},
       {"detector.kind", &d.kind, "builtin (the shipped model), colour (no weights) or onnx (detector.model)"},

@@ -1,0 +1,82 @@
+#include "pomona/box_alignment.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "pomona/geometry.hpp"
+
+namespace pomona {
+
+Box BoxAlignment::apply(const Box& b) const {
+  const Eigen::Vector2d c = b.center() + offset_px;
+  const double hw = b.width() / (2 * width_ratio), hh = b.height() / (2 * height_ratio);
+  return {c.x() - hw, c.y() - hh, c.x() + hw, c.y() + hh};
+}
+
+BoxAlignment BoxAlignment::followedBy(const BoxAlignment& then) const {
+  BoxAlignment a;
+  a.offset_px = offset_px + then.offset_px;
+  a.width_ratio = width_ratio * then.width_ratio;
+  a.height_ratio = height_ratio * then.height_ratio;
+  a.n_fits = then.n_fits;
+  return a;
+}
+
+bool BoxAlignmentOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (min_fits < 1) return fail("min_fits must be >= 1");
+  if (!(min_size_ratio > 0 && max_size_ratio > min_size_ratio && max_size_ratio < 3))
+    return fail("size ratios must satisfy 0 < min < max < 3");
+  if (!(max_offset_fraction > 0 && max_offset_fraction < 0.5)) return fail("max_offset_fraction must be in (0, 0.5)");
+  if (!(min_offset_px >= 0 && min_ratio_change >= 0)) return fail("realignment thresholds must be >= 0");
+  return true;
+}
+
+namespace {
+double median(std::vector<double> v) {
+  const size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
+  const double hi = v[m];
+  if (v.size() % 2) return hi;
+  return (hi + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m))) / 2;
+}
+}  // namespace
+
+BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrinsics& K, const BoxAlignment& applied,
+                                  const BoxAlignmentOptions& o) {
+  BoxAlignment est;
+  if (!o.enabled) return est;
+  std::vector<double> dx, dy, rw, rh;
+  for (const Fruit& f : fruits) {
+    if (f.status != FruitStatus::ok || !f.center_m) continue;
+    const Box img = projectedBox(K, {*f.center_m, f.radius_m});
+    const Box box = applied.apply(f.detection.box_px);
+    if (!(img.area() > 0 && box.area() > 0)) continue;
+    // Boxes touching the image border are cut short by it.
+    if (box.x0 <= 1 || box.y0 <= 1 || box.x1 >= K.width - 2 || box.y1 >= K.height - 2) continue;
+    const double w = box.width() / img.width(), h = box.height() / img.height();
+    if (w < o.min_size_ratio || w > o.max_size_ratio || h < o.min_size_ratio || h > o.max_size_ratio) continue;
+    const Eigen::Vector2d d = img.center() - box.center();
+    dx.push_back(d.x()), dy.push_back(d.y()), rw.push_back(w), rh.push_back(h);
+  }
+  if (static_cast<int>(dx.size()) < o.min_fits) return est;
+  est.offset_px = {median(dx), median(dy)};
+  if (est.offset_px.norm() > o.max_offset_fraction * K.width) return BoxAlignment{};
+  // Boxes are only ever shrunk to the fruit (the composed ratio stays >= 1): the lift already reaches past a tight box, and a
+  // ratio under 1 is as likely the fits' as the boxes' (a sphere grown into the canopy looks
+  // like a tight box, and growing the boxes would feed it more canopy).
+  est.width_ratio = std::max(1.0 / applied.width_ratio, median(rw));
+  est.height_ratio = std::max(1.0 / applied.height_ratio, median(rh));
+  est.n_fits = static_cast<int>(dx.size());
+  return est;
+}
+
+bool worthRealigning(const BoxAlignment& r, const BoxAlignmentOptions& o) {
+  return r.n_fits > 0 && (r.offset_px.norm() > o.min_offset_px || std::abs(r.width_ratio - 1) > o.min_ratio_change ||
+                          std::abs(r.height_ratio - 1) > o.min_ratio_change);
+}
+
+}  // namespace pomona
