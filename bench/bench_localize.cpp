@@ -297,10 +297,10 @@ int main(int argc, char** argv) {
                        toString(f.status).c_str());
         if (dump && f.center_m) {
           const Eigen::Vector3d e = (*f.center_m - t.center_m) * 1e3, sg = f.center_sigma_m * 1e3;
-          std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f err %.1f %.1f %.1f sig %.2f %.2f %.2f dr %.1f n %d\n",
+          std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f err %.1f %.1f %.1f sig %.2f %.2f %.2f dr %.1f n %d lifted %zu\n",
                        cam_name.c_str(), static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(),
                        1 - t.visible_fraction, e.x(), e.y(), e.z(), sg.x(), sg.y(), sg.z(),
-                       1e3 * (f.radius_m - t.radius_m), f.n_points);
+                       1e3 * (f.radius_m - t.radius_m), f.n_points, pts.n_points() + pts.loose.points.size());
         }
         t0 = Clock::now();
         auto b = fit::baselineHu2023(cloud, K, det.box_px);

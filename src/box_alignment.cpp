@@ -32,6 +32,7 @@ bool BoxAlignmentOptions::IsValid(std::string* why) const {
     return fail("size ratios must satisfy 0 < min < max < 3");
   if (!(max_offset_fraction > 0 && max_offset_fraction < 0.5)) return fail("max_offset_fraction must be in (0, 0.5)");
   if (!(min_offset_px >= 0 && min_ratio_change >= 0)) return fail("realignment thresholds must be >= 0");
+  if (!(significance >= 0)) return fail("significance must be >= 0");
   return true;
 }
 
@@ -63,13 +64,22 @@ BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrin
     dx.push_back(d.x()), dy.push_back(d.y()), rw.push_back(w), rh.push_back(h);
   }
   if (static_cast<int>(dx.size()) < o.min_fits) return est;
-  est.offset_px = {median(dx), median(dy)};
+  // Each component only where it stands out of its own scatter (occlusion and fit error move
+  // single fits): |median| > significance * its standard error, 1.253 * 1.4826 MAD / sqrt(n).
+  auto significant = [&](const std::vector<double>& v, double null_value) {
+    const double m = median(v);
+    std::vector<double> dev(v.size());
+    for (size_t i = 0; i < v.size(); ++i) dev[i] = std::abs(v[i] - m);
+    const double se = 1.253 * 1.4826 * median(dev) / std::sqrt(static_cast<double>(v.size()));
+    return std::abs(m - null_value) > o.significance * se ? m : null_value;
+  };
+  est.offset_px = {significant(dx, 0.0), significant(dy, 0.0)};
   if (est.offset_px.norm() > o.max_offset_fraction * K.width) return BoxAlignment{};
   // Boxes are only ever shrunk to the fruit (the composed ratio stays >= 1): the lift already reaches past a tight box, and a
   // ratio under 1 is as likely the fits' as the boxes' (a sphere grown into the canopy looks
   // like a tight box, and growing the boxes would feed it more canopy).
-  est.width_ratio = std::max(1.0 / applied.width_ratio, median(rw));
-  est.height_ratio = std::max(1.0 / applied.height_ratio, median(rh));
+  est.width_ratio = std::max(1.0 / applied.width_ratio, significant(rw, 1.0));
+  est.height_ratio = std::max(1.0 / applied.height_ratio, significant(rh, 1.0));
   est.n_fits = static_cast<int>(dx.size());
   return est;
 }

@@ -30,6 +30,9 @@ struct BoxAlignmentOptions {
   // (narrower: cut short by an occluder; wider: the fit, not the box, is off).
   double min_size_ratio = 0.85, max_size_ratio = 1.3;
   double max_offset_fraction = 0.05;  // of the image width: a larger median offset is refused
+  // Each component is estimated only when its median is this many standard errors from no
+  // change (fits grown into canopy or shifted by occlusion scatter; a frame-wide offset stands out).
+  double significance = 3.0;
   // A second pass runs when the estimate moves a box by more than this (pixels) or resizes it
   // by more than min_ratio_change.
   double min_offset_px = 1.0;

@@ -2,13 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 namespace pomona::fit {
-
-namespace {
-constexpr double kNoFront = std::numeric_limits<double>::infinity();  // the ray misses the sphere
-}  // namespace
 
 bool SilhouetteConstraint::admits(const Sphere& s) const {
   const Box d = projectedBox(K, s);
@@ -20,7 +15,7 @@ bool SilhouetteConstraint::admits(const Sphere& s) const {
 
 VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z,
                                  double max_radius, const VisibilityCheckOptions& o)
-    : image_w_(K.width), image_h_(K.height), o_(o) {
+    : o_(o) {
   box_.K = K;
   box_.box_px = box;
   // A plausible sphere centred in the box reaches at most its image radius (stretched off-axis) beyond it.
@@ -65,19 +60,8 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
   // The allowance never drops below the sample grid step, so a coarse grid cannot fake a side.
   const double ax_px = std::max(o_.side_allowance * b.width() + o_.side_allowance_px, step_px_);
   const double ay_px = std::max(o_.side_allowance * b.height() + o_.side_allowance_px, step_px_);
-  // Size test: how far the image overhangs each box side, and the strips where an occluder
-  // would have to be (left, top, right, bottom; rows / columns the box and the image share).
-  ev.wider = img.width() > b.width() * (1 + o_.size_allowance) + o_.size_allowance_px;
-  ev.taller = img.height() > b.height() * (1 + o_.height_allowance) + o_.size_allowance_px;
-  ev.at_border[0] = b.x0 <= 1, ev.at_border[1] = b.y0 <= 1;
-  ev.at_border[2] = b.x1 >= image_w_ - 2, ev.at_border[3] = b.y1 >= image_h_ - 2;
-  const double reach = o_.occluder_reach_px;
-  const double sx0 = img.x0 - reach, sx1 = img.x1 + reach, sy0 = img.y0 - reach, sy1 = img.y1 + reach;
-  const double rx0 = std::max(img.x0, b.x0), rx1 = std::min(img.x1, b.x1);  // shared columns
-  const double ry0 = std::max(img.y0, b.y0), ry1 = std::min(img.y1, b.y1);  // shared rows
-  const double occluder_z = s.center.z() - 0.5 * s.radius;
-  // Samples are in row order: only the rows the two discs (and the strips) cover are visited.
-  const double reach_y = std::max(std::max(ay, sy), img.height() / 2 + reach);
+  // Samples are in row order: only the rows the two discs cover are visited.
+  const double reach_y = std::max(ay, sy);
   const auto first = std::lower_bound(samples_.begin(), samples_.end(), c.y() - reach_y,
                                       [](const Sample& p, double y) { return p.px.y() < y; });
   for (auto it = first; it != samples_.end() && it->px.y() <= c.y() + reach_y; ++it) {
@@ -86,24 +70,12 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
     const bool in_side_disc = vx * vx + vy * vy <= 1;
     const double ux = (p.px.x() - c.x()) / ax, uy = (p.px.y() - c.y()) / ay;
     const bool in_inner = ux * ux + uy * uy <= 1;
-    // Depth where this pixel's ray meets the sphere's front (points are z * ray), if it does.
+    if (!in_side_disc && !in_inner) continue;
+    // Depth where this pixel's ray meets the sphere's front (points are z * ray).
     const double a = p.ray2, bb = p.ray.dot(s.center), disc = bb * bb - a * d2;
-    const double z_front = disc >= 0 ? (bb - std::sqrt(disc)) / a : kNoFront;
-    const double noise = p.noise;  // every test below uses it
-    {
-      const double x = p.px.x(), y = p.px.y();
-      const bool rows = y >= ry0 && y <= ry1, cols = x >= rx0 && x <= rx1;
-      int k = -1;
-      if (rows && x < b.x0 && x >= sx0) k = 0;
-      if (rows && x > b.x1 && x <= sx1) k = 2;
-      if (cols && y < b.y0 && y >= sy0) k = 1;
-      if (cols && y > b.y1 && y <= sy1) k = 3;
-      if (k >= 0) {
-        ++ev.strip_tested[k];
-        ev.strip_hidden[k] += p.z < std::min(z_front, occluder_z) - (noise + o_.hidden_margin_m);
-      }
-    }
-    if ((!in_side_disc && !in_inner) || disc < 0) continue;
+    if (disc < 0) continue;
+    const double z_front = (bb - std::sqrt(disc)) / a;
+    const double noise = p.noise;  // both tests below use it
     if (in_side_disc) {
       // Which side of the allowed box the sample lies beyond (the farthest, relative to the allowance).
       const double ex[4] = {(b.x0 - ax_px - p.px.x()) / ax_px, (b.y0 - ay_px - p.px.y()) / ay_px,
@@ -127,22 +99,11 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
   return ev;
 }
 
-SilhouetteWidth VisibilityCheck::silhouetteWidth(const Sphere& s) const {
-  SilhouetteWidth w;
-  const Evidence ev = evidence(s);
-  w.valid = box_.box_px.width() > 0;
-  w.K = box_.K;
-  w.box_w_px = box_.box_px.width();
-  w.open = ev.occluded(0, o_.side_min_samples, o_.side_min_hidden) || ev.occluded(2, o_.side_min_samples, o_.side_min_hidden);
-  return w;
-}
-
 bool VisibilityCheck::admits(const Sphere& s) const {
   if (!box_.admits(s)) return false;
   const Evidence ev = evidence(s);
   return ev.seeThrough() <= o_.max_see_through && ev.outsideBox() <= o_.max_outside_box &&
-         ev.refutedSides(o_.side_min_samples, o_.side_min_hidden) == 0 &&
-         ev.unexplainedSize(o_.side_min_samples, o_.side_min_hidden) == 0;
+         ev.refutedSides(o_.side_min_samples, o_.side_min_hidden) == 0;
 }
 
 }  // namespace pomona::fit

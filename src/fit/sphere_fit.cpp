@@ -32,9 +32,6 @@ bool SphereFitOptions::IsValid(std::string* why) const {
   if (refine_rounds < 1 || max_solver_iterations < 1) return fail("refine_rounds and max_solver_iterations >= 1");
   if (min_points < 4) return fail("min_points must be >= 4");
   if (!(common_error_fraction >= 0)) return fail("common_error_fraction must be >= 0");
-  if (!(silhouette_sigma >= 0 && silhouette_sigma_px >= 0)) return fail("silhouette sigmas must be >= 0");
-  if (silhouette_sigma > 0 && !(box_to_fruit >= 0.5 && box_to_fruit <= 2))
-    return fail("box_to_fruit must be in 0.5..2 (box width over the fruit's image width)");
   if (residual == SphereResidual::kOrthogonal && !(point_noise_m > 0 && point_noise_m < 0.1))
     return fail("point_noise_m must be in (0, 0.1) metres");
   return true;
@@ -170,43 +167,6 @@ class InlierResiduals : public ceres::CostFunction {
   std::vector<Eigen::Vector3d> p_;
   std::vector<double> w_;
   double d_;
-};
-
-// The box's width against the sphere's image width, whitened (SphereFitOptions::silhouette_*);
-// one-sided (only an image narrower than the box) where the box may be cut short. J by
-// central differences of the exact projected box.
-double widthResidual(const SilhouetteWidth& w, const SphereFitOptions& o, const double* x, double* J) {
-  const double expected = w.box_w_px / o.box_to_fruit;
-  auto e = [&](const double* y) {
-    const Box img = projectedBox(w.K, {{y[0], y[1], y[2]}, y[3]});
-    if (!(img.area() > 0)) return 0.0;
-    const double d = img.width() - expected;
-    const double sigma = d > 0 && w.open ? o.silhouette_open_sigma : o.silhouette_sigma;
-    return d / (sigma * w.box_w_px + o.silhouette_sigma_px);
-  };
-  const double r = e(x);
-  if (J) {
-    for (int k = 0; k < 4; ++k) {
-      double hi[4] = {x[0], x[1], x[2], x[3]}, lo[4] = {x[0], x[1], x[2], x[3]};
-      const double h = 1e-5;
-      hi[k] += h, lo[k] -= h;
-      J[k] = (e(hi) - e(lo)) / (2 * h);
-    }
-  }
-  return r;
-}
-
-class WidthPrior : public ceres::SizedCostFunction<1, 4> {
- public:
-  WidthPrior(SilhouetteWidth w, const SphereFitOptions& o) : w_(std::move(w)), o_(o) {}
-  bool Evaluate(double const* const* x, double* residual, double** jacobian) const override {
-    residual[0] = widthResidual(w_, o_, x[0], jacobian && jacobian[0] ? jacobian[0] : nullptr);
-    return true;
-  }
-
- private:
-  SilhouetteWidth w_;
-  const SphereFitOptions& o_;
 };
 
 class RadiusPrior : public ceres::SizedCostFunction<1, 4> {
@@ -389,17 +349,12 @@ bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const s
 
 // Phase 2: inlier re-selection alternated with a fast robust Gauss-Newton (IRLS, Huber
 // weights, radius clamped to its bounds) from the hypothesis; returns (cx, cy, cz, r).
-// check (optional) gives the box's width, fused as a measurement (widthResidual).
-Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, const SphereHypothesisCheck* check,
-                            std::vector<int>& inliers) {
+Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, std::vector<int>& inliers) {
   const SphereFitOptions& o = P.o;
   Eigen::Vector4d x(best.center.x(), best.center.y(), best.center.z(),
                     std::clamp(best.radius, o.min_radius_m, o.max_radius_m));
   for (int round = 0; round < o.refine_rounds && static_cast<int>(inliers.size()) >= o.min_points; ++round) {
     const std::vector<int> u = P.strided(inliers);
-    // Occlusion around the box judged for this round's sphere.
-    const SilhouetteWidth sw =
-        check && o.silhouette_sigma > 0 ? check->silhouetteWidth({x.head<3>(), x[3]}) : SilhouetteWidth{};
     for (int it = 0; it < 6; ++it) {
       Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
       Eigen::Vector4d g = Eigen::Vector4d::Zero();
@@ -417,15 +372,6 @@ Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, const Spher
         H(3, 3) += w * w;
         g[3] += w * w * (x[3] - o.prior_radius_m);
       }
-      if (sw.valid) {
-        Eigen::Vector4d J;
-        const double r = widthResidual(sw, o, x.data(), J.data());
-        H += J * J.transpose();
-        g += J * r;
-      }
-      // Not bounded by the checks: a refit that must be pushed back to stay admitted is one the
-      // data pull elsewhere, and a refusal below is the honest outcome (measured: bounding it
-      // turned 12 % of failures into fits 10 mm off).
       const Eigen::Vector4d dx = H.ldlt().solve(-g);
       if (!dx.allFinite()) break;
       x += dx;
@@ -494,10 +440,6 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
     problem.AddResidualBlock(new InlierResiduals(o.residual, std::move(p), std::move(w), o.huber_sigmas), nullptr, xc);
   }
   if (o.prior_sigma_m > 0) problem.AddResidualBlock(new RadiusPrior(o.prior_radius_m, o.prior_sigma_m), nullptr, xc);
-  if (check && o.silhouette_sigma > 0) {
-    SilhouetteWidth sw = check->silhouetteWidth({x.head<3>(), x[3]});
-    if (sw.valid) problem.AddResidualBlock(new WidthPrior(std::move(sw), o), nullptr, xc);
-  }
   problem.SetParameterLowerBound(xc, 3, o.min_radius_m);
   problem.SetParameterUpperBound(xc, 3, o.max_radius_m);
   ceres::Solver::Options sopts;
@@ -576,7 +518,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   Sphere best;
   std::vector<int> inliers;
   if (!hypothesis(P, check, sample_from, res, &best, &inliers)) return res;
-  const Eigen::Vector4d x = robustRefit(P, best, check, inliers);
+  const Eigen::Vector4d x = robustRefit(P, best, inliers);
   if (static_cast<int>(inliers.size()) < o.min_points) {
     res.status = SphereFitStatus::too_few_points;
     res.sphere = {x.head<3>(), x[3]};

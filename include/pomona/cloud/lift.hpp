@@ -16,10 +16,7 @@
 namespace pomona::cloud {
 
 struct LiftOptions {
-  // Ellipse semi-axes = box half-sizes * this: room for box-edge jitter. Not for loose or
-  // misregistered boxes: those let the canopy that touches a fruit in (issue 12), and
-  // localizeFruits aligns them per frame instead (box_alignment.hpp).
-  double box_inflate = 1.05;
+  double box_inflate = 1.15;              // ellipse semi-axes = box half-sizes * this
   double max_depth_m = 4.0;               // farther points are ignored
   double max_radius_m = 0.065;            // largest plausible apple radius: sets the depth window
   double window_margin_m = 0.01;          // added to the window for depth noise

@@ -18,28 +18,12 @@
 
 namespace pomona::fit {
 
-// What the detection box says about the size of a sphere's image, for fitSphere to fuse with
-// the depth (the silhouette's angular size where the depth alone is weak): the box's width, and
-// whether the box may be cut short across by an occluder or the image border (open: the image
-// may then be wider than the box, never narrower). Width only: for a hanging apple it is the
-// equatorial diameter (what calipers measure); the height is the polar axis, shorter for
-// oblate varieties.
-struct SilhouetteWidth {
-  bool valid = false;
-  Intrinsics K;
-  double box_w_px = 0;
-  bool open = false;
-};
-
 // A test every sphere hypothesis must pass (RANSAC candidates and the algebraic refit), for
 // evidence the points alone do not carry: the detection box, the rest of the depth image.
 class SphereHypothesisCheck {
  public:
   virtual ~SphereHypothesisCheck() = default;
   virtual bool admits(const Sphere& sphere) const = 0;
-  // The box's width as a measurement of this sphere's image (occlusion judged around it);
-  // invalid where the check has no box.
-  virtual SilhouetteWidth silhouetteWidth(const Sphere&) const { return {}; }
 };
 
 // The detection box (of the visible part, or amodal) lies inside the bounding box of the
@@ -77,20 +61,6 @@ struct VisibilityCheckOptions {
   int side_min_samples = 6;
   double side_min_hidden = 0.5;
   double hidden_margin_m = 0.002;  // "nearer": in front of the sphere by 3 sigma(z) + this
-  // Two-sided size: the sphere's image may be wider than the box by at most size_allowance of
-  // the box's width plus size_allowance_px (taller: height_allowance, for oblate fruit), unless
-  // an occluder beyond a side where it overhangs the box explains the difference. Sizes, not
-  // positions, so a colour-depth shift does not enter. An occluder: samples in the strip
-  // beyond that box side, out to occluder_reach_px past the sphere's edge (the invalid band at
-  // an occluder's own edge hides the nearest pixels), at least side_min_hidden of them nearer
-  // than the sphere's front and than its centre depth less half its radius (canopy touching the
-  // rim, at the rim's depth, hides nothing). A box side at the image border is an occluder. This
-  // is what refuses a sphere grown into that canopy where the invalid band at the fruit's
-  // outline leaves the side test above without samples.
-  double size_allowance = 0.08;
-  double height_allowance = 0.15;
-  double size_allowance_px = 3.0;
-  double occluder_reach_px = 8.0;
   int max_samples = 6000;          // pixels sampled (a regular grid) around the box
 };
 
@@ -101,7 +71,6 @@ class VisibilityCheck : public SphereHypothesisCheck {
   VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z_m,
                   double max_radius_m, const VisibilityCheckOptions& options = {});
   bool admits(const Sphere& sphere) const override;
-  SilhouetteWidth silhouetteWidth(const Sphere& sphere) const override;
   struct Evidence {
     int tested = 0;                     // sampled pixels inside the inner disc
     int behind = 0;                     // ... clearly behind the sphere's front
@@ -109,19 +78,6 @@ class VisibilityCheck : public SphereHypothesisCheck {
     int outside_box = 0;                // on_surface pixels outside the grown box
     int side_tested[4] = {0, 0, 0, 0};  // samples in the disc beyond the left, top, right, bottom side
     int side_hidden[4] = {0, 0, 0, 0};  // ... of them with something nearer in front
-    int strip_tested[4] = {0, 0, 0, 0};  // samples in the strip beyond each box side (size test)
-    int strip_hidden[4] = {0, 0, 0, 0};  // ... of them nearer than the sphere (an occluder)
-    bool wider = false, taller = false;  // image wider / taller than the box beyond the allowance
-    bool at_border[4] = {false, false, false, false};  // box side on the image border
-    // Side k (left, top, right, bottom) cut short by an occluder or the image border.
-    bool occluded(int k, int min_samples, double min_hidden) const {
-      return at_border[k] || (strip_tested[k] >= min_samples && strip_hidden[k] >= min_hidden * strip_tested[k]);
-    }
-    // Axes (of wider, taller) whose excess no occluder explains.
-    int unexplainedSize(int min_samples, double min_hidden) const {
-      auto occ = [&](int k) { return occluded(k, min_samples, min_hidden); };
-      return (wider && !occ(0) && !occ(2)) + (taller && !occ(1) && !occ(3));
-    }
     int refutedSides(int min_samples, double min_hidden) const {
       int n = 0;
       for (int k = 0; k < 4; ++k) n += side_tested[k] >= min_samples && side_hidden[k] < min_hidden * side_tested[k];
@@ -142,7 +98,6 @@ class VisibilityCheck : public SphereHypothesisCheck {
   };
   std::vector<Sample> samples_;
   double step_px_ = 1;  // sample grid step
-  int image_w_ = 0, image_h_ = 0;
   SilhouetteConstraint box_;
   VisibilityCheckOptions o_;
 };

@@ -54,15 +54,6 @@ struct SphereFitOptions {
   // bias): this share of sigma(z) at the centre is added to every axis and to the radius.
   // Chosen so that 3 sigma covers >= 95 % of errors in bench_localize (docs/benchmarks.md).
   double common_error_fraction = 0.3;
-  // The detection box's width fused with the depth as a measurement of the sphere's image
-  // width (SilhouetteWidth, from a check that provides it; one-sided where an occluder may cut
-  // the box short): 1 sigma = silhouette_sigma of the box width plus silhouette_sigma_px.
-  // box_to_fruit: the expected box width over the fruit's image width (boxes drawn loose: > 1;
-  // localizeFruits estimates it per frame). silhouette_sigma 0 = the box size is not fused.
-  double silhouette_sigma = 0.06;
-  double silhouette_open_sigma = 0.15;  // an image wider than a box an occluder may cut short
-  double silhouette_sigma_px = 1.5;
-  double box_to_fruit = 1.0;
   std::uint64_t seed = 1;  // RANSAC sampling (deterministic)
   bool IsValid(std::string* why) const;
 };
