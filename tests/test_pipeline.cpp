@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "pomona/error.hpp"
+#include "pomona/geometry.hpp"
 #include "pomona/localize.hpp"
 #include "pomona/sim/render.hpp"
 #include "scene_util.hpp"
@@ -104,6 +105,135 @@ TEST(Localize, IdsStatusesAndBadDetections) {
   EXPECT_EQ(toString(fruits[4].status), "invalid_box");
   EXPECT_EQ(toString(fruits[5].status), "inconsistent");
   for (size_t i = 1; i < fruits.size(); ++i) EXPECT_FALSE(fruits[i].center_m.has_value());
+}
+
+// ---- box alignment (issue 12: colour-depth misregistration, boxes drawn loose) ---------------
+
+namespace {
+// A fruit fitted exactly at `c`, whose detection box is its image moved by `shift` and grown by
+// (gx, gy) (total share), plus a deterministic jitter of +-0.5 px.
+Fruit fittedFruit(const Intrinsics& K, const Eigen::Vector3d& c, double r, const Eigen::Vector2d& shift, double gx,
+                  double gy, int k) {
+  Fruit f;
+  f.status = FruitStatus::ok;
+  f.center_m = c;
+  f.radius_m = r;
+  const Box img = projectedBox(K, {c, r});
+  const double j = 0.5 * std::sin(1.7 * k);
+  const Eigen::Vector2d m = img.center() - shift + Eigen::Vector2d(j, -j);
+  const double hw = img.width() * (1 + gx) / 2, hh = img.height() * (1 + gy) / 2;
+  f.detection.box_px = {m.x() - hw, m.y() - hh, m.x() + hw, m.y() + hh};
+  return f;
+}
+}  // namespace
+
+TEST(BoxAlignment, RecoversOffsetAndLoosenessFromTheFits) {
+  const Intrinsics K = test::testIntrinsics(640, 480, 600);
+  std::vector<Fruit> fruits;
+  for (int k = 0; k < 12; ++k)
+    fruits.push_back(fittedFruit(K, {-0.25 + 0.05 * k, 0.1 * std::cos(k), 0.8 + 0.03 * k}, 0.035, {2.0, 6.5}, 0.06,
+                                 0.12, k));
+  // Two boxes cut short by an occluder, one fit that failed: none of them may sway it.
+  for (int k = 0; k < 2; ++k) {
+    Fruit f = fittedFruit(K, {0.1 * k, -0.1, 0.9}, 0.04, {2.0, 6.5}, 0.06, 0.12, k);
+    f.detection.box_px.x1 = f.detection.box_px.center().x();
+    fruits.push_back(f);
+  }
+  fruits.emplace_back();
+  const BoxAlignment a = estimateBoxAlignment(fruits, K, BoxAlignment{});
+  EXPECT_EQ(a.n_fits, 12);
+  EXPECT_NEAR(a.offset_px.x(), 2.0, 0.4);
+  EXPECT_NEAR(a.offset_px.y(), 6.5, 0.4);
+  EXPECT_NEAR(a.width_ratio, 1.06, 0.015);
+  EXPECT_NEAR(a.height_ratio, 1.12, 0.015);
+  EXPECT_TRUE(worthRealigning(a, BoxAlignmentOptions{}));
+  // Applied, the box sits on the fruit's image.
+  const Box img = projectedBox(K, {*fruits[3].center_m, fruits[3].radius_m});
+  const Box on = a.apply(fruits[3].detection.box_px);
+  EXPECT_LT((on.center() - img.center()).norm(), 1.0);
+  EXPECT_NEAR(on.width(), img.width(), 1.0);
+  // Estimated again on aligned boxes: nothing left to do.
+  const BoxAlignment rest = estimateBoxAlignment(fruits, K, a);
+  EXPECT_FALSE(worthRealigning(rest, BoxAlignmentOptions{}));
+  const BoxAlignment both = a.followedBy(rest);
+  EXPECT_NEAR(both.offset_px.y(), 6.5, 0.5);
+}
+
+TEST(BoxAlignment, NoEstimateFromTooFewOrScatteredFits) {
+  const Intrinsics K = test::testIntrinsics(640, 480, 600);
+  std::vector<Fruit> few;
+  for (int k = 0; k < 3; ++k) few.push_back(fittedFruit(K, {0.05 * k, 0, 0.8}, 0.035, {0, 6}, 0, 0, k));
+  const BoxAlignment none = estimateBoxAlignment(few, K, BoxAlignment{});
+  EXPECT_EQ(none.n_fits, 0);
+  EXPECT_FALSE(worthRealigning(none, BoxAlignmentOptions{}));
+  // Offsets that scatter about zero (occlusion, fit error) are no frame-wide offset.
+  std::vector<Fruit> scattered;
+  for (int k = 0; k < 12; ++k)
+    scattered.push_back(
+        fittedFruit(K, {-0.2 + 0.04 * k, 0, 0.8}, 0.035, {k % 2 ? 4.0 : -4.0, k % 3 ? 3.0 : -5.0}, 0, 0, k));
+  const BoxAlignment s = estimateBoxAlignment(scattered, K, BoxAlignment{});
+  EXPECT_EQ(s.offset_px.x(), 0.0);
+  // Tight boxes are never grown (the lift reaches past them; a small ratio may be the fits').
+  std::vector<Fruit> tight;
+  for (int k = 0; k < 8; ++k) tight.push_back(fittedFruit(K, {-0.2 + 0.05 * k, 0, 0.8}, 0.035, {0, 0}, -0.1, -0.1, k));
+  EXPECT_EQ(estimateBoxAlignment(tight, K, BoxAlignment{}).width_ratio, 1.0);
+  // Disabled: identity.
+  BoxAlignmentOptions off;
+  off.enabled = false;
+  EXPECT_EQ(estimateBoxAlignment(tight, K, BoxAlignment{}, off).n_fits, 0);
+  std::string why;
+  BoxAlignmentOptions bad;
+  bad.min_size_ratio = 2;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("size ratios"), std::string::npos);
+  LocalizeOptions lo;
+  lo.box_alignment.width_ratio = 0;
+  EXPECT_FALSE(lo.IsValid(&why));
+  EXPECT_NE(why.find("box_alignment"), std::string::npos);
+}
+
+TEST(Localize, AlignsMisregisteredLooseBoxesPerFrame) {
+  // The simulator's measured misregistration (depth centre 6.5 px below the colour box's) and
+  // loose boxes (6 % wider, 12 % taller); boxes as drawn on colour.
+  const sim::CameraModel cam = sim::cameraModel("azure-kinect");
+  int failed_on = 0, failed_off = 0, n = 0;
+  double sq_on = 0;
+  for (std::uint64_t seed = 700; seed < 702; ++seed) {
+    sim::SceneOptions so;
+    so.seed = seed;
+    so.n_apples = 20;
+    so.min_distance_m = 0.5, so.max_distance_m = 1.1, so.max_occlusion = 0.5;
+    so.artefacts = sim::artefactsByNames({"misregistration", "loose_boxes"});
+    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, seed);
+    std::vector<Detection2D> dets;
+    for (const auto& t : r.truth)
+      if (t.visible_px >= 50) {
+        Detection2D d;
+        d.box_px = t.box_px;
+        d.id = t.id;
+        dets.push_back(d);
+      }
+    LocalizeOptions on, off;
+    on.fit.depth_noise = off.fit.depth_noise = sensorPreset("azure-kinect").noise;
+    off.align.enabled = false;
+    BoxAlignment used;
+    const std::vector<Fruit> a = localizeFruits(*r.frame.cloud, r.frame.intrinsics, dets, on, &used);
+    const std::vector<Fruit> b = localizeFruits(*r.frame.cloud, r.frame.intrinsics, dets, off);
+    EXPECT_NEAR(used.offset_px.y(), 6.5, 1.5) << "seed " << seed;
+    EXPECT_GT(used.height_ratio, 1.04) << "seed " << seed;
+    for (size_t i = 0; i < dets.size(); ++i) {
+      EXPECT_EQ(a[i].detection.box_px.y0, dets[i].box_px.y0);  // the detection as given
+      ++n;
+      failed_on += !a[i].center_m, failed_off += !b[i].center_m;
+      if (!a[i].center_m) continue;
+      for (const auto& t : r.truth)
+        if (t.id == dets[i].id) sq_on += (*a[i].center_m - t.center_m).squaredNorm();
+    }
+  }
+  ASSERT_GE(n, 25);
+  EXPECT_LE(failed_on, failed_off);
+  EXPECT_LE(failed_on, n / 20);
+  EXPECT_LT(std::sqrt(sq_on / (n - failed_on) / 3), 0.002);
 }
 
 TEST(Localize, AllNanCloudAndBadArguments) {
@@ -334,6 +464,30 @@ TEST(Pipeline, EyeInHandNeedsThePoseAndBadInputNamesTheField) {
   // Eye-to-hand refuses a gripper pose: it does not move the camera.
   p.setHandEye(calib::HandEyeMode::eye_to_hand, Pose::Identity());
   expectError([&] { p.process(s.frame, s.dets, Pose::Identity()); }, "eye-to-hand");
+}
+
+TEST(Pipeline, CarriesTheBoxAlignmentAcrossFrames) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions so;
+  so.seed = 710;
+  so.n_apples = 20;
+  so.artefacts = sim::artefactsByName("misregistration");
+  const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+  std::vector<Detection2D> dets;
+  for (const auto& t : r.truth)
+    if (t.visible_px >= 50) dets.push_back({t.box_px, 1.0, 0, "apple", t.id});
+  PipelineConfig c = colourConfig();
+  for (int threads : {1, 2}) {
+    c.threads = threads;
+    Pipeline p(c);
+    const Scene first = p.process(r.frame, dets), second = p.process(r.frame, dets);
+    EXPECT_NEAR(first.box_alignment.offset_px.y(), 6.5, 1.5);
+    // The next frame starts from it, and finds nothing left to correct.
+    EXPECT_EQ(second.box_alignment.offset_px, first.box_alignment.offset_px);
+  }
+  c.align_boxes = false;
+  Pipeline off(c);
+  EXPECT_EQ(off.process(r.frame, dets).box_alignment.n_fits, 0);
 }
 
 TEST(Pipeline, InstancesOnTwoThreadsMatchOneThread) {
