@@ -131,6 +131,12 @@ py::dict sceneDict(const Scene& s) {
   d["frame"] = s.frame;
   d["world_frame"] = s.world_frame;
   d["T_world_camera"] = poseArray(s.T_world_camera);
+  py::dict align;  // how the boxes were moved onto the depth image (box_alignment.hpp)
+  align["offset_px"] = py::make_tuple(s.box_alignment.offset_px.x(), s.box_alignment.offset_px.y());
+  align["width_ratio"] = s.box_alignment.width_ratio;
+  align["height_ratio"] = s.box_alignment.height_ratio;
+  align["n_fits"] = s.box_alignment.n_fits;
+  d["box_alignment"] = align;
   py::list fruits, known, targets, clusters, skipped;
   for (size_t i = 0; i < s.fruits.size(); ++i) fruits.append(fruitDict(s.fruits[i], s.fruit_ids[i]));
   for (const KnownFruit& k : s.known) {

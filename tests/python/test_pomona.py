@@ -23,10 +23,12 @@ def test_config_defaults_round_trip_and_errors(tmp_path):
     c.sensor = "azure-kinect"
     assert c.depth_noise[1] > 0  # time of flight: a linear term
     c.radius_max_m = 0.06
+    assert c.align_boxes is True
+    c.align_boxes = False
     path = str(tmp_path / "p.yaml")
     c.save(path)
     back = pomona.PipelineConfig.load(path)
-    assert back.sensor == "azure-kinect" and back.radius_max_m == 0.06
+    assert back.sensor == "azure-kinect" and back.radius_max_m == 0.06 and back.align_boxes is False
     assert "gate_chi2" in back.dump()
     with pytest.raises(pomona.Error, match="unknown sensor"):
         c.sensor = "kinect"
@@ -46,6 +48,8 @@ def test_process_numpy_frame_gives_fruits_and_targets():
     p = pomona.Pipeline(default_config())
     s = p.process(f["color"], f["depth"], f["K"], depth_scale=f["depth_scale"])
     assert s["world_frame"] == "camera"
+    assert set(s["box_alignment"]) == {"offset_px", "width_ratio", "height_ratio", "n_fits"}
+    assert s["box_alignment"]["width_ratio"] >= 1.0
     located = [x for x in s["fruits"] if x["center_m"] is not None]
     assert len(located) >= 5
     for x in located:
