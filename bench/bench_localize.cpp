@@ -183,7 +183,8 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
 void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
   std::printf(
       "## Real-sensor artefacts (issue 12): 0.4-1.2 m, up to 60 %% leaf cover\n\n"
-      "%d scenes x %d apples per camera and artefact, seeds %llu..; truth boxes as drawn on colour. "
+      "%d scenes x %d apples per camera and artefact, seeds %llu..; truth boxes as drawn on colour, each frame's "
+      "boxes through localizeFruits (aligned per frame; ms per box, a second pass included). "
       "pomona = the sensor's preset noise model; pomona (no sensor) = the D415 default tightened by the "
       "frame's noise estimate. Diameter bias = mean(estimate - truth); truth diameter is the equatorial one.\n\n"
       "| camera | artefact | method | n | RMSE x | RMSE y | RMSE z | diam MAE | diam bias | fail %% | ms | 3σ cover %% "

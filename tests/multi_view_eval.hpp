@@ -62,14 +62,7 @@ inline FusionEval evaluateFusion(const sim::SceneOptions& so, const sim::MultiVi
   Scene last;
   for (size_t v = 0; v < views.size(); ++v) {
     const sim::Rendered r = sim::render(sim::sceneInView(world, views[v]), cam, so.seed * 1000 + v);
-    std::vector<Detection2D> dets;
-    for (const auto& t : r.truth)
-      if (t.visible_px >= 50) {
-        Detection2D d;
-        d.box_px = t.box_px;
-        d.id = t.id;
-        dets.push_back(d);
-      }
+    const std::vector<Detection2D> dets = sim::truthDetections(r.truth);
     const Pose T_base_gripper = T_base_world * views[v] * T_gripper_camera.inverse();
     last = p.process(r.frame, dets, T_base_gripper);
     for (size_t i = 0; i < last.fruits.size(); ++i) {

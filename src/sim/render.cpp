@@ -493,4 +493,16 @@ Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noi
   return r;
 }
 
+std::vector<Detection2D> truthDetections(const std::vector<AppleTruth>& truth, int min_visible_px) {
+  std::vector<Detection2D> dets;
+  for (const AppleTruth& t : truth)
+    if (t.visible_px >= min_visible_px) {
+      Detection2D d;
+      d.box_px = t.box_px;
+      d.id = t.id;
+      dets.push_back(d);
+    }
+  return dets;
+}
+
 }  // namespace pomona::sim

@@ -35,4 +35,8 @@ struct Rendered {
 // noise_seed drives depth and colour noise (separately from the scene seed).
 Rendered render(const Scene& scene, const CameraModel& camera, std::uint64_t noise_seed);
 
+// The truth boxes of apples with at least min_visible_px visible pixels, as detections (ids
+// carried): what a perfect detector would give.
+std::vector<Detection2D> truthDetections(const std::vector<AppleTruth>& truth, int min_visible_px = 50);
+
 }  // namespace pomona::sim
