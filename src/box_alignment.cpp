@@ -13,6 +13,16 @@ Box BoxAlignment::apply(const Box& b) const {
   return {c.x() - hw, c.y() - hh, c.x() + hw, c.y() + hh};
 }
 
+BoxAlignment BoxAlignment::limitedTo(const BoxAlignmentOptions& o, const Intrinsics& K) const {
+  // Frame after frame the estimates compose; they stay within what one estimate may say.
+  BoxAlignment a = *this;
+  const double max_offset = o.max_offset_fraction * K.width;
+  if (a.offset_px.norm() > max_offset) a.offset_px *= max_offset / a.offset_px.norm();
+  a.width_ratio = std::clamp(a.width_ratio, 1.0, o.max_size_ratio);
+  a.height_ratio = std::clamp(a.height_ratio, 1.0, o.max_size_ratio);
+  return a;
+}
+
 BoxAlignment BoxAlignment::followedBy(const BoxAlignment& then) const {
   BoxAlignment a;
   a.offset_px = offset_px + then.offset_px;
@@ -75,9 +85,10 @@ BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrin
   };
   est.offset_px = {significant(dx, 0.0), significant(dy, 0.0)};
   if (est.offset_px.norm() > o.max_offset_fraction * K.width) return BoxAlignment{};
-  // Boxes are only ever shrunk to the fruit (the composed ratio stays >= 1): the lift already reaches past a tight box, and a
-  // ratio under 1 is as likely the fits' as the boxes' (a sphere grown into the canopy looks
-  // like a tight box, and growing the boxes would feed it more canopy).
+  // Boxes are only ever shrunk to the fruit (the composed ratio stays >= 1): the lift already
+  // reaches past a tight box, and a ratio under 1 is as likely the fits' as the boxes' (a
+  // sphere grown into the canopy looks like a tight box, and growing the boxes would feed it
+  // more canopy).
   est.width_ratio = std::max(1.0 / applied.width_ratio, significant(rw, 1.0));
   est.height_ratio = std::max(1.0 / applied.height_ratio, significant(rh, 1.0));
   est.n_fits = static_cast<int>(dx.size());

@@ -114,7 +114,7 @@ std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o
   LocalizeOptions used = o;
   const BoxAlignment residual = estimateBoxAlignment(fruits, K, o.box_alignment, o.align);
   if (worthRealigning(residual, o.align)) {
-    used.box_alignment = o.box_alignment.followedBy(residual);
+    used.box_alignment = o.box_alignment.followedBy(residual).limitedTo(o.align, K);
     fruits = pass(used);
   }
   if (alignment_out) *alignment_out = used.box_alignment;

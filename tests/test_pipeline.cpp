@@ -157,6 +157,11 @@ TEST(BoxAlignment, RecoversOffsetAndLoosenessFromTheFits) {
   EXPECT_FALSE(worthRealigning(rest, BoxAlignmentOptions{}));
   const BoxAlignment both = a.followedBy(rest);
   EXPECT_NEAR(both.offset_px.y(), 6.5, 0.5);
+  // Composed over many frames, it stays within what one estimate may say.
+  BoxAlignment drift = a;
+  for (int k = 0; k < 10; ++k) drift = drift.followedBy(a).limitedTo(BoxAlignmentOptions{}, K);
+  EXPECT_LE(drift.width_ratio, BoxAlignmentOptions{}.max_size_ratio);
+  EXPECT_LE(drift.offset_px.norm(), 0.05 * K.width + 1e-9);
 }
 
 TEST(BoxAlignment, NoEstimateFromTooFewOrScatteredFits) {

@@ -13,6 +13,8 @@
 
 namespace pomona {
 
+struct BoxAlignmentOptions;
+
 struct BoxAlignment {
   Eigen::Vector2d offset_px = Eigen::Vector2d::Zero();  // fruit image centre - box centre, pixels
   double width_ratio = 1.0, height_ratio = 1.0;         // box size / fruit image size (estimates >= 1)
@@ -21,6 +23,8 @@ struct BoxAlignment {
   Box apply(const Box& box) const;
   // This alignment followed by `then` (estimated on boxes this one had already aligned).
   BoxAlignment followedBy(const BoxAlignment& then) const;
+  // Offset at most options.max_offset_fraction of the image width, ratios in 1..max_size_ratio.
+  BoxAlignment limitedTo(const BoxAlignmentOptions& options, const Intrinsics& K) const;
 };
 
 struct BoxAlignmentOptions {
