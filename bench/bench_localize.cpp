@@ -152,8 +152,8 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
         if (!scored[i]) continue;
         const sim::AppleTruth& t = *scored[i];
         const Fruit& f = fruits[i];
-        record(m, t, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m,
-               f.center_sigma_m, ms);
+        record(m, t, f.center_m.has_value(), f.center_m.value_or(Eigen::Vector3d::Zero()), f.radius_m, f.center_sigma_m,
+               ms);
         if (g_dump && m == 0) {
           const Eigen::Vector3d e = (f.center_m.value_or(Eigen::Vector3d::Zero()) - t.center_m) * 1e3;
           const Box fit_px = f.center_m ? projectedBox(K, {*f.center_m, f.radius_m}) : Box{};
@@ -237,7 +237,8 @@ int main(int argc, char** argv) {
   app.add_flag("--only-artefacts", only_artefacts, "Print the artefact section only");
   app.add_option("--common-error", common_error, "SphereFitOptions::common_error_fraction")->capture_default_str();
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
-  app.add_option("--artefact", g_artefacts, "Artefact rows for these names only (default: none, each, all; a+b = both together)")
+  app.add_option("--artefact", g_artefacts,
+                 "Artefact rows for these names only (default: none, each, all; a+b = both together)")
       ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   g_dump = dump;
@@ -298,10 +299,11 @@ int main(int argc, char** argv) {
                        toString(f.status).c_str());
         if (dump && f.center_m) {
           const Eigen::Vector3d e = (*f.center_m - t.center_m) * 1e3, sg = f.center_sigma_m * 1e3;
-          std::fprintf(stderr, "%s seed %llu %s z %.2f occ %.2f err %.1f %.1f %.1f sig %.2f %.2f %.2f dr %.1f n %d lifted %zu\n",
-                       cam_name.c_str(), static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(),
-                       1 - t.visible_fraction, e.x(), e.y(), e.z(), sg.x(), sg.y(), sg.z(),
-                       1e3 * (f.radius_m - t.radius_m), f.n_points, pts.n_points() + pts.loose.points.size());
+          std::fprintf(
+              stderr, "%s seed %llu %s z %.2f occ %.2f err %.1f %.1f %.1f sig %.2f %.2f %.2f dr %.1f n %d lifted %zu\n",
+              cam_name.c_str(), static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(),
+              1 - t.visible_fraction, e.x(), e.y(), e.z(), sg.x(), sg.y(), sg.z(), 1e3 * (f.radius_m - t.radius_m),
+              f.n_points, pts.n_points() + pts.loose.points.size());
         }
         t0 = Clock::now();
         auto b = fit::baselineHu2023(cloud, K, det.box_px);

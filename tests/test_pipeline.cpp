@@ -131,8 +131,8 @@ TEST(BoxAlignment, RecoversOffsetAndLoosenessFromTheFits) {
   const Intrinsics K = test::testIntrinsics(640, 480, 600);
   std::vector<Fruit> fruits;
   for (int k = 0; k < 12; ++k)
-    fruits.push_back(fittedFruit(K, {-0.25 + 0.05 * k, 0.1 * std::cos(k), 0.8 + 0.03 * k}, 0.035, {2.0, 6.5}, 0.06,
-                                 0.12, k));
+    fruits.push_back(
+        fittedFruit(K, {-0.25 + 0.05 * k, 0.1 * std::cos(k), 0.8 + 0.03 * k}, 0.035, {2.0, 6.5}, 0.06, 0.12, k));
   // Two boxes cut short by an occluder, one fit that failed: none of them may sway it.
   for (int k = 0; k < 2; ++k) {
     Fruit f = fittedFruit(K, {0.1 * k, -0.1, 0.9}, 0.04, {2.0, 6.5}, 0.06, 0.12, k);
