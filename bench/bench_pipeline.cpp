@@ -62,13 +62,7 @@ Latency runLatency(int width, int threads, int frames, int apples, bool given_bo
     so.seed = 100 + static_cast<std::uint64_t>(k);
     so.n_apples = apples;
     const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
-    std::vector<Detection2D> boxes;
-    for (const auto& t : r.truth)
-      if (given_boxes && t.visible_px >= 50) {
-        Detection2D d;
-        d.box_px = t.box_px;
-        boxes.push_back(d);
-      }
+    const std::vector<Detection2D> boxes = given_boxes ? sim::truthDetections(r.truth) : std::vector<Detection2D>{};
     p.reset();  // the map holds this frame only
     const Scene s = given_boxes ? p.process(r.frame, boxes) : p.process(r.frame);
     if (k == 0) continue;

@@ -235,10 +235,12 @@ Scene Pipeline::run(const Frame& frame, const Prepared& prep, const std::vector<
   s.depth_noise = prep.noise;
   s.times_ms.prepare = prep.ms;
   Clock::time_point t = Clock::now();
+  // Start from the last frame's alignment: the camera and detector did not change. (With
+  // align_boxes off nothing is estimated, so it stays the identity.)
   LocalizeOptions lo = config_.localizeOptions(s.depth_noise);
-  if (config_.align_boxes) lo.box_alignment = box_alignment_;  // the camera and detector did not change
+  lo.box_alignment = box_alignment_;
   s.fruits = localizeParallel(*prep.cloud, frame.intrinsics, dets, lo, config_.threads, &s.box_alignment);
-  if (config_.align_boxes) box_alignment_ = s.box_alignment;
+  box_alignment_ = s.box_alignment;
   s.times_ms.localize = msSince(t);
   t = Clock::now();
   fuse(s, *prep.cloud, frame.intrinsics);
