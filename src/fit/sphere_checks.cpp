@@ -28,13 +28,20 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
   const double area = double(x1 - x0) * (y1 - y0);
   const int step = std::max(1, static_cast<int>(std::ceil(std::sqrt(area / std::max(1, o.max_samples)))));
   step_px_ = step;
-  for (int y = y0; y < y1; y += step)
-    for (int x = x0; x < x1; x += step) {
-      const size_t i = cloud.index(x, y);
+  grid_x0_ = x0, grid_y0_ = y0;
+  cols_ = (x1 - x0 + step - 1) / step, rows_ = (y1 - y0 + step - 1) / step;
+  z_.assign(static_cast<size_t>(cols_) * rows_, 0.0f);
+  const bool distorted = K.hasDistortion();
+  if (distorted) rays_.resize(z_.size());
+  for (int c = 0; c < cols_; ++c) ray_x_.push_back((double(x0 + c * step) - K.cx) / K.fx);  // as K.ray computes it
+  for (int r = 0; r < rows_; ++r) ray_y_.push_back((double(y0 + r * step) - K.cy) / K.fy);
+  for (int r = 0; r < rows_; ++r)
+    for (int c = 0; c < cols_; ++c) {
+      const int x = x0 + c * step, y = y0 + r * step;
+      const size_t i = cloud.index(x, y), cell = static_cast<size_t>(r) * cols_ + c;
       if (!cloud.valid(i)) continue;
-      const Eigen::Vector3d ray = K.ray({double(x), double(y)});
-      const double z = cloud.xyz[i].z();
-      samples_.push_back({{double(x), double(y)}, ray, z, ray.squaredNorm(), o.noise_sigmas * o.depth_noise.sigma(z)});
+      z_[cell] = cloud.xyz[i].z();
+      if (distorted) rays_[cell] = K.ray({double(x), double(y)});
     }
 }
 
@@ -60,40 +67,61 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
   // The allowance never drops below the sample grid step, so a coarse grid cannot fake a side.
   const double ax_px = std::max(o_.side_allowance * b.width() + o_.side_allowance_px, step_px_);
   const double ay_px = std::max(o_.side_allowance * b.height() + o_.side_allowance_px, step_px_);
-  // Samples are in row order: only the rows the two discs cover are visited.
+  // Only the grid rows the two discs cover are visited, and in each row only the columns
+  // within the wider disc's chord, one cell beyond it on each side (the exact tests below
+  // decide); bounds clamped in double before the casts, since a sphere near the camera plane
+  // projects far outside the image.
   const double reach_y = std::max(ay, sy);
-  const auto first = std::lower_bound(samples_.begin(), samples_.end(), c.y() - reach_y,
-                                      [](const Sample& p, double y) { return p.px.y() < y; });
-  for (auto it = first; it != samples_.end() && it->px.y() <= c.y() + reach_y; ++it) {
-    const Sample& p = *it;
-    const double vx = (p.px.x() - c.x()) / sx, vy = (p.px.y() - c.y()) / sy;
-    const bool in_side_disc = vx * vx + vy * vy <= 1;
-    const double ux = (p.px.x() - c.x()) / ax, uy = (p.px.y() - c.y()) / ay;
-    const bool in_inner = ux * ux + uy * uy <= 1;
-    if (!in_side_disc && !in_inner) continue;
-    // Depth where this pixel's ray meets the sphere's front (points are z * ray).
-    const double a = p.ray2, bb = p.ray.dot(s.center), disc = bb * bb - a * d2;
-    if (disc < 0) continue;
-    const double z_front = (bb - std::sqrt(disc)) / a;
-    const double noise = p.noise;  // both tests below use it
-    if (in_side_disc) {
-      // Which side of the allowed box the sample lies beyond (the farthest, relative to the allowance).
-      const double ex[4] = {(b.x0 - ax_px - p.px.x()) / ax_px, (b.y0 - ay_px - p.px.y()) / ay_px,
-                            (p.px.x() - b.x1 - ax_px) / ax_px, (p.px.y() - b.y1 - ay_px) / ay_px};
-      const int side = static_cast<int>(std::max_element(ex, ex + 4) - ex);
-      if (ex[side] > 0) {
-        ++ev.side_tested[side];
-        ev.side_hidden[side] += p.z < z_front - (noise + o_.hidden_margin_m);
+  const double r0d = std::max(0.0, std::floor((c.y() - reach_y - grid_y0_) / step_px_) - 1),
+               r1d = std::min(rows_ - 1.0, std::ceil((c.y() + reach_y - grid_y0_) / step_px_) + 1);
+  if (!(r0d <= r1d)) return ev;
+  auto chord = [](double semi_x, double semi_y, double dy) {
+    const double t = dy / semi_y;
+    return t * t <= 1 ? semi_x * std::sqrt(1 - t * t) : -1.0;
+  };
+  const bool distorted = !rays_.empty();
+  for (int r = static_cast<int>(r0d); r <= static_cast<int>(r1d); ++r) {
+    const double py = grid_y0_ + r * step_px_;
+    const double half = std::max(chord(sx, sy, py - c.y()), chord(ax, ay, py - c.y()));
+    if (!(half >= 0)) continue;
+    const double c0d = std::max(0.0, std::floor((c.x() - half - grid_x0_) / step_px_) - 1),
+                 c1d = std::min(cols_ - 1.0, std::ceil((c.x() + half - grid_x0_) / step_px_) + 1);
+    if (!(c0d <= c1d)) continue;
+    for (int col = static_cast<int>(c0d); col <= static_cast<int>(c1d); ++col) {
+      const size_t cell = static_cast<size_t>(r) * cols_ + col;
+      if (z_[cell] <= 0) continue;  // no depth here
+      const double px = grid_x0_ + col * step_px_;
+      const double vx = (px - c.x()) / sx, vy = (py - c.y()) / sy;
+      const bool in_side_disc = vx * vx + vy * vy <= 1;
+      const double ux = (px - c.x()) / ax, uy = (py - c.y()) / ay;
+      const bool in_inner = ux * ux + uy * uy <= 1;
+      if (!in_side_disc && !in_inner) continue;
+      const Eigen::Vector3d ray = distorted ? rays_[cell] : Eigen::Vector3d(ray_x_[col], ray_y_[r], 1.0);
+      // Depth where this pixel's ray meets the sphere's front (points are z * ray).
+      const double a = ray.squaredNorm(), bb = ray.dot(s.center), disc = bb * bb - a * d2;
+      if (disc < 0) continue;
+      const double z_front = (bb - std::sqrt(disc)) / a;
+      const double pz = z_[cell];
+      const double noise = o_.noise_sigmas * o_.depth_noise.sigma(pz);  // both tests below use it
+      if (in_side_disc) {
+        // Which side of the allowed box the sample lies beyond (the farthest, relative to the allowance).
+        const double ex[4] = {(b.x0 - ax_px - px) / ax_px, (b.y0 - ay_px - py) / ay_px, (px - b.x1 - ax_px) / ax_px,
+                              (py - b.y1 - ay_px) / ay_px};
+        const int side = static_cast<int>(std::max_element(ex, ex + 4) - ex);
+        if (ex[side] > 0) {
+          ++ev.side_tested[side];
+          ev.side_hidden[side] += pz < z_front - (noise + o_.hidden_margin_m);
+        }
       }
-    }
-    if (!in_inner) continue;
-    ++ev.tested;
-    const double tol = o_.margin_m + noise;
-    if (p.z > z_front + tol) {
-      ++ev.behind;
-    } else if (p.z > z_front - tol) {
-      ++ev.on_surface;
-      ev.outside_box += p.px.x() < b.x0 - gx || p.px.x() > b.x1 + gx || p.px.y() < b.y0 - gy || p.px.y() > b.y1 + gy;
+      if (!in_inner) continue;
+      ++ev.tested;
+      const double tol = o_.margin_m + noise;
+      if (pz > z_front + tol) {
+        ++ev.behind;
+      } else if (pz > z_front - tol) {
+        ++ev.on_surface;
+        ev.outside_box += px < b.x0 - gx || px > b.x1 + gx || py < b.y0 - gy || py > b.y1 + gy;
+      }
     }
   }
   return ev;

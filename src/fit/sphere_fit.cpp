@@ -97,11 +97,12 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // the sphere (incidence cosine below kMinCos) use the orthogonal distance divided by
 // kMinCos, its first-order equivalent there, so the residual stays finite and continuous.
 constexpr double kMinCos = 0.3;
-double rayResidual(const Eigen::Vector3d& p, const double* x, double* J) {
+// v = p / p.z (the point's ray with unit z: points are z * v) and a = |v|^2 are the point's
+// own: a fit computes them once per point, not once per hypothesis.
+double rayResidual(const Eigen::Vector3d& p, const Eigen::Vector3d& v, double a, const double* x, double* J) {
   const Eigen::Vector3d c(x[0], x[1], x[2]);
   const double r = x[3];
-  const Eigen::Vector3d v = p / p.z();  // ray with unit z: points are z * v
-  const double a = v.squaredNorm(), b = v.dot(c), D = b * b - a * (c.squaredNorm() - r * r);
+  const double b = v.dot(c), D = b * b - a * (c.squaredNorm() - r * r);
   const double sqrtD = D > 0 ? std::sqrt(D) : 0.0;
   if (sqrtD >= kMinCos * r * std::sqrt(a)) {  // sqrt(D / a) = r * cos(incidence)
     const double z_front = (b - sqrtD) / a;
@@ -132,40 +133,54 @@ double orthogonalResidual(const Eigen::Vector3d& p, const double* x, double* J) 
   return n - x[3];
 }
 
-double pointResidual(SphereResidual mode, const Eigen::Vector3d& p, const double* x, double* J) {
-  return mode == SphereResidual::kAlongRay ? rayResidual(p, x, J) : orthogonalResidual(p, x, J);
-}
-
 // Every inlier's whitened ray residual in one Ceres cost block (one block instead of one per
 // point: a tenth of the solver's set-up time), with the Huber loss folded into each residual
 // as psi = sign(r) sqrt(rho(r^2)), so that sum psi^2 is exactly the Huber objective.
 class InlierResiduals : public ceres::CostFunction {
  public:
-  InlierResiduals(SphereResidual mode, std::vector<Eigen::Vector3d> p, std::vector<double> w, double huber)
-      : mode_(mode), p_(std::move(p)), w_(std::move(w)), d_(huber) {
+  // v and a: each point's ray and its squared norm (as rayResidual takes them), for kAlongRay.
+  InlierResiduals(SphereResidual mode, std::vector<Eigen::Vector3d> p, std::vector<Eigen::Vector3d> v,
+                  std::vector<double> a, std::vector<double> w, double huber)
+      : mode_(mode), p_(std::move(p)), v_(std::move(v)), a_(std::move(a)), w_(std::move(w)), d_(huber) {
     set_num_residuals(static_cast<int>(p_.size()));
     mutable_parameter_block_sizes()->push_back(4);
   }
   bool Evaluate(double const* const* x, double* residual, double** jacobian) const override {
     const bool want_j = jacobian && jacobian[0];
-    for (size_t i = 0; i < p_.size(); ++i) {
-      double J[4];
-      const double r = pointResidual(mode_, p_[i], x[0], want_j ? J : nullptr) * w_[i];
-      // Huber: rho(s) = s for |r| <= d, 2 d |r| - d^2 beyond; psi' = rho'(s) r / psi.
-      const double a = std::abs(r);
-      const double psi = a <= d_ ? r : std::copysign(std::sqrt(2 * d_ * a - d_ * d_), r);
-      const double dpsi = a <= d_ ? 1.0 : d_ / std::abs(psi);
-      residual[i] = psi;
-      if (want_j)
-        for (int k = 0; k < 4; ++k) jacobian[0][4 * i + k] = dpsi * J[k] * w_[i];
-    }
+    for (size_t i = 0; i < p_.size(); ++i) residual[i] = evaluateOne(i, x[0], want_j ? jacobian[0] + 4 * i : nullptr);
     return true;
+  }
+  // J^T J of these residuals at x, the information the covariance inverts (what
+  // ceres::Covariance would assemble, without its general sparse machinery: 4 parameters).
+  Eigen::Matrix4d information(const double* x) const {
+    Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
+    for (size_t i = 0; i < p_.size(); ++i) {
+      Eigen::Vector4d row;
+      evaluateOne(i, x, row.data());
+      H += row * row.transpose();
+    }
+    return H;
   }
 
  private:
+  // Residual psi_i and, when row is given, its row of the Jacobian.
+  double evaluateOne(size_t i, const double* x, double* row) const {
+    double J[4];
+    const double r = (mode_ == SphereResidual::kAlongRay ? rayResidual(p_[i], v_[i], a_[i], x, row ? J : nullptr)
+                                                         : orthogonalResidual(p_[i], x, row ? J : nullptr)) *
+                     w_[i];
+    // Huber: rho(s) = s for |r| <= d, 2 d |r| - d^2 beyond; psi' = rho'(s) r / psi.
+    const double a = std::abs(r);
+    const double psi = a <= d_ ? r : std::copysign(std::sqrt(2 * d_ * a - d_ * d_), r);
+    const double dpsi = a <= d_ ? 1.0 : d_ / std::abs(psi);
+    if (row)
+      for (int k = 0; k < 4; ++k) row[k] = dpsi * J[k] * w_[i];
+    return psi;
+  }
+
   SphereResidual mode_;
-  std::vector<Eigen::Vector3d> p_;
-  std::vector<double> w_;
+  std::vector<Eigen::Vector3d> p_, v_;
+  std::vector<double> a_, w_;
   double d_;
 };
 
@@ -239,11 +254,16 @@ namespace {
 struct FitProblem {
   FitProblem(const std::vector<Eigen::Vector3d>& points, const SphereFitOptions& options)
       : pts(points), o(options), along_ray(options.residual == SphereResidual::kAlongRay), sigma(points.size(), 1.0),
-        thr(points.size(), 0.0) {
+        thr(points.size(), 0.0), ray(along_ray ? points.size() : 0, Eigen::Vector3d::Zero()),
+        ray2(along_ray ? points.size() : 0, 0.0) {
     for (size_t i = 0; i < pts.size(); ++i)
       if (usable(pts[i])) finite.push_back(static_cast<int>(i));
     for (int i : finite) {
       const double z = pts[static_cast<size_t>(i)].z();
+      if (along_ray) {
+        ray[static_cast<size_t>(i)] = pts[static_cast<size_t>(i)] / z;
+        ray2[static_cast<size_t>(i)] = ray[static_cast<size_t>(i)].squaredNorm();
+      }
       sigma[static_cast<size_t>(i)] = along_ray ? o.depth_noise.sigma(z) : o.point_noise_m;
       thr[static_cast<size_t>(i)] = o.inlier_sigmas * sigma[static_cast<size_t>(i)] + o.inlier_floor_m;
     }
@@ -252,9 +272,14 @@ struct FitProblem {
   bool usable(const Eigen::Vector3d& p) const { return p.allFinite() && (!along_ray || p.z() > 0); }
   // The visible cap faces the camera; a viewpoint-free cloud has no such constraint.
   bool faces(const Sphere& s, int i) const { return !along_ray || facesCamera(s, pts[static_cast<size_t>(i)]); }
+  // Point i's residual for x = (cx, cy, cz, r), with its Jacobian when J is given.
+  double residual(const double* x, int i, double* J) const {
+    const size_t k = static_cast<size_t>(i);
+    return along_ray ? rayResidual(pts[k], ray[k], ray2[k], x, J) : orthogonalResidual(pts[k], x, J);
+  }
   double residual(const Sphere& s, int i) const {
     const double x[4] = {s.center.x(), s.center.y(), s.center.z(), s.radius};
-    return pointResidual(o.residual, pts[static_cast<size_t>(i)], x, nullptr);
+    return residual(x, i, nullptr);
   }
   std::vector<int> selectInliers(const Sphere& s) const {
     std::vector<int> in;
@@ -288,6 +313,8 @@ struct FitProblem {
   const bool along_ray;
   std::vector<int> finite;
   std::vector<double> sigma, thr;
+  std::vector<Eigen::Vector3d> ray;  // kAlongRay: each usable point's p / p.z
+  std::vector<double> ray2;          // ... and its squared norm
 };
 
 // Phase 1: RANSAC over minimal spheres, radius-constrained, scored (MSAC) on a fixed subsample
@@ -361,7 +388,7 @@ Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, std::vector
       for (int i : u) {
         const double w = 1.0 / P.sigma[static_cast<size_t>(i)];
         Eigen::Vector4d J;
-        const double r = pointResidual(o.residual, P.pts[static_cast<size_t>(i)], x.data(), J.data()) * w;
+        const double r = P.residual(x.data(), i, J.data()) * w;
         J *= w;
         const double hw = std::abs(r) <= o.huber_sigmas ? 1.0 : o.huber_sigmas / std::abs(r);
         H += hw * J * J.transpose();
@@ -388,18 +415,23 @@ Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, std::vector
 
 // The covariance of the polished problem, scaled to the data and floored for error common to
 // the whole fruit (res.covariance and the sigmas); false when the problem is rank-deficient.
-// e: the inliers' whitened residuals; n_used: the points Ceres saw.
-bool addCovariance(const FitProblem& P, ceres::Problem& problem, double* xc, size_t n_used,
-                   const std::vector<double>& e, const std::vector<Eigen::Vector2i>* pixels, SphereFitResult& res) {
+// information: J^T J of the polished problem at its solution (every block: the inliers Ceres
+// saw and the radius prior); e: the inliers' whitened residuals; n_used: the points Ceres saw.
+bool addCovariance(const FitProblem& P, const Eigen::Matrix4d& information, size_t n_used, const std::vector<double>& e,
+                   const std::vector<Eigen::Vector2i>* pixels, SphereFitResult& res) {
   const SphereFitOptions& o = P.o;
-  ceres::Covariance::Options copts;
-  copts.algorithm_type = ceres::DENSE_SVD;
-  copts.null_space_rank = -1;
-  ceres::Covariance cov(copts);
-  const std::vector<std::pair<const double*, const double*>> blocks = {{xc, xc}};
-  if (!cov.Compute(blocks, &problem)) return false;
-  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> C;
-  cov.GetCovarianceBlock(xc, xc, C.data());
+  // The pseudo-inverse of J^T J, dropping eigenvalues below 1e-14 of the largest: what
+  // ceres::Covariance gives with DENSE_SVD and null_space_rank -1 (its default
+  // min_reciprocal_condition_number), at a fraction of its set-up cost for 4 parameters.
+  if (!information.allFinite()) return false;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(information);
+  if (eig.info() != Eigen::Success) return false;
+  const Eigen::Vector4d lambda = eig.eigenvalues();  // ascending
+  if (!(lambda[3] > 0)) return false;
+  Eigen::Matrix4d C = Eigen::Matrix4d::Zero();
+  for (int k = 0; k < 4; ++k)
+    if (lambda[k] >= 1e-14 * lambda[3])
+      C += eig.eigenvectors().col(k) * eig.eigenvectors().col(k).transpose() / lambda[k];
   // Residual scale: robust (MAD) spread of the whitened residuals, since the noise model may
   // not match this sensor; then the design effect of spatially correlated noise, and the
   // ratio of solver points to inliers (Ceres saw a strided subset).
@@ -433,11 +465,19 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   double xc[4] = {x[0], x[1], x[2], x[3]};
   const std::vector<int> used = P.strided(inliers);
   ceres::Problem problem;
+  const InlierResiduals* residuals = nullptr;  // owned by problem
   {
-    std::vector<Eigen::Vector3d> p;
-    std::vector<double> w;
-    for (int i : used) p.push_back(P.pts[static_cast<size_t>(i)]), w.push_back(1.0 / P.sigma[static_cast<size_t>(i)]);
-    problem.AddResidualBlock(new InlierResiduals(o.residual, std::move(p), std::move(w), o.huber_sigmas), nullptr, xc);
+    std::vector<Eigen::Vector3d> p, v;
+    std::vector<double> a, w;
+    for (int i : used) {
+      const size_t k = static_cast<size_t>(i);
+      p.push_back(P.pts[k]), w.push_back(1.0 / P.sigma[k]);
+      if (P.along_ray) v.push_back(P.ray[k]), a.push_back(P.ray2[k]);
+    }
+    auto* block =
+        new InlierResiduals(o.residual, std::move(p), std::move(v), std::move(a), std::move(w), o.huber_sigmas);
+    residuals = block;
+    problem.AddResidualBlock(block, nullptr, xc);
   }
   if (o.prior_sigma_m > 0) problem.AddResidualBlock(new RadiusPrior(o.prior_radius_m, o.prior_sigma_m), nullptr, xc);
   problem.SetParameterLowerBound(xc, 3, o.min_radius_m);
@@ -475,7 +515,9 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   res.rms_residual_m = std::sqrt(sq / res.n_inliers);
   res.robust_cost = P.msac(res.sphere, P.finite, kInf);
 
-  if (!addCovariance(P, problem, xc, used.size(), e, pixels, res)) {
+  Eigen::Matrix4d information = residuals->information(xc);
+  if (o.prior_sigma_m > 0) information(3, 3) += 1.0 / (o.prior_sigma_m * o.prior_sigma_m);
+  if (!addCovariance(P, information, used.size(), e, pixels, res)) {
     res.status = SphereFitStatus::degenerate;
     res.reason = "the points do not determine the sphere (rank-deficient covariance)";
     return;

@@ -89,14 +89,14 @@ class VisibilityCheck : public SphereHypothesisCheck {
   Evidence evidence(const Sphere& sphere) const;
 
  private:
-  struct Sample {
-    Eigen::Vector2d px;
-    Eigen::Vector3d ray;  // (x/z, y/z, 1)
-    double z;
-    double ray2;   // |ray|^2
-    double noise;  // noise_sigmas * sigma(z)
-  };
-  std::vector<Sample> samples_;
+  // The sampled pixels: a regular grid (every step_px_ pixels from (grid_x0_, grid_y0_)), one
+  // depth per cell (0 where the cloud has none). A cell's ray is (ray_x_[col], ray_y_[row], 1)
+  // when the lens has no distortion, else rays_[cell]: compact, so that building the grid
+  // costs little next to the tests it serves.
+  std::vector<float> z_;
+  std::vector<double> ray_x_, ray_y_;
+  std::vector<Eigen::Vector3d> rays_;  // only for distorted lenses
+  int grid_x0_ = 0, grid_y0_ = 0, cols_ = 0, rows_ = 0;
   double step_px_ = 1;  // sample grid step
   SilhouetteConstraint box_;
   VisibilityCheckOptions o_;
