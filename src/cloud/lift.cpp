@@ -113,11 +113,17 @@ CandidateGrid sampleCandidates(const OrganizedCloud& cloud, const Box& b, const 
   g.k = out->stride = k;
   g.bw = (x1 - g.x0 + k - 1) / k, g.bh = (y1 - g.y0 + k - 1) / k;
   g.z.assign(static_cast<size_t>(g.bw) * g.bh, 0.0f);
-  for (int gy = 0; gy < g.bh; ++gy)
+  std::vector<double> dx2(static_cast<size_t>(g.bw));  // the ellipse test's x term per grid column
+  for (int gx = 0; gx < g.bw; ++gx) {
+    const double dx = (g.x0 + k * gx + 0.5 - ctr.x()) / ex;
+    dx2[static_cast<size_t>(gx)] = dx * dx;
+  }
+  for (int gy = 0; gy < g.bh; ++gy) {
+    const int y = g.y0 + k * gy;
+    const double dy = (y + 0.5 - ctr.y()) / ey, dy2 = dy * dy;
     for (int gx = 0; gx < g.bw; ++gx) {
-      const int x = g.x0 + k * gx, y = g.y0 + k * gy;
-      const double dx = (x + 0.5 - ctr.x()) / ex, dy = (y + 0.5 - ctr.y()) / ey;
-      if (dx * dx + dy * dy > 1) continue;
+      const int x = g.x0 + k * gx;
+      if (dx2[static_cast<size_t>(gx)] + dy2 > 1) continue;
       ++out->n_box_pixels;
       const size_t i = cloud.index(x, y);
       if (!cloud.valid(i) || cloud.xyz[i].z() > o.max_depth_m) continue;
@@ -125,6 +131,7 @@ CandidateGrid sampleCandidates(const OrganizedCloud& cloud, const Box& b, const 
       g.z[static_cast<size_t>(gy) * g.bw + gx] = cloud.xyz[i].z();
       g.zs.push_back(cloud.xyz[i].z());
     }
+  }
   return g;
 }
 
@@ -172,16 +179,24 @@ void assignSurfaces(const OrganizedCloud& cloud, const CandidateGrid& g,
     for (int x = 0; x < bw; ++x) {
       const float v = g.z[static_cast<size_t>(y) * bw + x];
       if (v <= 0) continue;
-      const int w = windowOf(v);
       const double step = k * (o.continuity_step_m + o.continuity_step_per_m2 * v * v);  // neighbours are k px away
+      auto similar = [&](float u) { return u > 0 && std::abs(u - v) < step; };
       int near = 0;
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= bw || y + dy >= bh) continue;
-          const float u = g.z[static_cast<size_t>(y + dy) * bw + x + dx];
-          near += u > 0 && std::abs(u - v) < step;
-        }
+      if (x > 0 && y > 0 && x + 1 < bw && y + 1 < bh) {  // all 8 neighbours inside the grid
+        const float* above = &g.z[static_cast<size_t>(y - 1) * bw + x - 1];
+        const float* here = above + bw;
+        const float* below = here + bw;
+        near = similar(above[0]) + similar(above[1]) + similar(above[2]) + similar(here[0]) + similar(here[2]) +
+               similar(below[0]) + similar(below[1]) + similar(below[2]);
+      } else {
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= bw || y + dy >= bh) continue;
+            near += similar(g.z[static_cast<size_t>(y + dy) * bw + x + dx]);
+          }
+      }
       if (near < o.min_neighbours) continue;
+      const int w = windowOf(v);
       const size_t i = cloud.index(g.x0 + k * x, g.y0 + k * y);
       SurfacePoints& dst = w >= 0 ? out->surfaces[static_cast<size_t>(w)] : out->loose;
       dst.points.push_back(cloud.xyz[i].cast<double>());

@@ -44,6 +44,8 @@ NoiseEstimate estimateDepthNoise(const OrganizedCloud& cloud, const DepthNoise& 
   const double cells = double(cloud.width - 2) * (cloud.height - 2);
   const int step = std::max(1, static_cast<int>(std::sqrt(cells / o.max_samples)));
   std::vector<double> ratio;  // |second difference| / (sqrt(6) sigma_model(z))
+  ratio.reserve(2 * static_cast<size_t>((cloud.width - 3) / step + 1) *
+                static_cast<size_t>((cloud.height - 3) / step + 1));
   auto z = [&](int x, int y) {
     return cloud.valid(cloud.index(x, y)) ? double(cloud.xyz[cloud.index(x, y)].z()) : 0.0;
   };

@@ -61,15 +61,18 @@ FruitStatus toFruitStatus(SphereFitStatus s) {
   return FruitStatus::not_fitted;
 }
 
-bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& idx, Sphere* out) {
-  if (idx.size() < 4) return false;
+namespace {
+// fitSphereAlgebraic on the n indices at idx (RANSAC's minimal samples live on the stack).
+bool algebraicFit(const std::vector<Eigen::Vector3d>& pts, const int* idx, size_t n, Sphere* out) {
+  if (n < 4) return false;
   // Centre the data for conditioning, then solve [2p 1] [c; k] = |p|^2 in the normal equations.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (int i : idx) mean += pts[static_cast<size_t>(i)];
-  mean /= static_cast<double>(idx.size());
+  for (size_t k = 0; k < n; ++k) mean += pts[static_cast<size_t>(idx[k])];
+  mean /= static_cast<double>(n);
   Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
   Eigen::Vector4d b = Eigen::Vector4d::Zero();
-  for (int i : idx) {
+  for (size_t k = 0; k < n; ++k) {
+    const int i = idx[k];
     const Eigen::Vector3d q = pts[static_cast<size_t>(i)] - mean;
     const Eigen::Vector4d row(2 * q.x(), 2 * q.y(), 2 * q.z(), 1.0);
     A += row * row.transpose();
@@ -84,6 +87,11 @@ bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& pts, const std::vect
   out->radius = std::sqrt(r2);
   return true;
 }
+}  // namespace
+
+bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& idx, Sphere* out) {
+  return algebraicFit(pts, idx.data(), idx.size(), out);
+}
 
 namespace {
 
@@ -97,14 +105,22 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // the sphere (incidence cosine below kMinCos) use the orthogonal distance divided by
 // kMinCos, its first-order equivalent there, so the residual stays finite and continuous.
 constexpr double kMinCos = 0.3;
-// v = p / p.z (the point's ray with unit z: points are z * v) and a = |v|^2 are the point's
-// own: a fit computes them once per point, not once per hypothesis.
-double rayResidual(const Eigen::Vector3d& p, const Eigen::Vector3d& v, double a, const double* x, double* J) {
+// A point's viewing ray, which a fit computes once per point, not once per hypothesis.
+struct PointRay {
+  PointRay() = default;
+  explicit PointRay(const Eigen::Vector3d& p) : v(p / p.z()), a(v.squaredNorm()), norm(std::sqrt(a)) {}
+  Eigen::Vector3d v = Eigen::Vector3d::Zero();  // p / p.z: points on the ray are z * v
+  double a = 0;                                 // |v|^2
+  double norm = 0;                              // |v|
+};
+
+double rayResidual(const Eigen::Vector3d& p, const PointRay& ray, const double* x, double* J) {
   const Eigen::Vector3d c(x[0], x[1], x[2]);
-  const double r = x[3];
+  const Eigen::Vector3d& v = ray.v;
+  const double r = x[3], a = ray.a;
   const double b = v.dot(c), D = b * b - a * (c.squaredNorm() - r * r);
   const double sqrtD = D > 0 ? std::sqrt(D) : 0.0;
-  if (sqrtD >= kMinCos * r * std::sqrt(a)) {  // sqrt(D / a) = r * cos(incidence)
+  if (sqrtD >= kMinCos * r * ray.norm) {  // sqrt(D / a) = r * cos(incidence)
     const double z_front = (b - sqrtD) / a;
     if (J) {
       const Eigen::Vector3d dz_dc = (v - (b * v - a * c) / sqrtD) / a;
@@ -138,10 +154,10 @@ double orthogonalResidual(const Eigen::Vector3d& p, const double* x, double* J) 
 // as psi = sign(r) sqrt(rho(r^2)), so that sum psi^2 is exactly the Huber objective.
 class InlierResiduals : public ceres::CostFunction {
  public:
-  // v and a: each point's ray and its squared norm (as rayResidual takes them), for kAlongRay.
-  InlierResiduals(SphereResidual mode, std::vector<Eigen::Vector3d> p, std::vector<Eigen::Vector3d> v,
-                  std::vector<double> a, std::vector<double> w, double huber)
-      : mode_(mode), p_(std::move(p)), v_(std::move(v)), a_(std::move(a)), w_(std::move(w)), d_(huber) {
+  // rays: each point's ray, for kAlongRay.
+  InlierResiduals(SphereResidual mode, std::vector<Eigen::Vector3d> p, std::vector<PointRay> rays,
+                  std::vector<double> w, double huber)
+      : mode_(mode), p_(std::move(p)), rays_(std::move(rays)), w_(std::move(w)), d_(huber) {
     set_num_residuals(static_cast<int>(p_.size()));
     mutable_parameter_block_sizes()->push_back(4);
   }
@@ -166,7 +182,7 @@ class InlierResiduals : public ceres::CostFunction {
   // Residual psi_i and, when row is given, its row of the Jacobian.
   double evaluateOne(size_t i, const double* x, double* row) const {
     double J[4];
-    const double r = (mode_ == SphereResidual::kAlongRay ? rayResidual(p_[i], v_[i], a_[i], x, row ? J : nullptr)
+    const double r = (mode_ == SphereResidual::kAlongRay ? rayResidual(p_[i], rays_[i], x, row ? J : nullptr)
                                                          : orthogonalResidual(p_[i], x, row ? J : nullptr)) *
                      w_[i];
     // Huber: rho(s) = s for |r| <= d, 2 d |r| - d^2 beyond; psi' = rho'(s) r / psi.
@@ -179,8 +195,9 @@ class InlierResiduals : public ceres::CostFunction {
   }
 
   SphereResidual mode_;
-  std::vector<Eigen::Vector3d> p_, v_;
-  std::vector<double> a_, w_;
+  std::vector<Eigen::Vector3d> p_;
+  std::vector<PointRay> rays_;
+  std::vector<double> w_;
   double d_;
 };
 
@@ -254,16 +271,12 @@ namespace {
 struct FitProblem {
   FitProblem(const std::vector<Eigen::Vector3d>& points, const SphereFitOptions& options)
       : pts(points), o(options), along_ray(options.residual == SphereResidual::kAlongRay), sigma(points.size(), 1.0),
-        thr(points.size(), 0.0), ray(along_ray ? points.size() : 0, Eigen::Vector3d::Zero()),
-        ray2(along_ray ? points.size() : 0, 0.0) {
+        thr(points.size(), 0.0), rays(along_ray ? points.size() : 0) {
     for (size_t i = 0; i < pts.size(); ++i)
       if (usable(pts[i])) finite.push_back(static_cast<int>(i));
     for (int i : finite) {
       const double z = pts[static_cast<size_t>(i)].z();
-      if (along_ray) {
-        ray[static_cast<size_t>(i)] = pts[static_cast<size_t>(i)] / z;
-        ray2[static_cast<size_t>(i)] = ray[static_cast<size_t>(i)].squaredNorm();
-      }
+      if (along_ray) rays[static_cast<size_t>(i)] = PointRay(pts[static_cast<size_t>(i)]);
       sigma[static_cast<size_t>(i)] = along_ray ? o.depth_noise.sigma(z) : o.point_noise_m;
       thr[static_cast<size_t>(i)] = o.inlier_sigmas * sigma[static_cast<size_t>(i)] + o.inlier_floor_m;
     }
@@ -275,7 +288,7 @@ struct FitProblem {
   // Point i's residual for x = (cx, cy, cz, r), with its Jacobian when J is given.
   double residual(const double* x, int i, double* J) const {
     const size_t k = static_cast<size_t>(i);
-    return along_ray ? rayResidual(pts[k], ray[k], ray2[k], x, J) : orthogonalResidual(pts[k], x, J);
+    return along_ray ? rayResidual(pts[k], rays[k], x, J) : orthogonalResidual(pts[k], x, J);
   }
   double residual(const Sphere& s, int i) const {
     const double x[4] = {s.center.x(), s.center.y(), s.center.z(), s.radius};
@@ -313,8 +326,7 @@ struct FitProblem {
   const bool along_ray;
   std::vector<int> finite;
   std::vector<double> sigma, thr;
-  std::vector<Eigen::Vector3d> ray;  // kAlongRay: each usable point's p / p.z
-  std::vector<double> ray2;          // ... and its squared norm
+  std::vector<PointRay> rays;  // kAlongRay: each usable point's ray
 };
 
 // Phase 1: RANSAC over minimal spheres, radius-constrained, scored (MSAC) on a fixed subsample
@@ -342,13 +354,13 @@ bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const s
   Rng rng(o.seed);
   double best_cost = std::numeric_limits<double>::infinity();
   for (int it = 0; it < o.ransac_iterations; ++it) {
-    std::vector<int> sample;
-    while (sample.size() < 4) {
+    int sample[4];
+    for (int n = 0; n < 4;) {  // four distinct points
       const int i = pool[static_cast<size_t>(rng.uniform() * pool.size())];
-      if (std::find(sample.begin(), sample.end(), i) == sample.end()) sample.push_back(i);
+      if (std::find(sample, sample + n, i) == sample + n) sample[n++] = i;
     }
     Sphere s;
-    if (!fitSphereAlgebraic(P.pts, sample, &s)) continue;
+    if (!algebraicFit(P.pts, sample, 4, &s)) continue;
     if (s.radius < 0.9 * o.min_radius_m || s.radius > 1.1 * o.max_radius_m) continue;
     bool facing = true;
     for (int i : sample) facing &= P.faces(s, i);
@@ -467,15 +479,15 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   ceres::Problem problem;
   const InlierResiduals* residuals = nullptr;  // owned by problem
   {
-    std::vector<Eigen::Vector3d> p, v;
-    std::vector<double> a, w;
+    std::vector<Eigen::Vector3d> p;
+    std::vector<PointRay> rays;
+    std::vector<double> w;
     for (int i : used) {
       const size_t k = static_cast<size_t>(i);
       p.push_back(P.pts[k]), w.push_back(1.0 / P.sigma[k]);
-      if (P.along_ray) v.push_back(P.ray[k]), a.push_back(P.ray2[k]);
+      if (P.along_ray) rays.push_back(P.rays[k]);
     }
-    auto* block =
-        new InlierResiduals(o.residual, std::move(p), std::move(v), std::move(a), std::move(w), o.huber_sigmas);
+    auto* block = new InlierResiduals(o.residual, std::move(p), std::move(rays), std::move(w), o.huber_sigmas);
     residuals = block;
     problem.AddResidualBlock(block, nullptr, xc);
   }
