@@ -24,16 +24,22 @@ bool HarvestOptions::IsValid(std::string* why) const {
 
 namespace {
 
-// The voxel half of each fruit's corridor check: computed once per fruit, reused when its
-// corridor is checked again at pick time (with fewer fruits left).
-plan::CorridorVoxels voxelsAround(const plan::FruitSphere& f, const map::ObstacleMap& m, const Eigen::Vector3d& cam,
-                                  const plan::ApproachOptions& o) {
-  Eigen::Vector3d lo, hi;
-  plan::approachBounds(f, cam, o, &lo, &hi);
-  const map::OccupiedVoxels v = m.occupiedIn(lo, hi);
-  std::vector<bool> soft(v.kinds.size());
-  for (size_t i = 0; i < v.kinds.size(); ++i) soft[i] = v.kinds[i] == map::VoxelKind::soft;
-  return plan::corridorVoxels(f, v.centers_m, v.resolution_m, cam, o, soft);
+// The voxel half of each fruit's corridor check: computed once per fruit (the map walked once
+// for all of them), reused when its corridor is checked again at pick time (with fewer fruits
+// left).
+std::vector<plan::CorridorVoxels> voxelsAround(const std::vector<plan::FruitSphere>& fruits, const map::ObstacleMap& m,
+                                               const Eigen::Vector3d& cam, const plan::ApproachOptions& o) {
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> boxes(fruits.size());
+  for (size_t k = 0; k < fruits.size(); ++k) plan::approachBounds(fruits[k], cam, o, &boxes[k].first, &boxes[k].second);
+  const std::vector<map::OccupiedVoxels> in_box = m.occupiedInEach(boxes);
+  std::vector<plan::CorridorVoxels> out;
+  for (size_t k = 0; k < fruits.size(); ++k) {
+    const map::OccupiedVoxels& v = in_box[k];
+    std::vector<bool> soft(v.kinds.size());
+    for (size_t i = 0; i < v.kinds.size(); ++i) soft[i] = v.kinds[i] == map::VoxelKind::soft;
+    out.push_back(plan::corridorVoxels(fruits[k], v.centers_m, v.resolution_m, cam, o, soft));
+  }
+  return out;
 }
 
 // Replays an order with each fruit's voxels already queried.
@@ -68,9 +74,7 @@ std::vector<plan::ApproachResult> replayApproaches(const std::vector<plan::Fruit
                                                    const std::vector<int>& order, const map::ObstacleMap& m,
                                                    const Eigen::Vector3d& cam, const plan::ApproachOptions& o,
                                                    int* blocked) {
-  std::vector<plan::CorridorVoxels> voxels;
-  for (const auto& f : fruits) voxels.push_back(voxelsAround(f, m, cam, o));
-  return replay(fruits, voxels, order, o, blocked);
+  return replay(fruits, voxelsAround(fruits, m, cam, o), order, o, blocked);
 }
 
 HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, const Eigen::Vector3d& cam,
@@ -100,8 +104,7 @@ HarvestPlan planOnMap(std::vector<Fruit>& fruits, const map::ObstacleMap& m, con
   // Corridors with every fruit present; precedence where only fruits block.
   std::vector<plan::PickTarget> targets(located.size());
   h.approaches.resize(fruits.size());
-  std::vector<plan::CorridorVoxels> voxels;
-  for (const auto& f : fs) voxels.push_back(voxelsAround(f, m, cam, o.approach));
+  const std::vector<plan::CorridorVoxels> voxels = voxelsAround(fs, m, cam, o.approach);
   for (size_t k = 0; k < located.size(); ++k) {
     std::vector<plan::FruitSphere> others;
     for (size_t j = 0; j < fs.size(); ++j)

@@ -242,3 +242,52 @@ TEST(ObstacleMap, SaveLoadAndBadInput) {
   m.insert(nan, K, Pose::Identity());
   EXPECT_EQ(m.numOccupied(), before);
 }
+
+// Issue 10: the planner's one walk for every fruit's box gives exactly what a walk per box gives
+// (voxels, kinds, order), for voxels at full depth, for pruned blocks (a solid cube inserted
+// until OctoMap collapses it) cut by a box's faces, and for boxes off the key range or empty.
+TEST(ObstacleMap, OneWalkForManyBoxesEqualsOneWalkPerBox) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions so;
+  so.seed = 21;
+  so.n_apples = 12;
+  const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, 21);
+  map::ObstacleMap tree;
+  tree.insert(*r.frame.cloud, r.frame.intrinsics, Pose::Identity());
+  OrganizedCloud cube;  // an 8 cm solid cube of points at 1.2 m, 2.5 mm apart
+  cube.width = 32 * 32, cube.height = 32;
+  for (int i = 0; i < 32; ++i)
+    for (int j = 0; j < 32; ++j)
+      for (int k = 0; k < 32; ++k) cube.xyz.emplace_back(0.30f + 0.0025f * i, 0.10f + 0.0025f * j, 1.20f + 0.0025f * k);
+  map::ObstacleMap solid;
+  for (int n = 0; n < 6; ++n) solid.insertPlain(cube, Pose::Identity());
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> boxes;
+  for (const auto& a : r.truth) {
+    const Eigen::Vector3d h = Eigen::Vector3d::Constant(a.radius_m + 0.15);
+    boxes.push_back({a.center_m - h, a.center_m + h});
+  }
+  boxes.push_back({{0.313, 0.117, 1.213}, {0.347, 0.163, 1.251}});                        // cuts the cube's blocks
+  boxes.push_back({{0.25, 0.05, 1.1}, {0.45, 0.25, 1.35}});                               // holds the whole cube
+  boxes.push_back({Eigen::Vector3d::Constant(1e6), Eigen::Vector3d::Constant(1e6 + 1)});  // off the key range
+  boxes.push_back({{5, 5, 5}, {5.1, 5.1, 5.1}});                                          // nothing there
+  for (const map::ObstacleMap* m : {&tree, &solid}) {
+    const std::vector<map::OccupiedVoxels> each = m->occupiedInEach(boxes);
+    ASSERT_EQ(each.size(), boxes.size());
+    size_t total = 0;
+    for (size_t b = 0; b < boxes.size(); ++b) {
+      const map::OccupiedVoxels one = m->occupiedIn(boxes[b].first, boxes[b].second);
+      EXPECT_EQ(each[b].centers_m, one.centers_m) << "box " << b;
+      EXPECT_EQ(each[b].kinds, one.kinds) << "box " << b;
+      EXPECT_DOUBLE_EQ(each[b].resolution_m, one.resolution_m);
+      total += one.centers_m.size();
+    }
+    EXPECT_GT(total, 500u);
+  }
+  EXPECT_TRUE(solid.occupiedInEach({}).empty());
+  // The cube cut by the first of its boxes: only voxel centres inside that box.
+  const map::OccupiedVoxels cut = solid.occupiedIn(boxes[boxes.size() - 4].first, boxes[boxes.size() - 4].second);
+  ASSERT_FALSE(cut.centers_m.empty());
+  for (const auto& p : cut.centers_m)
+    EXPECT_TRUE((p.array() >= boxes[boxes.size() - 4].first.array() - 0.005).all() &&
+                (p.array() <= boxes[boxes.size() - 4].second.array() + 0.005).all());
+}

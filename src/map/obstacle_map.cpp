@@ -288,8 +288,10 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
     // (Unknown space stays unknown: the corridor check needs the occupied voxels only.)
     const Pose T_camera_map = T.inverse();
     lo = lo.cwiseMin(T.translation()), hi = hi.cwiseMax(T.translation());
-    if (t.size() > 0 && (lo.array() <= hi.array()).all()) {
-      for (auto it = t.begin_leafs_bbx(toOcto(lo), toOcto(hi)), end = t.end_leafs_bbx(); it != end; ++it) {
+    octomap::OcTreeKey klo, khi;  // a camera off the key range: the walk would have no tree (see occupiedIn)
+    if (t.size() > 0 && (lo.array() <= hi.array()).all() && t.coordToKeyChecked(toOcto(lo), klo) &&
+        t.coordToKeyChecked(toOcto(hi), khi)) {
+      for (auto it = t.begin_leafs_bbx(klo, khi), end = t.end_leafs_bbx(); it != end; ++it) {
         if (!t.isNodeOccupied(*it) || it.getDepth() != t.getTreeDepth()) continue;
         const Eigen::Vector3d pc = T_camera_map * Eigen::Vector3d(it.getX(), it.getY(), it.getZ());
         if (pc.z() <= 0 || pc.squaredNorm() > range2) continue;
@@ -392,7 +394,11 @@ OccupiedVoxels ObstacleMap::occupiedIn(const Eigen::Vector3d& lo, const Eigen::V
   OccupiedVoxels out;
   out.resolution_m = resolution();
   const auto& t = tree_->t;
-  for (auto it = t.begin_leafs_bbx(toOcto(lo), toOcto(hi)), end = t.end_leafs_bbx(); it != end; ++it) {
+  // A box off the tree's key range (hundreds of metres out) holds nothing; OctoMap's bbx
+  // iterator for it is not an end iterator but has no tree (dereferencing it crashes).
+  octomap::OcTreeKey klo, khi;
+  if (!t.coordToKeyChecked(toOcto(lo), klo) || !t.coordToKeyChecked(toOcto(hi), khi)) return out;
+  for (auto it = t.begin_leafs_bbx(klo, khi), end = t.end_leafs_bbx(); it != end; ++it) {
     if (!t.isNodeOccupied(*it)) continue;
     if (it.getDepth() == t.getTreeDepth()) {
       out.centers_m.emplace_back(it.getX(), it.getY(), it.getZ());
@@ -409,6 +415,73 @@ OccupiedVoxels ObstacleMap::occupiedIn(const Eigen::Vector3d& lo, const Eigen::V
           const Eigen::Vector3d p = c + r * (Eigen::Vector3d(i, j, k) - Eigen::Vector3d::Constant((n - 1) / 2.0));
           if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all())
             out.centers_m.push_back(p), out.kinds.push_back(kindAt(p));
+        }
+  }
+  return out;
+}
+
+std::vector<OccupiedVoxels> ObstacleMap::occupiedInEach(
+    const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& boxes) const {
+  std::vector<OccupiedVoxels> out(boxes.size());
+  const auto& t = tree_->t;
+  // Each box's keys as begin_leafs_bbx computes them (a box off the key range yields nothing,
+  // as there), and the key range spanning every valid one.
+  struct KeyBox {
+    octomap::OcTreeKey lo, hi;
+    bool valid = false;
+  };
+  std::vector<KeyBox> kb(boxes.size());
+  octomap::OcTreeKey ulo(0, 0, 0), uhi(0, 0, 0);
+  bool any = false;
+  for (size_t b = 0; b < boxes.size(); ++b) {
+    out[b].resolution_m = resolution();
+    KeyBox& k = kb[b];
+    k.valid = t.coordToKeyChecked(toOcto(boxes[b].first), k.lo) && t.coordToKeyChecked(toOcto(boxes[b].second), k.hi);
+    if (!k.valid) continue;
+    for (int a = 0; a < 3; ++a) {
+      ulo[a] = any ? std::min(ulo[a], k.lo[a]) : k.lo[a];
+      uhi[a] = any ? std::max(uhi[a], k.hi[a]) : k.hi[a];
+    }
+    any = true;
+  }
+  if (!any) return out;
+  // The bbx walk keeps a node when its key extent [key - off, key + off] overlaps the box's
+  // keys (OcTreeIterator.hxx); the same test per box keeps each box's own leaves, in the
+  // walk's order.
+  auto overlaps = [](const KeyBox& k, const octomap::OcTreeKey& key, int off) {
+    for (int a = 0; a < 3; ++a)
+      if (!(int(k.lo[a]) <= int(key[a]) + off && int(k.hi[a]) >= int(key[a]) - off)) return false;
+    return true;
+  };
+  const unsigned depth = t.getTreeDepth();
+  const int max_val = 1 << (depth - 1);  // the tree's centre key (tree_max_val)
+  for (auto it = t.begin_leafs_bbx(ulo, uhi), end = t.end_leafs_bbx(); it != end; ++it) {
+    if (!t.isNodeOccupied(*it)) continue;
+    const octomap::OcTreeKey key = it.getKey();
+    const int off = max_val >> it.getDepth();  // the node's half extent in keys (0 for a voxel)
+    if (it.getDepth() == depth) {
+      const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
+      const VoxelKind kind = tree_->kind(key);
+      for (size_t b = 0; b < boxes.size(); ++b)
+        if (kb[b].valid && overlaps(kb[b], key, off)) out[b].centers_m.push_back(c), out[b].kinds.push_back(kind);
+      continue;
+    }
+    // A pruned inner leaf: its voxel centres inside each box it overlaps (as occupiedIn).
+    const double size = it.getSize(), r = resolution();
+    const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
+    const int n = static_cast<int>(std::round(size / r));
+    std::vector<size_t> hit;
+    for (size_t b = 0; b < boxes.size(); ++b)
+      if (kb[b].valid && overlaps(kb[b], key, off)) hit.push_back(b);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k) {
+          const Eigen::Vector3d p = c + r * (Eigen::Vector3d(i, j, k) - Eigen::Vector3d::Constant((n - 1) / 2.0));
+          for (size_t b : hit) {
+            const Eigen::Vector3d &lo = boxes[b].first, &hi = boxes[b].second;
+            if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all())
+              out[b].centers_m.push_back(p), out[b].kinds.push_back(kindAt(p));
+          }
         }
   }
   return out;

@@ -104,13 +104,14 @@ CorridorVoxels corridorVoxels(const FruitSphere& f, const std::vector<Eigen::Vec
   c.directions = directions(coneAxis(f, cam, o), o);
   Eigen::Matrix3Xd D(3, static_cast<Eigen::Index>(c.directions.size()));
   for (size_t j = 0; j < c.directions.size(); ++j) D.col(static_cast<Eigen::Index>(j)) = c.directions[j];
-  const Eigen::MatrixXd dots = D.transpose() * Q;  // directions x voxels
+  const Eigen::MatrixXd dots = Q.transpose() * D;  // voxels x directions: a direction's column is contiguous
   const double a_lo = f.radius_m, a_hi = f.radius_m + o.standoff_m, reach2 = reach * reach;
   for (Eigen::Index j = 0; j < D.cols(); ++j) {
     double nearest2 = std::numeric_limits<double>::infinity();
     int n_rigid = 0, n_leaf = 0;
+    const double* qds = dots.col(j).data();
     for (Eigen::Index k = 0; k < n; ++k) {
-      const double qd = dots(j, k);
+      const double qd = qds[k];
       const double a = std::clamp(-qd, a_lo, a_hi);
       const double dist2 = std::max(0.0, q2[k] + 2 * a * qd + a * a);
       if (kept_soft[static_cast<size_t>(k)]) {

@@ -27,6 +27,7 @@
 #include <iosfwd>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pomona/depth_noise.hpp"
@@ -93,6 +94,10 @@ class ObstacleMap {
   VoxelKind kindAt(const Eigen::Vector3d& p_map) const;  // rigid unless the soft votes win
   size_t numOccupied() const;
   OccupiedVoxels occupiedIn(const Eigen::Vector3d& min_m, const Eigen::Vector3d& max_m) const;
+  // occupiedIn for each (min_m, max_m) box, in one walk of the tree (the planner asks one box
+  // per fruit, and a tree's boxes overlap): element k equals occupiedIn(boxes[k]), order included.
+  std::vector<OccupiedVoxels> occupiedInEach(
+      const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& boxes) const;
   std::vector<Eigen::Vector3d> occupiedCenters() const;
   double resolution() const;
 
