@@ -42,7 +42,8 @@ NoiseEstimate estimateDepthNoise(const OrganizedCloud& cloud, const DepthNoise& 
   est.noise = model;
   if (cloud.width < 3 || cloud.height < 3) return est;
   const double cells = double(cloud.width - 2) * (cloud.height - 2);
-  const int step = std::max(1, static_cast<int>(std::sqrt(cells / o.max_samples)));
+  // At most max_samples pixels: the grid step rounds up (a 640x480 frame: every third pixel).
+  const int step = std::max(1, static_cast<int>(std::ceil(std::sqrt(cells / o.max_samples))));
   std::vector<double> ratio;  // |second difference| / (sqrt(6) sigma_model(z))
   ratio.reserve(2 * static_cast<size_t>((cloud.width - 3) / step + 1) *
                 static_cast<size_t>((cloud.height - 3) / step + 1));

@@ -82,6 +82,7 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
   const bool distorted = !rays_.empty();
   for (int r = static_cast<int>(r0d); r <= static_cast<int>(r1d); ++r) {
     const double py = grid_y0_ + r * step_px_;
+    const double vy = (py - c.y()) / sy, uy = (py - c.y()) / ay;  // the row's terms of both disc tests
     const double half = std::max(chord(sx, sy, py - c.y()), chord(ax, ay, py - c.y()));
     if (!(half >= 0)) continue;
     const double c0d = std::max(0.0, std::floor((c.x() - half - grid_x0_) / step_px_) - 1),
@@ -91,9 +92,9 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
       const size_t cell = static_cast<size_t>(r) * cols_ + col;
       if (z_[cell] <= 0) continue;  // no depth here
       const double px = grid_x0_ + col * step_px_;
-      const double vx = (px - c.x()) / sx, vy = (py - c.y()) / sy;
+      const double vx = (px - c.x()) / sx;
       const bool in_side_disc = vx * vx + vy * vy <= 1;
-      const double ux = (px - c.x()) / ax, uy = (py - c.y()) / ay;
+      const double ux = (px - c.x()) / ax;
       const bool in_inner = ux * ux + uy * uy <= 1;
       if (!in_side_disc && !in_inner) continue;
       const Eigen::Vector3d ray = distorted ? rays_[cell] : Eigen::Vector3d(ray_x_[col], ray_y_[r], 1.0);

@@ -65,6 +65,23 @@ namespace {
 // fitSphereAlgebraic on the n indices at idx (RANSAC's minimal samples live on the stack).
 bool algebraicFit(const std::vector<Eigen::Vector3d>& pts, const int* idx, size_t n, Sphere* out) {
   if (n < 4) return false;
+  if (n == 4) {
+    // A minimal sample (RANSAC): relative to the first point, the sphere through it is
+    // 2 q_i . c = |q_i|^2 for the other three (c the centre relative to it, r = |c|), a 3x3
+    // system solved by Cramer's rule: a fraction of the normal equations' work.
+    const Eigen::Vector3d p0 = pts[static_cast<size_t>(idx[0])];
+    const Eigen::Vector3d q1 = pts[static_cast<size_t>(idx[1])] - p0, q2 = pts[static_cast<size_t>(idx[2])] - p0,
+                          q3 = pts[static_cast<size_t>(idx[3])] - p0;
+    const Eigen::Vector3d c23 = q2.cross(q3), c31 = q3.cross(q1), c12 = q1.cross(q2);
+    const double det = q1.dot(c23);
+    // Coplanar (or repeated) points: no unique sphere.
+    if (!(std::abs(det) > 1e-12 * q1.norm() * q2.norm() * q3.norm())) return false;
+    const Eigen::Vector3d c = (q1.squaredNorm() * c23 + q2.squaredNorm() * c31 + q3.squaredNorm() * c12) / (2 * det);
+    if (!c.allFinite()) return false;
+    out->center = p0 + c;
+    out->radius = c.norm();
+    return out->radius > 0;
+  }
   // Centre the data for conditioning, then solve [2p 1] [c; k] = |p|^2 in the normal equations.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (size_t k = 0; k < n; ++k) mean += pts[static_cast<size_t>(idx[k])];

@@ -84,46 +84,50 @@ CorridorVoxels corridorVoxels(const FruitSphere& f, const std::vector<Eigen::Vec
   // Voxels relative to the fruit centre, its own surface voxels dropped. With q = p - c, the
   // corridor of direction d is the segment -d * [r, r + standoff]; its closest point to q is
   // at a = clamp(-q.d, r, r + standoff), and |q + a d|^2 = |q|^2 + 2 a (q.d) + a^2: one dot
-  // product per voxel and direction (all of them at once: D^T Q), a square root only for the
+  // product per voxel and direction (all of them at once: Q^T D), a square root only for the
   // nearest.
-  std::vector<size_t> kept;
-  kept.reserve(voxels.size());
+  // Rigid and soft (leaf) voxels apart, so that the loops below carry no branch on the kind.
+  std::vector<size_t> kept[2];  // [0] rigid, [1] soft
   for (size_t i = 0; i < voxels.size(); ++i)
-    if ((voxels[i] - f.center_m).squaredNorm() >= (f.radius_m + vr) * (f.radius_m + vr)) kept.push_back(i);
-  const Eigen::Index n = static_cast<Eigen::Index>(kept.size());
-  Eigen::Matrix3Xd Q(3, n);
-  Eigen::VectorXd q2(n);
-  std::vector<bool> kept_soft(kept.size(), false);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    Q.col(k) = voxels[kept[static_cast<size_t>(k)]] - f.center_m;
-    q2[k] = Q.col(k).squaredNorm();
-    kept_soft[static_cast<size_t>(k)] = !soft.empty() && soft[kept[static_cast<size_t>(k)]];
-  }
+    if ((voxels[i] - f.center_m).squaredNorm() >= (f.radius_m + vr) * (f.radius_m + vr))
+      kept[!soft.empty() && soft[i]].push_back(i);
   CorridorVoxels c;
   c.fruit = f;
   c.directions = directions(coneAxis(f, cam, o), o);
-  Eigen::Matrix3Xd D(3, static_cast<Eigen::Index>(c.directions.size()));
-  for (size_t j = 0; j < c.directions.size(); ++j) D.col(static_cast<Eigen::Index>(j)) = c.directions[j];
-  const Eigen::MatrixXd dots = Q.transpose() * D;  // voxels x directions: a direction's column is contiguous
+  const Eigen::Index n_dir = static_cast<Eigen::Index>(c.directions.size());
+  Eigen::Matrix3Xd D(3, n_dir);
+  for (Eigen::Index j = 0; j < n_dir; ++j) D.col(j) = c.directions[static_cast<size_t>(j)];
   const double a_lo = f.radius_m, a_hi = f.radius_m + o.standoff_m, reach2 = reach * reach;
-  for (Eigen::Index j = 0; j < D.cols(); ++j) {
-    double nearest2 = std::numeric_limits<double>::infinity();
-    int n_rigid = 0, n_leaf = 0;
-    const double* qds = dots.col(j).data();
+  c.n_rigid.assign(static_cast<size_t>(n_dir), 0);
+  c.n_leaf.assign(static_cast<size_t>(n_dir), 0);
+  c.rigid_clearance_m.assign(static_cast<size_t>(n_dir), 0.0);
+  for (int kind = 0; kind < 2; ++kind) {
+    const Eigen::Index n = static_cast<Eigen::Index>(kept[kind].size());
+    Eigen::Matrix3Xd Q(3, n);
+    Eigen::VectorXd q2(n);
     for (Eigen::Index k = 0; k < n; ++k) {
-      const double qd = qds[k];
-      const double a = std::clamp(-qd, a_lo, a_hi);
-      const double dist2 = std::max(0.0, q2[k] + 2 * a * qd + a * a);
-      if (kept_soft[static_cast<size_t>(k)]) {
-        n_leaf += dist2 < reach2;
-        continue;
-      }
-      nearest2 = std::min(nearest2, dist2);
-      n_rigid += dist2 < reach2;
+      Q.col(k) = voxels[kept[kind][static_cast<size_t>(k)]] - f.center_m;
+      q2[k] = Q.col(k).squaredNorm();
     }
-    c.n_rigid.push_back(n_rigid);
-    c.n_leaf.push_back(n_leaf);
-    c.rigid_clearance_m.push_back(std::sqrt(nearest2) - reach);
+    const Eigen::MatrixXd dots = Q.transpose() * D;  // voxels x directions: a direction's column is contiguous
+    for (Eigen::Index j = 0; j < n_dir; ++j) {
+      double nearest2 = std::numeric_limits<double>::infinity();
+      int n_near = 0;
+      const double* qds = dots.col(j).data();
+      for (Eigen::Index k = 0; k < n; ++k) {
+        const double qd = qds[k];
+        const double a = std::clamp(-qd, a_lo, a_hi);
+        const double dist2 = std::max(0.0, q2[k] + 2 * a * qd + a * a);
+        nearest2 = std::min(nearest2, dist2);
+        n_near += dist2 < reach2;
+      }
+      if (kind == 0) {
+        c.n_rigid[static_cast<size_t>(j)] = n_near;
+        c.rigid_clearance_m[static_cast<size_t>(j)] = std::sqrt(nearest2) - reach;
+      } else {
+        c.n_leaf[static_cast<size_t>(j)] = n_near;
+      }
+    }
   }
   return c;
 }
