@@ -27,6 +27,15 @@ std::set<Eigen::Vector3d, KeyLess> asSet(const std::vector<Eigen::Vector3d>& v, 
   return s;
 }
 
+// A generated RealSense D415 tree (scene and noise from the same seed).
+sim::Rendered renderTree(std::uint64_t seed, int n_apples) {
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions so;
+  so.seed = seed;
+  so.n_apples = n_apples;
+  return sim::render(sim::generateScene(so, cam), cam, seed);
+}
+
 }  // namespace
 
 TEST(ObstacleMap, WallIsOccupiedAndSpaceBeforeItFree) {
@@ -164,11 +173,7 @@ TEST(ObstacleMap, SecondViewClearsWhatTheFirstSawAsOccupied) {
 }
 
 TEST(ObstacleMap, FastInsertionAgreesWithPlainInsertion) {
-  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
-  sim::SceneOptions so;
-  so.seed = 11;
-  so.n_apples = 15;
-  const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, 11);
+  const sim::Rendered r = renderTree(11, 15);
   map::ObstacleMap fast, plain;
   fast.insert(*r.frame.cloud, r.frame.intrinsics, Pose::Identity());
   plain.insertPlain(*r.frame.cloud, Pose::Identity());
@@ -181,11 +186,7 @@ TEST(ObstacleMap, FastInsertionAgreesWithPlainInsertion) {
 }
 
 TEST(ObstacleMap, SameMapOnOneOrTwoThreadsAndOnAFinerFrame) {
-  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
-  sim::SceneOptions so;
-  so.seed = 12;
-  so.n_apples = 10;
-  const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, 12);
+  const sim::Rendered r = renderTree(12, 10);
   map::ObstacleMapOptions one, two;
   two.threads = 2;
   map::ObstacleMap a(one), b(two);
@@ -247,11 +248,7 @@ TEST(ObstacleMap, SaveLoadAndBadInput) {
 // (voxels, kinds, order), for voxels at full depth, for pruned blocks (a solid cube inserted
 // until OctoMap collapses it) cut by a box's faces, and for boxes off the key range or empty.
 TEST(ObstacleMap, OneWalkForManyBoxesEqualsOneWalkPerBox) {
-  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
-  sim::SceneOptions so;
-  so.seed = 21;
-  so.n_apples = 12;
-  const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, 21);
+  const sim::Rendered r = renderTree(21, 12);
   map::ObstacleMap tree;
   tree.insert(*r.frame.cloud, r.frame.intrinsics, Pose::Identity());
   OrganizedCloud cube;  // an 8 cm solid cube of points at 1.2 m, 2.5 mm apart
