@@ -75,15 +75,14 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
   const double r0d = std::max(0.0, std::floor((c.y() - reach_y - grid_y0_) / step_px_) - 1),
                r1d = std::min(rows_ - 1.0, std::ceil((c.y() + reach_y - grid_y0_) / step_px_) + 1);
   if (!(r0d <= r1d)) return ev;
-  auto chord = [](double semi_x, double semi_y, double dy) {
-    const double t = dy / semi_y;
-    return t * t <= 1 ? semi_x * std::sqrt(1 - t * t) : -1.0;
-  };
+  // Half the chord of an ellipse with semi-axis semi_x at a row t = dy / semi_y from its centre
+  // (negative: the row misses it).
+  auto chord = [](double semi_x, double t) { return t * t <= 1 ? semi_x * std::sqrt(1 - t * t) : -1.0; };
   const bool distorted = !rays_.empty();
   for (int r = static_cast<int>(r0d); r <= static_cast<int>(r1d); ++r) {
     const double py = grid_y0_ + r * step_px_;
     const double vy = (py - c.y()) / sy, uy = (py - c.y()) / ay;  // the row's terms of both disc tests
-    const double half = std::max(chord(sx, sy, py - c.y()), chord(ax, ay, py - c.y()));
+    const double half = std::max(chord(sx, vy), chord(ax, uy));
     if (!(half >= 0)) continue;
     const double c0d = std::max(0.0, std::floor((c.x() - half - grid_x0_) / step_px_) - 1),
                  c1d = std::min(cols_ - 1.0, std::ceil((c.x() + half - grid_x0_) / step_px_) + 1);

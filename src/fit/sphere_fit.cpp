@@ -166,58 +166,6 @@ double orthogonalResidual(const Eigen::Vector3d& p, const double* x, double* J) 
   return n - x[3];
 }
 
-// Every inlier's whitened ray residual in one Ceres cost block (one block instead of one per
-// point: a tenth of the solver's set-up time), with the Huber loss folded into each residual
-// as psi = sign(r) sqrt(rho(r^2)), so that sum psi^2 is exactly the Huber objective.
-class InlierResiduals : public ceres::CostFunction {
- public:
-  // rays: each point's ray, for kAlongRay.
-  InlierResiduals(SphereResidual mode, std::vector<Eigen::Vector3d> p, std::vector<PointRay> rays,
-                  std::vector<double> w, double huber)
-      : mode_(mode), p_(std::move(p)), rays_(std::move(rays)), w_(std::move(w)), d_(huber) {
-    set_num_residuals(static_cast<int>(p_.size()));
-    mutable_parameter_block_sizes()->push_back(4);
-  }
-  bool Evaluate(double const* const* x, double* residual, double** jacobian) const override {
-    const bool want_j = jacobian && jacobian[0];
-    for (size_t i = 0; i < p_.size(); ++i) residual[i] = evaluateOne(i, x[0], want_j ? jacobian[0] + 4 * i : nullptr);
-    return true;
-  }
-  // J^T J of these residuals at x, the information the covariance inverts (what
-  // ceres::Covariance would assemble, without its general sparse machinery: 4 parameters).
-  Eigen::Matrix4d information(const double* x) const {
-    Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
-    for (size_t i = 0; i < p_.size(); ++i) {
-      Eigen::Vector4d row;
-      evaluateOne(i, x, row.data());
-      H += row * row.transpose();
-    }
-    return H;
-  }
-
- private:
-  // Residual psi_i and, when row is given, its row of the Jacobian.
-  double evaluateOne(size_t i, const double* x, double* row) const {
-    double J[4];
-    const double r = (mode_ == SphereResidual::kAlongRay ? rayResidual(p_[i], rays_[i], x, row ? J : nullptr)
-                                                         : orthogonalResidual(p_[i], x, row ? J : nullptr)) *
-                     w_[i];
-    // Huber: rho(s) = s for |r| <= d, 2 d |r| - d^2 beyond; psi' = rho'(s) r / psi.
-    const double a = std::abs(r);
-    const double psi = a <= d_ ? r : std::copysign(std::sqrt(2 * d_ * a - d_ * d_), r);
-    const double dpsi = a <= d_ ? 1.0 : d_ / std::abs(psi);
-    if (row)
-      for (int k = 0; k < 4; ++k) row[k] = dpsi * J[k] * w_[i];
-    return psi;
-  }
-
-  SphereResidual mode_;
-  std::vector<Eigen::Vector3d> p_;
-  std::vector<PointRay> rays_;
-  std::vector<double> w_;
-  double d_;
-};
-
 class RadiusPrior : public ceres::SizedCostFunction<1, 4> {
  public:
   RadiusPrior(double r0, double sigma) : r0_(r0), w_(1.0 / sigma) {}
@@ -344,6 +292,55 @@ struct FitProblem {
   std::vector<int> finite;
   std::vector<double> sigma, thr;
   std::vector<PointRay> rays;  // kAlongRay: each usable point's ray
+};
+
+// Every inlier's whitened ray residual in one Ceres cost block (one block instead of one per
+// point: a tenth of the solver's set-up time), with the Huber loss folded into each residual
+// as psi = sign(r) sqrt(rho(r^2)), so that sum psi^2 is exactly the Huber objective. The
+// points, rays and noise are the fit's own (P outlives the Ceres problem that owns this).
+class InlierResiduals : public ceres::CostFunction {
+ public:
+  InlierResiduals(const FitProblem& P, std::vector<int> used, double huber) : P_(P), used_(std::move(used)), d_(huber) {
+    set_num_residuals(static_cast<int>(used_.size()));
+    mutable_parameter_block_sizes()->push_back(4);
+  }
+  bool Evaluate(double const* const* x, double* residual, double** jacobian) const override {
+    const bool want_j = jacobian && jacobian[0];
+    for (size_t k = 0; k < used_.size(); ++k)
+      residual[k] = evaluateOne(k, x[0], want_j ? jacobian[0] + 4 * k : nullptr);
+    return true;
+  }
+  // J^T J of these residuals at x, the information the covariance inverts (what
+  // ceres::Covariance would assemble, without its general sparse machinery: 4 parameters).
+  Eigen::Matrix4d information(const double* x) const {
+    Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
+    for (size_t k = 0; k < used_.size(); ++k) {
+      Eigen::Vector4d row;
+      evaluateOne(k, x, row.data());
+      H += row * row.transpose();
+    }
+    return H;
+  }
+
+ private:
+  // Residual psi_k of the k-th used point and, when row is given, its row of the Jacobian.
+  double evaluateOne(size_t k, const double* x, double* row) const {
+    const int i = used_[k];
+    const double w = 1.0 / P_.sigma[static_cast<size_t>(i)];
+    double J[4];
+    const double r = P_.residual(x, i, row ? J : nullptr) * w;
+    // Huber: rho(s) = s for |r| <= d, 2 d |r| - d^2 beyond; psi' = rho'(s) r / psi.
+    const double a = std::abs(r);
+    const double psi = a <= d_ ? r : std::copysign(std::sqrt(2 * d_ * a - d_ * d_), r);
+    const double dpsi = a <= d_ ? 1.0 : d_ / std::abs(psi);
+    if (row)
+      for (int j = 0; j < 4; ++j) row[j] = dpsi * J[j] * w;
+    return psi;
+  }
+
+  const FitProblem& P_;
+  std::vector<int> used_;
+  double d_;
 };
 
 // Phase 1: RANSAC over minimal spheres, radius-constrained, scored (MSAC) on a fixed subsample
@@ -494,20 +491,8 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   double xc[4] = {x[0], x[1], x[2], x[3]};
   const std::vector<int> used = P.strided(inliers);
   ceres::Problem problem;
-  const InlierResiduals* residuals = nullptr;  // owned by problem
-  {
-    std::vector<Eigen::Vector3d> p;
-    std::vector<PointRay> rays;
-    std::vector<double> w;
-    for (int i : used) {
-      const size_t k = static_cast<size_t>(i);
-      p.push_back(P.pts[k]), w.push_back(1.0 / P.sigma[k]);
-      if (P.along_ray) rays.push_back(P.rays[k]);
-    }
-    auto* block = new InlierResiduals(o.residual, std::move(p), std::move(rays), std::move(w), o.huber_sigmas);
-    residuals = block;
-    problem.AddResidualBlock(block, nullptr, xc);
-  }
+  auto* residuals = new InlierResiduals(P, used, o.huber_sigmas);  // owned by problem
+  problem.AddResidualBlock(residuals, nullptr, xc);
   if (o.prior_sigma_m > 0) problem.AddResidualBlock(new RadiusPrior(o.prior_radius_m, o.prior_sigma_m), nullptr, xc);
   problem.SetParameterLowerBound(xc, 3, o.min_radius_m);
   problem.SetParameterUpperBound(xc, 3, o.max_radius_m);

@@ -390,6 +390,24 @@ size_t ObstacleMap::numOccupied() const {
   return n;
 }
 
+namespace {
+
+// A pruned inner leaf (centre c, edge size) as the voxel centres inside [lo, hi], appended to out.
+void appendPrunedLeaf(const ObstacleMap& m, const Eigen::Vector3d& c, double size, const Eigen::Vector3d& lo,
+                      const Eigen::Vector3d& hi, OccupiedVoxels* out) {
+  const double r = m.resolution();
+  const int n = static_cast<int>(std::round(size / r));
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        const Eigen::Vector3d p = c + r * (Eigen::Vector3d(i, j, k) - Eigen::Vector3d::Constant((n - 1) / 2.0));
+        if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all())
+          out->centers_m.push_back(p), out->kinds.push_back(m.kindAt(p));
+      }
+}
+
+}  // namespace
+
 OccupiedVoxels ObstacleMap::occupiedIn(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const {
   OccupiedVoxels out;
   out.resolution_m = resolution();
@@ -405,17 +423,7 @@ OccupiedVoxels ObstacleMap::occupiedIn(const Eigen::Vector3d& lo, const Eigen::V
       out.kinds.push_back(tree_->kind(it.getKey()));
       continue;
     }
-    // A pruned inner leaf: expand into voxel centres inside the box.
-    const double size = it.getSize(), r = resolution();
-    const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
-    const int n = static_cast<int>(std::round(size / r));
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k) {
-          const Eigen::Vector3d p = c + r * (Eigen::Vector3d(i, j, k) - Eigen::Vector3d::Constant((n - 1) / 2.0));
-          if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all())
-            out.centers_m.push_back(p), out.kinds.push_back(kindAt(p));
-        }
+    appendPrunedLeaf(*this, {it.getX(), it.getY(), it.getZ()}, it.getSize(), lo, hi, &out);
   }
   return out;
 }
@@ -467,22 +475,10 @@ std::vector<OccupiedVoxels> ObstacleMap::occupiedInEach(
       continue;
     }
     // A pruned inner leaf: its voxel centres inside each box it overlaps (as occupiedIn).
-    const double size = it.getSize(), r = resolution();
-    const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
-    const int n = static_cast<int>(std::round(size / r));
-    std::vector<size_t> hit;
     for (size_t b = 0; b < boxes.size(); ++b)
-      if (kb[b].valid && overlaps(kb[b], key, off)) hit.push_back(b);
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k) {
-          const Eigen::Vector3d p = c + r * (Eigen::Vector3d(i, j, k) - Eigen::Vector3d::Constant((n - 1) / 2.0));
-          for (size_t b : hit) {
-            const Eigen::Vector3d &lo = boxes[b].first, &hi = boxes[b].second;
-            if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all())
-              out[b].centers_m.push_back(p), out[b].kinds.push_back(kindAt(p));
-          }
-        }
+      if (kb[b].valid && overlaps(kb[b], key, off))
+        appendPrunedLeaf(*this, {it.getX(), it.getY(), it.getZ()}, it.getSize(), boxes[b].first, boxes[b].second,
+                         &out[b]);
   }
   return out;
 }
