@@ -43,11 +43,36 @@ double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pix
             x1 = std::min(K.width - 1, static_cast<int>(std::ceil(img.x1)));
   const int y0 = std::max(0, static_cast<int>(std::floor(img.y0))),
             y1 = std::min(K.height - 1, static_cast<int>(std::ceil(img.y1)));
-  for (int y = y0; y <= y1; ++y)
-    for (int x = x0; x <= x1; ++x) {
-      const double dx = (x - c.x()) / rx, dy = (y - c.y()) / ry;  // pixel (x, y) is the ray K.ray({x, y})
-      expected += dx * dx + dy * dy <= 1;
+  // Per row, the pixels inside form one run (the test grows with |x - c.x| in floating point
+  // too), found by bisection from the pixel nearest the centre: the count a test of every pixel
+  // gives, in a few tests per row.
+  for (int y = y0; y <= y1; ++y) {
+    const double dy = (y - c.y()) / ry, dy2 = dy * dy;  // pixel (x, y) is the ray K.ray({x, y})
+    auto inside = [&](int x) {
+      const double dx = (x - c.x()) / rx;
+      return dx * dx + dy2 <= 1;
+    };
+    const int mid = static_cast<int>(std::clamp(std::round(c.x()), double(x0), double(x1)));
+    if (x1 < x0 || !inside(mid)) continue;
+    int lo = x0, hi = mid;  // the first inside pixel lies in [lo, hi]
+    while (lo < hi) {
+      const int m = lo + (hi - lo) / 2;
+      if (inside(m))
+        hi = m;
+      else
+        lo = m + 1;
     }
+    const int first = lo;
+    lo = mid, hi = x1;  // the last inside pixel lies in [lo, hi]
+    while (lo < hi) {
+      const int m = hi - (hi - lo) / 2;
+      if (inside(m))
+        lo = m;
+      else
+        hi = m - 1;
+    }
+    expected += lo - first + 1;
+  }
   return expected > 0 ? std::min(1.0, static_cast<double>(n_inlier_pixels) / expected) : 0.0;
 }
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <random>
 #include <thread>
 
 #include "pomona/error.hpp"
@@ -264,6 +265,31 @@ TEST(Localize, AbsurdRadiusGetsAStatusNotACentre) {
   const Fruit f = localizeFruits(cloud, K, dets)[0];
   EXPECT_NE(toString(f.status), "ok");
   EXPECT_FALSE(f.center_m.has_value());
+}
+
+// visibleFraction counts each row's run of pixels by bisection: it must equal a test of every
+// pixel, on spheres anywhere (centred, off-axis, cut by the image border, sub-pixel, huge).
+TEST(Localize, VisibleFractionEqualsAPerPixelCount) {
+  const Intrinsics K = test::testIntrinsics();
+  std::mt19937 gen(11);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  for (int k = 0; k < 400; ++k) {
+    const double z = 0.3 + 2.5 * u01(gen);
+    const Sphere s{{(u01(gen) - 0.5) * 1.6 * z, (u01(gen) - 0.5) * 1.2 * z, z}, 0.002 + 0.15 * u01(gen)};
+    const Box img = projectedBox(K, s);
+    ASSERT_GT(img.area(), 0);
+    const Eigen::Vector2d c = img.center();
+    const double rx = img.width() / 2, ry = img.height() / 2;
+    long expected = 0;
+    for (int y = std::max(0, int(std::floor(img.y0))); y <= std::min(K.height - 1, int(std::ceil(img.y1))); ++y)
+      for (int x = std::max(0, int(std::floor(img.x0))); x <= std::min(K.width - 1, int(std::ceil(img.x1))); ++x) {
+        const double dx = (x - c.x()) / rx, dy = (y - c.y()) / ry;
+        expected += dx * dx + dy * dy <= 1;
+      }
+    const size_t inliers = static_cast<size_t>(u01(gen) * 2 * double(std::max(expected, 1L)));
+    const double want = expected > 0 ? std::min(1.0, double(inliers) / double(expected)) : 0.0;
+    ASSERT_EQ(visibleFraction(s, K, inliers), want) << "sphere " << k;
+  }
 }
 
 // ---- Pipeline: one object, one config (issue 10) ----------------------------------------

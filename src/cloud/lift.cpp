@@ -142,7 +142,7 @@ std::vector<std::pair<double, double>> depthWindows(const std::vector<float>& zs
   auto windowLength = [&](double z0) {
     return o.max_radius_m + o.window_margin_m + o.continuity_step_per_m2 * z0 * z0;
   };
-  std::vector<bool> covered(n, false);
+  std::vector<char> covered(n, 0);  // bytes, not bits: read once per point and window
   std::vector<std::pair<double, double>> windows;
   for (int w = 0; w < o.max_surfaces; ++w) {
     std::vector<size_t> uncovered_before(n + 1, 0);  // prefix counts of uncovered points
@@ -157,7 +157,7 @@ std::vector<std::pair<double, double>> depthWindows(const std::vector<float>& zs
     if (best_start == n || static_cast<int>(best) < o.min_points) break;
     const double lo = zs[best_start], hi = lo + windowLength(lo);
     windows.emplace_back(lo, hi);
-    for (size_t k = best_start; k < n && zs[k] <= hi; ++k) covered[k] = true;
+    for (size_t k = best_start; k < n && zs[k] <= hi; ++k) covered[k] = 1;
   }
   return windows;
 }

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include <ceres/ceres.h>
+#include <ceres/manifold.h>
 #include <Eigen/Dense>
 
 #include "pomona/error.hpp"
@@ -310,6 +311,15 @@ class InlierResiduals : public ceres::CostFunction {
       residual[k] = evaluateOne(k, x[0], want_j ? jacobian[0] + 4 * k : nullptr);
     return true;
   }
+  // J^T psi at x: the gradient of the cost (half the sum of the psi squared).
+  Eigen::Vector4d gradient(const double* x) const {
+    Eigen::Vector4d g = Eigen::Vector4d::Zero();
+    for (size_t k = 0; k < used_.size(); ++k) {
+      Eigen::Vector4d row;
+      g += evaluateOne(k, x, row.data()) * row;
+    }
+    return g;
+  }
   // J^T J of these residuals at x, the information the covariance inverts (what
   // ceres::Covariance would assemble, without its general sparse machinery: 4 parameters).
   Eigen::Matrix4d information(const double* x) const {
@@ -490,22 +500,65 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   const SphereFitOptions& o = P.o;
   double xc[4] = {x[0], x[1], x[2], x[3]};
   const std::vector<int> used = P.strided(inliers);
-  ceres::Problem problem;
-  auto* residuals = new InlierResiduals(P, used, o.huber_sigmas);  // owned by problem
-  problem.AddResidualBlock(residuals, nullptr, xc);
-  if (o.prior_sigma_m > 0) problem.AddResidualBlock(new RadiusPrior(o.prior_radius_m, o.prior_sigma_m), nullptr, xc);
-  problem.SetParameterLowerBound(xc, 3, o.min_radius_m);
-  problem.SetParameterUpperBound(xc, 3, o.max_radius_m);
-  ceres::Solver::Options sopts;
-  sopts.linear_solver_type = ceres::DENSE_QR;
-  sopts.max_num_iterations = o.max_solver_iterations;
-  sopts.logging_type = ceres::SILENT;
-  sopts.num_threads = 1;
+  InlierResiduals residuals(P, used, o.huber_sigmas);
+  RadiusPrior prior(o.prior_radius_m, std::max(o.prior_sigma_m, 1e-300));
+  // Unbounded first: the refit's radius lies inside the bounds and the polish nearly always
+  // moves it by micrometres (Ceres runs a projected line search on every step of a bounded
+  // problem). When the data pull the radius past a bound, the bounded solve crawls along it
+  // (25 iterations, unconverged); the constrained optimum is then found with the radius held
+  // on that bound, the centre free, and accepted where the cost still falls beyond the bound
+  // (the KKT condition); otherwise the bounded problem is solved from the same start.
+  enum class Radius { free, held, bounded };
+  auto solve = [&](Radius mode, ceres::Solver::Summary* summary) {
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // both live on this stack frame
+    po.manifold_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    problem.AddResidualBlock(&residuals, nullptr, xc);
+    if (o.prior_sigma_m > 0) problem.AddResidualBlock(&prior, nullptr, xc);
+    if (mode == Radius::held) problem.SetManifold(xc, new ceres::SubsetManifold(4, {3}));
+    if (mode == Radius::bounded) {
+      problem.SetParameterLowerBound(xc, 3, o.min_radius_m);
+      problem.SetParameterUpperBound(xc, 3, o.max_radius_m);
+    }
+    ceres::Solver::Options sopts;
+    sopts.linear_solver_type = ceres::DENSE_QR;
+    sopts.max_num_iterations = o.max_solver_iterations;
+    sopts.logging_type = ceres::SILENT;
+    sopts.num_threads = 1;
+    *summary = ceres::Solver::Summary();
+    ceres::Solve(sopts, &problem, summary);
+  };
   ceres::Solver::Summary summary;
-  ceres::Solve(sopts, &problem, &summary);
+  solve(Radius::free, &summary);
+  if (!(xc[3] >= o.min_radius_m && xc[3] <= o.max_radius_m)) {
+    const bool upper = xc[3] > o.max_radius_m;
+    std::copy(x.data(), x.data() + 4, xc);
+    xc[3] = upper ? o.max_radius_m : o.min_radius_m;
+    solve(Radius::held, &summary);
+    double g_r = residuals.gradient(xc)[3];
+    if (o.prior_sigma_m > 0) g_r += (xc[3] - o.prior_radius_m) / (o.prior_sigma_m * o.prior_sigma_m);
+    if (!summary.IsSolutionUsable() || !(upper ? g_r <= 0 : g_r >= 0)) {
+      std::copy(x.data(), x.data() + 4, xc);
+      solve(Radius::bounded, &summary);
+    }
+  }
   res.solver_iterations = static_cast<int>(summary.iterations.size());
   res.sphere = {{xc[0], xc[1], xc[2]}, xc[3]};
-  res.inliers = P.selectInliers(res.sphere);
+  // Every usable point's residual at the polished sphere, once: the inliers, their whitened
+  // residuals and the robust cost (what selectInliers and msac give) all come from it.
+  std::vector<double> e;
+  double sq = 0, robust_cost = 0;
+  for (int i : P.finite) {
+    const double r = P.residual(xc, i, nullptr), t = P.thr[static_cast<size_t>(i)];
+    const bool faces = P.faces(res.sphere, i);
+    robust_cost += faces ? std::min(r * r, t * t) / (t * t) : 1.0;
+    if (std::abs(r) < t && faces) {
+      res.inliers.push_back(i);
+      sq += r * r;
+      e.push_back(r / P.sigma[static_cast<size_t>(i)]);
+    }
+  }
   res.n_inliers = static_cast<int>(res.inliers.size());
   res.inlier_ratio = static_cast<double>(res.n_inliers) / static_cast<double>(P.finite.size());
   if (!summary.IsSolutionUsable()) {
@@ -519,17 +572,10 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
                  std::to_string(o.min_points) + ")";
     return;
   }
-  std::vector<double> e;
-  double sq = 0;
-  for (int i : res.inliers) {
-    const double r = P.residual(res.sphere, i);
-    sq += r * r;
-    e.push_back(r / P.sigma[static_cast<size_t>(i)]);
-  }
   res.rms_residual_m = std::sqrt(sq / res.n_inliers);
-  res.robust_cost = P.msac(res.sphere, P.finite, kInf);
+  res.robust_cost = robust_cost;
 
-  Eigen::Matrix4d information = residuals->information(xc);
+  Eigen::Matrix4d information = residuals.information(xc);
   if (o.prior_sigma_m > 0) information(3, 3) += 1.0 / (o.prior_sigma_m * o.prior_sigma_m);
   if (!addCovariance(P, information, used.size(), e, pixels, res)) {
     res.status = SphereFitStatus::degenerate;

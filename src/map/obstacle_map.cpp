@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <istream>
 #include <ostream>
 #include <array>
@@ -433,29 +434,20 @@ std::vector<OccupiedVoxels> ObstacleMap::occupiedInEach(
   std::vector<OccupiedVoxels> out(boxes.size());
   const auto& t = tree_->t;
   // Each box's keys as begin_leafs_bbx computes them (a box off the key range yields nothing,
-  // as there), and the key range spanning every valid one.
+  // as there).
   struct KeyBox {
     octomap::OcTreeKey lo, hi;
     bool valid = false;
   };
   std::vector<KeyBox> kb(boxes.size());
-  octomap::OcTreeKey ulo(0, 0, 0), uhi(0, 0, 0);
-  bool any = false;
   for (size_t b = 0; b < boxes.size(); ++b) {
     out[b].resolution_m = resolution();
     KeyBox& k = kb[b];
     k.valid = t.coordToKeyChecked(toOcto(boxes[b].first), k.lo) && t.coordToKeyChecked(toOcto(boxes[b].second), k.hi);
-    if (!k.valid) continue;
-    for (int a = 0; a < 3; ++a) {
-      ulo[a] = any ? std::min(ulo[a], k.lo[a]) : k.lo[a];
-      uhi[a] = any ? std::max(uhi[a], k.hi[a]) : k.hi[a];
-    }
-    any = true;
   }
-  if (!any) return out;
+  if (!t.getRoot()) return out;
   // The bbx walk keeps a node when its key extent [key - off, key + off] overlaps the box's
-  // keys (OcTreeIterator.hxx); the same test per box keeps each box's own leaves, in the
-  // walk's order.
+  // keys (OcTreeIterator.hxx); the same test per box keeps each box's own leaves.
   auto overlaps = [](const KeyBox& k, const octomap::OcTreeKey& key, int off) {
     for (int a = 0; a < 3; ++a)
       if (!(int(k.lo[a]) <= int(key[a]) + off && int(k.hi[a]) >= int(key[a]) - off)) return false;
@@ -463,22 +455,66 @@ std::vector<OccupiedVoxels> ObstacleMap::occupiedInEach(
   };
   const unsigned depth = t.getTreeDepth();
   const int max_val = 1 << (depth - 1);  // the tree's centre key (tree_max_val)
-  for (auto it = t.begin_leafs_bbx(ulo, uhi), end = t.end_leafs_bbx(); it != end; ++it) {
-    if (!t.isNodeOccupied(*it)) continue;
-    const octomap::OcTreeKey key = it.getKey();
-    const int off = max_val >> it.getDepth();  // the node's half extent in keys (0 for a voxel)
-    if (it.getDepth() == depth) {
-      const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
-      const VoxelKind kind = tree_->kind(key);
-      for (size_t b = 0; b < boxes.size(); ++b)
-        if (kb[b].valid && overlaps(kb[b], key, off)) out[b].centers_m.push_back(c), out[b].kinds.push_back(kind);
-      continue;
+  // Depth first, in the bbx iterator's order (children 0..7), so every box gets its leaves in
+  // occupiedIn's order. Each node carries the set of boxes it overlaps (a bit mask over up to
+  // 64 boxes at a time), so a child is tested against its parent's boxes only, and a leaf
+  // against the few that hold it. A subtree whose node is not occupied is skipped: an inner
+  // node holds its children's greatest occupancy (updateInnerOccupancy after every insert and
+  // read), so nothing below it is occupied.
+  struct Node {
+    const octomap::OcTreeNode* node;
+    octomap::OcTreeKey key;
+    unsigned depth;
+    std::uint64_t boxes;
+  };
+  std::vector<Node> stack;
+  for (size_t first = 0; first < boxes.size(); first += 64) {
+    const size_t n_here = std::min<size_t>(64, boxes.size() - first);
+    std::uint64_t all = 0;
+    for (size_t b = 0; b < n_here; ++b)
+      if (kb[first + b].valid) all |= std::uint64_t(1) << b;
+    if (!all) continue;
+    auto each = [&](std::uint64_t mask, auto&& f) {
+      for (; mask; mask &= mask - 1) f(first + static_cast<size_t>(__builtin_ctzll(mask)));
+    };
+    stack.assign(1, {t.getRoot(), octomap::OcTreeKey(max_val, max_val, max_val), 0, all});
+    while (!stack.empty()) {
+      const Node n = stack.back();
+      stack.pop_back();
+      if (n.depth < depth && t.nodeHasChildren(n.node)) {
+        const int child_off = max_val >> (n.depth + 1);
+        for (int i = 7; i >= 0; --i) {  // pushed in reverse, popped 0 first
+          if (!t.nodeChildExists(n.node, static_cast<unsigned>(i))) continue;
+          const octomap::OcTreeNode* child = t.getNodeChild(n.node, static_cast<unsigned>(i));
+          if (!t.isNodeOccupied(child)) continue;
+          octomap::OcTreeKey ck;
+          octomap::computeChildKey(static_cast<unsigned>(i), static_cast<octomap::key_type>(child_off), n.key, ck);
+          std::uint64_t mask = 0;
+          each(n.boxes,
+               [&](size_t b) { mask |= overlaps(kb[b], ck, child_off) ? std::uint64_t(1) << (b - first) : 0; });
+          if (mask) stack.push_back({child, ck, n.depth + 1, mask});
+        }
+        continue;
+      }
+      if (!t.isNodeOccupied(n.node)) continue;  // the root, when it is a leaf
+      const octomap::OcTreeKey& key = n.key;
+      const int off = max_val >> n.depth;  // the node's half extent in keys (0 for a voxel)
+      std::uint64_t mask = 0;              // n.boxes, except for the root (never tested)
+      each(n.boxes, [&](size_t b) { mask |= overlaps(kb[b], key, off) ? std::uint64_t(1) << (b - first) : 0; });
+      if (!mask) continue;
+      if (n.depth == depth) {
+        const Eigen::Vector3d c(t.keyToCoord(key[0], depth), t.keyToCoord(key[1], depth), t.keyToCoord(key[2], depth));
+        const VoxelKind kind = tree_->kind(key);
+        each(mask, [&](size_t b) { out[b].centers_m.push_back(c), out[b].kinds.push_back(kind); });
+        continue;
+      }
+      // A pruned inner leaf: its voxel centres inside each box it overlaps (as occupiedIn).
+      const Eigen::Vector3d c(t.keyToCoord(key[0], n.depth), t.keyToCoord(key[1], n.depth),
+                              t.keyToCoord(key[2], n.depth));
+      each(mask, [&](size_t b) {
+        appendPrunedLeaf(*this, c, t.getNodeSize(n.depth), boxes[b].first, boxes[b].second, &out[b]);
+      });
     }
-    // A pruned inner leaf: its voxel centres inside each box it overlaps (as occupiedIn).
-    for (size_t b = 0; b < boxes.size(); ++b)
-      if (kb[b].valid && overlaps(kb[b], key, off))
-        appendPrunedLeaf(*this, {it.getX(), it.getY(), it.getZ()}, it.getSize(), boxes[b].first, boxes[b].second,
-                         &out[b]);
   }
   return out;
 }
@@ -504,6 +540,7 @@ ObstacleMap ObstacleMap::read(std::istream& in, const std::string& name) {
   o.resolution_m = oc->getResolution();
   ObstacleMap m(o);
   m.tree_->t.swapContent(*oc);
+  m.tree_->t.updateInnerOccupancy();  // occupiedInEach relies on inner nodes holding their children's maximum
   return m;
 }
 

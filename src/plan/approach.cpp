@@ -60,6 +60,37 @@ std::vector<Eigen::Vector3d> directions(const Eigen::Vector3d& axis, const Appro
   return out;
 }
 
+// The corridor test of every voxel q (relative to the fruit centre) against every direction
+// (components ex, ey, ez): near2[j] takes the least squared distance from a voxel to direction
+// j's segment -d * [a_lo, a_hi], count[j] the voxels closer than sqrt(reach2). Built for AVX2
+// as well where the CPU has it (the same IEEE operations, no FMA: identical results).
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define POMONA_SANITIZED 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define POMONA_SANITIZED 1
+#endif
+#if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__) && !defined(POMONA_SANITIZED)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void accumulateCorridors(const std::vector<Eigen::Vector3d>& voxels, const std::vector<size_t>& which,
+                         const Eigen::Vector3d& center, const double* ex, const double* ey, const double* ez,
+                         size_t n_dir, double a_lo, double a_hi, double reach2, double* near2, double* count) {
+  for (size_t i : which) {
+    const Eigen::Vector3d q = voxels[i] - center;
+    const double qx = q.x(), qy = q.y(), qz = q.z(), q2 = q.squaredNorm();
+    for (size_t j = 0; j < n_dir; ++j) {
+      const double qd = qx * ex[j] + qy * ey[j] + qz * ez[j];
+      const double a = std::min(std::max(-qd, a_lo), a_hi);
+      const double dist2 = std::max(0.0, q2 + 2 * a * qd + a * a);
+      near2[j] = std::min(near2[j], dist2);
+      count[j] += dist2 < reach2 ? 1.0 : 0.0;
+    }
+  }
+}
+
 }  // namespace
 
 void approachBounds(const FruitSphere& f, const Eigen::Vector3d& cam, const ApproachOptions& o, Eigen::Vector3d* lo,
@@ -84,8 +115,9 @@ CorridorVoxels corridorVoxels(const FruitSphere& f, const std::vector<Eigen::Vec
   // Voxels relative to the fruit centre, its own surface voxels dropped. With q = p - c, the
   // corridor of direction d is the segment -d * [r, r + standoff]; its closest point to q is
   // at a = clamp(-q.d, r, r + standoff), and |q + a d|^2 = |q|^2 + 2 a (q.d) + a^2: one dot
-  // product per voxel and direction (all of them at once: Q^T D), a square root only for the
-  // nearest.
+  // product per voxel and direction, a square root only for the nearest. Each voxel meets every
+  // direction in one pass over a few per-direction accumulators (the directions' components
+  // side by side, so the compiler vectorises across them): no voxels-by-directions matrix.
   // Rigid and soft (leaf) voxels apart, so that the loops below carry no branch on the kind.
   std::vector<size_t> kept[2];  // [0] rigid, [1] soft
   for (size_t i = 0; i < voxels.size(); ++i)
@@ -94,38 +126,25 @@ CorridorVoxels corridorVoxels(const FruitSphere& f, const std::vector<Eigen::Vec
   CorridorVoxels c;
   c.fruit = f;
   c.directions = directions(coneAxis(f, cam, o), o);
-  const Eigen::Index n_dir = static_cast<Eigen::Index>(c.directions.size());
-  Eigen::Matrix3Xd D(3, n_dir);
-  for (Eigen::Index j = 0; j < n_dir; ++j) D.col(j) = c.directions[static_cast<size_t>(j)];
+  const size_t n_dir = c.directions.size();
+  std::vector<double> dx(n_dir), dy(n_dir), dz(n_dir), nearest2(n_dir), n_near(n_dir);
+  for (size_t j = 0; j < n_dir; ++j)
+    dx[j] = c.directions[j].x(), dy[j] = c.directions[j].y(), dz[j] = c.directions[j].z();
   const double a_lo = f.radius_m, a_hi = f.radius_m + o.standoff_m, reach2 = reach * reach;
-  c.n_rigid.assign(static_cast<size_t>(n_dir), 0);
-  c.n_leaf.assign(static_cast<size_t>(n_dir), 0);
-  c.rigid_clearance_m.assign(static_cast<size_t>(n_dir), 0.0);
+  c.n_rigid.assign(n_dir, 0);
+  c.n_leaf.assign(n_dir, 0);
+  c.rigid_clearance_m.assign(n_dir, 0.0);
   for (int kind = 0; kind < 2; ++kind) {
-    const Eigen::Index n = static_cast<Eigen::Index>(kept[kind].size());
-    Eigen::Matrix3Xd Q(3, n);
-    Eigen::VectorXd q2(n);
-    for (Eigen::Index k = 0; k < n; ++k) {
-      Q.col(k) = voxels[kept[kind][static_cast<size_t>(k)]] - f.center_m;
-      q2[k] = Q.col(k).squaredNorm();
-    }
-    const Eigen::MatrixXd dots = Q.transpose() * D;  // voxels x directions: a direction's column is contiguous
-    for (Eigen::Index j = 0; j < n_dir; ++j) {
-      double nearest2 = std::numeric_limits<double>::infinity();
-      int n_near = 0;
-      const double* qds = dots.col(j).data();
-      for (Eigen::Index k = 0; k < n; ++k) {
-        const double qd = qds[k];
-        const double a = std::clamp(-qd, a_lo, a_hi);
-        const double dist2 = std::max(0.0, q2[k] + 2 * a * qd + a * a);
-        nearest2 = std::min(nearest2, dist2);
-        n_near += dist2 < reach2;
-      }
+    std::fill(nearest2.begin(), nearest2.end(), std::numeric_limits<double>::infinity());
+    std::fill(n_near.begin(), n_near.end(), 0.0);
+    accumulateCorridors(voxels, kept[kind], f.center_m, dx.data(), dy.data(), dz.data(), n_dir, a_lo, a_hi, reach2,
+                        nearest2.data(), n_near.data());
+    for (size_t j = 0; j < n_dir; ++j) {
       if (kind == 0) {
-        c.n_rigid[static_cast<size_t>(j)] = n_near;
-        c.rigid_clearance_m[static_cast<size_t>(j)] = std::sqrt(nearest2) - reach;
+        c.n_rigid[j] = static_cast<int>(n_near[j]);
+        c.rigid_clearance_m[j] = std::sqrt(nearest2[j]) - reach;
       } else {
-        c.n_leaf[static_cast<size_t>(j)] = n_near;
+        c.n_leaf[j] = static_cast<int>(n_near[j]);
       }
     }
   }
@@ -139,17 +158,27 @@ ApproachResult checkApproach(const CorridorVoxels& c, const std::vector<FruitSph
   best.clearance_m = -std::numeric_limits<double>::infinity();
   size_t fewest_fruit_blockers = std::numeric_limits<size_t>::max();
   bool some_rigid_free = false;  // a direction no rigid voxel blocks (leaves or fruits may)
+  // The fruits that may block, their ids compared once rather than once per direction.
+  std::vector<const FruitSphere*> candidates;
+  for (const auto& g : others)
+    if (g.id != f.id && g.center_m.allFinite()) candidates.push_back(&g);
+  auto names = [&](const std::vector<size_t>& which) {
+    std::vector<std::string> out;
+    for (size_t k : which) out.push_back(candidates[k]->id);
+    return out;
+  };
+  std::vector<size_t> fruits;  // this direction's blocking fruits (indices into candidates)
   for (size_t j = 0; j < c.directions.size(); ++j) {
     const Eigen::Vector3d& d = c.directions[j];
     const Eigen::Vector3d surface = f.center_m - d * f.radius_m, pre = surface - d * o.standoff_m;
     double clearance = c.rigid_clearance_m[j];  // from rigid voxels and fruits
     const int n_rigid = c.n_rigid[j], n_leaf = c.n_leaf[j];
-    std::vector<std::string> fruits;
-    for (const auto& g : others) {
-      if (g.id == f.id || !g.center_m.allFinite()) continue;
+    fruits.clear();
+    for (size_t k = 0; k < candidates.size(); ++k) {
+      const FruitSphere& g = *candidates[k];
       const double cl = segmentDistance(g.center_m, pre, surface) - g.radius_m - o.gripper_radius_m;
       clearance = std::min(clearance, cl);
-      if (cl < 0) fruits.push_back(g.id);
+      if (cl < 0) fruits.push_back(k);
     }
     const bool leaves_ok = n_leaf <= o.leaf_budget_voxels;
     const int n_vox = n_rigid + (leaves_ok ? 0 : n_leaf);
@@ -158,7 +187,7 @@ ApproachResult checkApproach(const CorridorVoxels& c, const std::vector<FruitSph
     if (n_vox == 0 && !fruits.empty() && fruits.size() < fewest_fruit_blockers) {
       fewest_fruit_blockers = fruits.size();
       best.blocked_by_fruits_only = true;
-      best.fruit_only_blockers = fruits;
+      best.fruit_only_blockers = names(fruits);
     }
     // Prefer clear; among clear the fewest leaves, then more clearance; among blocked the most
     // clearance. The axis comes first, so ties keep it.
@@ -176,7 +205,7 @@ ApproachResult checkApproach(const CorridorVoxels& c, const std::vector<FruitSph
       best.clearance_m = clearance;
       best.blocking_voxels = n_vox;
       best.leaf_voxels = n_leaf;
-      best.blocking_fruits = fruits;
+      best.blocking_fruits = names(fruits);
     }
   }
   if (best.clear) best.blocked_by_fruits_only = false, best.fruit_only_blockers.clear();
