@@ -2,6 +2,8 @@
 // carving, several frames with poses, fast insertion against OctoMap's own, save/load, bad input.
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include <set>
 
 #include "pomona/error.hpp"
@@ -281,6 +283,30 @@ TEST(ObstacleMap, OneWalkForManyBoxesEqualsOneWalkPerBox) {
     EXPECT_GT(total, 500u);
   }
   EXPECT_TRUE(solid.occupiedInEach({}).empty());
+  // More boxes than one walk's 64-box mask (the walk runs once per 64), of every size, over the
+  // tree's free space and surfaces; and the same map after a write and read.
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> many;
+  for (int k = 0; k < 150; ++k) {
+    const auto& a = r.truth[static_cast<size_t>(k) % r.truth.size()];
+    const Eigen::Vector3d c =
+        a.center_m + Eigen::Vector3d(0.013 * (k % 7) - 0.04, 0.011 * (k % 5) - 0.02, -0.3 + 0.004 * k);
+    const Eigen::Vector3d h = Eigen::Vector3d::Constant(0.005 + 0.002 * (k % 40));
+    many.push_back({c - h, c + h});
+  }
+  std::stringstream stream;
+  tree.write(stream, "tree");
+  const map::ObstacleMap reread = map::ObstacleMap::read(stream, "tree");
+  for (const map::ObstacleMap* m : {static_cast<const map::ObstacleMap*>(&tree), &reread}) {
+    const std::vector<map::OccupiedVoxels> each = m->occupiedInEach(many);
+    size_t total = 0;
+    for (size_t b = 0; b < many.size(); ++b) {
+      const map::OccupiedVoxels one = tree.occupiedIn(many[b].first, many[b].second);
+      ASSERT_EQ(each[b].centers_m, one.centers_m) << "box " << b;
+      ASSERT_EQ(each[b].kinds.size(), one.kinds.size()) << "box " << b;
+      total += one.centers_m.size();
+    }
+    EXPECT_GT(total, 1000u);
+  }
   // The cube cut by the first of its boxes: only voxel centres inside that box.
   const map::OccupiedVoxels cut = solid.occupiedIn(boxes[boxes.size() - 4].first, boxes[boxes.size() - 4].second);
   ASSERT_FALSE(cut.centers_m.empty());
