@@ -8,8 +8,11 @@
 // depth error along its own viewing ray (where depth noise acts), whitened by the depth
 // noise at that point: the maximum-likelihood fit. The orthogonal distance |p - c| - r
 // would bias the centre towards the camera by ~sigma^2 / r on a cap.
-// Covariance comes from Ceres at the solution, scaled by the observed residual variance
-// and by a design effect for spatially correlated depth noise (see sphere_fit.cpp).
+// The radius bounds hold exactly: a polish that would leave them ends on the bound, with the
+// centre refitted there (status radius_out_of_bounds). The covariance is that of the Ceres
+// problem at its solution (its information matrix, pseudo-inverted as ceres::Covariance
+// would), scaled by the observed residual variance and by a design effect for spatially
+// correlated depth noise (see sphere_fit.cpp).
 #include <cstdint>
 #include <string>
 #include <vector>
