@@ -46,6 +46,7 @@ double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pix
   // Per row, the pixels inside form one run (the test grows with |x - c.x| in floating point
   // too), found by bisection from the pixel nearest the centre: the count a test of every pixel
   // gives, in a few tests per row.
+  if (x1 < x0) return 0;  // off the image sideways (and std::clamp below needs x0 <= x1)
   for (int y = y0; y <= y1; ++y) {
     const double dy = (y - c.y()) / ry, dy2 = dy * dy;  // pixel (x, y) is the ray K.ray({x, y})
     auto inside = [&](int x) {
@@ -53,7 +54,7 @@ double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pix
       return dx * dx + dy2 <= 1;
     };
     const int mid = static_cast<int>(std::clamp(std::round(c.x()), double(x0), double(x1)));
-    if (x1 < x0 || !inside(mid)) continue;
+    if (!inside(mid)) continue;
     int lo = x0, hi = mid;  // the first inside pixel lies in [lo, hi]
     while (lo < hi) {
       const int m = lo + (hi - lo) / 2;
