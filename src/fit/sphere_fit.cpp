@@ -273,11 +273,15 @@ struct FitProblem {
   double msac(const Sphere& s, const std::vector<int>& set, double stop) const {
     double cost = 0;
     for (int i : set) {
-      const double r = residual(s, i), t = thr[static_cast<size_t>(i)];
-      cost += faces(s, i) ? std::min(r * r, t * t) / (t * t) : 1.0;
+      cost += msacTerm(i, residual(s, i), faces(s, i));
       if (cost >= stop) break;
     }
     return cost;
+  }
+  // Point i's share of that cost, given its residual and whether the sphere faces it.
+  double msacTerm(int i, double r, bool facing) const {
+    const double t = thr[static_cast<size_t>(i)];
+    return facing ? std::min(r * r, t * t) / (t * t) : 1.0;
   }
   // At most o.max_solver_points of in, evenly strided.
   std::vector<int> strided(const std::vector<int>& in) const {
@@ -550,10 +554,10 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   std::vector<double> e;
   double sq = 0, robust_cost = 0;
   for (int i : P.finite) {
-    const double r = P.residual(xc, i, nullptr), t = P.thr[static_cast<size_t>(i)];
+    const double r = P.residual(xc, i, nullptr);
     const bool faces = P.faces(res.sphere, i);
-    robust_cost += faces ? std::min(r * r, t * t) / (t * t) : 1.0;
-    if (std::abs(r) < t && faces) {
+    robust_cost += P.msacTerm(i, r, faces);
+    if (std::abs(r) < P.thr[static_cast<size_t>(i)] && faces) {
       res.inliers.push_back(i);
       sq += r * r;
       e.push_back(r / P.sigma[static_cast<size_t>(i)]);

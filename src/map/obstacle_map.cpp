@@ -477,6 +477,12 @@ std::vector<OccupiedVoxels> ObstacleMap::occupiedInEach(
     auto each = [&](std::uint64_t mask, auto&& f) {
       for (; mask; mask &= mask - 1) f(first + static_cast<size_t>(__builtin_ctzll(mask)));
     };
+    // Those of the boxes in mask that a node (key, half extent off) overlaps.
+    auto overlapping = [&](std::uint64_t mask, const octomap::OcTreeKey& key, int off) {
+      std::uint64_t in = 0;
+      each(mask, [&](size_t b) { in |= overlaps(kb[b], key, off) ? std::uint64_t(1) << (b - first) : 0; });
+      return in;
+    };
     stack.assign(1, {t.getRoot(), octomap::OcTreeKey(max_val, max_val, max_val), 0, all});
     while (!stack.empty()) {
       const Node n = stack.back();
@@ -489,28 +495,25 @@ std::vector<OccupiedVoxels> ObstacleMap::occupiedInEach(
           if (!t.isNodeOccupied(child)) continue;
           octomap::OcTreeKey ck;
           octomap::computeChildKey(static_cast<unsigned>(i), static_cast<octomap::key_type>(child_off), n.key, ck);
-          std::uint64_t mask = 0;
-          each(n.boxes,
-               [&](size_t b) { mask |= overlaps(kb[b], ck, child_off) ? std::uint64_t(1) << (b - first) : 0; });
+          const std::uint64_t mask = overlapping(n.boxes, ck, child_off);
           if (mask) stack.push_back({child, ck, n.depth + 1, mask});
         }
         continue;
       }
       if (!t.isNodeOccupied(n.node)) continue;  // the root, when it is a leaf
       const octomap::OcTreeKey& key = n.key;
-      const int off = max_val >> n.depth;  // the node's half extent in keys (0 for a voxel)
-      std::uint64_t mask = 0;              // n.boxes, except for the root (never tested)
-      each(n.boxes, [&](size_t b) { mask |= overlaps(kb[b], key, off) ? std::uint64_t(1) << (b - first) : 0; });
+      // Every pushed node was tested against its boxes; the root (a leaf only in a tree of one
+      // node) was not.
+      const std::uint64_t mask = n.depth > 0 ? n.boxes : overlapping(n.boxes, key, max_val);
       if (!mask) continue;
+      const Eigen::Vector3d c(t.keyToCoord(key[0], n.depth), t.keyToCoord(key[1], n.depth),
+                              t.keyToCoord(key[2], n.depth));
       if (n.depth == depth) {
-        const Eigen::Vector3d c(t.keyToCoord(key[0], depth), t.keyToCoord(key[1], depth), t.keyToCoord(key[2], depth));
         const VoxelKind kind = tree_->kind(key);
         each(mask, [&](size_t b) { out[b].centers_m.push_back(c), out[b].kinds.push_back(kind); });
         continue;
       }
       // A pruned inner leaf: its voxel centres inside each box it overlaps (as occupiedIn).
-      const Eigen::Vector3d c(t.keyToCoord(key[0], n.depth), t.keyToCoord(key[1], n.depth),
-                              t.keyToCoord(key[2], n.depth));
       each(mask, [&](size_t b) {
         appendPrunedLeaf(*this, c, t.getNodeSize(n.depth), boxes[b].first, boxes[b].second, &out[b]);
       });
