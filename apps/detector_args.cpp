@@ -11,8 +11,9 @@ void addDetectorOptions(CLI::App* cmd, DetectorArgs& a) {
   cmd->add_option("--input-size", a.input_size,
                   "Network input side, pixels, a multiple of 32 (default: the built-in model's own 384, onnx 640)");
   cmd->add_option("--tiling", a.tiling,
-                  "Images larger than the network's field: off, auto (tile when the whole image would shrink the "
-                  "apples well below the trained scale) or on")
+                  "Images larger than the network's field: off, auto (when the whole image would shrink the apples "
+                  "well below the trained scale: one pass with the input grown to that scale if the model takes any "
+                  "size, as the built-in one does, else tiles) or on (always tiles)")
       ->check(CLI::IsMember({"off", "auto", "on"}))
       ->capture_default_str();
   cmd->add_option("--tile-size", a.tile_size,

@@ -172,7 +172,8 @@ std::vector<std::vector<Detection2D>> runEntry(Entry& e, const std::vector<Color
   return pred;
 }
 
-// The built-in model on 1280 x 720 frames, one pass against tiles (auto), same frames, same run.
+// The built-in model on 1280 x 720 frames: one letterboxed pass (off), tiles (on) and the
+// default (auto: one pass with the input grown to the tile scale), same frames, same run.
 void tiledFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
   std::vector<ColorImage> frames;
   std::vector<std::vector<Box>> truth;
@@ -182,18 +183,25 @@ void tiledFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
   for (const auto& t : truth) n_truth += t.size();
   std::printf(
       "\n### %s, 1280x720 frames (two crops side by side): %zu frames, %zu labelled apples\n\n| built-in model | "
-      "passes per frame | AP50 | precision | recall | F1 | recall < 32 px | 32-64 px | >= 64 px | ms per frame |\n"
+      "passes x network input | AP50 | precision | recall | F1 | recall < 32 px | 32-64 px | >= 64 px | ms per frame "
+      "|\n"
       "|---|---|---|---|---|---|---|---|---|---|\n",
       d.name.c_str(), frames.size(), n_truth);
-  for (detect::TilingMode mode : {detect::TilingMode::off, detect::TilingMode::automatic}) {
+  for (detect::TilingMode mode : {detect::TilingMode::off, detect::TilingMode::always, detect::TilingMode::automatic}) {
     detect::OnnxYoloOptions o = builtin;
     o.tiling.mode = mode;
-    Entry e = onnxEntry(mode == detect::TilingMode::off ? "one pass (tiling off)" : "tiled (auto)", o);
+    const std::string name = mode == detect::TilingMode::off      ? "one letterboxed pass (tiling off)"
+                             : mode == detect::TilingMode::always ? "tiled (on): 640-px tiles + the whole frame"
+                                                                  : "one pass, input grown to the tile scale (auto)";
+    Entry e = onnxEntry(name, o);
     double ms = 0;
     const std::vector<std::vector<Detection2D>> pred = runEntry(e, frames, &ms);
     const auto m = detect::evaluateDetections(pred, truth, e.threshold);
-    const size_t passes = static_cast<const detect::OnnxYoloDetector&>(*e.timed).passesFor(1280, 720).size();
-    std::printf("| %s | %zu | %.3f | %.3f | %.3f | %.3f", e.name.c_str(), passes, m.ap50, m.precision, m.recall, m.f1);
+    const auto passes = static_cast<const detect::OnnxYoloDetector&>(*e.timed).passesFor(1280, 720);
+    const bool grown = passes.size() == 1 && passes[0].input_w > 0;  // else every pass at the configured input
+    std::printf("| %s | %zu x %dx%d | %.3f | %.3f | %.3f | %.3f", e.name.c_str(), passes.size(),
+                grown ? passes[0].input_w : builtin.input_width, grown ? passes[0].input_h : builtin.input_height,
+                m.ap50, m.precision, m.recall, m.f1);
     const double edges[] = {0, 32, 64, 1e9};
     for (int k = 0; k < 3; ++k) {
       size_t n = 0;
@@ -216,6 +224,8 @@ int main(int argc, char** argv) {
   app.add_option("--compare", compare,
                  "Another applenet ONNX to score beside the built-in one (e.g. the previous model)");
   app.add_option("--sizes", sizes, "Extra input sizes for the built-in model (multiples of 32)");
+  bool frames_only = false;
+  app.add_flag("--frames-only", frames_only, "Only the 1280x720 frames (one pass, tiles, grown input), not the crops");
   CLI11_PARSE(app, argc, argv);
   cv::setNumThreads(1);  // latency on one core
   std::set<std::string> val;
@@ -257,6 +267,10 @@ int main(int argc, char** argv) {
     const DataSet d = loadValidation(dir, val);
     if (d.images.empty()) {
       std::printf("\n## %s: no validation crops (none of its photos is in the split)\n", d.name.c_str());
+      continue;
+    }
+    if (frames_only) {
+      tiledFrames(d, builtin);
       continue;
     }
     std::printf(

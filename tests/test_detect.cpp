@@ -345,6 +345,55 @@ TEST(Tiling, PassesCoverTheImageWithOverlap) {
   EXPECT_EQ(parseTilingMode(toString(TilingMode::always)), TilingMode::always);
 }
 
+// A model that takes any input size gets one whole-image pass at the tile scale instead of
+// tiles (automatic mode): 1280 x 720 at 384 / 640 = 0.6 is 768 x 432, padded to 768 x 448.
+TEST(Tiling, AModelOfAnyInputSizeGetsOneGrownPass) {
+  TilingOptions o;
+  o.tile_px = 640;
+  auto passes = planDetectionPasses(1280, 720, 384, 384, o, true);
+  ASSERT_EQ(passes.size(), 1u);
+  EXPECT_FALSE(passes[0].is_tile);
+  EXPECT_EQ(passes[0].width, 1280);
+  EXPECT_EQ(passes[0].height, 720);
+  EXPECT_EQ(passes[0].input_w, 768);
+  EXPECT_EQ(passes[0].input_h, 448);
+  const Letterbox lb = letterboxFor(1280, 720, passes[0].input_w, passes[0].input_h);
+  EXPECT_DOUBLE_EQ(lb.scale, 0.6);  // the tiles' scale exactly
+  // 1920 x 1080: 1152 x 648 -> 1152 x 672; a 1024 x 1024 tile: 614.4 -> 640 x 640.
+  passes = planDetectionPasses(1920, 1080, 384, 384, o, true);
+  ASSERT_EQ(passes.size(), 1u);
+  EXPECT_EQ(passes[0].input_w, 1152);
+  EXPECT_EQ(passes[0].input_h, 672);
+  EXPECT_EQ(planDetectionPasses(1024, 1024, 384, 384, o, true)[0].input_w, 640);
+  // Where tiling would not apply, the configured input stays (0 x 0).
+  passes = planDetectionPasses(640, 480, 384, 384, o, true);
+  ASSERT_EQ(passes.size(), 1u);
+  EXPECT_EQ(passes[0].input_w, 0);
+  // A grown input past max_grown_side (4000 x 3000 needs 2400 x 1824), "on", or grow_input off: tiles.
+  EXPECT_GT(planDetectionPasses(4000, 3000, 384, 384, o, true).size(), 1u);
+  o.max_grown_side = 2400;
+  EXPECT_EQ(planDetectionPasses(4000, 3000, 384, 384, o, true).size(), 1u);
+  o.mode = TilingMode::always;
+  EXPECT_EQ(planDetectionPasses(1280, 720, 384, 384, o, true).size(), 7u);
+  o.mode = TilingMode::automatic;
+  o.grow_input = false;
+  EXPECT_EQ(planDetectionPasses(1280, 720, 384, 384, o, true).size(), 7u);
+  o.max_grown_side = 100;
+  EXPECT_THROW(planDetectionPasses(1280, 720, 384, 384, o, true), Error);  // not a multiple of 32
+  // The tiny constant models give the same output at every input size: they are tiled.
+  for (const char* file : {"yolov8_tiny.onnx", "yolov5_tiny.onnx", "yolox_tiny.onnx"}) {
+    const OnnxYoloDetector det(tinyOptions(file));
+    EXPECT_FALSE(det.takesAnySize()) << file;
+    EXPECT_EQ(det.passesFor(128, 64).size(), 4u) << file;  // 64-px tiles at x = 0, 32, 64 + the whole
+  }
+  // The built-in model's graph has dynamic height and width.
+  const OnnxYoloDetector builtin(builtinModelOptions());
+  EXPECT_TRUE(builtin.takesAnySize());
+  passes = builtin.passesFor(1280, 720);
+  ASSERT_EQ(passes.size(), 1u);
+  EXPECT_EQ(passes[0].input_w, 768);
+}
+
 TEST(Tiling, BoxesCutByAnInnerTileEdgeAreDropped) {
   const DetectionPass tile{640, 0, 640, 640, true};  // of a 1280 x 720 image: inner edges left and bottom
   EXPECT_TRUE(cutByTileEdge({640.5, 100, 680, 140}, tile, 1280, 720, 1.0));   // at the left (inner) edge
@@ -377,8 +426,9 @@ TEST(Tiling, TilesMapBackToTheImageAndMergeByOneNms) {
 }
 
 // The built-in model on four rendered frames side by side (1280 x 960): one pass shrinks the
-// apples to half the trained scale, tiles keep it. Tiling finds about what the model finds in
-// each frame alone, far more than one pass, and the merge leaves (almost) no apple with two boxes.
+// apples to half the trained scale; tiles keep it, and so does the default (one pass with the
+// input grown to 768 x 576). Both find about what the model finds in each frame alone, far more
+// than one letterboxed pass, and the tiles' merge leaves (almost) no apple with two boxes.
 TEST(Tiling, BuiltinModelKeepsSmallApplesOnLargeImages) {
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   ColorImage big;
@@ -419,15 +469,29 @@ TEST(Tiling, BuiltinModelKeepsSmallApplesOnLargeImages) {
   o.tiling.mode = TilingMode::off;
   int dup_one = 0, dup_tiled = 0;
   const int one_pass = found(OnnxYoloDetector(o).detect(big), &dup_one);
-  o.tiling.mode = TilingMode::automatic;
+  o.tiling.mode = TilingMode::always;
   const OnnxYoloDetector tiled(o);
   ASSERT_EQ(tiled.passesFor(1280, 960).size(), 7u);
   const int with_tiles = found(tiled.detect(big), &dup_tiled);
+  o.tiling.mode = TilingMode::automatic;
+  const OnnxYoloDetector grown(o);
+  const auto grown_passes = grown.passesFor(1280, 960);
+  ASSERT_EQ(grown_passes.size(), 1u);
+  EXPECT_EQ(grown_passes[0].input_w, 768);
+  EXPECT_EQ(grown_passes[0].input_h, 576);
+  int dup_grown = 0;
+  const int with_grown = found(grown.detect(big), &dup_grown);
   EXPECT_GE(with_tiles, one_pass + 0.25 * truth.size()) << one_pass << " in one pass";
-  // Tiles give back what the model finds at its trained scale (each frame alone).
+  EXPECT_GE(with_grown, one_pass + 0.25 * truth.size()) << one_pass << " in one pass";
+  // Both give back what the model finds at its trained scale (each frame alone).
   EXPECT_GE(with_tiles, 0.9 * at_native_scale)
       << with_tiles << " of " << truth.size() << ", " << at_native_scale << " alone";
+  EXPECT_GE(with_grown, 0.9 * at_native_scale)
+      << with_grown << " of " << truth.size() << ", " << at_native_scale << " alone";
   EXPECT_LE(dup_tiled, 0.05 * truth.size());
-  std::printf("tiling: %d of %zu apples in one pass, %d with tiles (%d duplicated), %d in the frames alone\n", one_pass,
-              truth.size(), with_tiles, dup_tiled, at_native_scale);
+  EXPECT_LE(dup_grown, 0.05 * truth.size());
+  std::printf(
+      "tiling: %d of %zu apples in one pass, %d with tiles (%d duplicated), %d with a grown input (%d), "
+      "%d in the frames alone\n",
+      one_pass, truth.size(), with_tiles, dup_tiled, with_grown, dup_grown, at_native_scale);
 }

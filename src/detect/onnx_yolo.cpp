@@ -23,6 +23,10 @@ struct OnnxYoloDetector::Net {
   // faults, and cv::dnn::blobFromImage's generic conversion took ~10 ms of a ~35 ms call here.
   cv::Mat canvas;  // CV_8UC3, input_height x input_width
   cv::Mat blob;    // CV_32F, 1 x 3 x input_height x input_width
+  // Whether the network takes other input sizes (tiling.hpp's grown pass): -1 not yet probed
+  // (probed on the first image that would be tiled), 0 no, 1 yes.
+  int takes_any_size = -1;
+  std::vector<int> base_dims;  // the output shape at the configured input size
 };
 
 bool OnnxYoloOptions::IsValid(std::string* why) const {
@@ -60,13 +64,13 @@ namespace {
 
 constexpr std::uintmax_t kMaxModelBytes = 1u << 30;
 
-// Letterboxes bgr into canvas (allocated once, re-padded each call).
-void letterboxInto(const cv::Mat& bgr, const OnnxYoloOptions& o, cv::Mat& canvas, Letterbox* lb) {
-  *lb = letterboxFor(bgr.cols, bgr.rows, o.input_width, o.input_height);
+// Letterboxes bgr into canvas of nw x nh (allocated once per size, re-padded each call).
+void letterboxInto(const cv::Mat& bgr, int nw, int nh, const OnnxYoloOptions& o, cv::Mat& canvas, Letterbox* lb) {
+  *lb = letterboxFor(bgr.cols, bgr.rows, nw, nh);
   // At least one pixel each way: a 10000 x 1 strip must not round to an empty resize.
-  const int w = std::clamp(static_cast<int>(std::round(bgr.cols * lb->scale)), 1, o.input_width);
-  const int h = std::clamp(static_cast<int>(std::round(bgr.rows * lb->scale)), 1, o.input_height);
-  canvas.create(o.input_height, o.input_width, CV_8UC3);
+  const int w = std::clamp(static_cast<int>(std::round(bgr.cols * lb->scale)), 1, nw);
+  const int h = std::clamp(static_cast<int>(std::round(bgr.rows * lb->scale)), 1, nh);
+  canvas.create(nh, nw, CV_8UC3);
   canvas.setTo(cv::Scalar::all(o.pad_value));
   cv::Mat roi = canvas(cv::Rect(static_cast<int>(lb->pad_x), static_cast<int>(lb->pad_y), w, h));
   cv::resize(bgr, roi, roi.size(), 0, 0, lb->scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
@@ -140,6 +144,7 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
   if (out.type() != CV_32F) throw Error(path + ": output is not float32");
   try {
     const TensorView t = view(out);
+    net_->base_dims = t.dims;
     layout_ = o.layout == YoloLayout::automatic ? detectLayout(t, o.input_width, o.input_height) : o.layout;
     num_classes_ = detect::numClasses(t, layout_);
     if (num_classes_ < 1) throw Error("no class scores for layout " + toString(layout_));
@@ -156,16 +161,70 @@ OnnxYoloDetector::OnnxYoloDetector(const OnnxYoloOptions& o) : net_(std::make_un
 OnnxYoloDetector::~OnnxYoloDetector() = default;
 
 std::vector<DetectionPass> OnnxYoloDetector::passesFor(int image_w, int image_h) const {
-  return planDetectionPasses(image_w, image_h, options_.input_width, options_.input_height, options_.tiling);
+  const OnnxYoloOptions& o = options_;
+  std::vector<DetectionPass> passes = planDetectionPasses(image_w, image_h, o.input_width, o.input_height, o.tiling);
+  // Only an image that would be tiled in automatic mode may take a grown input instead; the
+  // probe (one forward pass) runs then, once.
+  if (passes.size() > 1 && o.tiling.mode == TilingMode::automatic && o.tiling.grow_input && takesAnySize())
+    passes = planDetectionPasses(image_w, image_h, o.input_width, o.input_height, o.tiling, true);
+  return passes;
+}
+
+namespace {
+
+// The output size along the axis that counts grid cells: fcos 1 x (4+C) x GH x GW has two,
+// checked by decodeYolo against the input; yolov8 1 x (4+C) x N; yolov5 / yolox 1 x N x (5+C).
+size_t gridAxis(YoloLayout l) { return l == YoloLayout::yolov8 ? 2 : 1; }
+double gridCells(int w, int h) {
+  double n = 0;
+  for (int s : {8, 16, 32}) n += double(w / s) * (h / s);
+  return n;
+}
+
+}  // namespace
+
+bool OnnxYoloDetector::takesAnySize() const {
+  if (net_->takes_any_size >= 0) return net_->takes_any_size == 1;
+  // One forward at a size of another aspect (both sides grown by different amounts): a model
+  // whose graph fixes its grid (a Reshape to constant sizes, an exported YOLO head's anchors)
+  // either fails or gives the same output, which then does not follow the input.
+  const OnnxYoloOptions& o = options_;
+  const int pw = o.input_width + 64, ph = o.input_height + 32;
+  bool yes = false;
+  try {
+    cv::Mat blank(ph, pw, CV_8UC3, cv::Scalar::all(o.pad_value));
+    cv::Mat probe_blob;
+    blobInto(blank, o.input_scale, o.swap_rb, probe_blob);
+    net_->net.setInput(probe_blob);
+    const cv::Mat out = net_->net.forward();
+    if (out.type() != CV_32F) throw Error("output is not float32");
+    const TensorView t = view(out);
+    if (layout_ == YoloLayout::fcos) {
+      decodeYolo(t, layout_, pw, ph, 2.0);  // throws unless the grid is a stride of the probe
+      yes = true;
+    } else if (t.dims.size() == 3 && net_->base_dims.size() == 3) {
+      // Rows (one or more anchors per cell) scale with the grid cells at strides 8, 16 and 32;
+      // the other axis (box + class columns) stays.
+      const size_t a = gridAxis(layout_), other = 3 - a;
+      const double rows = net_->base_dims[a] * gridCells(pw, ph) / gridCells(o.input_width, o.input_height);
+      yes = t.dims[other] == net_->base_dims[other] && std::abs(t.dims[a] - rows) < 0.5;
+    }
+  } catch (const cv::Exception&) {
+  } catch (const std::exception&) {  // pomona::Error from decodeYolo among them
+  }
+  net_->takes_any_size = yes ? 1 : 0;
+  return yes;
 }
 
 std::vector<Detection2D> OnnxYoloDetector::candidates(const ColorImage& image, const DetectionPass& pass) const {
   const cv::Mat whole(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data()));
   const cv::Mat bgr = whole(cv::Rect(pass.x, pass.y, pass.width, pass.height));
+  const int nw = pass.input_w > 0 ? pass.input_w : options_.input_width;
+  const int nh = pass.input_h > 0 ? pass.input_h : options_.input_height;
   Letterbox lb;
   cv::Mat out;
   try {
-    letterboxInto(bgr, options_, net_->canvas, &lb);
+    letterboxInto(bgr, nw, nh, options_, net_->canvas, &lb);
     blobInto(net_->canvas, options_.input_scale, options_.swap_rb, net_->blob);
     net_->net.setInput(net_->blob);
     out = net_->net.forward();
@@ -176,8 +235,7 @@ std::vector<Detection2D> OnnxYoloDetector::candidates(const ColorImage& image, c
     throw Error(options_.model_path + ": inference on a " + std::to_string(image.width) + "x" +
                 std::to_string(image.height) + " image failed (" + std::string(e.what()) + ")");
   }
-  std::vector<Detection2D> cand =
-      decodeYolo(view(out), layout_, options_.input_width, options_.input_height, options_.detect.score_threshold);
+  std::vector<Detection2D> cand = decodeYolo(view(out), layout_, nw, nh, options_.detect.score_threshold);
   // A box's edge within one network pixel of the tile's inner edge counts as cut there.
   const double margin = 1.0 / lb.scale;
   std::vector<Detection2D> kept;

@@ -32,6 +32,8 @@ bool TilingOptions::IsValid(std::string* why) const {
   if (!(overlap >= 0 && overlap <= 0.75)) return fail("overlap must be in [0, 0.75]");
   if (!(min_scale_ratio > 0 && min_scale_ratio <= 1)) return fail("min_scale_ratio must be in (0, 1]");
   if (max_tiles < 1 || max_tiles > 4096) return fail("max_tiles must be in 1..4096");
+  if (max_grown_side < 32 || max_grown_side > 4096 || max_grown_side % 32)
+    return fail("max_grown_side must be a multiple of 32 in 32..4096");
   return true;
 }
 
@@ -51,7 +53,8 @@ std::vector<int> tileStarts(int length, int t, double overlap) {
 
 }  // namespace
 
-std::vector<DetectionPass> planDetectionPasses(int iw, int ih, int nw, int nh, const TilingOptions& o) {
+std::vector<DetectionPass> planDetectionPasses(int iw, int ih, int nw, int nh, const TilingOptions& o,
+                                               bool model_takes_any_size) {
   std::string why;
   if (!o.IsValid(&why)) throw Error("tiling options: " + why);
   if (iw < 1 || ih < 1 || nw < 1 || nh < 1) throw Error("tiling: image and network sizes must be positive");
@@ -62,6 +65,14 @@ std::vector<DetectionPass> planDetectionPasses(int iw, int ih, int nw, int nh, c
   const double tile_scale = std::min(double(nw), double(nh)) / t;
   const double whole_scale = std::min(double(nw) / iw, double(nh) / ih);
   if (o.mode == TilingMode::automatic && whole_scale >= o.min_scale_ratio * tile_scale) return {whole};
+  if (o.mode == TilingMode::automatic && o.grow_input && model_takes_any_size) {
+    // The input that holds the whole image at the tile scale, rounded up to the network's stride
+    // 32 (the letterbox then pads under 32 px). In doubles: iw up to 2^31 must not overflow.
+    auto grown = [&](int side) { return 32 * std::ceil(side * tile_scale / 32 - 1e-9); };
+    const double gw = std::max(32.0, grown(iw)), gh = std::max(32.0, grown(ih));
+    if (gw <= o.max_grown_side && gh <= o.max_grown_side)
+      return {{0, 0, iw, ih, false, static_cast<int>(gw), static_cast<int>(gh)}};
+  }
   // Grow the tile (coarser, fewer tiles) until the count fits max_tiles.
   int side = t;
   std::vector<int> xs, ys;

@@ -43,7 +43,8 @@ std::vector<Field> fieldsOf(PipelineConfig& c) {
       {"detector.nms", &d.nms, "hard, soft-linear or soft-gaussian; empty = the detector's own"},
       {"detector.input_size", &d.input_size, "network input side in pixels, a multiple of 32; 0 = the detector's own"},
       {"detector.tiling", &d.tiling,
-       "images larger than the network's field: off, auto or on (overlapping tiles, one NMS)"},
+       "images larger than the network's field: off, auto (one pass with the input grown to the tile scale "
+       "when the model takes any size, else tiles) or on (overlapping tiles, one NMS)"},
       {"detector.tile_size", &d.tile_size,
        "tile side in image pixels; 0 = the detector's own (builtin 640, onnx its input side)"},
       {"detector.score", &d.score, "score threshold in [0, 1]; negative = the detector's own"},

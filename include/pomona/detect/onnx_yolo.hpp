@@ -42,8 +42,13 @@ class OnnxYoloDetector : public Detector {
                                   const Intrinsics* K = nullptr) const override;
   std::string name() const override { return "onnx:" + options_.model_path; }
   YoloLayout layout() const { return layout_; }
-  // The passes detect() runs on an image of this size (one unless it is tiled).
+  // The passes detect() runs on an image of this size (one unless it is tiled; a grown input
+  // where tiling.grow_input applies).
   std::vector<DetectionPass> passesFor(int image_w, int image_h) const;
+  // Whether the network accepts input sizes other than the configured one and its output
+  // follows them (dynamic height and width). Probed by one forward pass on first use (by this or
+  // by passesFor / detect on an image that would be tiled), so, like detect(), not concurrently.
+  bool takesAnySize() const;
   int numClasses() const { return num_classes_; }
 
  private:

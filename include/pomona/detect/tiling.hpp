@@ -5,6 +5,12 @@
 // apples larger than the overlap; all boxes are merged by one NMS across passes. A box from a
 // tile that touches the tile's inner edge is dropped: the apple is cut there, and the overlap
 // holds it whole in the neighbouring tile (or the whole-image pass has it).
+//
+// A model that takes any input size (dynamic height and width, like the built-in one) needs no
+// tiles for that: one pass over the whole image with the network input grown to hold it at the
+// tile scale shows every apple at the same size as the tiles would, cuts none, and costs the
+// image's pixels once instead of the tiles' overlapping ones (768 x 448 network pixels for a
+// 1280 x 720 frame, against 7 passes of 384 x 384: a third of the work).
 #include <string>
 #include <vector>
 
@@ -14,7 +20,8 @@ namespace pomona::detect {
 
 enum class TilingMode {
   off,        // one pass over the letterboxed image (fastest; small apples shrink with the image)
-  automatic,  // tile only when the whole image would be shrunk well below the tile scale
+  automatic,  // when the whole image would be shrunk well below the tile scale: one pass with a
+              // grown input if the model takes any size (grow_input), else tiles
   always,     // tile every image larger than one tile
 };
 TilingMode parseTilingMode(const std::string& name);  // "off", "auto", "on"
@@ -36,21 +43,30 @@ struct TilingOptions {
   bool whole_image = true;
   // Most tiles per image (a 20000 x 20000 frame must not become 1000 forward passes).
   int max_tiles = 64;
+  // automatic: for a model that takes any input size, grow the network input to hold the whole
+  // image at the tile scale (one pass) instead of tiling, while its longer side stays within
+  // max_grown_side (beyond it, tiles: a 4000 x 3000 photo would need a 2400 x 1824 input).
+  bool grow_input = true;
+  int max_grown_side = 2048;  // network pixels, a multiple of 32 in 32..4096
   bool IsValid(std::string* why) const;
 };
 
-// One network pass: the region of the image it sees (pixels), and whether it is a tile (its
-// inner edges cut apples) or the whole image.
+// One network pass: the region of the image it sees (pixels), whether it is a tile (its inner
+// edges cut apples) or the whole image, and the network input it is letterboxed into (0 x 0 =
+// the network's configured input; else a grown one, multiples of 32).
 struct DetectionPass {
   int x = 0, y = 0, width = 0, height = 0;
   bool is_tile = false;
+  int input_w = 0, input_h = 0;
 };
 
 // The passes for an image of image_w x image_h into a network of input_w x input_h: one
-// whole-image pass when tiling does not apply, else the tiles (evenly spread, row-major) and
-// then the whole-image pass when options.whole_image. Throws pomona::Error on invalid options.
+// whole-image pass when tiling does not apply; in automatic mode, when model_takes_any_size and
+// options.grow_input, one whole-image pass with an input grown to the tile scale (if it fits
+// max_grown_side); else the tiles (evenly spread, row-major) and then the whole-image pass when
+// options.whole_image. Throws pomona::Error on invalid options.
 std::vector<DetectionPass> planDetectionPasses(int image_w, int image_h, int input_w, int input_h,
-                                               const TilingOptions& options);
+                                               const TilingOptions& options, bool model_takes_any_size = false);
 
 // True when a box found in a tile pass touches an edge of that tile that is not an edge of the
 // image (within margin_px), i.e. the apple may continue into the next tile.
