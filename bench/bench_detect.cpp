@@ -172,36 +172,62 @@ std::vector<std::vector<Detection2D>> runEntry(Entry& e, const std::vector<Color
   return pred;
 }
 
-// The built-in model on 1280 x 720 frames: one letterboxed pass (off), tiles (on) and the
-// default (auto: one pass with the input grown to the tile scale), same frames, same run.
-void tiledFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
-  std::vector<ColorImage> frames;
-  std::vector<std::vector<Box>> truth;
-  stitchFrames(d, &frames, &truth);
+// The top 480 rows of each crop as a 640 x 480 frame (a RealSense-sized colour image); a label
+// is kept, clipped, where at least 60 % of its box stays in the frame.
+void croppedFrames(const DataSet& d, std::vector<ColorImage>* frames, std::vector<std::vector<Box>>* truth) {
+  for (size_t i = 0; i < d.images.size(); ++i) {
+    const ColorImage& c = d.images[i];
+    if (c.width != 640 || c.height < 480) continue;
+    ColorImage f;
+    f.width = 640, f.height = 480;
+    f.bgr.assign(c.bgr.begin(), c.bgr.begin() + static_cast<std::ptrdiff_t>(640) * 480 * 3);
+    std::vector<Box> t;
+    for (const Box& b : d.truth[i]) {
+      const Box clipped{b.x0, b.y0, b.x1, std::min(b.y1, 480.0)};
+      if (clipped.y1 > clipped.y0 && clipped.area() >= 0.6 * b.area()) t.push_back(clipped);
+    }
+    frames->push_back(std::move(f));
+    truth->push_back(std::move(t));
+  }
+}
+
+struct Variant {
+  std::string name;
+  detect::OnnxYoloOptions options;
+};
+
+// The built-in model's variants on the same frames, same run: AP50, P/R/F1, recall by size and
+// time per frame, and each variant's passes with their network inputs.
+void frameRows(const std::string& title, const std::vector<ColorImage>& frames,
+               const std::vector<std::vector<Box>>& truth, const std::vector<Variant>& variants) {
   if (frames.empty()) return;
   size_t n_truth = 0;
   for (const auto& t : truth) n_truth += t.size();
   std::printf(
-      "\n### %s, 1280x720 frames (two crops side by side): %zu frames, %zu labelled apples\n\n| built-in model | "
-      "passes x network input | AP50 | precision | recall | F1 | recall < 32 px | 32-64 px | >= 64 px | ms per frame "
-      "|\n"
-      "|---|---|---|---|---|---|---|---|---|---|\n",
-      d.name.c_str(), frames.size(), n_truth);
-  for (detect::TilingMode mode : {detect::TilingMode::off, detect::TilingMode::always, detect::TilingMode::automatic}) {
-    detect::OnnxYoloOptions o = builtin;
-    o.tiling.mode = mode;
-    const std::string name = mode == detect::TilingMode::off      ? "one letterboxed pass (tiling off)"
-                             : mode == detect::TilingMode::always ? "tiled (on): 640-px tiles + the whole frame"
-                                                                  : "one pass, input grown to the tile scale (auto)";
-    Entry e = onnxEntry(name, o);
+      "\n### %s: %zu frames, %zu labelled apples\n\n| built-in model | passes: network inputs | AP50 | precision | "
+      "recall | F1 | recall < 32 px | 32-64 px | >= 64 px | ms per frame "
+      "|\n|---|---|---|---|---|---|---|---|---|---|\n",
+      title.c_str(), frames.size(), n_truth);
+  const int fw = frames.front().width, fh = frames.front().height;
+  for (const Variant& v : variants) {
+    Entry e = onnxEntry(v.name, v.options);
     double ms = 0;
     const std::vector<std::vector<Detection2D>> pred = runEntry(e, frames, &ms);
     const auto m = detect::evaluateDetections(pred, truth, e.threshold);
-    const auto passes = static_cast<const detect::OnnxYoloDetector&>(*e.timed).passesFor(1280, 720);
-    const bool grown = passes.size() == 1 && passes[0].input_w > 0;  // else every pass at the configured input
-    std::printf("| %s | %zu x %dx%d | %.3f | %.3f | %.3f | %.3f", e.name.c_str(), passes.size(),
-                grown ? passes[0].input_w : builtin.input_width, grown ? passes[0].input_h : builtin.input_height,
-                m.ap50, m.precision, m.recall, m.f1);
+    std::string inputs;  // each pass's network input, "6 x 384x384" for runs of the same
+    const auto passes = static_cast<const detect::OnnxYoloDetector&>(*e.timed).passesFor(fw, fh);
+    auto dims = [&](const detect::DetectionPass& p) {
+      return p.input_w > 0 ? std::to_string(p.input_w) + "x" + std::to_string(p.input_h)
+                           : std::to_string(v.options.input_width) + "x" + std::to_string(v.options.input_height);
+    };
+    for (size_t i = 0; i < passes.size();) {
+      size_t j = i;
+      while (j < passes.size() && dims(passes[j]) == dims(passes[i])) ++j;
+      inputs += (inputs.empty() ? "" : " + ") + (j - i > 1 ? std::to_string(j - i) + " x " : "") + dims(passes[i]);
+      i = j;
+    }
+    std::printf("| %s | %zu: %s | %.3f | %.3f | %.3f | %.3f", e.name.c_str(), passes.size(), inputs.c_str(), m.ap50,
+                m.precision, m.recall, m.f1);
     const double edges[] = {0, 32, 64, 1e9};
     for (int k = 0; k < 3; ++k) {
       size_t n = 0;
@@ -210,6 +236,30 @@ void tiledFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
     }
     std::printf(" | %.1f |\n", ms);
   }
+}
+
+// 1280 x 720 frames: one letterboxed pass (off), tiles (on) and the default (auto: one pass with
+// the input grown to the tile scale); 640 x 480 frames: the letterbox's square input against the
+// default input trimmed to the frame's aspect.
+void largerFrames(const DataSet& d, const detect::OnnxYoloOptions& builtin) {
+  std::vector<ColorImage> frames;
+  std::vector<std::vector<Box>> truth;
+  stitchFrames(d, &frames, &truth);
+  std::vector<Variant> v(3, {"", builtin});
+  v[0].name = "one pass, letterboxed (tiling off, trim_padding off)";
+  v[0].options.tiling.mode = detect::TilingMode::off;
+  v[0].options.tiling.trim_padding = false;
+  v[1].name = "tiled (on): 640-px tiles + the whole frame";
+  v[1].options.tiling.mode = detect::TilingMode::always;
+  v[2].name = "one pass, input grown to the tile scale (auto, the default)";
+  frameRows(d.name + ", 1280x720 frames (two crops side by side)", frames, truth, v);
+  frames.clear(), truth.clear();
+  croppedFrames(d, &frames, &truth);
+  v.resize(2);
+  v[0] = {"letterboxed into the square input (trim_padding off)", builtin};
+  v[0].options.tiling.trim_padding = false;
+  v[1] = {"input trimmed to the frame (the default)", builtin};
+  frameRows(d.name + ", 640x480 frames (each crop's top 480 rows)", frames, truth, v);
 }
 
 }  // namespace
@@ -225,7 +275,8 @@ int main(int argc, char** argv) {
                  "Another applenet ONNX to score beside the built-in one (e.g. the previous model)");
   app.add_option("--sizes", sizes, "Extra input sizes for the built-in model (multiples of 32)");
   bool frames_only = false;
-  app.add_flag("--frames-only", frames_only, "Only the 1280x720 frames (one pass, tiles, grown input), not the crops");
+  app.add_flag("--frames-only", frames_only,
+               "Only the 1280x720 and 640x480 frames (tiling and input trimming), not the crops");
   CLI11_PARSE(app, argc, argv);
   cv::setNumThreads(1);  // latency on one core
   std::set<std::string> val;
@@ -270,7 +321,7 @@ int main(int argc, char** argv) {
       continue;
     }
     if (frames_only) {
-      tiledFrames(d, builtin);
+      largerFrames(d, builtin);
       continue;
     }
     std::printf(
@@ -301,7 +352,7 @@ int main(int argc, char** argv) {
       fragmentsAndMerges(pred, d.truth, e.threshold, &fragments, &merges);
       std::printf(" | %.1f / %.1f | %.1f |\n", 100.0 * fragments / d.n_truth, 100.0 * merges / d.n_truth, ms);
     }
-    tiledFrames(d, builtin);
+    largerFrames(d, builtin);
   }
   return 0;
 }

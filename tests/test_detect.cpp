@@ -346,7 +346,8 @@ TEST(Tiling, PassesCoverTheImageWithOverlap) {
 }
 
 // A model that takes any input size gets one whole-image pass at the tile scale instead of
-// tiles (automatic mode): 1280 x 720 at 384 / 640 = 0.6 is 768 x 432, padded to 768 x 448.
+// tiles (automatic mode): 1280 x 720 at 384 / 640 = 0.6 is 768 x 432, padded to 768 x 448; and
+// every pass's input trimmed to its aspect.
 TEST(Tiling, AModelOfAnyInputSizeGetsOneGrownPass) {
   TilingOptions o;
   o.tile_px = 640;
@@ -365,16 +366,30 @@ TEST(Tiling, AModelOfAnyInputSizeGetsOneGrownPass) {
   EXPECT_EQ(passes[0].input_w, 1152);
   EXPECT_EQ(passes[0].input_h, 672);
   EXPECT_EQ(planDetectionPasses(1024, 1024, 384, 384, o, true)[0].input_w, 640);
-  // Where tiling would not apply, the configured input stays (0 x 0).
+  // Where tiling would not apply, the input is only trimmed to the image's aspect at the
+  // letterbox's scale: 640 x 480 into 384 x 384 is 384 x 288 (scale 0.6 either way); a square
+  // image keeps the configured input (0 x 0), and so does every pass of a fixed-size model.
   passes = planDetectionPasses(640, 480, 384, 384, o, true);
   ASSERT_EQ(passes.size(), 1u);
-  EXPECT_EQ(passes[0].input_w, 0);
+  EXPECT_EQ(passes[0].input_w, 384);
+  EXPECT_EQ(passes[0].input_h, 288);
+  EXPECT_DOUBLE_EQ(letterboxFor(640, 480, 384, 288).scale, letterboxFor(640, 480, 384, 384).scale);
+  EXPECT_EQ(planDetectionPasses(640, 640, 384, 384, o, true)[0].input_w, 0);
+  EXPECT_EQ(planDetectionPasses(640, 480, 384, 384, o, false)[0].input_w, 0);
+  EXPECT_EQ(planDetectionPasses(100, 3, 384, 384, o, true)[0].input_h, 32);  // at least one stride
+  o.trim_padding = false;
+  EXPECT_EQ(planDetectionPasses(640, 480, 384, 384, o, true)[0].input_w, 0);
+  o.trim_padding = true;
   // A grown input past max_grown_side (4000 x 3000 needs 2400 x 1824), "on", or grow_input off: tiles.
   EXPECT_GT(planDetectionPasses(4000, 3000, 384, 384, o, true).size(), 1u);
   o.max_grown_side = 2400;
   EXPECT_EQ(planDetectionPasses(4000, 3000, 384, 384, o, true).size(), 1u);
   o.mode = TilingMode::always;
-  EXPECT_EQ(planDetectionPasses(1280, 720, 384, 384, o, true).size(), 7u);
+  passes = planDetectionPasses(1280, 720, 384, 384, o, true);
+  ASSERT_EQ(passes.size(), 7u);
+  EXPECT_EQ(passes[0].input_w, 0);        // a 640 x 640 tile fills the 384 x 384 input
+  EXPECT_EQ(passes.back().input_w, 384);  // the whole frame at scale 0.3: 384 x 216 -> 384 x 224
+  EXPECT_EQ(passes.back().input_h, 224);
   o.mode = TilingMode::automatic;
   o.grow_input = false;
   EXPECT_EQ(planDetectionPasses(1280, 720, 384, 384, o, true).size(), 7u);
@@ -392,6 +407,7 @@ TEST(Tiling, AModelOfAnyInputSizeGetsOneGrownPass) {
   passes = builtin.passesFor(1280, 720);
   ASSERT_EQ(passes.size(), 1u);
   EXPECT_EQ(passes[0].input_w, 768);
+  EXPECT_EQ(builtin.passesFor(640, 480)[0].input_h, 288);
 }
 
 TEST(Tiling, BoxesCutByAnInnerTileEdgeAreDropped) {

@@ -162,11 +162,13 @@ OnnxYoloDetector::~OnnxYoloDetector() = default;
 
 std::vector<DetectionPass> OnnxYoloDetector::passesFor(int image_w, int image_h) const {
   const OnnxYoloOptions& o = options_;
-  std::vector<DetectionPass> passes = planDetectionPasses(image_w, image_h, o.input_width, o.input_height, o.tiling);
-  // Only an image that would be tiled in automatic mode may take a grown input instead; the
-  // probe (one forward pass) runs then, once.
-  if (passes.size() > 1 && o.tiling.mode == TilingMode::automatic && o.tiling.grow_input && takesAnySize())
-    passes = planDetectionPasses(image_w, image_h, o.input_width, o.input_height, o.tiling, true);
+  const int nw = o.input_width, nh = o.input_height;
+  // The passes a model of any input size would get; where they differ from the configured input
+  // (a grown or trimmed one), the network must be probed (one forward pass, once).
+  std::vector<DetectionPass> passes = planDetectionPasses(image_w, image_h, nw, nh, o.tiling, true);
+  const bool other_sizes =
+      std::any_of(passes.begin(), passes.end(), [](const DetectionPass& p) { return p.input_w > 0; });
+  if (other_sizes && !takesAnySize()) passes = planDetectionPasses(image_w, image_h, nw, nh, o.tiling, false);
   return passes;
 }
 

@@ -53,11 +53,11 @@ std::vector<int> tileStarts(int length, int t, double overlap) {
 
 }  // namespace
 
-std::vector<DetectionPass> planDetectionPasses(int iw, int ih, int nw, int nh, const TilingOptions& o,
-                                               bool model_takes_any_size) {
-  std::string why;
-  if (!o.IsValid(&why)) throw Error("tiling options: " + why);
-  if (iw < 1 || ih < 1 || nw < 1 || nh < 1) throw Error("tiling: image and network sizes must be positive");
+namespace {
+
+// The passes before trimming (every input the configured one, but a grown pass's).
+std::vector<DetectionPass> untrimmedPasses(int iw, int ih, int nw, int nh, const TilingOptions& o,
+                                           bool model_takes_any_size) {
   const DetectionPass whole{0, 0, iw, ih, false};
   if (o.mode == TilingMode::off) return {whole};
   const int t = o.tile_px > 0 ? o.tile_px : std::min(nw, nh);
@@ -86,6 +86,29 @@ std::vector<DetectionPass> planDetectionPasses(int iw, int ih, int nw, int nh, c
   for (int y : ys)
     for (int x : xs) passes.push_back({x, y, std::min(side, iw), std::min(side, ih), true});
   if (o.whole_image) passes.push_back(whole);
+  return passes;
+}
+
+}  // namespace
+
+std::vector<DetectionPass> planDetectionPasses(int iw, int ih, int nw, int nh, const TilingOptions& o,
+                                               bool model_takes_any_size) {
+  std::string why;
+  if (!o.IsValid(&why)) throw Error("tiling options: " + why);
+  if (iw < 1 || ih < 1 || nw < 1 || nh < 1) throw Error("tiling: image and network sizes must be positive");
+  std::vector<DetectionPass> passes = untrimmedPasses(iw, ih, nw, nh, o, model_takes_any_size);
+  if (!model_takes_any_size || !o.trim_padding) return passes;
+  // The letterbox's scale, and an input cut to the pass's aspect at that scale: a 640 x 480
+  // frame into 384 x 384 is 384 x 288, no padding rows to compute.
+  for (DetectionPass& p : passes) {
+    if (p.input_w > 0) continue;
+    const double s = std::min(double(nw) / p.width, double(nh) / p.height);
+    auto cut = [&](int side, int n) {
+      return static_cast<int>(std::clamp(32 * std::ceil(side * s / 32 - 1e-9), 32.0, double(n)));
+    };
+    const int w = cut(p.width, nw), h = cut(p.height, nh);
+    if (w != nw || h != nh) p.input_w = w, p.input_h = h;
+  }
   return passes;
 }
 

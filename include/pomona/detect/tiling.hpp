@@ -7,10 +7,10 @@
 // holds it whole in the neighbouring tile (or the whole-image pass has it).
 //
 // A model that takes any input size (dynamic height and width, like the built-in one) needs no
-// tiles for that: one pass over the whole image with the network input grown to hold it at the
-// tile scale shows every apple at the same size as the tiles would, cuts none, and costs the
-// image's pixels once instead of the tiles' overlapping ones (768 x 448 network pixels for a
-// 1280 x 720 frame, against 7 passes of 384 x 384: a third of the work).
+// tiles for that (nor the letterbox's padding): one pass over the whole image with the network input grown to hold it
+// at the tile scale shows every apple at the same size as the tiles would, cuts none, and costs the image's pixels once
+// instead of the tiles' overlapping ones (768 x 448 network pixels for a 1280 x 720 frame, against 7 passes of 384 x
+// 384: a third of the work).
 #include <string>
 #include <vector>
 
@@ -48,6 +48,10 @@ struct TilingOptions {
   // max_grown_side (beyond it, tiles: a 4000 x 3000 photo would need a 2400 x 1824 input).
   bool grow_input = true;
   int max_grown_side = 2048;  // network pixels, a multiple of 32 in 32..4096
+  // For a model that takes any input size, in every mode: each pass's input is cut to the
+  // pass's aspect at the letterbox's scale (rounded up to a multiple of 32) instead of padding it
+  // to the configured square: the same scale, fewer pixels (640 x 480 into 384 x 384: 384 x 288).
+  bool trim_padding = true;
   bool IsValid(std::string* why) const;
 };
 
@@ -64,7 +68,9 @@ struct DetectionPass {
 // whole-image pass when tiling does not apply; in automatic mode, when model_takes_any_size and
 // options.grow_input, one whole-image pass with an input grown to the tile scale (if it fits
 // max_grown_side); else the tiles (evenly spread, row-major) and then the whole-image pass when
-// options.whole_image. Throws pomona::Error on invalid options.
+// options.whole_image. With model_takes_any_size and options.trim_padding, each pass's input
+// is cut to its aspect (input_w x input_h set where that differs from the configured input).
+// Throws pomona::Error on invalid options.
 std::vector<DetectionPass> planDetectionPasses(int image_w, int image_h, int input_w, int input_h,
                                                const TilingOptions& options, bool model_takes_any_size = false);
 
