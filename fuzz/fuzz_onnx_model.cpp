@@ -1,5 +1,7 @@
 // libFuzzer target: the ONNX model loader (OnnxYoloDetector), then one detection on a small
-// image. Seeds are the tiny models scripts/make_test_models.py writes.
+// image. Seeds are the tiny models scripts/make_test_models.py writes. The image is not square,
+// so the detector probes whether the model takes other input sizes (one forward at 128 x 96)
+// and runs it at 64 x 32 if it does, tiles it if not.
 #include <cstdint>
 
 #include "fuzz_util.hpp"
@@ -15,7 +17,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, size_t size) {
     o.input_width = o.input_height = 64;
     detect::OnnxYoloDetector detector(o);
     ColorImage im;
-    im.width = 48, im.height = 32;
+    im.width = 64, im.height = 32;
     im.bgr.assign(static_cast<size_t>(im.width) * im.height * 3, 120);
     detector.detect(im);
   } catch (const Error&) {

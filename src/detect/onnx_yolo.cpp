@@ -23,8 +23,8 @@ struct OnnxYoloDetector::Net {
   // faults, and cv::dnn::blobFromImage's generic conversion took ~10 ms of a ~35 ms call here.
   cv::Mat canvas;  // CV_8UC3, input_height x input_width
   cv::Mat blob;    // CV_32F, 1 x 3 x input_height x input_width
-  // Whether the network takes other input sizes (tiling.hpp's grown pass): -1 not yet probed
-  // (probed on the first image that would be tiled), 0 no, 1 yes.
+  // Whether the network takes other input sizes (tiling.hpp's grown and trimmed inputs): -1 not
+  // yet probed (probed on the first image whose passes would use another size), 0 no, 1 yes.
   int takes_any_size = -1;
   std::vector<int> base_dims;  // the output shape at the configured input size
 };
@@ -187,11 +187,13 @@ double gridCells(int w, int h) {
 
 bool OnnxYoloDetector::takesAnySize() const {
   if (net_->takes_any_size >= 0) return net_->takes_any_size == 1;
-  // One forward at a size of another aspect (both sides grown by different amounts): a model
-  // whose graph fixes its grid (a Reshape to constant sizes, an exported YOLO head's anchors)
-  // either fails or gives the same output, which then does not follow the input.
+  // One forward at a size of another aspect (the sides changed by different amounts, smaller
+  // where they allow it, so the probe costs less than a pass): a model whose graph fixes its
+  // grid (a Reshape to constant sizes, an exported YOLO head's anchors) either fails or gives
+  // the same output, which then does not follow the input.
   const OnnxYoloOptions& o = options_;
-  const int pw = o.input_width + 64, ph = o.input_height + 32;
+  const int pw = o.input_width > 96 ? o.input_width - 64 : o.input_width + 64;
+  const int ph = o.input_height > 64 ? o.input_height - 32 : o.input_height + 32;
   bool yes = false;
   try {
     cv::Mat blank(ph, pw, CV_8UC3, cv::Scalar::all(o.pad_value));
