@@ -5,7 +5,9 @@
 
 Each model maps a 1x3x64x64 image to a fixed output tensor (GlobalAveragePool -> zero-weight
 1x1 Conv -> + constant -> Reshape [-> Transpose]), so every decoder is checked against exact
-boxes. The same boxes are written out in tests/test_detect.cpp. Needs Debian's python3-onnx.
+boxes. The same boxes are written out in tests/test_detect.cpp. One more, fcos_any_size.onnx,
+takes any input size (dynamic H and W): a zero-weight 1x1 Conv of stride 16 with a constant
+bias, so every stride-16 cell of the input gives the same box. Needs Debian's python3-onnx.
 """
 import os
 
@@ -83,6 +85,18 @@ def main():
         yx[0, r, :5] = (cx / s - gx, cy / s - gy, np.log(w / s), np.log(h / s), 1.0)
         yx[0, r, 5 + cls] = sc
     constant_model(os.path.join(OUT, "yolox_tiny.onnx"), yx.shape, yx, transpose=True)
+    # Dynamic height and width, fcos layout 1 x 5 x H/16 x W/16: on every cell l = t = r = b =
+    # softplus(0.5) strides (15.5 px) and the apple logit 2 (score 0.881).
+    nodes = [helper.make_node("Conv", ["images", "W", "B"], ["output0"], kernel_shape=[1, 1], strides=[16, 16])]
+    inits = [numpy_helper.from_array(np.zeros((5, 3, 1, 1), np.float32), "W"),
+             numpy_helper.from_array(np.array([0.5, 0.5, 0.5, 0.5, 2.0], np.float32), "B")]
+    graph = helper.make_graph(nodes, "pomona_test_any_size",
+                              [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, 3, "H", "W"])],
+                              [helper.make_tensor_value_info("output0", TensorProto.FLOAT, [1, 5, "GH", "GW"])], inits)
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 11)])
+    model.ir_version = 7
+    onnx.checker.check_model(model)
+    onnx.save(model, os.path.join(OUT, "fcos_any_size.onnx"))
     # An output no layout fits: 1 x 7.
     constant_model(os.path.join(OUT, "bad_shape.onnx"), (1, 1, 7), np.zeros((1, 1, 7), np.float32))
     with open(os.path.join(OUT, "not_a_model.onnx"), "w") as f:

@@ -401,6 +401,24 @@ TEST(Tiling, AModelOfAnyInputSizeGetsOneGrownPass) {
     EXPECT_FALSE(det.takesAnySize()) << file;
     EXPECT_EQ(det.passesFor(128, 64).size(), 4u) << file;  // 64-px tiles at x = 0, 32, 64 + the whole
   }
+  // A tiny model of dynamic height and width (every stride-16 cell gives the same box, score
+  // 0.881): probed yes; a 64 x 32 image runs at 64 x 32 (8 cells, 8 boxes, none from padding
+  // rows), a 160 x 32 one as one grown pass (20 cells) instead of tiles.
+  OnnxYoloOptions any = tinyOptions("fcos_any_size.onnx");
+  any.layout = YoloLayout::automatic;
+  any.nms.iou_threshold = 0.9;  // neighbouring cells' boxes (clamped to the image) overlap by up to 0.48
+  const OnnxYoloDetector any_size(any);
+  EXPECT_EQ(any_size.layout(), YoloLayout::fcos);
+  EXPECT_TRUE(any_size.takesAnySize());
+  passes = any_size.passesFor(64, 32);
+  ASSERT_EQ(passes.size(), 1u);
+  EXPECT_EQ(passes[0].input_w, 64);
+  EXPECT_EQ(passes[0].input_h, 32);
+  std::vector<Detection2D> dets = any_size.detect(grey(64, 32));
+  EXPECT_EQ(dets.size(), 8u);
+  for (const auto& d : dets) EXPECT_NEAR(d.score, 1 / (1 + std::exp(-2.0)), 1e-5);
+  ASSERT_EQ(any_size.passesFor(160, 32).size(), 1u);
+  EXPECT_EQ(any_size.detect(grey(160, 32)).size(), 20u);
   // The built-in model's graph has dynamic height and width.
   const OnnxYoloDetector builtin(builtinModelOptions());
   EXPECT_TRUE(builtin.takesAnySize());
