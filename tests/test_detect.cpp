@@ -243,7 +243,9 @@ TEST(BuiltinModel, LoadsAndFindsNothingInABlankImage) {
 }
 
 // Found by fuzz_onnx_model (fuzz/regressions/onnx_model/): a tensor whose data is shorter than
-// its dims made OpenCV's importer read past its buffer. The structure check refuses it first.
+// its dims, or (raw_and_typed_data.onnx, 2026-12-20) raw data of the right length beside a
+// shorter int32_data, made OpenCV's importer read past its buffer; a weight defined nowhere
+// made it dereference null. The structure check refuses them first.
 TEST(OnnxYolo, MalformedModelFilesAreRefusedBeforeOpenCV) {
   namespace fs = std::filesystem;
   const std::string dir = pomona::test::sourcePath("fuzz/regressions/onnx_model");

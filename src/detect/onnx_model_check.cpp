@@ -89,6 +89,31 @@ int elementSize(std::uint64_t type) {
   }
 }
 
+// The TensorProto field ONNX stores a data type's elements in when not in raw_data: 4
+// float_data, 5 int32_data, 6 string_data, 7 int64_data, 10 double_data, 11 uint64_data; 0 for
+// none (undefined types).
+std::uint64_t typedFieldOf(std::uint64_t type) {
+  switch (type) {
+    case 1:
+    case 14: return 4;  // float, complex64
+    case 2:
+    case 3:
+    case 4:
+    case 5:
+    case 6:
+    case 9:
+    case 10:
+    case 16: return 5;  // uint8, int8, uint16, int16, int32, bool, float16, bfloat16
+    case 8: return 6;   // string
+    case 7: return 7;   // int64
+    case 11:
+    case 15: return 10;  // double, complex128
+    case 12:
+    case 13: return 11;  // uint32, uint64
+    default: return 0;
+  }
+}
+
 class Checker {
  public:
   explicit Checker(const std::string& path) : path_(path) {}
@@ -177,25 +202,30 @@ class Checker {
     return found.empty() ? std::string() : found.back();
   }
 
-  // Element count from the dims against what the data fields hold.
+  // Element count from the dims against what the data fields hold: raw_data of the element
+  // size times the count, or exactly one typed field, the one ONNX assigns to the data type,
+  // holding the count. OpenCV's importer picks a field by the data type (falling back to
+  // raw_data) and copies as many elements as the dims say, so any other mix reads past a buffer.
   std::string tensor(Message m) {
-    std::uint64_t elements = 1, type = 0, raw = 0, typed = 0;
+    std::uint64_t elements = 1, type = 0, raw = 0;
+    std::uint64_t typed[12] = {};  // elements per typed field number (4 float .. 11 uint64)
     std::vector<std::string> name;
     bool has_raw = false, external = false;
     auto dim = [&](std::uint64_t d) {
       if (d > (1ull << 31) || (d && elements > (1ull << 31) / d)) fail("a tensor declares more than 2^31 elements");
       elements *= d;
     };
-    auto countPacked = [&](Message& msg, int wire, int fixed) {
+    auto countPacked = [&](Message& msg, int wire, std::uint64_t field, int fixed) {
+      std::uint64_t& n = typed[field];
       if (wire == kVarint || wire == kFixed32 || wire == kFixed64) {  // one unpacked element
-        ++typed;
+        ++n;
         return msg.skip(wire);
       }
       Message s(nullptr, nullptr);
       if (wire != kBytes || !msg.bytes(&s)) return false;
       if (fixed) {
         if (s.size() % static_cast<size_t>(fixed)) return false;
-        typed += s.size() / static_cast<size_t>(fixed);
+        n += s.size() / static_cast<size_t>(fixed);
         return true;
       }
       std::uint64_t v;
@@ -203,7 +233,7 @@ class Checker {
         if (!s.varint(&v))
           return false;
         else
-          ++typed;
+          ++n;
       return true;
     };
     forEach(m, "tensor", [&](std::uint64_t field, int wire, Message& msg) {
@@ -226,20 +256,20 @@ class Checker {
           }
         case 2: return wire == kVarint && msg.varint(&type);
         case 8: return wire == kBytes && string(msg, &name);
-        case 4: return countPacked(msg, wire, 4);  // float_data
-        case 5: return countPacked(msg, wire, 0);  // int32_data
-        case 6: ++typed; return msg.skip(wire);    // string_data
-        case 7: return countPacked(msg, wire, 0);  // int64_data
-        case 9: {                                  // raw_data
+        case 4: return countPacked(msg, wire, field, 4);  // float_data
+        case 5: return countPacked(msg, wire, field, 0);  // int32_data
+        case 6: ++typed[6]; return msg.skip(wire);        // string_data
+        case 7: return countPacked(msg, wire, field, 0);  // int64_data
+        case 9: {                                         // raw_data
           Message s(nullptr, nullptr);
           if (wire != kBytes || !msg.bytes(&s)) return false;
           has_raw = true;
           raw = s.size();
           return true;
         }
-        case 10: return countPacked(msg, wire, 8);  // double_data
-        case 11: return countPacked(msg, wire, 0);  // uint64_data
-        case 14:                                    // data_location: 1 = EXTERNAL
+        case 10: return countPacked(msg, wire, field, 8);  // double_data
+        case 11: return countPacked(msg, wire, field, 0);  // uint64_data
+        case 14:                                           // data_location: 1 = EXTERNAL
           if (wire != kVarint || !msg.varint(&v)) return false;
           external = v == 1;
           return true;
@@ -247,14 +277,24 @@ class Checker {
       }
     });
     if (external) fail("a tensor keeps its data in an external file (not supported: embed the weights)");
+    int fields = 0;
+    std::uint64_t held = 0, field_held = 0;
+    for (std::uint64_t f = 4; f < 12; ++f)
+      if (typed[f] > 0) ++fields, held = typed[f], field_held = f;
     if (has_raw) {
+      if (fields > 0) fail("a tensor holds both raw_data and typed data (" + std::to_string(held) + " elements)");
       const int es = elementSize(type);
       if (es == 0) fail("a tensor has raw data of data type " + std::to_string(type) + ", which has no fixed size");
       if (raw != elements * static_cast<std::uint64_t>(es))
         fail("a tensor declares " + std::to_string(elements) + " elements of " + std::to_string(es) +
              " bytes but holds " + std::to_string(raw) + " bytes");
-    } else if (typed != elements && !(typed == 0 && elements == 0)) {
-      fail("a tensor declares " + std::to_string(elements) + " elements but holds " + std::to_string(typed));
+    } else if (fields > 1) {
+      fail("a tensor holds data in " + std::to_string(fields) + " typed fields (ONNX allows one)");
+    } else if (held != elements) {
+      fail("a tensor declares " + std::to_string(elements) + " elements but holds " + std::to_string(held));
+    } else if (fields == 1 && field_held != typedFieldOf(type)) {
+      fail("a tensor of data type " + std::to_string(type) + " holds its data in field " + std::to_string(field_held) +
+           ", not the one ONNX assigns to that type");
     }
     return name.empty() ? std::string() : name.back();
   }
