@@ -379,6 +379,7 @@ TEST(Tiling, AModelOfAnyInputSizeGetsOneGrownPass) {
   EXPECT_EQ(planDetectionPasses(640, 640, 384, 384, o, true)[0].input_w, 0);
   EXPECT_EQ(planDetectionPasses(640, 480, 384, 384, o, false)[0].input_w, 0);
   EXPECT_EQ(planDetectionPasses(100, 3, 384, 384, o, true)[0].input_h, 32);  // at least one stride
+  EXPECT_EQ(planDetectionPasses(100, 3, 16, 16, o, true)[0].input_w, 0);  // a network under one stride: as configured
   o.trim_padding = false;
   EXPECT_EQ(planDetectionPasses(640, 480, 384, 384, o, true)[0].input_w, 0);
   o.trim_padding = true;

@@ -104,7 +104,8 @@ std::vector<DetectionPass> planDetectionPasses(int iw, int ih, int nw, int nh, c
     if (p.input_w > 0) continue;
     const double s = std::min(double(nw) / p.width, double(nh) / p.height);
     auto cut = [&](int side, int n) {
-      return static_cast<int>(std::clamp(32 * std::ceil(side * s / 32 - 1e-9), 32.0, double(n)));
+      // At least one stride, at most the configured side (min after max: n may be under 32).
+      return static_cast<int>(std::min(double(n), std::max(32.0, 32 * std::ceil(side * s / 32 - 1e-9))));
     };
     const int w = cut(p.width, nw), h = cut(p.height, nh);
     if (w != nw || h != nh) p.input_w = w, p.input_h = h;

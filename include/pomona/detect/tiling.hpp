@@ -57,7 +57,7 @@ struct TilingOptions {
 
 // One network pass: the region of the image it sees (pixels), whether it is a tile (its inner
 // edges cut apples) or the whole image, and the network input it is letterboxed into (0 x 0 =
-// the network's configured input; else a grown one, multiples of 32).
+// the network's configured input; else a grown or trimmed one, multiples of 32).
 struct DetectionPass {
   int x = 0, y = 0, width = 0, height = 0;
   bool is_tile = false;
