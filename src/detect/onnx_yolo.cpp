@@ -177,11 +177,6 @@ namespace {
 // The output size along the axis that counts grid cells: fcos 1 x (4+C) x GH x GW has two,
 // checked by decodeYolo against the input; yolov8 1 x (4+C) x N; yolov5 / yolox 1 x N x (5+C).
 size_t gridAxis(YoloLayout l) { return l == YoloLayout::yolov8 ? 2 : 1; }
-double gridCells(int w, int h) {
-  double n = 0;
-  for (int s : {8, 16, 32}) n += double(w / s) * (h / s);
-  return n;
-}
 
 }  // namespace
 
@@ -210,7 +205,8 @@ bool OnnxYoloDetector::takesAnySize() const {
       // Rows (one or more anchors per cell) scale with the grid cells at strides 8, 16 and 32;
       // the other axis (box + class columns) stays.
       const size_t a = gridAxis(layout_), other = 3 - a;
-      const double rows = net_->base_dims[a] * gridCells(pw, ph) / gridCells(o.input_width, o.input_height);
+      const double rows =
+          double(net_->base_dims[a]) * gridCellCount(pw, ph) / gridCellCount(o.input_width, o.input_height);
       yes = t.dims[other] == net_->base_dims[other] && std::abs(t.dims[a] - rows) < 0.5;
     }
   } catch (const cv::Exception&) {

@@ -51,9 +51,9 @@ std::vector<int> tileStarts(int length, int t, double overlap) {
   return starts;
 }
 
-}  // namespace
-
-namespace {
+// A network side holding `px` image pixels' worth: rounded up to the stride 32, at least one
+// stride. In doubles: px up to 2^31 times a scale must not overflow.
+double roundUpToStride(double px) { return std::max(32.0, 32 * std::ceil(px / 32 - 1e-9)); }
 
 // The passes before trimming (every input the configured one, but a grown pass's).
 std::vector<DetectionPass> untrimmedPasses(int iw, int ih, int nw, int nh, const TilingOptions& o,
@@ -66,10 +66,8 @@ std::vector<DetectionPass> untrimmedPasses(int iw, int ih, int nw, int nh, const
   const double whole_scale = std::min(double(nw) / iw, double(nh) / ih);
   if (o.mode == TilingMode::automatic && whole_scale >= o.min_scale_ratio * tile_scale) return {whole};
   if (o.mode == TilingMode::automatic && o.grow_input && model_takes_any_size) {
-    // The input that holds the whole image at the tile scale, rounded up to the network's stride
-    // 32 (the letterbox then pads under 32 px). In doubles: iw up to 2^31 must not overflow.
-    auto grown = [&](int side) { return 32 * std::ceil(side * tile_scale / 32 - 1e-9); };
-    const double gw = std::max(32.0, grown(iw)), gh = std::max(32.0, grown(ih));
+    // The input that holds the whole image at the tile scale (the letterbox then pads under 32 px).
+    const double gw = roundUpToStride(iw * tile_scale), gh = roundUpToStride(ih * tile_scale);
     if (gw <= o.max_grown_side && gh <= o.max_grown_side)
       return {{0, 0, iw, ih, false, static_cast<int>(gw), static_cast<int>(gh)}};
   }
@@ -103,10 +101,8 @@ std::vector<DetectionPass> planDetectionPasses(int iw, int ih, int nw, int nh, c
   for (DetectionPass& p : passes) {
     if (p.input_w > 0) continue;
     const double s = std::min(double(nw) / p.width, double(nh) / p.height);
-    auto cut = [&](int side, int n) {
-      // At least one stride, at most the configured side (min after max: n may be under 32).
-      return static_cast<int>(std::min(double(n), std::max(32.0, 32 * std::ceil(side * s / 32 - 1e-9))));
-    };
+    // At most the configured side (min after the stride's max: n may be under 32).
+    auto cut = [&](int side, int n) { return static_cast<int>(std::min(double(n), roundUpToStride(side * s))); };
     const int w = cut(p.width, nw), h = cut(p.height, nh);
     if (w != nw || h != nh) p.input_w = w, p.input_h = h;
   }

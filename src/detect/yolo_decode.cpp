@@ -34,13 +34,13 @@ std::string shapeString(const TensorView& t) {
   return s.empty() ? "(scalar)" : s;
 }
 
-int yoloxGridCount(int w, int h) {
+}  // namespace
+
+int gridCellCount(int w, int h) {
   int n = 0;
   for (int s : {8, 16, 32}) n += (w / s) * (h / s);
   return n;
 }
-
-}  // namespace
 
 YoloLayout detectLayout(const TensorView& t, int input_w, int input_h) {
   if (t.dims.size() == 4 && t.dims[0] == 1 && t.dims[1] >= 5 && t.dims[2] >= 1 && t.dims[3] >= 1)
@@ -54,7 +54,7 @@ YoloLayout detectLayout(const TensorView& t, int input_w, int input_h) {
   }
   if (t.dims[2] < 6)
     throw Error("YOLO output shape " + shapeString(t) + ": a YOLOv5/YOLOX layout needs 5 + C >= 6 columns");
-  return t.dims[1] == yoloxGridCount(input_w, input_h) ? YoloLayout::yolox : YoloLayout::yolov5;
+  return t.dims[1] == gridCellCount(input_w, input_h) ? YoloLayout::yolox : YoloLayout::yolov5;
 }
 
 int numClasses(const TensorView& t, YoloLayout l) {
@@ -114,10 +114,10 @@ std::vector<Detection2D> decodeYolo(const TensorView& t, YoloLayout l, int input
     return out;
   }
   const int N = t.dims[1], W = t.dims[2];
-  if (l == YoloLayout::yolox && N != yoloxGridCount(input_w, input_h))
+  if (l == YoloLayout::yolox && N != gridCellCount(input_w, input_h))
     throw Error("YOLOX output has " + std::to_string(N) + " rows but a " + std::to_string(input_w) + "x" +
                 std::to_string(input_h) + " input at strides 8/16/32 gives " +
-                std::to_string(yoloxGridCount(input_w, input_h)));
+                std::to_string(gridCellCount(input_w, input_h)));
   int row = 0;
   auto decodeRow = [&](const float* p, double cx, double cy, double w, double h) {
     int best = 0;

@@ -15,12 +15,11 @@ struct DetectorConfig {
   std::string layout = "auto";   // onnx output layout: auto, yolov5, yolov8, yolo11, yolox
   std::string nms;               // hard | soft-linear | soft-gaussian; "" = the detector's own
   int input_size = 0;            // network input side (multiple of 32); 0 = the detector's own
-  std::string tiling =
-      "auto";  // images larger than the network's field: off | auto (grown input or tiles) | on (tiles); tiling.hpp
-  int tile_size = 0;         // tile side in image pixels; 0 = the detector's own (builtin 640, onnx its input side)
-  double score = -1;         // score threshold; < 0 = the detector's own
-  double iou = 0.45;         // NMS IoU threshold (onnx)
-  std::vector<int> classes;  // class ids kept; empty = all
+  std::string tiling = "auto";   // larger images: off | auto (grown input or tiles) | on (tiles); tiling.hpp
+  int tile_size = 0;             // tile side in image pixels; 0 = the detector's own (builtin 640, onnx its input side)
+  double score = -1;             // score threshold; < 0 = the detector's own
+  double iou = 0.45;             // NMS IoU threshold (onnx)
+  std::vector<int> classes;      // class ids kept; empty = all
   int max_detections = 300;
   // Field names in messages are prefixed with `prefix` ("--" on the CLI, "detector." in YAML).
   bool IsValid(std::string* why, const std::string& prefix = "") const;

@@ -7,10 +7,11 @@
 // holds it whole in the neighbouring tile (or the whole-image pass has it).
 //
 // A model that takes any input size (dynamic height and width, like the built-in one) needs no
-// tiles for that (nor the letterbox's padding): one pass over the whole image with the network input grown to hold it
-// at the tile scale shows every apple at the same size as the tiles would, cuts none, and costs the image's pixels once
-// instead of the tiles' overlapping ones (768 x 448 network pixels for a 1280 x 720 frame, against 7 passes of 384 x
-// 384: a third of the work).
+// tiles for that (nor the letterbox's padding): one pass over the whole image with the network
+// input grown to hold it at the tile scale shows every apple at the same size as the tiles
+// would, cuts none, and costs the image's pixels once instead of the tiles' overlapping ones
+// (768 x 448 network pixels for a 1280 x 720 frame, against 7 passes of 384 x 384: a third of
+// the work).
 #include <string>
 #include <vector>
 

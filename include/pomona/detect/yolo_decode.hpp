@@ -30,6 +30,9 @@ struct TensorView {
 // yolov5, unless N equals the anchor-free grid count of input_w x input_h at strides 8/16/32
 // (then yolox). Throws pomona::Error naming the shape when it fits no layout.
 YoloLayout detectLayout(const TensorView& t, int input_w, int input_h);
+// Grid cells of an input_w x input_h input at strides 8, 16 and 32 (YOLOX's rows; YOLOv5's and
+// v8's rows are this times the anchors per cell).
+int gridCellCount(int input_w, int input_h);
 int numClasses(const TensorView& t, YoloLayout layout);
 
 // Every candidate with score >= min_score (best class per candidate). class_id indexes the
