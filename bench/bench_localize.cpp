@@ -103,6 +103,16 @@ int occBin(double occ) { return occ < 0.3 ? 0 : (occ < 0.6 ? 1 : (occ <= 0.8 ? 2
 // 3 andriyanov2023.
 bool g_dump = false;                   // --dump: one line per fit on stderr
 std::vector<std::string> g_artefacts;  // --artefact: rows for these only
+std::string g_ablate;                  // --ablate: one of the issue-12 fit changes off (diagnosis)
+
+// --ablate: the artefact rows without one of the fit's defences, or without all three ("all").
+void ablate(LocalizeOptions* lo) {
+  if (g_ablate.empty()) return;
+  if (g_ablate == "outline" || g_ablate == "all") lo->visibility.edge_strip_px = 0;
+  if (g_ablate == "seeds" || g_ablate == "all") lo->silhouette_seeds = false;
+  if (g_ablate == "no-depth-sides" || g_ablate == "all")
+    lo->visibility.band_search_px = 0, lo->visibility.no_depth_is_open = false;
+}
 
 std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts& art, int scenes, int apples,
                                std::uint64_t seed) {
@@ -122,6 +132,7 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
     LocalizeOptions preset, fallback;
     preset.fit.depth_noise = sensorPreset(cam_name).noise;
     fallback.fit.depth_noise = cloud::estimateDepthNoise(cloud, DepthNoise{}).noise;
+    ablate(&preset), ablate(&fallback);
     // The frame's detections: every truth box with some visible fruit (the per-frame box
     // alignment learns from all of them); scored: those in range and up to 60 % hidden.
     std::vector<Detection2D> dets;
@@ -237,6 +248,9 @@ int main(int argc, char** argv) {
   app.add_flag("--only-artefacts", only_artefacts, "Print the artefact section only");
   app.add_option("--common-error", common_error, "SphereFitOptions::common_error_fraction")->capture_default_str();
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
+  app.add_option("--ablate", g_ablate,
+                 "Artefact rows with one fit defence off: outline, seeds, no-depth-sides, or all three (all)")
+      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "all"}));
   app.add_option("--artefact", g_artefacts,
                  "Artefact rows for these names only (default: none, each, all; a+b = both together)")
       ->delimiter(',');

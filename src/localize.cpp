@@ -19,6 +19,10 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = "fit: " + w;
     return false;
   }
+  if (!visibility.IsValid(&w)) {
+    if (why) *why = "visibility: " + w;
+    return false;
+  }
   if (!align.IsValid(&w)) {
     if (why) *why = "align: " + w;
     return false;
@@ -77,6 +81,40 @@ double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pix
   return expected > 0 ? std::min(1.0, static_cast<double>(n_inlier_pixels) / expected) : 0.0;
 }
 
+namespace {
+
+// Spheres from the image where the depth alone is weak: the ray through the box's centre, the
+// angular radius of the box's larger side (the one an occluder is less likely to have cut) at
+// a few scales (loose boxes are larger than the fruit, cut ones smaller), and the range of the
+// fruit's front from the window's points near the box centre. With r = (d + r) sin(theta), a
+// front at distance d gives r = d sin(theta) / (1 - sin(theta)).
+std::vector<Sphere> silhouetteSeeds(const Intrinsics& K, const Box& box, const std::vector<Eigen::Vector3d>& pts,
+                                    const std::vector<Eigen::Vector2i>& px) {
+  std::vector<Sphere> seeds;
+  const Eigen::Vector2d c = box.center();
+  const Eigen::Vector3d axis = K.ray(c).normalized();
+  auto angle = [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return std::acos(std::clamp(K.ray(a).normalized().dot(K.ray(b).normalized()), -1.0, 1.0));
+  };
+  const double half = 0.5 * std::max(angle({box.x0, c.y()}, {box.x1, c.y()}), angle({c.x(), box.y0}, {c.x(), box.y1}));
+  std::vector<double> range;
+  for (size_t k = 0; k < pts.size(); ++k)
+    if (std::abs(px[k].x() - c.x()) <= 0.2 * box.width() && std::abs(px[k].y() - c.y()) <= 0.2 * box.height())
+      range.push_back(pts[k].norm());
+  if (range.size() < 5) return seeds;
+  std::nth_element(range.begin(), range.begin() + range.size() / 2, range.end());
+  const double d = range[range.size() / 2];
+  for (double scale : {0.9, 1.0, 1.1}) {
+    const double sin_t = std::sin(std::atan(scale * std::tan(half)));
+    if (!(half > 0 && sin_t < 0.9)) continue;
+    const double r = d * sin_t / (1 - sin_t);
+    seeds.push_back({axis * (d + r), r});
+  }
+  return seeds;
+}
+
+}  // namespace
+
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det, const LocalizeOptions& o,
                     cloud::FruitPoints* points_out, fit::SphereFitResult* fit_out) {
   Fruit f;
@@ -109,14 +147,17 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   }
   all.insert(all.end(), pts.loose.points.begin(), pts.loose.points.end());
   all_px.insert(all_px.end(), pts.loose.pixels.begin(), pts.loose.pixels.end());
-  fit::VisibilityCheckOptions vo;
+  fit::VisibilityCheckOptions vo = o.visibility;
   vo.depth_noise = o.fit.depth_noise;
   const fit::VisibilityCheck check(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, vo);
   fit::SphereFitResult r;
   for (size_t w = 0; w < window_idx.size(); ++w) {
     const bool have_ok = w > 0 && r.status == fit::SphereFitStatus::ok;
     if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
-    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[w]);
+    const auto& sp = pts.surfaces[w];
+    const std::vector<Sphere> seeds =
+        o.silhouette_seeds ? silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels) : std::vector<Sphere>{};
+    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[w], &seeds);
     const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand);
   }

@@ -7,6 +7,7 @@
 #include "pomona/fit/baselines.hpp"
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/fit/sphere_fit.hpp"
+#include "pomona/localize.hpp"
 #include "scene_util.hpp"
 #include "test_util.hpp"
 
@@ -247,4 +248,85 @@ TEST(VisibilityCheck, TwoSidedOutlineAdmitsAFruitCutShortByAnOccluder) {
   const fit::VisibilityCheck check(cloud, K, box, 0.7, 0.065);
   EXPECT_TRUE(check.admits({c, r}));
   EXPECT_EQ(check.evidence({c, r}).refutedSides(6, 0.5), 0);
+}
+
+namespace {
+
+// A fruit at c with radius r rendered over `beyond` (its depth; NaN = none, as sky), with a
+// band of band_px pixels without depth on both sides of its outline, as depth sensors leave
+// along depth edges (issue 12).
+OrganizedCloud fruitWithOutlineBand(const Intrinsics& K, const Eigen::Vector3d& c, double r, float beyond,
+                                    int band_px) {
+  test::AnalyticScene s;
+  s.balls.push_back({c, r});
+  s.background_z = 0.8;
+  OrganizedCloud cloud = s.render(K);
+  const Box img = test::sphereBox(K, c, r);
+  const Eigen::Vector2d ctr = img.center();
+  const double rad = img.width() / 2;
+  for (int y = 0; y < K.height; ++y)
+    for (int x = 0; x < K.width; ++x) {
+      const double d = (Eigen::Vector2d(x, y) - ctr).norm();
+      auto& p = cloud.xyz[cloud.index(x, y)];
+      if (std::abs(d - rad) <= band_px) {
+        p = Eigen::Vector3f::Constant(std::nanf(""));
+      } else if (d > rad) {
+        const Eigen::Vector3d v = K.ray({double(x), double(y)});
+        p = std::isnan(beyond) ? Eigen::Vector3f(Eigen::Vector3f::Constant(std::nanf("")))
+                               : Eigen::Vector3f((v * beyond).cast<float>());
+      }
+    }
+  return cloud;
+}
+
+}  // namespace
+
+TEST(VisibilityCheck, ANoDepthBandAtTheOutlineDoesNotHideAGrownSphere) {
+  // An 8 px band without depth around the fruit covers where a sphere grown into the
+  // canopy overshoots the box: the first depth outwards past the band (canopy at the fruit's
+  // centre depth), or none at all (sky), says nothing nearer hides it there.
+  const Intrinsics K = test::testIntrinsics(640, 480, 600);
+  const Eigen::Vector3d c(0, 0, 0.8);
+  const double r = 0.035;
+  const Box box = test::sphereBox(K, c, r);
+  const Sphere big{{0, 0, 0.765 + 0.05}, 0.05};  // same front point, radius 50 mm
+  for (const float beyond : {0.8f, std::nanf("")}) {
+    const OrganizedCloud cloud = fruitWithOutlineBand(K, c, r, beyond, 8);
+    const fit::VisibilityCheck check(cloud, K, box, 0.76, 0.065);
+    EXPECT_TRUE(check.admits({c, r})) << "beyond " << beyond;
+    EXPECT_FALSE(check.admits(big)) << "beyond " << beyond;
+    // Without the search past the band and with no-depth samples ignored, nothing refutes it.
+    fit::VisibilityCheckOptions blind;
+    blind.band_search_px = 0, blind.no_depth_is_open = false;
+    const fit::VisibilityCheck blind_check(cloud, K, box, 0.76, 0.065, blind);
+    EXPECT_TRUE(blind_check.admits(big)) << "beyond " << beyond;
+  }
+}
+
+TEST(VisibilityCheck, OutlineSidesAreTheBoxSidesNoOccluderBorders) {
+  const Intrinsics K = test::testIntrinsics();
+  const Eigen::Vector3d c(0, 0, 0.8);
+  const double r = 0.035;
+  const Box full = test::sphereBox(K, c, r);
+  const int cut = static_cast<int>(full.center().x());
+  test::AnalyticScene s;
+  s.balls.push_back({c, r});
+  s.background_z = 1.2;
+  s.patches.push_back({0, 0, cut, K.height, 0.70});  // a nearer leaf hides the left half
+  const OrganizedCloud cloud = s.render(K);
+  Box box = full;
+  box.x0 = cut;
+  const fit::VisibilityCheck check(cloud, K, box, 0.7, 0.065);
+  const unsigned sides = check.outlineSides({c, r});
+  EXPECT_EQ(sides, 0b1110u);  // top, right and bottom; not the left, which the leaf cuts
+  double out[4];
+  check.outlineResiduals({c, r}, sides, out);  // the true sphere reaches beyond the left only
+  for (double v : out) EXPECT_LT(v, 0.5);
+  check.outlineResiduals({{0, 0, 0.815}, 0.05}, sides, out);  // grown: beyond the open sides
+  EXPECT_GT(out[1], 1.0);
+  EXPECT_GT(out[2], 1.0);
+  EXPECT_GT(out[3], 1.0);
+  // A side on the image's edge is cut by it, never an outline.
+  const fit::VisibilityCheck at_edge(cloud, K, {0, box.y0, box.x1, box.y1}, 0.7, 0.065);
+  EXPECT_EQ(at_edge.outlineSides({c, r}) & 1u, 0u);
 }

@@ -78,6 +78,74 @@ TEST(Localize, TimeOfFlightNearRange) {
   EXPECT_LT((e.sq / e.n).cwiseSqrt().maxCoeff(), 0.002);
 }
 
+namespace {
+
+struct Bias {
+  double diam_bias = 0, diam_abs = 0;
+  int n = 0, failed = 0;
+};
+
+// Every real-frame artefact of issue 12 at once (sim::realWorldArtefacts), each frame's truth
+// boxes through localizeFruits (per-frame alignment included), scored on fruit 0.4-1.2 m away
+// and up to 60 % hidden, as bench_localize's artefact rows.
+Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int scenes) {
+  const sim::CameraModel cam = sim::cameraModel(camera);
+  Bias b;
+  for (int k = 0; k < scenes; ++k) {
+    sim::SceneOptions so;
+    so.seed = 1000 + static_cast<std::uint64_t>(k);
+    so.n_apples = 20;
+    so.min_distance_m = k % 2 ? 0.8 : 0.4, so.max_distance_m = k % 2 ? 1.2 : 0.8;
+    so.max_occlusion = 0.6;
+    so.artefacts = sim::realWorldArtefacts();
+    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    std::vector<Detection2D> dets;
+    std::vector<const sim::AppleTruth*> scored;
+    for (const auto& t : r.truth) {
+      if (t.visible_px < 20) continue;
+      Detection2D d;
+      d.box_px = t.box_px;
+      dets.push_back(d);
+      const bool in = 1 - t.visible_fraction <= 0.6 && t.center_m.z() >= 0.4 && t.center_m.z() <= 1.2;
+      scored.push_back(in ? &t : nullptr);
+    }
+    const std::vector<Fruit> fruits = localizeFruits(*r.frame.cloud, r.frame.intrinsics, dets, lo);
+    for (size_t i = 0; i < dets.size(); ++i) {
+      if (!scored[i]) continue;
+      if (!fruits[i].center_m) {
+        ++b.failed;
+        continue;
+      }
+      const double e = 2 * (fruits[i].radius_m - scored[i]->radius_m);
+      b.diam_bias += e, b.diam_abs += std::abs(e), ++b.n;
+    }
+  }
+  b.diam_bias /= std::max(b.n, 1), b.diam_abs /= std::max(b.n, 1);
+  return b;
+}
+
+}  // namespace
+
+TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
+  // With canopy against the fruit, no-depth bands at outlines, correlated noise, sparse depth,
+  // misregistered loose boxes and oblate fruit all at once, a sphere grown into the canopy fits
+  // the points best where nothing in the depth image refutes it. Three defences (the first depth
+  // past a no-depth band, the box outline term, hypotheses from the box's angular size) cut
+  // the diameter bias by a quarter or more and fail on no more fruits than the fit without them.
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    LocalizeOptions lo, without;
+    lo.fit.depth_noise = without.fit.depth_noise = sensorPreset(camera).noise;
+    without.visibility.edge_strip_px = 0, without.silhouette_seeds = false;
+    without.visibility.band_search_px = 0, without.visibility.no_depth_is_open = false;
+    const Bias now = artefactScenes(camera, lo, 6), before = artefactScenes(camera, without, 6);
+    ASSERT_GE(now.n, 50) << camera;
+    EXPECT_LT(now.diam_bias, 0.75 * before.diam_bias) << camera << ": " << now.diam_bias << " vs " << before.diam_bias;
+    EXPECT_LT(now.diam_abs, 0.85 * before.diam_abs) << camera;
+    EXPECT_LT(now.diam_bias, 0.006) << camera;
+    EXPECT_LE(now.failed, before.failed) << camera;
+  }
+}
+
 TEST(Localize, IdsStatusesAndBadDetections) {
   const Intrinsics K = test::testIntrinsics();
   test::AnalyticScene s;
@@ -104,7 +172,9 @@ TEST(Localize, IdsStatusesAndBadDetections) {
   EXPECT_EQ(toString(fruits[2].status), "out_of_image");
   EXPECT_EQ(toString(fruits[3].status), "invalid_box");
   EXPECT_EQ(toString(fruits[4].status), "invalid_box");
-  EXPECT_EQ(toString(fruits[5].status), "inconsistent");
+  // Flat background: no sphere the image admits fits it, or only one at the radius bound.
+  EXPECT_TRUE(fruits[5].status == FruitStatus::inconsistent || fruits[5].status == FruitStatus::radius_out_of_bounds)
+      << toString(fruits[5].status);
   for (size_t i = 1; i < fruits.size(); ++i) EXPECT_FALSE(fruits[i].center_m.has_value());
 }
 

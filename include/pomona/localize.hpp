@@ -8,6 +8,7 @@
 
 #include "pomona/box_alignment.hpp"
 #include "pomona/cloud/lift.hpp"
+#include "pomona/fit/sphere_checks.hpp"
 #include "pomona/fit/sphere_fit.hpp"
 #include "pomona/types.hpp"
 
@@ -16,6 +17,11 @@ namespace pomona {
 struct LocalizeOptions {
   cloud::LiftOptions lift;
   fit::SphereFitOptions fit;
+  // The image checks every hypothesis passes and the outline term (fit/sphere_checks.hpp); its
+  // depth_noise is always fit.depth_noise.
+  fit::VisibilityCheckOptions visibility;
+  // Hypotheses from the box's angular size at the depth's range join RANSAC's (localize.cpp).
+  bool silhouette_seeds = true;
   // Boxes are moved and resized by box_alignment before lifting (identity by default; a
   // Pipeline carries the last frame's estimate). align: the per-frame estimate of the rest.
   BoxAlignment box_alignment;

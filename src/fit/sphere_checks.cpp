@@ -5,6 +5,25 @@
 
 namespace pomona::fit {
 
+bool VisibilityCheckOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  auto share = [](double v) { return v >= 0 && v <= 1; };
+  if (!(inner_disc > 0 && inner_disc <= 1 && side_disc > 0 && side_disc <= 1))
+    return fail("inner_disc and side_disc must be in (0, 1]");
+  if (!(share(max_see_through) && share(max_outside_box) && share(side_min_hidden) && share(occluded_share)))
+    return fail("max_see_through, max_outside_box, side_min_hidden and occluded_share must be in 0..1");
+  if (!(noise_sigmas > 0 && margin_m >= 0 && hidden_margin_m >= 0)) return fail("noise margins must be >= 0");
+  if (!(box_grow >= 0 && side_allowance >= 0 && side_allowance_px >= 0)) return fail("box allowances must be >= 0");
+  if (side_min_samples < 1 || max_samples < 100) return fail("side_min_samples >= 1 and max_samples >= 100");
+  if (!(band_search_px >= 0 && band_search_px <= 100 && edge_strip_px >= 0 && edge_strip_px <= 100))
+    return fail("band_search_px and edge_strip_px must be in 0..100 px");
+  if (!(edge_sigma_fraction >= 0 && edge_sigma_px > 0)) return fail("edge_sigma_fraction >= 0 and edge_sigma_px > 0");
+  return true;
+}
+
 bool SilhouetteConstraint::admits(const Sphere& s) const {
   const Box d = projectedBox(K, s);
   if (d.area() <= 0) return false;
@@ -43,6 +62,68 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
       z_[cell] = cloud.xyz[i].z();
       if (distorted) rays_[cell] = K.ray({double(x), double(y)});
     }
+  // The strips outside the box's sides, in grid cells: rows (or columns) along the middle 60 %
+  // of the side, from the cell just outside it to edge_strip_px out.
+  image_edge_sides_ = (box.x0 <= 1 ? 1u : 0u) | (box.y0 <= 1 ? 2u : 0u) | (box.x1 >= cloud.width - 1 ? 4u : 0u) |
+                      (box.y1 >= cloud.height - 1 ? 8u : 0u);
+  if (!(o.edge_strip_px > 0)) return;
+  const int depth_cells = std::max(1, static_cast<int>(std::ceil(o.edge_strip_px / step)));
+  auto col_of = [&](double px) { return static_cast<int>(std::floor((px - x0) / step)); };
+  auto row_of = [&](double py) { return static_cast<int>(std::floor((py - y0) / step)); };
+  const Eigen::Vector2d bc = box.center();
+  const int r_lo = row_of(bc.y() - 0.3 * box.height()), r_hi = row_of(bc.y() + 0.3 * box.height());
+  const int c_lo = col_of(bc.x() - 0.3 * box.width()), c_hi = col_of(bc.x() + 0.3 * box.width());
+  const int left = col_of(box.x0) - 1, right = col_of(box.x1) + 1, top = row_of(box.y0) - 1,
+            bottom = row_of(box.y1) + 1;
+  auto take = [&](int side, int r, int c, int dr, int dc) {
+    for (int k = 0; k < depth_cells; ++k, r += dr, c += dc) {
+      if (r < 0 || c < 0 || r >= rows_ || c >= cols_) return;
+      const float z = z_[static_cast<size_t>(r) * cols_ + c];
+      if (z > 0) {
+        strip_z_[side].push_back(z);
+        return;  // the first depth outwards: what borders the box there
+      }
+    }
+  };
+  for (int r = std::max(0, r_lo); r <= std::min(rows_ - 1, r_hi); ++r) take(0, r, left, 0, -1), take(2, r, right, 0, 1);
+  for (int c = std::max(0, c_lo); c <= std::min(cols_ - 1, c_hi); ++c) take(1, top, c, -1, 0), take(3, bottom, c, 1, 0);
+}
+
+unsigned VisibilityCheck::outlineSides(const Sphere& at) const {
+  unsigned sides = 0;
+  const double front = at.center.z() - 0.5 * at.radius;
+  for (int k = 0; k < 4; ++k) {
+    int nearer = 0;
+    for (float z : strip_z_[k]) nearer += z < front - (o_.noise_sigmas * o_.depth_noise.sigma(z) + o_.hidden_margin_m);
+    // No depth at all beside a side: nothing near enough to hide the fruit there.
+    if (nearer < o_.occluded_share * static_cast<double>(strip_z_[k].size()) || strip_z_[k].empty()) sides |= 1u << k;
+  }
+  return o_.edge_strip_px > 0 ? sides & ~image_edge_sides_ : 0u;
+}
+
+void VisibilityCheck::outlineResiduals(const Sphere& s, unsigned sides, double out[4]) const {
+  out[0] = out[1] = out[2] = out[3] = 0;
+  if (!sides) return;
+  const Box d = projectedBox(box_.K, s);
+  const Box& b = box_.box_px;
+  if (!(d.area() > 0)) return;
+  const double sx = o_.edge_sigma_fraction * b.width() + o_.edge_sigma_px;
+  const double sy = o_.edge_sigma_fraction * b.height() + o_.edge_sigma_px;
+  const double over[4] = {(b.x0 - d.x0) / sx, (b.y0 - d.y0) / sy, (d.x1 - b.x1) / sx, (d.y1 - b.y1) / sy};
+  for (int k = 0; k < 4; ++k)
+    if (sides & (1u << k)) out[k] = std::max(0.0, over[k]);
+}
+
+float VisibilityCheck::depthOutwards(int row, int col, int side) const {
+  static constexpr int kStep[4][2] = {{-1, 0}, {0, -1}, {1, 0}, {0, 1}};  // (col, row) away from the box per side
+  const int cells = static_cast<int>(std::ceil(o_.band_search_px / step_px_));
+  for (int k = 1; k <= cells; ++k) {
+    const int c = col + k * kStep[side][0], r = row + k * kStep[side][1];
+    if (c < 0 || r < 0 || c >= cols_ || r >= rows_) break;
+    const float z = z_[static_cast<size_t>(r) * cols_ + c];
+    if (z > 0) return z;
+  }
+  return 0;
 }
 
 VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
@@ -89,31 +170,45 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
     if (!(c0d <= c1d)) continue;
     for (int col = static_cast<int>(c0d); col <= static_cast<int>(c1d); ++col) {
       const size_t cell = static_cast<size_t>(r) * cols_ + col;
-      if (z_[cell] <= 0) continue;  // no depth here
       const double px = grid_x0_ + col * step_px_;
       const double vx = (px - c.x()) / sx;
       const bool in_side_disc = vx * vx + vy * vy <= 1;
       const double ux = (px - c.x()) / ax;
       const bool in_inner = ux * ux + uy * uy <= 1;
       if (!in_side_disc && !in_inner) continue;
+      // Which side of the allowed box the sample lies beyond (the farthest, relative to the allowance).
+      int side = -1;
+      if (in_side_disc) {
+        const double ex[4] = {(b.x0 - ax_px - px) / ax_px, (b.y0 - ay_px - py) / ay_px, (px - b.x1 - ax_px) / ax_px,
+                              (py - b.y1 - ay_px) / ay_px};
+        side = static_cast<int>(std::max_element(ex, ex + 4) - ex);
+        if (!(ex[side] > 0)) side = -1;
+      }
+      double pz = z_[cell];
+      if (pz <= 0) {
+        // No depth here. Beyond a side, the sensor's no-depth band along the depth edge at the
+        // fruit's outline may cover the whole of a too-large disc's overshoot: the first depth
+        // outwards, past the band, says what lies there (something nearer: hidden; else not).
+        // None at all: nothing within range there (sky, a far background), so nothing hides
+        // the sphere, as an occluder near enough to hide it would have shown depth.
+        if (side < 0) continue;
+        pz = depthOutwards(r, col, side);
+        if (pz <= 0) {
+          if (o_.no_depth_is_open) ++ev.side_tested[side];
+          continue;
+        }
+      }
       const Eigen::Vector3d ray = distorted ? rays_[cell] : Eigen::Vector3d(ray_x_[col], ray_y_[r], 1.0);
       // Depth where this pixel's ray meets the sphere's front (points are z * ray).
       const double a = ray.squaredNorm(), bb = ray.dot(s.center), disc = bb * bb - a * d2;
       if (disc < 0) continue;
       const double z_front = (bb - std::sqrt(disc)) / a;
-      const double pz = z_[cell];
       const double noise = o_.noise_sigmas * o_.depth_noise.sigma(pz);  // both tests below use it
-      if (in_side_disc) {
-        // Which side of the allowed box the sample lies beyond (the farthest, relative to the allowance).
-        const double ex[4] = {(b.x0 - ax_px - px) / ax_px, (b.y0 - ay_px - py) / ay_px, (px - b.x1 - ax_px) / ax_px,
-                              (py - b.y1 - ay_px) / ay_px};
-        const int side = static_cast<int>(std::max_element(ex, ex + 4) - ex);
-        if (ex[side] > 0) {
-          ++ev.side_tested[side];
-          ev.side_hidden[side] += pz < z_front - (noise + o_.hidden_margin_m);
-        }
+      if (side >= 0) {
+        ++ev.side_tested[side];
+        ev.side_hidden[side] += pz < z_front - (noise + o_.hidden_margin_m);
       }
-      if (!in_inner) continue;
+      if (!in_inner || z_[cell] <= 0) continue;
       ++ev.tested;
       const double tol = o_.margin_m + noise;
       if (pz > z_front + tol) {

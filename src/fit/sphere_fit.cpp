@@ -183,6 +183,46 @@ class RadiusPrior : public ceres::SizedCostFunction<1, 4> {
   double r0_, w_;
 };
 
+// The check's outline term (SphereHypothesisCheck::outlineResiduals) for sides held fixed,
+// weighted by `weight` (its share against the points' information), with a central-difference
+// Jacobian: four residuals of a projected box, cheap to evaluate.
+class OutlineTerm : public ceres::SizedCostFunction<4, 4> {
+ public:
+  OutlineTerm(const SphereHypothesisCheck* check, unsigned sides, double weight)
+      : check_(check), sides_(check ? sides : 0u), w_(std::sqrt(std::max(weight, 0.0))) {}
+  bool active() const { return sides_ != 0 && w_ > 0; }
+  bool Evaluate(double const* const* x, double* residual, double** jacobian) const override {
+    evaluate(x[0], residual, jacobian && jacobian[0] ? jacobian[0] : nullptr);
+    return true;
+  }
+  // Residuals at x and, when J is given, their 4x4 Jacobian (row-major).
+  void evaluate(const double* x, double* r, double* J) const {
+    value(x, r);
+    if (!J) return;
+    for (int j = 0; j < 4; ++j) {
+      double xp[4] = {x[0], x[1], x[2], x[3]}, xm[4] = {x[0], x[1], x[2], x[3]};
+      const double h = 1e-6;
+      xp[j] += h, xm[j] -= h;
+      double rp[4], rm[4];
+      value(xp, rp), value(xm, rm);
+      for (int k = 0; k < 4; ++k) J[4 * k + j] = (rp[k] - rm[k]) / (2 * h);
+    }
+  }
+
+ private:
+  void value(const double* x, double* r) const {
+    if (!check_) {
+      r[0] = r[1] = r[2] = r[3] = 0;
+      return;
+    }
+    check_->outlineResiduals({{x[0], x[1], x[2]}, x[3]}, sides_, r);
+    for (int k = 0; k < 4; ++k) r[k] *= w_;
+  }
+  const SphereHypothesisCheck* check_;
+  unsigned sides_;
+  double w_;
+};
+
 // The visible cap faces the camera: the centre lies beyond the surface points along their rays.
 bool facesCamera(const Sphere& s, const Eigen::Vector3d& p) { return (p - s.center).dot(p) < 0; }
 
@@ -361,8 +401,29 @@ class InlierResiduals : public ceres::CostFunction {
 // of the pool (sample_from, else every usable point), then the algebraic refit on the winner's
 // inliers when its robust cost is lower. False, with res's status and reason, when no
 // hypothesis passes.
+// The outline term's weight against the points as the solver counts them: n_used whitened
+// residuals stand for n_inliers points worth n_inliers / design_effect independent ones.
+double outlineShare(double design_effect, size_t n_used, size_t n_inliers) {
+  return design_effect * static_cast<double>(n_used) / static_cast<double>(std::max<size_t>(1, n_inliers));
+}
+
+// The design effect of the noise on sphere s's inliers (designEffect); 1 without pixels.
+double designEffectAt(const FitProblem& P, const Sphere& s, const std::vector<Eigen::Vector2i>* pixels) {
+  if (!pixels) return 1.0;
+  const std::vector<int> in = P.selectInliers(s);
+  if (in.size() < 24) return 1.0;
+  std::vector<double> e;
+  std::vector<Eigen::Vector2i> px;
+  for (int i : in) {
+    e.push_back(P.residual(s, i) / P.sigma[static_cast<size_t>(i)]);
+    px.push_back((*pixels)[static_cast<size_t>(i)]);
+  }
+  return designEffect(e, px);
+}
+
 bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const std::vector<int>* sample_from,
-                SphereFitResult& res, Sphere* best, std::vector<int>* inliers) {
+                const std::vector<Sphere>* seeds, const std::vector<Eigen::Vector2i>* pixels, SphereFitResult& res,
+                Sphere* best, std::vector<int>* inliers, double* design_effect) {
   const SphereFitOptions& o = P.o;
   std::vector<int> pool;  // where RANSAC samples and scores
   if (sample_from) {
@@ -379,8 +440,40 @@ bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const s
   std::vector<int> score_set;
   const size_t stride = std::max<size_t>(1, pool.size() / static_cast<size_t>(o.ransac_score_points));
   for (size_t k = 0; k < pool.size(); k += stride) score_set.push_back(pool[k]);
-  Rng rng(o.seed);
+  // A hypothesis' cost: MSAC over the score set plus the check's outline term, in the same units
+  // (a whitened residual e costs e^2 / 9 = (e / 3 sigma)^2) and weighted as the score set's
+  // points stand for the pool, worth pool / design effect independent points. The design effect
+  // comes from the first admitted hypothesis (a seed's, where there are seeds).
+  double D = 1;
+  bool have_d = false;
+  auto outlineCost = [&](const Sphere& s) {
+    if (!check) return 0.0;
+    double out[4];
+    check->outlineResiduals(s, check->outlineSides(s), out);
+    const double sum = out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3];
+    return sum > 0 ? outlineShare(D, score_set.size(), pool.size()) * sum / 9 : 0.0;
+  };
   double best_cost = std::numeric_limits<double>::infinity();
+  auto consider = [&](const Sphere& s) {
+    double cost = P.msac(s, score_set, best_cost);
+    if (cost >= best_cost) return;
+    cost += outlineCost(s);
+    // The image check costs more than scoring: only a would-be winner is vetted.
+    if (cost >= best_cost || (check && !check->admits(s))) return;
+    if (!have_d) {
+      have_d = true;
+      D = designEffectAt(P, s, pixels);
+      cost = P.msac(s, score_set, kInf) + outlineCost(s);
+    }
+    best_cost = cost, *best = s;
+  };
+  // The caller's hypotheses (from the image: the silhouette's size at the depth's range) compete
+  // on the same terms as RANSAC's: where the points are few or their noise is correlated, the
+  // minimal samples may never draw a sphere that passes the image checks.
+  if (seeds)
+    for (const Sphere& s : *seeds)
+      if (s.center.allFinite() && s.radius >= o.min_radius_m && s.radius <= o.max_radius_m) consider(s);
+  Rng rng(o.seed);
   for (int it = 0; it < o.ransac_iterations; ++it) {
     int sample[4];
     for (int n = 0; n < 4;) {  // four distinct points
@@ -393,9 +486,7 @@ bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const s
     bool facing = true;
     for (int i : sample) facing &= P.faces(s, i);
     if (!facing) continue;
-    const double cost = P.msac(s, score_set, best_cost);
-    // The image check costs more than scoring: only a would-be winner is vetted.
-    if (cost < best_cost && (!check || check->admits(s))) best_cost = cost, *best = s;
+    consider(s);
   }
   if (!std::isfinite(best_cost)) {
     res.status = check ? SphereFitStatus::inconsistent : SphereFitStatus::degenerate;
@@ -409,19 +500,24 @@ bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const s
   if (fitSphereAlgebraic(P.pts, *inliers, &alg) && alg.radius > 0.9 * o.min_radius_m &&
       alg.radius < 1.1 * o.max_radius_m && (!check || check->admits(alg))) {
     // The refit replaces the winner when its robust cost is lower, not when it has more inliers.
-    if (P.msac(alg, score_set, kInf) <= P.msac(*best, score_set, kInf)) *best = alg, *inliers = P.selectInliers(alg);
+    if (P.msac(alg, score_set, kInf) + outlineCost(alg) <= best_cost) *best = alg, *inliers = P.selectInliers(alg);
   }
+  *design_effect = D;
   return true;
 }
 
 // Phase 2: inlier re-selection alternated with a fast robust Gauss-Newton (IRLS, Huber
 // weights, radius clamped to its bounds) from the hypothesis; returns (cx, cy, cz, r).
-Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, std::vector<int>& inliers) {
+Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, const SphereHypothesisCheck* check,
+                            double outline_weight, std::vector<int>& inliers, unsigned* outline_sides) {
   const SphereFitOptions& o = P.o;
   Eigen::Vector4d x(best.center.x(), best.center.y(), best.center.z(),
                     std::clamp(best.radius, o.min_radius_m, o.max_radius_m));
   for (int round = 0; round < o.refine_rounds && static_cast<int>(inliers.size()) >= o.min_points; ++round) {
     const std::vector<int> u = P.strided(inliers);
+    const unsigned sides = check ? check->outlineSides({x.head<3>(), x[3]}) : 0u;
+    if (outline_sides) *outline_sides = sides;
+    const OutlineTerm outline(check, sides, outlineShare(outline_weight, u.size(), inliers.size()));
     for (int it = 0; it < 6; ++it) {
       Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
       Eigen::Vector4d g = Eigen::Vector4d::Zero();
@@ -438,6 +534,13 @@ Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, std::vector
         const double w = 1.0 / o.prior_sigma_m;
         H(3, 3) += w * w;
         g[3] += w * w * (x[3] - o.prior_radius_m);
+      }
+      if (outline.active()) {
+        Eigen::Vector4d r;
+        Eigen::Matrix<double, 4, 4, Eigen::RowMajor> J;
+        outline.evaluate(x.data(), r.data(), J.data());
+        H += J.transpose() * J;
+        g += J.transpose() * r;
       }
       const Eigen::Vector4d dx = H.ldlt().solve(-g);
       if (!dx.allFinite()) break;
@@ -500,11 +603,13 @@ bool addCovariance(const FitProblem& P, const Eigen::Matrix4d& information, size
 // Phase 3: Ceres polishes the sphere on the final inliers (strided), and the covariance of the
 // same problem gives the sigmas. Fills res (sphere, inliers, residuals, covariance, status).
 void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eigen::Vector4d& x,
-                 const std::vector<Eigen::Vector2i>* pixels, const SphereHypothesisCheck* check, SphereFitResult& res) {
+                 const std::vector<Eigen::Vector2i>* pixels, const SphereHypothesisCheck* check, unsigned outline_sides,
+                 double outline_weight, SphereFitResult& res) {
   const SphereFitOptions& o = P.o;
   double xc[4] = {x[0], x[1], x[2], x[3]};
   const std::vector<int> used = P.strided(inliers);
   InlierResiduals residuals(P, used, o.huber_sigmas);
+  OutlineTerm outline(check, outline_sides, outlineShare(outline_weight, used.size(), inliers.size()));
   RadiusPrior prior(o.prior_radius_m, std::max(o.prior_sigma_m, 1e-300));
   // Unbounded first: the refit's radius lies inside the bounds and the polish nearly always
   // moves it by micrometres (Ceres runs a projected line search on every step of a bounded
@@ -520,6 +625,7 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
     ceres::Problem problem(po);
     problem.AddResidualBlock(&residuals, nullptr, xc);
     if (o.prior_sigma_m > 0) problem.AddResidualBlock(&prior, nullptr, xc);
+    if (outline.active()) problem.AddResidualBlock(&outline, nullptr, xc);
     if (mode == Radius::held) problem.SetManifold(xc, new ceres::SubsetManifold(4, {3}));
     if (mode == Radius::bounded) {
       problem.SetParameterLowerBound(xc, 3, o.min_radius_m);
@@ -541,6 +647,11 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
     xc[3] = upper ? o.max_radius_m : o.min_radius_m;
     solve(Radius::held, &summary);
     double g_r = residuals.gradient(xc)[3];
+    if (outline.active()) {
+      double r[4], J[16];
+      outline.evaluate(xc, r, J);
+      for (int k = 0; k < 4; ++k) g_r += r[k] * J[4 * k + 3];
+    }
     if (o.prior_sigma_m > 0) g_r += (xc[3] - o.prior_radius_m) / (o.prior_sigma_m * o.prior_sigma_m);
     if (!summary.IsSolutionUsable() || !(upper ? g_r <= 0 : g_r >= 0)) {
       std::copy(x.data(), x.data() + 4, xc);
@@ -607,7 +718,7 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
 // re-selection), Ceres polish with the covariance.
 SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereFitOptions& o,
                           const std::vector<Eigen::Vector2i>* pixels, const SphereHypothesisCheck* check,
-                          const std::vector<int>* sample_from) {
+                          const std::vector<int>* sample_from, const std::vector<Sphere>* seeds) {
   SphereFitResult res;
   res.n_points = static_cast<int>(pts.size());
   std::string why;
@@ -623,8 +734,12 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   }
   Sphere best;
   std::vector<int> inliers;
-  if (!hypothesis(P, check, sample_from, res, &best, &inliers)) return res;
-  const Eigen::Vector4d x = robustRefit(P, best, inliers);
+  // outline_weight: how much the points' noise is shared between neighbours, from the hypothesis'
+  // inliers; the weight of the image's outline term against them (correlated depth is worth fewer points).
+  double outline_weight = 1;
+  if (!hypothesis(P, check, sample_from, seeds, pixels, res, &best, &inliers, &outline_weight)) return res;
+  unsigned outline_sides = 0;
+  const Eigen::Vector4d x = robustRefit(P, best, check, outline_weight, inliers, &outline_sides);
   if (static_cast<int>(inliers.size()) < o.min_points) {
     res.status = SphereFitStatus::too_few_points;
     res.sphere = {x.head<3>(), x[3]};
@@ -633,7 +748,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
                  std::to_string(o.min_points) + ")";
     return res;
   }
-  ceresPolish(P, inliers, x, pixels, check, res);
+  ceresPolish(P, inliers, x, pixels, check, outline_sides, outline_weight, res);
   return res;
 }
 

@@ -10,6 +10,7 @@
 // it is covered. And the sphere's own visible surface must lie inside the detection box,
 // which rejects a nearer apple overlapping the box. Combined with the box test
 // (fit::SilhouetteConstraint).
+#include <string>
 #include <vector>
 
 #include "pomona/depth_noise.hpp"
@@ -24,6 +25,18 @@ class SphereHypothesisCheck {
  public:
   virtual ~SphereHypothesisCheck() = default;
   virtual bool admits(const Sphere& sphere) const = 0;
+  // A soft silhouette term for the refinement, where the check knows the detection box: which
+  // box sides are the fruit's own outline (bit k for side k: 0 left, 1 top, 2 right, 3 bottom),
+  // judged for a sphere near `at`, and for a sphere the whitened overshoot of its image beyond
+  // each of those sides (0 where it stays inside), into out[0..3]. None by default.
+  virtual unsigned outlineSides(const Sphere& at) const {
+    (void)at;
+    return 0;
+  }
+  virtual void outlineResiduals(const Sphere& sphere, unsigned sides, double out[4]) const {
+    (void)sphere, (void)sides;
+    out[0] = out[1] = out[2] = out[3] = 0;
+  }
 };
 
 // The detection box (of the visible part, or amodal) lies inside the bounding box of the
@@ -61,7 +74,28 @@ struct VisibilityCheckOptions {
   int side_min_samples = 6;
   double side_min_hidden = 0.5;
   double hidden_margin_m = 0.002;  // "nearer": in front of the sphere by 3 sigma(z) + this
-  int max_samples = 6000;          // pixels sampled (a regular grid) around the box
+  // A side sample with no depth takes the first depth within this many pixels outwards (away
+  // from the box): depth sensors leave a band without depth along depth edges (5 px plus 1 px
+  // of mixed depth on real Azure Kinect frames, issue 12), which would otherwise hide what lies
+  // beyond the fruit's outline exactly where a too-large sphere overshoots it. 0 = off.
+  double band_search_px = 8.0;
+  // A side sample with no depth there nor outwards counts as open (not hidden): what lies
+  // beyond the fruit is out of range (sky, far rows), which nothing near enough to hide the
+  // fruit would be.
+  bool no_depth_is_open = true;
+  int max_samples = 6000;  // pixels sampled (a regular grid) around the box
+  // The outline term (outlineSides, outlineResiduals): a box side is the fruit's outline unless
+  // the strip outside it (edge_strip_px deep, the middle 60 % of the side, depth found past a
+  // no-depth band as above) shows something in front of the fruit (nearer than its centre less
+  // half its radius, by 3 sigma(z) + hidden_margin_m) in at least occluded_share of its samples.
+  // Beyond an outline side the sphere's image may reach by about the box edge's own error:
+  // edge_sigma_fraction of the box size plus edge_sigma_px, 1 sigma (box jitter and looseness;
+  // colour-depth offset left after the per-frame alignment). 0 edge_strip_px = no term.
+  double edge_strip_px = 12.0;
+  double occluded_share = 0.3;
+  double edge_sigma_fraction = 0.04;
+  double edge_sigma_px = 1.5;
+  bool IsValid(std::string* why) const;
 };
 
 class VisibilityCheck : public SphereHypothesisCheck {
@@ -87,6 +121,8 @@ class VisibilityCheck : public SphereHypothesisCheck {
     double outsideBox() const { return on_surface ? double(outside_box) / on_surface : 0.0; }
   };
   Evidence evidence(const Sphere& sphere) const;
+  unsigned outlineSides(const Sphere& at) const override;
+  void outlineResiduals(const Sphere& sphere, unsigned sides, double out[4]) const override;
 
  private:
   // The sampled pixels: a regular grid (every step_px_ pixels from (grid_x0_, grid_y0_)), one
@@ -98,8 +134,13 @@ class VisibilityCheck : public SphereHypothesisCheck {
   std::vector<Eigen::Vector3d> rays_;  // only for distorted lenses
   int grid_x0_ = 0, grid_y0_ = 0, cols_ = 0, rows_ = 0;
   double step_px_ = 1;  // sample grid step
+  // The first depth found from grid cell (row, col) outwards past the given side (0 left, 1 top,
+  // 2 right, 3 bottom) within band_search_px; 0 when none.
+  float depthOutwards(int row, int col, int side) const;
   SilhouetteConstraint box_;
   VisibilityCheckOptions o_;
+  std::vector<float> strip_z_[4];  // depths in the strip outside each side (outlineSides)
+  unsigned image_edge_sides_ = 0;  // sides on the image's edge: cut by it, never an outline
 };
 
 }  // namespace pomona::fit

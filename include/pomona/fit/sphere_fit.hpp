@@ -91,11 +91,15 @@ bool fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points, const std::v
 // pixels (optional, same size as points) enable the design-effect estimate for correlated
 // depth noise; without them the covariance assumes independent points. check (optional)
 // vets every hypothesis. sample_from (optional) restricts RANSAC's samples to these indices
-// (one depth window, say) while inliers are still chosen from all points. Throws pomona::Error
+// (one depth window, say) while inliers are still chosen from all points. seeds (optional):
+// hypotheses of the caller's (from the image) scored with RANSAC's own. A check's outline term
+// (SphereHypothesisCheck::outlineResiduals) joins the refinement, weighted against the points
+// by their noise's design effect. Throws pomona::Error
 // when the options are not valid (SphereFitOptions::IsValid) or pixels and points differ in
 // size; every outcome for valid input is a status with a reason.
 SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& points, const SphereFitOptions& options = {},
                           const std::vector<Eigen::Vector2i>* pixels = nullptr,
-                          const SphereHypothesisCheck* check = nullptr, const std::vector<int>* sample_from = nullptr);
+                          const SphereHypothesisCheck* check = nullptr, const std::vector<int>* sample_from = nullptr,
+                          const std::vector<Sphere>* seeds = nullptr);
 
 }  // namespace pomona::fit
