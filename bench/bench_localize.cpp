@@ -103,21 +103,23 @@ int occBin(double occ) { return occ < 0.3 ? 0 : (occ < 0.6 ? 1 : (occ <= 0.8 ? 2
 // 3 andriyanov2023.
 bool g_dump = false;                   // --dump: one line per fit on stderr
 std::vector<std::string> g_artefacts;  // --artefact: rows for these only
-std::string g_ablate;                  // --ablate: one of the issue-12 fit changes off (diagnosis)
+bool g_defences = false;               // --defences: withRealFrameDefences on every Pomona row
+std::string g_ablate;                  // --ablate: with --defences, one of them off (diagnosis)
 
-// --ablate: the artefact rows without one of the fit's defences, or without all three ("all").
+// The Pomona options of every row: as given, or with issue 12's defences (--defences), less one
+// of them (--ablate outline | seeds | no-depth-sides).
 void ablate(LocalizeOptions* lo) {
-  if (g_ablate.empty()) return;
-  if (g_ablate == "outline" || g_ablate == "all") lo->visibility.edge_strip_px = 0;
-  if (g_ablate == "seeds" || g_ablate == "all") lo->silhouette_seeds = false;
-  if (g_ablate == "no-depth-sides" || g_ablate == "all")
-    lo->visibility.band_search_px = 0, lo->visibility.no_depth_is_open = false;
+  if (!g_defences) return;
+  *lo = withRealFrameDefences(*lo);
+  if (g_ablate == "outline") lo->visibility.edge_strip_px = 0;
+  if (g_ablate == "seeds") lo->silhouette_seeds = false;
+  if (g_ablate == "no-depth-sides") lo->visibility.band_search_px = 0, lo->visibility.no_depth_is_open = false;
 }
 
 std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts& art, int scenes, int apples,
                                std::uint64_t seed) {
   const sim::CameraModel cam = sim::cameraModel(cam_name);
-  std::vector<Stats> out(4);
+  std::vector<Stats> out(5);
   for (int k = 0; k < 2 * scenes; ++k) {
     sim::SceneOptions so;
     so.seed = seed + static_cast<std::uint64_t>(k);
@@ -129,10 +131,11 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
     const sim::Rendered r = sim::render(scene, cam, so.seed);
     const OrganizedCloud& cloud = *r.frame.cloud;
     const Intrinsics& K = r.frame.intrinsics;
-    LocalizeOptions preset, fallback;
+    LocalizeOptions preset, tightened, fallback;
     preset.fit.depth_noise = sensorPreset(cam_name).noise;
+    tightened.fit.depth_noise = cloud::estimateDepthNoise(cloud, preset.fit.depth_noise).noise;
     fallback.fit.depth_noise = cloud::estimateDepthNoise(cloud, DepthNoise{}).noise;
-    ablate(&preset), ablate(&fallback);
+    ablate(&preset), ablate(&tightened), ablate(&fallback);
     // The frame's detections: every truth box with some visible fruit (the per-frame box
     // alignment learns from all of them); scored: those in range and up to 60 % hidden.
     std::vector<Detection2D> dets;
@@ -154,7 +157,7 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
       out[static_cast<size_t>(m)].add(smp);
     };
     int m = 0;
-    for (const LocalizeOptions* lo : {&preset, &fallback}) {
+    for (const LocalizeOptions* lo : {&preset, &tightened, &fallback}) {
       const auto t0 = Clock::now();
       const std::vector<Fruit> fruits = localizeFruits(cloud, K, dets, *lo);
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count() /
@@ -183,9 +186,9 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
     for (size_t i = 0; i < dets.size(); ++i) {
       if (!scored[i]) continue;
       auto b = fit::baselineHu2023(cloud, K, dets[i].box_px);
-      record(2, *scored[i], b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
-      b = fit::baselineAndriyanov2023(cloud, K, dets[i].box_px);
       record(3, *scored[i], b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
+      b = fit::baselineAndriyanov2023(cloud, K, dets[i].box_px);
+      record(4, *scored[i], b.ok, b.center_m, b.radius_m, Eigen::Vector3d::Zero(), 0);
     }
   }
   return out;
@@ -196,13 +199,16 @@ void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
       "## Real-sensor artefacts (issue 12): 0.4-1.2 m, up to 60 %% leaf cover\n\n"
       "%d scenes x %d apples per camera and artefact, seeds %llu..; truth boxes as drawn on colour, each frame's "
       "boxes through localizeFruits (aligned per frame; ms per box, a second pass included). "
-      "pomona = the sensor's preset noise model; pomona (no sensor) = the D415 default tightened by the "
+      "pomona = the sensor's preset noise model; pomona (preset + frame estimate) = the preset tightened by the "
+      "frame's noise estimate (what Pipeline and pomona analyze do by default); pomona (no sensor) = the D415 "
+      "default tightened by the "
       "frame's noise estimate. Diameter bias = mean(estimate - truth); truth diameter is the equatorial one.\n\n"
       "| camera | artefact | method | n | RMSE x | RMSE y | RMSE z | diam MAE | diam bias | fail %% | ms | 3σ cover %% "
       "|\n"
       "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
       scenes, apples, static_cast<unsigned long long>(seed));
-  const char* names[] = {"pomona", "pomona (no sensor)", "hu2023 (s000)", "andriyanov2023 (s001)"};
+  const char* names[] = {"pomona", "pomona (preset + frame estimate)", "pomona (no sensor)", "hu2023 (s000)",
+                         "andriyanov2023 (s001)"};
   for (const std::string cam : {"realsense-d415", "azure-kinect"}) {
     std::vector<std::string> arts = {"none"};
     for (const auto& n : sim::artefactNames()) arts.push_back(n);
@@ -221,8 +227,8 @@ void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
         const Stats& x = st[m];
         std::printf("| %s | %s | %s | %d | %.1f | %.1f | %.1f | %.1f | %+.1f | %.1f | %.3f | %s |\n", cam.c_str(),
                     a.c_str(), names[m], x.n(), 1e3 * x.rmse(0), 1e3 * x.rmse(1), 1e3 * x.rmse(2), 1e3 * x.diamMae(),
-                    1e3 * x.diamBias(), x.failPct(), m < 2 ? x.msPer() : NAN,
-                    m < 2 ? std::to_string(static_cast<int>(std::round(x.coverage3()))).c_str() : "-");
+                    1e3 * x.diamBias(), x.failPct(), m < 3 ? x.msPer() : NAN,
+                    m < 3 ? std::to_string(static_cast<int>(std::round(x.coverage3()))).c_str() : "-");
       }
     }
   }
@@ -248,9 +254,10 @@ int main(int argc, char** argv) {
   app.add_flag("--only-artefacts", only_artefacts, "Print the artefact section only");
   app.add_option("--common-error", common_error, "SphereFitOptions::common_error_fraction")->capture_default_str();
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
-  app.add_option("--ablate", g_ablate,
-                 "Artefact rows with one fit defence off: outline, seeds, no-depth-sides, or all three (all)")
-      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "all"}));
+  app.add_flag("--defences", g_defences,
+               "Every Pomona row with issue 12's real-frame defences (withRealFrameDefences)");
+  app.add_option("--ablate", g_ablate, "With --defences: one of them off (outline, seeds, no-depth-sides)")
+      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides"}));
   app.add_option("--artefact", g_artefacts,
                  "Artefact rows for these names only (default: none, each, all; a+b = both together)")
       ->delimiter(',');
@@ -274,6 +281,7 @@ int main(int argc, char** argv) {
     // The fitter's noise model is the sensor's preset (as `analyze` picks it from the frame).
     lo.fit.depth_noise = sensorPreset(cam_name).noise;
     lo.fit.common_error_fraction = common_error;
+    ablate(&lo);
     const double bin_lo[] = {0.4, 0.8, 1.2}, bin_hi[] = {0.8, 1.2, 2.0};
     for (int k = 0; k < 3 * scenes; ++k) {
       sim::SceneOptions so;  // scenes per distance bin, so that every bin is filled alike

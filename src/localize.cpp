@@ -36,6 +36,14 @@ bool LocalizeOptions::IsValid(std::string* why) const {
   return true;
 }
 
+LocalizeOptions withRealFrameDefences(LocalizeOptions o) {
+  o.visibility.band_search_px = 8.0;  // real Azure Kinect frames: a 5 px band plus 1 px of mixed depth
+  o.visibility.no_depth_is_open = true;
+  o.visibility.edge_strip_px = 12.0;
+  o.silhouette_seeds = true;
+  return o;
+}
+
 double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pixels) {
   // Expected silhouette: the ellipse inscribed in the sphere's exact image box, inside the image.
   const Box img = projectedBox(K, s);
@@ -82,6 +90,13 @@ double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pix
 }
 
 namespace {
+
+// The image checks without their outline term (pass 1 of localizeFruit).
+struct AdmitsOnly : fit::SphereHypothesisCheck {
+  explicit AdmitsOnly(const fit::SphereHypothesisCheck& c) : check(c) {}
+  bool admits(const Sphere& s) const override { return check.admits(s); }
+  const fit::SphereHypothesisCheck& check;
+};
 
 // Spheres from the image where the depth alone is weak: the ray through the box's centre, the
 // angular radius of the box's larger side (the one an occluder is less likely to have cut) at
@@ -150,16 +165,29 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   fit::VisibilityCheckOptions vo = o.visibility;
   vo.depth_noise = o.fit.depth_noise;
   const fit::VisibilityCheck check(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, vo);
+  // Pass 1 chooses the window on the image checks alone. With the box outline term on
+  // (visibility.edge_strip_px > 0), pass 2 refines the chosen window's fit with it, or the
+  // best-filled window's where pass 1 found none: the term moves a sphere within its window and
+  // never decides between windows (squeezed into the box, a sphere on a far surface behind a
+  // heavily hidden fruit would pass every check and win).
+  const AdmitsOnly admits_only(check);
   fit::SphereFitResult r;
+  size_t chosen = 0;
+  std::vector<std::vector<Sphere>> seeds(window_idx.size());
   for (size_t w = 0; w < window_idx.size(); ++w) {
     const bool have_ok = w > 0 && r.status == fit::SphereFitStatus::ok;
     if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
     const auto& sp = pts.surfaces[w];
-    const std::vector<Sphere> seeds =
-        o.silhouette_seeds ? silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels) : std::vector<Sphere>{};
-    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[w], &seeds);
+    if (o.silhouette_seeds) seeds[w] = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
+    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &admits_only, &window_idx[w], &seeds[w]);
     const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
-    if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand);
+    if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand), chosen = w;
+  }
+  if (o.visibility.edge_strip_px > 0 && !window_idx.empty()) {
+    std::vector<Sphere> start = seeds[chosen];
+    if (r.status == fit::SphereFitStatus::ok) start.push_back(r.sphere);
+    fit::SphereFitResult refined = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[chosen], &start);
+    if (refined.status == fit::SphereFitStatus::ok) r = std::move(refined);
   }
   f.status = fit::toFruitStatus(r.status);
   if (r.status == fit::SphereFitStatus::ok) {

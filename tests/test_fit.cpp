@@ -290,15 +290,15 @@ TEST(VisibilityCheck, ANoDepthBandAtTheOutlineDoesNotHideAGrownSphere) {
   const double r = 0.035;
   const Box box = test::sphereBox(K, c, r);
   const Sphere big{{0, 0, 0.765 + 0.05}, 0.05};  // same front point, radius 50 mm
+  fit::VisibilityCheckOptions seeing;            // what withRealFrameDefences (localize.hpp) sets
+  seeing.band_search_px = 8, seeing.no_depth_is_open = true;
   for (const float beyond : {0.8f, std::nanf("")}) {
     const OrganizedCloud cloud = fruitWithOutlineBand(K, c, r, beyond, 8);
-    const fit::VisibilityCheck check(cloud, K, box, 0.76, 0.065);
+    const fit::VisibilityCheck check(cloud, K, box, 0.76, 0.065, seeing);
     EXPECT_TRUE(check.admits({c, r})) << "beyond " << beyond;
     EXPECT_FALSE(check.admits(big)) << "beyond " << beyond;
-    // Without the search past the band and with no-depth samples ignored, nothing refutes it.
-    fit::VisibilityCheckOptions blind;
-    blind.band_search_px = 0, blind.no_depth_is_open = false;
-    const fit::VisibilityCheck blind_check(cloud, K, box, 0.76, 0.065, blind);
+    // By default (no search past the band, no-depth samples ignored) nothing refutes it.
+    const fit::VisibilityCheck blind_check(cloud, K, box, 0.76, 0.065);
     EXPECT_TRUE(blind_check.admits(big)) << "beyond " << beyond;
   }
 }
@@ -316,7 +316,10 @@ TEST(VisibilityCheck, OutlineSidesAreTheBoxSidesNoOccluderBorders) {
   const OrganizedCloud cloud = s.render(K);
   Box box = full;
   box.x0 = cut;
-  const fit::VisibilityCheck check(cloud, K, box, 0.7, 0.065);
+  fit::VisibilityCheckOptions outline;
+  outline.edge_strip_px = 12;
+  const fit::VisibilityCheck check(cloud, K, box, 0.7, 0.065, outline);
+  EXPECT_EQ(fit::VisibilityCheck(cloud, K, box, 0.7, 0.065).outlineSides({c, r}), 0u);  // off by default
   const unsigned sides = check.outlineSides({c, r});
   EXPECT_EQ(sides, 0b1110u);  // top, right and bottom; not the left, which the leaf cuts
   double out[4];
@@ -327,6 +330,6 @@ TEST(VisibilityCheck, OutlineSidesAreTheBoxSidesNoOccluderBorders) {
   EXPECT_GT(out[2], 1.0);
   EXPECT_GT(out[3], 1.0);
   // A side on the image's edge is cut by it, never an outline.
-  const fit::VisibilityCheck at_edge(cloud, K, {0, box.y0, box.x1, box.y1}, 0.7, 0.065);
+  const fit::VisibilityCheck at_edge(cloud, K, {0, box.y0, box.x1, box.y1}, 0.7, 0.065, outline);
   EXPECT_EQ(at_edge.outlineSides({c, r}) & 1u, 0u);
 }

@@ -129,14 +129,14 @@ Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int sc
 TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
   // With canopy against the fruit, no-depth bands at outlines, correlated noise, sparse depth,
   // misregistered loose boxes and oblate fruit all at once, a sphere grown into the canopy fits
-  // the points best where nothing in the depth image refutes it. Three defences (the first depth
-  // past a no-depth band, the box outline term, hypotheses from the box's angular size) cut
-  // the diameter bias by a quarter or more and fail on no more fruits than the fit without them.
+  // the points best where nothing in the depth image refutes it. The three opt-in defences
+  // (withRealFrameDefences: the first depth past a no-depth band, the box outline term,
+  // hypotheses from the box's angular size) cut the diameter bias by a quarter or more and fail
+  // on no more fruits than the default fit.
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
-    LocalizeOptions lo, without;
-    lo.fit.depth_noise = without.fit.depth_noise = sensorPreset(camera).noise;
-    without.visibility.edge_strip_px = 0, without.silhouette_seeds = false;
-    without.visibility.band_search_px = 0, without.visibility.no_depth_is_open = false;
+    LocalizeOptions without;
+    without.fit.depth_noise = sensorPreset(camera).noise;
+    const LocalizeOptions lo = withRealFrameDefences(without);
     const Bias now = artefactScenes(camera, lo, 6), before = artefactScenes(camera, without, 6);
     ASSERT_GE(now.n, 50) << camera;
     EXPECT_LT(now.diam_bias, 0.75 * before.diam_bias) << camera << ": " << now.diam_bias << " vs " << before.diam_bias;

@@ -21,7 +21,7 @@ struct LocalizeOptions {
   // depth_noise is always fit.depth_noise.
   fit::VisibilityCheckOptions visibility;
   // Hypotheses from the box's angular size at the depth's range join RANSAC's (localize.cpp).
-  bool silhouette_seeds = true;
+  bool silhouette_seeds = false;
   // Boxes are moved and resized by box_alignment before lifting (identity by default; a
   // Pipeline carries the last frame's estimate). align: the per-frame estimate of the rest.
   BoxAlignment box_alignment;
@@ -43,6 +43,14 @@ std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics&
 using LocalizePass = std::function<std::vector<Fruit>(const LocalizeOptions&)>;
 std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& options, const LocalizePass& pass,
                                    BoxAlignment* alignment_out = nullptr);
+
+// Issue 12's defences against real-frame artefacts together, off by default: the first depth
+// past a no-depth band beside a box side (and no depth there at all counted as open), the box
+// outline term in a second pass on the chosen depth window, and hypotheses from the box's
+// angular size. With every artefact of the simulator they cut the diameter bias by half; on
+// clean frames they turn some failures of heavily hidden or far fruit into fits far off
+// (docs/benchmarks.md, the issue-12 ablation), hence opt-in.
+LocalizeOptions withRealFrameDefences(LocalizeOptions options);
 
 // A single detection, its box aligned by options.box_alignment; also returns the lifted points
 // and the fit for inspection.

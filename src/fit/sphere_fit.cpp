@@ -460,10 +460,12 @@ bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const s
     cost += outlineCost(s);
     // The image check costs more than scoring: only a would-be winner is vetted.
     if (cost >= best_cost || (check && !check->admits(s))) return;
-    if (!have_d) {
+    if (!have_d) {  // once, and only where the check has an outline term
       have_d = true;
-      D = designEffectAt(P, s, pixels);
-      cost = P.msac(s, score_set, kInf) + outlineCost(s);
+      if (check && check->outlineSides(s) != 0u) {
+        D = designEffectAt(P, s, pixels);
+        cost = P.msac(s, score_set, kInf) + outlineCost(s);
+      }
     }
     best_cost = cost, *best = s;
   };

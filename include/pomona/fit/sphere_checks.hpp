@@ -77,12 +77,13 @@ struct VisibilityCheckOptions {
   // A side sample with no depth takes the first depth within this many pixels outwards (away
   // from the box): depth sensors leave a band without depth along depth edges (5 px plus 1 px
   // of mixed depth on real Azure Kinect frames, issue 12), which would otherwise hide what lies
-  // beyond the fruit's outline exactly where a too-large sphere overshoots it. 0 = off.
-  double band_search_px = 8.0;
+  // beyond the fruit's outline exactly where a too-large sphere overshoots it. 0 = off (the
+  // default; localize.hpp's withRealFrameDefences sets 8).
+  double band_search_px = 0.0;
   // A side sample with no depth there nor outwards counts as open (not hidden): what lies
   // beyond the fruit is out of range (sky, far rows), which nothing near enough to hide the
-  // fruit would be.
-  bool no_depth_is_open = true;
+  // fruit would be. Off by default (withRealFrameDefences sets it).
+  bool no_depth_is_open = false;
   int max_samples = 6000;  // pixels sampled (a regular grid) around the box
   // The outline term (outlineSides, outlineResiduals): a box side is the fruit's outline unless
   // the strip outside it (edge_strip_px deep, the middle 60 % of the side, depth found past a
@@ -90,8 +91,9 @@ struct VisibilityCheckOptions {
   // half its radius, by 3 sigma(z) + hidden_margin_m) in at least occluded_share of its samples.
   // Beyond an outline side the sphere's image may reach by about the box edge's own error:
   // edge_sigma_fraction of the box size plus edge_sigma_px, 1 sigma (box jitter and looseness;
-  // colour-depth offset left after the per-frame alignment). 0 edge_strip_px = no term.
-  double edge_strip_px = 12.0;
+  // colour-depth offset left after the per-frame alignment). 0 edge_strip_px = no term (the
+  // default; withRealFrameDefences sets 12).
+  double edge_strip_px = 0.0;
   double occluded_share = 0.3;
   double edge_sigma_fraction = 0.04;
   double edge_sigma_px = 1.5;
