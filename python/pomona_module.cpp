@@ -229,6 +229,7 @@ PYBIND11_MODULE(pomona, m) {
           "(sigma0_m, per_m, per_m2): sigma(z) = sigma0_m + per_m z + per_m2 z^2")
       .def_readwrite("estimate_noise", &PipelineConfig::estimate_noise)
       .def_readwrite("align_boxes", &PipelineConfig::align_boxes)
+      .def_readwrite("real_frame_defences", &PipelineConfig::real_frame_defences)
       .def_property(
           "radius_min_m", [](const PipelineConfig& c) { return c.radius.min_m; },
           [](PipelineConfig& c, double v) { c.radius.min_m = v; })

@@ -146,6 +146,27 @@ TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
   }
 }
 
+TEST(PipelineConfig, RealFrameDefencesAreOptIn) {
+  PipelineConfig c;
+  const LocalizeOptions off = c.localizeOptions();
+  EXPECT_EQ(off.visibility.edge_strip_px, 0);
+  EXPECT_EQ(off.visibility.band_search_px, 0);
+  EXPECT_FALSE(off.visibility.no_depth_is_open);
+  EXPECT_FALSE(off.silhouette_seeds);
+  c.real_frame_defences = true;
+  const LocalizeOptions on = c.localizeOptions();
+  EXPECT_GT(on.visibility.edge_strip_px, 0);
+  EXPECT_GT(on.visibility.band_search_px, 0);
+  EXPECT_TRUE(on.visibility.no_depth_is_open);
+  EXPECT_TRUE(on.silhouette_seeds);
+  std::string why;
+  EXPECT_TRUE(on.IsValid(&why)) << why;
+  LocalizeOptions bad = on;
+  bad.visibility.edge_sigma_px = 0;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("visibility"), std::string::npos) << why;
+}
+
 TEST(Localize, IdsStatusesAndBadDetections) {
   const Intrinsics K = test::testIntrinsics();
   test::AnalyticScene s;
