@@ -230,21 +230,32 @@ TEST(VisibilityCheck, TwoSidedOutlineRefutesASphereGrownIntoTouchingCanopy) {
   EXPECT_FALSE(check.admits(big));
 }
 
-TEST(VisibilityCheck, TwoSidedOutlineAdmitsAFruitCutShortByAnOccluder) {
-  // A nearer patch hides the fruit's left part; the box covers the visible part only. The true
-  // sphere reaches beyond the box's left side, where the occluder hides it: admitted.
-  const Intrinsics K = test::testIntrinsics();
-  const Eigen::Vector3d c(0, 0, 0.8);
-  const double r = 0.035;
+namespace {
+
+// A fruit 35 mm in radius at 0.8 m over a background at 1.2 m, its left half hidden by a nearer
+// patch (a leaf at 0.7 m); *box: the box of its visible part.
+OrganizedCloud leftHalfHiddenFruit(const Intrinsics& K, const Eigen::Vector3d& c, double r, Box* box) {
   const Box full = test::sphereBox(K, c, r);
   const int cut = static_cast<int>(full.center().x());
   test::AnalyticScene s;
   s.balls.push_back({c, r});
   s.background_z = 1.2;
   s.patches.push_back({0, 0, cut, K.height, 0.70});
-  const OrganizedCloud cloud = s.render(K);
-  Box box = full;
-  box.x0 = cut;
+  *box = full;
+  box->x0 = cut;
+  return s.render(K);
+}
+
+}  // namespace
+
+TEST(VisibilityCheck, TwoSidedOutlineAdmitsAFruitCutShortByAnOccluder) {
+  // A nearer patch hides the fruit's left part; the box covers the visible part only. The true
+  // sphere reaches beyond the box's left side, where the occluder hides it: admitted.
+  const Intrinsics K = test::testIntrinsics();
+  const Eigen::Vector3d c(0, 0, 0.8);
+  const double r = 0.035;
+  Box box;
+  const OrganizedCloud cloud = leftHalfHiddenFruit(K, c, r, &box);
   const fit::VisibilityCheck check(cloud, K, box, 0.7, 0.065);
   EXPECT_TRUE(check.admits({c, r}));
   EXPECT_EQ(check.evidence({c, r}).refutedSides(6, 0.5), 0);
@@ -307,15 +318,8 @@ TEST(VisibilityCheck, OutlineSidesAreTheBoxSidesNoOccluderBorders) {
   const Intrinsics K = test::testIntrinsics();
   const Eigen::Vector3d c(0, 0, 0.8);
   const double r = 0.035;
-  const Box full = test::sphereBox(K, c, r);
-  const int cut = static_cast<int>(full.center().x());
-  test::AnalyticScene s;
-  s.balls.push_back({c, r});
-  s.background_z = 1.2;
-  s.patches.push_back({0, 0, cut, K.height, 0.70});  // a nearer leaf hides the left half
-  const OrganizedCloud cloud = s.render(K);
-  Box box = full;
-  box.x0 = cut;
+  Box box;
+  const OrganizedCloud cloud = leftHalfHiddenFruit(K, c, r, &box);  // a nearer leaf hides the left half
   fit::VisibilityCheckOptions outline;
   outline.edge_strip_px = 12;
   const fit::VisibilityCheck check(cloud, K, box, 0.7, 0.065, outline);
