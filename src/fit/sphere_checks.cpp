@@ -90,6 +90,7 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
 }
 
 unsigned VisibilityCheck::outlineSides(const Sphere& at) const {
+  if (!(o_.edge_strip_px > 0) || cols_ == 0 || rows_ == 0) return 0u;  // no term, or no grid to judge by
   unsigned sides = 0;
   const double front = at.center.z() - 0.5 * at.radius;
   for (int k = 0; k < 4; ++k) {
@@ -98,7 +99,7 @@ unsigned VisibilityCheck::outlineSides(const Sphere& at) const {
     // No depth at all beside a side: nothing near enough to hide the fruit there.
     if (nearer < o_.occluded_share * static_cast<double>(strip_z_[k].size()) || strip_z_[k].empty()) sides |= 1u << k;
   }
-  return o_.edge_strip_px > 0 ? sides & ~image_edge_sides_ : 0u;
+  return sides & ~image_edge_sides_;
 }
 
 void VisibilityCheck::outlineResiduals(const Sphere& s, unsigned sides, double out[4]) const {
