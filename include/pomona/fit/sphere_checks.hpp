@@ -86,9 +86,11 @@ struct VisibilityCheckOptions {
   bool no_depth_is_open = false;
   int max_samples = 6000;  // pixels sampled (a regular grid) around the box
   // The outline term (outlineSides, outlineResiduals): a box side is the fruit's outline unless
-  // the strip outside it (edge_strip_px deep, the middle 60 % of the side, depth found past a
-  // no-depth band as above) shows something in front of the fruit (nearer than its centre less
-  // half its radius, by 3 sigma(z) + hidden_margin_m) in at least occluded_share of its samples.
+  // the strip outside it (the middle 60 % of the side; per row or column the first depth within
+  // edge_strip_px outwards, past any no-depth band) shows something in front of the fruit
+  // (nearer than its centre less half its radius, by 3 sigma(z) + hidden_margin_m) in at least
+  // occluded_share of its samples. A strip with no depth at all is an outline (sky, far rows);
+  // a side on the image's edge never is.
   // Beyond an outline side the sphere's image may reach by about the box edge's own error:
   // edge_sigma_fraction of the box size plus edge_sigma_px, 1 sigma (box jitter and looseness;
   // colour-depth offset left after the per-frame alignment). 0 edge_strip_px = no term (the
