@@ -170,7 +170,10 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   // best-filled window's where pass 1 found none: the term moves a sphere within its window and
   // never decides between windows (squeezed into the box, a sphere on a far surface behind a
   // heavily hidden fruit would pass every check and win).
+  const bool outline = o.visibility.edge_strip_px > 0;
   const AdmitsOnly admits_only(check);
+  const fit::SphereHypothesisCheck& pass1 =
+      outline ? static_cast<const fit::SphereHypothesisCheck&>(admits_only) : check;
   fit::SphereFitResult r;
   size_t chosen = 0;
   std::vector<std::vector<Sphere>> seeds(window_idx.size());
@@ -179,11 +182,11 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
     const auto& sp = pts.surfaces[w];
     if (o.silhouette_seeds) seeds[w] = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
-    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &admits_only, &window_idx[w], &seeds[w]);
+    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &pass1, &window_idx[w], &seeds[w]);
     const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand), chosen = w;
   }
-  if (o.visibility.edge_strip_px > 0 && !window_idx.empty()) {
+  if (outline && !window_idx.empty()) {
     std::vector<Sphere> start = seeds[chosen];
     if (r.status == fit::SphereFitStatus::ok) start.push_back(r.sphere);
     fit::SphereFitResult refined = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[chosen], &start);

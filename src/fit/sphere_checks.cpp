@@ -161,6 +161,7 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
   // (negative: the row misses it).
   auto chord = [](double semi_x, double t) { return t * t <= 1 ? semi_x * std::sqrt(1 - t * t) : -1.0; };
   const bool distorted = !rays_.empty();
+  const bool look_past_no_depth = o_.band_search_px > 0 || o_.no_depth_is_open;
   for (int r = static_cast<int>(r0d); r <= static_cast<int>(r1d); ++r) {
     const double py = grid_y0_ + r * step_px_;
     const double vy = (py - c.y()) / sy, uy = (py - c.y()) / ay;  // the row's terms of both disc tests
@@ -171,6 +172,7 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
     if (!(c0d <= c1d)) continue;
     for (int col = static_cast<int>(c0d); col <= static_cast<int>(c1d); ++col) {
       const size_t cell = static_cast<size_t>(r) * cols_ + col;
+      if (z_[cell] <= 0 && !look_past_no_depth) continue;  // no depth here, and nothing to look for
       const double px = grid_x0_ + col * step_px_;
       const double vx = (px - c.x()) / sx;
       const bool in_side_disc = vx * vx + vy * vy <= 1;

@@ -210,11 +210,8 @@ class OutlineTerm : public ceres::SizedCostFunction<4, 4> {
   }
 
  private:
+  // Only called when active(), so check_ is set.
   void value(const double* x, double* r) const {
-    if (!check_) {
-      r[0] = r[1] = r[2] = r[3] = 0;
-      return;
-    }
     check_->outlineResiduals({{x[0], x[1], x[2]}, x[3]}, sides_, r);
     for (int k = 0; k < 4; ++k) r[k] *= w_;
   }
@@ -397,10 +394,6 @@ class InlierResiduals : public ceres::CostFunction {
   double d_;
 };
 
-// Phase 1: RANSAC over minimal spheres, radius-constrained, scored (MSAC) on a fixed subsample
-// of the pool (sample_from, else every usable point), then the algebraic refit on the winner's
-// inliers when its robust cost is lower. False, with res's status and reason, when no
-// hypothesis passes.
 // The outline term's weight against the points as the solver counts them: n_used whitened
 // residuals stand for n_inliers points worth n_inliers / design_effect independent ones.
 double outlineShare(double design_effect, size_t n_used, size_t n_inliers) {
@@ -421,6 +414,10 @@ double designEffectAt(const FitProblem& P, const Sphere& s, const std::vector<Ei
   return designEffect(e, px);
 }
 
+// Phase 1: RANSAC over minimal spheres, radius-constrained, scored (MSAC) on a fixed subsample
+// of the pool (sample_from, else every usable point), then the algebraic refit on the winner's
+// inliers when its robust cost is lower. False, with res's status and reason, when no
+// hypothesis passes.
 bool hypothesis(const FitProblem& P, const SphereHypothesisCheck* check, const std::vector<int>* sample_from,
                 const std::vector<Sphere>* seeds, const std::vector<Eigen::Vector2i>* pixels, SphereFitResult& res,
                 Sphere* best, std::vector<int>* inliers, double* design_effect) {
