@@ -62,7 +62,7 @@ struct AnalyzeArgs {
   std::vector<double> depth_noise;  // sigma0_m per_m2
   std::string sensor;
   bool no_noise_estimate = false;
-  bool real_frame_defences = false;
+  bool real_frame_defences = true;
   std::string map_out, hand_eye;
   std::vector<double> gripper_pose;  // tx ty tz qx qy qz qw: T_base_gripper for eye-in-hand
   DetectorArgs det;
@@ -441,9 +441,9 @@ void addAnalyze(CLI::App& app, Runner& run) {
       ->expected(2);
   cmd->add_flag("--no-noise-estimate", a->no_noise_estimate,
                 "Use the noise model as given (default: tightened by the noise measured in the frame)");
-  cmd->add_flag("--real-frame-defences", a->real_frame_defences,
-                "Issue 12's fit defences against real-frame artefacts (no-depth bands, box outline, box seeds); "
-                "off by default: see docs/benchmarks.md");
+  cmd->add_flag("--real-frame-defences,!--no-real-frame-defences", a->real_frame_defences,
+                "Issue 12's fit defences against real-frame artefacts (no-depth bands, box outline, box seeds), "
+                "on by default; --no-real-frame-defences gives the plain fit (docs/benchmarks.md)");
   cmd->add_option("--map-resolution", a->map_resolution, "Obstacle octree voxel edge, metres")->capture_default_str();
   cmd->add_option("--gripper-radius", a->gripper_radius, "Approach corridor radius, metres")->capture_default_str();
   cmd->add_option("--map-out", a->map_out, "Write the obstacle octree (.ot)");

@@ -2,7 +2,7 @@
 // al., s001 Andriyanov et al.) and PCL's sphere RANSAC, on generated scenes with truth boxes
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
-//   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump]
+//   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
 //
 // A second part renders the real-sensor artefacts of issue 12 (sim::Artefacts) one at a time
 // and all together, RealSense and Kinect, 0.4-1.2 m, up to 60 % leaf cover, with two Pomona
@@ -103,13 +103,16 @@ int occBin(double occ) { return occ < 0.3 ? 0 : (occ < 0.6 ? 1 : (occ <= 0.8 ? 2
 // 3 andriyanov2023.
 bool g_dump = false;                   // --dump: one line per fit on stderr
 std::vector<std::string> g_artefacts;  // --artefact: rows for these only
-bool g_defences = false;               // --defences: withRealFrameDefences on every Pomona row
-std::string g_ablate;                  // --ablate: with --defences, one of them off (diagnosis)
+bool g_no_defences = false;            // --no-defences: withoutRealFrameDefences on every Pomona row
+std::string g_ablate;                  // --ablate: one of the defences off (diagnosis)
 
-// The Pomona options of every row: as given, or with issue 12's defences (--defences), less one
-// of them (--ablate outline | seeds | no-depth-sides).
+// The Pomona options of every row: the defaults (issue 12's defences on), without them
+// (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides).
 void ablate(LocalizeOptions* lo) {
-  if (!g_defences) return;
+  if (g_no_defences) {
+    *lo = withoutRealFrameDefences(*lo);
+    return;
+  }
   *lo = withRealFrameDefences(*lo);
   if (g_ablate == "outline") lo->visibility.edge_strip_px = 0;
   if (g_ablate == "seeds") lo->silhouette_seeds = false;
@@ -254,9 +257,9 @@ int main(int argc, char** argv) {
   app.add_flag("--only-artefacts", only_artefacts, "Print the artefact section only");
   app.add_option("--common-error", common_error, "SphereFitOptions::common_error_fraction")->capture_default_str();
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
-  app.add_flag("--defences", g_defences,
-               "Every Pomona row with issue 12's real-frame defences (withRealFrameDefences)");
-  app.add_option("--ablate", g_ablate, "With --defences: one of them off (outline, seeds, no-depth-sides)")
+  app.add_flag("--no-defences", g_no_defences,
+               "Every Pomona row without issue 12's real-frame defences (withoutRealFrameDefences: the plain fit)");
+  app.add_option("--ablate", g_ablate, "One of the defences off (outline, seeds, no-depth-sides)")
       ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides"}));
   app.add_option("--artefact", g_artefacts,
                  "Artefact rows for these names only (default: none, each, all; a+b = both together)")

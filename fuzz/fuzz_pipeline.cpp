@@ -2,7 +2,7 @@
 // The bytes choose a small frame (size, intrinsics, depth per pixel, colour) and up to 16
 // boxes, absurd ones included (negative, huge, inverted, outside the image). Every fruit must
 // come back with a status; a planned one with finite numbers. The frame is localized twice: as
-// by default and with withRealFrameDefences (localize.hpp).
+// by default (the real-frame defences on) and with withoutRealFrameDefences (localize.hpp).
 #include <fuzzer/FuzzedDataProvider.h>
 
 #include <cmath>
@@ -61,10 +61,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, size_t size) {
     std::vector<Fruit> fruits = localizeFruits(cloud, K, dets);
     if (fruits.size() != dets.size()) __builtin_trap();
     planHarvest(cloud, K, fruits);
-    // The same frame through the opt-in real-frame defences (outline term, seeds, band search).
-    const std::vector<Fruit> defended = localizeFruits(cloud, K, dets, withRealFrameDefences(LocalizeOptions{}));
-    if (defended.size() != dets.size()) __builtin_trap();
-    for (const std::vector<Fruit>* set : {static_cast<const std::vector<Fruit>*>(&fruits), &defended})
+    // The same frame without the real-frame defences (the plain fit: no outline term, seeds,
+    // band search).
+    const std::vector<Fruit> plain = localizeFruits(cloud, K, dets, withoutRealFrameDefences(LocalizeOptions{}));
+    if (plain.size() != dets.size()) __builtin_trap();
+    for (const std::vector<Fruit>* set : {static_cast<const std::vector<Fruit>*>(&fruits), &plain})
       for (const auto& f : *set) {
         if (toString(f.status) == "?") __builtin_trap();  // a status the library can name
         if (f.center_m && (!f.center_m->allFinite() || !std::isfinite(f.radius_m))) __builtin_trap();

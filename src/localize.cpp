@@ -37,10 +37,19 @@ bool LocalizeOptions::IsValid(std::string* why) const {
 }
 
 LocalizeOptions withRealFrameDefences(LocalizeOptions o) {
-  o.visibility.band_search_px = 8.0;  // real Azure Kinect frames: a 5 px band plus 1 px of mixed depth
-  o.visibility.no_depth_is_open = true;
-  o.visibility.edge_strip_px = 12.0;
+  const fit::VisibilityCheckOptions d;  // the defaults: 8 px past a band (real Azure Kinect
+  o.visibility.band_search_px = d.band_search_px;  // frames: 5 px plus 1 px of mixed depth)
+  o.visibility.no_depth_is_open = d.no_depth_is_open;
+  o.visibility.edge_strip_px = d.edge_strip_px;
   o.silhouette_seeds = true;
+  return o;
+}
+
+LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
+  o.visibility.band_search_px = 0;
+  o.visibility.no_depth_is_open = false;
+  o.visibility.edge_strip_px = 0;
+  o.silhouette_seeds = false;
   return o;
 }
 
@@ -91,12 +100,17 @@ double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pix
 
 namespace {
 
-// The image checks without their outline term (pass 1 of localizeFruit).
-struct AdmitsOnly : fit::SphereHypothesisCheck {
-  explicit AdmitsOnly(const fit::SphereHypothesisCheck& c) : check(c) {}
-  bool admits(const Sphere& s) const override { return check.admits(s); }
-  const fit::SphereHypothesisCheck& check;
+// Pass 1 of localizeFruit: the plain image checks, without the no-depth sides and the outline
+// term (the defences' first pass is the default path).
+struct PlainChecks : fit::SphereHypothesisCheck {
+  explicit PlainChecks(const fit::VisibilityCheck& c) : check(c) {}
+  bool admits(const Sphere& s) const override { return check.admitsIgnoringNoDepthSides(s); }
+  const fit::VisibilityCheck& check;
 };
+
+// An overshoot of a box outline side by more than this many sigmas of the box edge's error
+// (VisibilityCheckOptions::edge_sigma_*) makes a first-pass fit a suspect for pass 2.
+constexpr double kSuspectOvershootSigmas = 1.0;
 
 // Spheres from the image where the depth alone is weak: the ray through the box's centre, the
 // angular radius of the box's larger side (the one an occluder is less likely to have cut) at
@@ -165,32 +179,39 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   fit::VisibilityCheckOptions vo = o.visibility;
   vo.depth_noise = o.fit.depth_noise;
   const fit::VisibilityCheck check(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, vo);
-  // Pass 1 chooses the window on the image checks alone. With the box outline term on
-  // (visibility.edge_strip_px > 0), pass 2 refines the chosen window's fit with it, or the
-  // best-filled window's where pass 1 found none: the term moves a sphere within its window and
-  // never decides between windows (squeezed into the box, a sphere on a far surface behind a
-  // heavily hidden fruit would pass every check and win).
-  const bool outline = o.visibility.edge_strip_px > 0;
-  const AdmitsOnly admits_only(check);
-  const fit::SphereHypothesisCheck& pass1 =
-      outline ? static_cast<const fit::SphereHypothesisCheck&>(admits_only) : check;
+  // Pass 1 is the plain fit: the image checks without the real-frame defences (the no-depth
+  // sides, the outline term, the silhouette seeds), every depth window competing.
+  const PlainChecks plain(check);
   fit::SphereFitResult r;
   size_t chosen = 0;
-  std::vector<std::vector<Sphere>> seeds(window_idx.size());
   for (size_t w = 0; w < window_idx.size(); ++w) {
     const bool have_ok = w > 0 && r.status == fit::SphereFitStatus::ok;
     if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
-    const auto& sp = pts.surfaces[w];
-    if (o.silhouette_seeds) seeds[w] = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
-    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &pass1, &window_idx[w], &seeds[w]);
+    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &plain, &window_idx[w]);
     const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand), chosen = w;
   }
-  if (outline && !window_idx.empty()) {
-    std::vector<Sphere> start = seeds[chosen];
-    if (r.status == fit::SphereFitStatus::ok) start.push_back(r.sphere);
-    fit::SphereFitResult refined = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[chosen], &start);
-    if (refined.status == fit::SphereFitStatus::ok) r = std::move(refined);
+  // Pass 2, the defences (withRealFrameDefences): a pass-1 fit whose image overshoots a box
+  // side that is the fruit's outline, or that the no-depth sides refute, is a sphere grown
+  // into the canopy where the no-depth band at the outline hid its overshoot (issue 12). It is
+  // fitted again on its own depth window with the full checks, the outline term and the
+  // silhouette seeds, from those seeds and itself; that fit replaces it where it is ok.
+  // Only ok fits are revisited: a failure stays a failure (rescued, a fruit hidden behind
+  // leaves or far off would get a sphere on another surface squeezed into its box), and the
+  // defences never choose between windows (a far surface squeezed into the box would win).
+  const bool defended = vo.edge_strip_px > 0 || vo.band_search_px > 0 || vo.no_depth_is_open;
+  if (defended && r.status == fit::SphereFitStatus::ok) {
+    double over[4];
+    check.outlineResiduals(r.sphere, check.outlineSides(r.sphere), over);
+    const double worst = std::max({over[0], over[1], over[2], over[3]});
+    if (worst > kSuspectOvershootSigmas || !check.admits(r.sphere)) {
+      const auto& sp = pts.surfaces[chosen];
+      std::vector<Sphere> start;
+      if (o.silhouette_seeds) start = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
+      start.push_back(r.sphere);
+      fit::SphereFitResult refined = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[chosen], &start);
+      if (refined.status == fit::SphereFitStatus::ok) r = std::move(refined);
+    }
   }
   f.status = fit::toFruitStatus(r.status);
   if (r.status == fit::SphereFitStatus::ok) {

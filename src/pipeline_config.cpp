@@ -36,7 +36,7 @@ LocalizeOptions PipelineConfig::localizeOptions(const DepthNoise& noise) const {
   o.fit.max_radius_m = radius.max_m;
   o.fit.depth_noise = noise;
   o.align.enabled = align_boxes;
-  return real_frame_defences ? withRealFrameDefences(o) : o;
+  return real_frame_defences ? withRealFrameDefences(o) : withoutRealFrameDefences(o);
 }
 
 HarvestOptions PipelineConfig::harvestOptions(const DepthNoise& noise) const {

@@ -301,16 +301,22 @@ TEST(VisibilityCheck, ANoDepthBandAtTheOutlineDoesNotHideAGrownSphere) {
   const double r = 0.035;
   const Box box = test::sphereBox(K, c, r);
   const Sphere big{{0, 0, 0.765 + 0.05}, 0.05};  // same front point, radius 50 mm
-  fit::VisibilityCheckOptions seeing;            // what withRealFrameDefences (localize.hpp) sets
-  seeing.band_search_px = 8, seeing.no_depth_is_open = true;
+  const fit::VisibilityCheckOptions seeing;  // the defaults: 8 px past a band, no depth = open
+  ASSERT_GT(seeing.band_search_px, 0);
+  ASSERT_TRUE(seeing.no_depth_is_open);
+  fit::VisibilityCheckOptions blind = seeing;  // the plain check (withoutRealFrameDefences)
+  blind.band_search_px = 0, blind.no_depth_is_open = false;
   for (const float beyond : {0.8f, std::nanf("")}) {
     const OrganizedCloud cloud = fruitWithOutlineBand(K, c, r, beyond, 8);
     const fit::VisibilityCheck check(cloud, K, box, 0.76, 0.065, seeing);
     EXPECT_TRUE(check.admits({c, r})) << "beyond " << beyond;
     EXPECT_FALSE(check.admits(big)) << "beyond " << beyond;
-    // By default (no search past the band, no-depth samples ignored) nothing refutes it.
-    const fit::VisibilityCheck blind_check(cloud, K, box, 0.76, 0.065);
+    // Without the search past the band (no-depth samples ignored) nothing refutes it, whether
+    // the options turn it off or the caller asks for the plain check of the same grid.
+    const fit::VisibilityCheck blind_check(cloud, K, box, 0.76, 0.065, blind);
     EXPECT_TRUE(blind_check.admits(big)) << "beyond " << beyond;
+    EXPECT_TRUE(check.admitsIgnoringNoDepthSides(big)) << "beyond " << beyond;
+    EXPECT_TRUE(check.admitsIgnoringNoDepthSides({c, r})) << "beyond " << beyond;
   }
 }
 
@@ -320,10 +326,12 @@ TEST(VisibilityCheck, OutlineSidesAreTheBoxSidesNoOccluderBorders) {
   const double r = 0.035;
   Box box;
   const OrganizedCloud cloud = leftHalfHiddenFruit(K, c, r, &box);  // a nearer leaf hides the left half
-  fit::VisibilityCheckOptions outline;
-  outline.edge_strip_px = 12;
+  const fit::VisibilityCheckOptions outline;  // the defaults: a 12 px strip
+  ASSERT_GT(outline.edge_strip_px, 0);
   const fit::VisibilityCheck check(cloud, K, box, 0.7, 0.065, outline);
-  EXPECT_EQ(fit::VisibilityCheck(cloud, K, box, 0.7, 0.065).outlineSides({c, r}), 0u);  // off by default
+  fit::VisibilityCheckOptions off = outline;
+  off.edge_strip_px = 0;
+  EXPECT_EQ(fit::VisibilityCheck(cloud, K, box, 0.7, 0.065, off).outlineSides({c, r}), 0u);  // no term
   const unsigned sides = check.outlineSides({c, r});
   EXPECT_EQ(sides, 0b1110u);  // top, right and bottom; not the left, which the leaf cuts
   double out[4];

@@ -129,36 +129,81 @@ Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int sc
 TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
   // With canopy against the fruit, no-depth bands at outlines, correlated noise, sparse depth,
   // misregistered loose boxes and oblate fruit all at once, a sphere grown into the canopy fits
-  // the points best where nothing in the depth image refutes it. The three opt-in defences
-  // (withRealFrameDefences: the first depth past a no-depth band, the box outline term,
-  // hypotheses from the box's angular size) cut the diameter bias by a quarter or more and fail
-  // on no more fruits than the default fit.
+  // the points best where nothing in the depth image refutes it. The three defences, on by
+  // default (the first depth past a no-depth band, the box outline term, hypotheses from the
+  // box's angular size, in a second pass on such fits), cut the diameter bias by a sixth or
+  // more against the plain fit (withoutRealFrameDefences; measured 21 % RealSense, 53 % Kinect
+  // here) and fail on no more fruits.
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
-    LocalizeOptions without;
-    without.fit.depth_noise = sensorPreset(camera).noise;
-    const LocalizeOptions lo = withRealFrameDefences(without);
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    const LocalizeOptions without = withoutRealFrameDefences(lo);
     const Bias now = artefactScenes(camera, lo, 6), before = artefactScenes(camera, without, 6);
     ASSERT_GE(now.n, 50) << camera;
-    EXPECT_LT(now.diam_bias, 0.75 * before.diam_bias) << camera << ": " << now.diam_bias << " vs " << before.diam_bias;
+    EXPECT_LT(now.diam_bias, 0.83 * before.diam_bias) << camera << ": " << now.diam_bias << " vs " << before.diam_bias;
     EXPECT_LT(now.diam_abs, 0.85 * before.diam_abs) << camera;
     EXPECT_LT(now.diam_bias, 0.006) << camera;
     EXPECT_LE(now.failed, before.failed) << camera;
   }
 }
 
-TEST(PipelineConfig, RealFrameDefencesAreOptIn) {
+TEST(Localize, TheDefencesNeverTurnAFailureIntoAFit) {
+  // The defences revisit only fits the plain pass made: on far, heavily hidden fruit (ZED 2,
+  // 1.2-2.0 m, where the plain fit fails on many) every plain failure stays a failure with the
+  // same status, and a fruit whose plain fit neither overshoots its box's outline nor meets a
+  // refuting no-depth side keeps that fit exactly.
+  const sim::CameraModel cam = sim::cameraModel("zed2");
+  int failures = 0, kept = 0, changed = 0;
+  for (std::uint64_t seed : {1020u, 1035u}) {
+    sim::SceneOptions so;
+    so.seed = seed;
+    so.n_apples = 20;
+    so.min_distance_m = 1.2, so.max_distance_m = 2.0;
+    so.max_occlusion = 0.8;
+    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset("zed2").noise;
+    const LocalizeOptions plain = withoutRealFrameDefences(lo);
+    for (const auto& t : r.truth) {
+      if (t.visible_px < 20) continue;
+      Detection2D d;
+      d.box_px = t.box_px;
+      const Fruit a = localizeFruit(*r.frame.cloud, r.frame.intrinsics, d, plain);
+      const Fruit b = localizeFruit(*r.frame.cloud, r.frame.intrinsics, d, lo);
+      if (!a.center_m) {
+        ++failures;
+        EXPECT_FALSE(b.center_m) << t.id << " seed " << seed;
+        EXPECT_EQ(b.status, a.status) << t.id << " seed " << seed;
+        continue;
+      }
+      ASSERT_TRUE(b.center_m) << t.id << " seed " << seed;  // a fit stays a fit
+      const bool same = (*a.center_m - *b.center_m).norm() == 0 && a.radius_m == b.radius_m;
+      (same ? kept : changed) += 1;
+    }
+  }
+  EXPECT_GT(failures, 5);  // the scenes do hold failures to keep
+  EXPECT_GT(kept, 0);  // fits not revisited come back the same
+  EXPECT_GT(changed, 0);
+}
+
+TEST(PipelineConfig, RealFrameDefencesAreOnByDefaultAndCanBeTurnedOff) {
   PipelineConfig c;
-  const LocalizeOptions off = c.localizeOptions();
-  EXPECT_EQ(off.visibility.edge_strip_px, 0);
-  EXPECT_EQ(off.visibility.band_search_px, 0);
-  EXPECT_FALSE(off.visibility.no_depth_is_open);
-  EXPECT_FALSE(off.silhouette_seeds);
-  c.real_frame_defences = true;
+  EXPECT_TRUE(c.real_frame_defences);
   const LocalizeOptions on = c.localizeOptions();
   EXPECT_GT(on.visibility.edge_strip_px, 0);
   EXPECT_GT(on.visibility.band_search_px, 0);
   EXPECT_TRUE(on.visibility.no_depth_is_open);
   EXPECT_TRUE(on.silhouette_seeds);
+  const LocalizeOptions plain;  // the library's defaults are the same
+  EXPECT_EQ(plain.visibility.edge_strip_px, on.visibility.edge_strip_px);
+  EXPECT_EQ(plain.visibility.band_search_px, on.visibility.band_search_px);
+  EXPECT_EQ(plain.silhouette_seeds, on.silhouette_seeds);
+  c.real_frame_defences = false;
+  const LocalizeOptions off = c.localizeOptions();
+  EXPECT_EQ(off.visibility.edge_strip_px, 0);
+  EXPECT_EQ(off.visibility.band_search_px, 0);
+  EXPECT_FALSE(off.visibility.no_depth_is_open);
+  EXPECT_FALSE(off.silhouette_seeds);
   std::string why;
   EXPECT_TRUE(on.IsValid(&why)) << why;
   LocalizeOptions bad = on;

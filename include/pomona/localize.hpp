@@ -20,8 +20,9 @@ struct LocalizeOptions {
   // The image checks every hypothesis passes and the outline term (fit/sphere_checks.hpp); its
   // depth_noise is always fit.depth_noise.
   fit::VisibilityCheckOptions visibility;
-  // Hypotheses from the box's angular size at the depth's range join RANSAC's (localize.cpp).
-  bool silhouette_seeds = false;
+  // Hypotheses from the box's angular size at the depth's range join RANSAC's in the second
+  // pass (localize.cpp).
+  bool silhouette_seeds = true;
   // Boxes are moved and resized by box_alignment before lifting (identity by default; a
   // Pipeline carries the last frame's estimate). align: the per-frame estimate of the rest.
   BoxAlignment box_alignment;
@@ -44,13 +45,16 @@ using LocalizePass = std::function<std::vector<Fruit>(const LocalizeOptions&)>;
 std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& options, const LocalizePass& pass,
                                    BoxAlignment* alignment_out = nullptr);
 
-// Issue 12's defences against real-frame artefacts together, off by default: the first depth
-// past a no-depth band beside a box side (and no depth there at all counted as open), the box
-// outline term in a second pass on the chosen depth window, and hypotheses from the box's
-// angular size. With every artefact of the simulator they cut the diameter bias by half; on
-// clean frames they turn some failures of heavily hidden or far fruit into fits far off
-// (docs/benchmarks.md, the issue-12 ablation), hence opt-in.
+// Issue 12's defences against real-frame artefacts, on by default: the first depth past a
+// no-depth band beside a box side (and no depth there at all counted as open), the box outline
+// term and hypotheses from the box's angular size. They act in a second pass on fits that the
+// plain first pass made and that overshoot the box's outline or that the no-depth sides refute
+// (spheres grown into the canopy): a fit may change, a failure stays a failure. With every
+// artefact of the simulator they cut the diameter bias by about half; docs/benchmarks.md.
+// withRealFrameDefences sets them as the defaults do; withoutRealFrameDefences turns them off
+// (the fit of the ninth session and before).
 LocalizeOptions withRealFrameDefences(LocalizeOptions options);
+LocalizeOptions withoutRealFrameDefences(LocalizeOptions options);
 
 // A single detection, its box aligned by options.box_alignment; also returns the lifted points
 // and the fit for inspection.

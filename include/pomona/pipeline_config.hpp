@@ -32,10 +32,9 @@ struct PipelineConfig {
   // loose) from each frame's fits and refit with the boxes aligned (box_alignment.hpp); the
   // estimate carries over to the next frame.
   bool align_boxes = true;
-  // Issue 12's defences against real-frame artefacts (localize.hpp, withRealFrameDefences): off
-  // by default, since on clean frames they turn some failures of heavily hidden or far fruit
-  // into fits far off (docs/benchmarks.md).
-  bool real_frame_defences = false;
+  // Issue 12's defences against real-frame artefacts (localize.hpp, withRealFrameDefences): a
+  // second pass on fits grown into the canopy past the box's outline; off gives the plain fit.
+  bool real_frame_defences = true;
   RadiusRange radius;
   detect::DetectorConfig detector;
   double map_resolution_m = 0.01;  // obstacle octree voxel edge

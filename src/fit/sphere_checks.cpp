@@ -127,7 +127,7 @@ float VisibilityCheck::depthOutwards(int row, int col, int side) const {
   return 0;
 }
 
-VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
+VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s, bool no_depth_sides) const {
   Evidence ev;
   const double d2 = s.center.squaredNorm() - s.radius * s.radius;
   if (!(d2 > 0)) {
@@ -161,7 +161,9 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
   // (negative: the row misses it).
   auto chord = [](double semi_x, double t) { return t * t <= 1 ? semi_x * std::sqrt(1 - t * t) : -1.0; };
   const bool distorted = !rays_.empty();
-  const bool look_past_no_depth = o_.band_search_px > 0 || o_.no_depth_is_open;
+  const double band_search_px = no_depth_sides ? o_.band_search_px : 0.0;
+  const bool no_depth_is_open = no_depth_sides && o_.no_depth_is_open;
+  const bool look_past_no_depth = band_search_px > 0 || no_depth_is_open;
   for (int r = static_cast<int>(r0d); r <= static_cast<int>(r1d); ++r) {
     const double py = grid_y0_ + r * step_px_;
     const double vy = (py - c.y()) / sy, uy = (py - c.y()) / ay;  // the row's terms of both disc tests
@@ -195,9 +197,9 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
         // None at all: nothing within range there (sky, a far background), so nothing hides
         // the sphere, as an occluder near enough to hide it would have shown depth.
         if (side < 0) continue;
-        pz = depthOutwards(r, col, side);
+        pz = band_search_px > 0 ? depthOutwards(r, col, side) : 0.0f;
         if (pz <= 0) {
-          if (o_.no_depth_is_open) ++ev.side_tested[side];
+          if (no_depth_is_open) ++ev.side_tested[side];
           continue;
         }
       }
@@ -225,9 +227,13 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s) const {
   return ev;
 }
 
-bool VisibilityCheck::admits(const Sphere& s) const {
+bool VisibilityCheck::admits(const Sphere& s) const { return admits(s, true); }
+
+bool VisibilityCheck::admitsIgnoringNoDepthSides(const Sphere& s) const { return admits(s, false); }
+
+bool VisibilityCheck::admits(const Sphere& s, bool no_depth_sides) const {
   if (!box_.admits(s)) return false;
-  const Evidence ev = evidence(s);
+  const Evidence ev = evidence(s, no_depth_sides);
   return ev.seeThrough() <= o_.max_see_through && ev.outsideBox() <= o_.max_outside_box &&
          ev.refutedSides(o_.side_min_samples, o_.side_min_hidden) == 0;
 }

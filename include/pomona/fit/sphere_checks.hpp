@@ -77,13 +77,13 @@ struct VisibilityCheckOptions {
   // A side sample with no depth takes the first depth within this many pixels outwards (away
   // from the box): depth sensors leave a band without depth along depth edges (5 px plus 1 px
   // of mixed depth on real Azure Kinect frames, issue 12), which would otherwise hide what lies
-  // beyond the fruit's outline exactly where a too-large sphere overshoots it. 0 = off (the
-  // default; localize.hpp's withRealFrameDefences sets 8).
-  double band_search_px = 0.0;
+  // beyond the fruit's outline exactly where a too-large sphere overshoots it. 0 = off
+  // (localize.hpp's withoutRealFrameDefences).
+  double band_search_px = 8.0;
   // A side sample with no depth there nor outwards counts as open (not hidden): what lies
   // beyond the fruit is out of range (sky, far rows), which nothing near enough to hide the
-  // fruit would be. Off by default (withRealFrameDefences sets it).
-  bool no_depth_is_open = false;
+  // fruit would be (withoutRealFrameDefences turns it off).
+  bool no_depth_is_open = true;
   int max_samples = 6000;  // pixels sampled (a regular grid) around the box
   // The outline term (outlineSides, outlineResiduals): a box side is the fruit's outline unless
   // the strip outside it (the middle 60 % of the side; per row or column the first depth within
@@ -93,9 +93,9 @@ struct VisibilityCheckOptions {
   // a side on the image's edge never is.
   // Beyond an outline side the sphere's image may reach by about the box edge's own error:
   // edge_sigma_fraction of the box size plus edge_sigma_px, 1 sigma (box jitter and looseness;
-  // colour-depth offset left after the per-frame alignment). 0 edge_strip_px = no term (the
-  // default; withRealFrameDefences sets 12).
-  double edge_strip_px = 0.0;
+  // colour-depth offset left after the per-frame alignment). 0 edge_strip_px = no term
+  // (withoutRealFrameDefences).
+  double edge_strip_px = 12.0;
   double occluded_share = 0.3;
   double edge_sigma_fraction = 0.04;
   double edge_sigma_px = 1.5;
@@ -109,6 +109,9 @@ class VisibilityCheck : public SphereHypothesisCheck {
   VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z_m,
                   double max_radius_m, const VisibilityCheckOptions& options = {});
   bool admits(const Sphere& sphere) const override;
+  // admits() as with band_search_px 0 and no_depth_is_open off, from the same grid: the plain
+  // check, with the no-depth sides' refutations left out (localizeFruit's first pass).
+  bool admitsIgnoringNoDepthSides(const Sphere& sphere) const;
   struct Evidence {
     int tested = 0;                     // sampled pixels inside the inner disc
     int behind = 0;                     // ... clearly behind the sphere's front
@@ -124,7 +127,7 @@ class VisibilityCheck : public SphereHypothesisCheck {
     double seeThrough() const { return tested ? double(behind) / tested : 0.0; }
     double outsideBox() const { return on_surface ? double(outside_box) / on_surface : 0.0; }
   };
-  Evidence evidence(const Sphere& sphere) const;
+  Evidence evidence(const Sphere& sphere) const { return evidence(sphere, true); }
   unsigned outlineSides(const Sphere& at) const override;
   void outlineResiduals(const Sphere& sphere, unsigned sides, double out[4]) const override;
 
@@ -141,6 +144,9 @@ class VisibilityCheck : public SphereHypothesisCheck {
   // The first depth found from grid cell (row, col) outwards past the given side (0 left, 1 top,
   // 2 right, 3 bottom) within band_search_px; 0 when none.
   float depthOutwards(int row, int col, int side) const;
+  // no_depth_sides: honour band_search_px and no_depth_is_open (else both as off).
+  Evidence evidence(const Sphere& sphere, bool no_depth_sides) const;
+  bool admits(const Sphere& sphere, bool no_depth_sides) const;
   SilhouetteConstraint box_;
   VisibilityCheckOptions o_;
   std::vector<float> strip_z_[4];  // depths in the strip outside each side (outlineSides)
