@@ -112,6 +112,9 @@ struct PlainChecks : fit::SphereHypothesisCheck {
 // (VisibilityCheckOptions::edge_sigma_*) makes a first-pass fit a suspect for pass 2.
 constexpr double kSuspectOvershootSigmas = 1.0;
 
+// depthTellableSeeds: the largest inlier band, as a share of a seed's radius.
+constexpr double kSeedBandShare = 0.5;
+
 // Spheres from the image where the depth alone is weak: the ray through the box's centre, the
 // angular radius of the box's larger side (the one an occluder is less likely to have cut) at
 // a few scales (loose boxes are larger than the fruit, cut ones smaller), and the range of the
@@ -140,6 +143,23 @@ std::vector<Sphere> silhouetteSeeds(const Intrinsics& K, const Box& box, const s
     seeds.push_back({axis * (d + r), r});
   }
   return seeds;
+}
+
+// The silhouette seeds that may join pass 1, where a failure may become a fit: those whose
+// front lies where the fit's inlier band (inlier_sigmas sigma(z) + floor) is under half the
+// seed's radius. There the depth's relief over the visible cap still tells a fruit from a leaf
+// in front of it; in wider bands (passive stereo beyond about 1.2 m: ZED 2 at 1.8 m, 57 mm) a
+// sphere sized to the box passes the checks on whatever surface the window holds, and seeded
+// rescues of far, hidden fruit there were 45 mm off (median, docs/benchmarks.md).
+std::vector<Sphere> depthTellableSeeds(const Intrinsics& K, const Box& box, const cloud::SurfacePoints& window,
+                                       const fit::SphereFitOptions& fo) {
+  std::vector<Sphere> kept;
+  for (const Sphere& s : silhouetteSeeds(K, box, window.points, window.pixels)) {
+    const double front = s.center.norm() - s.radius;
+    if (fo.inlier_sigmas * fo.depth_noise.sigma(front) + fo.inlier_floor_m < kSeedBandShare * s.radius)
+      kept.push_back(s);
+  }
+  return kept;
 }
 
 }  // namespace
@@ -179,15 +199,19 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   fit::VisibilityCheckOptions vo = o.visibility;
   vo.depth_noise = o.fit.depth_noise;
   const fit::VisibilityCheck check(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, vo);
-  // Pass 1 is the plain fit: the image checks without the real-frame defences (the no-depth
-  // sides, the outline term, the silhouette seeds), every depth window competing.
+  // Pass 1: the image checks without the no-depth sides and the outline term, every depth
+  // window competing; with silhouette_seeds, the box's seeds where the depth can tell a fruit
+  // from a leaf join RANSAC's hypotheses (where the bands at depth edges shrink the visible cap,
+  // random minimal samples may never draw a sphere the checks admit, though the true one passes).
   const PlainChecks plain(check);
   fit::SphereFitResult r;
   size_t chosen = 0;
   for (size_t w = 0; w < window_idx.size(); ++w) {
     const bool have_ok = w > 0 && r.status == fit::SphereFitStatus::ok;
     if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
-    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &plain, &window_idx[w]);
+    std::vector<Sphere> seeds;
+    if (o.silhouette_seeds) seeds = depthTellableSeeds(K, aligned.box_px, pts.surfaces[w], o.fit);
+    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &plain, &window_idx[w], &seeds);
     const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand), chosen = w;
   }
@@ -196,9 +220,10 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   // into the canopy where the no-depth band at the outline hid its overshoot (issue 12). It is
   // fitted again on its own depth window with the full checks, the outline term and the
   // silhouette seeds, from those seeds and itself; that fit replaces it where it is ok.
-  // Only ok fits are revisited: a failure stays a failure (rescued, a fruit hidden behind
-  // leaves or far off would get a sphere on another surface squeezed into its box), and the
-  // defences never choose between windows (a far surface squeezed into the box would win).
+  // Only ok fits are revisited: pass 2 never makes a failure a fit (rescued with the outline
+  // term, a fruit hidden behind leaves or far off would get a sphere on another surface squeezed
+  // into its box), and it never chooses between windows (a far surface squeezed into the box
+  // would win).
   const bool defended = vo.edge_strip_px > 0 || vo.band_search_px > 0 || vo.no_depth_is_open;
   if (defended && r.status == fit::SphereFitStatus::ok) {
     double over[4];

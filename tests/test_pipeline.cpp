@@ -88,7 +88,8 @@ struct Bias {
 // Every real-frame artefact of issue 12 at once (sim::realWorldArtefacts), each frame's truth
 // boxes through localizeFruits (per-frame alignment included), scored on fruit 0.4-1.2 m away
 // and up to 60 % hidden, as bench_localize's artefact rows.
-Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int scenes) {
+Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int scenes,
+                    const sim::Artefacts& artefacts = sim::realWorldArtefacts()) {
   const sim::CameraModel cam = sim::cameraModel(camera);
   Bias b;
   for (int k = 0; k < scenes; ++k) {
@@ -97,7 +98,7 @@ Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int sc
     so.n_apples = 20;
     so.min_distance_m = k % 2 ? 0.8 : 0.4, so.max_distance_m = k % 2 ? 1.2 : 0.8;
     so.max_occlusion = 0.6;
-    so.artefacts = sim::realWorldArtefacts();
+    so.artefacts = artefacts;
     const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
     std::vector<Detection2D> dets;
     std::vector<const sim::AppleTruth*> scored;
@@ -147,11 +148,29 @@ TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
   }
 }
 
-TEST(Localize, TheDefencesNeverTurnAFailureIntoAFit) {
-  // The defences revisit only fits the plain pass made: on far, heavily hidden fruit (ZED 2,
-  // 1.2-2.0 m, where the plain fit fails on many) every plain failure stays a failure with the
-  // same status, and a fruit whose plain fit neither overshoots its box's outline nor meets a
-  // refuting no-depth side keeps that fit exactly.
+TEST(Localize, SilhouetteSeedsFitFruitWhoseCapTheDepthBandsShrink) {
+  // No-depth bands along every depth edge (leaf over fruit, fruit over sky) shrink a partly
+  // hidden fruit's visible cap; the true sphere passes every check, but RANSAC's minimal
+  // samples on the small cap may never draw one the checks admit ("inconsistent"). The seeds
+  // from the box's angular size at the depth's range find it: fewer failures, no larger errors.
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    const sim::Artefacts bands = sim::artefactsByName("silhouette_bands");
+    const Bias now = artefactScenes(camera, lo, 6, bands);
+    const Bias before = artefactScenes(camera, withoutRealFrameDefences(lo), 6, bands);
+    ASSERT_GE(now.n, 50) << camera;
+    EXPECT_LT(now.failed, before.failed) << camera;
+    EXPECT_LT(now.diam_abs, 1.15 * before.diam_abs) << camera;
+  }
+}
+
+TEST(Localize, TheDefencesNeverTurnAFailureIntoAFitWhereTheDepthCannotTellAFruit) {
+  // On far, heavily hidden fruit seen in passive stereo (ZED 2, 1.2-2.0 m: the fit's inlier
+  // band is wider than half a fruit's radius, so a sphere sized to the box would pass on a
+  // leaf in front), the defences' seeds stay out of the first pass and the second revisits only
+  // fits: every plain failure stays a failure with the same status, and a fruit whose plain fit
+  // neither overshoots its box's outline nor meets a refuting no-depth side keeps that fit.
   const sim::CameraModel cam = sim::cameraModel("zed2");
   int failures = 0, kept = 0, changed = 0;
   for (std::uint64_t seed : {1020u, 1035u}) {

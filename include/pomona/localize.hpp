@@ -47,10 +47,12 @@ std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o
 
 // Issue 12's defences against real-frame artefacts, on by default: the first depth past a
 // no-depth band beside a box side (and no depth there at all counted as open), the box outline
-// term and hypotheses from the box's angular size. They act in a second pass on fits that the
-// plain first pass made and that overshoot the box's outline or that the no-depth sides refute
-// (spheres grown into the canopy): a fit may change, a failure stays a failure. With every
-// artefact of the simulator they cut the diameter bias by about half; docs/benchmarks.md.
+// term and hypotheses from the box's angular size. The first two act in a second pass on fits
+// the first pass made that overshoot the box's outline or that the no-depth sides refute
+// (spheres grown into the canopy), which never makes a failure a fit; the seeds also join the
+// first pass where the depth noise is small enough to tell a fruit from a leaf (its inlier band
+// under half the seed's radius). With every artefact of the simulator they cut the diameter
+// bias by a third to a half; docs/benchmarks.md.
 // withRealFrameDefences sets them as the defaults do; withoutRealFrameDefences turns them off
 // (the fit of the ninth session and before).
 LocalizeOptions withRealFrameDefences(LocalizeOptions options);
