@@ -48,10 +48,13 @@ struct Latency {
 // load, first allocations). given_boxes: every apple with >= 50 visible pixels as a box (about
 // all 20 of the tree) instead of the detector, for what "after detection" costs on a full
 // 20-apple frame.
+bool g_no_defences = false;  // --no-defences: real_frame_defences off (issue 12's plain fit)
+
 Latency runLatency(int width, int threads, int frames, int apples, bool given_boxes) {
   const sim::CameraModel cam = d415At(width);
   cv::setNumThreads(threads);  // the detector's (OpenCV DNN) pool, which the pipeline's tasks share
   PipelineConfig c;
+  c.real_frame_defences = !g_no_defences;
   c.threads = threads;
   c.fusion.enabled = false;                     // independent frames: every frame plans all of its apples
   if (given_boxes) c.detector.kind = "colour";  // not run: no model to load
@@ -127,7 +130,9 @@ void fusionSection(int sequences, int views) {
       sim::MultiViewOptions mv;
       mv.n_views = views;
       mv.seed = so.seed;
-      total.add(test::evaluateFusion(so, mv, "realsense-d415", PipelineConfig{}));
+      PipelineConfig pc;
+      pc.real_frame_defences = !g_no_defences;
+      total.add(test::evaluateFusion(so, mv, "realsense-d415", pc));
     }
     std::printf("| %s | %d | %.2f | %.2f | %.2f | %d | %d (%.1f %%) | %d | %d | %d |\n",
                 dense ? "crowded (60 apples)" : "20 apples", total.fused_n, total.singleMean() * 1000,
@@ -149,6 +154,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
   app.add_option("--views", views, "Views per sequence")->capture_default_str()->check(CLI::Range(2, 50));
+  app.add_flag("--no-defences", g_no_defences, "real_frame_defences off (issue 12's plain fit), for comparison");
   CLI11_PARSE(app, argc, argv);
   latencySection(frames, apples);
   fusionSection(sequences, views);
