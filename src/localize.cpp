@@ -100,8 +100,8 @@ double visibleFraction(const Sphere& s, const Intrinsics& K, size_t n_inlier_pix
 
 namespace {
 
-// Pass 1 of localizeFruit: the plain image checks, without the no-depth sides and the outline
-// term (the defences' first pass is the default path).
+// Pass 1 of localizeFruit: the image checks without the no-depth sides and the outline term,
+// from the same grid as the full check of pass 2.
 struct PlainChecks : fit::SphereHypothesisCheck {
   explicit PlainChecks(const fit::VisibilityCheck& c) : check(c) {}
   bool admits(const Sphere& s) const override { return check.admitsIgnoringNoDepthSides(s); }
@@ -235,7 +235,17 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
       if (o.silhouette_seeds) start = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
       start.push_back(r.sphere);
       fit::SphereFitResult refined = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[chosen], &start);
-      if (refined.status == fit::SphereFitStatus::ok) r = std::move(refined);
+      if (refined.status == fit::SphereFitStatus::ok) {
+        // The two passes read the same fruit d apart: the refit's covariance alone would claim
+        // to know which reading holds. d d^T, the spread between them, joins it (an error of
+        // the model, which the points' noise does not show: issue 12's 3-sigma coverage).
+        Eigen::Vector4d d;
+        d << refined.sphere.center - r.sphere.center, refined.sphere.radius - r.sphere.radius;
+        refined.covariance += d * d.transpose();
+        refined.center_sigma_m = refined.covariance.diagonal().head<3>().cwiseSqrt();
+        refined.radius_sigma_m = std::sqrt(refined.covariance(3, 3));
+        r = std::move(refined);
+      }
     }
   }
   f.status = fit::toFruitStatus(r.status);

@@ -165,6 +165,39 @@ TEST(Localize, SilhouetteSeedsFitFruitWhoseCapTheDepthBandsShrink) {
   }
 }
 
+TEST(Localize, ARefitFruitsSigmaCoversTheMoveFromItsFirstReading) {
+  // Where pass 2 refits a sphere grown into the canopy, the two readings of the fruit differ by
+  // far more than the points' noise; the fit's sigma takes that spread in, so the centre's
+  // 1-sigma covers the move on every axis (checked against the plain fit, which is pass 1's
+  // reading wherever the seeds did not change it).
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  int moved = 0, covered = 0;
+  for (std::uint64_t seed : {1000u, 1001u, 1002u, 1003u}) {
+    sim::SceneOptions so;
+    so.seed = seed;
+    so.n_apples = 20;
+    so.min_distance_m = seed % 2 ? 0.8 : 0.4, so.max_distance_m = seed % 2 ? 1.2 : 0.8;
+    so.max_occlusion = 0.6;
+    so.artefacts = sim::realWorldArtefacts();
+    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset("realsense-d415").noise;
+    for (const auto& t : r.truth) {
+      if (t.visible_px < 20) continue;
+      Detection2D d;
+      d.box_px = t.box_px;
+      const Fruit a = localizeFruit(*r.frame.cloud, r.frame.intrinsics, d, withoutRealFrameDefences(lo));
+      const Fruit b = localizeFruit(*r.frame.cloud, r.frame.intrinsics, d, lo);
+      if (!a.center_m || !b.center_m || std::abs(a.radius_m - b.radius_m) < 0.003) continue;
+      ++moved;
+      const Eigen::Vector3d move = (*b.center_m - *a.center_m).cwiseAbs();
+      covered += (b.center_sigma_m.array() >= 0.999 * move.array()).all();
+    }
+  }
+  ASSERT_GE(moved, 5);
+  EXPECT_GE(covered, 0.8 * moved) << covered << " of " << moved;
+}
+
 TEST(Localize, TheDefencesNeverTurnAFailureIntoAFitWhereTheDepthCannotTellAFruit) {
   // On far, heavily hidden fruit seen in passive stereo (ZED 2, 1.2-2.0 m: the fit's inlier
   // band is wider than half a fruit's radius, so a sphere sized to the box would pass on a

@@ -20,8 +20,8 @@ struct LocalizeOptions {
   // The image checks every hypothesis passes and the outline term (fit/sphere_checks.hpp); its
   // depth_noise is always fit.depth_noise.
   fit::VisibilityCheckOptions visibility;
-  // Hypotheses from the box's angular size at the depth's range join RANSAC's in the second
-  // pass (localize.cpp).
+  // Hypotheses from the box's angular size at the depth's range join RANSAC's: in the second
+  // pass, and in the first where the depth noise can tell a fruit from a leaf (localize.cpp).
   bool silhouette_seeds = true;
   // Boxes are moved and resized by box_alignment before lifting (identity by default; a
   // Pipeline carries the last frame's estimate). align: the per-frame estimate of the rest.
