@@ -133,7 +133,7 @@ TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
   // the points best where nothing in the depth image refutes it. The three defences, on by
   // default (the first depth past a no-depth band, the box outline term, hypotheses from the
   // box's angular size, in a second pass on such fits), cut the diameter bias by a sixth or
-  // more against the plain fit (withoutRealFrameDefences; measured 21 % RealSense, 53 % Kinect
+  // more against the plain fit (withoutRealFrameDefences; measured 27 % RealSense, 60 % Kinect
   // here) and fail on no more fruits.
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
     LocalizeOptions lo;
