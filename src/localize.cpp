@@ -151,10 +151,9 @@ std::vector<Sphere> silhouetteSeeds(const Intrinsics& K, const Box& box, const s
 // in front of it; in wider bands (passive stereo beyond about 1.2 m: ZED 2 at 1.8 m, 57 mm) a
 // sphere sized to the box passes the checks on whatever surface the window holds, and seeded
 // rescues of far, hidden fruit there were 45 mm off (median, docs/benchmarks.md).
-std::vector<Sphere> depthTellableSeeds(const Intrinsics& K, const Box& box, const cloud::SurfacePoints& window,
-                                       const fit::SphereFitOptions& fo) {
+std::vector<Sphere> depthTellableSeeds(const std::vector<Sphere>& seeds, const fit::SphereFitOptions& fo) {
   std::vector<Sphere> kept;
-  for (const Sphere& s : silhouetteSeeds(K, box, window.points, window.pixels)) {
+  for (const Sphere& s : seeds) {
     const double front = s.center.norm() - s.radius;
     if (fo.inlier_sigmas * fo.depth_noise.sigma(front) + fo.inlier_floor_m < kSeedBandShare * s.radius)
       kept.push_back(s);
@@ -206,14 +205,18 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   const PlainChecks plain(check);
   fit::SphereFitResult r;
   size_t chosen = 0;
+  std::vector<Sphere> chosen_seeds;  // the chosen window's silhouette seeds, all of them (pass 2)
   for (size_t w = 0; w < window_idx.size(); ++w) {
     const bool have_ok = w > 0 && r.status == fit::SphereFitStatus::ok;
     if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
+    const auto& sp = pts.surfaces[w];
     std::vector<Sphere> seeds;
-    if (o.silhouette_seeds) seeds = depthTellableSeeds(K, aligned.box_px, pts.surfaces[w], o.fit);
-    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &plain, &window_idx[w], &seeds);
+    if (o.silhouette_seeds) seeds = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
+    const std::vector<Sphere> tellable = depthTellableSeeds(seeds, o.fit);
+    fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &plain, &window_idx[w], &tellable);
     const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
-    if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost))) r = std::move(cand), chosen = w;
+    if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost)))
+      r = std::move(cand), chosen = w, chosen_seeds = std::move(seeds);
   }
   // Pass 2, the defences (withRealFrameDefences): a pass-1 fit whose image overshoots a box
   // side that is the fruit's outline, or that the no-depth sides refute, is a sphere grown
@@ -230,9 +233,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     check.outlineResiduals(r.sphere, check.outlineSides(r.sphere), over);
     const double worst = std::max({over[0], over[1], over[2], over[3]});
     if (worst > kSuspectOvershootSigmas || !check.admits(r.sphere)) {
-      const auto& sp = pts.surfaces[chosen];
-      std::vector<Sphere> start;
-      if (o.silhouette_seeds) start = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
+      std::vector<Sphere> start = std::move(chosen_seeds);
       start.push_back(r.sphere);
       fit::SphereFitResult refined = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[chosen], &start);
       if (refined.status == fit::SphereFitStatus::ok) {
@@ -242,8 +243,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
         Eigen::Vector4d d;
         d << refined.sphere.center - r.sphere.center, refined.sphere.radius - r.sphere.radius;
         refined.covariance += d * d.transpose();
-        refined.center_sigma_m = refined.covariance.diagonal().head<3>().cwiseSqrt();
-        refined.radius_sigma_m = std::sqrt(refined.covariance(3, 3));
+        refined.setSigmasFromCovariance();
         r = std::move(refined);
       }
     }

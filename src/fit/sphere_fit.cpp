@@ -594,8 +594,7 @@ bool addCovariance(const FitProblem& P, const Eigen::Matrix4d& information, size
   const double zc = std::max(res.sphere.center.z(), 0.0);
   const double floor_sigma = o.common_error_fraction * (P.along_ray ? o.depth_noise.sigma(zc) : o.point_noise_m);
   res.covariance.diagonal().array() += floor_sigma * floor_sigma;
-  res.center_sigma_m = res.covariance.diagonal().head<3>().cwiseSqrt();
-  res.radius_sigma_m = std::sqrt(res.covariance(3, 3));
+  res.setSigmasFromCovariance();
   return true;
 }
 

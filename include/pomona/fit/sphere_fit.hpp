@@ -13,6 +13,7 @@
 // problem at its solution (its information matrix, pseudo-inverted as ceres::Covariance
 // would), scaled by the observed residual variance and by a design effect for spatially
 // correlated depth noise (see sphere_fit.cpp).
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -75,6 +76,11 @@ struct SphereFitResult {
   Eigen::Vector3d center_sigma_m = Eigen::Vector3d::Zero();
   double radius_sigma_m = 0;
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  // (cx, cy, cz, r), metres^2
+  // center_sigma_m and radius_sigma_m from the covariance's diagonal, after it changed.
+  void setSigmasFromCovariance() {
+    center_sigma_m = covariance.diagonal().head<3>().cwiseSqrt();
+    radius_sigma_m = std::sqrt(covariance(3, 3));
+  }
   double rms_residual_m = 0;                             // over inliers
   double robust_cost = 0;  // truncated quadratic (MSAC) cost over all points, in thresholds
   double inlier_ratio = 0;
