@@ -108,7 +108,7 @@ std::string g_ablate;                  // --ablate: one of the defences off (dia
 
 // The Pomona options of every row: the defaults (issue 12's defences on), without them
 // (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides).
-void ablate(LocalizeOptions* lo) {
+void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_no_defences) {
     *lo = withoutRealFrameDefences(*lo);
     return;
@@ -138,7 +138,7 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
     preset.fit.depth_noise = sensorPreset(cam_name).noise;
     tightened.fit.depth_noise = cloud::estimateDepthNoise(cloud, preset.fit.depth_noise).noise;
     fallback.fit.depth_noise = cloud::estimateDepthNoise(cloud, DepthNoise{}).noise;
-    ablate(&preset), ablate(&tightened), ablate(&fallback);
+    applyDefenceFlags(&preset), applyDefenceFlags(&tightened), applyDefenceFlags(&fallback);
     // The frame's detections: every truth box with some visible fruit (the per-frame box
     // alignment learns from all of them); scored: those in range and up to 60 % hidden.
     std::vector<Detection2D> dets;
@@ -284,7 +284,7 @@ int main(int argc, char** argv) {
     // The fitter's noise model is the sensor's preset (as `analyze` picks it from the frame).
     lo.fit.depth_noise = sensorPreset(cam_name).noise;
     lo.fit.common_error_fraction = common_error;
-    ablate(&lo);
+    applyDefenceFlags(&lo);
     const double bin_lo[] = {0.4, 0.8, 1.2}, bin_hi[] = {0.8, 1.2, 2.0};
     for (int k = 0; k < 3 * scenes; ++k) {
       sim::SceneOptions so;  // scenes per distance bin, so that every bin is filled alike
