@@ -132,7 +132,9 @@ struct PointRay {
   double norm = 0;                              // |v|
 };
 
-double rayResidual(const Eigen::Vector3d& p, const PointRay& ray, const double* x, double* J) {
+// Inlined where it is called: it runs per point per hypothesis, and the call cost a tenth of the fit.
+[[gnu::always_inline]] inline double rayResidual(const Eigen::Vector3d& p, const PointRay& ray, const double* x,
+                                                double* J) {
   const Eigen::Vector3d c(x[0], x[1], x[2]);
   const Eigen::Vector3d& v = ray.v;
   const double r = x[3], a = ray.a;
