@@ -107,7 +107,7 @@ bool g_no_defences = false;            // --no-defences: withoutRealFrameDefence
 std::string g_ablate;                  // --ablate: one of the defences off (diagnosis)
 
 // The Pomona options of every row: the defaults (issue 12's defences on), without them
-// (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides).
+// (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour).
 void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_no_defences) {
     *lo = withoutRealFrameDefences(*lo);
@@ -116,6 +116,7 @@ void applyDefenceFlags(LocalizeOptions* lo) {
   *lo = withRealFrameDefences(*lo);
   if (g_ablate == "outline") lo->visibility.edge_strip_px = 0;
   if (g_ablate == "seeds") lo->silhouette_seeds = false;
+  if (g_ablate == "colour") lo->colour.enabled = false;
   if (g_ablate == "no-depth-sides") lo->visibility.band_search_px = 0, lo->visibility.no_depth_is_open = false;
 }
 
@@ -259,8 +260,8 @@ int main(int argc, char** argv) {
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
   app.add_flag("--no-defences", g_no_defences,
                "Every Pomona row without issue 12's real-frame defences (withoutRealFrameDefences: the plain fit)");
-  app.add_option("--ablate", g_ablate, "One of the defences off (outline, seeds, no-depth-sides)")
-      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides"}));
+  app.add_option("--ablate", g_ablate, "One of the defences off (outline, seeds, no-depth-sides, colour)")
+      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour"}));
   app.add_option("--artefact", g_artefacts,
                  "Artefact rows for these names only (default: none, each, all; a+b = both together)")
       ->delimiter(',');

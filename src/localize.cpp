@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "pomona/cloud/fruit_colour.hpp"
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/error.hpp"
 
@@ -27,6 +28,10 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = "align: " + w;
     return false;
   }
+  if (!colour.IsValid(&w)) {
+    if (why) *why = w;
+    return false;
+  }
   const BoxAlignment& a = box_alignment;
   if (!(a.offset_px.allFinite() && a.width_ratio >= 0.5 && a.width_ratio <= 2 && a.height_ratio >= 0.5 &&
         a.height_ratio <= 2)) {
@@ -42,6 +47,7 @@ LocalizeOptions withRealFrameDefences(LocalizeOptions o) {
   o.visibility.no_depth_is_open = d.no_depth_is_open;
   o.visibility.edge_strip_px = d.edge_strip_px;
   o.silhouette_seeds = true;
+  o.colour.enabled = true;
   return o;
 }
 
@@ -50,6 +56,7 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
   o.visibility.no_depth_is_open = false;
   o.visibility.edge_strip_px = 0;
   o.silhouette_seeds = false;
+  o.colour.enabled = false;
   return o;
 }
 
@@ -161,6 +168,18 @@ std::vector<Sphere> depthTellableSeeds(const std::vector<Sphere>& seeds, const f
   return kept;
 }
 
+// A refit of a fruit that an earlier fit read d away (centre and radius): the refit's
+// covariance alone would claim to know which reading holds. d d^T, the spread between them,
+// joins it (an error of the model, which the points' noise does not show: issue 12's 3-sigma
+// coverage).
+fit::SphereFitResult spreadOver(fit::SphereFitResult refit, const fit::SphereFitResult& earlier) {
+  Eigen::Vector4d d;
+  d << refit.sphere.center - earlier.sphere.center, refit.sphere.radius - earlier.sphere.radius;
+  refit.covariance += d * d.transpose();
+  refit.setSigmasFromCovariance();
+  return refit;
+}
+
 }  // namespace
 
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det, const LocalizeOptions& o,
@@ -218,6 +237,37 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost)))
       r = std::move(cand), chosen = w, chosen_seeds = std::move(seeds);
   }
+  // The colour pass (LocalizeOptions::colour): where the colour image shows some of an ok fit's
+  // inliers to be of another colour than the fruit it fitted (the colour of its inliers inside
+  // the box; leaves against the rim, which a sphere grown past the fruit absorbs, are a
+  // minority there), the window is fitted again without them, from the fit itself and the
+  // seeds; that fit replaces the first where it is ok. Like pass 2 it never makes
+  // a failure a fit: a fruit mostly hidden, whose box centre shows a leaf, would be fitted to
+  // whatever the colour left.
+  std::vector<Eigen::Vector3d> kept;  // all, the points of another colour NaN (empty: none set aside)
+  if (o.colour.enabled && r.status == fit::SphereFitStatus::ok) {
+    const Eigen::Vector2d colour_offset = o.box_alignment.offset_px;  // depth pixel - colour pixel
+    const cloud::ChromaModel surround = cloud::surroundColour(cloud, aligned.box_px, colour_offset, o.colour);
+    const cloud::FruitColour colour(cloud, aligned.box_px, colour_offset, all_px, r.inliers, surround, o.colour);
+    int lost = 0;  // the fit's inliers of another colour
+    for (int i : r.inliers) lost += colour.otherColour(all_px[static_cast<size_t>(i)]);
+    const cloud::FruitColourSplit split =
+        lost > 0 && lost >= o.colour.min_refit_share * static_cast<double>(r.inliers.size())
+            ? colour.split(all_px)
+            : cloud::FruitColourSplit{};
+    if (split.applied) {
+      kept = all;
+      for (size_t k = 0; k < kept.size(); ++k)
+        if (!split.keep[k]) kept[k].setConstant(std::numeric_limits<double>::quiet_NaN());
+      std::vector<Sphere> start = depthTellableSeeds(chosen_seeds, o.fit);
+      start.push_back(r.sphere);
+      fit::SphereFitResult recoloured = fit::fitSphere(kept, o.fit, &all_px, &plain, &window_idx[chosen], &start);
+      if (recoloured.status == fit::SphereFitStatus::ok)
+        r = spreadOver(std::move(recoloured), r);
+      else
+        kept.clear();
+    }
+  }
   // Pass 2, the defences (withRealFrameDefences): a pass-1 fit whose image overshoots a box
   // side that is the fruit's outline, or that the no-depth sides refute, is a sphere grown
   // into the canopy where the no-depth band at the outline hid its overshoot (issue 12). It is
@@ -235,17 +285,9 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (worst > kSuspectOvershootSigmas || !check.admits(r.sphere)) {
       std::vector<Sphere> start = std::move(chosen_seeds);
       start.push_back(r.sphere);
-      fit::SphereFitResult refined = fit::fitSphere(all, o.fit, &all_px, &check, &window_idx[chosen], &start);
-      if (refined.status == fit::SphereFitStatus::ok) {
-        // The two passes read the same fruit d apart: the refit's covariance alone would claim
-        // to know which reading holds. d d^T, the spread between them, joins it (an error of
-        // the model, which the points' noise does not show: issue 12's 3-sigma coverage).
-        Eigen::Vector4d d;
-        d << refined.sphere.center - r.sphere.center, refined.sphere.radius - r.sphere.radius;
-        refined.covariance += d * d.transpose();
-        refined.setSigmasFromCovariance();
-        r = std::move(refined);
-      }
+      fit::SphereFitResult refined =
+          fit::fitSphere(kept.empty() ? all : kept, o.fit, &all_px, &check, &window_idx[chosen], &start);
+      if (refined.status == fit::SphereFitStatus::ok) r = spreadOver(std::move(refined), r);
     }
   }
   f.status = fit::toFruitStatus(r.status);

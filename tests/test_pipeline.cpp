@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <random>
 #include <thread>
@@ -148,6 +149,32 @@ TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
   }
 }
 
+TEST(Localize, LeavesOfAnotherColourAgainstTheRimStayOutOfTheFit) {
+  // Canopy pressed against the fruit, boxes drawn loose and no-depth bands at the outlines: the
+  // leaves inside the box lie in the fruit's depth window, and a sphere grown past the fruit
+  // absorbs them. Their colour differs from the fruit's; the colour pass refits without them
+  // (cloud/fruit_colour.hpp). Against the same defaults with the colour off, the diameter bias
+  // falls by a third or more (measured on these scenes: RealSense +6.5 -> +1.3 mm, Kinect +4.4
+  // -> +1.5 mm), the absolute error by a fifth or more (7.0 -> 2.5, 4.9 -> 2.3 mm). The colour pass never makes a failure a fit nor a fit
+  // a failure; a fruit or two may change status through the frame's box alignment, which
+  // re-estimates from the changed fits.
+  const sim::Artefacts art = sim::artefactsByNames({"canopy", "loose_boxes", "silhouette_bands"});
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    LocalizeOptions grey = lo;
+    grey.colour.enabled = false;
+    const Bias now = artefactScenes(camera, lo, 6, art), before = artefactScenes(camera, grey, 6, art);
+    ASSERT_GE(now.n, 50) << camera;
+    EXPECT_LT(now.diam_bias, 0.67 * before.diam_bias) << camera << ": " << now.diam_bias << " vs " << before.diam_bias;
+    EXPECT_LT(now.diam_abs, 0.8 * before.diam_abs) << camera << ": " << now.diam_abs << " vs " << before.diam_abs;
+    EXPECT_LE(now.failed, before.failed + 2) << camera;  // measured 8 -> 9 (RealSense), 4 -> 3
+    std::printf("%s: diameter bias %+.1f -> %+.1f mm, MAE %.1f -> %.1f mm, failures %d -> %d of %d\n", camera.c_str(),
+                1000 * before.diam_bias, 1000 * now.diam_bias, 1000 * before.diam_abs, 1000 * now.diam_abs,
+                before.failed, now.failed, now.n + now.failed);
+  }
+}
+
 TEST(Localize, SilhouetteSeedsFitFruitWhoseCapTheDepthBandsShrink) {
   // No-depth bands along every depth edge (leaf over fruit, fruit over sky) shrink a partly
   // hidden fruit's visible cap; the true sphere passes every check, but RANSAC's minimal
@@ -246,6 +273,7 @@ TEST(PipelineConfig, RealFrameDefencesAreOnByDefaultAndCanBeTurnedOff) {
   EXPECT_GT(on.visibility.band_search_px, 0);
   EXPECT_TRUE(on.visibility.no_depth_is_open);
   EXPECT_TRUE(on.silhouette_seeds);
+  EXPECT_TRUE(on.colour.enabled);
   const LocalizeOptions plain;  // the library's defaults are the same
   EXPECT_EQ(plain.visibility.edge_strip_px, on.visibility.edge_strip_px);
   EXPECT_EQ(plain.visibility.band_search_px, on.visibility.band_search_px);
@@ -256,12 +284,17 @@ TEST(PipelineConfig, RealFrameDefencesAreOnByDefaultAndCanBeTurnedOff) {
   EXPECT_EQ(off.visibility.band_search_px, 0);
   EXPECT_FALSE(off.visibility.no_depth_is_open);
   EXPECT_FALSE(off.silhouette_seeds);
+  EXPECT_FALSE(off.colour.enabled);
   std::string why;
   EXPECT_TRUE(on.IsValid(&why)) << why;
   LocalizeOptions bad = on;
   bad.visibility.edge_sigma_px = 0;
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("visibility"), std::string::npos) << why;
+  bad = on;
+  bad.colour.ring_inner = 0.5;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("colour.ring_inner"), std::string::npos) << why;
 }
 
 TEST(Localize, IdsStatusesAndBadDetections) {

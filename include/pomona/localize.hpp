@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "pomona/box_alignment.hpp"
+#include "pomona/cloud/fruit_colour.hpp"
 #include "pomona/cloud/lift.hpp"
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/fit/sphere_fit.hpp"
@@ -23,6 +24,9 @@ struct LocalizeOptions {
   // Hypotheses from the box's angular size at the depth's range join RANSAC's: in the second
   // pass, and in the first where the depth noise can tell a fruit from a leaf (localize.cpp).
   bool silhouette_seeds = true;
+  // Points whose colour is not the fruit's (a leaf against its rim) are kept out of the fit
+  // where the colour image tells them apart (cloud/fruit_colour.hpp).
+  cloud::FruitColourOptions colour;
   // Boxes are moved and resized by box_alignment before lifting (identity by default; a
   // Pipeline carries the last frame's estimate). align: the per-frame estimate of the rest.
   BoxAlignment box_alignment;

@@ -182,12 +182,16 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s, bool no_dep
       const bool in_inner = ux * ux + uy * uy <= 1;
       if (!in_side_disc && !in_inner) continue;
       // Which side of the allowed box the sample lies beyond (the farthest, relative to the allowance).
+      // A sample inside the allowed box (every excess numerator <= 0, most of them) has none,
+      // and needs no divisions.
       int side = -1;
       if (in_side_disc) {
-        const double ex[4] = {(b.x0 - ax_px - px) / ax_px, (b.y0 - ay_px - py) / ay_px, (px - b.x1 - ax_px) / ax_px,
-                              (py - b.y1 - ay_px) / ay_px};
-        side = static_cast<int>(std::max_element(ex, ex + 4) - ex);
-        if (!(ex[side] > 0)) side = -1;
+        const double num[4] = {b.x0 - ax_px - px, b.y0 - ay_px - py, px - b.x1 - ax_px, py - b.y1 - ay_px};
+        if (num[0] > 0 || num[1] > 0 || num[2] > 0 || num[3] > 0) {
+          const double ex[4] = {num[0] / ax_px, num[1] / ay_px, num[2] / ax_px, num[3] / ay_px};
+          side = static_cast<int>(std::max_element(ex, ex + 4) - ex);
+          if (!(ex[side] > 0)) side = -1;
+        }
       }
       double pz = z_[cell];
       if (pz <= 0) {

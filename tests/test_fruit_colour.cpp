@@ -1,0 +1,195 @@
+// cloud/fruit_colour: which of a box's points are of another colour than its fruit.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <functional>
+#include <random>
+
+#include "pomona/cloud/fruit_colour.hpp"
+
+using namespace pomona;
+
+namespace {
+
+using Bgr = std::array<std::uint8_t, 3>;
+
+// A 160x120 cloud (depth 1 m everywhere) painted by `paint`, with 2 grey levels of noise.
+OrganizedCloud painted(const std::function<Bgr(int, int)>& paint) {
+  OrganizedCloud c;
+  c.width = 160, c.height = 120;
+  c.xyz.assign(static_cast<size_t>(c.width) * c.height, Eigen::Vector3f(0, 0, 1));
+  c.bgr.resize(c.xyz.size());
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 2);
+  for (int y = 0; y < c.height; ++y)
+    for (int x = 0; x < c.width; ++x) {
+      const Bgr b = paint(x, y);
+      Bgr& out = c.bgr[c.index(x, y)];
+      for (int k = 0; k < 3; ++k) out[k] = static_cast<std::uint8_t>(std::clamp(std::lround(b[k] + noise(rng)), 0L, 255L));
+    }
+  return c;
+}
+
+Bgr scaled(const Bgr& b, double s) {
+  return {static_cast<std::uint8_t>(b[0] * s), static_cast<std::uint8_t>(b[1] * s), static_cast<std::uint8_t>(b[2] * s)};
+}
+
+const Bgr kRed{38, 36, 168}, kLeaf{55, 125, 70}, kYellow{62, 170, 185};
+const Box kBox{50, 30, 110, 90};  // a 60 px box about (80, 60)
+constexpr double kR = 28;         // the fruit's image radius: the box is a little loose
+
+double rho(int x, int y) { return std::hypot(x - 80.0, y - 60.0) / kR; }
+bool leafAtRim(int x, int y) { return x >= 98 && rho(x, y) > 0.95 && rho(x, y) < 1.5; }  // against its right side
+
+// Every pixel of the box, and the fruit's among them (the "inliers").
+void boxPixels(const OrganizedCloud& c, std::vector<Eigen::Vector2i>* px, std::vector<int>* fruit,
+               const std::function<bool(int, int)>& is_fruit) {
+  for (int y = static_cast<int>(kBox.y0); y < kBox.y1; ++y)
+    for (int x = static_cast<int>(kBox.x0); x < kBox.x1; ++x) {
+      if (is_fruit(x, y)) fruit->push_back(static_cast<int>(px->size()));
+      px->emplace_back(x, y);
+    }
+  (void)c;
+}
+
+}  // namespace
+
+TEST(FruitColour, SetsAsideTheLeafAgainstTheRimAndKeepsTheFruitsShadingAndHighlight) {
+  // A red fruit, shaded towards its left edge, a white highlight and a clipped pixel on it, and
+  // a leaf pressed against its right side reaching into the box.
+  const OrganizedCloud c = painted([](int x, int y) -> Bgr {
+    if (leafAtRim(x, y)) return kLeaf;
+    const double r = rho(x, y);
+    if (r <= 1) {
+      if (std::hypot(x - 72.0, y - 52.0) < 3) return {200, 200, 255};  // highlight: red mixed with white
+      if (x == 80 && y == 70) return {255, 255, 255};                 // clipped
+      return scaled(kRed, 0.45 + 0.55 * (x - 52.0) / 56.0);           // darker to the left
+    }
+    return y < 40 ? Bgr{240, 205, 165} : kLeaf;  // sky above, canopy around
+  });
+  std::vector<Eigen::Vector2i> px;
+  std::vector<int> fruit;
+  boxPixels(c, &px, &fruit, [](int x, int y) { return rho(x, y) <= 1; });
+  const cloud::FruitColourOptions o;
+  const cloud::ChromaModel surround = cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o);
+  ASSERT_GT(surround.n, o.min_samples);
+  const cloud::FruitColour colour(c, kBox, Eigen::Vector2d::Zero(), px, fruit, surround, o);
+  ASSERT_TRUE(colour.valid()) << colour.reason();
+  const cloud::FruitColourSplit split = colour.split(px);
+  ASSERT_TRUE(split.applied) << split.reason;
+  int leaf = 0, leaf_out = 0, fruit_out = 0;
+  for (size_t k = 0; k < px.size(); ++k) {
+    const int x = px[k].x(), y = px[k].y();
+    if (leafAtRim(x, y)) {
+      ++leaf;
+      leaf_out += !split.keep[k];
+    } else if (rho(x, y) <= 1) {
+      fruit_out += !split.keep[k];
+    }
+  }
+  ASSERT_GT(leaf, 30);
+  EXPECT_GE(leaf_out, leaf * 9 / 10);  // the leaf's points go
+  EXPECT_EQ(fruit_out, 0);             // none of the fruit's, dark edge, highlight and clipped pixel included
+  EXPECT_EQ(split.removed, static_cast<int>(std::count(split.keep.begin(), split.keep.end(), 0)));
+}
+
+TEST(FruitColour, AGreenFruitAmongGreenLeavesKeepsItsPoints) {
+  // A fruit of the leaves' own chromaticity (only brighter) cannot be told from them by colour:
+  // nothing is set aside.
+  const Bgr green = scaled(kLeaf, 1.3);
+  const OrganizedCloud c = painted([&](int x, int y) { return rho(x, y) <= 1 ? green : kLeaf; });
+  std::vector<Eigen::Vector2i> px;
+  std::vector<int> fruit;
+  boxPixels(c, &px, &fruit, [](int x, int y) { return rho(x, y) <= 1; });
+  const cloud::FruitColourOptions o;
+  const cloud::FruitColour colour(c, kBox, Eigen::Vector2d::Zero(), px, fruit,
+                                  cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o), o);
+  ASSERT_TRUE(colour.valid());
+  EXPECT_EQ(colour.split(px).removed, 0);
+}
+
+TEST(FruitColour, ABicolouredFruitKeepsItsBlushWhereTheModelSawItsGroundColour) {
+  // The fruit's model comes from its yellow side (the blush lies outside the model's ellipse);
+  // the red blush is no colour of the green surround either, so it stays.
+  const OrganizedCloud c = painted([](int x, int y) -> Bgr {
+    if (rho(x, y) > 1) return kLeaf;
+    return x > 95 ? kRed : kYellow;
+  });
+  std::vector<Eigen::Vector2i> px;
+  std::vector<int> fruit;
+  boxPixels(c, &px, &fruit, [](int x, int y) { return rho(x, y) <= 1 && x <= 95; });
+  const cloud::FruitColourOptions o;
+  const cloud::FruitColour colour(c, kBox, Eigen::Vector2d::Zero(), px, fruit,
+                                  cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o), o);
+  ASSERT_TRUE(colour.valid());
+  for (size_t k = 0; k < px.size(); ++k) {
+    if (rho(px[k].x(), px[k].y()) <= 1) {
+      EXPECT_FALSE(colour.otherColour(px[k])) << px[k].transpose();
+    }
+  }
+}
+
+TEST(FruitColour, TheColourIsReadWhereTheAlignmentSaysTheDepthPixelLies) {
+  // Colour content 6 px above the depth (a misregistered camera): with the offset given, the
+  // leaf's colour is found at its depth pixels and the fruit's at the fruit's.
+  const Eigen::Vector2d offset(0, 6);  // depth pixel - colour pixel
+  const OrganizedCloud c = painted([](int x, int y) { return leafAtRim(x, y + 6) ? kLeaf : (rho(x, y + 6) <= 1 ? kRed : kLeaf); });
+  std::vector<Eigen::Vector2i> px;
+  std::vector<int> fruit;
+  boxPixels(c, &px, &fruit, [](int x, int y) { return rho(x, y) <= 1; });
+  const cloud::FruitColourOptions o;
+  const cloud::FruitColour aligned(c, kBox, offset, px, fruit, cloud::surroundColour(c, kBox, offset, o), o);
+  ASSERT_TRUE(aligned.valid());
+  int fruit_out = 0, leaf_out = 0;
+  for (const auto& p : px) {
+    if (leafAtRim(p.x(), p.y()))
+      leaf_out += aligned.otherColour(p);
+    else if (rho(p.x(), p.y()) <= 1)
+      fruit_out += aligned.otherColour(p);
+  }
+  EXPECT_EQ(fruit_out, 0);
+  EXPECT_GT(leaf_out, 30);
+  // Read as if registered, the fruit's lower rim takes the canopy's colour from below it.
+  const cloud::FruitColour misread(c, kBox, Eigen::Vector2d::Zero(), px, fruit,
+                                   cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o), o);
+  int misread_fruit = 0;
+  for (const auto& p : px)
+    if (!leafAtRim(p.x(), p.y()) && rho(p.x(), p.y()) <= 1) misread_fruit += misread.otherColour(p);
+  EXPECT_GT(misread_fruit, 20);
+}
+
+TEST(FruitColour, NothingIsSetAsideWithoutColourOrSamples) {
+  OrganizedCloud grey = painted([](int, int) { return Bgr{100, 100, 100}; });
+  grey.bgr.clear();  // a cloud without colour (a PCD with xyz only)
+  std::vector<Eigen::Vector2i> px{{80, 60}};
+  const cloud::FruitColourOptions o;
+  const cloud::FruitColour none(grey, kBox, Eigen::Vector2d::Zero(), px, {0}, {}, o);
+  EXPECT_FALSE(none.valid());
+  EXPECT_NE(none.reason().find("no colour"), std::string::npos) << none.reason();
+  EXPECT_FALSE(none.otherColour({80, 60}));
+  EXPECT_FALSE(none.split(px).applied);
+  EXPECT_EQ(cloud::surroundColour(grey, kBox, Eigen::Vector2d::Zero(), o).n, 0);
+  // Too few fruit points to model its colour.
+  const OrganizedCloud c = painted([](int x, int y) { return rho(x, y) <= 1 ? kRed : kLeaf; });
+  const cloud::FruitColour few(c, kBox, Eigen::Vector2d::Zero(), px, {0}, cloud::surroundColour(c, kBox, {0, 0}, o), o);
+  EXPECT_FALSE(few.valid());
+  EXPECT_NE(few.reason().find("too few"), std::string::npos) << few.reason();
+}
+
+TEST(FruitColour, OptionsNameTheBadField) {
+  cloud::FruitColourOptions o;
+  std::string why;
+  EXPECT_TRUE(o.IsValid(&why)) << why;
+  o.ring_outer = 1.0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("ring_outer"), std::string::npos) << why;
+  o = {};
+  o.colour_noise_levels = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("colour_noise_levels"), std::string::npos) << why;
+  o = {};
+  o.outlier_chi2 = std::nan("");
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("outlier_chi2"), std::string::npos) << why;
+}
