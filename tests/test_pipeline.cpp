@@ -131,21 +131,25 @@ Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int sc
 TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
   // With canopy against the fruit, no-depth bands at outlines, correlated noise, sparse depth,
   // misregistered loose boxes and oblate fruit all at once, a sphere grown into the canopy fits
-  // the points best where nothing in the depth image refutes it. The three defences, on by
-  // default (the first depth past a no-depth band, the box outline term, hypotheses from the
-  // box's angular size, in a second pass on such fits), cut the diameter bias by a sixth or
-  // more against the plain fit (withoutRealFrameDefences; measured 27 % RealSense, 60 % Kinect
-  // here) and fail on no more fruits.
+  // the points best where nothing in the depth image refutes it. The defences, on by default
+  // (the colour pass, the first depth past a no-depth band, the box outline term, hypotheses
+  // from the box's angular size, in a second pass on such fits), cut the diameter bias by half
+  // or more against the plain fit (withoutRealFrameDefences; measured here +7.4 -> +2.3 mm
+  // RealSense, +6.0 -> +2.4 mm Kinect, MAE 9.8 -> 5.9 and 8.4 -> 5.2 mm; before the colour pass
+  // the cut was 27 % and 60 %) and fail on no more fruits (11 -> 11, 12 -> 9).
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
     LocalizeOptions lo;
     lo.fit.depth_noise = sensorPreset(camera).noise;
     const LocalizeOptions without = withoutRealFrameDefences(lo);
     const Bias now = artefactScenes(camera, lo, 6), before = artefactScenes(camera, without, 6);
     ASSERT_GE(now.n, 50) << camera;
-    EXPECT_LT(now.diam_bias, 0.83 * before.diam_bias) << camera << ": " << now.diam_bias << " vs " << before.diam_bias;
-    EXPECT_LT(now.diam_abs, 0.85 * before.diam_abs) << camera;
-    EXPECT_LT(now.diam_bias, 0.006) << camera;
+    EXPECT_LT(now.diam_bias, 0.5 * before.diam_bias) << camera << ": " << now.diam_bias << " vs " << before.diam_bias;
+    EXPECT_LT(now.diam_abs, 0.7 * before.diam_abs) << camera;
+    EXPECT_LT(now.diam_bias, 0.004) << camera;
     EXPECT_LE(now.failed, before.failed) << camera;
+    std::printf("%s: diameter bias %+.1f -> %+.1f mm, MAE %.1f -> %.1f mm, failures %d -> %d\n", camera.c_str(),
+                1000 * before.diam_bias, 1000 * now.diam_bias, 1000 * before.diam_abs, 1000 * now.diam_abs,
+                before.failed, now.failed);
   }
 }
 

@@ -55,8 +55,9 @@ std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o
 // the first pass made that overshoot the box's outline or that the no-depth sides refute
 // (spheres grown into the canopy), which never makes a failure a fit; the seeds also join the
 // first pass where the depth noise is small enough to tell a fruit from a leaf (its inlier band
-// under half the seed's radius). With every artefact of the simulator they cut the diameter
-// bias by a third to a half; docs/benchmarks.md.
+// under half the seed's radius). The colour pass (colour) refits an ok fit without its points
+// of another colour than the fruit, before the second pass. With every artefact of the
+// simulator they cut the diameter bias by three quarters; docs/benchmarks.md.
 // withRealFrameDefences sets them as the defaults do; withoutRealFrameDefences turns them off
 // (the fit of the ninth session and before).
 LocalizeOptions withRealFrameDefences(LocalizeOptions options);

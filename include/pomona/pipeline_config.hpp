@@ -33,7 +33,8 @@ struct PipelineConfig {
   // estimate carries over to the next frame.
   bool align_boxes = true;
   // Issue 12's defences against real-frame artefacts (localize.hpp, withRealFrameDefences): a
-  // second pass on fits grown into the canopy past the box's outline; off gives the plain fit.
+  // refit without the points whose colour is not the fruit's, and a second pass on fits grown
+  // into the canopy past the box's outline; off gives the plain fit.
   bool real_frame_defences = true;
   RadiusRange radius;
   detect::DetectorConfig detector;

@@ -130,10 +130,11 @@ FruitColour::FruitColour(const OrganizedCloud& cloud, const Box& box, const Eige
                          const std::vector<Eigen::Vector2i>& pixels, const std::vector<int>& fruit_points,
                          const ChromaModel& surround, const FruitColourOptions& o)
     : cloud_(cloud), o_(o), surround_(surround), offset_(wholePixels(colour_offset_px)) {
-  reason_ = !o.enabled                   ? "off"
-            : !hasColour(cloud)            ? "the cloud has no colour"
-            : surround.n < o.min_samples   ? "too few bright pixels around the box"
-                                           : "";
+  reason_ = !o.enabled                 ? "off"
+            : !hasColour(cloud)          ? "the cloud has no colour"
+            : !(box.area() > 0)          ? "the box is empty"
+            : surround.n < o.min_samples ? "too few bright pixels around the box"
+                                         : "";
   if (!reason_.empty()) return;
   const Eigen::Vector2d c = box.center();
   const double hx = o.centre_share * 0.5 * box.width(), hy = o.centre_share * 0.5 * box.height();

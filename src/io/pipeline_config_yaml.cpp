@@ -36,8 +36,9 @@ std::vector<Field> fieldsOf(PipelineConfig& c) {
       {"align_boxes", &c.align_boxes,
        "estimate the colour-depth offset and box looseness from each frame's fits, and refit with aligned boxes"},
       {"real_frame_defences", &c.real_frame_defences,
-       "refit spheres grown past the box's outline: look past no-depth bands beside a box, fit the box "
-       "outline, seed from the box's angular size (issue 12; off: the plain fit)"},
+       "refit fits without their points of another colour than the fruit (leaves against its rim), and "
+       "spheres grown past the box's outline: look past no-depth bands beside a box, fit the box outline, "
+       "seed from the box's angular size (issue 12; off: the plain fit)"},
       {"radius.min_m", &c.radius.min_m, "smallest plausible apple radius, metres (lift window, fit bounds)"},
       {"radius.max_m", &c.radius.max_m, "largest plausible apple radius, metres"},
       {"detector.kind", &d.kind, "builtin (the shipped model), colour (no weights) or onnx (detector.model)"},
