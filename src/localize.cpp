@@ -168,13 +168,13 @@ std::vector<Sphere> depthTellableSeeds(const std::vector<Sphere>& seeds, const f
   return kept;
 }
 
-// A refit of a fruit that an earlier fit read d away (centre and radius): the refit's
+// A refit of a fruit that the first pass read d away (centre and radius): the refit's
 // covariance alone would claim to know which reading holds. d d^T, the spread between them,
 // joins it (an error of the model, which the points' noise does not show: issue 12's 3-sigma
-// coverage).
-fit::SphereFitResult spreadOver(fit::SphereFitResult refit, const fit::SphereFitResult& earlier) {
+// coverage). Refits in turn (the colour pass, then pass 2) each measure from the first reading.
+fit::SphereFitResult spreadOver(fit::SphereFitResult refit, const Sphere& first) {
   Eigen::Vector4d d;
-  d << refit.sphere.center - earlier.sphere.center, refit.sphere.radius - earlier.sphere.radius;
+  d << refit.sphere.center - first.center, refit.sphere.radius - first.radius;
   refit.covariance += d * d.transpose();
   refit.setSigmasFromCovariance();
   return refit;
@@ -244,6 +244,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   // seeds; that fit replaces the first where it is ok. Like pass 2 it never makes
   // a failure a fit: a fruit mostly hidden, whose box centre shows a leaf, would be fitted to
   // whatever the colour left.
+  const Sphere first_reading = r.sphere;  // pass 1's, which every refit's spread is measured from
   std::vector<Eigen::Vector3d> kept;  // all, the points of another colour NaN (empty: none set aside)
   if (o.colour.enabled && r.status == fit::SphereFitStatus::ok) {
     const Eigen::Vector2d colour_offset = o.box_alignment.offset_px;  // depth pixel - colour pixel
@@ -263,7 +264,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
       start.push_back(r.sphere);
       fit::SphereFitResult recoloured = fit::fitSphere(kept, o.fit, &all_px, &plain, &window_idx[chosen], &start);
       if (recoloured.status == fit::SphereFitStatus::ok)
-        r = spreadOver(std::move(recoloured), r);
+        r = spreadOver(std::move(recoloured), first_reading);
       else
         kept.clear();
     }
@@ -287,7 +288,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
       start.push_back(r.sphere);
       fit::SphereFitResult refined =
           fit::fitSphere(kept.empty() ? all : kept, o.fit, &all_px, &check, &window_idx[chosen], &start);
-      if (refined.status == fit::SphereFitStatus::ok) r = spreadOver(std::move(refined), r);
+      if (refined.status == fit::SphereFitStatus::ok) r = spreadOver(std::move(refined), first_reading);
     }
   }
   f.status = fit::toFruitStatus(r.status);
