@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "pomona/cloud/fruit_colour.hpp"
 #include "pomona/fit/sphere_checks.hpp"
@@ -180,6 +181,45 @@ fit::SphereFitResult spreadOver(fit::SphereFitResult refit, const Sphere& first)
   return refit;
 }
 
+// One fit's points: every lifted point and its pixel, and the window RANSAC samples from.
+struct LiftedPoints {
+  const std::vector<Eigen::Vector3d>& points;
+  const std::vector<Eigen::Vector2i>& pixels;
+  const std::vector<int>& window;
+};
+
+// The colour pass (LocalizeOptions::colour): where the colour image shows some of an ok fit's
+// inliers to be of another colour than the fruit it fitted (the colour of its inliers inside
+// the box; leaves against the rim, which a sphere grown past the fruit absorbs, are a minority
+// there), the window is fitted again without them, from the fit itself and the seeds. Returns
+// that fit where it is ok, with *kept the points it used (the others NaN); else nothing, and
+// *kept untouched. Like pass 2 it never makes a failure a fit: a fruit mostly hidden, whose box
+// centre shows a leaf, would be fitted to whatever the colour left.
+std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedCloud& cloud, const Box& box,
+                                                             const LiftedPoints& lifted, const fit::SphereFitResult& r,
+                                                             const std::vector<Sphere>& seeds,
+                                                             const fit::SphereHypothesisCheck& check,
+                                                             const LocalizeOptions& o,
+                                                             std::vector<Eigen::Vector3d>* kept) {
+  const Eigen::Vector2d colour_offset = o.box_alignment.offset_px;  // depth pixel - colour pixel
+  const cloud::ChromaModel surround = cloud::surroundColour(cloud, box, colour_offset, o.colour);
+  const cloud::FruitColour colour(cloud, box, colour_offset, lifted.pixels, r.inliers, surround, o.colour);
+  int lost = 0;  // the fit's inliers of another colour
+  for (int i : r.inliers) lost += colour.otherColour(lifted.pixels[static_cast<size_t>(i)]);
+  if (lost == 0 || lost < o.colour.min_refit_share * static_cast<double>(r.inliers.size())) return std::nullopt;
+  const cloud::FruitColourSplit split = colour.split(lifted.pixels);
+  if (!split.applied) return std::nullopt;
+  std::vector<Eigen::Vector3d> without = lifted.points;
+  for (size_t k = 0; k < without.size(); ++k)
+    if (!split.keep[k]) without[k].setConstant(std::numeric_limits<double>::quiet_NaN());
+  std::vector<Sphere> start = depthTellableSeeds(seeds, o.fit);
+  start.push_back(r.sphere);
+  fit::SphereFitResult refit = fit::fitSphere(without, o.fit, &lifted.pixels, &check, &lifted.window, &start);
+  if (refit.status != fit::SphereFitStatus::ok) return std::nullopt;
+  *kept = std::move(without);
+  return refit;
+}
+
 }  // namespace
 
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det, const LocalizeOptions& o,
@@ -237,37 +277,12 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost)))
       r = std::move(cand), chosen = w, chosen_seeds = std::move(seeds);
   }
-  // The colour pass (LocalizeOptions::colour): where the colour image shows some of an ok fit's
-  // inliers to be of another colour than the fruit it fitted (the colour of its inliers inside
-  // the box; leaves against the rim, which a sphere grown past the fruit absorbs, are a
-  // minority there), the window is fitted again without them, from the fit itself and the
-  // seeds; that fit replaces the first where it is ok. Like pass 2 it never makes
-  // a failure a fit: a fruit mostly hidden, whose box centre shows a leaf, would be fitted to
-  // whatever the colour left.
   const Sphere first_reading = r.sphere;  // pass 1's, which every refit's spread is measured from
-  std::vector<Eigen::Vector3d> kept;  // all, the points of another colour NaN (empty: none set aside)
+  std::vector<Eigen::Vector3d> kept;      // all, the points of another colour NaN (empty: none set aside)
   if (o.colour.enabled && r.status == fit::SphereFitStatus::ok) {
-    const Eigen::Vector2d colour_offset = o.box_alignment.offset_px;  // depth pixel - colour pixel
-    const cloud::ChromaModel surround = cloud::surroundColour(cloud, aligned.box_px, colour_offset, o.colour);
-    const cloud::FruitColour colour(cloud, aligned.box_px, colour_offset, all_px, r.inliers, surround, o.colour);
-    int lost = 0;  // the fit's inliers of another colour
-    for (int i : r.inliers) lost += colour.otherColour(all_px[static_cast<size_t>(i)]);
-    const cloud::FruitColourSplit split =
-        lost > 0 && lost >= o.colour.min_refit_share * static_cast<double>(r.inliers.size())
-            ? colour.split(all_px)
-            : cloud::FruitColourSplit{};
-    if (split.applied) {
-      kept = all;
-      for (size_t k = 0; k < kept.size(); ++k)
-        if (!split.keep[k]) kept[k].setConstant(std::numeric_limits<double>::quiet_NaN());
-      std::vector<Sphere> start = depthTellableSeeds(chosen_seeds, o.fit);
-      start.push_back(r.sphere);
-      fit::SphereFitResult recoloured = fit::fitSphere(kept, o.fit, &all_px, &plain, &window_idx[chosen], &start);
-      if (recoloured.status == fit::SphereFitStatus::ok)
-        r = spreadOver(std::move(recoloured), first_reading);
-      else
-        kept.clear();
-    }
+    const LiftedPoints lifted{all, all_px, window_idx[chosen]};
+    if (auto recoloured = refitWithoutOtherColours(cloud, aligned.box_px, lifted, r, chosen_seeds, plain, o, &kept))
+      r = spreadOver(std::move(*recoloured), first_reading);
   }
   // Pass 2, the defences (withRealFrameDefences): a pass-1 fit whose image overshoots a box
   // side that is the fruit's outline, or that the no-depth sides refute, is a sphere grown
