@@ -193,3 +193,26 @@ TEST(FruitColour, OptionsNameTheBadField) {
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("outlier_chi2"), std::string::npos) << why;
 }
+
+TEST(FruitColour, FlatNoiselessColoursAndAbsurdOffsetsAreSafe) {
+  // A rendered image without noise: every fruit pixel the same colour (a model of zero spread).
+  OrganizedCloud c = painted([](int x, int y) { return leafAtRim(x, y) ? kLeaf : (rho(x, y) <= 1 ? kRed : kLeaf); });
+  for (int y = 0; y < c.height; ++y)
+    for (int x = 0; x < c.width; ++x) c.bgr[c.index(x, y)] = leafAtRim(x, y) ? kLeaf : (rho(x, y) <= 1 ? kRed : kLeaf);
+  std::vector<Eigen::Vector2i> px;
+  std::vector<int> fruit;
+  boxPixels(c, &px, &fruit, [](int x, int y) { return rho(x, y) <= 1 && !leafAtRim(x, y); });
+  const cloud::FruitColourOptions o;
+  const cloud::FruitColour flat(c, kBox, Eigen::Vector2d::Zero(), px, fruit,
+                                cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o), o);
+  ASSERT_TRUE(flat.valid()) << flat.reason();
+  EXPECT_FALSE(flat.otherColour({80, 60}));  // the fruit
+  EXPECT_TRUE(flat.otherColour({108, 60}));  // the leaf at its right rim
+  // An offset past any image reads no colour: no models, nothing set aside.
+  const Eigen::Vector2d far(1e30, -1e30);
+  const cloud::ChromaModel none = cloud::surroundColour(c, kBox, far, o);
+  EXPECT_EQ(none.n, 0);
+  const cloud::FruitColour off(c, kBox, far, px, fruit, none, o);
+  EXPECT_FALSE(off.valid());
+  EXPECT_FALSE(off.otherColour({108, 60}));
+}

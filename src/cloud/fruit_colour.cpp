@@ -43,8 +43,10 @@ struct Chroma {
   int sum = 0;
 };
 
+// Clamped first: an offset past any image reads no colour at all, and rounds safely.
 Eigen::Vector2i wholePixels(const Eigen::Vector2d& offset) {
-  return {static_cast<int>(std::lround(offset.x())), static_cast<int>(std::lround(offset.y()))};
+  auto whole = [](double v) { return static_cast<int>(std::lround(std::clamp(v, -1e6, 1e6))); };
+  return {whole(offset.x()), whole(offset.y())};
 }
 
 std::optional<Chroma> chromaAt(const OrganizedCloud& cloud, int x, int y, const Eigen::Vector2i& offset,
@@ -72,7 +74,8 @@ Eigen::Matrix2d chromaNoise(const Chroma& ch, double sigma_levels) {
 
 bool hasColour(const OrganizedCloud& c) { return !c.empty() && c.bgr.size() == c.xyz.size(); }
 
-// Mean and covariance of the samples (their spread holds their own noise).
+// Mean and covariance of the samples (their spread holds their own noise; a floor far below
+// any camera's keeps a flat-coloured, noiseless image's model invertible).
 ChromaModel modelOf(const std::vector<Eigen::Vector2d>& s) {
   ChromaModel m;
   m.n = static_cast<int>(s.size());
@@ -81,7 +84,7 @@ ChromaModel modelOf(const std::vector<Eigen::Vector2d>& s) {
   m.mean /= static_cast<double>(s.size());
   Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
   for (const auto& c : s) cov += (c - m.mean) * (c - m.mean).transpose();
-  m.cov = cov / std::max<double>(1, static_cast<double>(s.size()) - 1);
+  m.cov = cov / std::max<double>(1, static_cast<double>(s.size()) - 1) + 1e-8 * Eigen::Matrix2d::Identity();
   return m;
 }
 
