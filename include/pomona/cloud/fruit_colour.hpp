@@ -23,9 +23,9 @@ namespace pomona::cloud {
 
 struct FruitColourOptions {
   bool enabled = true;
-  // The fruit's model: points of the depth surface inside the ellipse of this share of the
-  // box's half-sizes about its centre: most of the fruit (a bicoloured apple's blush and its
-  // ground colour both), short of the rim where leaves press against it.
+  // The fruit's model: the fit's inliers inside the ellipse of this share of the box's
+  // half-sizes about its centre: most of the fruit (a bicoloured apple's blush and its ground
+  // colour both), short of the rim where leaves press against it.
   double centre_share = 0.8;
   // The surround's model: pixels in the elliptical ring between these multiples of the box's
   // half-size, outside it, sampled on a grid of at most max_ring_samples.
@@ -33,7 +33,7 @@ struct FruitColourOptions {
   int max_ring_samples = 600;
   double outlier_chi2 = 9.21;  // chi-square, 2 degrees of freedom, 99 %: not the fruit's colour
   int min_brightness = 45;     // B + G + R below this: no usable chromaticity, the point is kept
-  int saturated_level = 250;  // a channel at or above: clipped, no chromaticity, the point is kept
+  int saturated_level = 250;   // a channel at or above: clipped, no chromaticity, the point is kept
   int min_samples = 20;        // fewer for either model: nothing is set aside
   // The colour camera's noise, 1 sigma in grey levels per channel: each pixel is judged through
   // its own chromaticity noise, which grows as the pixel darkens (a fruit's shaded side).
