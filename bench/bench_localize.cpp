@@ -3,6 +3,7 @@
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
+//                  [--ablate outline|seeds|no-depth-sides|colour] [--artefact NAME[+NAME...]]...
 //
 // A second part renders the real-sensor artefacts of issue 12 (sim::Artefacts) one at a time
 // and all together, RealSense and Kinect, 0.4-1.2 m, up to 60 % leaf cover, with two Pomona
