@@ -132,7 +132,8 @@ struct PointRay {
   double norm = 0;                              // |v|
 };
 
-// Inlined where it is called: it runs per point per hypothesis, and the call cost a tenth of the fit.
+// Inlined where it is called: it runs per point per hypothesis, and its calls cost 6 % of the
+// localisation (callgrind, given-box frames: 280 M -> 262 M instructions).
 [[gnu::always_inline]] inline double rayResidual(const Eigen::Vector3d& p, const PointRay& ray, const double* x,
                                                 double* J) {
   const Eigen::Vector3d c(x[0], x[1], x[2]);
