@@ -284,11 +284,12 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (auto recoloured = refitWithoutOtherColours(cloud, aligned.box_px, lifted, r, chosen_seeds, plain, o, &kept))
       r = spreadOver(std::move(*recoloured), first_reading);
   }
-  // Pass 2, the defences (withRealFrameDefences): a pass-1 fit whose image overshoots a box
-  // side that is the fruit's outline, or that the no-depth sides refute, is a sphere grown
-  // into the canopy where the no-depth band at the outline hid its overshoot (issue 12). It is
-  // fitted again on its own depth window with the full checks, the outline term and the
-  // silhouette seeds, from those seeds and itself; that fit replaces it where it is ok.
+  // Pass 2, the defences (withRealFrameDefences): a fit (pass 1's, or the colour pass's) whose
+  // image overshoots a box side that is the fruit's outline, or that the no-depth sides refute,
+  // is a sphere grown into the canopy where the no-depth band at the outline hid its overshoot
+  // (issue 12). It is fitted again on its own depth window (without the points the colour pass
+  // set aside) with the full checks, the outline term and the silhouette seeds, from those seeds
+  // and itself; that fit replaces it where it is ok.
   // Only ok fits are revisited: pass 2 never makes a failure a fit (rescued with the outline
   // term, a fruit hidden behind leaves or far off would get a sphere on another surface squeezed
   // into its box), and it never chooses between windows (a far surface squeezed into the box
