@@ -202,8 +202,7 @@ std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedClou
                                                              const LocalizeOptions& o,
                                                              std::vector<Eigen::Vector3d>* kept) {
   const Eigen::Vector2d colour_offset = o.box_alignment.offset_px;  // depth pixel - colour pixel
-  const cloud::ChromaModel surround = cloud::surroundColour(cloud, box, colour_offset, o.colour);
-  const cloud::FruitColour colour(cloud, box, colour_offset, lifted.pixels, r.inliers, surround, o.colour);
+  const cloud::FruitColour colour(cloud, box, colour_offset, lifted.pixels, r.inliers, o.colour);
   int lost = 0;  // the fit's inliers of another colour
   for (int i : r.inliers) lost += colour.otherColour(lifted.pixels[static_cast<size_t>(i)]);
   if (lost == 0 || lost < o.colour.min_refit_share * static_cast<double>(r.inliers.size())) return std::nullopt;

@@ -74,7 +74,7 @@ TEST(FruitColour, SetsAsideTheLeafAgainstTheRimAndKeepsTheFruitsShadingAndHighli
   const cloud::FruitColourOptions o;
   const cloud::ChromaModel surround = cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o);
   ASSERT_GT(surround.n, o.min_samples);
-  const cloud::FruitColour colour(c, kBox, Eigen::Vector2d::Zero(), px, fruit, surround, o);
+  const cloud::FruitColour colour(c, kBox, Eigen::Vector2d::Zero(), px, fruit, o);
   ASSERT_TRUE(colour.valid()) << colour.reason();
   const cloud::FruitColourSplit split = colour.split(px);
   ASSERT_TRUE(split.applied) << split.reason;
@@ -103,8 +103,7 @@ TEST(FruitColour, AGreenFruitAmongGreenLeavesKeepsItsPoints) {
   std::vector<int> fruit;
   boxPixels(c, &px, &fruit, [](int x, int y) { return rho(x, y) <= 1; });
   const cloud::FruitColourOptions o;
-  const cloud::FruitColour colour(c, kBox, Eigen::Vector2d::Zero(), px, fruit,
-                                  cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o), o);
+  const cloud::FruitColour colour(c, kBox, Eigen::Vector2d::Zero(), px, fruit, o);
   ASSERT_TRUE(colour.valid());
   EXPECT_EQ(colour.split(px).removed, 0);
 }
@@ -120,8 +119,7 @@ TEST(FruitColour, ABicolouredFruitKeepsItsBlushWhereTheModelSawItsGroundColour) 
   std::vector<int> fruit;
   boxPixels(c, &px, &fruit, [](int x, int y) { return rho(x, y) <= 1 && x <= 95; });
   const cloud::FruitColourOptions o;
-  const cloud::FruitColour colour(c, kBox, Eigen::Vector2d::Zero(), px, fruit,
-                                  cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o), o);
+  const cloud::FruitColour colour(c, kBox, Eigen::Vector2d::Zero(), px, fruit, o);
   ASSERT_TRUE(colour.valid());
   for (size_t k = 0; k < px.size(); ++k) {
     if (rho(px[k].x(), px[k].y()) <= 1) {
@@ -139,7 +137,7 @@ TEST(FruitColour, TheColourIsReadWhereTheAlignmentSaysTheDepthPixelLies) {
   std::vector<int> fruit;
   boxPixels(c, &px, &fruit, [](int x, int y) { return rho(x, y) <= 1; });
   const cloud::FruitColourOptions o;
-  const cloud::FruitColour aligned(c, kBox, offset, px, fruit, cloud::surroundColour(c, kBox, offset, o), o);
+  const cloud::FruitColour aligned(c, kBox, offset, px, fruit, o);
   ASSERT_TRUE(aligned.valid());
   int fruit_out = 0, leaf_out = 0;
   for (const auto& p : px) {
@@ -151,8 +149,7 @@ TEST(FruitColour, TheColourIsReadWhereTheAlignmentSaysTheDepthPixelLies) {
   EXPECT_EQ(fruit_out, 0);
   EXPECT_GT(leaf_out, 30);
   // Read as if registered, the fruit's lower rim takes the canopy's colour from below it.
-  const cloud::FruitColour misread(c, kBox, Eigen::Vector2d::Zero(), px, fruit,
-                                   cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o), o);
+  const cloud::FruitColour misread(c, kBox, Eigen::Vector2d::Zero(), px, fruit, o);
   int misread_fruit = 0;
   for (const auto& p : px)
     if (!leafAtRim(p.x(), p.y()) && rho(p.x(), p.y()) <= 1) misread_fruit += misread.otherColour(p);
@@ -164,7 +161,7 @@ TEST(FruitColour, NothingIsSetAsideWithoutColourOrSamples) {
   grey.bgr.clear();  // a cloud without colour (a PCD with xyz only)
   std::vector<Eigen::Vector2i> px{{80, 60}};
   const cloud::FruitColourOptions o;
-  const cloud::FruitColour none(grey, kBox, Eigen::Vector2d::Zero(), px, {0}, {}, o);
+  const cloud::FruitColour none(grey, kBox, Eigen::Vector2d::Zero(), px, {0}, o);
   EXPECT_FALSE(none.valid());
   EXPECT_NE(none.reason().find("no colour"), std::string::npos) << none.reason();
   EXPECT_FALSE(none.otherColour({80, 60}));
@@ -172,7 +169,7 @@ TEST(FruitColour, NothingIsSetAsideWithoutColourOrSamples) {
   EXPECT_EQ(cloud::surroundColour(grey, kBox, Eigen::Vector2d::Zero(), o).n, 0);
   // Too few fruit points to model its colour.
   const OrganizedCloud c = painted([](int x, int y) { return rho(x, y) <= 1 ? kRed : kLeaf; });
-  const cloud::FruitColour few(c, kBox, Eigen::Vector2d::Zero(), px, {0}, cloud::surroundColour(c, kBox, {0, 0}, o), o);
+  const cloud::FruitColour few(c, kBox, Eigen::Vector2d::Zero(), px, {0}, o);
   EXPECT_FALSE(few.valid());
   EXPECT_NE(few.reason().find("too few"), std::string::npos) << few.reason();
 }
@@ -203,8 +200,7 @@ TEST(FruitColour, FlatNoiselessColoursAndAbsurdOffsetsAreSafe) {
   std::vector<int> fruit;
   boxPixels(c, &px, &fruit, [](int x, int y) { return rho(x, y) <= 1 && !leafAtRim(x, y); });
   const cloud::FruitColourOptions o;
-  const cloud::FruitColour flat(c, kBox, Eigen::Vector2d::Zero(), px, fruit,
-                                cloud::surroundColour(c, kBox, Eigen::Vector2d::Zero(), o), o);
+  const cloud::FruitColour flat(c, kBox, Eigen::Vector2d::Zero(), px, fruit, o);
   ASSERT_TRUE(flat.valid()) << flat.reason();
   EXPECT_FALSE(flat.otherColour({80, 60}));  // the fruit
   EXPECT_TRUE(flat.otherColour({108, 60}));  // the leaf at its right rim
@@ -212,7 +208,7 @@ TEST(FruitColour, FlatNoiselessColoursAndAbsurdOffsetsAreSafe) {
   const Eigen::Vector2d far(1e30, -1e30);
   const cloud::ChromaModel none = cloud::surroundColour(c, kBox, far, o);
   EXPECT_EQ(none.n, 0);
-  const cloud::FruitColour off(c, kBox, far, px, fruit, none, o);
+  const cloud::FruitColour off(c, kBox, far, px, fruit, o);
   EXPECT_FALSE(off.valid());
   EXPECT_FALSE(off.otherColour({108, 60}));
 }

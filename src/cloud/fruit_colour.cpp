@@ -28,11 +28,6 @@ bool FruitColourOptions::IsValid(std::string* why) const {
   return true;
 }
 
-double ChromaModel::mahalanobis2(const Eigen::Vector2d& c) const {
-  const Eigen::Vector2d d = c - mean;
-  return d.dot(cov.inverse() * d);
-}
-
 namespace {
 
 // A pixel's chromaticity: (r, g) of depth pixel (x, y), its colour read at (x, y) - offset
@@ -131,14 +126,18 @@ ChromaModel surroundColour(const OrganizedCloud& cloud, const Box& box, const Ei
 
 FruitColour::FruitColour(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
                          const std::vector<Eigen::Vector2i>& pixels, const std::vector<int>& fruit_points,
-                         const ChromaModel& surround, const FruitColourOptions& o)
-    : cloud_(cloud), o_(o), surround_(surround), offset_(wholePixels(colour_offset_px)) {
-  reason_ = !o.enabled                 ? "off"
-            : !hasColour(cloud)          ? "the cloud has no colour"
-            : !(box.area() > 0)          ? "the box is empty"
-            : surround.n < o.min_samples ? "too few bright pixels around the box"
-                                         : "";
+                         const FruitColourOptions& o)
+    : cloud_(cloud), o_(o), offset_(wholePixels(colour_offset_px)) {
+  reason_ = !o.enabled          ? "off"
+            : !hasColour(cloud) ? "the cloud has no colour"
+            : !(box.area() > 0) ? "the box is empty"
+                                : "";
   if (!reason_.empty()) return;
+  surround_ = surroundColour(cloud, box, colour_offset_px, o);
+  if (surround_.n < o.min_samples) {
+    reason_ = "too few bright pixels around the box";
+    return;
+  }
   const Eigen::Vector2d c = box.center();
   const double hx = o.centre_share * 0.5 * box.width(), hy = o.centre_share * 0.5 * box.height();
   std::vector<Eigen::Vector2d> centre;
@@ -191,7 +190,6 @@ bool FruitColour::otherColour(const Eigen::Vector2i& pixel) const {
 FruitColourSplit FruitColour::split(const std::vector<Eigen::Vector2i>& pixels) const {
   FruitColourSplit out;
   out.keep.assign(pixels.size(), 1);
-  out.fruit = fruit_;
   if (!valid()) return out.reason = reason_, out;
   int removed = 0;
   for (size_t k = 0; k < pixels.size(); ++k)

@@ -53,7 +53,6 @@ struct ChromaModel {
   Eigen::Vector2d mean = Eigen::Vector2d::Zero();
   Eigen::Matrix2d cov = Eigen::Matrix2d::Identity();
   int n = 0;  // samples it was estimated from (0: none)
-  double mahalanobis2(const Eigen::Vector2d& c) const;
 };
 
 // The surround's model: the ring outside `box` (depth image pixels), colour read at pixel -
@@ -67,17 +66,17 @@ struct FruitColourSplit {
   std::string reason;      // when not applied
   std::vector<char> keep;  // per point: 1 = the fruit's colour or undecided, 0 = set aside
   int removed = 0;
-  ChromaModel fruit;
 };
 
 // The fruit's colour against the surround's for one box: the fruit's model estimated from
 // those of `fruit_points` (indices into pixels: a fit's inliers, say) inside the box's inner
-// ellipse (centre_share), once trimmed to its own 99 % ellipse. The cloud outlives it.
+// ellipse (centre_share), once trimmed to its own 99 % ellipse; the surround's from
+// surroundColour with the same box and offset. The cloud outlives it.
 class FruitColour {
  public:
   FruitColour(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
               const std::vector<Eigen::Vector2i>& pixels, const std::vector<int>& fruit_points,
-              const ChromaModel& surround, const FruitColourOptions& options);
+              const FruitColourOptions& options);
   bool valid() const { return fruit_.n > 0; }  // false: no models (reason says why); nothing is set aside
   const std::string& reason() const { return reason_; }
   const ChromaModel& fruit() const { return fruit_; }
