@@ -63,6 +63,7 @@ struct AnalyzeArgs {
   std::string sensor;
   bool no_noise_estimate = false;
   bool real_frame_defences = true;
+  bool spheroid = false;
   std::string map_out, hand_eye;
   std::vector<double> gripper_pose;  // tx ty tz qx qy qz qw: T_base_gripper for eye-in-hand
   DetectorArgs det;
@@ -160,6 +161,7 @@ PipelineConfig sharedSettings(const AnalyzeArgs& a) {
   config.map_resolution_m = a.map_resolution;
   config.gripper_radius_m = a.gripper_radius;
   config.real_frame_defences = a.real_frame_defences;
+  config.fruit_spheroid = a.spheroid;
   return config;
 }
 
@@ -444,6 +446,9 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_flag("--real-frame-defences,!--no-real-frame-defences", a->real_frame_defences,
                 "Issue 12's fit defences against real-frame artefacts (no-depth bands, box outline, box seeds), "
                 "on by default; --no-real-frame-defences gives the plain fit (docs/benchmarks.md)");
+  cmd->add_flag("--spheroid", a->spheroid,
+                "Fit each apple as a spheroid about the camera's up axis where its points show one: the equatorial "
+                "diameter and polar_ratio (opt-in; docs/benchmarks.md)");
   cmd->add_option("--map-resolution", a->map_resolution, "Obstacle octree voxel edge, metres")->capture_default_str();
   cmd->add_option("--gripper-radius", a->gripper_radius, "Approach corridor radius, metres")->capture_default_str();
   cmd->add_option("--map-out", a->map_out, "Write the obstacle octree (.ot)");

@@ -118,6 +118,8 @@ py::dict fruitDict(const Fruit& f, int fused_id) {
   d["radius_m"] = f.radius_m;
   d["center_sigma_m"] = py::make_tuple(f.center_sigma_m.x(), f.center_sigma_m.y(), f.center_sigma_m.z());
   d["radius_sigma_m"] = f.radius_sigma_m;
+  d["polar_ratio"] = f.polar_ratio;
+  d["polar_ratio_sigma"] = f.polar_ratio_sigma;
   d["visible_fraction"] = f.visible_fraction;
   d["cluster"] = f.cluster;
   d["pick_rank"] = f.pick_rank;
@@ -230,6 +232,7 @@ PYBIND11_MODULE(pomona, m) {
       .def_readwrite("estimate_noise", &PipelineConfig::estimate_noise)
       .def_readwrite("align_boxes", &PipelineConfig::align_boxes)
       .def_readwrite("real_frame_defences", &PipelineConfig::real_frame_defences)
+      .def_readwrite("fruit_spheroid", &PipelineConfig::fruit_spheroid)
       .def_property(
           "radius_min_m", [](const PipelineConfig& c) { return c.radius.min_m; },
           [](PipelineConfig& c, double v) { c.radius.min_m = v; })

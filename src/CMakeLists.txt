@@ -34,6 +34,7 @@ add_library(pomona SHARED
   cloud/noise_estimate.cpp
   cloud3d/find_apples.cpp
   fit/sphere_fit.cpp
+  fit/spheroid_fit.cpp
   fit/sphere_checks.cpp
   fit/baselines.cpp
   fit/pcl_ransac_sphere.cpp

@@ -56,6 +56,19 @@ double median(std::vector<double> v) {
 }
 }  // namespace
 
+Box fruitImageBox(const Intrinsics& K, const Fruit& f) {
+  if (!f.center_m) return {};
+  const Box round = projectedBox(K, {*f.center_m, f.radius_m});
+  if (f.polar_ratio == 1.0) return round;
+  // A spheroid's half-extent across the image's x and y: its support along the camera's x and
+  // y axes, sqrt(a^2 (1 - u_k^2) + c^2 u_k^2) for equatorial radius a, polar c and axis u.
+  const Eigen::Vector3d& u = f.polar_axis;
+  const double a2 = f.radius_m * f.radius_m, c2 = a2 * f.polar_ratio * f.polar_ratio;
+  const Box across_x = projectedBox(K, {*f.center_m, std::sqrt(a2 * (1 - u.x() * u.x()) + c2 * u.x() * u.x())});
+  const Box across_y = projectedBox(K, {*f.center_m, std::sqrt(a2 * (1 - u.y() * u.y()) + c2 * u.y() * u.y())});
+  return {across_x.x0, across_y.y0, across_x.x1, across_y.y1};
+}
+
 BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrinsics& K, const BoxAlignment& applied,
                                   const BoxAlignmentOptions& o) {
   BoxAlignment est;
@@ -63,7 +76,7 @@ BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrin
   std::vector<double> dx, dy, rw, rh;
   for (const Fruit& f : fruits) {
     if (f.status != FruitStatus::ok || !f.center_m) continue;
-    const Box img = projectedBox(K, {*f.center_m, f.radius_m});
+    const Box img = fruitImageBox(K, f);
     const Box box = applied.apply(f.detection.box_px);
     if (!(img.area() > 0 && box.area() > 0)) continue;
     // Boxes touching the image border are cut short by it.

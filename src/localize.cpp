@@ -33,6 +33,10 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = w;
     return false;
   }
+  if (!shape.IsValid(&w)) {
+    if (why) *why = w;
+    return false;
+  }
   const BoxAlignment& a = box_alignment;
   if (!(a.offset_px.allFinite() && a.width_ratio >= 0.5 && a.width_ratio <= 2 && a.height_ratio >= 0.5 &&
         a.height_ratio <= 2)) {
@@ -58,6 +62,7 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
   o.visibility.edge_strip_px = 0;
   o.silhouette_seeds = false;
   o.colour.enabled = false;
+  o.shape.enabled = false;
   return o;
 }
 
@@ -176,7 +181,8 @@ std::vector<Sphere> depthTellableSeeds(const std::vector<Sphere>& seeds, const f
 fit::SphereFitResult spreadOver(fit::SphereFitResult refit, const Sphere& first) {
   Eigen::Vector4d d;
   d << refit.sphere.center - first.center, refit.sphere.radius - first.radius;
-  refit.covariance += d * d.transpose();
+  refit.model_spread = d * d.transpose();
+  refit.covariance += refit.model_spread;
   refit.setSigmasFromCovariance();
   return refit;
 }
@@ -306,6 +312,10 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
       if (refined.status == fit::SphereFitStatus::ok) r = spreadOver(std::move(refined), first_reading);
     }
   }
+  // The fruit's shape: the final ok fit refined to a spheroid about its axis, on the points it
+  // used (without those the colour pass set aside).
+  if (o.shape.enabled && r.status == fit::SphereFitStatus::ok)
+    r = fit::refineSpheroid(kept.empty() ? all : kept, r, o.fit, o.shape, &all_px, &check);
   f.status = fit::toFruitStatus(r.status);
   if (r.status == fit::SphereFitStatus::ok) {
     f.center_m = r.sphere.center;
@@ -314,6 +324,9 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     f.radius_sigma_m = r.radius_sigma_m;
     f.n_points = r.n_inliers;
     f.visible_fraction = visibleFraction(r.sphere, K, static_cast<size_t>(r.n_inliers) * pts.stride * pts.stride);
+    f.polar_ratio = r.polar_ratio;
+    f.polar_ratio_sigma = r.polar_ratio_sigma;
+    if (r.polar_ratio_sigma > 0) f.polar_axis = o.shape.axis_camera;
   }
   if (points_out) *points_out = std::move(pts);
   if (fit_out) *fit_out = std::move(r);

@@ -36,7 +36,9 @@ LocalizeOptions PipelineConfig::localizeOptions(const DepthNoise& noise) const {
   o.fit.max_radius_m = radius.max_m;
   o.fit.depth_noise = noise;
   o.align.enabled = align_boxes;
-  return real_frame_defences ? withRealFrameDefences(o) : withoutRealFrameDefences(o);
+  o = real_frame_defences ? withRealFrameDefences(o) : withoutRealFrameDefences(o);
+  o.shape.enabled = fruit_spheroid;
+  return o;
 }
 
 HarvestOptions PipelineConfig::harvestOptions(const DepthNoise& noise) const {

@@ -7,6 +7,7 @@
 #include "pomona/fit/baselines.hpp"
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/fit/sphere_fit.hpp"
+#include "pomona/fit/spheroid_fit.hpp"
 #include "pomona/localize.hpp"
 #include "scene_util.hpp"
 #include "test_util.hpp"
@@ -344,4 +345,157 @@ TEST(VisibilityCheck, OutlineSidesAreTheBoxSidesNoOccluderBorders) {
   // A side on the image's edge is cut by it, never an outline.
   const fit::VisibilityCheck at_edge(cloud, K, {0, box.y0, box.x1, box.y1}, 0.7, 0.065, outline);
   EXPECT_EQ(at_edge.outlineSides({c, r}) & 1u, 0u);
+}
+
+namespace {
+
+// Camera-facing surface points of a spheroid (equatorial radius a, polar ratio rho, unit axis
+// u) on the pixel grid of K, depth noise sigma(z) of the default model along the rays.
+std::vector<Eigen::Vector3d> spheroidCapPoints(const Eigen::Vector3d& c, double a, double rho, const Eigen::Vector3d& u,
+                                               unsigned seed, std::vector<Eigen::Vector2i>* px) {
+  const Intrinsics K = test::testIntrinsics(640, 480, 600);
+  const Box box = test::sphereBox(K, c, a);
+  const DepthNoise noise;
+  std::mt19937 g(seed);
+  std::normal_distribution<double> n(0, 1);
+  const double k = 1 / rho - 1;
+  auto S = [&](const Eigen::Vector3d& v) { return Eigen::Vector3d(v + k * v.dot(u) * u); };
+  std::vector<Eigen::Vector3d> pts;
+  for (int y = static_cast<int>(box.y0); y <= static_cast<int>(box.y1); ++y)
+    for (int x = static_cast<int>(box.x0); x <= static_cast<int>(box.x1); ++x) {
+      const Eigen::Vector3d v = K.ray({double(x), double(y)});  // z = 1
+      const double z = sphereDepth(S(v), S(c), a);                // the ray keeps its depth in the stretched frame
+      if (!std::isfinite(z)) continue;
+      pts.push_back(v * (z + noise.sigma(z) * n(g)));
+      px->emplace_back(x, y);
+    }
+  return pts;
+}
+
+fit::SphereFitResult fitThenSpheroid(const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector2i>& px,
+                                     fit::SphereFitResult* sphere_out = nullptr) {
+  const fit::SphereFitOptions fo;
+  fit::SpheroidFitOptions so;
+  so.enabled = true;
+  const fit::SphereFitResult sphere = fit::fitSphere(pts, fo, &px);
+  if (sphere_out) *sphere_out = sphere;
+  return fit::refineSpheroid(pts, sphere, fo, so, &px);
+}
+
+}  // namespace
+
+TEST(SpheroidFit, AnOblateCapReadsItsEquatorialRadiusAndShape) {
+  // An apple 85 % as tall as wide at 0.7 m: the sphere's radius reads short and its centre in
+  // front; the spheroid about the camera's up axis recovers both.
+  const Eigen::Vector3d c(0.05, -0.02, 0.7), up = -Eigen::Vector3d::UnitY();
+  std::vector<Eigen::Vector2i> px;
+  const auto pts = spheroidCapPoints(c, 0.04, 0.85, up, 3, &px);
+  fit::SphereFitResult sphere;
+  const fit::SphereFitResult s = fitThenSpheroid(pts, px, &sphere);
+  ASSERT_EQ(sphere.status, fit::SphereFitStatus::ok) << sphere.reason;
+  ASSERT_EQ(s.status, fit::SphereFitStatus::ok) << s.reason;
+  EXPECT_LT(sphere.sphere.radius, 0.04 - 0.0015);  // the sphere's short reading
+  EXPECT_NEAR(s.sphere.radius, 0.04, 0.0006);
+  EXPECT_NEAR(s.polar_ratio, 0.85, 0.03);
+  EXPECT_GT(s.polar_ratio_sigma, 0);
+  EXPECT_LT((s.sphere.center - c).norm(), 0.001);
+  EXPECT_LT((s.sphere.center - c).norm(), (sphere.sphere.center - c).norm());
+  EXPECT_GE(s.n_inliers, sphere.n_inliers);
+}
+
+TEST(SpheroidFit, SphereSigmasCoverTheTruthOnOblateCaps) {
+  // 3 sigma (centre per axis, equatorial radius) covers the truth on caps 0.85-0.95 flat, axes
+  // tilted up to 15 degrees from the camera's up (the refinement assumes none).
+  int covered = 0, total = 0;
+  for (unsigned seed = 0; seed < 16; ++seed) {
+    std::mt19937 g(100 + seed);
+    std::uniform_real_distribution<double> U(0, 1);
+    const double rho = 0.85 + 0.1 * U(g), tilt = 0.26 * U(g), az = 6.283 * U(g);
+    const Eigen::Vector3d u(std::sin(tilt) * std::cos(az), -std::cos(tilt), std::sin(tilt) * std::sin(az));
+    const Eigen::Vector3d c(-0.1 + 0.2 * U(g), -0.1 + 0.2 * U(g), 0.5 + 0.5 * U(g));
+    std::vector<Eigen::Vector2i> px;
+    const auto pts = spheroidCapPoints(c, 0.035 + 0.01 * U(g), rho, u, seed, &px);
+    const fit::SphereFitResult s = fitThenSpheroid(pts, px);
+    ASSERT_EQ(s.status, fit::SphereFitStatus::ok) << s.reason;
+    for (int k = 0; k < 3; ++k) covered += std::abs(s.sphere.center[k] - c[k]) <= 3 * s.center_sigma_m[k], ++total;
+  }
+  EXPECT_GE(covered, 0.9 * total) << covered << " of " << total;
+}
+
+TEST(SpheroidFit, ASphereStaysASphere) {
+  // Where the cap cannot reject a sphere (the polar ratio within 3 sigma of 1), the sphere fit
+  // comes back unchanged: its centre and radius vary less.
+  int unchanged = 0;
+  for (unsigned seed = 0; seed < 12; ++seed) {
+    std::vector<Eigen::Vector2i> px;
+    const auto pts = spheroidCapPoints({0.02, 0.03, 0.6 + 0.05 * seed}, 0.038, 1.0, -Eigen::Vector3d::UnitY(), seed, &px);
+    fit::SphereFitResult sphere;
+    const fit::SphereFitResult s = fitThenSpheroid(pts, px, &sphere);
+    ASSERT_EQ(s.status, fit::SphereFitStatus::ok);
+    if (s.polar_ratio == 1.0) {
+      ++unchanged;
+      EXPECT_EQ(s.sphere.center, sphere.sphere.center);
+      EXPECT_EQ(s.polar_ratio_sigma, 0);
+    } else {
+      EXPECT_NEAR(s.sphere.radius, 0.038, 0.002);  // a spheroid by chance: still near the truth
+    }
+  }
+  EXPECT_GE(unchanged, 11);  // measured 12 of 12
+}
+
+TEST(SpheroidFit, ACapHiddenOnOneSideOfTheEquatorKeepsTheSphere) {
+  // Only the lower part of an oblate fruit in view (a leaf over its top half): the profile
+  // towards one pole cannot tell the flattening from the centre's height, so the sphere stays.
+  const Eigen::Vector3d c(0.02, 0.0, 0.7), up = -Eigen::Vector3d::UnitY();
+  std::vector<Eigen::Vector2i> all_px, px;
+  const auto all = spheroidCapPoints(c, 0.04, 0.85, up, 5, &all_px);
+  std::vector<Eigen::Vector3d> pts;
+  for (size_t i = 0; i < all.size(); ++i)
+    if ((all[i] - c).dot(up) < 0.1 * 0.04) pts.push_back(all[i]), px.push_back(all_px[i]);
+  const fit::SphereFitResult sphere = fit::fitSphere(pts, {}, &px);
+  ASSERT_EQ(sphere.status, fit::SphereFitStatus::ok) << sphere.reason;
+  fit::SpheroidFitOptions so;
+  so.enabled = true;
+  const fit::SphereFitResult s = fit::refineSpheroid(pts, sphere, {}, so, &px);
+  EXPECT_EQ(s.polar_ratio, 1.0);
+  EXPECT_EQ(s.sphere.center, sphere.sphere.center);
+}
+
+TEST(SpheroidFit, OptionsAndInputsAreCheckedAndOtherFitsPassThrough) {
+  std::vector<Eigen::Vector2i> px;
+  const auto pts = spheroidCapPoints({0, 0, 0.7}, 0.04, 0.85, -Eigen::Vector3d::UnitY(), 1, &px);
+  const fit::SphereFitOptions fo;
+  const fit::SphereFitResult sphere = fit::fitSphere(pts, fo, &px);
+  ASSERT_EQ(sphere.status, fit::SphereFitStatus::ok);
+  fit::SpheroidFitOptions so;
+  so.enabled = true;
+  std::string why;
+  EXPECT_TRUE(so.IsValid(&why)) << why;
+  fit::SpheroidFitOptions bad = so;
+  bad.axis_camera = {0, 2, 0};  // not unit
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("axis_camera"), std::string::npos) << why;
+  EXPECT_NE(test::errorOf([&] { fit::refineSpheroid(pts, sphere, fo, bad); }).find("axis_camera"), std::string::npos);
+  bad = so, bad.min_polar_ratio = 1.2;
+  EXPECT_FALSE(bad.IsValid(&why));
+  bad = so, bad.prior_sigma = 0;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("prior_sigma"), std::string::npos) << why;
+  // Not ok, switched off, or a viewpoint-free fit: the fit comes back as it was.
+  const std::vector<Eigen::Vector2i> short_px(px.begin(), px.end() - 1);
+  EXPECT_NE(test::errorOf([&] { fit::refineSpheroid(pts, sphere, fo, so, &short_px); }).find("pixels"), std::string::npos);
+  fit::SphereFitResult failed = sphere;
+  failed.status = fit::SphereFitStatus::inconsistent;
+  EXPECT_EQ(fit::refineSpheroid(pts, failed, fo, so).sphere.center, sphere.sphere.center);
+  fit::SpheroidFitOptions off = so;
+  off.enabled = false;
+  EXPECT_EQ(fit::refineSpheroid(pts, sphere, fo, off).polar_ratio, 1.0);
+  fit::SphereFitOptions ortho = fo;
+  ortho.residual = fit::SphereResidual::kOrthogonal;
+  EXPECT_EQ(fit::refineSpheroid(pts, sphere, ortho, so).polar_ratio, 1.0);
+  EXPECT_NE(fit::refineSpheroid(pts, sphere, fo, so, &px).polar_ratio, 1.0);  // the same fit, refined
+  // Inlier indices that are not the points' are the caller's error.
+  fit::SphereFitResult stray = sphere;
+  stray.inliers.push_back(static_cast<int>(pts.size()));
+  EXPECT_NE(test::errorOf([&] { fit::refineSpheroid(pts, stray, fo, so); }).find("inlier"), std::string::npos);
 }

@@ -135,6 +135,37 @@ TEST(ResultsJson, RoundTripKeepsContractFields) {
   }
 }
 
+TEST(ResultsJson, ASpheroidsShapeRoundTripsAndABadOneIsNamed) {
+  // The opt-in spheroid's shape (fit/spheroid_fit.hpp) is written for the fruits it refined
+  // (polar ratio, its sigma and the height) and read back; a sphere carries none of it.
+  const std::string dir = test::scratch("json_shape");
+  io::FrameResult fr;
+  fr.camera.fx = 600, fr.camera.width = 640, fr.camera.height = 480;
+  Fruit flat;
+  flat.id = "a0";
+  flat.status = FruitStatus::ok;
+  flat.center_m = Eigen::Vector3d(0, 0, 0.8);
+  flat.radius_m = 0.04;
+  flat.polar_ratio = 0.9, flat.polar_ratio_sigma = 0.012;
+  Fruit round = flat;
+  round.id = "a1", round.polar_ratio = 1, round.polar_ratio_sigma = 0;
+  fr.fruits = {flat, round};
+  io::writeResultsJson(dir + "/r.json", {fr});
+  const std::string text = test::readBytes(dir + "/r.json");
+  const auto j = nlohmann::json::parse(text);
+  EXPECT_DOUBLE_EQ(j["frames"][0]["fruits"][0]["height_mm"].get<double>(), 72.0);
+  EXPECT_FALSE(j["frames"][0]["fruits"][1].contains("polar_ratio"));
+  const auto back = io::readResultsJson(dir + "/r.json");
+  EXPECT_DOUBLE_EQ(back[0].fruits[0].polar_ratio, 0.9);
+  EXPECT_DOUBLE_EQ(back[0].fruits[0].polar_ratio_sigma, 0.012);
+  EXPECT_DOUBLE_EQ(back[0].fruits[1].polar_ratio, 1.0);
+  std::string edited = text;
+  edited.replace(edited.find("\"polar_ratio\": 0.9"), 18, "\"polar_ratio\": -1.0");
+  test::writeBytes(dir + "/bad.json", edited);
+  const std::string why = test::errorOf([&] { io::readResultsJson(dir + "/bad.json"); });
+  EXPECT_NE(why.find("fruits[0].polar_ratio"), std::string::npos) << why;
+}
+
 TEST(ResultsJson, StreamedWriterWritesTheSameBytes) {
   // A batch streams its results frame by frame (ResultsJsonWriter); the file must be the one
   // writeResultsJson writes from all the frames at once, with and without a shard, empty too.

@@ -181,6 +181,34 @@ TEST(Localize, LeavesOfAnotherColourAgainstTheRimStayOutOfTheFit) {
   }
 }
 
+TEST(Localize, TheOptInSpheroidReadsAnOblateFruitsEquatorialDiameter) {
+  // Oblate fruit (height / width 0.85-1, stem up within 25 degrees): a sphere on the visible cap
+  // reads the diameter short (measured on these scenes: RealSense -2.2 mm, Kinect -2.3 mm); the
+  // spheroid about the camera's up axis, where the cap shows one at 3 sigma towards both poles,
+  // takes a third to a half of that away (-1.5, -1.3 mm; MAE 2.6 -> 2.1 and 1.9 mm: fruit near
+  // round and caps hidden on one side keep the sphere). Spheres stay spheres: on round fruit the
+  // error grows by at most a fifth (measured 0.77 -> 0.77 and 0.47 -> 0.47 mm).
+  const sim::Artefacts oblate = sim::artefactsByName("oblate"), round = sim::artefactsByName("none");
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    LocalizeOptions sphere;
+    sphere.fit.depth_noise = sensorPreset(camera).noise;
+    ASSERT_FALSE(sphere.shape.enabled);  // opt-in
+    LocalizeOptions spheroid = sphere;
+    spheroid.shape.enabled = true;
+    const Bias before = artefactScenes(camera, sphere, 6, oblate), now = artefactScenes(camera, spheroid, 6, oblate);
+    ASSERT_GE(now.n, 50) << camera;
+    EXPECT_LT(before.diam_bias, -0.0015) << camera;
+    EXPECT_LT(std::abs(now.diam_bias), 0.8 * std::abs(before.diam_bias)) << camera << ": " << now.diam_bias;
+    EXPECT_LT(now.diam_abs, 0.9 * before.diam_abs) << camera;
+    EXPECT_EQ(now.failed, before.failed) << camera;
+    const Bias round_before = artefactScenes(camera, sphere, 4, round), round_now = artefactScenes(camera, spheroid, 4, round);
+    EXPECT_LT(round_now.diam_abs, 1.2 * round_before.diam_abs) << camera;
+    std::printf("%s oblate: diameter bias %+.1f -> %+.1f mm, MAE %.1f -> %.1f mm; round MAE %.2f -> %.2f mm\n",
+                camera.c_str(), 1000 * before.diam_bias, 1000 * now.diam_bias, 1000 * before.diam_abs,
+                1000 * now.diam_abs, 1000 * round_before.diam_abs, 1000 * round_now.diam_abs);
+  }
+}
+
 TEST(Localize, SilhouetteSeedsFitFruitWhoseCapTheDepthBandsShrink) {
   // No-depth bands along every depth edge (leaf over fruit, fruit over sky) shrink a partly
   // hidden fruit's visible cap; the true sphere passes every check, but RANSAC's minimal
@@ -269,6 +297,18 @@ TEST(Localize, TheDefencesNeverTurnAFailureIntoAFitWhereTheDepthCannotTellAFruit
   EXPECT_GT(failures, 5);  // the scenes do hold failures to keep
   EXPECT_GT(kept, 0);  // fits not revisited come back the same
   EXPECT_GT(changed, 0);
+}
+
+TEST(PipelineConfig, TheFruitSpheroidIsOptInAndIndependentOfTheDefences) {
+  PipelineConfig c;
+  EXPECT_FALSE(c.fruit_spheroid);
+  EXPECT_FALSE(c.localizeOptions().shape.enabled);
+  EXPECT_FALSE(LocalizeOptions{}.shape.enabled);
+  c.fruit_spheroid = true;
+  EXPECT_TRUE(c.localizeOptions().shape.enabled);
+  c.real_frame_defences = false;  // the plain fit, with the spheroid asked for
+  EXPECT_TRUE(c.localizeOptions().shape.enabled);
+  EXPECT_EQ(c.localizeOptions().shape.axis_camera, -Eigen::Vector3d::UnitY());
 }
 
 TEST(PipelineConfig, RealFrameDefencesAreOnByDefaultAndCanBeTurnedOff) {

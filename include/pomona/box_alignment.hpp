@@ -44,6 +44,10 @@ struct BoxAlignmentOptions {
   bool IsValid(std::string* why) const;
 };
 
+// The image box of a fitted fruit: its sphere's (projectedBox), or a spheroid's (polar_ratio
+// != 1) from its extents across the image's x and y; empty without a centre.
+Box fruitImageBox(const Intrinsics& K, const Fruit& f);
+
 // From fruits fitted with boxes already aligned by `applied` (identity: as detected): the
 // residual alignment (median offset and size ratio over the usable fits), or identity with
 // n_fits = 0 when too few are usable.

@@ -11,6 +11,7 @@
 #include "pomona/cloud/lift.hpp"
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/fit/sphere_fit.hpp"
+#include "pomona/fit/spheroid_fit.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona {
@@ -27,6 +28,9 @@ struct LocalizeOptions {
   // Points whose colour is not the fruit's (a leaf against its rim) are kept out of the fit
   // where the colour image tells them apart (cloud/fruit_colour.hpp).
   cloud::FruitColourOptions colour;
+  // Opt-in: the final ok fit refined to a spheroid about the fruit's axis (fit/spheroid_fit.hpp),
+  // the radius reported the equatorial one (what a caliper measures) and Fruit::polar_ratio set.
+  fit::SpheroidFitOptions shape;
   // Boxes are moved and resized by box_alignment before lifting (identity by default; a
   // Pipeline carries the last frame's estimate). align: the per-frame estimate of the rest.
   BoxAlignment box_alignment;
@@ -56,7 +60,8 @@ std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o
 // (spheres grown into the canopy), which never makes a failure a fit; the seeds also join the
 // first pass where the depth noise is small enough to tell a fruit from a leaf (its inlier band
 // under half the seed's radius). The colour pass (colour) refits an ok fit without its points
-// of another colour than the fruit, before the second pass. With every artefact of the
+// of another colour than the fruit, before the second pass. The spheroid refinement (shape) is
+// opt-in and not one of them; withoutRealFrameDefences turns it off too. With every artefact of the
 // simulator they cut the diameter bias by three quarters; docs/benchmarks.md.
 // withRealFrameDefences sets them as the defaults do; withoutRealFrameDefences turns them off
 // (the fit of the ninth session and before).

@@ -132,6 +132,11 @@ struct Fruit {
   double radius_sigma_m = 0;
   double visible_fraction = 0;
   int n_points = 0;
+  // The fruit's shape (fit/spheroid_fit.hpp): polar / equatorial radius about its stem-calyx
+  // axis (1 = a sphere; radius_m is the equatorial radius), and its sigma (0 = not estimated).
+  double polar_ratio = 1;
+  double polar_ratio_sigma = 0;
+  Eigen::Vector3d polar_axis = -Eigen::Vector3d::UnitY();  // the axis of that shape (camera frame, unit)
   std::optional<Eigen::Vector3d> center_base_m;  // arm base frame, when a hand-eye result is given
   int cluster = -1;                              // -1 = noise / not clustered
   int pick_rank = -1;                            // -1 = not planned

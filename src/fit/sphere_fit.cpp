@@ -8,6 +8,7 @@
 #include <ceres/manifold.h>
 #include <Eigen/Dense>
 
+#include "fit/design_effect.hpp"
 #include "pomona/error.hpp"
 #include "util/rng.hpp"
 
@@ -226,6 +227,10 @@ class OutlineTerm : public ceres::SizedCostFunction<4, 4> {
 // The visible cap faces the camera: the centre lies beyond the surface points along their rays.
 bool facesCamera(const Sphere& s, const Eigen::Vector3d& p) { return (p - s.center).dot(p) < 0; }
 
+}  // namespace
+
+namespace detail {
+
 // Design effect of spatially correlated noise: variance of tile means of the whitened
 // residuals against what independent points would give (1 = independent). The largest over
 // three tile sizes is taken, since the sensor's correlation length is not known here.
@@ -268,7 +273,9 @@ double designEffect(const std::vector<double>& e, const std::vector<Eigen::Vecto
   return worst;
 }
 
-}  // namespace
+}  // namespace detail
+
+using detail::designEffect;
 
 namespace {
 
@@ -661,6 +668,7 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   }
   res.solver_iterations = static_cast<int>(summary.iterations.size());
   res.sphere = {{xc[0], xc[1], xc[2]}, xc[3]};
+  if (outline.active()) res.outline_sides = outline_sides, res.outline_weight = outline_weight;
   // Every usable point's residual at the polished sphere, once: the inliers, their whitened
   // residuals and the robust cost (what selectInliers and msac give) all come from it.
   std::vector<double> e;

@@ -121,6 +121,12 @@ json fruitJson(const Fruit& f) {
     j["diameter_mm"] = 2000.0 * f.radius_m;
     j["center_sigma_m"] = vec3(f.center_sigma_m);
     j["radius_sigma_m"] = f.radius_sigma_m;
+    if (f.polar_ratio_sigma > 0) {  // the spheroid refinement's shape (fit/spheroid_fit.hpp)
+      j["polar_ratio"] = f.polar_ratio;
+      j["polar_ratio_sigma"] = f.polar_ratio_sigma;
+      j["polar_axis"] = vec3(f.polar_axis);
+      j["height_mm"] = 2000.0 * f.radius_m * f.polar_ratio;
+    }
   }
   if (f.center_base_m) j["center_base_m"] = vec3(*f.center_base_m);
   // A fitted fruit carries every planning field (issue 13), so consumers never meet a missing
@@ -316,6 +322,14 @@ Fruit parseFruit(const Ctx& cf, const json& jf) {
   f.radius_m = optNumber(cf, jf, "radius_m", 0.0);
   f.radius_sigma_m = optNumber(cf, jf, "radius_sigma_m", 0.0);
   f.visible_fraction = optNumber(cf, jf, "visible_fraction", 0.0);
+  f.polar_ratio = optNumber(cf, jf, "polar_ratio", 1.0);
+  if (!(f.polar_ratio > 0 && f.polar_ratio <= 3)) Ctx{cf.file, cf.where + ".polar_ratio"}.fail("expected a number in (0, 3]");
+  f.polar_ratio_sigma = optNumber(cf, jf, "polar_ratio_sigma", 0.0);
+  if (!(f.polar_ratio_sigma >= 0)) Ctx{cf.file, cf.where + ".polar_ratio_sigma"}.fail("expected a number >= 0");
+  if (auto u = optVec3(cf, jf, "polar_axis")) {
+    if (!(std::abs(u->norm() - 1) < 1e-3)) Ctx{cf.file, cf.where + ".polar_axis"}.fail("expected a unit vector");
+    f.polar_axis = u->normalized();
+  }
   f.n_points = optInt(cf, jf, "n_points", 0, 0, kMaxInt);
   f.cluster = optInt(cf, jf, "cluster", -1, -1, kMaxInt);
   f.pick_rank = optInt(cf, jf, "pick_rank", -1, -1, kMaxInt);

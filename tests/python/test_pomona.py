@@ -25,10 +25,13 @@ def test_config_defaults_round_trip_and_errors(tmp_path):
     c.radius_max_m = 0.06
     assert c.align_boxes is True
     c.align_boxes = False
+    assert c.fruit_spheroid is False  # opt-in (fit/spheroid_fit.hpp)
+    c.fruit_spheroid = True
     path = str(tmp_path / "p.yaml")
     c.save(path)
     back = pomona.PipelineConfig.load(path)
     assert back.sensor == "azure-kinect" and back.radius_max_m == 0.06 and back.align_boxes is False
+    assert back.fruit_spheroid is True
     assert "gate_chi2" in back.dump()
     with pytest.raises(pomona.Error, match="unknown sensor"):
         c.sensor = "kinect"

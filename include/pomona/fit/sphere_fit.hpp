@@ -76,6 +76,9 @@ struct SphereFitResult {
   Eigen::Vector3d center_sigma_m = Eigen::Vector3d::Zero();
   double radius_sigma_m = 0;
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  // (cx, cy, cz, r), metres^2
+  // The share of covariance a caller added for error of the model (localize.cpp's refits: the
+  // spread between two readings); a refinement of this fit keeps it.
+  Eigen::Matrix4d model_spread = Eigen::Matrix4d::Zero();
   // center_sigma_m and radius_sigma_m from the covariance's diagonal, after it changed.
   void setSigmasFromCovariance() {
     center_sigma_m = covariance.diagonal().head<3>().cwiseSqrt();
@@ -88,6 +91,14 @@ struct SphereFitResult {
   std::vector<int> inliers;  // indices into the input points
   int solver_iterations = 0;
   double design_effect = 1;  // covariance inflation for correlated noise
+  // The check's outline term in the polish, when it had one: the box sides it held (bits as
+  // SphereHypothesisCheck::outlineSides) and its weight against the points (a design effect).
+  unsigned outline_sides = 0;
+  double outline_weight = 0;
+  // After refineSpheroid (fit/spheroid_fit.hpp): polar / equatorial radius of the fruit, whose
+  // equatorial radius sphere.radius then is; 1 and 0 for a sphere.
+  double polar_ratio = 1;
+  double polar_ratio_sigma = 0;
 };
 
 // Kasa algebraic fit: least squares on |p|^2 = 2 c.p + (r^2 - |c|^2). Fails on < 4 points or
