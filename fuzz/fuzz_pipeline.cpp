@@ -2,7 +2,8 @@
 // The bytes choose a small frame (size, intrinsics, depth per pixel, colour) and up to 16
 // boxes, absurd ones included (negative, huge, inverted, outside the image). Every fruit must
 // come back with a status; a planned one with finite numbers. The frame is localized twice: as
-// by default (the real-frame defences on) and with withoutRealFrameDefences (localize.hpp).
+// by default (the real-frame defences on) with the opt-in spheroid refinement appended (every
+// default stage runs before it), and with withoutRealFrameDefences (localize.hpp).
 #include <fuzzer/FuzzedDataProvider.h>
 
 #include <cmath>
@@ -58,7 +59,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, size_t size) {
   }
   try {
     const OrganizedCloud cloud = cloud::cloudFromDepth(depth, color, K);
-    std::vector<Fruit> fruits = localizeFruits(cloud, K, dets);
+    LocalizeOptions with_shape;
+    with_shape.shape.enabled = true;
+    std::vector<Fruit> fruits = localizeFruits(cloud, K, dets, with_shape);
     if (fruits.size() != dets.size()) __builtin_trap();
     planHarvest(cloud, K, fruits);
     // The same frame without the real-frame defences (the plain fit: no outline term, seeds,
@@ -69,6 +72,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, size_t size) {
       for (const auto& f : *set) {
         if (toString(f.status) == "?") __builtin_trap();  // a status the library can name
         if (f.center_m && (!f.center_m->allFinite() || !std::isfinite(f.radius_m))) __builtin_trap();
+        if (!(f.polar_ratio > 0 && std::isfinite(f.polar_ratio_sigma) && f.polar_axis.allFinite())) __builtin_trap();
       }
   } catch (const Error&) {
   }

@@ -224,6 +224,28 @@ TEST(Cli, AnalyzeFillsClustersAndPickOrder) {
     EXPECT_NE(j.find(key), std::string::npos) << key;
 }
 
+TEST(Cli, AnalyzeSpheroidIsOptInAndItsResultsReadBack) {
+  // --spheroid (fit/spheroid_fit.hpp): the same fruits, fitted; a spheroid's shape fields, where
+  // a fruit's points showed one, read back; without the flag no fruit carries them.
+  const std::string d415 = pomona::test::sourcePath("data/samples/d415_orchard");
+  const std::string dir = pomona::test::scratch("cli_spheroid");
+  const std::string args = "analyze " + d415 + " --detections " + d415 + "/detections.json";
+  const CliRun plain = cli(args + " --out " + dir + "/plain.json");
+  const CliRun shaped = cli(args + " --spheroid --out " + dir + "/shaped.json");
+  ASSERT_EQ(plain.code, 0) << plain.out;
+  ASSERT_EQ(shaped.code, 0) << shaped.out;
+  EXPECT_EQ(pomona::test::readBytes(dir + "/plain.json").find("polar_ratio"), std::string::npos);
+  const auto a = pomona::io::readResultsJson(dir + "/plain.json"), b = pomona::io::readResultsJson(dir + "/shaped.json");
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  ASSERT_EQ(a[0].fruits.size(), b[0].fruits.size());
+  for (size_t i = 0; i < a[0].fruits.size(); ++i) {
+    EXPECT_EQ(a[0].fruits[i].status, b[0].fruits[i].status) << i;
+    EXPECT_GT(b[0].fruits[i].polar_ratio, 0.59) << i;
+    EXPECT_LT(b[0].fruits[i].polar_ratio, 1.41) << i;
+  }
+}
+
 TEST(Cli, AnalyzeManyInputsKeepsGoingPastABadOneAndIsTheSameOnTwoJobs) {
   // Issue 11: many inputs in one call; a corrupt file in the middle becomes an error entry
   // naming it, the others complete, the exit code is non-zero; 1 and 2 jobs agree byte for byte.
