@@ -1,5 +1,5 @@
-// fit/: the sphere fitter (accuracy on caps, outliers, honest sigmas, every status) and the
-// papers' baselines on exact geometry.
+// fit/: the sphere fitter (accuracy on caps, outliers, honest sigmas, every status), its
+// spheroid refinement for oblate fruit and the papers' baselines on exact geometry.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -403,7 +403,7 @@ TEST(SpheroidFit, AnOblateCapReadsItsEquatorialRadiusAndShape) {
   EXPECT_GE(s.n_inliers, sphere.n_inliers);
 }
 
-TEST(SpheroidFit, SphereSigmasCoverTheTruthOnOblateCaps) {
+TEST(SpheroidFit, ItsSigmasCoverTheTruthOnTiltedOblateCaps) {
   // 3 sigma (centre per axis, equatorial radius) covers the truth on caps 0.85-0.95 flat, axes
   // tilted up to 15 degrees from the camera's up (the refinement assumes none).
   int covered = 0, total = 0;

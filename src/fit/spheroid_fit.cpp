@@ -47,7 +47,6 @@ struct AxisRay {
 // S(v): the front's depth z solves |z S(v) - S(c)|^2 = a^2, as the sphere's does. Returns the
 // depth residual p.z - z and, when J is given, its gradient in x (analytic, inlined: this runs
 // per point per solver step).
-
 [[gnu::always_inline]] inline double spheroidResidual(const AxisRay& ray, const Eigen::Vector3d& u, const double* x,
                                                      double* J) {
   const double k = 1.0 / x[4] - 1.0, dk_drho = -1.0 / (x[4] * x[4]), a = x[3];

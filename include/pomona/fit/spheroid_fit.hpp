@@ -7,10 +7,10 @@
 //
 // refineSpheroid takes an ok sphere fit on to a spheroid of revolution about a known axis (the
 // fruit's stem-calyx axis: up, when the camera is level): centre, equatorial radius a and polar
-// ratio rho = polar / equatorial radius, fitted by Ceres to the same depth residual along each
-// point's viewing ray, whitened by the same depth noise and Huber loss as the sphere (in
-// coordinates stretched by 1 / rho along the axis the spheroid is a sphere of radius a, and a
-// point's ray keeps its depth parameter there). A weak prior holds rho near 1 where the cap
+// ratio rho = polar / equatorial radius, fitted by Ceres' TinySolver to the same depth residual
+// along each point's viewing ray, whitened by the same depth noise and Huber loss as the sphere
+// (in coordinates stretched by 1 / rho along the axis the spheroid is a sphere of radius a, and
+// a point's ray keeps its depth parameter there), with the sphere fit's box outline term. A weak prior holds rho near 1 where the cap
 // cannot tell (a small or far fruit); the sphere fit's radius prior holds on a. The centre and
 // radius sigmas are the (c, a) block of the five-parameter covariance, so they carry what the
 // shape's freedom costs.
@@ -42,8 +42,10 @@ struct SpheroidFitOptions {
 // The sphere fit `sphere` (status ok, kAlongRay residuals, on these points) refined
 // to a spheroid: sphere.center and sphere.radius become the spheroid's centre and equatorial
 // radius, polar_ratio its shape, the covariance its (c, a) block, and the inliers those of the
-// spheroid. Where the refinement cannot be trusted (the solver failed, the shape or radius
-// left its bounds, too few points agree) the sphere fit comes back unchanged, polar_ratio 1.
+// spheroid. The sphere fit comes back unchanged (polar_ratio 1) where the points do not show a
+// spheroid (the ratio within min_evidence_sigmas of the prior's, or the cap hidden on one side
+// of the equator) or the refinement cannot be trusted (not finite, the shape or radius outside
+// its bounds, too few points agree).
 // pixels (optional, one per point): the design effect of correlated noise is measured on the
 // spheroid's own residuals (else the sphere fit's is used). check (optional): the image checks
 // the sphere fit ran, whose outline term (on the sides the fit recorded) joins the refinement.
