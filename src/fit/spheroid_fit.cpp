@@ -166,6 +166,50 @@ bool pseudoInverse(const Eigen::Matrix<double, 5, 5>& H, Eigen::Matrix<double, 5
   return true;
 }
 
+// The spheroid x's inliers among every usable point, by the sphere fit's threshold: their
+// indices, whitened residuals and pixels (when given), and the sum of squared residuals.
+struct SpheroidInliers {
+  std::vector<int> index;
+  std::vector<double> whitened;
+  std::vector<Eigen::Vector2i> pixels;
+  double sum_squares = 0;
+  int n_usable = 0;
+};
+
+SpheroidInliers spheroidInliers(const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector2i>* pixels,
+                                const SphereFitOptions& fo, const Eigen::Vector3d& u, const double* x) {
+  SpheroidInliers in;
+  const Eigen::Vector3d c(x[0], x[1], x[2]);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector3d& p = pts[i];
+    if (!p.allFinite() || !(p.z() > 0)) continue;
+    ++in.n_usable;
+    const double sigma = fo.depth_noise.sigma(p.z());
+    const double d = spheroidResidual(AxisRay(p, u), u, x, nullptr);
+    if (std::abs(d) < fo.inlier_sigmas * sigma + fo.inlier_floor_m && (p - c).dot(p) < 0) {
+      in.index.push_back(static_cast<int>(i));
+      in.whitened.push_back(d / sigma);
+      if (pixels) in.pixels.push_back((*pixels)[i]);
+      in.sum_squares += d * d;
+    }
+  }
+  return in;
+}
+
+// The flattening shows in the profile towards both poles; a cap hidden on one side of the
+// equator trades the shape against the centre along the axis (heavily hidden round fruit read
+// as spheroids, their centres 3-5 mm off, in bench_localize's clean tables). True when both
+// sides beyond half the radius a hold at least kMinPoleBalance as many inliers as the other.
+bool seenTowardsBothPoles(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& inliers,
+                          const Eigen::Vector3d& center, const Eigen::Vector3d& u, double a) {
+  int towards[2] = {0, 0};
+  for (int i : inliers) {
+    const double along = (pts[static_cast<size_t>(i)] - center).dot(u);
+    if (std::abs(along) > 0.5 * a) ++towards[along > 0];
+  }
+  return std::min(towards[0], towards[1]) >= kMinPoleBalance * std::max(towards[0], towards[1]);
+}
+
 double median(std::vector<double> v) {
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
@@ -256,42 +300,17 @@ SphereFitResult refineSpheroid(const std::vector<Eigen::Vector3d>& pts, const Sp
   res.sphere = {{x[0], x[1], x[2]}, x[3]};
   res.polar_ratio = x[4];
   res.solver_iterations += summary.iterations;
-  // The spheroid's inliers among every usable point, by the sphere fit's threshold.
-  res.inliers.clear();
-  std::vector<double> e;  // their whitened residuals
-  std::vector<Eigen::Vector2i> px;
-  double sq = 0;
-  int n_finite = 0;
-  for (size_t i = 0; i < pts.size(); ++i) {
-    const Eigen::Vector3d& p = pts[i];
-    if (!p.allFinite() || !(p.z() > 0)) continue;
-    ++n_finite;
-    const double sigma = fo.depth_noise.sigma(p.z());
-    const double d = spheroidResidual(AxisRay(p, o.axis_camera), o.axis_camera, x, nullptr);
-    if (std::abs(d) < fo.inlier_sigmas * sigma + fo.inlier_floor_m && (p - res.sphere.center).dot(p) < 0) {
-      res.inliers.push_back(static_cast<int>(i));
-      e.push_back(d / sigma);
-      if (pixels) px.push_back((*pixels)[i]);
-      sq += d * d;
-    }
-  }
+  const SpheroidInliers in = spheroidInliers(pts, pixels, fo, o.axis_camera, x);
+  res.inliers = in.index;
   res.n_inliers = static_cast<int>(res.inliers.size());
   if (res.n_inliers < fo.min_points) return sphere;
-  // The flattening shows in the profile towards both poles; a cap hidden on one side of the
-  // equator trades the shape against the centre along the axis (heavily hidden round fruit
-  // read as spheroids, their centres 3-5 mm off, in bench_localize's clean tables). Both sides
-  // beyond half the radius must hold at least a tenth as many inliers as the other.
-  int towards[2] = {0, 0};
-  for (int i : res.inliers) {
-    const double along = (pts[static_cast<size_t>(i)] - res.sphere.center).dot(o.axis_camera);
-    if (std::abs(along) > 0.5 * x[3]) ++towards[along > 0];
-  }
-  if (std::min(towards[0], towards[1]) < kMinPoleBalance * std::max(towards[0], towards[1])) return sphere;
-  res.inlier_ratio = static_cast<double>(res.n_inliers) / std::max(1, n_finite);
-  res.rms_residual_m = std::sqrt(sq / res.n_inliers);
+  if (!seenTowardsBothPoles(pts, res.inliers, res.sphere.center, o.axis_camera, x[3])) return sphere;
+  res.inlier_ratio = static_cast<double>(res.n_inliers) / std::max(1, in.n_usable);
+  res.rms_residual_m = std::sqrt(in.sum_squares / res.n_inliers);
+  std::vector<double> e = in.whitened;
   // The noise's correlation on the spheroid's own residuals (the sphere's, on an oblate fruit,
   // hold the model's misfit, which is correlated by nature); without pixels the sphere's.
-  res.design_effect = pixels ? detail::designEffect(e, px) : sphere.design_effect;
+  res.design_effect = pixels ? detail::designEffect(e, in.pixels) : sphere.design_effect;
   for (double& v : e) v = std::abs(v);
   const double scale = 1.4826 * median(e);
   const double variance_scale = scale * scale * res.design_effect;
