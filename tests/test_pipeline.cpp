@@ -186,8 +186,9 @@ TEST(Localize, TheOptInSpheroidReadsAnOblateFruitsEquatorialDiameter) {
   // reads the diameter short (measured on these scenes: RealSense -2.2 mm, Kinect -2.3 mm); the
   // spheroid about the camera's up axis, where the cap shows one at 3 sigma towards both poles,
   // takes a third to a half of that away (-1.5, -1.3 mm; MAE 2.6 -> 2.1 and 1.9 mm: fruit near
-  // round and caps hidden on one side keep the sphere). Spheres stay spheres: on round fruit the
-  // error grows by at most a fifth (measured 0.77 -> 0.77 and 0.47 -> 0.47 mm).
+  // round and caps hidden on one side keep the sphere; the sanitizer build, whose arithmetic
+  // takes other RANSAC paths: -2.0 -> -1.5 and -1.8 -> -0.9 mm). Spheres stay spheres: on round
+  // fruit the error grows by at most a fifth (measured 0.77 -> 0.77 and 0.47 -> 0.47 mm).
   const sim::Artefacts oblate = sim::artefactsByName("oblate"), round = sim::artefactsByName("none");
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
     LocalizeOptions sphere;
