@@ -60,12 +60,9 @@ Box fruitImageBox(const Intrinsics& K, const Fruit& f) {
   if (!f.center_m) return {};
   const Box round = projectedBox(K, {*f.center_m, f.radius_m});
   if (f.polar_ratio == 1.0) return round;
-  // A spheroid's half-extent across the image's x and y: its support along the camera's x and
-  // y axes, sqrt(a^2 (1 - u_k^2) + c^2 u_k^2) for equatorial radius a, polar c and axis u.
-  const Eigen::Vector3d& u = f.polar_axis;
-  const double a2 = f.radius_m * f.radius_m, c2 = a2 * f.polar_ratio * f.polar_ratio;
-  const Box across_x = projectedBox(K, {*f.center_m, std::sqrt(a2 * (1 - u.x() * u.x()) + c2 * u.x() * u.x())});
-  const Box across_y = projectedBox(K, {*f.center_m, std::sqrt(a2 * (1 - u.y() * u.y()) + c2 * u.y() * u.y())});
+  const Eigen::Vector2d half = spheroidHalfExtentsXY(f.radius_m, f.polar_ratio, f.polar_axis);
+  const Box across_x = projectedBox(K, {*f.center_m, half.x()});
+  const Box across_y = projectedBox(K, {*f.center_m, half.y()});
   return {across_x.x0, across_y.y0, across_x.x1, across_y.y1};
 }
 

@@ -6,6 +6,12 @@
 
 namespace pomona {
 
+Eigen::Vector2d spheroidHalfExtentsXY(double a, double rho, const Eigen::Vector3d& u) {
+  const double a2 = a * a, c2 = rho * rho * a2;
+  return {std::sqrt(a2 * (1 - u.x() * u.x()) + c2 * u.x() * u.x()),
+          std::sqrt(a2 * (1 - u.y() * u.y()) + c2 * u.y() * u.y())};
+}
+
 Box projectedBox(const Intrinsics& K, const Sphere& s) {
   // Tangent directions in one plane: the sphere projects to a disc of radius r centred at
   // (a, z); the tangent lines through the origin make angles atan2(a, z) -/+ asin(r / |(a, z)|).

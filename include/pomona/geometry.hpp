@@ -21,6 +21,12 @@ struct Sphere {
 // inside the sphere or it is behind the camera.
 Box projectedBox(const Intrinsics& K, const Sphere& sphere);
 
+// Half-extents along the camera's x and y of a spheroid of revolution (equatorial radius a,
+// polar radius rho a about the unit axis u, camera frame): its support along each,
+// sqrt(a^2 (1 - u_k^2) + (rho a)^2 u_k^2). The spheroid's image box is about that of the sphere
+// of the first radius across x and of the second across y (fit/spheroid_fit.hpp).
+Eigen::Vector2d spheroidHalfExtentsXY(double a, double rho, const Eigen::Vector3d& u);
+
 // Rotation vector (axis times angle, radians) of R; and its inverse, the rotation by |r|
 // radians about r (identity for r = 0).
 Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R);

@@ -8,7 +8,7 @@
 #include <ceres/manifold.h>
 #include <Eigen/Dense>
 
-#include "fit/design_effect.hpp"
+#include "fit/fit_statistics.hpp"
 #include "pomona/error.hpp"
 #include "util/rng.hpp"
 
@@ -390,10 +390,8 @@ class InlierResiduals : public ceres::CostFunction {
     const double w = 1.0 / P_.sigma[static_cast<size_t>(i)];
     double J[4];
     const double r = P_.residual(x, i, row ? J : nullptr) * w;
-    // Huber: rho(s) = s for |r| <= d, 2 d |r| - d^2 beyond; psi' = rho'(s) r / psi.
-    const double a = std::abs(r);
-    const double psi = a <= d_ ? r : std::copysign(std::sqrt(2 * d_ * a - d_ * d_), r);
-    const double dpsi = a <= d_ ? 1.0 : d_ / std::abs(psi);
+    double dpsi;
+    const double psi = detail::huberFolded(r, d_, &dpsi);
     if (row)
       for (int j = 0; j < 4; ++j) row[j] = dpsi * J[j] * w;
     return psi;
@@ -572,25 +570,14 @@ Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, const Spher
 bool addCovariance(const FitProblem& P, const Eigen::Matrix4d& information, size_t n_used, const std::vector<double>& e,
                    const std::vector<Eigen::Vector2i>* pixels, SphereFitResult& res) {
   const SphereFitOptions& o = P.o;
-  // The pseudo-inverse of J^T J, dropping eigenvalues below 1e-14 of the largest: what
-  // ceres::Covariance gives with DENSE_SVD and null_space_rank -1 (its default
-  // min_reciprocal_condition_number), at a fraction of its set-up cost for 4 parameters.
-  if (!information.allFinite()) return false;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(information);
-  if (eig.info() != Eigen::Success) return false;
-  const Eigen::Vector4d lambda = eig.eigenvalues();  // ascending
-  if (!(lambda[3] > 0)) return false;
-  Eigen::Matrix4d C = Eigen::Matrix4d::Zero();
-  for (int k = 0; k < 4; ++k)
-    if (lambda[k] >= 1e-14 * lambda[3])
-      C += eig.eigenvectors().col(k) * eig.eigenvectors().col(k).transpose() / lambda[k];
+  Eigen::Matrix4d C;
+  if (!detail::pseudoInverse(information, &C)) return false;
   // Residual scale: robust (MAD) spread of the whitened residuals, since the noise model may
   // not match this sensor; then the design effect of spatially correlated noise, and the
   // ratio of solver points to inliers (Ceres saw a strided subset).
   std::vector<double> a(e.size());
   for (size_t k = 0; k < e.size(); ++k) a[k] = std::abs(e[k]);
-  std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
-  const double scale = 1.4826 * a[a.size() / 2];
+  const double scale = detail::madScale(std::move(a));
   if (pixels && pixels->size() == P.pts.size()) {
     std::vector<Eigen::Vector2i> px;
     for (int i : res.inliers) px.push_back((*pixels)[static_cast<size_t>(i)]);

@@ -6,7 +6,7 @@
 #include <ceres/tiny_solver.h>
 #include <Eigen/Dense>
 
-#include "fit/design_effect.hpp"
+#include "fit/fit_statistics.hpp"
 #include "pomona/error.hpp"
 
 namespace pomona::fit {
@@ -87,17 +87,15 @@ struct AxisRay {
 
 // The sphere fit's outline term (SphereHypothesisCheck::outlineResiduals) on the sides it held,
 // for the spheroid's image: each side judged for the sphere whose radius is the spheroid's
-// half-extent across that side (its support along the camera's x for left and right, along y
-// for top and bottom: sqrt(a^2 (1 - u_k^2) + c^2 u_k^2)), weighted, into r[0..3].
+// half-extent across that side (spheroidHalfExtentsXY: along the camera's x for left and right,
+// along y for top and bottom), weighted, into r[0..3].
 void spheroidOutline(const SphereHypothesisCheck& check, unsigned sides, const Eigen::Vector3d& u, double w,
                      const double* x, double* r) {
   const Eigen::Vector3d c(x[0], x[1], x[2]);
-  const double a2 = x[3] * x[3], c2 = x[4] * x[4] * a2;
-  const double rx = std::sqrt(a2 * (1 - u.x() * u.x()) + c2 * u.x() * u.x());
-  const double ry = std::sqrt(a2 * (1 - u.y() * u.y()) + c2 * u.y() * u.y());
+  const Eigen::Vector2d half = spheroidHalfExtentsXY(x[3], x[4], u);
   double across_x[4], across_y[4];
-  check.outlineResiduals({c, rx}, sides & 0x5u, across_x);  // left, right
-  check.outlineResiduals({c, ry}, sides & 0xAu, across_y);  // top, bottom
+  check.outlineResiduals({c, half.x()}, sides & 0x5u, across_x);  // left, right
+  check.outlineResiduals({c, half.y()}, sides & 0xAu, across_y);  // top, bottom
   for (int k = 0; k < 4; ++k) r[k] = w * (k % 2 ? across_y[k] : across_x[k]);
 }
 
@@ -125,13 +123,11 @@ struct SpheroidProblem {
     const int n = NumResiduals(), np = static_cast<int>(p.size());
     for (int i = 0; i < np; ++i) {
       double g[5];
-      const double e = spheroidResidual(p[static_cast<size_t>(i)], u, x, J ? g : nullptr) * w[static_cast<size_t>(i)];
-      const double a = std::abs(e);
-      r[i] = a <= huber ? e : std::copysign(std::sqrt(2 * huber * a - huber * huber), e);
-      if (J) {
-        const double dpsi = (a <= huber ? 1.0 : huber / std::abs(r[i])) * w[static_cast<size_t>(i)];
-        for (int j = 0; j < 5; ++j) J[j * n + i] = dpsi * g[j];
-      }
+      const double wi = w[static_cast<size_t>(i)];
+      double dpsi;
+      r[i] = detail::huberFolded(spheroidResidual(p[static_cast<size_t>(i)], u, x, J ? g : nullptr) * wi, huber, &dpsi);
+      if (J)
+        for (int j = 0; j < 5; ++j) J[j * n + i] = dpsi * wi * g[j];
     }
     r[np] = (x[3] - r0) * w_r;
     r[np + 1] = (x[4] - rho0) * w_rho;
@@ -151,20 +147,6 @@ struct SpheroidProblem {
     return true;
   }
 };
-
-// Moore-Penrose pseudo-inverse of a symmetric information matrix (eigenvalues below 1e-14 of
-// the largest dropped, as the sphere fit's covariance does); false when it is not usable.
-bool pseudoInverse(const Eigen::Matrix<double, 5, 5>& H, Eigen::Matrix<double, 5, 5>* C) {
-  if (!H.allFinite()) return false;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 5, 5>> eig(H);
-  if (eig.info() != Eigen::Success) return false;
-  const auto lambda = eig.eigenvalues();
-  if (!(lambda[4] > 0)) return false;
-  C->setZero();
-  for (int k = 0; k < 5; ++k)
-    if (lambda[k] >= 1e-14 * lambda[4]) *C += eig.eigenvectors().col(k) * eig.eigenvectors().col(k).transpose() / lambda[k];
-  return true;
-}
 
 // The spheroid x's inliers among every usable point, by the sphere fit's threshold: their
 // indices, whitened residuals and pixels (when given), and the sum of squared residuals.
@@ -210,11 +192,6 @@ bool seenTowardsBothPoles(const std::vector<Eigen::Vector3d>& pts, const std::ve
   return std::min(towards[0], towards[1]) >= kMinPoleBalance * std::max(towards[0], towards[1]);
 }
 
-double median(std::vector<double> v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
 
 }  // namespace
 
@@ -276,7 +253,7 @@ SphereFitResult refineSpheroid(const std::vector<Eigen::Vector3d>& pts, const Sp
   if (!problem(x, r.data(), J.data())) return sphere;
   const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 5>> Jm(J.data(), n_res, 5);
   Eigen::Matrix<double, 5, 5> C;
-  if (!pseudoInverse(Jm.transpose() * Jm, &C)) return sphere;
+  if (!detail::pseudoInverse<5>(Jm.transpose() * Jm, &C)) return sphere;
   const double floor_sigma = fo.common_error_fraction * fo.depth_noise.sigma(std::max(x[2], 0.0));
   // The floor holds for the polar radius c = rho a too: error common to the fruit's points
   // (floor_sigma on c) moves the ratio by floor_sigma / a.
@@ -293,7 +270,7 @@ SphereFitResult refineSpheroid(const std::vector<Eigen::Vector3d>& pts, const Sp
     const double psi = std::abs(r[k]), h = problem.huber;
     used_abs[k] = psi <= h ? psi : (psi * psi + h * h) / (2 * h);
   }
-  const double used_scale = 1.4826 * median(used_abs);
+  const double used_scale = detail::madScale(std::move(used_abs));
   if (shape_offset < o.min_evidence_sigmas * rhoSigma(used_scale * used_scale)) return sphere;
 
   SphereFitResult res = sphere;
@@ -312,7 +289,7 @@ SphereFitResult refineSpheroid(const std::vector<Eigen::Vector3d>& pts, const Sp
   // hold the model's misfit, which is correlated by nature); without pixels the sphere's.
   res.design_effect = pixels ? detail::designEffect(e, in.pixels) : sphere.design_effect;
   for (double& v : e) v = std::abs(v);
-  const double scale = 1.4826 * median(e);
+  const double scale = detail::madScale(std::move(e));
   const double variance_scale = scale * scale * res.design_effect;
   res.polar_ratio_sigma = rhoSigma(variance_scale);
   if (shape_offset < o.min_evidence_sigmas * res.polar_ratio_sigma) return sphere;
