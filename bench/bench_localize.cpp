@@ -3,7 +3,7 @@
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
-//                  [--ablate outline|seeds|no-depth-sides|colour] [--spheroid] [--artefact NAME[+NAME...]]...
+//                  [--ablate outline|seeds|no-depth-sides|colour|drifted] [--spheroid] [--artefact NAME[+NAME...]]...
 //
 // A second part renders the real-sensor artefacts of issue 12 (sim::Artefacts) one at a time
 // and all together, RealSense and Kinect, 0.4-1.2 m, up to 60 % leaf cover, with two Pomona
@@ -109,7 +109,8 @@ std::string g_ablate;                  // --ablate: one of the defences off (dia
 bool g_spheroid = false;               // --spheroid: LocalizeOptions::shape on
 
 // The Pomona options of every row: the defaults (issue 12's defences on), without them
-// (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour);
+// (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour |
+// drifted: the colour pass on ok fits only);
 // --spheroid adds the opt-in spheroid refinement.
 void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_no_defences) {
@@ -120,6 +121,7 @@ void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_ablate == "outline") lo->visibility.edge_strip_px = 0;
   if (g_ablate == "seeds") lo->silhouette_seeds = false;
   if (g_ablate == "colour") lo->colour.enabled = false;
+  if (g_ablate == "drifted") lo->colour.refit_drifted = false;
   lo->shape.enabled = g_spheroid;
   if (g_ablate == "no-depth-sides") lo->visibility.band_search_px = 0, lo->visibility.no_depth_is_open = false;
 }
@@ -182,12 +184,13 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
           const Box true_px = projectedBox(K, {t.center_m, t.radius_m});
           std::fprintf(stderr,
                        "%s seed %llu %s z %.2f occ %.2f r %.1f %s dr %.1f err %.1f %.1f %.1f box %.1f %.1f fit %.1f "
-                       "%.1f truth %.1f %.1f var %d\n",
+                       "%.1f truth %.1f %.1f var %d sig %.1f %.1f %.1f\n",
                        cam_name.c_str(), static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(),
                        1 - t.visible_fraction, 1e3 * t.radius_m, toString(f.status).c_str(),
                        1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z(), dets[i].box_px.width(),
                        dets[i].box_px.height(), fit_px.width(), fit_px.height(), true_px.width(), true_px.height(),
-                       static_cast<int>(t.variety));
+                       static_cast<int>(t.variety), 1e3 * f.center_sigma_m.x(), 1e3 * f.center_sigma_m.y(),
+                       1e3 * f.center_sigma_m.z());
         }
       }
       ++m;
@@ -265,8 +268,8 @@ int main(int argc, char** argv) {
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
   app.add_flag("--no-defences", g_no_defences,
                "Every Pomona row without issue 12's real-frame defences (withoutRealFrameDefences: the plain fit)");
-  app.add_option("--ablate", g_ablate, "One of the defences off (outline, seeds, no-depth-sides, colour)")
-      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour"}));
+  app.add_option("--ablate", g_ablate, "One of the defences off (outline, seeds, no-depth-sides, colour, drifted)")
+      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact", g_artefacts,
                  "Artefact rows for these names only (default: none, each, all; a+b = both together)")

@@ -158,19 +158,21 @@ std::vector<Sphere> silhouetteSeeds(const Intrinsics& K, const Box& box, const s
   return seeds;
 }
 
-// The silhouette seeds that may join pass 1, where a failure may become a fit: those whose
-// front lies where the fit's inlier band (inlier_sigmas sigma(z) + floor) is under half the
-// seed's radius. There the depth's relief over the visible cap still tells a fruit from a leaf
-// in front of it; in wider bands (passive stereo beyond about 1.2 m: ZED 2 at 1.8 m, 57 mm) a
+// depthCanTell: whether a sphere's front lies where the fit's inlier band (inlier_sigmas
+// sigma(z) + floor) is under half its radius. depthTellableSeeds: the silhouette seeds that may
+// join pass 1, where a failure may become a fit: those the depth can tell. There the depth's
+// relief over the visible cap still tells a fruit from a leaf in front of it; in wider bands (passive stereo beyond about 1.2 m: ZED 2 at 1.8 m, 57 mm) a
 // sphere sized to the box passes the checks on whatever surface the window holds, and seeded
 // rescues of far, hidden fruit there were 45 mm off (median, docs/benchmarks.md).
+bool depthCanTell(const Sphere& s, const fit::SphereFitOptions& fo) {
+  const double front = s.center.norm() - s.radius;
+  return fo.inlier_sigmas * fo.depth_noise.sigma(front) + fo.inlier_floor_m < kSeedBandShare * s.radius;
+}
+
 std::vector<Sphere> depthTellableSeeds(const std::vector<Sphere>& seeds, const fit::SphereFitOptions& fo) {
   std::vector<Sphere> kept;
-  for (const Sphere& s : seeds) {
-    const double front = s.center.norm() - s.radius;
-    if (fo.inlier_sigmas * fo.depth_noise.sigma(front) + fo.inlier_floor_m < kSeedBandShare * s.radius)
-      kept.push_back(s);
-  }
+  for (const Sphere& s : seeds)
+    if (depthCanTell(s, fo)) kept.push_back(s);
   return kept;
 }
 
@@ -199,8 +201,9 @@ struct LiftedPoints {
 // the box; leaves against the rim, which a sphere grown past the fruit absorbs, are a minority
 // there), the window is fitted again without them, from the fit itself and the seeds. Returns
 // that fit where it is ok, with *kept the points it used (the others NaN); else nothing, and
-// *kept untouched. Like pass 2 it never makes a failure a fit: a fruit mostly hidden, whose box
-// centre shows a leaf, would be fitted to whatever the colour left.
+// *kept untouched. The fit it revisits is ok or has drifted (localizeFruit); it never makes
+// any other failure a fit: a fruit mostly hidden, whose box centre shows a leaf, would be
+// fitted to whatever the colour left.
 std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedCloud& cloud, const Box& box,
                                                              const LiftedPoints& lifted, const fit::SphereFitResult& r,
                                                              const std::vector<Sphere>& seeds,
@@ -284,10 +287,21 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   }
   const Sphere first_reading = r.sphere;  // pass 1's, which every refit's spread is measured from
   std::vector<Eigen::Vector3d> kept;      // all, the points of another colour NaN (empty: none set aside)
-  if (o.colour.enabled && r.status == fit::SphereFitStatus::ok) {
+  // A drifted fit: RANSAC's sphere passed the checks, its refinement left them, grown into the
+  // canopy pressed against the fruit by the points it took from it (issue 12: 15 of the 17
+  // RealSense failures with every artefact, 0.4-1.2 m, where the true sphere passes the checks).
+  // The colour pass may tell those points apart; its refit is kept only where the depth can
+  // tell a fruit from a leaf (depthCanTell: far passive stereo's refits were 20-33 mm off).
+  const bool drifted =
+      o.colour.refit_drifted && r.status == fit::SphereFitStatus::inconsistent && r.hypothesis_admitted;
+  if (o.colour.enabled && (r.status == fit::SphereFitStatus::ok || drifted)) {
     const LiftedPoints lifted{all, all_px, window_idx[chosen]};
-    if (auto recoloured = refitWithoutOtherColours(cloud, aligned.box_px, lifted, r, chosen_seeds, plain, o, &kept))
+    std::vector<Eigen::Vector3d> without;
+    auto recoloured = refitWithoutOtherColours(cloud, aligned.box_px, lifted, r, chosen_seeds, plain, o, &without);
+    if (recoloured && (!drifted || depthCanTell(recoloured->sphere, o.fit))) {
       r = spreadOver(std::move(*recoloured), first_reading);
+      kept = std::move(without);
+    }
   }
   // Pass 2, the defences (withRealFrameDefences): a fit (pass 1's, or the colour pass's) whose
   // image overshoots a box side that is the fruit's outline, or that the no-depth sides refute,

@@ -149,6 +149,38 @@ TEST(SphereFit, StatusPaths) {
   EXPECT_EQ(fit::toString(fit::SphereFitStatus::not_converged), "not_converged");
 }
 
+namespace {
+// Admits spheres of at least min_radius only (a stand-in for image checks that a refinement
+// can leave).
+struct AtLeast : fit::SphereHypothesisCheck {
+  explicit AtLeast(double r) : min_radius(r) {}
+  bool admits(const Sphere& s) const override { return s.radius >= min_radius; }
+  double min_radius;
+};
+}  // namespace
+
+TEST(SphereFit, AnInconsistentFitSaysWhetherAHypothesisPassedTheChecks) {
+  // localizeFruit's colour pass revisits a drifted fit: one whose hypothesis the checks admitted
+  // and whose refinement left them. A check that admits nothing gives no hypothesis at all.
+  const Eigen::Vector3d c(0, 0, 0.8);
+  std::vector<Eigen::Vector2i> px;
+  const auto pts = capPoints(c, 0.04, 0.001, 9, 1.0, &px);
+  const AtLeast any(0.0), none(1.0), larger(0.046);
+  const auto ok = fit::fitSphere(pts, {}, &px, &any);
+  ASSERT_EQ(ok.status, fit::SphereFitStatus::ok) << ok.reason;
+  EXPECT_TRUE(ok.hypothesis_admitted);
+  const auto nothing = fit::fitSphere(pts, {}, &px, &none);
+  EXPECT_EQ(nothing.status, fit::SphereFitStatus::inconsistent);
+  EXPECT_FALSE(nothing.hypothesis_admitted);
+  // A seed of 50 mm passes, the points pull the refinement to 40 mm, which does not.
+  const std::vector<Sphere> seeds = {{c + Eigen::Vector3d(0, 0, 0.01), 0.05}};
+  const auto drifted = fit::fitSphere(pts, {}, &px, &larger, nullptr, &seeds);
+  EXPECT_EQ(drifted.status, fit::SphereFitStatus::inconsistent) << drifted.reason;
+  EXPECT_TRUE(drifted.hypothesis_admitted);
+  EXPECT_NEAR(drifted.sphere.radius, 0.04, 0.002);  // the refined sphere is kept for the caller
+  EXPECT_NE(drifted.reason.find("refined sphere"), std::string::npos) << drifted.reason;
+}
+
 TEST(SphereFit, DeterministicForTheSameSeed) {
   auto pts = capPoints({0.01, 0, 0.9}, 0.04, 0.003, 8);
   const auto a = fit::fitSphere(pts), b = fit::fitSphere(pts);

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <fstream>
 #include <random>
 #include <thread>
@@ -88,9 +89,11 @@ struct Bias {
 
 // Every real-frame artefact of issue 12 at once (sim::realWorldArtefacts), each frame's truth
 // boxes through localizeFruits (per-frame alignment included), scored on fruit 0.4-1.2 m away
-// and up to 60 % hidden, as bench_localize's artefact rows.
+// and up to 60 % hidden, as bench_localize's artefact rows. centre_errors (optional): each
+// scored fruit's centre error in metres, in order, NaN where it failed.
 Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int scenes,
-                    const sim::Artefacts& artefacts = sim::realWorldArtefacts()) {
+                    const sim::Artefacts& artefacts = sim::realWorldArtefacts(),
+                    std::vector<double>* centre_errors = nullptr) {
   const sim::CameraModel cam = sim::cameraModel(camera);
   Bias b;
   for (int k = 0; k < scenes; ++k) {
@@ -114,6 +117,9 @@ Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int sc
     const std::vector<Fruit> fruits = localizeFruits(*r.frame.cloud, r.frame.intrinsics, dets, lo);
     for (size_t i = 0; i < dets.size(); ++i) {
       if (!scored[i]) continue;
+      if (centre_errors)
+        centre_errors->push_back(fruits[i].center_m ? (*fruits[i].center_m - scored[i]->center_m).norm()
+                                                    : std::numeric_limits<double>::quiet_NaN());
       if (!fruits[i].center_m) {
         ++b.failed;
         continue;
@@ -161,8 +167,9 @@ TEST(Localize, LeavesOfAnotherColourAgainstTheRimStayOutOfTheFit) {
   // absorbs them. Their colour differs from the fruit's; the colour pass refits without them
   // (cloud/fruit_colour.hpp). Against the same defaults with the colour off, the diameter bias
   // falls by a third or more (measured on these scenes: RealSense +6.5 -> +1.3 mm, Kinect +4.4
-  // -> +1.5 mm), the absolute error by a fifth or more (7.0 -> 2.5, 4.9 -> 2.3 mm). The colour pass never makes a failure a fit nor a fit
-  // a failure; a fruit or two may change status through the frame's box alignment, which
+  // -> +1.5 mm), the absolute error by a fifth or more (7.0 -> 2.5, 4.9 -> 2.3 mm). The colour
+  // pass never makes a fit a failure, and a failure a fit only where the fit had drifted (the
+  // next test); a fruit or two may change status through the frame's box alignment, which
   // re-estimates from the changed fits.
   const sim::Artefacts art = sim::artefactsByNames({"canopy", "loose_boxes", "silhouette_bands"});
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
@@ -178,6 +185,38 @@ TEST(Localize, LeavesOfAnotherColourAgainstTheRimStayOutOfTheFit) {
     std::printf("%s: diameter bias %+.1f -> %+.1f mm, MAE %.1f -> %.1f mm, failures %d -> %d of %d\n", camera.c_str(),
                 1000 * before.diam_bias, 1000 * now.diam_bias, 1000 * before.diam_abs, 1000 * now.diam_abs,
                 before.failed, now.failed, now.n + now.failed);
+  }
+}
+
+TEST(Localize, TheColourPassMendsAFitThatDriftedIntoTheCanopy) {
+  // Every artefact at once: RANSAC's sphere passes the image checks, but its refinement takes
+  // the points of the canopy pressed against the fruit and grows out of them ("inconsistent",
+  // fit::SphereFitResult::hypothesis_admitted). The colour pass refits such a drifted fit
+  // without the points of another colour where the depth can tell a fruit from a leaf. Against
+  // the colour pass on ok fits only (measured on these scenes, bench_localize's `all` rows:
+  // failures 17 -> 14 RealSense, 23 -> 19 Kinect), failures fall and every fruit it mends lies
+  // within 12 mm of the truth (measured 1.6-8.6 mm), at no larger diameter error.
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    LocalizeOptions ok_only = lo;
+    ok_only.colour.refit_drifted = false;
+    std::vector<double> now_err, before_err;
+    const Bias now = artefactScenes(camera, lo, 12, sim::realWorldArtefacts(), &now_err);
+    const Bias before = artefactScenes(camera, ok_only, 12, sim::realWorldArtefacts(), &before_err);
+    ASSERT_EQ(now_err.size(), before_err.size());
+    EXPECT_LT(now.failed, before.failed) << camera;
+    int mended = 0;
+    for (size_t k = 0; k < now_err.size(); ++k) {
+      if (!(std::isnan(before_err[k]) && !std::isnan(now_err[k]))) continue;
+      ++mended;
+      EXPECT_LT(now_err[k], 0.012) << camera << " fruit " << k;
+      std::printf("%s: fruit %zu mended, %.1f mm off\n", camera.c_str(), k, 1000 * now_err[k]);
+    }
+    EXPECT_GE(mended, 2) << camera;
+    EXPECT_LT(now.diam_abs, 1.1 * before.diam_abs) << camera;
+    std::printf("%s: failures %d -> %d, diameter MAE %.1f -> %.1f mm\n", camera.c_str(), before.failed, now.failed,
+                1000 * before.diam_abs, 1000 * now.diam_abs);
   }
 }
 

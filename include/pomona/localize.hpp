@@ -60,7 +60,9 @@ std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o
 // (spheres grown into the canopy), which never makes a failure a fit; the seeds also join the
 // first pass where the depth noise is small enough to tell a fruit from a leaf (its inlier band
 // under half the seed's radius). The colour pass (colour) refits an ok fit without its points
-// of another colour than the fruit, before the second pass. The spheroid refinement (shape) is
+// of another colour than the fruit, before the second pass; also a fit that drifted (its
+// hypothesis passed the checks, its refinement grew out of them), kept where the depth can tell
+// a fruit from a leaf. The spheroid refinement (shape) is
 // opt-in and not one of them; withoutRealFrameDefences turns it off too. With every artefact of the
 // simulator they cut the diameter bias by three quarters; docs/benchmarks.md.
 // withRealFrameDefences sets them as the defaults do; withoutRealFrameDefences turns them off

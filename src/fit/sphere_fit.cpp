@@ -734,6 +734,7 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereF
   // inliers; the weight of the image's outline term against them (correlated depth is worth fewer points).
   double outline_weight = 1;
   if (!hypothesis(P, check, sample_from, seeds, pixels, res, &best, &inliers, &outline_weight)) return res;
+  res.hypothesis_admitted = true;
   unsigned outline_sides = 0;
   const Eigen::Vector4d x = robustRefit(P, best, check, outline_weight, inliers, &outline_sides);
   if (static_cast<int>(inliers.size()) < o.min_points) {

@@ -45,6 +45,10 @@ struct FruitColourOptions {
   // share of its fit's inliers: a few points of another colour barely move a fit (a highlight,
   // a neighbour's edge), and each refit costs as much as the fit.
   double min_refit_share = 0.05;
+  // localizeFruit also revisits a drifted fit (fit::SphereFitResult::hypothesis_admitted: an
+  // admitted hypothesis whose refinement grew out of the image checks, by the canopy's points it
+  // took), where the depth can tell a fruit from a leaf; false: ok fits only (diagnosis).
+  bool refit_drifted = true;
   bool IsValid(std::string* why) const;
 };
 

@@ -90,6 +90,9 @@ struct SphereFitResult {
   int n_points = 0, n_inliers = 0;
   std::vector<int> inliers;  // indices into the input points
   int solver_iterations = 0;
+  // A hypothesis passed the image checks (RANSAC's or a seed): an inconsistent status then
+  // means the refinement drifted out of what the checks admit, not that nothing fits.
+  bool hypothesis_admitted = false;
   double design_effect = 1;  // covariance inflation for correlated noise
   // The check's outline term in the polish, when it had one: the box sides it held (bits as
   // SphereHypothesisCheck::outlineSides) and its weight against the points (a design effect).
