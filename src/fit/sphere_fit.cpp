@@ -6,6 +6,7 @@
 
 #include <ceres/ceres.h>
 #include <ceres/manifold.h>
+#include <ceres/tiny_solver.h>
 #include <Eigen/Dense>
 
 #include "fit/fit_statistics.hpp"
@@ -362,6 +363,16 @@ class InlierResiduals : public ceres::CostFunction {
       residual[k] = evaluateOne(k, x[0], want_j ? jacobian[0] + 4 * k : nullptr);
     return true;
   }
+  // The residuals at x into r and, when J is given, their Jacobian column-major into J with
+  // leading dimension ld (TinySolver's layout, the residuals first of a longer problem).
+  void evaluateColumns(const double* x, double* r, double* J, int ld) const {
+    double row[4];
+    for (size_t k = 0; k < used_.size(); ++k) {
+      r[k] = evaluateOne(k, x, J ? row : nullptr);
+      if (J)
+        for (int j = 0; j < 4; ++j) J[static_cast<size_t>(j) * ld + k] = row[j];
+    }
+  }
   // J^T psi at x: the gradient of the cost (half the sum of the psi squared).
   Eigen::Vector4d gradient(const double* x) const {
     Eigen::Vector4d g = Eigen::Vector4d::Zero();
@@ -400,6 +411,41 @@ class InlierResiduals : public ceres::CostFunction {
   const FitProblem& P_;
   std::vector<int> used_;
   double d_;
+};
+
+// The polish with the radius free as ceres::TinySolver's problem (a dense Levenberg-Marquardt
+// for a handful of parameters; the general solver's set-up costs more than its arithmetic
+// here): the inliers' Huber-folded whitened residuals, the radius prior when on, the outline
+// term when active; the Jacobian column-major, NumResiduals() x 4.
+struct FreePolish {
+  using Scalar = double;
+  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = 4 };
+  const InlierResiduals& points;
+  const RadiusPrior* prior;     // null: off
+  const OutlineTerm* outline;   // null: off
+  int NumResiduals() const { return points.num_residuals() + (prior ? 1 : 0) + (outline ? 4 : 0); }
+  bool operator()(const double* x, double* r, double* J) const {
+    const int n = NumResiduals(), np = points.num_residuals();
+    points.evaluateColumns(x, r, J, n);
+    int k = np;
+    if (prior) {
+      double jr[4];
+      double* jp[1] = {jr};
+      const double* params[1] = {x};
+      prior->Evaluate(params, r + k, J ? jp : nullptr);
+      if (J)
+        for (int j = 0; j < 4; ++j) J[j * n + k] = jr[j];
+      ++k;
+    }
+    if (outline) {
+      double jo[16];
+      outline->evaluate(x, r + k, J ? jo : nullptr);
+      if (J)
+        for (int q = 0; q < 4; ++q)
+          for (int j = 0; j < 4; ++j) J[j * n + k + q] = jo[4 * q + j];
+    }
+    return true;
+  }
 };
 
 // The outline term's weight against the points as the solver counts them: n_used whitened
@@ -606,13 +652,15 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   InlierResiduals residuals(P, used, o.huber_sigmas);
   OutlineTerm outline(check, outline_sides, outlineShare(outline_weight, used.size(), inliers.size()));
   RadiusPrior prior(o.prior_radius_m, std::max(o.prior_sigma_m, 1e-300));
-  // Unbounded first: the refit's radius lies inside the bounds and the polish nearly always
-  // moves it by micrometres (Ceres runs a projected line search on every step of a bounded
-  // problem). When the data pull the radius past a bound, the bounded solve crawls along it
-  // (25 iterations, unconverged); the constrained optimum is then found with the radius held
-  // on that bound, the centre free, and accepted where the cost still falls beyond the bound
-  // (the KKT condition); otherwise the bounded problem is solved from the same start.
-  enum class Radius { free, held, bounded };
+  // Unbounded first, by TinySolver (FreePolish): the refit's radius lies inside the bounds and
+  // the polish nearly always moves it by micrometres (Ceres runs a projected line search on
+  // every step of a bounded problem, and its general solver's set-up cost a quarter of the
+  // polish: callgrind, given-box frames, 34.6 M -> 25.9 M instructions, the same tables). When
+  // the data pull the radius past a bound, the bounded solve crawls along it (25 iterations,
+  // unconverged); the constrained optimum is then found by Ceres with the radius held on that
+  // bound, the centre free, and accepted where the cost still falls beyond the bound (the KKT
+  // condition); otherwise the bounded problem is solved from the same start.
+  enum class Radius { held, bounded };
   auto solve = [&](Radius mode, ceres::Solver::Summary* summary) {
     ceres::Problem::Options po;
     po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // both live on this stack frame
@@ -635,7 +683,21 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
     ceres::Solve(sopts, &problem, summary);
   };
   ceres::Solver::Summary summary;
-  solve(Radius::free, &summary);
+  bool usable = true;
+  std::string message;
+  int iterations = 0;
+  {  // the radius free: TinySolver (Levenberg-Marquardt with Ceres' default tolerances)
+    const FreePolish problem{residuals, o.prior_sigma_m > 0 ? &prior : nullptr, outline.active() ? &outline : nullptr};
+    ceres::TinySolver<FreePolish> solver;
+    solver.options.max_num_iterations = o.max_solver_iterations;
+    Eigen::Vector4d xv(xc[0], xc[1], xc[2], xc[3]);
+    iterations = solver.Solve(problem, &xv).iterations;
+    usable = xv.allFinite();
+    if (usable)
+      std::copy(xv.data(), xv.data() + 4, xc);
+    else
+      message = "the free-radius step left the finite numbers";
+  }
   if (!(xc[3] >= o.min_radius_m && xc[3] <= o.max_radius_m)) {
     const bool upper = xc[3] > o.max_radius_m;
     std::copy(x.data(), x.data() + 4, xc);
@@ -652,8 +714,10 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
       std::copy(x.data(), x.data() + 4, xc);
       solve(Radius::bounded, &summary);
     }
+    usable = summary.IsSolutionUsable(), message = summary.message;
+    iterations = static_cast<int>(summary.iterations.size());
   }
-  res.solver_iterations = static_cast<int>(summary.iterations.size());
+  res.solver_iterations = iterations;
   res.sphere = {{xc[0], xc[1], xc[2]}, xc[3]};
   if (outline.active()) res.outline_sides = outline_sides, res.outline_weight = outline_weight;
   // Every usable point's residual at the polished sphere, once: the inliers, their whitened
@@ -672,9 +736,9 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   }
   res.n_inliers = static_cast<int>(res.inliers.size());
   res.inlier_ratio = static_cast<double>(res.n_inliers) / static_cast<double>(P.finite.size());
-  if (!summary.IsSolutionUsable()) {
+  if (!usable) {
     res.status = SphereFitStatus::not_converged;
-    res.reason = "Ceres: " + summary.message;
+    res.reason = "the polish did not converge: " + message;
     return;
   }
   if (res.n_inliers < o.min_points) {
