@@ -161,9 +161,10 @@ std::vector<Sphere> silhouetteSeeds(const Intrinsics& K, const Box& box, const s
 // depthCanTell: whether a sphere's front lies where the fit's inlier band (inlier_sigmas
 // sigma(z) + floor) is under half its radius. depthTellableSeeds: the silhouette seeds that may
 // join pass 1, where a failure may become a fit: those the depth can tell. There the depth's
-// relief over the visible cap still tells a fruit from a leaf in front of it; in wider bands (passive stereo beyond about 1.2 m: ZED 2 at 1.8 m, 57 mm) a
-// sphere sized to the box passes the checks on whatever surface the window holds, and seeded
-// rescues of far, hidden fruit there were 45 mm off (median, docs/benchmarks.md).
+// relief over the visible cap still tells a fruit from a leaf in front of it; in wider bands
+// (passive stereo beyond about 1.2 m: ZED 2 at 1.8 m, 57 mm) a sphere sized to the box passes
+// the checks on whatever surface the window holds, and seeded rescues of far, hidden fruit
+// there were 45 mm off (median, docs/benchmarks.md).
 bool depthCanTell(const Sphere& s, const fit::SphereFitOptions& fo) {
   const double front = s.center.norm() - s.radius;
   return fo.inlier_sigmas * fo.depth_noise.sigma(front) + fo.inlier_floor_m < kSeedBandShare * s.radius;

@@ -655,11 +655,11 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   // Unbounded first, by TinySolver (FreePolish): the refit's radius lies inside the bounds and
   // the polish nearly always moves it by micrometres (Ceres runs a projected line search on
   // every step of a bounded problem, and its general solver's set-up cost a quarter of the
-  // polish: callgrind, given-box frames, 34.6 M -> 25.9 M instructions, the same tables). When
-  // the data pull the radius past a bound, the bounded solve crawls along it (25 iterations,
-  // unconverged); the constrained optimum is then found by Ceres with the radius held on that
-  // bound, the centre free, and accepted where the cost still falls beyond the bound (the KKT
-  // condition); otherwise the bounded problem is solved from the same start.
+  // polish: callgrind, given-box frames, 34.6 M -> 25.0 M instructions, the same tables to
+  // 0.1). When the data pull the radius past a bound, the bounded solve crawls along it (25
+  // iterations, unconverged); the constrained optimum is then found by Ceres with the radius
+  // held on that bound, the centre free, and accepted where the cost still falls beyond the
+  // bound (the KKT condition); otherwise the bounded problem is solved from the same start.
   enum class Radius { held, bounded };
   auto solve = [&](Radius mode, ceres::Solver::Summary* summary) {
     ceres::Problem::Options po;
