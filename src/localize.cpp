@@ -229,6 +229,40 @@ std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedClou
   return refit;
 }
 
+// The colour rescue (FruitColourOptions::rescue_failures): a fit that found no fruit (no
+// sphere on the lifted points passes the image checks, or the one that did grew out of them)
+// where the box holds points whose colour the surround does not hold. With the bands of no
+// depth at every depth edge (issue 12: 5 px on real Azure Kinect frames), a fruit half hidden by
+// leaves keeps a quarter of its pixels' depth, and the leaves in its depth window outnumber it
+// two or three to one (the simulator, `silhouette_bands`: 121-398 of the fruit's points among
+// 394-1087); RANSAC's samples then rarely hold only the fruit, and those that hold the leaves'
+// surface are rightly refused. Those points alone are fitted (the others NaN) with pass 1's
+// checks, from the silhouette seeds at their range; the fit is kept where it is ok and the depth
+// can tell a fruit from a leaf at it. Returns it, with *kept the points it used.
+std::optional<fit::SphereFitResult> rescueByColour(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box,
+                                                   const LiftedPoints& lifted,
+                                                   const fit::SphereHypothesisCheck& check,
+                                                   const LocalizeOptions& o, std::vector<Eigen::Vector3d>* kept) {
+  const std::vector<int> fruitlike =
+      cloud::unlikeSurround(cloud, box, o.box_alignment.offset_px, lifted.pixels, o.colour);
+  if (static_cast<int>(fruitlike.size()) < o.fit.min_points) return std::nullopt;
+  std::vector<Eigen::Vector3d> only(lifted.points.size(),
+                                    Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector2i> px;
+  for (int i : fruitlike) {
+    only[static_cast<size_t>(i)] = lifted.points[static_cast<size_t>(i)];
+    if (!lifted.points[static_cast<size_t>(i)].allFinite()) continue;
+    pts.push_back(lifted.points[static_cast<size_t>(i)]);
+    px.push_back(lifted.pixels[static_cast<size_t>(i)]);
+  }
+  const std::vector<Sphere> seeds = depthTellableSeeds(silhouetteSeeds(K, box, pts, px), o.fit);
+  fit::SphereFitResult rescued = fit::fitSphere(only, o.fit, &lifted.pixels, &check, &fruitlike, &seeds);
+  if (rescued.status != fit::SphereFitStatus::ok || !depthCanTell(rescued.sphere, o.fit)) return std::nullopt;
+  *kept = std::move(only);
+  return rescued;
+}
+
 }  // namespace
 
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det, const LocalizeOptions& o,
@@ -286,7 +320,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost)))
       r = std::move(cand), chosen = w, chosen_seeds = std::move(seeds);
   }
-  const Sphere first_reading = r.sphere;  // pass 1's, which every refit's spread is measured from
+  Sphere first_reading = r.sphere;  // pass 1's (or the rescue's), which every refit's spread is measured from
   std::vector<Eigen::Vector3d> kept;      // all, the points of another colour NaN (empty: none set aside)
   // A drifted fit: RANSAC's sphere passed the checks, its refinement left them, grown into the
   // canopy pressed against the fruit by the points it took from it (issue 12: 15 of the 17
@@ -302,6 +336,15 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (recoloured && (!drifted || depthCanTell(recoloured->sphere, o.fit))) {
       r = spreadOver(std::move(*recoloured), first_reading);
       kept = std::move(without);
+    }
+  }
+  if (o.colour.enabled && o.colour.rescue_failures && r.status == fit::SphereFitStatus::inconsistent) {
+    const LiftedPoints lifted{all, all_px, window_idx[chosen]};
+    std::vector<Eigen::Vector3d> only;
+    if (auto rescued = rescueByColour(cloud, K, aligned.box_px, lifted, plain, o, &only)) {
+      r = std::move(*rescued);
+      first_reading = r.sphere;  // pass 1 read no fruit: the rescue is the first reading
+      kept = std::move(only);
     }
   }
   // Pass 2, the defences (withRealFrameDefences): a fit (pass 1's, or the colour pass's) whose

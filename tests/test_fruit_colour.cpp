@@ -128,6 +128,34 @@ TEST(FruitColour, ABicolouredFruitKeepsItsBlushWhereTheModelSawItsGroundColour) 
   }
 }
 
+TEST(FruitColour, UnlikeTheSurroundFindsAFruitHalfHiddenByALeafWithoutAFit) {
+  // A leaf covers the box centre and the fruit's left half: a model from the centre would be
+  // the leaf's. What the surround (canopy) does not hold is the fruit's visible half, shaded
+  // side and all; nothing of the leaf. A green fruit among green leaves gives nothing, as does a
+  // cloud without colour.
+  auto leaf_over = [](int x, int y) { return x < 84 && rho(x, y) <= 1.2; };
+  const OrganizedCloud c = painted([&](int x, int y) -> Bgr {
+    if (leaf_over(x, y)) return kLeaf;
+    if (rho(x, y) <= 1) return scaled(kRed, 0.5 + 0.5 * (y - 32.0) / 56.0);
+    return kLeaf;
+  });
+  std::vector<Eigen::Vector2i> px;
+  std::vector<int> fruit;
+  boxPixels(c, &px, &fruit, [&](int x, int y) { return rho(x, y) <= 1 && !leaf_over(x, y); });
+  const cloud::FruitColourOptions o;
+  const std::vector<int> unlike = cloud::unlikeSurround(c, kBox, Eigen::Vector2d::Zero(), px, o);
+  ASSERT_GT(fruit.size(), 300u);
+  EXPECT_GE(unlike.size(), fruit.size() * 95 / 100);
+  for (int k : unlike) EXPECT_TRUE(std::binary_search(fruit.begin(), fruit.end(), k)) << px[k].transpose();
+
+  const Bgr green = scaled(kLeaf, 1.3);
+  const OrganizedCloud g = painted([&](int x, int y) { return rho(x, y) <= 1 ? green : kLeaf; });
+  EXPECT_TRUE(cloud::unlikeSurround(g, kBox, Eigen::Vector2d::Zero(), px, o).empty());
+  OrganizedCloud grey = c;
+  grey.bgr.clear();
+  EXPECT_TRUE(cloud::unlikeSurround(grey, kBox, Eigen::Vector2d::Zero(), px, o).empty());
+}
+
 TEST(FruitColour, TheColourIsReadWhereTheAlignmentSaysTheDepthPixelLies) {
   // Colour content 6 px above the depth (a misregistered camera): with the offset given, the
   // leaf's colour is found at its depth pixels and the fruit's at the fruit's.

@@ -202,6 +202,7 @@ TEST(Localize, TheColourPassMendsAFitThatDriftedIntoTheCanopy) {
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
     LocalizeOptions lo;
     lo.fit.depth_noise = sensorPreset(camera).noise;
+    lo.colour.rescue_failures = false;  // this mechanism alone (the rescue finds some of them too)
     LocalizeOptions ok_only = lo;
     ok_only.colour.refit_drifted = false;
     std::vector<double> now_err, before_err;
@@ -220,6 +221,41 @@ TEST(Localize, TheColourPassMendsAFitThatDriftedIntoTheCanopy) {
                 1000 * before.diam_abs, 1000 * now.diam_abs);
   }
   EXPECT_GE(mended, 1);
+}
+
+TEST(Localize, TheColourRescueFindsAFruitHalfHiddenBehindTheLeavesOfItsDepthWindow) {
+  // No-depth bands at every depth edge leave a fruit half hidden by leaves a quarter of its
+  // pixels' depth; the leaves in its depth window outnumber its points and RANSAC finds no sphere
+  // the checks admit ("inconsistent"). The rescue fits the points whose colour the surround does
+  // not hold. Against it off, on bench_localize's `silhouette_bands` and `all` scenes: fewer
+  // failures on each camera, every rescued fruit within 15 mm of the truth, the diameter MAE no
+  // worse than 1.15x. Measured: silhouette_bands 6 -> 3 RealSense, 7 -> 1 Kinect; all 13 -> 8
+  // and 18 -> 10; rescued 0.4-14.0 mm off.
+  int rescued = 0;
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    for (const char* artefact : {"silhouette_bands", "all"}) {
+      LocalizeOptions lo;
+      lo.fit.depth_noise = sensorPreset(camera).noise;
+      LocalizeOptions off = lo;
+      off.colour.rescue_failures = false;
+      const sim::Artefacts a = std::string(artefact) == "all" ? sim::realWorldArtefacts() : sim::artefactsByName(artefact);
+      std::vector<double> now_err, before_err;
+      const Bias now = artefactScenes(camera, lo, 8, a, &now_err);
+      const Bias before = artefactScenes(camera, off, 8, a, &before_err);
+      ASSERT_EQ(now_err.size(), before_err.size());
+      EXPECT_LT(now.failed, before.failed) << camera << " " << artefact;
+      for (size_t k = 0; k < now_err.size(); ++k) {
+        if (!(std::isnan(before_err[k]) && !std::isnan(now_err[k]))) continue;
+        ++rescued;
+        EXPECT_LT(now_err[k], 0.015) << camera << " " << artefact << " fruit " << k;
+        std::printf("%s %s: fruit %zu rescued, %.1f mm off\n", camera.c_str(), artefact, k, 1000 * now_err[k]);
+      }
+      EXPECT_LT(now.diam_abs, 1.15 * before.diam_abs) << camera << " " << artefact;
+      std::printf("%s %s: failures %d -> %d, diameter MAE %.1f -> %.1f mm\n", camera.c_str(), artefact, before.failed,
+                  now.failed, 1000 * before.diam_abs, 1000 * now.diam_abs);
+    }
+  }
+  EXPECT_GE(rescued, 4);
 }
 
 TEST(Localize, TheOptInSpheroidReadsAnOblateFruitsEquatorialDiameter) {

@@ -62,7 +62,9 @@ std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o
 // under half the seed's radius). The colour pass (colour) refits an ok fit without its points
 // of another colour than the fruit, before the second pass; also a fit that drifted (its
 // hypothesis passed the checks, its refinement grew out of them), kept where the depth can tell
-// a fruit from a leaf. The spheroid refinement (shape) is
+// a fruit from a leaf; and a fit that found no fruit is tried once more on the points whose
+// colour the box's surround does not hold (colour.rescue_failures), kept on the same terms. The
+// spheroid refinement (shape) is
 // opt-in and not one of them; withoutRealFrameDefences turns it off too. With every artefact of the
 // simulator they cut the diameter bias by three quarters; docs/benchmarks.md.
 // withRealFrameDefences sets them as the defaults do; withoutRealFrameDefences turns them off

@@ -124,6 +124,22 @@ ChromaModel surroundColour(const OrganizedCloud& cloud, const Box& box, const Ei
   return modelOf(samples);
 }
 
+std::vector<int> unlikeSurround(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
+                                const std::vector<Eigen::Vector2i>& pixels, const FruitColourOptions& o) {
+  std::vector<int> out;
+  const ChromaModel surround = surroundColour(cloud, box, colour_offset_px, o);
+  if (surround.n < o.min_samples) return out;
+  const Eigen::Vector2i offset = wholePixels(colour_offset_px);
+  for (size_t k = 0; k < pixels.size(); ++k) {
+    const auto ch = chromaAt(cloud, pixels[k].x(), pixels[k].y(), offset, o);
+    if (!ch) continue;
+    const Eigen::Matrix2d S = surround.cov + chromaNoise(*ch, o.colour_noise_levels);
+    const Eigen::Vector2d d = ch->c - surround.mean;
+    if (d.dot(S.inverse() * d) > o.outlier_chi2) out.push_back(static_cast<int>(k));
+  }
+  return out;
+}
+
 FruitColour::FruitColour(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
                          const std::vector<Eigen::Vector2i>& pixels, const std::vector<int>& fruit_points,
                          const FruitColourOptions& o)
