@@ -3,7 +3,7 @@
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
-//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue] [--spheroid] [--artefact NAME[+NAME...]]...
+//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes] [--spheroid] [--artefact NAME[+NAME...]]...
 //
 // A second part renders the real-sensor artefacts of issue 12 (sim::Artefacts) one at a time
 // and all together, RealSense and Kinect, 0.4-1.2 m, up to 60 % leaf cover, with two Pomona
@@ -110,7 +110,8 @@ bool g_spheroid = false;               // --spheroid: LocalizeOptions::shape on
 
 // The Pomona options of every row: the defaults (issue 12's defences on), without them
 // (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour |
-// drifted: the colour pass on ok fits only | rescue: no colour rescue of failures);
+// drifted: the colour pass on ok fits only | rescue: no colour rescue of failures | sizes: no
+// box sizes from the colour image);
 // --spheroid adds the opt-in spheroid refinement.
 void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_no_defences) {
@@ -123,6 +124,7 @@ void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_ablate == "colour") lo->colour.enabled = false;
   if (g_ablate == "drifted") lo->colour.refit_drifted = false;
   if (g_ablate == "rescue") lo->colour.rescue_failures = false;
+  if (g_ablate == "sizes") lo->align.sizes_from_colour = false;
   lo->shape.enabled = g_spheroid;
   if (g_ablate == "no-depth-sides") lo->visibility.band_search_px = 0, lo->visibility.no_depth_is_open = false;
 }
@@ -269,8 +271,8 @@ int main(int argc, char** argv) {
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
   app.add_flag("--no-defences", g_no_defences,
                "Every Pomona row without issue 12's real-frame defences (withoutRealFrameDefences: the plain fit)");
-  app.add_option("--ablate", g_ablate, "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue)")
-      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue"}));
+  app.add_option("--ablate", g_ablate, "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes)")
+      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact", g_artefacts,
                  "Artefact rows for these names only (default: none, each, all; a+b = both together)")

@@ -31,6 +31,7 @@ add_library(pomona SHARED
   cloud/organized_cloud.cpp
   cloud/lift.cpp
   cloud/fruit_colour.cpp
+  cloud/box_looseness.cpp
   cloud/noise_estimate.cpp
   cloud3d/find_apples.cpp
   fit/sphere_fit.cpp
@@ -77,7 +78,7 @@ if(POMONA_BUILD_FUZZ)
   # The numeric stages compare computed values (loop indices, residuals, depths), not input
   # bytes, so libFuzzer's comparison tracing finds nothing a byte mutation can use there; it
   # cost 40 % of fuzz_pipeline's time (perf). Edge coverage stays on; the readers keep tracing.
-  set_source_files_properties(cloud/organized_cloud.cpp cloud/lift.cpp cloud/fruit_colour.cpp cloud/noise_estimate.cpp
+  set_source_files_properties(cloud/organized_cloud.cpp cloud/lift.cpp cloud/fruit_colour.cpp cloud/box_looseness.cpp cloud/noise_estimate.cpp
     fit/sphere_fit.cpp fit/sphere_checks.cpp cluster/kdtree.cpp cluster/dbscan.cpp map/obstacle_map.cpp
     plan/approach.cpp plan/pick_planner.cpp localize.cpp box_alignment.cpp harvest.cpp geometry.cpp depth_noise.cpp types.cpp
     PROPERTIES COMPILE_OPTIONS -fno-sanitize-coverage=trace-cmp)

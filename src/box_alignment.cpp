@@ -43,6 +43,7 @@ bool BoxAlignmentOptions::IsValid(std::string* why) const {
   if (!(max_offset_fraction > 0 && max_offset_fraction < 0.5)) return fail("max_offset_fraction must be in (0, 0.5)");
   if (!(min_offset_px >= 0 && min_ratio_change >= 0)) return fail("realignment thresholds must be >= 0");
   if (!(significance >= 0)) return fail("significance must be >= 0");
+  if (!(min_colour_cover > 0 && min_colour_cover <= 1)) return fail("min_colour_cover must be in (0, 1]");
   return true;
 }
 

@@ -5,6 +5,7 @@
 #include <limits>
 #include <optional>
 
+#include "pomona/cloud/box_looseness.hpp"
 #include "pomona/cloud/fruit_colour.hpp"
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/error.hpp"
@@ -61,7 +62,7 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
   o.visibility.no_depth_is_open = false;
   o.visibility.edge_strip_px = 0;
   o.silhouette_seeds = false;
-  o.colour.enabled = false;
+  o.colour.enabled = false;  // the colour pass, its rescue and the box sizes from colour
   o.shape.enabled = false;
   return o;
 }
@@ -229,9 +230,10 @@ std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedClou
   return refit;
 }
 
-// The colour rescue (FruitColourOptions::rescue_failures): a fit that found no fruit (no
-// sphere on the lifted points passes the image checks, or the one that did grew out of them)
-// where the box holds points whose colour the surround does not hold. With the bands of no
+// The colour rescue (FruitColourOptions::rescue_failures): a fit that failed (no sphere on the
+// lifted points passes the image checks, the one that did grew out of them or to a radius
+// bound, too few points agree with it) where the box holds points whose colour the surround
+// does not hold. With the bands of no
 // depth at every depth edge (issue 12: 5 px on real Azure Kinect frames), a fruit half hidden by
 // leaves keeps a quarter of its pixels' depth, and the leaves in its depth window outnumber it
 // two or three to one (the simulator, `silhouette_bands`: 121-398 of the fruit's points among
@@ -338,7 +340,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
       kept = std::move(without);
     }
   }
-  if (o.colour.enabled && o.colour.rescue_failures && r.status == fit::SphereFitStatus::inconsistent) {
+  if (o.colour.enabled && o.colour.rescue_failures && r.status != fit::SphereFitStatus::ok) {
     const LiftedPoints lifted{all, all_px, window_idx[chosen]};
     std::vector<Eigen::Vector3d> only;
     if (auto rescued = rescueByColour(cloud, K, aligned.box_px, lifted, plain, o, &only)) {
@@ -404,6 +406,25 @@ std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o
   return fruits;
 }
 
+BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Detection2D>& dets,
+                             const LocalizeOptions& o) {
+  BoxAlignment a = o.box_alignment;
+  if (!o.align.enabled || !o.align.sizes_from_colour || !o.colour.enabled || dets.empty()) return a;
+  std::vector<Box> boxes;
+  boxes.reserve(dets.size());
+  for (const Detection2D& d : dets) {  // in the colour image: sized, not moved
+    BoxAlignment size_only = a;
+    size_only.offset_px.setZero();
+    boxes.push_back(size_only.apply(d.box_px));
+  }
+  const cloud::BoxLooseness loose = cloud::estimateBoxLooseness(cloud, boxes, o.colour, o.align);
+  a.width_ratio *= loose.width_ratio;
+  a.height_ratio *= loose.height_ratio;
+  a.width_ratio = std::min(a.width_ratio, o.align.max_size_ratio);
+  a.height_ratio = std::min(a.height_ratio, o.align.max_size_ratio);
+  return a;
+}
+
 std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics& K,
                                   const std::vector<Detection2D>& dets, const LocalizeOptions& o,
                                   BoxAlignment* alignment_out) {
@@ -422,7 +443,9 @@ std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics&
     }
     return out;
   };
-  return localizeAligned(K, o, pass, alignment_out);
+  LocalizeOptions sized = o;
+  sized.box_alignment = sizedFromColour(cloud, dets, o);
+  return localizeAligned(K, sized, pass, alignment_out);
 }
 
 }  // namespace pomona

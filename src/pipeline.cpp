@@ -79,7 +79,9 @@ std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsic
       if (e) std::rethrow_exception(e);
     return out;
   };
-  return localizeAligned(K, o, pass, alignment_out);
+  LocalizeOptions sized = o;
+  sized.box_alignment = sizedFromColour(cloud, dets, o);
+  return localizeAligned(K, sized, pass, alignment_out);
 }
 
 fusion::FruitObservation observationOf(const Fruit& f, const Pose& T_world_camera) {

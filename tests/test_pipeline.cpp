@@ -165,12 +165,12 @@ TEST(Localize, LeavesOfAnotherColourAgainstTheRimStayOutOfTheFit) {
   // Canopy pressed against the fruit, boxes drawn loose and no-depth bands at the outlines: the
   // leaves inside the box lie in the fruit's depth window, and a sphere grown past the fruit
   // absorbs them. Their colour differs from the fruit's; the colour pass refits without them
-  // (cloud/fruit_colour.hpp). Against the same defaults with the colour off, the diameter bias
-  // falls by a third or more (measured on these scenes: RealSense +6.5 -> +1.3 mm, Kinect +4.4
-  // -> +1.5 mm), the absolute error by a fifth or more (7.0 -> 2.5, 4.9 -> 2.3 mm). The colour
-  // pass never makes a fit a failure, and a failure a fit only where the fit had drifted (the
-  // next test); a fruit or two may change status through the frame's box alignment, which
-  // re-estimates from the changed fits.
+  // (cloud/fruit_colour.hpp), and the boxes are sized to the fruit's colour first
+  // (cloud/box_looseness.hpp). Against the same defaults with the colour off, the diameter bias
+  // falls by a third or more (measured on these scenes: RealSense +6.5 -> +2.1 mm, Kinect +4.4
+  // -> +1.3 mm), the absolute error by a fifth or more (7.0 -> 3.4, 4.9 -> 2.1 mm); failures
+  // 8 -> 1 and 4 -> 0 (the rescue); a fruit or two may change status through the frame's box
+  // alignment, which re-estimates from the changed fits.
   const sim::Artefacts art = sim::artefactsByNames({"canopy", "loose_boxes", "silhouette_bands"});
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
     LocalizeOptions lo;
@@ -181,7 +181,7 @@ TEST(Localize, LeavesOfAnotherColourAgainstTheRimStayOutOfTheFit) {
     ASSERT_GE(now.n, 50) << camera;
     EXPECT_LT(now.diam_bias, 0.67 * before.diam_bias) << camera << ": " << now.diam_bias << " vs " << before.diam_bias;
     EXPECT_LT(now.diam_abs, 0.8 * before.diam_abs) << camera << ": " << now.diam_abs << " vs " << before.diam_abs;
-    EXPECT_LE(now.failed, before.failed + 2) << camera;  // measured 8 -> 9 (RealSense), 4 -> 3
+    EXPECT_LE(now.failed, before.failed + 2) << camera;
     std::printf("%s: diameter bias %+.1f -> %+.1f mm, MAE %.1f -> %.1f mm, failures %d -> %d of %d\n", camera.c_str(),
                 1000 * before.diam_bias, 1000 * now.diam_bias, 1000 * before.diam_abs, 1000 * now.diam_abs,
                 before.failed, now.failed, now.n + now.failed);
@@ -195,9 +195,10 @@ TEST(Localize, TheColourPassMendsAFitThatDriftedIntoTheCanopy) {
   // without the points of another colour where the depth can tell a fruit from a leaf. Against
   // the colour pass on ok fits only, on bench_localize's `all` scenes: failures never rise,
   // some fruit are mended, each within 12 mm of the truth, at no larger diameter error.
-  // Measured: failures 16 -> 14 RealSense, 23 -> 19 Kinect, mended 3.1-8.6 mm off; the sanitizer
-  // build, whose arithmetic takes other RANSAC paths and drifts less: 19 -> 19 and 20 -> 19,
-  // one fruit mended 7.4 mm off.
+  // Measured (the rescue off in both): failures 19 -> 17 RealSense, 24 -> 22 Kinect, mended
+  // 2.4-4.8 mm off; before the boxes were sized from colour 16 -> 14 and 23 -> 19, and the
+  // sanitizer build, whose arithmetic takes other RANSAC paths and drifts less, 19 -> 19 and
+  // 20 -> 19, one fruit mended 7.4 mm off.
   int mended = 0;
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
     LocalizeOptions lo;
@@ -229,8 +230,8 @@ TEST(Localize, TheColourRescueFindsAFruitHalfHiddenBehindTheLeavesOfItsDepthWind
   // the checks admit ("inconsistent"). The rescue fits the points whose colour the surround does
   // not hold. Against it off, on bench_localize's `silhouette_bands` and `all` scenes: fewer
   // failures on each camera, every rescued fruit within 15 mm of the truth, the diameter MAE no
-  // worse than 1.15x. Measured: silhouette_bands 6 -> 3 RealSense, 7 -> 1 Kinect; all 13 -> 8
-  // and 18 -> 10; rescued 0.4-14.0 mm off.
+  // worse than 1.15x. Measured: silhouette_bands 8 -> 2 RealSense, 6 -> 1 Kinect; all 10 -> 7
+  // and 14 -> 8; rescued 0.6-7.9 mm off; the MAE within 0.1 mm either way.
   int rescued = 0;
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
     for (const char* artefact : {"silhouette_bands", "all"}) {

@@ -41,6 +41,11 @@ struct BoxAlignmentOptions {
   // by more than min_ratio_change.
   double min_offset_px = 1.0;
   double min_ratio_change = 0.02;
+  // Box sizes read from the colour image before the first pass (cloud/box_looseness.hpp): the
+  // looseness the fits cannot see. Boxes count where at least min_colour_cover of their inscribed
+  // ellipse shows a colour the surround does not hold (the fruit mostly in view).
+  bool sizes_from_colour = true;
+  double min_colour_cover = 0.5;
   bool IsValid(std::string* why) const;
 };
 

@@ -26,7 +26,8 @@ struct LocalizeOptions {
   // pass, and in the first where the depth noise can tell a fruit from a leaf (localize.cpp).
   bool silhouette_seeds = true;
   // Points whose colour is not the fruit's (a leaf against its rim) are kept out of the fit
-  // where the colour image tells them apart (cloud/fruit_colour.hpp).
+  // where the colour image tells them apart (cloud/fruit_colour.hpp); false: the colour image is
+  // not used at all (nor for the box sizes, align.sizes_from_colour).
   cloud::FruitColourOptions colour;
   // Opt-in: the final ok fit refined to a spheroid about the fruit's axis (fit/spheroid_fit.hpp),
   // the radius reported the equatorial one (what a caliper measures) and Fruit::polar_ratio set.
@@ -52,6 +53,14 @@ std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics&
 using LocalizePass = std::function<std::vector<Fruit>(const LocalizeOptions&)>;
 std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& options, const LocalizePass& pass,
                                    BoxAlignment* alignment_out = nullptr);
+
+// options.box_alignment with the detections' looseness read from the colour image composed in
+// (cloud/box_looseness.hpp: the boxes as options.box_alignment sizes them), where align.enabled
+// and align.sizes_from_colour and colour.enabled (the colour image in use); as given otherwise or
+// without an estimate. localizeFruits starts
+// from it; callers of localizeAligned set it first.
+BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Detection2D>& detections,
+                             const LocalizeOptions& options);
 
 // Issue 12's defences against real-frame artefacts, on by default: the first depth past a
 // no-depth band beside a box side (and no depth there at all counted as open), the box outline

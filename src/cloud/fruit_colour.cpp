@@ -124,19 +124,29 @@ ChromaModel surroundColour(const OrganizedCloud& cloud, const Box& box, const Ei
   return modelOf(samples);
 }
 
+SurroundContrast::SurroundContrast(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
+                                   const FruitColourOptions& o)
+    : cloud_(cloud), o_(o), surround_(surroundColour(cloud, box, colour_offset_px, o)),
+      offset_(wholePixels(colour_offset_px)) {
+  if (surround_.n < o.min_samples) surround_ = ChromaModel{};
+}
+
+bool SurroundContrast::unlike(int x, int y) const {
+  if (!valid()) return false;
+  const auto ch = chromaAt(cloud_, x, y, offset_, o_);
+  if (!ch) return false;
+  const Eigen::Matrix2d S = surround_.cov + chromaNoise(*ch, o_.colour_noise_levels);
+  const Eigen::Vector2d d = ch->c - surround_.mean;
+  return d.dot(S.inverse() * d) > o_.outlier_chi2;
+}
+
 std::vector<int> unlikeSurround(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
                                 const std::vector<Eigen::Vector2i>& pixels, const FruitColourOptions& o) {
   std::vector<int> out;
-  const ChromaModel surround = surroundColour(cloud, box, colour_offset_px, o);
-  if (surround.n < o.min_samples) return out;
-  const Eigen::Vector2i offset = wholePixels(colour_offset_px);
-  for (size_t k = 0; k < pixels.size(); ++k) {
-    const auto ch = chromaAt(cloud, pixels[k].x(), pixels[k].y(), offset, o);
-    if (!ch) continue;
-    const Eigen::Matrix2d S = surround.cov + chromaNoise(*ch, o.colour_noise_levels);
-    const Eigen::Vector2d d = ch->c - surround.mean;
-    if (d.dot(S.inverse() * d) > o.outlier_chi2) out.push_back(static_cast<int>(k));
-  }
+  const SurroundContrast contrast(cloud, box, colour_offset_px, o);
+  if (!contrast.valid()) return out;
+  for (size_t k = 0; k < pixels.size(); ++k)
+    if (contrast.unlike(pixels[k].x(), pixels[k].y())) out.push_back(static_cast<int>(k));
   return out;
 }
 

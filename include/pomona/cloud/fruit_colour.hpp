@@ -49,10 +49,11 @@ struct FruitColourOptions {
   // admitted hypothesis whose refinement grew out of the image checks, by the canopy's points it
   // took), where the depth can tell a fruit from a leaf; false: ok fits only (diagnosis).
   bool refit_drifted = true;
-  // localizeFruit also searches a failed fit's points for the fruit's colour: where no sphere on
-  // the lifted points passes the image checks (a fruit half hidden by leaves that hold most of
-  // its box's depth), it fits the points whose colour the surround does not hold
-  // (unlikeSurround), where the depth can tell a fruit from a leaf. false: failures stay.
+  // localizeFruit also searches a failed fit's points for the fruit's colour: where the fit on
+  // the lifted points failed (a fruit half hidden by leaves that hold most of its box's depth:
+  // no sphere passes the image checks), it fits the points whose colour the surround does not
+  // hold (unlikeSurround), kept where ok and the depth can tell a fruit from a leaf. false:
+  // failures stay.
   bool rescue_failures = true;
   bool IsValid(std::string* why) const;
 };
@@ -70,12 +71,28 @@ struct ChromaModel {
 ChromaModel surroundColour(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
                            const FruitColourOptions& options);
 
-// Indices of the pixels whose colour the surround's model does not hold: outside its 99 %
-// ellipse (outlier_chi2), the pixel's own chromaticity noise included. Dark and clipped pixels,
-// whose colour says little, are never in it; nor is anything when the surround has no model
-// (no colour, too few bright pixels around the box). Unlike FruitColour it needs no fit: what
-// sets these points apart is the surround alone, so a leaf in front of the box centre does not
-// make itself the fruit's colour.
+// Is a pixel's colour one the surround of a box does not hold (outside its 99 % ellipse,
+// outlier_chi2, the pixel's own chromaticity noise included)? Dark and clipped pixels, whose
+// colour says little, never are; nor is anything when the surround has no model (no colour, too
+// few bright pixels around the box: valid() false). The cloud outlives it.
+class SurroundContrast {
+ public:
+  SurroundContrast(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
+                   const FruitColourOptions& options);
+  bool valid() const { return surround_.n > 0; }
+  // Depth pixel (x, y), its colour read at (x, y) - colour_offset_px; false off the image.
+  bool unlike(int x, int y) const;
+
+ private:
+  const OrganizedCloud& cloud_;
+  FruitColourOptions o_;
+  ChromaModel surround_;
+  Eigen::Vector2i offset_;
+};
+
+// Indices of the pixels SurroundContrast finds unlike the surround. Unlike FruitColour it needs
+// no fit: what sets these points apart is the surround alone, so a leaf in front of the box
+// centre does not make itself the fruit's colour.
 std::vector<int> unlikeSurround(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
                                 const std::vector<Eigen::Vector2i>& pixels, const FruitColourOptions& options);
 

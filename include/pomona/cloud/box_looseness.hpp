@@ -1,0 +1,36 @@
+#pragma once
+// How much larger than their fruit a frame's boxes are, read from the colour image alone.
+// Annotated and detected boxes are drawn loose (issue 12's real frames: 6 % wider and 12 % taller
+// than the fruit), and a loose box lets the canopy pressed against its fruit into the lift, where
+// a sphere grown into it fits it. The fits cannot tell: a grown fit looks like a tight box, so
+// the size ratio estimated from them (BoxAlignment) stays near 1 while the growth and the
+// looseness hide each other. The box and the colour image share their pixels, so the colour
+// says it without any fit and whatever the colour-to-depth registration: in each box, the gap
+// between each side and the first pixel of a colour its surround does not hold
+// (cloud::SurroundContrast), read along lines across the box's middle; per box the smaller of
+// the two gaps on each axis (an occluder widens one, rarely both), less the one pixel on the
+// outline that mixes the fruit's colour with what lies behind it. The frame's ratio is the
+// median over the boxes whose fruit is mostly in view (min_colour_cover of the box's inscribed
+// ellipse holds the fruit's colour), kept where it stands out of the boxes' scatter as
+// BoxAlignment's estimates do. A green fruit among leaves, a cloud without colour or too few
+// boxes give no estimate (ratios 1).
+#include <vector>
+
+#include "pomona/box_alignment.hpp"
+#include "pomona/cloud/fruit_colour.hpp"
+#include "pomona/types.hpp"
+
+namespace pomona::cloud {
+
+struct BoxLooseness {
+  double width_ratio = 1, height_ratio = 1;  // box size / fruit image size, >= 1 (1: no estimate)
+  int n_boxes = 0;                           // boxes it was read from (0: none)
+};
+
+// boxes in the colour image's pixels (as detected, or resized about their centres by a carried
+// alignment's ratios); options.min_fits, significance, max_size_ratio and min_colour_cover of
+// align apply, and the colour rules of colour.
+BoxLooseness estimateBoxLooseness(const OrganizedCloud& cloud, const std::vector<Box>& boxes,
+                                  const FruitColourOptions& colour, const BoxAlignmentOptions& align);
+
+}  // namespace pomona::cloud

@@ -1,0 +1,128 @@
+// cloud/box_looseness: how much larger than their fruit a frame's boxes are, from colour alone.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <functional>
+#include <random>
+
+#include "pomona/cloud/box_looseness.hpp"
+
+using namespace pomona;
+
+namespace {
+
+using Bgr = std::array<std::uint8_t, 3>;
+const Bgr kRed{38, 36, 168}, kLeaf{55, 125, 70};
+
+struct Disc {
+  double cx, cy, r;
+};
+
+// A 480x360 cloud of leaves with red fruit (discs shaded darker towards the bottom, their
+// outline pixel mixed half and half with the leaves behind), 2 grey levels of noise.
+// covered(x, y): where a leaf lies in front of a fruit.
+OrganizedCloud orchard(const std::vector<Disc>& discs, const Bgr& fruit_colour,
+                       const std::function<bool(int, int)>& covered = [](int, int) { return false; }) {
+  OrganizedCloud c;
+  c.width = 480, c.height = 360;
+  c.xyz.assign(static_cast<size_t>(c.width) * c.height, Eigen::Vector3f(0, 0, 1));
+  c.bgr.resize(c.xyz.size());
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0, 2);
+  for (int y = 0; y < c.height; ++y)
+    for (int x = 0; x < c.width; ++x) {
+      std::array<double, 3> v{double(kLeaf[0]), double(kLeaf[1]), double(kLeaf[2])};
+      for (const Disc& d : discs) {
+        const double rho = std::hypot(x + 0.5 - d.cx, y + 0.5 - d.cy);
+        if (rho > d.r + 0.5 || covered(x, y)) continue;
+        const double shade = 1.0 - 0.4 * (y + 0.5 - (d.cy - d.r)) / (2 * d.r);
+        const double a = rho > d.r - 0.5 ? 0.5 : 1.0;  // the outline pixel: half fruit, half leaf
+        for (int k = 0; k < 3; ++k) v[k] = a * fruit_colour[k] * shade + (1 - a) * kLeaf[k];
+      }
+      auto& out = c.bgr[c.index(x, y)];
+      for (int k = 0; k < 3; ++k) out[k] = static_cast<std::uint8_t>(std::clamp(std::lround(v[k] + noise(rng)), 0L, 255L));
+    }
+  return c;
+}
+
+std::vector<Disc> grid() {
+  std::vector<Disc> d;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 3; ++j) d.push_back({70.0 + 110 * i, 65.0 + 115 * j, 22.0 + 3 * ((i + j) % 3)});
+  return d;
+}
+
+// Each disc's box, grown by gx and gy of its size about its centre.
+std::vector<Box> boxes(const std::vector<Disc>& discs, double gx, double gy) {
+  std::vector<Box> b;
+  for (const Disc& d : discs)
+    b.push_back({d.cx - d.r * (1 + gx), d.cy - d.r * (1 + gy), d.cx + d.r * (1 + gx), d.cy + d.r * (1 + gy)});
+  return b;
+}
+
+}  // namespace
+
+TEST(BoxLooseness, ReadsHowLooseTheBoxesAreAndNothingWhereTheyFit) {
+  const std::vector<Disc> discs = grid();
+  const OrganizedCloud c = orchard(discs, kRed);
+  const cloud::FruitColourOptions colour;
+  const BoxAlignmentOptions align;
+  // Boxes 6 % wider and 12 % taller than the fruit (issue 12's annotated boxes).
+  const cloud::BoxLooseness loose = cloud::estimateBoxLooseness(c, boxes(discs, 0.06, 0.12), colour, align);
+  EXPECT_EQ(loose.n_boxes, 12);
+  EXPECT_NEAR(loose.width_ratio, 1.06, 0.025);
+  EXPECT_NEAR(loose.height_ratio, 1.12, 0.025);
+  // Boxes that fit the fruit: nothing to shrink.
+  const cloud::BoxLooseness exact = cloud::estimateBoxLooseness(c, boxes(discs, 0, 0), colour, align);
+  EXPECT_EQ(exact.width_ratio, 1.0);
+  EXPECT_EQ(exact.height_ratio, 1.0);
+  // Boxes tighter than the fruit are never grown.
+  const cloud::BoxLooseness tight = cloud::estimateBoxLooseness(c, boxes(discs, -0.1, -0.1), colour, align);
+  EXPECT_EQ(tight.width_ratio, 1.0);
+  EXPECT_EQ(tight.height_ratio, 1.0);
+}
+
+TEST(BoxLooseness, ALeafOverOneSideOfSomeFruitDoesNotMakeTheBoxesLookLooser) {
+  // A third of the fruit have a leaf over their left third, and one over their bottom: the
+  // smaller gap on each axis and the median over boxes keep the frame's reading.
+  const std::vector<Disc> discs = grid();
+  auto covered = [&](int x, int y) {
+    for (size_t k = 0; k < discs.size(); k += 3) {
+      const Disc& d = discs[k];
+      if (std::hypot(x - d.cx, y - d.cy) <= d.r + 1 && (x < d.cx - d.r / 3 || y > d.cy + 0.6 * d.r)) return true;
+    }
+    return false;
+  };
+  const OrganizedCloud c = orchard(discs, kRed, covered);
+  const cloud::BoxLooseness loose =
+      cloud::estimateBoxLooseness(c, boxes(discs, 0.06, 0.12), cloud::FruitColourOptions{}, BoxAlignmentOptions{});
+  EXPECT_GE(loose.n_boxes, 8);
+  EXPECT_NEAR(loose.width_ratio, 1.06, 0.03);
+  EXPECT_NEAR(loose.height_ratio, 1.12, 0.03);
+}
+
+TEST(BoxLooseness, NoEstimateWithoutColourContrastColourOrEnoughBoxes) {
+  const std::vector<Disc> discs = grid();
+  const cloud::FruitColourOptions colour;
+  const BoxAlignmentOptions align;
+  // A green fruit among green leaves: its colour is the surround's.
+  const Bgr green{70, 160, 90};
+  const cloud::BoxLooseness same = cloud::estimateBoxLooseness(orchard(discs, green), boxes(discs, 0.06, 0.12), colour, align);
+  EXPECT_EQ(same.n_boxes, 0);
+  EXPECT_EQ(same.width_ratio, 1.0);
+  EXPECT_EQ(same.height_ratio, 1.0);
+  // No colour at all.
+  OrganizedCloud grey = orchard(discs, kRed);
+  grey.bgr.clear();
+  EXPECT_EQ(cloud::estimateBoxLooseness(grey, boxes(discs, 0.06, 0.12), colour, align).n_boxes, 0);
+  // Fewer boxes than min_fits, boxes cut by the image border, tiny, empty or absurd boxes.
+  const OrganizedCloud c = orchard(discs, kRed);
+  const std::vector<Box> all = boxes(discs, 0.06, 0.12);
+  const std::vector<Box> few(all.begin(), all.begin() + 3);
+  EXPECT_EQ(cloud::estimateBoxLooseness(c, few, colour, align).n_boxes, 0);
+  const std::vector<Box> bad{{-20, -20, 40, 40}, {100, 100, 105, 105}, {0, 0, 0, 0}, {300, 200, 250, 150},
+                             {1e9, 1e9, 2e9, 2e9}, {std::nan(""), 0, 10, 10}};
+  EXPECT_EQ(cloud::estimateBoxLooseness(c, bad, colour, align).n_boxes, 0);
+  EXPECT_EQ(cloud::estimateBoxLooseness(OrganizedCloud{}, boxes(discs, 0.06, 0.12), colour, align).n_boxes, 0);
+}
