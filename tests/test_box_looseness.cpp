@@ -49,8 +49,18 @@ OrganizedCloud orchard(const std::vector<Disc>& discs, const Bgr& fruit_colour,
 std::vector<Disc> grid() {
   std::vector<Disc> d;
   for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 3; ++j) d.push_back({70.0 + 110 * i, 65.0 + 115 * j, 22.0 + 3 * ((i + j) % 3)});
+    for (int j = 0; j < 3; ++j) d.push_back({60.0 + 120 * i, 60.0 + 120 * j, 40.0 + 3 * ((i + j) % 3)});
   return d;
+}
+
+// A reading of a box grown by g about a fruit of image radius r: at most the truth, short of it by
+// at most the outline's pixel a side.
+void expectLoosenessOf(double got, double g, const std::vector<Disc>& discs, const char* axis) {
+  double r_min = 1e9, r_max = 0;
+  for (const Disc& d : discs) r_min = std::min(r_min, d.r), r_max = std::max(r_max, d.r);
+  const double truth = 1 + g, box = 2 * r_max * truth;
+  EXPECT_LE(got, truth + 0.005) << axis;
+  EXPECT_GE(got, box / (box - 2 * (g * r_min - 1)) - 0.01) << axis;  // a pixel a side short, at most
 }
 
 // Each disc's box, grown by gx and gy of its size about its centre.
@@ -71,8 +81,8 @@ TEST(BoxLooseness, ReadsHowLooseTheBoxesAreAndNothingWhereTheyFit) {
   // Boxes 6 % wider and 12 % taller than the fruit (issue 12's annotated boxes).
   const cloud::BoxLooseness loose = cloud::estimateBoxLooseness(c, boxes(discs, 0.06, 0.12), colour, align);
   EXPECT_EQ(loose.n_boxes, 12);
-  EXPECT_NEAR(loose.width_ratio, 1.06, 0.025);
-  EXPECT_NEAR(loose.height_ratio, 1.12, 0.025);
+  expectLoosenessOf(loose.width_ratio, 0.06, discs, "width");
+  expectLoosenessOf(loose.height_ratio, 0.12, discs, "height");
   // Boxes that fit the fruit: nothing to shrink.
   const cloud::BoxLooseness exact = cloud::estimateBoxLooseness(c, boxes(discs, 0, 0), colour, align);
   EXPECT_EQ(exact.width_ratio, 1.0);
@@ -98,8 +108,8 @@ TEST(BoxLooseness, ALeafOverOneSideOfSomeFruitDoesNotMakeTheBoxesLookLooser) {
   const cloud::BoxLooseness loose =
       cloud::estimateBoxLooseness(c, boxes(discs, 0.06, 0.12), cloud::FruitColourOptions{}, BoxAlignmentOptions{});
   EXPECT_GE(loose.n_boxes, 8);
-  EXPECT_NEAR(loose.width_ratio, 1.06, 0.03);
-  EXPECT_NEAR(loose.height_ratio, 1.12, 0.03);
+  expectLoosenessOf(loose.width_ratio, 0.06, discs, "width");
+  expectLoosenessOf(loose.height_ratio, 0.12, discs, "height");
 }
 
 TEST(BoxLooseness, NoEstimateWithoutColourContrastColourOrEnoughBoxes) {

@@ -12,10 +12,9 @@ constexpr int kMinBoxPx = 12;       // smaller boxes: a pixel is more than a ten
 constexpr int kLines = 15;          // lines read across each axis of a box
 constexpr double kLineSpan = 0.4;   // ... spread over this share of the box's middle
 constexpr double kScanMargin = 0.1; // each line starts this share of the box outside it
-constexpr int kCoverSamples = 400;  // at most, over the inscribed ellipse
-// The outline pixel mixes the fruit with what lies behind it, by a share of it that is as likely
-// any as another: where the colour turns to the fruit's lies half a pixel inside the outline.
-constexpr double kMixedRimPx = 0.5;
+constexpr int kCoverSamples = 120;  // at most, over the inscribed ellipse (a share of a half)
+constexpr int kRingSamples = 200;   // at most, for the surround's model (a frame-wide median)
+
 
 double median(std::vector<double> v) {
   const size_t m = v.size() / 2;
@@ -48,8 +47,11 @@ std::optional<double> sideGap(double lo, double hi, double across_mid, double ac
         break;
       }
     if (first < 0 || last < 0) continue;
-    g0.push_back(first - lo);
-    g1.push_back(hi - (last + 1));
+    // A line off the middle crosses the fruit's outline on a shorter chord: half a chord at u
+    // (the line's place across, in half-sizes) is sqrt(1 - u^2) of the half-size along.
+    const double u = (a + 0.5 - across_mid) / (0.5 * across_size), chord = std::sqrt(std::max(0.1, 1 - u * u));
+    g0.push_back(0.5 * size - (mid - first) / chord);
+    g1.push_back(0.5 * size - (last + 1 - mid) / chord);
   }
   if (static_cast<int>(g0.size()) * 2 < kLines) return std::nullopt;
   return std::min(median(g0), median(g1));
@@ -62,11 +64,13 @@ BoxLooseness estimateBoxLooseness(const OrganizedCloud& cloud, const std::vector
   BoxLooseness out;
   if (cloud.empty() || cloud.bgr.size() != cloud.xyz.size()) return out;
   std::vector<double> rw, rh;
+  FruitColourOptions ring = colour;
+  ring.max_ring_samples = std::min(colour.max_ring_samples, kRingSamples);
   for (const Box& b : boxes) {
     if (!(b.width() >= kMinBoxPx && b.height() >= kMinBoxPx)) continue;
     // Boxes cut by the image border are not the fruit's size.
     if (b.x0 <= 1 || b.y0 <= 1 || b.x1 >= cloud.width - 2 || b.y1 >= cloud.height - 2) continue;
-    const SurroundContrast contrast(cloud, b, Eigen::Vector2d::Zero(), colour);
+    const SurroundContrast contrast(cloud, b, Eigen::Vector2d::Zero(), ring);
     if (!contrast.valid()) continue;
     // Mostly in view: the fruit's colour over enough of the box's inscribed ellipse.
     const Eigen::Vector2d c = b.center();
@@ -84,7 +88,7 @@ BoxLooseness estimateBoxLooseness(const OrganizedCloud& cloud, const std::vector
     const auto gy = sideGap(b.y0, b.y1, c.x(), b.width(), [&](int x, int y) { return contrast.unlike(x, y); });
     const auto gx = sideGap(b.x0, b.x1, c.y(), b.height(), [&](int y, int x) { return contrast.unlike(x, y); });
     if (!gx || !gy) continue;
-    const double fw = b.width() - 2 * (*gx - kMixedRimPx), fh = b.height() - 2 * (*gy - kMixedRimPx);
+    const double fw = b.width() - 2 * *gx, fh = b.height() - 2 * *gy;
     if (!(fw > 0.5 * b.width() && fh > 0.5 * b.height())) continue;
     rw.push_back(b.width() / fw);
     rh.push_back(b.height() / fh);

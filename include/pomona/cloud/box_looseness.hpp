@@ -9,7 +9,8 @@
 // between each side and the first pixel of a colour its surround does not hold
 // (cloud::SurroundContrast), read along lines across the box's middle; per box the smaller of
 // the two gaps on each axis (an occluder widens one, rarely both), less the one pixel on the
-// outline that mixes the fruit's colour with what lies behind it. The frame's ratio is the
+// outline that mixes the fruit's colour with what lies behind it (so a loose box reads short by
+// up to a pixel a side, never past its fruit). The frame's ratio is the
 // median over the boxes whose fruit is mostly in view (min_colour_cover of the box's inscribed
 // ellipse holds the fruit's colour), kept where it stands out of the boxes' scatter as
 // BoxAlignment's estimates do. A green fruit among leaves, a cloud without colour or too few
