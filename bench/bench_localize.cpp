@@ -3,7 +3,8 @@
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
-//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes] [--spheroid] [--artefact NAME[+NAME...]]...
+//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes] [--spheroid]
+//                  [--artefact NAME[+NAME...]]...
 //
 // A second part renders the real-sensor artefacts of issue 12 (sim::Artefacts) one at a time
 // and all together, RealSense and Kinect, 0.4-1.2 m, up to 60 % leaf cover, with two Pomona
@@ -271,7 +272,8 @@ int main(int argc, char** argv) {
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
   app.add_flag("--no-defences", g_no_defences,
                "Every Pomona row without issue 12's real-frame defences (withoutRealFrameDefences: the plain fit)");
-  app.add_option("--ablate", g_ablate, "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes)")
+  app.add_option("--ablate", g_ablate,
+                 "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes)")
       ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact", g_artefacts,

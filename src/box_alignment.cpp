@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "pomona/geometry.hpp"
+#include "util/robust_stats.hpp"
 
 namespace pomona {
 
@@ -47,16 +48,6 @@ bool BoxAlignmentOptions::IsValid(std::string* why) const {
   return true;
 }
 
-namespace {
-double median(std::vector<double> v) {
-  const size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
-  const double hi = v[m];
-  if (v.size() % 2) return hi;
-  return (hi + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m))) / 2;
-}
-}  // namespace
-
 Box fruitImageBox(const Intrinsics& K, const Fruit& f) {
   if (!f.center_m) return {};
   const Box round = projectedBox(K, {*f.center_m, f.radius_m});
@@ -88,11 +79,8 @@ BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrin
   // Each component only where it stands out of its own scatter (occlusion and fit error move
   // single fits): |median| > significance * its standard error, 1.253 * 1.4826 MAD / sqrt(n).
   auto significant = [&](const std::vector<double>& v, double null_value) {
-    const double m = median(v);
-    std::vector<double> dev(v.size());
-    for (size_t i = 0; i < v.size(); ++i) dev[i] = std::abs(v[i] - m);
-    const double se = 1.253 * 1.4826 * median(dev) / std::sqrt(static_cast<double>(v.size()));
-    return std::abs(m - null_value) > o.significance * se ? m : null_value;
+    const double m = util::median(v);
+    return std::abs(m - null_value) > o.significance * util::medianStandardError(v, m) ? m : null_value;
   };
   est.offset_px = {significant(dx, 0.0), significant(dy, 0.0)};
   if (est.offset_px.norm() > o.max_offset_fraction * K.width) return BoxAlignment{};

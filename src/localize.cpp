@@ -242,8 +242,7 @@ std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedClou
 // checks, from the silhouette seeds at their range; the fit is kept where it is ok and the depth
 // can tell a fruit from a leaf at it. Returns it, with *kept the points it used.
 std::optional<fit::SphereFitResult> rescueByColour(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box,
-                                                   const LiftedPoints& lifted,
-                                                   const fit::SphereHypothesisCheck& check,
+                                                   const LiftedPoints& lifted, const fit::SphereHypothesisCheck& check,
                                                    const LocalizeOptions& o, std::vector<Eigen::Vector3d>* kept) {
   const std::vector<int> fruitlike =
       cloud::unlikeSurround(cloud, box, o.box_alignment.offset_px, lifted.pixels, o.colour);
@@ -322,8 +321,8 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost)))
       r = std::move(cand), chosen = w, chosen_seeds = std::move(seeds);
   }
-  Sphere first_reading = r.sphere;  // pass 1's (or the rescue's), which every refit's spread is measured from
-  std::vector<Eigen::Vector3d> kept;      // all, the points of another colour NaN (empty: none set aside)
+  Sphere first_reading = r.sphere;    // pass 1's (or the rescue's): every refit's spread is measured from it
+  std::vector<Eigen::Vector3d> kept;  // all, the points of another colour NaN (empty: none set aside)
   // A drifted fit: RANSAC's sphere passed the checks, its refinement left them, grown into the
   // canopy pressed against the fruit by the points it took from it (issue 12: 15 of the 17
   // RealSense failures with every artefact, 0.4-1.2 m, where the true sphere passes the checks).

@@ -22,8 +22,9 @@ struct Disc {
 // A 480x360 cloud of leaves with red fruit (discs shaded darker towards the bottom, their
 // outline pixel mixed half and half with the leaves behind), 2 grey levels of noise.
 // covered(x, y): where a leaf lies in front of a fruit.
-OrganizedCloud orchard(const std::vector<Disc>& discs, const Bgr& fruit_colour,
-                       const std::function<bool(int, int)>& covered = [](int, int) { return false; }) {
+OrganizedCloud orchard(
+    const std::vector<Disc>& discs, const Bgr& fruit_colour,
+    const std::function<bool(int, int)>& covered = [](int, int) { return false; }) {
   OrganizedCloud c;
   c.width = 480, c.height = 360;
   c.xyz.assign(static_cast<size_t>(c.width) * c.height, Eigen::Vector3f(0, 0, 1));
@@ -41,7 +42,8 @@ OrganizedCloud orchard(const std::vector<Disc>& discs, const Bgr& fruit_colour,
         for (int k = 0; k < 3; ++k) v[k] = a * fruit_colour[k] * shade + (1 - a) * kLeaf[k];
       }
       auto& out = c.bgr[c.index(x, y)];
-      for (int k = 0; k < 3; ++k) out[k] = static_cast<std::uint8_t>(std::clamp(std::lround(v[k] + noise(rng)), 0L, 255L));
+      for (int k = 0; k < 3; ++k)
+        out[k] = static_cast<std::uint8_t>(std::clamp(std::lround(v[k] + noise(rng)), 0L, 255L));
     }
   return c;
 }
@@ -118,7 +120,8 @@ TEST(BoxLooseness, NoEstimateWithoutColourContrastColourOrEnoughBoxes) {
   const BoxAlignmentOptions align;
   // A green fruit among green leaves: its colour is the surround's.
   const Bgr green{70, 160, 90};
-  const cloud::BoxLooseness same = cloud::estimateBoxLooseness(orchard(discs, green), boxes(discs, 0.06, 0.12), colour, align);
+  const cloud::BoxLooseness same =
+      cloud::estimateBoxLooseness(orchard(discs, green), boxes(discs, 0.06, 0.12), colour, align);
   EXPECT_EQ(same.n_boxes, 0);
   EXPECT_EQ(same.width_ratio, 1.0);
   EXPECT_EQ(same.height_ratio, 1.0);
@@ -131,8 +134,8 @@ TEST(BoxLooseness, NoEstimateWithoutColourContrastColourOrEnoughBoxes) {
   const std::vector<Box> all = boxes(discs, 0.06, 0.12);
   const std::vector<Box> few(all.begin(), all.begin() + 3);
   EXPECT_EQ(cloud::estimateBoxLooseness(c, few, colour, align).n_boxes, 0);
-  const std::vector<Box> bad{{-20, -20, 40, 40}, {100, 100, 105, 105}, {0, 0, 0, 0}, {300, 200, 250, 150},
-                             {1e9, 1e9, 2e9, 2e9}, {std::nan(""), 0, 10, 10}};
+  const std::vector<Box> bad{{-20, -20, 40, 40},   {100, 100, 105, 105}, {0, 0, 0, 0},
+                             {300, 200, 250, 150}, {1e9, 1e9, 2e9, 2e9}, {std::nan(""), 0, 10, 10}};
   EXPECT_EQ(cloud::estimateBoxLooseness(c, bad, colour, align).n_boxes, 0);
   EXPECT_EQ(cloud::estimateBoxLooseness(OrganizedCloud{}, boxes(discs, 0.06, 0.12), colour, align).n_boxes, 0);
 }

@@ -245,7 +245,8 @@ TEST(Localize, TheColourRescueFindsAFruitHalfHiddenBehindTheLeavesOfItsDepthWind
       lo.fit.depth_noise = sensorPreset(camera).noise;
       LocalizeOptions off = lo;
       off.colour.rescue_failures = false;
-      const sim::Artefacts a = std::string(artefact) == "all" ? sim::realWorldArtefacts() : sim::artefactsByName(artefact);
+      const sim::Artefacts a =
+          std::string(artefact) == "all" ? sim::realWorldArtefacts() : sim::artefactsByName(artefact);
       std::vector<double> now_err, before_err;
       const Bias now = artefactScenes(camera, lo, 8, a, &now_err);
       const Bias before = artefactScenes(camera, off, 8, a, &before_err);

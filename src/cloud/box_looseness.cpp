@@ -4,25 +4,18 @@
 #include <cmath>
 #include <optional>
 
+#include "util/robust_stats.hpp"
+
 namespace pomona::cloud {
 
 namespace {
 
-constexpr int kMinBoxPx = 12;       // smaller boxes: a pixel is more than a tenth of the fruit
-constexpr int kLines = 15;          // lines read across each axis of a box
-constexpr double kLineSpan = 0.4;   // ... spread over this share of the box's middle
-constexpr double kScanMargin = 0.1; // each line starts this share of the box outside it
-constexpr int kCoverSamples = 120;  // at most, over the inscribed ellipse (a share of a half)
-constexpr int kRingSamples = 200;   // at most, for the surround's model (a frame-wide median)
-
-
-double median(std::vector<double> v) {
-  const size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
-  const double hi = v[m];
-  if (v.size() % 2) return hi;
-  return (hi + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m))) / 2;
-}
+constexpr int kMinBoxPx = 12;        // smaller boxes: a pixel is more than a tenth of the fruit
+constexpr int kLines = 15;           // lines read across each axis of a box
+constexpr double kLineSpan = 0.4;    // ... spread over this share of the box's middle
+constexpr double kScanMargin = 0.1;  // each line starts this share of the box outside it
+constexpr int kCoverSamples = 120;   // at most, over the inscribed ellipse (a share of a half)
+constexpr int kRingSamples = 200;    // at most, for the surround's model (a frame-wide median)
 
 // The gaps from a box's two sides on one axis to the fruit's colour, read along kLines lines
 // across its middle: the median over lines of each side's gap, or nothing when fewer than half
@@ -54,7 +47,7 @@ std::optional<double> sideGap(double lo, double hi, double across_mid, double ac
     g1.push_back(0.5 * size - (last + 1 - mid) / chord);
   }
   if (static_cast<int>(g0.size()) * 2 < kLines) return std::nullopt;
-  return std::min(median(g0), median(g1));
+  return std::min(util::median(g0), util::median(g1));
 }
 
 }  // namespace
@@ -97,11 +90,8 @@ BoxLooseness estimateBoxLooseness(const OrganizedCloud& cloud, const std::vector
   // As BoxAlignment's estimates: the median where it stands out of the boxes' scatter (its
   // standard error 1.253 * 1.4826 MAD / sqrt(n)), boxes only ever shrunk to the fruit.
   auto significant = [&](const std::vector<double>& v) {
-    const double m = median(v);
-    std::vector<double> dev(v.size());
-    for (size_t i = 0; i < v.size(); ++i) dev[i] = std::abs(v[i] - m);
-    const double se = 1.253 * 1.4826 * median(dev) / std::sqrt(static_cast<double>(v.size()));
-    return m - 1 > align.significance * se ? std::min(m, align.max_size_ratio) : 1.0;
+    const double m = util::median(v);
+    return m - 1 > align.significance * util::medianStandardError(v, m) ? std::min(m, align.max_size_ratio) : 1.0;
   };
   out.width_ratio = significant(rw);
   out.height_ratio = significant(rh);
