@@ -233,14 +233,15 @@ std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedClou
 // The colour rescue (FruitColourOptions::rescue_failures): a fit that failed (no sphere on the
 // lifted points passes the image checks, the one that did grew out of them or to a radius
 // bound, too few points agree with it) where the box holds points whose colour the surround
-// does not hold. With the bands of no
-// depth at every depth edge (issue 12: 5 px on real Azure Kinect frames), a fruit half hidden by
-// leaves keeps a quarter of its pixels' depth, and the leaves in its depth window outnumber it
-// two or three to one (the simulator, `silhouette_bands`: 121-398 of the fruit's points among
-// 394-1087); RANSAC's samples then rarely hold only the fruit, and those that hold the leaves'
-// surface are rightly refused. Those points alone are fitted (the others NaN) with pass 1's
-// checks, from the silhouette seeds at their range; the fit is kept where it is ok and the depth
-// can tell a fruit from a leaf at it. Returns it, with *kept the points it used.
+// does not hold. With the bands of no depth at every depth edge (issue 12: 5 px on real Azure
+// Kinect frames), a fruit half hidden by leaves keeps a quarter of its pixels' depth, and the
+// leaves in its depth window outnumber it two or three to one (the simulator,
+// `silhouette_bands`: 121-398 of the fruit's points among 394-1087); RANSAC's samples then
+// rarely hold only the fruit, and those that hold the leaves' surface are rightly refused. Those
+// points alone are fitted (the others NaN) with pass 1's checks, from the silhouette seeds at
+// their range; the fit is kept where it is ok and the depth can tell a fruit from a leaf at it.
+// Returns it, with *kept the points it used. The colour is read through the frame's offset
+// estimate: where that is off, leaf pixels beside the fruit read its colour (docs/benchmarks.md).
 std::optional<fit::SphereFitResult> rescueByColour(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box,
                                                    const LiftedPoints& lifted, const fit::SphereHypothesisCheck& check,
                                                    const LocalizeOptions& o, std::vector<Eigen::Vector3d>* kept) {

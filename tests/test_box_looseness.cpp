@@ -1,6 +1,7 @@
 // cloud/box_looseness: how much larger than their fruit a frame's boxes are, from colour alone.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <functional>
@@ -55,8 +56,8 @@ std::vector<Disc> grid() {
   return d;
 }
 
-// A reading of a box grown by g about a fruit of image radius r: at most the truth, short of it by
-// at most the outline's pixel a side.
+// A reading of boxes grown by g about their fruit: at most the truth, and short of it by no more
+// than a pixel a side (the outline's pixel, half fruit, half leaf).
 void expectLoosenessOf(double got, double g, const std::vector<Disc>& discs, const char* axis) {
   double r_min = 1e9, r_max = 0;
   for (const Disc& d : discs) r_min = std::min(r_min, d.r), r_max = std::max(r_max, d.r);

@@ -549,6 +549,10 @@ TEST(BoxAlignment, NoEstimateFromTooFewOrScatteredFits) {
   bad.min_size_ratio = 2;
   EXPECT_FALSE(bad.IsValid(&why));
   EXPECT_NE(why.find("size ratios"), std::string::npos);
+  BoxAlignmentOptions no_cover;
+  no_cover.min_colour_cover = 0;
+  EXPECT_FALSE(no_cover.IsValid(&why));
+  EXPECT_NE(why.find("min_colour_cover"), std::string::npos);
   LocalizeOptions lo;
   lo.box_alignment.width_ratio = 0;
   EXPECT_FALSE(lo.IsValid(&why));

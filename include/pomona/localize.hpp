@@ -55,10 +55,9 @@ std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o
                                    BoxAlignment* alignment_out = nullptr);
 
 // options.box_alignment with the detections' looseness read from the colour image composed in
-// (cloud/box_looseness.hpp: the boxes as options.box_alignment sizes them), where align.enabled
-// and align.sizes_from_colour and colour.enabled (the colour image in use); as given otherwise or
-// without an estimate. localizeFruits starts
-// from it; callers of localizeAligned set it first.
+// (cloud/box_looseness.hpp: the boxes as options.box_alignment sizes them), where align.enabled,
+// align.sizes_from_colour and colour.enabled (the colour image in use); as given otherwise or
+// without an estimate. localizeFruits starts from it; callers of localizeAligned set it first.
 BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Detection2D>& detections,
                              const LocalizeOptions& options);
 
@@ -71,8 +70,9 @@ BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Dete
 // under half the seed's radius). The colour pass (colour) refits an ok fit without its points
 // of another colour than the fruit, before the second pass; also a fit that drifted (its
 // hypothesis passed the checks, its refinement grew out of them), kept where the depth can tell
-// a fruit from a leaf; and a fit that found no fruit is tried once more on the points whose
-// colour the box's surround does not hold (colour.rescue_failures), kept on the same terms. The
+// a fruit from a leaf; and a fit that failed is tried once more on the points whose colour the
+// box's surround does not hold (colour.rescue_failures), kept on the same terms; before the
+// first pass the boxes are shrunk to the fruit's colour (align.sizes_from_colour). The
 // spheroid refinement (shape) is
 // opt-in and not one of them; withoutRealFrameDefences turns it off too. With every artefact of the
 // simulator they cut the diameter bias by three quarters; docs/benchmarks.md.

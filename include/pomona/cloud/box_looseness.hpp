@@ -7,14 +7,13 @@
 // looseness hide each other. The box and the colour image share their pixels, so the colour
 // says it without any fit and whatever the colour-to-depth registration: in each box, the gap
 // between each side and the first pixel of a colour its surround does not hold
-// (cloud::SurroundContrast), read along lines across the box's middle; per box the smaller of
-// the two gaps on each axis (an occluder widens one, rarely both), less the one pixel on the
-// outline that mixes the fruit's colour with what lies behind it (so a loose box reads short by
-// up to a pixel a side, never past its fruit). The frame's ratio is the
-// median over the boxes whose fruit is mostly in view (min_colour_cover of the box's inscribed
-// ellipse holds the fruit's colour), kept where it stands out of the boxes' scatter as
-// BoxAlignment's estimates do. A green fruit among leaves, a cloud without colour or too few
-// boxes give no estimate (ratios 1).
+// (cloud::SurroundContrast), read along lines across the box's middle, each line's half-chord
+// scaled to the middle's (a line u half-sizes off the middle crosses the outline on a chord
+// sqrt(1 - u^2) as long); per box the smaller of the two gaps on each axis (an occluder widens
+// one, rarely both). The frame's ratio is the median over the boxes whose fruit is mostly in view
+// (min_colour_cover of the box's inscribed ellipse holds the fruit's colour), kept where it
+// stands out of the boxes' scatter as BoxAlignment's estimates do; boxes are only shrunk. A green
+// fruit among leaves, a cloud without colour or too few boxes give no estimate (ratios 1).
 #include <vector>
 
 #include "pomona/box_alignment.hpp"
