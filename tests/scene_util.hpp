@@ -1,7 +1,10 @@
 #pragma once
 // Analytic organized clouds for lift/fit tests: spheres and planes ray-cast exactly, with
 // optional seeded depth noise along each ray.
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
 #include <vector>
@@ -67,6 +70,26 @@ inline Box sphereBox(const Intrinsics& K, const Eigen::Vector3d& c, double r) {
   const double d = std::sqrt(c.squaredNorm() - r * r);
   const double rx = K.fx * r / d, ry = K.fy * r / d;
   return {p.x() - rx, p.y() - ry, p.x() + rx, p.y() + ry};
+}
+
+// A width x height cloud 1 m away everywhere, its colour painted by paint(x, y) (B, G, R, in grey
+// levels) with 2 grey levels of seeded noise per channel: the colour tests' images.
+inline OrganizedCloud paintedCloud(int width, int height, const std::function<std::array<double, 3>(int, int)>& paint,
+                                   unsigned seed) {
+  OrganizedCloud c;
+  c.width = width, c.height = height;
+  c.xyz.assign(static_cast<size_t>(c.width) * c.height, Eigen::Vector3f(0, 0, 1));
+  c.bgr.resize(c.xyz.size());
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0, 2);
+  for (int y = 0; y < c.height; ++y)
+    for (int x = 0; x < c.width; ++x) {
+      const std::array<double, 3> v = paint(x, y);
+      auto& out = c.bgr[c.index(x, y)];
+      for (int k = 0; k < 3; ++k)
+        out[k] = static_cast<std::uint8_t>(std::clamp(std::lround(v[k] + noise(rng)), 0L, 255L));
+    }
+  return c;
 }
 
 }  // namespace pomona::test

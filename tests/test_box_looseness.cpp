@@ -5,9 +5,9 @@
 #include <array>
 #include <cmath>
 #include <functional>
-#include <random>
 
 #include "pomona/cloud/box_looseness.hpp"
+#include "scene_util.hpp"
 
 using namespace pomona;
 
@@ -26,27 +26,20 @@ struct Disc {
 OrganizedCloud orchard(
     const std::vector<Disc>& discs, const Bgr& fruit_colour,
     const std::function<bool(int, int)>& covered = [](int, int) { return false; }) {
-  OrganizedCloud c;
-  c.width = 480, c.height = 360;
-  c.xyz.assign(static_cast<size_t>(c.width) * c.height, Eigen::Vector3f(0, 0, 1));
-  c.bgr.resize(c.xyz.size());
-  std::mt19937 rng(11);
-  std::normal_distribution<double> noise(0, 2);
-  for (int y = 0; y < c.height; ++y)
-    for (int x = 0; x < c.width; ++x) {
-      std::array<double, 3> v{double(kLeaf[0]), double(kLeaf[1]), double(kLeaf[2])};
-      for (const Disc& d : discs) {
-        const double rho = std::hypot(x + 0.5 - d.cx, y + 0.5 - d.cy);
-        if (rho > d.r + 0.5 || covered(x, y)) continue;
-        const double shade = 1.0 - 0.4 * (y + 0.5 - (d.cy - d.r)) / (2 * d.r);
-        const double a = rho > d.r - 0.5 ? 0.5 : 1.0;  // the outline pixel: half fruit, half leaf
-        for (int k = 0; k < 3; ++k) v[k] = a * fruit_colour[k] * shade + (1 - a) * kLeaf[k];
-      }
-      auto& out = c.bgr[c.index(x, y)];
-      for (int k = 0; k < 3; ++k)
-        out[k] = static_cast<std::uint8_t>(std::clamp(std::lround(v[k] + noise(rng)), 0L, 255L));
-    }
-  return c;
+  return test::paintedCloud(
+      480, 360,
+      [&](int x, int y) {
+        std::array<double, 3> v{double(kLeaf[0]), double(kLeaf[1]), double(kLeaf[2])};
+        for (const Disc& d : discs) {
+          const double rho = std::hypot(x + 0.5 - d.cx, y + 0.5 - d.cy);
+          if (rho > d.r + 0.5 || covered(x, y)) continue;
+          const double shade = 1.0 - 0.4 * (y + 0.5 - (d.cy - d.r)) / (2 * d.r);
+          const double a = rho > d.r - 0.5 ? 0.5 : 1.0;  // the outline pixel: half fruit, half leaf
+          for (int k = 0; k < 3; ++k) v[k] = a * fruit_colour[k] * shade + (1 - a) * kLeaf[k];
+        }
+        return v;
+      },
+      11);
 }
 
 std::vector<Disc> grid() {

@@ -4,9 +4,9 @@
 #include <array>
 #include <cmath>
 #include <functional>
-#include <random>
 
 #include "pomona/cloud/fruit_colour.hpp"
+#include "scene_util.hpp"
 
 using namespace pomona;
 
@@ -16,19 +16,13 @@ using Bgr = std::array<std::uint8_t, 3>;
 
 // A 160x120 cloud (depth 1 m everywhere) painted by `paint`, with 2 grey levels of noise.
 OrganizedCloud painted(const std::function<Bgr(int, int)>& paint) {
-  OrganizedCloud c;
-  c.width = 160, c.height = 120;
-  c.xyz.assign(static_cast<size_t>(c.width) * c.height, Eigen::Vector3f(0, 0, 1));
-  c.bgr.resize(c.xyz.size());
-  std::mt19937 rng(7);
-  std::normal_distribution<double> noise(0, 2);
-  for (int y = 0; y < c.height; ++y)
-    for (int x = 0; x < c.width; ++x) {
-      const Bgr b = paint(x, y);
-      Bgr& out = c.bgr[c.index(x, y)];
-      for (int k = 0; k < 3; ++k) out[k] = static_cast<std::uint8_t>(std::clamp(std::lround(b[k] + noise(rng)), 0L, 255L));
-    }
-  return c;
+  return test::paintedCloud(
+      160, 120,
+      [&](int x, int y) {
+        const Bgr b = paint(x, y);
+        return std::array<double, 3>{double(b[0]), double(b[1]), double(b[2])};
+      },
+      7);
 }
 
 Bgr scaled(const Bgr& b, double s) {
