@@ -331,8 +331,8 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   // tell a fruit from a leaf (depthCanTell: far passive stereo's refits were 20-33 mm off).
   const bool drifted =
       o.colour.refit_drifted && r.status == fit::SphereFitStatus::inconsistent && r.hypothesis_admitted;
+  const LiftedPoints lifted{all, all_px, window_idx[chosen]};
   if (o.colour.enabled && (r.status == fit::SphereFitStatus::ok || drifted)) {
-    const LiftedPoints lifted{all, all_px, window_idx[chosen]};
     std::vector<Eigen::Vector3d> without;
     auto recoloured = refitWithoutOtherColours(cloud, aligned.box_px, lifted, r, chosen_seeds, plain, o, &without);
     if (recoloured && (!drifted || depthCanTell(recoloured->sphere, o.fit))) {
@@ -341,7 +341,6 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     }
   }
   if (o.colour.enabled && o.colour.rescue_failures && r.status != fit::SphereFitStatus::ok) {
-    const LiftedPoints lifted{all, all_px, window_idx[chosen]};
     std::vector<Eigen::Vector3d> only;
     if (auto rescued = rescueByColour(cloud, K, aligned.box_px, lifted, plain, o, &only)) {
       r = std::move(*rescued);
@@ -393,8 +392,11 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   return f;
 }
 
-std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& o, const LocalizePass& pass,
-                                   BoxAlignment* alignment_out) {
+std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics& K,
+                                   const std::vector<Detection2D>& dets, const LocalizeOptions& options,
+                                   const LocalizePass& pass, BoxAlignment* alignment_out) {
+  LocalizeOptions o = options;
+  o.box_alignment = sizedFromColour(cloud, dets, options);
   std::vector<Fruit> fruits = pass(o);
   LocalizeOptions used = o;
   const BoxAlignment residual = estimateBoxAlignment(fruits, K, o.box_alignment, o.align);
@@ -443,9 +445,7 @@ std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics&
     }
     return out;
   };
-  LocalizeOptions sized = o;
-  sized.box_alignment = sizedFromColour(cloud, dets, o);
-  return localizeAligned(K, sized, pass, alignment_out);
+  return localizeAligned(cloud, K, dets, o, pass, alignment_out);
 }
 
 }  // namespace pomona

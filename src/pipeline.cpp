@@ -79,9 +79,7 @@ std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsic
       if (e) std::rethrow_exception(e);
     return out;
   };
-  LocalizeOptions sized = o;
-  sized.box_alignment = sizedFromColour(cloud, dets, o);
-  return localizeAligned(K, sized, pass, alignment_out);
+  return localizeAligned(cloud, K, dets, o, pass, alignment_out);
 }
 
 fusion::FruitObservation observationOf(const Fruit& f, const Pose& T_world_camera) {

@@ -48,16 +48,18 @@ std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics&
                                   BoxAlignment* alignment_out = nullptr);
 
 // The two passes of localizeFruits for callers that run the fits themselves (in parallel, say):
-// fit every detection with options.box_alignment, estimate the residual alignment from those
-// fits, and when it is worth it (worthRealigning) fit again with the two composed.
+// size the detections' boxes from the colour image (sizedFromColour), fit every detection with
+// that alignment, estimate the residual alignment from those fits, and when it is worth it
+// (worthRealigning) fit again with the two composed. pass fits `detections` in order.
 using LocalizePass = std::function<std::vector<Fruit>(const LocalizeOptions&)>;
-std::vector<Fruit> localizeAligned(const Intrinsics& K, const LocalizeOptions& options, const LocalizePass& pass,
-                                   BoxAlignment* alignment_out = nullptr);
+std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics& K,
+                                   const std::vector<Detection2D>& detections, const LocalizeOptions& options,
+                                   const LocalizePass& pass, BoxAlignment* alignment_out = nullptr);
 
 // options.box_alignment with the detections' looseness read from the colour image composed in
 // (cloud/box_looseness.hpp: the boxes as options.box_alignment sizes them), where align.enabled,
 // align.sizes_from_colour and colour.enabled (the colour image in use); as given otherwise or
-// without an estimate. localizeFruits starts from it; callers of localizeAligned set it first.
+// without an estimate. localizeAligned's first pass starts from it.
 BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Detection2D>& detections,
                              const LocalizeOptions& options);
 
@@ -73,8 +75,8 @@ BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Dete
 // a fruit from a leaf; and a fit that failed is tried once more on the points whose colour the
 // box's surround does not hold (colour.rescue_failures), kept on the same terms; before the
 // first pass the boxes are shrunk to the fruit's colour (align.sizes_from_colour). The
-// spheroid refinement (shape) is
-// opt-in and not one of them; withoutRealFrameDefences turns it off too. With every artefact of the
+// spheroid refinement (shape) is opt-in and not one of them; withoutRealFrameDefences turns it
+// off too. With every artefact of the
 // simulator they cut the diameter bias by three quarters; docs/benchmarks.md.
 // withRealFrameDefences sets them as the defaults do; withoutRealFrameDefences turns them off
 // (the fit of the ninth session and before).

@@ -127,9 +127,7 @@ ChromaModel surroundColour(const OrganizedCloud& cloud, const Box& box, const Ei
 SurroundContrast::SurroundContrast(const OrganizedCloud& cloud, const Box& box, const Eigen::Vector2d& colour_offset_px,
                                    const FruitColourOptions& o)
     : cloud_(cloud), o_(o), surround_(surroundColour(cloud, box, colour_offset_px, o)),
-      offset_(wholePixels(colour_offset_px)) {
-  if (surround_.n < o.min_samples) surround_ = ChromaModel{};
-}
+      offset_(wholePixels(colour_offset_px)) {}
 
 bool SurroundContrast::unlike(int x, int y) const {
   if (!valid()) return false;
