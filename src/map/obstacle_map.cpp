@@ -79,6 +79,32 @@ bool inFruit(const Eigen::Vector3d& p, const std::vector<Sphere>& fruits, const 
 
 octomap::point3d toOcto(const Eigen::Vector3d& p) { return {float(p.x()), float(p.y()), float(p.z())}; }
 
+// OctoMap's coordToKeyChecked for a tree of depth 16, the floor done inline: the library calls
+// libm's floor for each axis, which was a third of the time of discretising a frame's points.
+// The same keys (the scale is the library's 1 / resolution; floor of a value in int range).
+class KeyOf {
+ public:
+  explicit KeyOf(const octomap::OcTree& t) : factor_(1. / t.getResolution()) {
+    if (t.getTreeDepth() != 16) throw Error("obstacle map: the octree must be 16 levels deep");
+  }
+  bool operator()(const octomap::point3d& p, octomap::OcTreeKey& key) const {
+    constexpr int kMaxVal = 32768;  // OctoMap's tree_max_val at depth 16
+    for (unsigned a = 0; a < 3; ++a) {
+      const double v = factor_ * p(a);
+      if (!(v > -1e9 && v < 1e9)) return false;  // NaN or far out of the key range
+      int i = static_cast<int>(v);
+      i -= static_cast<double>(i) > v;  // floor
+      const int scaled = i + kMaxVal;
+      if (scaled < 0 || scaled >= 2 * kMaxVal) return false;
+      key[a] = static_cast<octomap::key_type>(scaled);
+    }
+    return true;
+  }
+
+ private:
+  double factor_;
+};
+
 // Leaf-sized segments (ObstacleMapOptions::geometry_cue): the image split into depth-continuous
 // segments (4-neighbours joined when their depths differ by less than 3 sigma(z) times sqrt 2
 // plus three pixel footprints, so a surface tilted up to about 70 degrees stays whole); a
@@ -100,20 +126,35 @@ std::vector<bool> leafSizedSegments(const OrganizedCloud& c, const Intrinsics& K
   };
   // Neighbours join when their depth step is within 3 sigma of the difference of two noisy
   // depths (3 sqrt(2) sigma(z)) plus three pixels' footprint of slope.
+  // The step allowed grows with depth, so a pair's (at the larger of its depths) is the larger
+  // of its pixels' (rounding is monotone too): each pixel's is computed once, a row at a time,
+  // not once per pair (the division and the noise model were most of this pass's time).
   const double noise_k = 3 * std::sqrt(2.0);
-  auto join = [&](size_t i, size_t j) {
-    if (!usable[i] || !usable[j]) return;
-    const double zi = c.xyz[i].z(), zj = c.xyz[j].z(), z = std::max(zi, zj);
-    if (std::abs(zi - zj) > noise_k * o.depth_noise.sigma(z) + 3 * z / K.fx) return;
+  auto allowedStep = [&](double z) { return noise_k * o.depth_noise.sigma(z) + 3 * z / K.fx; };
+  auto rowSteps = [&](int y, std::vector<double>& out) {
+    for (int x = 0; x < c.width; ++x) {
+      const size_t i = c.index(x, y);
+      out[static_cast<size_t>(x)] = usable[i] ? allowedStep(c.xyz[i].z()) : 0.0;
+    }
+  };
+  auto join = [&](size_t i, size_t j, double step) {
+    if (!usable[j] || std::abs(double(c.xyz[i].z()) - double(c.xyz[j].z())) > step) return;
     const std::int32_t a = find(static_cast<std::int32_t>(i)), b = find(static_cast<std::int32_t>(j));
     if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
   };
-  for (int y = 0; y < c.height; ++y)
+  std::vector<double> steps(static_cast<size_t>(c.width)), steps_below(static_cast<size_t>(c.width));
+  if (c.height > 0) rowSteps(0, steps);
+  for (int y = 0; y < c.height; ++y) {
+    const bool below = y + 1 < c.height;
+    if (below) rowSteps(y + 1, steps_below);
     for (int x = 0; x < c.width; ++x) {
-      const size_t i = c.index(x, y);
-      if (x + 1 < c.width) join(i, i + 1);
-      if (y + 1 < c.height) join(i, c.index(x, y + 1));
+      const size_t i = c.index(x, y), ux = static_cast<size_t>(x);
+      if (!usable[i]) continue;
+      if (x + 1 < c.width) join(i, i + 1, std::max(steps[ux], steps[ux + 1]));
+      if (below) join(i, c.index(x, y + 1), std::max(steps[ux], steps_below[ux]));
     }
+    steps.swap(steps_below);
+  }
   // Segment ids by pixel (compact, counted first so the moments are allocated once), then each
   // segment's moments: count, sum and the six distinct sums of products.
   std::vector<std::int32_t> id(n, -1), root_id(n, -1);
@@ -125,15 +166,30 @@ std::vector<bool> leafSizedSegments(const OrganizedCloud& c, const Intrinsics& K
     id[i] = root_id[r];
   }
   std::vector<double> count(static_cast<size_t>(n_seg), 0.0), sums(9 * static_cast<size_t>(n_seg), 0.0);
+  // A run of pixels of one segment (most of a row) is summed in registers, then stored: the
+  // same additions in the same order as summing into memory pixel by pixel, without each
+  // waiting on the last one's store.
+  std::int32_t run_id = -1;
+  double run_count = 0, m[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  auto store = [&] {
+    if (run_id < 0) return;
+    count[static_cast<size_t>(run_id)] = run_count;
+    std::copy(m, m + 9, &sums[9 * static_cast<size_t>(run_id)]);
+  };
   for (size_t i = 0; i < n; ++i) {
     if (id[i] < 0) continue;
-    const size_t k = static_cast<size_t>(id[i]);
+    if (id[i] != run_id) {
+      store();
+      run_id = id[i];
+      run_count = count[static_cast<size_t>(run_id)];
+      std::copy(&sums[9 * static_cast<size_t>(run_id)], &sums[9 * static_cast<size_t>(run_id)] + 9, m);
+    }
     const double x = c.xyz[i].x(), y = c.xyz[i].y(), z = c.xyz[i].z();
-    double* m = &sums[9 * k];
-    count[k] += 1;
+    run_count += 1;
     m[0] += x, m[1] += y, m[2] += z;
     m[3] += x * x, m[4] += x * y, m[5] += x * z, m[6] += y * y, m[7] += y * z, m[8] += z * z;
   }
+  store();
   std::vector<bool> leaf_sized(static_cast<size_t>(n_seg), true);  // a lone pixel has no extent
   for (size_t k = 0; k < leaf_sized.size(); ++k) {
     if (count[k] < 2) continue;
@@ -257,6 +313,7 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
   std::vector<Run> runs;
   std::unordered_set<octomap::OcTreeKey, octomap::OcTreeKey::KeyHash> occupied;
   std::vector<octomap::OcTreeKey> misses;
+  const KeyOf key_of(t);
   auto discretise = [&] {
     // Runs of consecutive used pixels of a row in one voxel: the voxel is inserted once, and the
     // kind votes of its pixels are counted once the segments are known.
@@ -272,7 +329,7 @@ InsertStats ObstacleMap::insert(const OrganizedCloud& full_cloud, const Intrinsi
         ++s.points_used;
         const Eigen::Vector3d pm = T * pc;
         octomap::OcTreeKey key;
-        if (!t.coordToKeyChecked(toOcto(pm), key)) continue;
+        if (!key_of(toOcto(pm), key)) continue;
         used.push_back(static_cast<std::uint32_t>(i));
         if (have_last && key == runs.back().key) {
           runs.back().end = static_cast<std::uint32_t>(used.size());
