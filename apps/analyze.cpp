@@ -64,6 +64,7 @@ struct AnalyzeArgs {
   bool no_noise_estimate = false;
   bool real_frame_defences = true;
   bool spheroid = false;
+  int align_warmup = 8;  // --align-warmup: inputs the batch learns its box alignment over (0 = none)
   std::string map_out, hand_eye;
   std::vector<double> gripper_pose;  // tx ty tz qx qy qz qw: T_base_gripper for eye-in-hand
   DetectorArgs det;
@@ -203,28 +204,103 @@ OneResult analyzeUnorganized(const AnalyzeArgs& a, const std::string& input, con
   return r;
 }
 
-OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::optional<Pose>& T_base_camera,
-                     const detect::Detector* detector, bool table, bool keep_cloud, std::ostream& log) {
-  if (!io::isInputDirectory(input) && !io::isOrganizedPcd(input, inputLimits()))
-    return analyzeUnorganized(a, input, T_base_camera, keep_cloud, log);
-  Frame f = io::readFrameInput(input, a.intrinsics, inputLimits());
+// Which camera a frame is from, as far as the box alignment goes: its image grid, intrinsics and
+// depth sensor.
+std::string cameraKey(const Frame& f) {
+  const Intrinsics& K = f.intrinsics;
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%dx%d fx %.3f fy %.3f cx %.3f cy %.3f", K.width, K.height, K.fx, K.fy, K.cx, K.cy);
+  return std::string(buf) + (f.sensor.empty() ? "" : " " + f.sensor);
+}
+
+// A batch's box alignment (--align-warmup N): the colour-to-depth offset and box sizes
+// (box_alignment.hpp) learnt over the first N inputs of the whole sorted batch, each frame
+// starting from the last one's, as Pipeline carries it; every input of that camera then starts
+// from it. One frame's estimate comes from its own fits, which lean towards misplaced boxes
+// (on issue 12's simulated frames it read no offset at all in half of them); carried over
+// frames the estimates compose towards the camera's. Learnt before any shard or job splits the
+// inputs, so results do not depend on either.
+struct WarmAlignment {
+  int frames = 0;      // inputs it was learnt over (0: none; every input starts unaligned)
+  std::string camera;  // cameraKey of those inputs
+  BoxAlignment alignment;
+  const BoxAlignment* startFor(const Frame& f) const {
+    return frames > 0 && cameraKey(f) == camera ? &alignment : nullptr;
+  }
+};
+
+// An input read, its boxes detected (or --detections read) and localized: the boxes aligned
+// from the batch's alignment where it holds for this input's camera, else from none.
+struct LocalizedInput {
+  Frame frame;
+  std::vector<Detection2D> dets;
+  std::string det_source, model_from;
+  DepthNoise noise;
+  std::vector<Fruit> fruits;
+  BoxAlignment alignment;  // what the last pass aligned the boxes by
+  bool warm = false;       // started from the batch's alignment
+};
+
+LocalizedInput localizeInput(const AnalyzeArgs& a, const std::string& input, const detect::Detector* detector,
+                             const WarmAlignment& warm, std::ostream& log) {
+  LocalizedInput in;
+  Frame& f = in.frame;
+  f = io::readFrameInput(input, a.intrinsics, inputLimits());
   for (const auto& w : cloud::depthWarnings(*f.cloud, f.depth.empty() ? f.source : f.source + "/depth.png"))
     log << "warning: " << w << "\n";
-  std::vector<Detection2D> dets;
-  std::string det_source = a.detections;
+  in.det_source = a.detections;
   if (!a.detections.empty()) {
-    dets = io::readDetectionsJson(a.detections, inputLimits());
+    in.dets = io::readDetectionsJson(a.detections, inputLimits());
   } else {
     if (!detector) throw Error("analyze: no detector");  // the callers make one unless --detections
-    dets = detector->detect(f.color, f.depth.empty() ? nullptr : &f.depth, &f.intrinsics);
-    for (size_t i = 0; i < dets.size(); ++i) dets[i].id = "a" + std::to_string(i);
-    det_source = detector->name();
+    in.dets = detector->detect(f.color, f.depth.empty() ? nullptr : &f.depth, &f.intrinsics);
+    for (size_t i = 0; i < in.dets.size(); ++i) in.dets[i].id = "a" + std::to_string(i);
+    in.det_source = detector->name();
   }
   const PipelineConfig config = sharedSettings(a);
-  std::string model_from;
-  const DepthNoise noise = depthModel(a, f, model_from);
-  std::vector<Fruit> fruits = localizeFruits(*f.cloud, f.intrinsics, dets, config.localizeOptions(noise));
-  const HarvestOptions ho = config.harvestOptions(noise);
+  in.noise = depthModel(a, f, in.model_from);
+  LocalizeOptions lo = config.localizeOptions(in.noise);
+  if (const BoxAlignment* start = warm.startFor(f)) lo.box_alignment = *start, in.warm = true;
+  in.fruits = localizeFruits(*f.cloud, f.intrinsics, in.dets, lo, &in.alignment);
+  return in;
+}
+
+// The warm-up: the first a.align_warmup inputs of the whole batch that are camera frames of the
+// first one's camera, in order, each from the last one's alignment. An input that cannot be
+// read or analysed is passed over here (the batch reports it).
+WarmAlignment warmUpAlignment(const AnalyzeArgs& a, const std::vector<std::string>& inputs,
+                              const detect::Detector* detector) {
+  WarmAlignment carried;
+  if (a.align_warmup <= 0 || inputs.size() < 2) return carried;
+  for (const std::string& input : inputs) {
+    if (carried.frames >= a.align_warmup) break;
+    try {
+      if (!io::isInputDirectory(input) && !io::isOrganizedPcd(input, inputLimits())) continue;
+      std::ostringstream ignored;
+      const LocalizedInput in = localizeInput(a, input, detector, carried, ignored);
+      if (carried.frames > 0 && !in.warm) continue;  // another camera
+      carried.camera = cameraKey(in.frame);
+      carried.alignment = in.alignment;
+      ++carried.frames;
+    } catch (const std::exception&) {
+    }
+  }
+  return carried;
+}
+
+OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::optional<Pose>& T_base_camera,
+                     const detect::Detector* detector, const WarmAlignment& warm, bool table, bool keep_cloud,
+                     std::ostream& log) {
+  if (!io::isInputDirectory(input) && !io::isOrganizedPcd(input, inputLimits()))
+    return analyzeUnorganized(a, input, T_base_camera, keep_cloud, log);
+  LocalizedInput in = localizeInput(a, input, detector, warm, log);
+  Frame& f = in.frame;
+  const std::vector<Detection2D>& dets = in.dets;
+  const std::string& det_source = in.det_source;
+  const std::string& model_from = in.model_from;
+  std::vector<Fruit> fruits = std::move(in.fruits);
+  const PipelineConfig config = sharedSettings(a);
+  const HarvestOptions ho = config.harvestOptions(in.noise);
   OneResult r;
   const HarvestPlan hp = planHarvest(*f.cloud, f.intrinsics, fruits, ho, &r.map);
   addBaseFrame(fruits, T_base_camera);
@@ -248,7 +324,8 @@ OneResult analyzeOne(const AnalyzeArgs& a, const std::string& input, const std::
 // Today's one-input command: the full table, the map, and any output asked for.
 int analyzeSingle(const AnalyzeArgs& a, const std::optional<Pose>& T_base_camera) {
   const auto detector = a.detections.empty() ? makeDetectorFromFlags(a.det) : nullptr;
-  OneResult r = analyzeOne(a, a.inputs[0], T_base_camera, detector.get(), true, !a.outputs.ply.empty(), std::cout);
+  OneResult r = analyzeOne(a, a.inputs[0], T_base_camera, detector.get(), WarmAlignment{}, true, !a.outputs.ply.empty(),
+                           std::cout);
   if (!a.map_out.empty()) io::writeObstacleMap(a.map_out, r.map);
   writeBatchOutputs(a.outputs, {r.fr}, {}, r.cloud ? &*r.cloud : nullptr, std::cout);
   if (!a.outputs.out.empty()) std::cout << "results: " << a.outputs.out << "\n";
@@ -273,7 +350,8 @@ void drawProgress(size_t k, size_t n, double seconds) {
 // earlier one), so the outputs do not depend on the number of jobs and memory holds only the
 // frames in flight. Returns the number of failed inputs; seconds: the batch's own time
 // (detectors made, every input analysed), for the rate it reports.
-size_t analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_camera, BatchSink& sink, double& seconds) {
+size_t analyzeBatch(const AnalyzeArgs& a, const std::vector<std::string>& all_inputs,
+                    const std::optional<Pose>& T_base_camera, BatchSink& sink, double& seconds) {
   const size_t n = a.inputs.size();
   // The jobs are the parallelism: each detector runs single-threaded, so that OpenCV's pool
   // does not put more threads than cores on the machine.
@@ -312,6 +390,20 @@ size_t analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_came
   const int jobs = std::max(1, std::min<int>(a.jobs, static_cast<int>(n)));
   std::vector<std::unique_ptr<detect::Detector>> detectors(static_cast<size_t>(jobs));
   if (a.detections.empty() && n > 0) detectors[0] = makeDetectorFromFlags(a.det);
+  const WarmAlignment warm = n > 0 ? warmUpAlignment(a, all_inputs, detectors[0].get()) : WarmAlignment{};
+  if (warm.frames > 0 && !a.quiet) {
+    const BoxAlignment& w = warm.alignment;
+    std::ostringstream line;
+    line << "box alignment over the first " << warm.frames << " input" << (warm.frames > 1 ? "s" : "") << " ("
+         << warm.camera << "): ";
+    if (w.offset_px.isZero() && w.width_ratio == 1 && w.height_ratio == 1)
+      line << "none found (too few fits their boxes did not cut short); each input aligns its own boxes\n";
+    else
+      line << "offset " << std::fixed << std::setprecision(1) << w.offset_px.x() << " " << w.offset_px.y()
+           << " px, box size / fruit " << std::setprecision(3) << w.width_ratio << " x " << w.height_ratio
+           << "; each input of that camera starts from it\n";
+    std::cout << line.str();
+  }
   auto worker = [&](int j) {
     std::unique_ptr<detect::Detector>& detector = detectors[static_cast<size_t>(j)];
     for (size_t i = next++; i < n; i = next++) {
@@ -319,7 +411,7 @@ size_t analyzeBatch(const AnalyzeArgs& a, const std::optional<Pose>& T_base_came
       io::FrameResult fr;
       try {
         if (!detector && a.detections.empty()) detector = makeDetectorFromFlags(a.det);
-        fr = analyzeOne(a, a.inputs[i], T_base_camera, detector.get(), false, false, log).fr;
+        fr = analyzeOne(a, a.inputs[i], T_base_camera, detector.get(), warm, false, false, log).fr;
       } catch (const std::exception& e) {
         fr = io::FrameResult{};
         fr.source = a.inputs[i];
@@ -353,6 +445,7 @@ int runAnalyze(AnalyzeArgs& a) {
                       expanded.inputs[0] == named[0];
   io::ShardInfo shard_info;
   a.inputs = expanded.inputs;
+  const std::vector<std::string> all_inputs = a.inputs;  // the warm-up's, whatever the shard
   if (!a.shard.empty()) {
     const io::Shard shard = io::parseShard(a.shard);
     shard_info = {shard.index, shard.count, a.inputs.size()};
@@ -399,7 +492,7 @@ int runAnalyze(AnalyzeArgs& a) {
   if (single) return analyzeSingle(a, T_base_camera);
   double seconds = 0;
   BatchSink sink(a.outputs);
-  const size_t failed = analyzeBatch(a, T_base_camera, sink, seconds);
+  const size_t failed = analyzeBatch(a, all_inputs, T_base_camera, sink, seconds);
   sink.finish(shard_info, std::cout);
   const size_t n = a.inputs.size();
   std::cout << n << " inputs";
@@ -449,6 +542,11 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_flag("--spheroid", a->spheroid,
                 "Fit each apple as a spheroid about the camera's up axis where its points show one: the equatorial "
                 "diameter and polar_ratio (opt-in; docs/benchmarks.md)");
+  cmd->add_option("--align-warmup", a->align_warmup,
+                  "Several inputs: learn the box alignment (colour-to-depth offset, box sizes) over the first N of "
+                  "them, frame to frame, and start every input of that camera from it; 0 = each input on its own")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000));
   cmd->add_option("--map-resolution", a->map_resolution, "Obstacle octree voxel edge, metres")->capture_default_str();
   cmd->add_option("--gripper-radius", a->gripper_radius, "Approach corridor radius, metres")->capture_default_str();
   cmd->add_option("--map-out", a->map_out, "Write the obstacle octree (.ot)");

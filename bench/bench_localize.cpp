@@ -108,6 +108,7 @@ std::vector<std::string> g_artefacts;  // --artefact: rows for these only
 bool g_no_defences = false;            // --no-defences: withoutRealFrameDefences on every Pomona row
 std::string g_ablate;                  // --ablate: one of the defences off (diagnosis)
 bool g_spheroid = false;               // --spheroid: LocalizeOptions::shape on
+int g_warm_up = 0;  // --warm-up K: artefact rows start from the alignment carried over their first K scenes
 
 // The Pomona options of every row: the defaults (issue 12's defences on), without them
 // (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour |
@@ -134,26 +135,20 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
                                std::uint64_t seed) {
   const sim::CameraModel cam = sim::cameraModel(cam_name);
   std::vector<Stats> out(5);
-  for (int k = 0; k < 2 * scenes; ++k) {
+  auto sceneSeed = [&](int k) { return seed + static_cast<std::uint64_t>(k); };
+  auto renderScene = [&](int k) {
     sim::SceneOptions so;
-    so.seed = seed + static_cast<std::uint64_t>(k);
+    so.seed = sceneSeed(k);
     so.n_apples = apples;
     so.min_distance_m = k % 2 ? 0.8 : 0.4, so.max_distance_m = k % 2 ? 1.2 : 0.8;
     so.max_occlusion = 0.6;
     so.artefacts = art;
-    const sim::Scene scene = sim::generateScene(so, cam);
-    const sim::Rendered r = sim::render(scene, cam, so.seed);
-    const OrganizedCloud& cloud = *r.frame.cloud;
-    const Intrinsics& K = r.frame.intrinsics;
-    LocalizeOptions preset, tightened, fallback;
-    preset.fit.depth_noise = sensorPreset(cam_name).noise;
-    tightened.fit.depth_noise = cloud::estimateDepthNoise(cloud, preset.fit.depth_noise).noise;
-    fallback.fit.depth_noise = cloud::estimateDepthNoise(cloud, DepthNoise{}).noise;
-    applyDefenceFlags(&preset), applyDefenceFlags(&tightened), applyDefenceFlags(&fallback);
-    // The frame's detections: every truth box with some visible fruit (the per-frame box
-    // alignment learns from all of them); scored: those in range and up to 60 % hidden.
+    return sim::render(sim::generateScene(so, cam), cam, so.seed);
+  };
+  // The frame's detections: every truth box with some visible fruit (the per-frame box
+  // alignment learns from all of them); scored: those in range and up to 60 % hidden.
+  auto truthBoxes = [](const sim::Rendered& r, std::vector<const sim::AppleTruth*>* scored) {
     std::vector<Detection2D> dets;
-    std::vector<const sim::AppleTruth*> scored;
     for (const auto& t : r.truth) {
       if (t.visible_px < 20) continue;
       Detection2D det;
@@ -161,8 +156,38 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
       det.id = t.id;
       dets.push_back(det);
       const bool in_range = 1 - t.visible_fraction <= 0.6 && t.center_m.z() >= 0.4 && t.center_m.z() <= 1.2;
-      scored.push_back(in_range ? &t : nullptr);
+      scored->push_back(in_range ? &t : nullptr);
     }
+    return dets;
+  };
+  auto tightenedFor = [&](const OrganizedCloud& cloud) {
+    LocalizeOptions lo;
+    lo.fit.depth_noise = cloud::estimateDepthNoise(cloud, sensorPreset(cam_name).noise).noise;
+    applyDefenceFlags(&lo);
+    return lo;
+  };
+  // --warm-up K: what `pomona analyze` does over a batch (--align-warmup): the alignment carried
+  // frame to frame over the first K scenes, then every scene starts from it.
+  BoxAlignment warm;
+  for (int k = 0; k < std::min(g_warm_up, 2 * scenes); ++k) {
+    const sim::Rendered r = renderScene(k);
+    std::vector<const sim::AppleTruth*> ignored;
+    LocalizeOptions lo = tightenedFor(*r.frame.cloud);
+    lo.box_alignment = warm;
+    localizeFruits(*r.frame.cloud, r.frame.intrinsics, truthBoxes(r, &ignored), lo, &warm);
+  }
+  for (int k = 0; k < 2 * scenes; ++k) {
+    const std::uint64_t scene_seed = sceneSeed(k);
+    const sim::Rendered r = renderScene(k);
+    const OrganizedCloud& cloud = *r.frame.cloud;
+    const Intrinsics& K = r.frame.intrinsics;
+    LocalizeOptions preset, tightened = tightenedFor(cloud), fallback;
+    preset.fit.depth_noise = sensorPreset(cam_name).noise;
+    fallback.fit.depth_noise = cloud::estimateDepthNoise(cloud, DepthNoise{}).noise;
+    applyDefenceFlags(&preset), applyDefenceFlags(&fallback);
+    preset.box_alignment = tightened.box_alignment = fallback.box_alignment = warm;
+    std::vector<const sim::AppleTruth*> scored;
+    const std::vector<Detection2D> dets = truthBoxes(r, &scored);
     auto record = [&](int m, const sim::AppleTruth& t, bool ok, const Eigen::Vector3d& c, double radius,
                       const Eigen::Vector3d& sigma, double ms) {
       Sample smp;
@@ -189,7 +214,7 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
           std::fprintf(stderr,
                        "%s seed %llu %s z %.2f occ %.2f r %.1f %s dr %.1f err %.1f %.1f %.1f box %.1f %.1f fit %.1f "
                        "%.1f truth %.1f %.1f var %d sig %.1f %.1f %.1f\n",
-                       cam_name.c_str(), static_cast<unsigned long long>(so.seed), t.id.c_str(), t.center_m.z(),
+                       cam_name.c_str(), static_cast<unsigned long long>(scene_seed), t.id.c_str(), t.center_m.z(),
                        1 - t.visible_fraction, 1e3 * t.radius_m, toString(f.status).c_str(),
                        1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z(), dets[i].box_px.width(),
                        dets[i].box_px.height(), fit_px.width(), fit_px.height(), true_px.width(), true_px.height(),
@@ -276,6 +301,10 @@ int main(int argc, char** argv) {
                  "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes)")
       ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
+  app.add_option("--warm-up", g_warm_up,
+                 "Artefact rows: start every scene from the box alignment carried over the first K scenes of the row "
+                 "(what pomona analyze --align-warmup does over a batch)")
+      ->check(CLI::Range(0, 1000));
   app.add_option("--artefact", g_artefacts,
                  "Artefact rows for these names only (default: none, each, all; a+b = both together)")
       ->delimiter(',');

@@ -389,6 +389,42 @@ TEST(Cli, ShardsMergeIntoWhatOneRunWrites) {
   EXPECT_EQ(cli("analyze " + in + " --shard 3/2 --out " + d + "/x.json").code, 2);
 }
 
+TEST(Cli, AnalyzeBatchLearnsTheBoxAlignmentOverItsFirstInputs) {
+  // Issue 12: a batch of one camera's frames learns the colour-to-depth offset and the box
+  // sizes over its first inputs (each frame from the last one's) and starts every input from
+  // them. The simulated Kinect's colour sits 6.5 px above its depth (sim::realWorldArtefacts):
+  // the fruit's image lies below the detector's boxes, which are 6 % and 12 % too large.
+  const std::string d = pomona::test::scratch("cli_warmup");
+  for (int i = 1; i <= 3; ++i) {
+    const CliRun r = cli("synth --camera azure-kinect --artefacts all --distance 0.6 1.2 --seed " + std::to_string(i) +
+                         " --out " + d + "/frames/f" + std::to_string(i));
+    ASSERT_EQ(r.code, 0) << r.out;
+  }
+  const CliRun one = cli("analyze " + d + "/frames --out " + d + "/r1.json");
+  ASSERT_EQ(one.code, 0) << one.out;
+  const std::string lead = "box alignment over the first 3 inputs (1280x720 ";
+  const size_t at = one.out.find(lead);
+  ASSERT_NE(at, std::string::npos) << one.out;
+  const size_t off = one.out.find("offset ", at);
+  ASSERT_NE(off, std::string::npos) << one.out;
+  double dx = 0, dy = 0, w = 0, h = 0;
+  ASSERT_EQ(std::sscanf(one.out.c_str() + off, "offset %lf %lf px, box size / fruit %lf x %lf", &dx, &dy, &w, &h), 4)
+      << one.out;
+  EXPECT_NEAR(dx, 0.0, 3.0);
+  EXPECT_NEAR(dy, 6.5, 3.0);
+  EXPECT_GT(w, 1.0);
+  EXPECT_GT(h, 1.0);
+  EXPECT_LT(w, 1.2);
+  EXPECT_LT(h, 1.25);
+  // The same for any number of jobs; off, each input on its own (other fits).
+  ASSERT_EQ(cli("analyze " + d + "/frames --jobs 2 --quiet --out " + d + "/r2.json").code, 0);
+  EXPECT_EQ(pomona::test::readBytes(d + "/r1.json"), pomona::test::readBytes(d + "/r2.json"));
+  const CliRun off_run = cli("analyze " + d + "/frames --align-warmup 0 --out " + d + "/r0.json");
+  ASSERT_EQ(off_run.code, 0) << off_run.out;
+  EXPECT_EQ(off_run.out.find("box alignment over"), std::string::npos) << off_run.out;
+  EXPECT_NE(pomona::test::readBytes(d + "/r0.json"), pomona::test::readBytes(d + "/r1.json"));
+}
+
 TEST(Cli, ShardsRunWithGnuParallelAndTheSlurmScript) {
   // docs/batch.md's recipes: GNU parallel runs the shards, or Slurm array tasks run
   // scripts/analyze-slurm.sbatch (run here with the variables Slurm sets); report merge
