@@ -109,6 +109,7 @@ bool g_no_defences = false;            // --no-defences: withoutRealFrameDefence
 std::string g_ablate;                  // --ablate: one of the defences off (diagnosis)
 bool g_spheroid = false;               // --spheroid: LocalizeOptions::shape on
 int g_warm_up = 0;  // --warm-up K: artefact rows start from the alignment carried over their first K scenes
+std::vector<double> g_artefact_range = {0.4, 1.2};  // --artefact-range: the artefact rows' depths, metres
 
 // The Pomona options of every row: the defaults (issue 12's defences on), without them
 // (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour |
@@ -140,7 +141,9 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
     sim::SceneOptions so;
     so.seed = sceneSeed(k);
     so.n_apples = apples;
-    so.min_distance_m = k % 2 ? 0.8 : 0.4, so.max_distance_m = k % 2 ? 1.2 : 0.8;
+    // Half the scenes in each half of the range.
+    const double lo = g_artefact_range[0], hi = g_artefact_range[1], mid = 0.5 * (lo + hi);
+    so.min_distance_m = k % 2 ? mid : lo, so.max_distance_m = k % 2 ? hi : mid;
     so.max_occlusion = 0.6;
     so.artefacts = art;
     return sim::render(sim::generateScene(so, cam), cam, so.seed);
@@ -155,7 +158,8 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
       det.box_px = t.box_px;
       det.id = t.id;
       dets.push_back(det);
-      const bool in_range = 1 - t.visible_fraction <= 0.6 && t.center_m.z() >= 0.4 && t.center_m.z() <= 1.2;
+      const bool in_range = 1 - t.visible_fraction <= 0.6 && t.center_m.z() >= g_artefact_range[0] &&
+                            t.center_m.z() <= g_artefact_range[1];
       scored->push_back(in_range ? &t : nullptr);
     }
     return dets;
@@ -237,7 +241,7 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
 
 void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
   std::printf(
-      "## Real-sensor artefacts (issue 12): 0.4-1.2 m, up to 60 %% leaf cover\n\n"
+      "## Real-sensor artefacts (issue 12): %.1f-%.1f m, up to 60 %% leaf cover\n\n"
       "%d scenes x %d apples per camera and artefact, seeds %llu..; truth boxes as drawn on colour, each frame's "
       "boxes through localizeFruits (aligned per frame; ms per box, a second pass included). "
       "pomona = the sensor's preset noise model; pomona (preset + frame estimate) = the preset tightened by the "
@@ -247,7 +251,7 @@ void printArtefactSection(int scenes, int apples, std::uint64_t seed) {
       "| camera | artefact | method | n | RMSE x | RMSE y | RMSE z | diam MAE | diam bias | fail %% | ms | 3σ cover %% "
       "|\n"
       "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
-      scenes, apples, static_cast<unsigned long long>(seed));
+      g_artefact_range[0], g_artefact_range[1], scenes, apples, static_cast<unsigned long long>(seed));
   const char* names[] = {"pomona", "pomona (preset + frame estimate)", "pomona (no sensor)", "hu2023 (s000)",
                          "andriyanov2023 (s001)"};
   for (const std::string cam : {"realsense-d415", "azure-kinect"}) {
@@ -301,6 +305,10 @@ int main(int argc, char** argv) {
                  "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes)")
       ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
+  app.add_option("--artefact-range", g_artefact_range,
+                 "The artefact rows' depth range MIN MAX, metres (half the scenes in each half; scored in it)")
+      ->expected(2)
+      ->check(CLI::Range(0.2, 5.0));
   app.add_option("--warm-up", g_warm_up,
                  "Artefact rows: start every scene from the box alignment carried over the first K scenes of the row "
                  "(what pomona analyze --align-warmup does over a batch)")
