@@ -38,6 +38,10 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = w;
     return false;
   }
+  if (!(background_window_ratio >= 0 && background_window_ratio < 1e6)) {
+    if (why) *why = "background_window_ratio must be >= 0 (0 = off)";
+    return false;
+  }
   const BoxAlignment& a = box_alignment;
   if (!(a.offset_px.allFinite() && a.width_ratio >= 0.5 && a.width_ratio <= 2 && a.height_ratio >= 0.5 &&
         a.height_ratio <= 2)) {
@@ -52,6 +56,7 @@ LocalizeOptions withRealFrameDefences(LocalizeOptions o) {
   o.visibility.band_search_px = d.band_search_px;  // frames: 5 px plus 1 px of mixed depth)
   o.visibility.no_depth_is_open = d.no_depth_is_open;
   o.visibility.edge_strip_px = d.edge_strip_px;
+  o.visibility.skip_edge_pixels = d.skip_edge_pixels;
   o.silhouette_seeds = true;
   o.colour.enabled = true;
   return o;
@@ -61,6 +66,7 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
   o.visibility.band_search_px = 0;
   o.visibility.no_depth_is_open = false;
   o.visibility.edge_strip_px = 0;
+  o.visibility.skip_edge_pixels = false;
   o.silhouette_seeds = false;
   o.colour.enabled = false;  // the colour pass, its rescue and the box sizes from colour
   o.shape.enabled = false;
@@ -265,6 +271,26 @@ std::optional<fit::SphereFitResult> rescueByColour(const OrganizedCloud& cloud, 
   return rescued;
 }
 
+// LocalizeOptions::background_window_ratio: is sphere s, fitted on the window `own`, behind the
+// box's best-filled window `main` (its far end nearer than the sphere's front), which holds more
+// than `ratio` times as many points, at least half of them inside the sphere's image?
+bool behindTheBoxSurface(const Intrinsics& K, const Sphere& s, const cloud::SurfacePoints& main,
+                         const cloud::SurfacePoints& own, double ratio) {
+  if (!(static_cast<double>(own.points.size()) * ratio < static_cast<double>(main.points.size())) ||
+      !(main.far_m < s.center.z() - s.radius))
+    return false;
+  const Box img = projectedBox(K, s);
+  if (!(img.area() > 0)) return false;
+  const Eigen::Vector2d c = img.center();
+  const double ax = img.width() / 2, ay = img.height() / 2;
+  size_t inside = 0;
+  for (const Eigen::Vector2i& px : main.pixels) {
+    const double u = (px.x() - c.x()) / ax, v = (px.y() - c.y()) / ay;
+    inside += u * u + v * v <= 1;
+  }
+  return 2 * inside >= main.pixels.size();
+}
+
 }  // namespace
 
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det, const LocalizeOptions& o,
@@ -318,6 +344,11 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (o.silhouette_seeds) seeds = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
     const std::vector<Sphere> tellable = depthTellableSeeds(seeds, o.fit);
     fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &plain, &window_idx[w], &tellable);
+    if (cand.status == fit::SphereFitStatus::ok && w > 0 && o.background_window_ratio > 0 &&
+        behindTheBoxSurface(K, cand.sphere, pts.surfaces[0], sp, o.background_window_ratio)) {
+      cand.status = fit::SphereFitStatus::inconsistent;
+      cand.reason = "the sphere lies behind the surface that fills the box (the background around the fruit)";
+    }
     const bool cand_ok = cand.status == fit::SphereFitStatus::ok;
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost)))
       r = std::move(cand), chosen = w, chosen_seeds = std::move(seeds);

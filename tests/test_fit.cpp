@@ -353,6 +353,50 @@ TEST(VisibilityCheck, ANoDepthBandAtTheOutlineDoesNotHideAGrownSphere) {
   }
 }
 
+TEST(VisibilityCheck, TheMixedRingAtTheEndOfAnOutlineBandIsNotSeenThrough) {
+  // Issue 12 at 1.0-1.6 m: the no-depth band along the outline ends, inside the fruit, in a
+  // pixel of depth mixed with what lies behind (real Azure Kinect frames); at 1.5 m that ring is
+  // a sixth of the disc the see-through test samples. It reads behind the true sphere (within
+  // its diameter) but is a depth edge, not something seen through: the true sphere is admitted.
+  // A sphere floating in front of the fruit still sees the fruit through it.
+  const Intrinsics K = test::testIntrinsics(640, 480, 600);
+  const Eigen::Vector3d c(0, 0, 1.5);
+  const double r = 0.037;  // 14.8 px
+  test::AnalyticScene scene;
+  scene.balls.push_back({c, r});
+  scene.background_z = 1.8;
+  OrganizedCloud cloud = scene.render(K);
+  const Box box = test::sphereBox(K, c, r);
+  const Eigen::Vector2d ctr = box.center();
+  const double rad = box.width() / 2;
+  int mixed = 0;
+  for (int y = 0; y < K.height; ++y)
+    for (int x = 0; x < K.width; ++x) {
+      const double d = (Eigen::Vector2d(x, y) - ctr).norm();
+      auto& p = cloud.xyz[cloud.index(x, y)];
+      if (std::abs(d - rad) <= 5) {  // the band without depth, both sides of the outline
+        p = Eigen::Vector3f::Constant(std::nanf(""));
+      } else if (d < rad - 5 && d >= rad - 6.5) {  // the ring just inside it: 5 cm behind the fruit
+        p *= (p.z() + 0.05f) / p.z();
+        ++mixed;
+      }
+    }
+  ASSERT_GT(mixed, 40);
+  fit::VisibilityCheckOptions every_pixel;
+  every_pixel.skip_edge_pixels = false;
+  every_pixel.depth_noise = fit::VisibilityCheckOptions{}.depth_noise;
+  const fit::VisibilityCheck plain(cloud, K, box, 1.45, 0.065, every_pixel);
+  EXPECT_GT(plain.evidence({c, r}).seeThrough(), 0.15);  // the ring alone refuses the fruit
+  EXPECT_FALSE(plain.admitsIgnoringNoDepthSides({c, r}));
+  const fit::VisibilityCheck check(cloud, K, box, 1.45, 0.065);
+  EXPECT_LT(check.evidence({c, r}).seeThrough(), 0.05);
+  EXPECT_TRUE(check.admitsIgnoringNoDepthSides({c, r}));
+  EXPECT_TRUE(check.admits({c, r}));
+  const Sphere floating{{0, 0, 1.4}, r};
+  EXPECT_GT(check.evidence(floating).seeThrough(), 0.5);
+  EXPECT_FALSE(check.admits(floating));
+}
+
 TEST(VisibilityCheck, OutlineSidesAreTheBoxSidesNoOccluderBorders) {
   const Intrinsics K = test::testIntrinsics();
   const Eigen::Vector3d c(0, 0, 0.8);

@@ -433,6 +433,42 @@ TEST(PipelineConfig, RealFrameDefencesAreOnByDefaultAndCanBeTurnedOff) {
   EXPECT_NE(why.find("colour.ring_inner"), std::string::npos) << why;
 }
 
+TEST(Localize, ABallSeenOnlyThroughTheSurfaceThatFillsTheBoxIsRefused) {
+  // LocalizeOptions::background_window_ratio: a surface that is no apple (a 150 mm ball, so its
+  // window's fit fails) fills the box at 1.15 m, and a ball 0.85 m behind it shows through two
+  // rows in fourteen. That ball fits, and every image check admits it (the surface in front hides
+  // it), but it is the background seen around what the box shows: refused, unless turned off.
+  const Intrinsics K = test::testIntrinsics(640, 480, 600);
+  const Eigen::Vector3d behind(0, 0, 2.0);
+  const double r = 0.04;
+  test::AnalyticScene back, front;
+  back.balls.push_back({behind, r});
+  back.background_z = 3.0;
+  front.balls.push_back({{0, 0, 1.3}, 0.15});
+  OrganizedCloud cloud = back.render(K, 0.001);
+  const OrganizedCloud near = front.render(K, 0.001, 2);
+  for (int y = 0; y < K.height; ++y)
+    for (int x = 0; x < K.width; ++x)
+      if (y % 14 >= 2 && near.valid(near.index(x, y))) cloud.xyz[cloud.index(x, y)] = near.xyz[near.index(x, y)];
+  Detection2D det;
+  det.box_px = test::sphereBox(K, behind, r);
+  det.id = "a0";
+  LocalizeOptions o;
+  o.colour.enabled = false;  // the test scene has one colour
+  ASSERT_GT(o.background_window_ratio, 0);
+  const Fruit refused = localizeFruit(cloud, K, det, o);
+  EXPECT_FALSE(refused.center_m.has_value());
+  EXPECT_EQ(refused.status, FruitStatus::inconsistent);
+  o.background_window_ratio = 0;
+  const Fruit taken = localizeFruit(cloud, K, det, o);
+  ASSERT_TRUE(taken.center_m.has_value());
+  EXPECT_NEAR(taken.center_m->z(), behind.z(), 0.01);
+  o.background_window_ratio = -1;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("background_window_ratio"), std::string::npos) << why;
+}
+
 TEST(Localize, IdsStatusesAndBadDetections) {
   const Intrinsics K = test::testIntrinsics();
   test::AnalyticScene s;

@@ -25,6 +25,13 @@ struct LocalizeOptions {
   // Hypotheses from the box's angular size at the depth's range join RANSAC's: in the second
   // pass, and in the first where the depth noise can tell a fruit from a leaf (localize.cpp).
   bool silhouette_seeds = true;
+  // A fit on a depth window behind the box's best-filled one, which holds more than this many
+  // times its points, at least half of them inside the sphere's image (in front of it), is
+  // refused: it is the background seen around a fruit whose own fit failed, hidden by that
+  // fruit from every image check (0.3-1.3 m behind it in the simulator, status ok). A fruit
+  // behind a leaf keeps its fit: the box of its visible part holds more of the fruit than of the
+  // leaf (at 3, fruit 60-80 % hidden behind leaves were refused: docs/benchmarks.md). 0 = off.
+  double background_window_ratio = 5.0;
   // Points whose colour is not the fruit's (a leaf against its rim) are kept out of the fit
   // where the colour image tells them apart (cloud/fruit_colour.hpp); false: the colour image is
   // not used at all (nor for the box sizes, align.sizes_from_colour).
@@ -74,7 +81,8 @@ BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Dete
 // hypothesis passed the checks, its refinement grew out of them), kept where the depth can tell
 // a fruit from a leaf; and a fit that failed is tried once more on the points whose colour the
 // box's surround does not hold (colour.rescue_failures), kept on the same terms; before the
-// first pass the boxes are shrunk to the fruit's colour (align.sizes_from_colour). The
+// first pass the boxes are shrunk to the fruit's colour (align.sizes_from_colour); mixed pixels
+// on depth edges are not taken as seen through (visibility.skip_edge_pixels). The
 // spheroid refinement (shape) is opt-in and not one of them; withoutRealFrameDefences turns it
 // off too. With every artefact of the
 // simulator they cut the diameter bias by three quarters; docs/benchmarks.md.

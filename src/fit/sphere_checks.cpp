@@ -21,6 +21,7 @@ bool VisibilityCheckOptions::IsValid(std::string* why) const {
   if (!(band_search_px >= 0 && band_search_px <= 100 && edge_strip_px >= 0 && edge_strip_px <= 100))
     return fail("band_search_px and edge_strip_px must be in 0..100 px");
   if (!(edge_sigma_fraction >= 0 && edge_sigma_px > 0)) return fail("edge_sigma_fraction >= 0 and edge_sigma_px > 0");
+  if (!(edge_jump_m >= 0 && edge_jump_m < 1)) return fail("edge_jump_m must be in [0, 1) metres");
   return true;
 }
 
@@ -54,13 +55,23 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
   if (distorted) rays_.resize(z_.size());
   for (int c = 0; c < cols_; ++c) ray_x_.push_back((double(x0 + c * step) - K.cx) / K.fx);  // as K.ray computes it
   for (int r = 0; r < rows_; ++r) ray_y_.push_back((double(y0 + r * step) - K.cy) / K.fy);
+  if (o.skip_edge_pixels) edge_.assign(z_.size(), 0);
   for (int r = 0; r < rows_; ++r)
     for (int c = 0; c < cols_; ++c) {
       const int x = x0 + c * step, y = y0 + r * step;
       const size_t i = cloud.index(x, y), cell = static_cast<size_t>(r) * cols_ + c;
       if (!cloud.valid(i)) continue;
-      z_[cell] = cloud.xyz[i].z();
+      const float z = cloud.xyz[i].z();
+      z_[cell] = z;
       if (distorted) rays_[cell] = K.ray({double(x), double(y)});
+      if (!o.skip_edge_pixels || x == 0 || y == 0 || x + 1 >= cloud.width || y + 1 >= cloud.height) continue;
+      // The pixel's own 4-neighbours at full resolution (the mixed ring is a pixel wide); one
+      // without depth says nothing (sparse depth leaves most pixels next to one).
+      const double jump = o.edge_jump_m + o.noise_sigmas * o.depth_noise.sigma(z);
+      const size_t w = static_cast<size_t>(cloud.width);
+      bool edge = false;
+      for (const size_t j : {i - 1, i + 1, i - w, i + w}) edge |= cloud.valid(j) && std::abs(cloud.xyz[j].z() - z) > jump;
+      edge_[cell] = edge;
     }
   // The strips outside the box's sides, in grid cells: rows (or columns) along the middle 60 %
   // of the side, from the cell just outside it to edge_strip_px out.
@@ -218,8 +229,11 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s, bool no_dep
         ev.side_hidden[side] += pz < z_front - (noise + o_.hidden_margin_m);
       }
       if (!in_inner || z_[cell] <= 0) continue;
-      ++ev.tested;
       const double tol = o_.margin_m + noise;
+      // A depth-edge pixel within a diameter behind the surface: the sphere's own outline mixed
+      // with what lies behind it, not seen through (a surface farther back still is).
+      if (!edge_.empty() && edge_[cell] && pz > z_front + tol && pz < z_front + 2 * s.radius) continue;
+      ++ev.tested;
       if (pz > z_front + tol) {
         ++ev.behind;
       } else if (pz > z_front - tol) {

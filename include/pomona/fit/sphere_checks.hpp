@@ -85,6 +85,16 @@ struct VisibilityCheckOptions {
   // fruit would be (withoutRealFrameDefences turns it off).
   bool no_depth_is_open = true;
   int max_samples = 6000;  // pixels sampled (a regular grid) around the box
+  // A pixel on a depth edge (a 4-neighbour more than edge_jump_m plus noise_sigmas * sigma(z)
+  // away in depth) mixes the surfaces on either side of it (real Azure Kinect frames: about a
+  // pixel of mixed depth at the end of the no-depth band at silhouettes; ToF flying pixels): it
+  // reads behind a fruit's surface though nothing is seen through there. Such a pixel, behind
+  // the sphere by less than its diameter, takes no part in the see-through test (issue 12: at
+  // 1.0-1.6 m the mixed ring inside a fruit's band was 12-20 % of its disc, and the true sphere
+  // was refused); a neighbour without depth does not make an edge (sparse depth leaves most
+  // pixels next to one). false: every pixel counts (withoutRealFrameDefences).
+  bool skip_edge_pixels = true;
+  double edge_jump_m = 0.02;
   // The outline term (outlineSides, outlineResiduals): a box side is the fruit's outline unless
   // the strip outside it (the middle 60 % of the side; per row or column the first depth within
   // edge_strip_px outwards, past any no-depth band) shows something in front of the fruit
@@ -137,6 +147,7 @@ class VisibilityCheck : public SphereHypothesisCheck {
   // when the lens has no distortion, else rays_[cell]: compact, so that building the grid
   // costs little next to the tests it serves.
   std::vector<float> z_;
+  std::vector<std::uint8_t> edge_;  // per cell: 1 = on a depth edge (skip_edge_pixels); empty when off
   std::vector<double> ray_x_, ray_y_;
   std::vector<Eigen::Vector3d> rays_;  // only for distorted lenses
   int grid_x0_ = 0, grid_y0_ = 0, cols_ = 0, rows_ = 0;
