@@ -35,7 +35,7 @@ bool SilhouetteConstraint::admits(const Sphere& s) const {
 
 VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z,
                                  double max_radius, const VisibilityCheckOptions& o)
-    : o_(o) {
+    : cloud_(&cloud), o_(o) {
   box_.K = K;
   box_.box_px = box;
   // A plausible sphere centred in the box reaches at most its image radius (stretched off-axis) beyond it.
@@ -55,23 +55,13 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
   if (distorted) rays_.resize(z_.size());
   for (int c = 0; c < cols_; ++c) ray_x_.push_back((double(x0 + c * step) - K.cx) / K.fx);  // as K.ray computes it
   for (int r = 0; r < rows_; ++r) ray_y_.push_back((double(y0 + r * step) - K.cy) / K.fy);
-  if (o.skip_edge_pixels) edge_.assign(z_.size(), 0);
   for (int r = 0; r < rows_; ++r)
     for (int c = 0; c < cols_; ++c) {
       const int x = x0 + c * step, y = y0 + r * step;
       const size_t i = cloud.index(x, y), cell = static_cast<size_t>(r) * cols_ + c;
       if (!cloud.valid(i)) continue;
-      const float z = cloud.xyz[i].z();
-      z_[cell] = z;
+      z_[cell] = cloud.xyz[i].z();
       if (distorted) rays_[cell] = K.ray({double(x), double(y)});
-      if (!o.skip_edge_pixels || x == 0 || y == 0 || x + 1 >= cloud.width || y + 1 >= cloud.height) continue;
-      // The pixel's own 4-neighbours at full resolution (the mixed ring is a pixel wide); one
-      // without depth says nothing (sparse depth leaves most pixels next to one).
-      const double jump = o.edge_jump_m + o.noise_sigmas * o.depth_noise.sigma(z);
-      const size_t w = static_cast<size_t>(cloud.width);
-      bool edge = false;
-      for (const size_t j : {i - 1, i + 1, i - w, i + w}) edge |= cloud.valid(j) && std::abs(cloud.xyz[j].z() - z) > jump;
-      edge_[cell] = edge;
     }
   // The strips outside the box's sides, in grid cells: rows (or columns) along the middle 60 %
   // of the side, from the cell just outside it to edge_strip_px out.
@@ -124,6 +114,19 @@ void VisibilityCheck::outlineResiduals(const Sphere& s, unsigned sides, double o
   const double over[4] = {(b.x0 - d.x0) / sx, (b.y0 - d.y0) / sy, (d.x1 - b.x1) / sx, (d.y1 - b.y1) / sy};
   for (int k = 0; k < 4; ++k)
     if (sides & (1u << k)) out[k] = std::max(0.0, over[k]);
+}
+
+bool VisibilityCheck::onDepthEdge(int x, int y) const {
+  // The pixel's own 4-neighbours at full resolution (the mixed ring is a pixel wide); one
+  // without depth says nothing (sparse depth leaves most pixels next to one).
+  const OrganizedCloud& cloud = *cloud_;
+  if (x <= 0 || y <= 0 || x + 1 >= cloud.width || y + 1 >= cloud.height) return false;
+  const size_t i = cloud.index(x, y), w = static_cast<size_t>(cloud.width);
+  const float z = cloud.xyz[i].z();
+  const double jump = o_.edge_jump_m + o_.noise_sigmas * o_.depth_noise.sigma(z);
+  for (const size_t j : {i - 1, i + 1, i - w, i + w})
+    if (cloud.valid(j) && std::abs(cloud.xyz[j].z() - z) > jump) return true;
+  return false;
 }
 
 float VisibilityCheck::depthOutwards(int row, int col, int side) const {
@@ -232,7 +235,9 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s, bool no_dep
       const double tol = o_.margin_m + noise;
       // A depth-edge pixel within a diameter behind the surface: the sphere's own outline mixed
       // with what lies behind it, not seen through (a surface farther back still is).
-      if (!edge_.empty() && edge_[cell] && pz > z_front + tol && pz < z_front + 2 * s.radius) continue;
+      if (o_.skip_edge_pixels && pz > z_front + tol && pz < z_front + 2 * s.radius &&
+          onDepthEdge(grid_x0_ + col * static_cast<int>(step_px_), grid_y0_ + r * static_cast<int>(step_px_)))
+        continue;
       ++ev.tested;
       if (pz > z_front + tol) {
         ++ev.behind;

@@ -115,7 +115,8 @@ struct VisibilityCheckOptions {
 class VisibilityCheck : public SphereHypothesisCheck {
  public:
   // Samples the cloud on a regular grid over the box grown by the largest disc a plausible
-  // sphere (max_radius_m) at the box's nearest depth could project to.
+  // sphere (max_radius_m) at the box's nearest depth could project to. The cloud outlives the
+  // check.
   VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box, double nearest_z_m,
                   double max_radius_m, const VisibilityCheckOptions& options = {});
   bool admits(const Sphere& sphere) const override;
@@ -147,7 +148,6 @@ class VisibilityCheck : public SphereHypothesisCheck {
   // when the lens has no distortion, else rays_[cell]: compact, so that building the grid
   // costs little next to the tests it serves.
   std::vector<float> z_;
-  std::vector<std::uint8_t> edge_;  // per cell: 1 = on a depth edge (skip_edge_pixels); empty when off
   std::vector<double> ray_x_, ray_y_;
   std::vector<Eigen::Vector3d> rays_;  // only for distorted lenses
   int grid_x0_ = 0, grid_y0_ = 0, cols_ = 0, rows_ = 0;
@@ -155,6 +155,9 @@ class VisibilityCheck : public SphereHypothesisCheck {
   // The first depth found from grid cell (row, col) outwards past the given side (0 left, 1 top,
   // 2 right, 3 bottom) within band_search_px; 0 when none.
   float depthOutwards(int row, int col, int side) const;
+  // Is pixel (x, y) on a depth edge (VisibilityCheckOptions::skip_edge_pixels)?
+  bool onDepthEdge(int x, int y) const;
+  const OrganizedCloud* cloud_;  // the cloud outlives the check (read for skip_edge_pixels)
   // no_depth_sides: honour band_search_px and no_depth_is_open (else both as off).
   Evidence evidence(const Sphere& sphere, bool no_depth_sides) const;
   bool admits(const Sphere& sphere, bool no_depth_sides) const;
