@@ -302,8 +302,7 @@ namespace {
 OrganizedCloud fruitWithOutlineBand(const Intrinsics& K, const Eigen::Vector3d& c, double r, float beyond,
                                     int band_px) {
   test::AnalyticScene s;
-  s.balls.push_back({c, r});
-  s.background_z = 0.8;
+  s.balls.push_back({c, r});  // no background: beyond the outline is `beyond`
   OrganizedCloud cloud = s.render(K);
   const Box img = test::sphereBox(K, c, r);
   const Eigen::Vector2d ctr = img.center();
@@ -362,21 +361,14 @@ TEST(VisibilityCheck, TheMixedRingAtTheEndOfAnOutlineBandIsNotSeenThrough) {
   const Intrinsics K = test::testIntrinsics(640, 480, 600);
   const Eigen::Vector3d c(0, 0, 1.5);
   const double r = 0.037;  // 14.8 px
-  test::AnalyticScene scene;
-  scene.balls.push_back({c, r});
-  scene.background_z = 1.8;
-  OrganizedCloud cloud = scene.render(K);
+  OrganizedCloud cloud = fruitWithOutlineBand(K, c, r, 1.8f, 5);
   const Box box = test::sphereBox(K, c, r);
-  const Eigen::Vector2d ctr = box.center();
-  const double rad = box.width() / 2;
   int mixed = 0;
   for (int y = 0; y < K.height; ++y)
     for (int x = 0; x < K.width; ++x) {
-      const double d = (Eigen::Vector2d(x, y) - ctr).norm();
-      auto& p = cloud.xyz[cloud.index(x, y)];
-      if (std::abs(d - rad) <= 5) {  // the band without depth, both sides of the outline
-        p = Eigen::Vector3f::Constant(std::nanf(""));
-      } else if (d < rad - 5 && d >= rad - 6.5) {  // the ring just inside it: 5 cm behind the fruit
+      const double d = (Eigen::Vector2d(x, y) - box.center()).norm();
+      if (d < box.width() / 2 - 5 && d >= box.width() / 2 - 6.5) {  // the ring inside the band: 5 cm behind
+        auto& p = cloud.xyz[cloud.index(x, y)];
         p *= (p.z() + 0.05f) / p.z();
         ++mixed;
       }
