@@ -412,8 +412,11 @@ TEST(Cli, AnalyzeBatchLearnsTheBoxAlignmentOverItsFirstInputs) {
       << one.out;
   EXPECT_NEAR(dx, 0.0, 3.0);
   EXPECT_NEAR(dy, 6.5, 3.0);
-  EXPECT_GT(w, 1.0);
-  EXPECT_GT(h, 1.0);
+  // Boxes are only ever shrunk, and some of their looseness is found (over three frames one
+  // axis may not stand out of the scatter: the gcc and clang builds' frames differ there).
+  EXPECT_GE(w, 1.0);
+  EXPECT_GE(h, 1.0);
+  EXPECT_GT(std::max(w, h), 1.03);
   EXPECT_LT(w, 1.2);
   EXPECT_LT(h, 1.25);
   // The same for any number of jobs; off, each input on its own (other fits).
