@@ -4,10 +4,12 @@
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
 //                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes] [--spheroid]
-//                  [--artefact NAME[+NAME...]]...
+//                  [--artefact NAME[+NAME...]]... [--artefact-range MIN MAX] [--warm-up K]
 //
 // A second part renders the real-sensor artefacts of issue 12 (sim::Artefacts) one at a time
-// and all together, RealSense and Kinect, 0.4-1.2 m, up to 60 % leaf cover, with two Pomona
+// and all together, RealSense and Kinect, 0.4-1.2 m (--artefact-range), up to 60 % leaf cover,
+// each scene's boxes aligned on its own or from an alignment carried over the row's first K
+// scenes (--warm-up, what `analyze` does over a batch), with two Pomona
 // rows: the sensor's preset noise model, and the D415 default tightened by the frame's own
 // noise estimate (what `analyze` does when the input names no sensor).
 #include <chrono>
@@ -317,6 +319,10 @@ int main(int argc, char** argv) {
                  "Artefact rows for these names only (default: none, each, all; a+b = both together)")
       ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
+  if (!(g_artefact_range[0] < g_artefact_range[1])) {
+    std::fprintf(stderr, "--artefact-range: need MIN < MAX (metres)\n");
+    return 2;
+  }
   g_dump = dump;
   if (only_artefacts) {
     printArtefactSection(std::max(artefact_scenes, 1), apples, seed);
