@@ -394,8 +394,8 @@ size_t analyzeBatch(const AnalyzeArgs& a, const std::vector<std::string>& all_in
   if (warm.frames > 0 && !a.quiet) {
     const BoxAlignment& w = warm.alignment;
     std::ostringstream line;
-    line << "box alignment over the first " << warm.frames << " input" << (warm.frames > 1 ? "s" : "") << " ("
-         << warm.camera << "): ";
+    line << "box alignment over the first " << (warm.frames > 1 ? std::to_string(warm.frames) + " inputs" : "input")
+         << " (" << warm.camera << "): ";
     if (w.offset_px.isZero() && w.width_ratio == 1 && w.height_ratio == 1)
       line << "none found (too few fits their boxes did not cut short); each input aligns its own boxes\n";
     else
