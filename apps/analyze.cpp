@@ -64,7 +64,10 @@ struct AnalyzeArgs {
   bool no_noise_estimate = false;
   bool real_frame_defences = true;
   bool spheroid = false;
-  int align_warmup = 8;  // --align-warmup: inputs the batch learns its box alignment over (0 = none)
+  // --align-warmup: inputs the batch learns its box alignment over (0 = none). Off by default: the
+  // warm-up runs before the batch splits over its jobs, and at 8 it took the 2-job batch of 20
+  // frames from 1.82x to 1.53x one job's rate (issue 11 asks 1.7x).
+  int align_warmup = 0;
   std::string map_out, hand_eye;
   std::vector<double> gripper_pose;  // tx ty tz qx qy qz qw: T_base_gripper for eye-in-hand
   DetectorArgs det;
@@ -542,9 +545,11 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_flag("--spheroid", a->spheroid,
                 "Fit each apple as a spheroid about the camera's up axis where its points show one: the equatorial "
                 "diameter and polar_ratio (opt-in; docs/benchmarks.md)");
-  cmd->add_option("--align-warmup", a->align_warmup,
-                  "Several inputs: learn the box alignment (colour-to-depth offset, box sizes) over the first N of "
-                  "them, frame to frame, and start every input of that camera from it; 0 = each input on its own")
+  cmd->add_option(
+         "--align-warmup", a->align_warmup,
+         "Several inputs: learn the box alignment (colour-to-depth offset, box sizes) over the first N of "
+         "them, frame to frame, and start every input of that camera from it (8 is a good N; it runs before the "
+         "jobs split the batch); 0 = each input on its own")
       ->capture_default_str()
       ->check(CLI::Range(0, 1000));
   cmd->add_option("--map-resolution", a->map_resolution, "Obstacle octree voxel edge, metres")->capture_default_str();

@@ -400,7 +400,7 @@ TEST(Cli, AnalyzeBatchLearnsTheBoxAlignmentOverItsFirstInputs) {
                          " --out " + d + "/frames/f" + std::to_string(i));
     ASSERT_EQ(r.code, 0) << r.out;
   }
-  const CliRun one = cli("analyze " + d + "/frames --out " + d + "/r1.json");
+  const CliRun one = cli("analyze " + d + "/frames --align-warmup 8 --out " + d + "/r1.json");
   ASSERT_EQ(one.code, 0) << one.out;
   const std::string lead = "box alignment over the first 3 inputs (1280x720 ";
   const size_t at = one.out.find(lead);
@@ -420,9 +420,9 @@ TEST(Cli, AnalyzeBatchLearnsTheBoxAlignmentOverItsFirstInputs) {
   EXPECT_LT(w, 1.2);
   EXPECT_LT(h, 1.25);
   // The same for any number of jobs; off, each input on its own (other fits).
-  ASSERT_EQ(cli("analyze " + d + "/frames --jobs 2 --quiet --out " + d + "/r2.json").code, 0);
+  ASSERT_EQ(cli("analyze " + d + "/frames --align-warmup 8 --jobs 2 --quiet --out " + d + "/r2.json").code, 0);
   EXPECT_EQ(pomona::test::readBytes(d + "/r1.json"), pomona::test::readBytes(d + "/r2.json"));
-  const CliRun off_run = cli("analyze " + d + "/frames --align-warmup 0 --out " + d + "/r0.json");
+  const CliRun off_run = cli("analyze " + d + "/frames --out " + d + "/r0.json");  // off by default
   ASSERT_EQ(off_run.code, 0) << off_run.out;
   EXPECT_EQ(off_run.out.find("box alignment over"), std::string::npos) << off_run.out;
   EXPECT_NE(pomona::test::readBytes(d + "/r0.json"), pomona::test::readBytes(d + "/r1.json"));
