@@ -3,7 +3,7 @@
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
-//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes] [--spheroid]
+//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes|box-radius] [--spheroid]
 //                  [--artefact NAME[+NAME...]]... [--artefact-range MIN MAX] [--warm-up K]
 //
 // A second part renders the real-sensor artefacts of issue 12 (sim::Artefacts) one at a time
@@ -116,7 +116,7 @@ std::vector<double> g_artefact_range = {0.4, 1.2};  // --artefact-range: the art
 // The Pomona options of every row: the defaults (issue 12's defences on), without them
 // (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour |
 // drifted: the colour pass on ok fits only | rescue: no colour rescue of failures | sizes: no
-// box sizes from the colour image);
+// box sizes from the colour image | box-radius: the box's angular size kept out of the radius);
 // --spheroid adds the opt-in spheroid refinement.
 void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_no_defences) {
@@ -130,6 +130,7 @@ void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_ablate == "drifted") lo->colour.refit_drifted = false;
   if (g_ablate == "rescue") lo->colour.rescue_failures = false;
   if (g_ablate == "sizes") lo->align.sizes_from_colour = false;
+  if (g_ablate == "box-radius") lo->fuse_box_radius = false;
   lo->shape.enabled = g_spheroid;
   if (g_ablate == "no-depth-sides") lo->visibility.band_search_px = 0, lo->visibility.no_depth_is_open = false;
 }
@@ -305,7 +306,8 @@ int main(int argc, char** argv) {
                "Every Pomona row without issue 12's real-frame defences (withoutRealFrameDefences: the plain fit)");
   app.add_option("--ablate", g_ablate,
                  "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes)")
-      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes"}));
+      ->check(
+          CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes", "box-radius"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact-range", g_artefact_range,
                  "The artefact rows' depth range MIN MAX, metres (half the scenes in each half; scored in it)")

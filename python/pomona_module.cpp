@@ -118,6 +118,9 @@ py::dict fruitDict(const Fruit& f, int fused_id) {
   d["radius_m"] = f.radius_m;
   d["center_sigma_m"] = py::make_tuple(f.center_sigma_m.x(), f.center_sigma_m.y(), f.center_sigma_m.z());
   d["radius_sigma_m"] = f.radius_sigma_m;
+  d["depth_radius_m"] = f.depth_radius_m;  // the depth fit's own radius; the box's reading (0: none)
+  d["box_radius_m"] = f.box_radius_m;
+  d["box_radius_sigma_m"] = f.box_radius_sigma_m;
   d["polar_ratio"] = f.polar_ratio;
   d["polar_ratio_sigma"] = f.polar_ratio_sigma;
   d["visible_fraction"] = f.visible_fraction;

@@ -38,6 +38,10 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = w;
     return false;
   }
+  if (!(box_radius_max_ratio >= 1 && box_radius_max_ratio < 1e6)) {
+    if (why) *why = "box_radius_max_ratio must be >= 1";
+    return false;
+  }
   if (!(background_window_ratio >= 0 && background_window_ratio < 1e6)) {
     if (why) *why = "background_window_ratio must be >= 0 (0 = off)";
     return false;
@@ -52,12 +56,13 @@ bool LocalizeOptions::IsValid(std::string* why) const {
 }
 
 LocalizeOptions withRealFrameDefences(LocalizeOptions o) {
-  const fit::VisibilityCheckOptions d;  // the defaults: 8 px past a band (real Azure Kinect
+  const fit::VisibilityCheckOptions d;             // the defaults: 8 px past a band (real Azure Kinect
   o.visibility.band_search_px = d.band_search_px;  // frames: 5 px plus 1 px of mixed depth)
   o.visibility.no_depth_is_open = d.no_depth_is_open;
   o.visibility.edge_strip_px = d.edge_strip_px;
   o.visibility.skip_edge_pixels = d.skip_edge_pixels;
   o.silhouette_seeds = true;
+  o.fuse_box_radius = true;
   o.colour.enabled = true;
   return o;
 }
@@ -68,6 +73,7 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
   o.visibility.edge_strip_px = 0;
   o.visibility.skip_edge_pixels = false;
   o.silhouette_seeds = false;
+  o.fuse_box_radius = false;
   o.colour.enabled = false;  // the colour pass, its rescue and the box sizes from colour
   o.shape.enabled = false;
   return o;
@@ -291,6 +297,41 @@ bool behindTheBoxSurface(const Intrinsics& K, const Sphere& s, const cloud::Surf
   return 2 * inside >= main.pixels.size();
 }
 
+// LocalizeOptions::fuse_box_radius: the radius the box reads for sphere s, from its half-angle
+// on each axis whose two sides are the fruit's outline (sides: VisibilityCheck::outlineSides
+// bits), at the sphere's front range d, which the depth measures directly: with r = (d + r)
+// sin(theta), r = d sin(theta) / (1 - sin(theta)) (as silhouetteSeeds). Each side's error is the
+// box edge's (edge_sigma_fraction of the size plus edge_sigma_px, 1 sigma), so an axis of w px
+// reads its width to sqrt(2) that; dr/r = dw/w / (1 - sin(theta)). The axes' readings combined
+// by inverse variance; nothing (sigma 0) without a usable axis.
+struct RadiusReading {
+  double radius_m = 0, sigma_m = 0;
+};
+RadiusReading boxRadiusReading(const Intrinsics& K, const Box& box, const Sphere& s, unsigned sides,
+                               const fit::VisibilityCheckOptions& vo) {
+  RadiusReading out;
+  const double d = s.center.norm() - s.radius;
+  if (!(d > 0) || !(box.area() > 0)) return out;
+  const Eigen::Vector2d c = box.center();
+  auto angle = [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return std::acos(std::clamp(K.ray(a).normalized().dot(K.ray(b).normalized()), -1.0, 1.0));
+  };
+  double info = 0, weighted = 0;
+  auto read = [&](bool usable, double half_angle, double size_px) {
+    const double sin_t = std::sin(half_angle);
+    if (!usable || !(sin_t > 0 && sin_t < 0.9) || !(size_px > 0)) return;
+    const double r = d * sin_t / (1 - sin_t);
+    const double rel = std::sqrt(2.0) * (vo.edge_sigma_fraction * size_px + vo.edge_sigma_px) / size_px;
+    const double sigma = r * rel / (1 - sin_t);
+    info += 1 / (sigma * sigma);
+    weighted += r / (sigma * sigma);
+  };
+  read((sides & 5u) == 5u, 0.5 * angle({box.x0, c.y()}, {box.x1, c.y()}), box.width());
+  read((sides & 10u) == 10u, 0.5 * angle({c.x(), box.y0}, {c.x(), box.y1}), box.height());
+  if (info > 0) out.radius_m = weighted / info, out.sigma_m = 1 / std::sqrt(info);
+  return out;
+}
+
 }  // namespace
 
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det, const LocalizeOptions& o,
@@ -410,10 +451,29 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   if (r.status == fit::SphereFitStatus::ok) {
     f.center_m = r.sphere.center;
     f.radius_m = r.sphere.radius;
+    f.depth_radius_m = r.sphere.radius;
     f.center_sigma_m = r.center_sigma_m;
     f.radius_sigma_m = r.radius_sigma_m;
+    // The box's angular size joins the radius (LocalizeOptions::fuse_box_radius); the front
+    // stays where the depth read it, so the centre moves along its ray by the change.
+    if (o.fuse_box_radius && !o.shape.enabled && r.radius_sigma_m > 0) {
+      const RadiusReading box = boxRadiusReading(K, aligned.box_px, r.sphere, check.outlineSides(r.sphere), vo);
+      const double ratio = box.radius_m / r.sphere.radius;
+      if (box.sigma_m > 0 && ratio <= o.box_radius_max_ratio && ratio * o.box_radius_max_ratio >= 1) {
+        const double wd = 1 / (r.radius_sigma_m * r.radius_sigma_m), wb = 1 / (box.sigma_m * box.sigma_m);
+        const double fused = (wd * r.sphere.radius + wb * box.radius_m) / (wd + wb);
+        if (fused >= o.fit.min_radius_m && fused <= o.fit.max_radius_m) {
+          f.center_m = r.sphere.center + (fused - r.sphere.radius) * r.sphere.center.normalized();
+          f.radius_m = fused;
+          f.radius_sigma_m = 1 / std::sqrt(wd + wb);
+          f.box_radius_m = box.radius_m;
+          f.box_radius_sigma_m = box.sigma_m;
+        }
+      }
+    }
     f.n_points = r.n_inliers;
-    f.visible_fraction = visibleFraction(r.sphere, K, static_cast<size_t>(r.n_inliers) * pts.stride * pts.stride);
+    f.visible_fraction =
+        visibleFraction({*f.center_m, f.radius_m}, K, static_cast<size_t>(r.n_inliers) * pts.stride * pts.stride);
     f.polar_ratio = r.polar_ratio;
     f.polar_ratio_sigma = r.polar_ratio_sigma;
     if (r.polar_ratio_sigma > 0) f.polar_axis = o.shape.axis_camera;

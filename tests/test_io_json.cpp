@@ -166,6 +166,38 @@ TEST(ResultsJson, ASpheroidsShapeRoundTripsAndABadOneIsNamed) {
   EXPECT_NE(why.find("fruits[0].polar_ratio"), std::string::npos) << why;
 }
 
+TEST(ResultsJson, TheBoxsReadingOfTheRadiusRoundTripsAndABadOneIsNamed) {
+  // Where the box's angular size joined the radius (LocalizeOptions::fuse_box_radius) the fruit
+  // carries the depth's own radius and the box's reading; a fruit without one carries neither
+  // and reads back with its radius as the depth's.
+  const std::string dir = test::scratch("json_box_radius");
+  io::FrameResult fr;
+  fr.camera.fx = 600, fr.camera.width = 640, fr.camera.height = 480;
+  Fruit fused;
+  fused.id = "a0";
+  fused.status = FruitStatus::ok;
+  fused.center_m = Eigen::Vector3d(0, 0, 1.4);
+  fused.radius_m = 0.036, fused.depth_radius_m = 0.04, fused.box_radius_m = 0.034, fused.box_radius_sigma_m = 0.003;
+  Fruit plain = fused;
+  plain.id = "a1", plain.depth_radius_m = plain.radius_m, plain.box_radius_m = plain.box_radius_sigma_m = 0;
+  fr.fruits = {fused, plain};
+  io::writeResultsJson(dir + "/r.json", {fr});
+  const std::string text = test::readBytes(dir + "/r.json");
+  const auto j = nlohmann::json::parse(text);
+  EXPECT_DOUBLE_EQ(j["frames"][0]["fruits"][0]["box_radius_m"].get<double>(), 0.034);
+  EXPECT_FALSE(j["frames"][0]["fruits"][1].contains("box_radius_m"));
+  const auto back = io::readResultsJson(dir + "/r.json");
+  EXPECT_DOUBLE_EQ(back[0].fruits[0].depth_radius_m, 0.04);
+  EXPECT_DOUBLE_EQ(back[0].fruits[0].box_radius_sigma_m, 0.003);
+  EXPECT_DOUBLE_EQ(back[0].fruits[1].depth_radius_m, 0.036);
+  EXPECT_DOUBLE_EQ(back[0].fruits[1].box_radius_sigma_m, 0.0);
+  std::string edited = text;
+  edited.replace(edited.find("\"box_radius_sigma_m\": 0.003"), 27, "\"box_radius_sigma_m\": -0.003");
+  test::writeBytes(dir + "/bad.json", edited);
+  const std::string why = test::errorOf([&] { io::readResultsJson(dir + "/bad.json"); });
+  EXPECT_NE(why.find("fruits[0].box_radius_sigma_m"), std::string::npos) << why;
+}
+
 TEST(ResultsJson, StreamedWriterWritesTheSameBytes) {
   // A batch streams its results frame by frame (ResultsJsonWriter); the file must be the one
   // writeResultsJson writes from all the frames at once, with and without a shard, empty too.

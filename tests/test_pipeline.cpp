@@ -93,14 +93,15 @@ struct Bias {
 // scored fruit's centre error in metres, in order, NaN where it failed.
 Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int scenes,
                     const sim::Artefacts& artefacts = sim::realWorldArtefacts(),
-                    std::vector<double>* centre_errors = nullptr) {
+                    std::vector<double>* centre_errors = nullptr, double zmin = 0.4, double zmax = 1.2) {
   const sim::CameraModel cam = sim::cameraModel(camera);
   Bias b;
   for (int k = 0; k < scenes; ++k) {
     sim::SceneOptions so;
     so.seed = 1000 + static_cast<std::uint64_t>(k);
     so.n_apples = 20;
-    so.min_distance_m = k % 2 ? 0.8 : 0.4, so.max_distance_m = k % 2 ? 1.2 : 0.8;
+    const double zmid = 0.5 * (zmin + zmax);  // half the scenes in each half of the range
+    so.min_distance_m = k % 2 ? zmid : zmin, so.max_distance_m = k % 2 ? zmax : zmid;
     so.max_occlusion = 0.6;
     so.artefacts = artefacts;
     const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
@@ -111,7 +112,7 @@ Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int sc
       Detection2D d;
       d.box_px = t.box_px;
       dets.push_back(d);
-      const bool in = 1 - t.visible_fraction <= 0.6 && t.center_m.z() >= 0.4 && t.center_m.z() <= 1.2;
+      const bool in = 1 - t.visible_fraction <= 0.6 && t.center_m.z() >= zmin && t.center_m.z() <= zmax;
       scored.push_back(in ? &t : nullptr);
     }
     const std::vector<Fruit> fruits = localizeFruits(*r.frame.cloud, r.frame.intrinsics, dets, lo);
@@ -297,6 +298,86 @@ TEST(Localize, TheOptInSpheroidReadsAnOblateFruitsEquatorialDiameter) {
                 camera.c_str(), 1000 * before.diam_bias, 1000 * now.diam_bias, 1000 * before.diam_abs,
                 1000 * now.diam_abs, 1000 * round_before.diam_abs, 1000 * round_now.diam_abs);
   }
+}
+
+TEST(Localize, TheBoxsAngularSizeJoinsTheRadiusWhereTheDepthCapIsSmall) {
+  // At the real set's range (1.0-1.6 m) with every artefact, a 5 px band on a 14 px fruit leaves
+  // a cap whose curvature reads the radius to about 10 mm; the box's angular size at the
+  // depth's front range reads it to a few. Combined, the diameter error falls (measured here
+  // 10.9 -> 9.5 mm RealSense, 8.0 -> 7.1 mm Kinect), and no fruit's status changes: the box
+  // only joins a fit that is ok, after the box alignment was estimated from the depth's own
+  // spheres.
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    LocalizeOptions off = lo;
+    off.fuse_box_radius = false;
+    const sim::Artefacts all = sim::realWorldArtefacts();
+    const Bias now = artefactScenes(camera, lo, 4, all, nullptr, 1.0, 1.6);
+    const Bias before = artefactScenes(camera, off, 4, all, nullptr, 1.0, 1.6);
+    ASSERT_GE(now.n, 40) << camera;
+    EXPECT_EQ(now.failed, before.failed) << camera;
+    EXPECT_LT(now.diam_abs, 0.93 * before.diam_abs) << camera;
+    EXPECT_LT(std::abs(now.diam_bias), std::abs(before.diam_bias) + 0.0015) << camera;
+    std::printf("%s at 1.0-1.6 m: diameter MAE %.1f -> %.1f mm, bias %+.1f -> %+.1f mm\n", camera.c_str(),
+                1000 * before.diam_abs, 1000 * now.diam_abs, 1000 * before.diam_bias, 1000 * now.diam_bias);
+  }
+}
+
+TEST(Localize, TheBoxIsReadOnlyOnAxesWhoseSidesAreTheFruitsOutline) {
+  // One ball 1.5 m away (14 px in radius at f = 560) before a far wall, 3 mm of depth noise.
+  const Intrinsics K = test::testIntrinsics(640, 480, 560);
+  const Eigen::Vector3d c(0.05, -0.02, 1.5);
+  const double r = 0.037;
+  test::AnalyticScene scene;
+  scene.balls = {{c, r}};
+  scene.background_z = 3.0;
+  LocalizeOptions lo;
+  lo.fit.depth_noise = {0.003, 0.0, 0.0};
+  const Box exact = test::sphereBox(K, c, r);
+  double depth_abs = 0, fused_abs = 0;
+  for (unsigned seed = 1; seed <= 4; ++seed) {
+    const OrganizedCloud cloud = scene.render(K, 0.003, seed);
+    Detection2D d;
+    d.box_px = exact;
+    const Fruit f = localizeFruits(cloud, K, {d}, lo)[0];
+    ASSERT_TRUE(f.center_m) << toString(f.status);
+    ASSERT_GT(f.box_radius_sigma_m, 0);
+    EXPECT_NEAR(f.box_radius_m, r, 0.02 * r);  // an exact box reads the radius within 2 %
+    EXPECT_LT(f.radius_sigma_m, f.box_radius_sigma_m);
+    // The front stays where the depth read it: the centre moved along its ray by the change.
+    const Fruit d_only = localizeFruits(cloud, K, {d}, [&] {
+      LocalizeOptions o = lo;
+      o.fuse_box_radius = false;
+      return o;
+    }())[0];
+    ASSERT_TRUE(d_only.center_m);
+    EXPECT_DOUBLE_EQ(f.depth_radius_m, d_only.radius_m);
+    EXPECT_NEAR(f.center_m->norm() - f.radius_m, d_only.center_m->norm() - d_only.radius_m, 1e-9);
+    EXPECT_LT(f.center_m->normalized().cross(d_only.center_m->normalized()).norm(), 1e-9);
+    depth_abs += std::abs(d_only.radius_m - r), fused_abs += std::abs(f.radius_m - r);
+    // A box half again the fruit's size (two fruit in one box, say) is not read.
+    Detection2D big;
+    big.box_px = {exact.x0 - 0.3 * exact.width(), exact.y0 - 0.3 * exact.height(), exact.x1 + 0.3 * exact.width(),
+                  exact.y1 + 0.3 * exact.height()};
+    const Fruit g = localizeFruits(cloud, K, {big}, lo)[0];
+    if (g.center_m) {
+      EXPECT_EQ(g.box_radius_sigma_m, 0);
+      EXPECT_EQ(g.radius_m, g.depth_radius_m);
+    }
+  }
+  EXPECT_LT(fused_abs, depth_abs);
+  // A leaf in front of the ball's left third: the box of the visible part is cut on the left, a
+  // side the strip outside shows hidden, so only the vertical axis is read (both would read
+  // about a sixth low).
+  scene.patches = {{0, 0, static_cast<int>(exact.x0 + exact.width() / 3), 480, 1.3}};
+  const OrganizedCloud cloud = scene.render(K, 0.003, 9);
+  Detection2D cut;
+  cut.box_px = {exact.x0 + exact.width() / 3, exact.y0, exact.x1, exact.y1};
+  const Fruit f = localizeFruits(cloud, K, {cut}, lo)[0];
+  ASSERT_TRUE(f.center_m) << toString(f.status);
+  ASSERT_GT(f.box_radius_sigma_m, 0) << "the vertical axis is the fruit's outline on both sides";
+  EXPECT_NEAR(f.box_radius_m, r, 0.03 * r);
 }
 
 TEST(Localize, SilhouetteSeedsFitFruitWhoseCapTheDepthBandsShrink) {
@@ -556,6 +637,31 @@ TEST(BoxAlignment, RecoversOffsetAndLoosenessFromTheFits) {
   for (int k = 0; k < 10; ++k) drift = drift.followedBy(a).limitedTo(BoxAlignmentOptions{}, K);
   EXPECT_LE(drift.width_ratio, BoxAlignmentOptions{}.max_size_ratio);
   EXPECT_LE(drift.offset_px.norm(), 0.05 * K.width + 1e-9);
+}
+
+TEST(BoxAlignment, ReadsTheDepthsOwnSpheresNotTheOnesTheBoxJoined) {
+  // Where the box's angular size joined a fit's radius (LocalizeOptions::fuse_box_radius) the
+  // sphere moved towards the box; estimated from those, the boxes' looseness would vouch for
+  // itself. The estimate reads each fruit's depth sphere (depth_radius_m, the front kept).
+  const Intrinsics K = test::testIntrinsics(640, 480, 600);
+  std::vector<Fruit> depth_only, joined;
+  for (int k = 0; k < 10; ++k) {
+    const Fruit f =
+        fittedFruit(K, {-0.25 + 0.05 * k, 0.1 * std::cos(k), 0.8 + 0.03 * k}, 0.035, {0.0, 6.5}, 0.06, 0.12, k);
+    depth_only.push_back(f);
+    Fruit g = f;  // moved halfway to the loose box's reading, along its ray
+    g.depth_radius_m = f.radius_m;
+    g.box_radius_m = 1.09 * f.radius_m, g.box_radius_sigma_m = 0.002;
+    g.radius_m = 0.5 * (f.radius_m + g.box_radius_m);
+    *g.center_m += (g.radius_m - f.radius_m) * f.center_m->normalized();
+    joined.push_back(g);
+  }
+  const BoxAlignment a = estimateBoxAlignment(depth_only, K, BoxAlignment{});
+  const BoxAlignment b = estimateBoxAlignment(joined, K, BoxAlignment{});
+  EXPECT_NEAR(a.width_ratio, 1.06, 0.015);
+  EXPECT_NEAR(b.width_ratio, a.width_ratio, 1e-9);
+  EXPECT_NEAR(b.height_ratio, a.height_ratio, 1e-9);
+  EXPECT_NEAR((b.offset_px - a.offset_px).norm(), 0, 1e-9);
 }
 
 TEST(BoxAlignment, NoEstimateFromTooFewOrScatteredFits) {

@@ -32,6 +32,18 @@ struct LocalizeOptions {
   // behind a leaf keeps its fit: the box of its visible part holds more of the fruit than of the
   // leaf (at 3, fruit 60-80 % hidden behind leaves were refused: docs/benchmarks.md). 0 = off.
   double background_window_ratio = 5.0;
+  // The box's angular size joins the final ok fit's radius (localize.cpp, boxRadiusReading):
+  // on each axis whose two box sides are the fruit's outline (VisibilityCheck::outlineSides),
+  // the aligned box's half-angle at the fit's front range reads the radius, with the box
+  // edge's error (visibility.edge_sigma_*) as its sigma; the two readings are combined with the
+  // fit's by inverse variance, the centre moved along its ray so the front stays where the depth
+  // put it. Where the visible cap is small and noisy (issue 12: a 5 px band on a 14 px fruit at
+  // 1.5 m) the depth alone reads the radius to about 10 mm; near, its sigma is far under the
+  // box's and the box barely moves it. A box more than box_radius_max_ratio times larger or
+  // smaller than the fit (two fruit in one box, a box cut short) is not read. Off with the
+  // spheroid refinement (shape.enabled), whose box term already holds its axes.
+  bool fuse_box_radius = true;
+  double box_radius_max_ratio = 1.5;
   // Points whose colour is not the fruit's (a leaf against its rim) are kept out of the fit
   // where the colour image tells them apart (cloud/fruit_colour.hpp); false: the colour image is
   // not used at all (nor for the box sizes, align.sizes_from_colour).

@@ -132,6 +132,11 @@ struct Fruit {
   double radius_sigma_m = 0;
   double visible_fraction = 0;
   int n_points = 0;
+  // The radius the depth fit read alone, and the box's reading of it with its sigma (0: none),
+  // when the two were combined (LocalizeOptions::fuse_box_radius); else depth_radius_m equals
+  // radius_m. The fused centre lies (radius_m - depth_radius_m) farther along its ray.
+  double depth_radius_m = 0;
+  double box_radius_m = 0, box_radius_sigma_m = 0;
   // The fruit's shape (fit/spheroid_fit.hpp): polar / equatorial radius about its stem-calyx
   // axis (1 = a sphere; radius_m is the equatorial radius), and its sigma (0 = not estimated).
   double polar_ratio = 1;

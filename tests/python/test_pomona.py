@@ -57,6 +57,9 @@ def test_process_numpy_frame_gives_fruits_and_targets():
     assert len(located) >= 5
     for x in located:
         assert 0.025 <= x["radius_m"] <= 0.065 and 0.2 < x["center_m"][2] < 3
+        # The depth fit's own radius, and the box's reading where it joined (sigma 0: none).
+        assert 0.025 <= x["depth_radius_m"] <= 0.065
+        assert (x["box_radius_sigma_m"] > 0) == (x["box_radius_m"] > 0)
     assert s["targets"], s["skipped"]
     t = s["targets"][0]
     T = t["T_world_target"]
