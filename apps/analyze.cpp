@@ -63,6 +63,7 @@ struct AnalyzeArgs {
   std::string sensor;
   bool no_noise_estimate = false;
   bool real_frame_defences = true;
+  bool box_radius = true;
   bool spheroid = false;
   // --align-warmup: inputs the batch learns its box alignment over (0 = none). Off by default: the
   // warm-up runs before the batch splits over its jobs, and at 8 it took the 2-job batch of 20
@@ -165,6 +166,7 @@ PipelineConfig sharedSettings(const AnalyzeArgs& a) {
   config.map_resolution_m = a.map_resolution;
   config.gripper_radius_m = a.gripper_radius;
   config.real_frame_defences = a.real_frame_defences;
+  config.box_radius = a.box_radius;
   config.fruit_spheroid = a.spheroid;
   return config;
 }
@@ -542,6 +544,9 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_flag("--real-frame-defences,!--no-real-frame-defences", a->real_frame_defences,
                 "Issue 12's fit defences against real-frame artefacts (no-depth bands, box outline, box seeds), "
                 "on by default; --no-real-frame-defences gives the plain fit (docs/benchmarks.md)");
+  cmd->add_flag("--box-radius,!--no-box-radius", a->box_radius,
+                "Combine each fit's radius with the box's angular size where the fruit's outline touches both box "
+                "sides of an axis (on by default, with the defences); --no-box-radius: the depth's radius alone");
   cmd->add_flag("--spheroid", a->spheroid,
                 "Fit each apple as a spheroid about the camera's up axis where its points show one: the equatorial "
                 "diameter and polar_ratio (opt-in; docs/benchmarks.md)");

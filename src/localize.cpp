@@ -298,7 +298,7 @@ bool behindTheBoxSurface(const Intrinsics& K, const Sphere& s, const cloud::Surf
 }
 
 // LocalizeOptions::fuse_box_radius: the radius the box reads for sphere s, from its half-angle
-// on each axis whose two sides are the fruit's outline (sides: VisibilityCheck::outlineSides
+// on each axis whose two sides the fruit's outline touches (sides: VisibilityCheck::touchSides
 // bits), at the sphere's front range d, which the depth measures directly: with r = (d + r)
 // sin(theta), r = d sin(theta) / (1 - sin(theta)) (as silhouetteSeeds). Each side's error is the
 // box edge's (edge_sigma_fraction of the size plus edge_sigma_px, 1 sigma), so an axis of w px
@@ -457,7 +457,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     // The box's angular size joins the radius (LocalizeOptions::fuse_box_radius); the front
     // stays where the depth read it, so the centre moves along its ray by the change.
     if (o.fuse_box_radius && !o.shape.enabled && r.radius_sigma_m > 0) {
-      const RadiusReading box = boxRadiusReading(K, aligned.box_px, r.sphere, check.outlineSides(r.sphere), vo);
+      const RadiusReading box = boxRadiusReading(K, aligned.box_px, r.sphere, check.touchSides(r.sphere), vo);
       const double ratio = box.radius_m / r.sphere.radius;
       if (box.sigma_m > 0 && ratio <= o.box_radius_max_ratio && ratio * o.box_radius_max_ratio >= 1) {
         const double wd = 1 / (r.radius_sigma_m * r.radius_sigma_m), wb = 1 / (box.sigma_m * box.sigma_m);

@@ -37,6 +37,7 @@ LocalizeOptions PipelineConfig::localizeOptions(const DepthNoise& noise) const {
   o.fit.depth_noise = noise;
   o.align.enabled = align_boxes;
   o = real_frame_defences ? withRealFrameDefences(o) : withoutRealFrameDefences(o);
+  o.fuse_box_radius = real_frame_defences && box_radius;
   o.shape.enabled = fruit_spheroid;
   return o;
 }

@@ -415,6 +415,41 @@ TEST(VisibilityCheck, OutlineSidesAreTheBoxSidesNoOccluderBorders) {
   EXPECT_EQ(at_edge.outlineSides({c, r}) & 1u, 0u);
 }
 
+TEST(VisibilityCheck, TouchSidesAreWhereTheFruitsOutlineMeetsItsBox) {
+  // A ball 0.8 m away before a wall, its box exact. Leaves in front beside the box's left side,
+  // above and below its middle (where the ball's outline has curved away from that side), border
+  // the side without cutting the ball's extent: outlineSides counts them (two thirds of the
+  // strip), touchSides, which reads the strip's middle only, does not. Moved down to cover the
+  // side's middle, the leaf cuts the box there for both.
+  const Intrinsics K = test::testIntrinsics();
+  const Eigen::Vector3d c(0, 0, 0.8);
+  const double r = 0.035;
+  const Box box = test::sphereBox(K, c, r);
+  test::AnalyticScene scene;
+  scene.balls = {{c, r}};
+  scene.background_z = 1.5;
+  const int x1 = static_cast<int>(box.x0) - 1, h = static_cast<int>(box.height());
+  const int mid = static_cast<int>(box.center().y());
+  scene.patches = {{x1 - 10, mid - h / 2, x1, mid - h / 10 - 2, 0.7},
+                   {x1 - 10, mid + h / 10 + 3, x1, mid + h / 2, 0.7}};
+  const fit::VisibilityCheckOptions o;
+  {
+    const OrganizedCloud cloud = scene.render(K);
+    const fit::VisibilityCheck check(cloud, K, box, 0.7, 0.065, o);
+    EXPECT_EQ(check.outlineSides({c, r}) & 1u, 0u);
+    EXPECT_EQ(check.touchSides({c, r}), 0b1111u);
+  }
+  scene.patches = {{x1 - 10, mid - h / 8, x1, mid + h / 8, 0.7}};
+  const OrganizedCloud cloud = scene.render(K);
+  const fit::VisibilityCheck check(cloud, K, box, 0.7, 0.065, o);
+  EXPECT_EQ(check.touchSides({c, r}), 0b1110u);
+  fit::VisibilityCheckOptions bad = o;
+  bad.touch_span = 0.5;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("touch_span"), std::string::npos) << why;
+}
+
 namespace {
 
 // Camera-facing surface points of a spheroid (equatorial radius a, polar ratio rho, unit axis

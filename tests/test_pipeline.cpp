@@ -491,7 +491,9 @@ TEST(PipelineConfig, RealFrameDefencesAreOnByDefaultAndCanBeTurnedOff) {
   EXPECT_TRUE(on.visibility.no_depth_is_open);
   EXPECT_TRUE(on.silhouette_seeds);
   EXPECT_TRUE(on.colour.enabled);
+  EXPECT_TRUE(on.fuse_box_radius);
   const LocalizeOptions plain;  // the library's defaults are the same
+  EXPECT_TRUE(plain.fuse_box_radius);
   EXPECT_EQ(plain.visibility.edge_strip_px, on.visibility.edge_strip_px);
   EXPECT_EQ(plain.visibility.band_search_px, on.visibility.band_search_px);
   EXPECT_EQ(plain.silhouette_seeds, on.silhouette_seeds);
@@ -502,6 +504,10 @@ TEST(PipelineConfig, RealFrameDefencesAreOnByDefaultAndCanBeTurnedOff) {
   EXPECT_FALSE(off.visibility.no_depth_is_open);
   EXPECT_FALSE(off.silhouette_seeds);
   EXPECT_FALSE(off.colour.enabled);
+  EXPECT_FALSE(off.fuse_box_radius);
+  c.real_frame_defences = true, c.box_radius = false;  // the box's size alone turned off
+  EXPECT_FALSE(c.localizeOptions().fuse_box_radius);
+  EXPECT_TRUE(c.localizeOptions().silhouette_seeds);
   std::string why;
   EXPECT_TRUE(on.IsValid(&why)) << why;
   LocalizeOptions bad = on;

@@ -33,7 +33,7 @@ struct LocalizeOptions {
   // leaf (at 3, fruit 60-80 % hidden behind leaves were refused: docs/benchmarks.md). 0 = off.
   double background_window_ratio = 5.0;
   // The box's angular size joins the final ok fit's radius (localize.cpp, boxRadiusReading):
-  // on each axis whose two box sides are the fruit's outline (VisibilityCheck::outlineSides),
+  // on each axis whose two box sides the fruit's outline touches (VisibilityCheck::touchSides),
   // the aligned box's half-angle at the fit's front range reads the radius, with the box
   // edge's error (visibility.edge_sigma_*) as its sigma; the two readings are combined with the
   // fit's by inverse variance, the centre moved along its ray so the front stays where the depth

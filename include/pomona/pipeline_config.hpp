@@ -36,6 +36,10 @@ struct PipelineConfig {
   // refit without the points whose colour is not the fruit's, and a second pass on fits grown
   // into the canopy past the box's outline; off gives the plain fit.
   bool real_frame_defences = true;
+  // The box's angular size joins each fit's radius where the fruit's outline touches both box
+  // sides of an axis (localize.hpp, fuse_box_radius; part of the defences: off with them). Off:
+  // the radius is the depth fit's alone (boxes from a detector whose sizes are not the fruit's).
+  bool box_radius = true;
   // Opt-in: each apple fitted as a spheroid about the up axis where its points show one
   // (fit/spheroid_fit.hpp): the equatorial diameter and Fruit::polar_ratio. Up is the camera's -y,
   // or with a hand-eye result the base frame's +z (REP 103). Off by default (docs/benchmarks.md).

@@ -13,8 +13,11 @@ bool VisibilityCheckOptions::IsValid(std::string* why) const {
   auto share = [](double v) { return v >= 0 && v <= 1; };
   if (!(inner_disc > 0 && inner_disc <= 1 && side_disc > 0 && side_disc <= 1))
     return fail("inner_disc and side_disc must be in (0, 1]");
-  if (!(share(max_see_through) && share(max_outside_box) && share(side_min_hidden) && share(occluded_share)))
-    return fail("max_see_through, max_outside_box, side_min_hidden and occluded_share must be in 0..1");
+  if (!(share(max_see_through) && share(max_outside_box) && share(side_min_hidden) && share(occluded_share) &&
+        share(touch_occluded_share)))
+    return fail(
+        "max_see_through, max_outside_box, side_min_hidden, occluded_share and touch_occluded_share must be in 0..1");
+  if (!(touch_span > 0 && touch_span <= 0.3)) return fail("touch_span must be in (0, 0.3] (the strip's half-length)");
   if (!(noise_sigmas > 0 && margin_m >= 0 && hidden_margin_m >= 0)) return fail("noise margins must be >= 0");
   if (!(box_grow >= 0 && side_allowance >= 0 && side_allowance_px >= 0)) return fail("box allowances must be >= 0");
   if (side_min_samples < 1 || max_samples < 100) return fail("side_min_samples >= 1 and max_samples >= 100");
@@ -77,11 +80,15 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
   const int left = col_of(box.x0) - 1, right = col_of(box.x1) + 1, top = row_of(box.y0) - 1,
             bottom = row_of(box.y1) + 1;
   auto take = [&](int side, int r, int c, int dr, int dc) {
+    // Where along the side the sample lies, in shares of the side's length from its middle.
+    const double along =
+        side % 2 == 0 ? (y0 + r * step - bc.y()) / box.height() : (x0 + c * step - bc.x()) / box.width();
     for (int k = 0; k < depth_cells; ++k, r += dr, c += dc) {
       if (r < 0 || c < 0 || r >= rows_ || c >= cols_) return;
       const float z = z_[static_cast<size_t>(r) * cols_ + c];
       if (z > 0) {
         strip_z_[side].push_back(z);
+        strip_along_[side].push_back(static_cast<float>(along));
         return;  // the first depth outwards: what borders the box there
       }
     }
@@ -99,6 +106,24 @@ unsigned VisibilityCheck::outlineSides(const Sphere& at) const {
     for (float z : strip_z_[k]) nearer += z < front - (o_.noise_sigmas * o_.depth_noise.sigma(z) + o_.hidden_margin_m);
     // No depth at all beside a side: nothing near enough to hide the fruit there.
     if (nearer < o_.occluded_share * static_cast<double>(strip_z_[k].size()) || strip_z_[k].empty()) sides |= 1u << k;
+  }
+  return sides & ~image_edge_sides_;
+}
+
+unsigned VisibilityCheck::touchSides(const Sphere& at) const {
+  if (!(o_.edge_strip_px > 0) || cols_ == 0 || rows_ == 0) return 0u;
+  unsigned sides = 0;
+  const double front = at.center.z() - 0.5 * at.radius;
+  for (int k = 0; k < 4; ++k) {
+    int nearer = 0, n = 0;
+    for (size_t i = 0; i < strip_z_[k].size(); ++i) {
+      if (std::abs(strip_along_[k][i]) > o_.touch_span) continue;
+      const float z = strip_z_[k][i];
+      ++n;
+      nearer += z < front - (o_.noise_sigmas * o_.depth_noise.sigma(z) + o_.hidden_margin_m);
+    }
+    // No depth there at all: nothing near enough to hide the fruit (as outlineSides).
+    if (n == 0 || nearer < o_.touch_occluded_share * n) sides |= 1u << k;
   }
   return sides & ~image_edge_sides_;
 }

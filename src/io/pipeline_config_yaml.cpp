@@ -39,6 +39,9 @@ std::vector<Field> fieldsOf(PipelineConfig& c) {
        "refit fits without their points of another colour than the fruit (leaves against its rim), and "
        "spheres grown past the box's outline: look past no-depth bands beside a box, fit the box outline, "
        "seed from the box's angular size (issue 12; off: the plain fit)"},
+      {"box_radius", &c.box_radius,
+       "combine each fit's radius with the box's angular size at the fit's range where the fruit's outline "
+       "touches both box sides of an axis (with real_frame_defences; off: the depth's radius alone)"},
       {"fruit_spheroid", &c.fruit_spheroid,
        "fit each apple as a spheroid about the up axis (the camera's -y; the base's +z with a hand-eye "
        "result) where its points show one: equatorial diameter and polar_ratio (opt-in; docs/benchmarks.md)"},

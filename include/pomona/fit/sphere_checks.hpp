@@ -107,6 +107,14 @@ struct VisibilityCheckOptions {
   // (withoutRealFrameDefences).
   double edge_strip_px = 12.0;
   double occluded_share = 0.3;
+  // Where the box's size reads the fruit's (touchSides): a disc's outline touches its box side
+  // only near the side's middle (within touch_span of the side's length from it, the outline
+  // lies within 2 % of the radius from the side). There an occluder that cuts the box short
+  // lies in front of the fruit; one beside the fruit elsewhere along the side does not cut it.
+  // A side is the fruit's own extent unless at least touch_occluded_share of the strip's
+  // samples within touch_span show something in front of the fruit.
+  double touch_span = 0.1;
+  double touch_occluded_share = 0.5;
   double edge_sigma_fraction = 0.04;
   double edge_sigma_px = 1.5;
   bool IsValid(std::string* why) const;
@@ -141,6 +149,9 @@ class VisibilityCheck : public SphereHypothesisCheck {
   Evidence evidence(const Sphere& sphere) const { return evidence(sphere, true); }
   unsigned outlineSides(const Sphere& at) const override;
   void outlineResiduals(const Sphere& sphere, unsigned sides, double out[4]) const override;
+  // The sides the fruit's own outline touches, for the box's reading of its size (localize.hpp,
+  // fuse_box_radius): outlineSides' test on the strip's middle only (touch_span).
+  unsigned touchSides(const Sphere& at) const;
 
  private:
   // The sampled pixels: a regular grid (every step_px_ pixels from (grid_x0_, grid_y0_)), one
@@ -164,6 +175,7 @@ class VisibilityCheck : public SphereHypothesisCheck {
   SilhouetteConstraint box_;
   VisibilityCheckOptions o_;
   std::vector<float> strip_z_[4];  // depths in the strip outside each side (outlineSides)
+  std::vector<float> strip_along_[4];  // ... each one's place along the side, a share of it from the middle
   unsigned image_edge_sides_ = 0;  // sides on the image's edge: cut by it, never an outline
 };
 
