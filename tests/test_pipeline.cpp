@@ -761,6 +761,10 @@ TEST(Localize, AllNanCloudAndBadArguments) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("radius"), std::string::npos) << e.what();
   }
+  LocalizeOptions shrinking;
+  shrinking.box_radius_max_ratio = 0.5;  // a box "more than half the fit's size" is no bound
+  const std::string why = test::errorOf([&] { localizeFruits(cloud, K, dets, shrinking); });
+  EXPECT_NE(why.find("box_radius_max_ratio"), std::string::npos) << why;
 }
 
 TEST(Localize, AbsurdRadiusGetsAStatusNotACentre) {
