@@ -135,6 +135,37 @@ TEST(ResultsJson, RoundTripKeepsContractFields) {
   }
 }
 
+namespace {
+
+// fr written to dir/r.json and read back; then the same text with `good` (a piece of it) replaced
+// by `bad`, and the error reading that gives.
+struct RoundTrip {
+  std::string text;
+  nlohmann::json json;
+  std::vector<io::FrameResult> back;
+  std::string why;  // reading the edited text
+};
+RoundTrip roundTripThenBreak(const std::string& dir, const io::FrameResult& fr, const std::string& good,
+                             const std::string& bad) {
+  RoundTrip rt;
+  io::writeResultsJson(dir + "/r.json", {fr});
+  rt.text = test::readBytes(dir + "/r.json");
+  rt.json = nlohmann::json::parse(rt.text);
+  rt.back = io::readResultsJson(dir + "/r.json");
+  std::string edited = rt.text;
+  const size_t at = edited.find(good);
+  if (at == std::string::npos) {
+    ADD_FAILURE() << "no '" << good << "' in " << rt.text;
+    return rt;
+  }
+  edited.replace(at, good.size(), bad);
+  test::writeBytes(dir + "/bad.json", edited);
+  rt.why = test::errorOf([&] { io::readResultsJson(dir + "/bad.json"); });
+  return rt;
+}
+
+}  // namespace
+
 TEST(ResultsJson, ASpheroidsShapeRoundTripsAndABadOneIsNamed) {
   // The opt-in spheroid's shape (fit/spheroid_fit.hpp) is written for the fruits it refined
   // (polar ratio, its sigma and the height) and read back; a sphere carries none of it.
@@ -150,20 +181,13 @@ TEST(ResultsJson, ASpheroidsShapeRoundTripsAndABadOneIsNamed) {
   Fruit round = flat;
   round.id = "a1", round.polar_ratio = 1, round.polar_ratio_sigma = 0;
   fr.fruits = {flat, round};
-  io::writeResultsJson(dir + "/r.json", {fr});
-  const std::string text = test::readBytes(dir + "/r.json");
-  const auto j = nlohmann::json::parse(text);
-  EXPECT_DOUBLE_EQ(j["frames"][0]["fruits"][0]["height_mm"].get<double>(), 72.0);
-  EXPECT_FALSE(j["frames"][0]["fruits"][1].contains("polar_ratio"));
-  const auto back = io::readResultsJson(dir + "/r.json");
-  EXPECT_DOUBLE_EQ(back[0].fruits[0].polar_ratio, 0.9);
-  EXPECT_DOUBLE_EQ(back[0].fruits[0].polar_ratio_sigma, 0.012);
-  EXPECT_DOUBLE_EQ(back[0].fruits[1].polar_ratio, 1.0);
-  std::string edited = text;
-  edited.replace(edited.find("\"polar_ratio\": 0.9"), 18, "\"polar_ratio\": -1.0");
-  test::writeBytes(dir + "/bad.json", edited);
-  const std::string why = test::errorOf([&] { io::readResultsJson(dir + "/bad.json"); });
-  EXPECT_NE(why.find("fruits[0].polar_ratio"), std::string::npos) << why;
+  const RoundTrip rt = roundTripThenBreak(dir, fr, "\"polar_ratio\": 0.9", "\"polar_ratio\": -1.0");
+  EXPECT_DOUBLE_EQ(rt.json["frames"][0]["fruits"][0]["height_mm"].get<double>(), 72.0);
+  EXPECT_FALSE(rt.json["frames"][0]["fruits"][1].contains("polar_ratio"));
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[0].polar_ratio, 0.9);
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[0].polar_ratio_sigma, 0.012);
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[1].polar_ratio, 1.0);
+  EXPECT_NE(rt.why.find("fruits[0].polar_ratio"), std::string::npos) << rt.why;
 }
 
 TEST(ResultsJson, TheBoxsReadingOfTheRadiusRoundTripsAndABadOneIsNamed) {
@@ -181,21 +205,14 @@ TEST(ResultsJson, TheBoxsReadingOfTheRadiusRoundTripsAndABadOneIsNamed) {
   Fruit plain = fused;
   plain.id = "a1", plain.depth_radius_m = plain.radius_m, plain.box_radius_m = plain.box_radius_sigma_m = 0;
   fr.fruits = {fused, plain};
-  io::writeResultsJson(dir + "/r.json", {fr});
-  const std::string text = test::readBytes(dir + "/r.json");
-  const auto j = nlohmann::json::parse(text);
-  EXPECT_DOUBLE_EQ(j["frames"][0]["fruits"][0]["box_radius_m"].get<double>(), 0.034);
-  EXPECT_FALSE(j["frames"][0]["fruits"][1].contains("box_radius_m"));
-  const auto back = io::readResultsJson(dir + "/r.json");
-  EXPECT_DOUBLE_EQ(back[0].fruits[0].depth_radius_m, 0.04);
-  EXPECT_DOUBLE_EQ(back[0].fruits[0].box_radius_sigma_m, 0.003);
-  EXPECT_DOUBLE_EQ(back[0].fruits[1].depth_radius_m, 0.036);
-  EXPECT_DOUBLE_EQ(back[0].fruits[1].box_radius_sigma_m, 0.0);
-  std::string edited = text;
-  edited.replace(edited.find("\"box_radius_sigma_m\": 0.003"), 27, "\"box_radius_sigma_m\": -0.003");
-  test::writeBytes(dir + "/bad.json", edited);
-  const std::string why = test::errorOf([&] { io::readResultsJson(dir + "/bad.json"); });
-  EXPECT_NE(why.find("fruits[0].box_radius_sigma_m"), std::string::npos) << why;
+  const RoundTrip rt = roundTripThenBreak(dir, fr, "\"box_radius_sigma_m\": 0.003", "\"box_radius_sigma_m\": -0.003");
+  EXPECT_DOUBLE_EQ(rt.json["frames"][0]["fruits"][0]["box_radius_m"].get<double>(), 0.034);
+  EXPECT_FALSE(rt.json["frames"][0]["fruits"][1].contains("box_radius_m"));
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[0].depth_radius_m, 0.04);
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[0].box_radius_sigma_m, 0.003);
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[1].depth_radius_m, 0.036);
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[1].box_radius_sigma_m, 0.0);
+  EXPECT_NE(rt.why.find("fruits[0].box_radius_sigma_m"), std::string::npos) << rt.why;
 }
 
 TEST(ResultsJson, StreamedWriterWritesTheSameBytes) {
