@@ -463,11 +463,12 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
         const double wd = 1 / (r.radius_sigma_m * r.radius_sigma_m), wb = 1 / (box.sigma_m * box.sigma_m);
         const double fused = (wd * r.sphere.radius + wb * box.radius_m) / (wd + wb);
         if (fused >= o.fit.min_radius_m && fused <= o.fit.max_radius_m) {
-          const Eigen::Vector3d move = (fused - r.sphere.radius) * r.sphere.center.normalized();
-          f.center_m = r.sphere.center + move;
-          // The depth's covariance knows nothing of the box: the move from its reading joins the
-          // centre's sigma, as a refit's spread does (spreadOver).
-          f.center_sigma_m = (f.center_sigma_m.cwiseAbs2() + move.cwiseAbs2()).cwiseSqrt();
+          f.center_m = r.sphere.center + (fused - r.sphere.radius) * r.sphere.center.normalized();
+          // The depth's covariance knows nothing of the box: as for a refit (spreadOver), the
+          // centre's spread is measured from the first reading, the fit's own covariance kept.
+          const Eigen::Vector3d spread = *f.center_m - first_reading.center;
+          const Eigen::Vector3d own = (r.covariance - r.model_spread).diagonal().head<3>().cwiseMax(0.0);
+          f.center_sigma_m = (own + spread.cwiseAbs2()).cwiseSqrt();
           f.radius_m = fused;
           f.radius_sigma_m = 1 / std::sqrt(wd + wb);
           f.box_radius_m = box.radius_m;
