@@ -304,7 +304,7 @@ TEST(Localize, TheBoxsAngularSizeJoinsTheRadiusWhereTheDepthCapIsSmall) {
   // At the real set's range (1.0-1.6 m) with every artefact, a 5 px band on a 14 px fruit leaves
   // a cap whose curvature reads the radius to about 10 mm; the box's angular size at the
   // depth's front range reads it to a few. Combined, the diameter error falls (measured here
-  // 10.9 -> 9.5 mm RealSense, 8.0 -> 7.1 mm Kinect), and no fruit's status changes: the box
+  // 10.9 -> 8.0 mm RealSense, 8.0 -> 6.4 mm Kinect), and no fruit's status changes: the box
   // only joins a fit that is ok, after the box alignment was estimated from the depth's own
   // spheres.
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
@@ -317,7 +317,7 @@ TEST(Localize, TheBoxsAngularSizeJoinsTheRadiusWhereTheDepthCapIsSmall) {
     const Bias before = artefactScenes(camera, off, 4, all, nullptr, 1.0, 1.6);
     ASSERT_GE(now.n, 40) << camera;
     EXPECT_EQ(now.failed, before.failed) << camera;
-    EXPECT_LT(now.diam_abs, 0.93 * before.diam_abs) << camera;
+    EXPECT_LT(now.diam_abs, 0.9 * before.diam_abs) << camera;
     EXPECT_LT(std::abs(now.diam_bias), std::abs(before.diam_bias) + 0.0015) << camera;
     std::printf("%s at 1.0-1.6 m: diameter MAE %.1f -> %.1f mm, bias %+.1f -> %+.1f mm\n", camera.c_str(),
                 1000 * before.diam_abs, 1000 * now.diam_abs, 1000 * before.diam_bias, 1000 * now.diam_bias);
@@ -336,6 +336,7 @@ TEST(Localize, TheBoxIsReadOnlyOnAxesWhoseSidesAreTheFruitsOutline) {
   lo.fit.depth_noise = {0.003, 0.0, 0.0};
   const Box exact = test::sphereBox(K, c, r);
   double depth_abs = 0, fused_abs = 0;
+  int big_fitted = 0;
   for (unsigned seed = 1; seed <= 4; ++seed) {
     const OrganizedCloud cloud = scene.render(K, 0.003, seed);
     Detection2D d;
@@ -362,10 +363,12 @@ TEST(Localize, TheBoxIsReadOnlyOnAxesWhoseSidesAreTheFruitsOutline) {
                   exact.y1 + 0.3 * exact.height()};
     const Fruit g = localizeFruits(cloud, K, {big}, lo)[0];
     if (g.center_m) {
+      ++big_fitted;
       EXPECT_EQ(g.box_radius_sigma_m, 0);
       EXPECT_EQ(g.radius_m, g.depth_radius_m);
     }
   }
+  EXPECT_GE(big_fitted, 2);
   EXPECT_LT(fused_abs, depth_abs);
   // A leaf in front of the ball's left third: the box of the visible part is cut on the left, a
   // side the strip outside shows hidden, so only the vertical axis is read (both would read
