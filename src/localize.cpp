@@ -141,20 +141,30 @@ constexpr double kSuspectOvershootSigmas = 1.0;
 // depthTellableSeeds: the largest inlier band, as a share of a seed's radius.
 constexpr double kSeedBandShare = 0.5;
 
+// The half-angles a box subtends across its middle, horizontally (x) and vertically (y): the
+// angular radius of a sphere whose image the box holds, on each axis.
+Eigen::Vector2d boxHalfAngles(const Intrinsics& K, const Box& box) {
+  const Eigen::Vector2d c = box.center();
+  auto angle = [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return std::acos(std::clamp(K.ray(a).normalized().dot(K.ray(b).normalized()), -1.0, 1.0));
+  };
+  return {0.5 * angle({box.x0, c.y()}, {box.x1, c.y()}), 0.5 * angle({c.x(), box.y0}, {c.x(), box.y1})};
+}
+
+// The radius of a sphere of angular radius theta whose front lies d away: with r = (d + r)
+// sin(theta), r = d sin(theta) / (1 - sin(theta)).
+double radiusAtFrontRange(double d, double sin_theta) { return d * sin_theta / (1 - sin_theta); }
+
 // Spheres from the image where the depth alone is weak: the ray through the box's centre, the
 // angular radius of the box's larger side (the one an occluder is less likely to have cut) at
 // a few scales (loose boxes are larger than the fruit, cut ones smaller), and the range of the
-// fruit's front from the window's points near the box centre. With r = (d + r) sin(theta), a
-// front at distance d gives r = d sin(theta) / (1 - sin(theta)).
+// fruit's front from the window's points near the box centre (radiusAtFrontRange).
 std::vector<Sphere> silhouetteSeeds(const Intrinsics& K, const Box& box, const std::vector<Eigen::Vector3d>& pts,
                                     const std::vector<Eigen::Vector2i>& px) {
   std::vector<Sphere> seeds;
   const Eigen::Vector2d c = box.center();
   const Eigen::Vector3d axis = K.ray(c).normalized();
-  auto angle = [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-    return std::acos(std::clamp(K.ray(a).normalized().dot(K.ray(b).normalized()), -1.0, 1.0));
-  };
-  const double half = 0.5 * std::max(angle({box.x0, c.y()}, {box.x1, c.y()}), angle({c.x(), box.y0}, {c.x(), box.y1}));
+  const double half = boxHalfAngles(K, box).maxCoeff();
   std::vector<double> range;
   for (size_t k = 0; k < pts.size(); ++k)
     if (std::abs(px[k].x() - c.x()) <= 0.2 * box.width() && std::abs(px[k].y() - c.y()) <= 0.2 * box.height())
@@ -165,7 +175,7 @@ std::vector<Sphere> silhouetteSeeds(const Intrinsics& K, const Box& box, const s
   for (double scale : {0.9, 1.0, 1.1}) {
     const double sin_t = std::sin(std::atan(scale * std::tan(half)));
     if (!(half > 0 && sin_t < 0.9)) continue;
-    const double r = d * sin_t / (1 - sin_t);
+    const double r = radiusAtFrontRange(d, sin_t);
     seeds.push_back({axis * (d + r), r});
   }
   return seeds;
@@ -299,8 +309,8 @@ bool behindTheBoxSurface(const Intrinsics& K, const Sphere& s, const cloud::Surf
 
 // LocalizeOptions::fuse_box_radius: the radius the box reads for sphere s, from its half-angle
 // on each axis whose two sides the fruit's outline touches (sides: VisibilityCheck::touchSides
-// bits), at the sphere's front range d, which the depth measures directly: with r = (d + r)
-// sin(theta), r = d sin(theta) / (1 - sin(theta)) (as silhouetteSeeds). Each side's error is the
+// bits), at the sphere's front range d, which the depth measures directly (radiusAtFrontRange,
+// as silhouetteSeeds). Each side's error is the
 // box edge's (edge_sigma_fraction of the size plus edge_sigma_px, 1 sigma), so an axis of w px
 // reads its width to sqrt(2) that; dr/r = dw/w / (1 - sin(theta)). The axes' readings combined
 // by inverse variance; nothing (sigma 0) without a usable axis.
@@ -312,22 +322,19 @@ RadiusReading boxRadiusReading(const Intrinsics& K, const Box& box, const Sphere
   RadiusReading out;
   const double d = s.center.norm() - s.radius;
   if (!(d > 0) || !(box.area() > 0)) return out;
-  const Eigen::Vector2d c = box.center();
-  auto angle = [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-    return std::acos(std::clamp(K.ray(a).normalized().dot(K.ray(b).normalized()), -1.0, 1.0));
-  };
   double info = 0, weighted = 0;
   auto read = [&](bool usable, double half_angle, double size_px) {
     const double sin_t = std::sin(half_angle);
     if (!usable || !(sin_t > 0 && sin_t < 0.9) || !(size_px > 0)) return;
-    const double r = d * sin_t / (1 - sin_t);
+    const double r = radiusAtFrontRange(d, sin_t);
     const double rel = std::sqrt(2.0) * (vo.edge_sigma_fraction * size_px + vo.edge_sigma_px) / size_px;
     const double sigma = r * rel / (1 - sin_t);
     info += 1 / (sigma * sigma);
     weighted += r / (sigma * sigma);
   };
-  read((sides & 5u) == 5u, 0.5 * angle({box.x0, c.y()}, {box.x1, c.y()}), box.width());
-  read((sides & 10u) == 10u, 0.5 * angle({c.x(), box.y0}, {c.x(), box.y1}), box.height());
+  const Eigen::Vector2d half = boxHalfAngles(K, box);
+  read((sides & 5u) == 5u, half.x(), box.width());
+  read((sides & 10u) == 10u, half.y(), box.height());
   if (info > 0) out.radius_m = weighted / info, out.sigma_m = 1 / std::sqrt(info);
   return out;
 }
