@@ -63,16 +63,15 @@ BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrin
   BoxAlignment est;
   if (!o.enabled) return est;
   std::vector<double> dx, dy, rw, rh;
-  for (const Fruit& fused : fruits) {
-    if (fused.status != FruitStatus::ok || !fused.center_m) continue;
-    // The depth's own sphere (LocalizeOptions::fuse_box_radius moved it towards the box): the
-    // box's reading must not vouch for itself.
-    Fruit f = fused;
-    if (f.box_radius_sigma_m > 0 && f.depth_radius_m > 0) {
-      *f.center_m -= (f.radius_m - f.depth_radius_m) * f.center_m->normalized();
-      f.radius_m = f.depth_radius_m;
-    }
-    const Box img = fruitImageBox(K, f);
+  for (const Fruit& f : fruits) {
+    if (f.status != FruitStatus::ok || !f.center_m) continue;
+    // The depth's own sphere (LocalizeOptions::fuse_box_radius moved it towards the box, and only
+    // ever a sphere): the box's reading must not vouch for itself.
+    const bool box_joined = f.box_radius_sigma_m > 0 && f.depth_radius_m > 0;
+    const Box img = box_joined
+                        ? projectedBox(K, {*f.center_m - (f.radius_m - f.depth_radius_m) * f.center_m->normalized(),
+                                           f.depth_radius_m})
+                        : fruitImageBox(K, f);
     const Box box = applied.apply(f.detection.box_px);
     if (!(img.area() > 0 && box.area() > 0)) continue;
     // Boxes touching the image border are cut short by it.
