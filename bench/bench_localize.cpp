@@ -3,7 +3,8 @@
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
-//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes|box-radius] [--spheroid]
+//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes|box-radius|flattening]
+//                  [--spheroid]
 //                  [--artefact NAME[+NAME...]]... [--artefact-range MIN MAX] [--warm-up K]
 //
 // A second part renders the real-sensor artefacts of issue 12 (sim::Artefacts) one at a time
@@ -117,8 +118,10 @@ std::vector<double> g_artefact_range = {0.4, 1.2};  // --artefact-range: the art
 // (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour |
 // drifted: the colour pass on ok fits only | rescue: no colour rescue of failures | sizes: no
 // box sizes from the colour image | box-radius: the box's angular size kept out of the radius);
-// --spheroid adds the opt-in spheroid refinement.
+// --spheroid adds the opt-in spheroid refinement. --ablate flattening: the sigmas allow for no
+// flattened fruit (SphereFitOptions::flattening_rms 0; not a defence: with --no-defences too).
 void applyDefenceFlags(LocalizeOptions* lo) {
+  if (g_ablate == "flattening") lo->fit.flattening_rms = 0;
   if (g_no_defences) {
     *lo = withoutRealFrameDefences(*lo);
     return;
@@ -304,10 +307,12 @@ int main(int argc, char** argv) {
   app.add_flag("--dump", dump, "One line per Pomona fit on stderr");
   app.add_flag("--no-defences", g_no_defences,
                "Every Pomona row without issue 12's real-frame defences (withoutRealFrameDefences: the plain fit)");
-  app.add_option("--ablate", g_ablate,
-                 "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes)")
-      ->check(
-          CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes", "box-radius"}));
+  app.add_option(
+         "--ablate", g_ablate,
+         "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes, box-radius), "
+         "or flattening: no allowance for flattened fruit in the sigmas")
+      ->check(CLI::IsMember(
+          {"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes", "box-radius", "flattening"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact-range", g_artefact_range,
                  "The artefact rows' depth range MIN MAX, metres (half the scenes in each half; scored in it)")

@@ -236,6 +236,7 @@ PYBIND11_MODULE(pomona, m) {
       .def_readwrite("align_boxes", &PipelineConfig::align_boxes)
       .def_readwrite("real_frame_defences", &PipelineConfig::real_frame_defences)
       .def_readwrite("box_radius", &PipelineConfig::box_radius)
+      .def_readwrite("fruit_flattening_rms", &PipelineConfig::fruit_flattening_rms)
       .def_readwrite("fruit_spheroid", &PipelineConfig::fruit_spheroid)
       .def_property(
           "radius_min_m", [](const PipelineConfig& c) { return c.radius.min_m; },

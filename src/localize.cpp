@@ -463,11 +463,14 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     f.radius_sigma_m = r.radius_sigma_m;
     // The box's angular size joins the radius (LocalizeOptions::fuse_box_radius); the front
     // stays where the depth read it, so the centre moves along its ray by the change.
-    if (o.fuse_box_radius && !o.shape.enabled && r.radius_sigma_m > 0) {
+    // The fruit's flattening moves both readings alike (SphereFitOptions::flattening_rms): they
+    // are weighed without it, and it joins the combined radius's variance after.
+    const double shape_var = r.shape_spread(3, 3), depth_var = r.covariance(3, 3) - shape_var;
+    if (o.fuse_box_radius && !o.shape.enabled && depth_var > 0) {
       const RadiusReading box = boxRadiusReading(K, aligned.box_px, r.sphere, check.touchSides(r.sphere), vo);
       const double ratio = box.radius_m / r.sphere.radius;
       if (box.sigma_m > 0 && ratio <= o.box_radius_max_ratio && ratio * o.box_radius_max_ratio >= 1) {
-        const double wd = 1 / (r.radius_sigma_m * r.radius_sigma_m), wb = 1 / (box.sigma_m * box.sigma_m);
+        const double wd = 1 / depth_var, wb = 1 / (box.sigma_m * box.sigma_m);
         const double fused = (wd * r.sphere.radius + wb * box.radius_m) / (wd + wb);
         if (fused >= o.fit.min_radius_m && fused <= o.fit.max_radius_m) {
           f.center_m = r.sphere.center + (fused - r.sphere.radius) * r.sphere.center.normalized();
@@ -477,7 +480,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
           const Eigen::Vector3d own = (r.covariance - r.model_spread).diagonal().head<3>().cwiseMax(0.0);
           f.center_sigma_m = (own + spread.cwiseAbs2()).cwiseSqrt();
           f.radius_m = fused;
-          f.radius_sigma_m = 1 / std::sqrt(wd + wb);
+          f.radius_sigma_m = std::sqrt(1 / (wd + wb) + shape_var);
           f.box_radius_m = box.radius_m;
           f.box_radius_sigma_m = box.sigma_m;
         }

@@ -241,7 +241,9 @@ Scene Pipeline::run(const Frame& frame, const Prepared& prep, const std::vector<
   lo.box_alignment = box_alignment_;
   // A calibrated arm knows which way is up for this view: the base frame's +z (REP 103), which
   // a camera pitched on the arm does not see as its own -y (the spheroid's axis, opt-in).
+  // The same up for the sphere's allowance for flattened fruit (SphereFitOptions::flattening_axis).
   if (hand_eye_) lo.shape.axis_camera = (T_world_camera.linear().transpose() * Eigen::Vector3d::UnitZ()).normalized();
+  lo.fit.flattening_axis = lo.shape.axis_camera;
   s.fruits = localizeParallel(*prep.cloud, frame.intrinsics, dets, lo, config_.threads, &s.box_alignment);
   box_alignment_ = s.box_alignment;
   s.times_ms.localize = msSince(t);

@@ -39,6 +39,7 @@ LocalizeOptions PipelineConfig::localizeOptions(const DepthNoise& noise) const {
   o = real_frame_defences ? withRealFrameDefences(o) : withoutRealFrameDefences(o);
   o.fuse_box_radius = real_frame_defences && box_radius;
   o.shape.enabled = fruit_spheroid;
+  o.fit.flattening_rms = fruit_flattening_rms;
   return o;
 }
 
@@ -62,6 +63,9 @@ bool PipelineConfig::IsValid(std::string* why) const {
     return fail(why, "sensor: '" + sensor + "' is not one of " + sensorPresetNames() + ", custom");
   if (!depth_noise.IsValid(why)) return false;
   if (!radius.IsValid(why)) return false;
+  if (!(std::isfinite(fruit_flattening_rms) && fruit_flattening_rms >= 0 && fruit_flattening_rms <= 0.5))
+    return fail(why, "fruit_flattening_rms: must be in [0, 0.5] (a fraction of the radius), got " +
+                         std::to_string(fruit_flattening_rms));
   if (!detector.IsValid(&w, "detector.")) return fail(why, w);
   if (!(positive(map_resolution_m) && map_resolution_m <= 0.5))
     return fail(why, "map_resolution_m: must be in (0, 0.5] metres");

@@ -525,6 +525,85 @@ TEST(SpheroidFit, ItsSigmasCoverTheTruthOnTiltedOblateCaps) {
   EXPECT_GE(covered, 0.9 * total) << covered << " of " << total;
 }
 
+TEST(SphereFit, ItsSigmasAllowForFlattenedFruit) {
+  // Apples 0.85-0.9 as tall as wide, axes within 15 degrees of the camera's up, half of them
+  // with their top behind a leaf: the sphere's centre and radius are off by what the shape
+  // moves, which the points' noise does not show. flattening_rms carries it (the truth: the
+  // centre and the equatorial radius, what a caliper reads). Measured: 3 sigma covers 100 %
+  // of the 96 coordinates with it, 88.5 % without.
+  auto coverage = [](double flattening_rms, int* spread_set) {
+    fit::SphereFitOptions fo;
+    fo.flattening_rms = flattening_rms;
+    int covered = 0, total = 0;
+    for (unsigned seed = 0; seed < 24; ++seed) {
+      std::mt19937 g(300 + seed);
+      std::uniform_real_distribution<double> U(0, 1);
+      const double rho = 0.85 + 0.05 * U(g), tilt = 0.26 * U(g), az = 6.283 * U(g), a = 0.035 + 0.01 * U(g);
+      const Eigen::Vector3d u(std::sin(tilt) * std::cos(az), -std::cos(tilt), std::sin(tilt) * std::sin(az));
+      const Eigen::Vector3d c(-0.1 + 0.2 * U(g), -0.1 + 0.2 * U(g), 0.5 + 0.5 * U(g));
+      std::vector<Eigen::Vector2i> all_px, px;
+      const auto all = spheroidCapPoints(c, a, rho, u, seed, &all_px);
+      std::vector<Eigen::Vector3d> pts;
+      const bool top_hidden = seed % 2 == 1;
+      for (size_t i = 0; i < all.size(); ++i)
+        if (!top_hidden || (all[i] - c).dot(-Eigen::Vector3d::UnitY()) < 0.2 * a)
+          pts.push_back(all[i]), px.push_back(all_px[i]);
+      const fit::SphereFitResult s = fit::fitSphere(pts, fo, &px);
+      EXPECT_EQ(s.status, fit::SphereFitStatus::ok) << s.reason;
+      if (s.status != fit::SphereFitStatus::ok) continue;
+      *spread_set += s.shape_spread.norm() > 0;
+      for (int k = 0; k < 3; ++k) covered += std::abs(s.sphere.center[k] - c[k]) <= 3 * s.center_sigma_m[k], ++total;
+      covered += std::abs(s.sphere.radius - a) <= 3 * s.radius_sigma_m, ++total;
+    }
+    return double(covered) / total;
+  };
+  int with_spread = 0, without_spread = 0;
+  const double on = coverage(fit::SphereFitOptions{}.flattening_rms, &with_spread);
+  const double off = coverage(0, &without_spread);
+  EXPECT_GE(on, 0.95) << "off: " << off;
+  EXPECT_LT(off, on - 0.1) << "on: " << on;
+  EXPECT_EQ(with_spread, 24);
+  EXPECT_EQ(without_spread, 0);
+}
+
+TEST(SphereFit, TheFlatteningAllowanceIsCheckedAndFollowsItsAxis) {
+  fit::SphereFitOptions fo;
+  std::string why;
+  fo.flattening_rms = -0.01;
+  EXPECT_FALSE(fo.IsValid(&why));
+  EXPECT_NE(why.find("flattening_rms"), std::string::npos) << why;
+  fo = {}, fo.flattening_rms = 0.6;
+  EXPECT_FALSE(fo.IsValid(&why));
+  fo = {}, fo.flattening_axis = Eigen::Vector3d::Zero();
+  EXPECT_FALSE(fo.IsValid(&why));
+  EXPECT_NE(why.find("flattening_axis"), std::string::npos) << why;
+  fo = {}, fo.flattening_axis = Eigen::Vector3d(0, std::nan(""), 1);
+  EXPECT_FALSE(fo.IsValid(&why));
+  // A fruit seen below its top (a leaf over it): a flattening about the camera's up moves the
+  // centre up or down, not sideways (measured: y 2.6 mm, x 0.06 mm); about the view axis it moves
+  // the depth.
+  std::vector<Eigen::Vector2i> all_px, px;
+  const Eigen::Vector3d c(0.0, 0.0, 0.7);
+  const auto all = spheroidCapPoints(c, 0.04, 1.0, -Eigen::Vector3d::UnitY(), 7, &all_px);
+  std::vector<Eigen::Vector3d> pts;
+  for (size_t i = 0; i < all.size(); ++i)
+    if ((all[i] - c).y() > -0.2 * 0.04) pts.push_back(all[i]), px.push_back(all_px[i]);
+  fo = {};
+  const fit::SphereFitResult up = fit::fitSphere(pts, fo, &px);
+  fo.flattening_axis = Eigen::Vector3d::UnitZ();
+  const fit::SphereFitResult along = fit::fitSphere(pts, fo, &px);
+  ASSERT_EQ(up.status, fit::SphereFitStatus::ok) << up.reason;
+  ASSERT_EQ(along.status, fit::SphereFitStatus::ok) << along.reason;
+  EXPECT_GT(up.shape_spread(1, 1), 100 * up.shape_spread(0, 0));
+  EXPECT_GT(up.shape_spread(1, 1), 10 * up.shape_spread(2, 2));
+  EXPECT_GT(along.shape_spread(2, 2), 100 * (along.shape_spread(0, 0) + along.shape_spread(1, 1)));
+  EXPECT_EQ(up.sphere.center, along.sphere.center);  // only the sigmas follow the axis
+  EXPECT_GT(up.center_sigma_m.y(), 2 * along.center_sigma_m.y());
+  // A viewpoint-free cloud has no up: no allowance.
+  fo = {}, fo.residual = fit::SphereResidual::kOrthogonal;
+  EXPECT_EQ(fit::fitSphere(pts, fo, &px).shape_spread, Eigen::Matrix4d::Zero());
+}
+
 TEST(SpheroidFit, ASphereStaysASphere) {
   // Where the cap cannot reject a sphere (the polar ratio within 3 sigma of 1), the sphere fit
   // comes back unchanged: its centre and radius vary less.

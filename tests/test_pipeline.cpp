@@ -868,6 +868,9 @@ TEST(PipelineConfig, SharedSettingsReachEveryStage) {
   EXPECT_EQ(lo.lift.max_radius_m, 0.05);
   EXPECT_EQ(lo.fit.min_radius_m, 0.02);
   EXPECT_EQ(lo.fit.max_radius_m, 0.05);
+  EXPECT_EQ(lo.fit.flattening_rms, fit::SphereFitOptions{}.flattening_rms);  // the fits' allowance for flat fruit
+  c.fruit_flattening_rms = 0;                                                // round fruit: none
+  EXPECT_EQ(c.localizeOptions().fit.flattening_rms, 0);
   EXPECT_THROW(c.setSensor("kinect-one"), Error);
 }
 
@@ -880,6 +883,7 @@ TEST(PipelineConfig, YamlRoundTripAndDumpListsEveryKey) {
   c.fusion.gate_chi2 = 11.34;
   c.classify_leaves = false;
   c.threads = 2;
+  c.fruit_flattening_rms = 0.05;
   const std::string path = scratchForTest("round") + "/round.yaml";
   io::writePipelineConfig(path, c);
   const PipelineConfig r = io::readPipelineConfig(path);
@@ -890,6 +894,7 @@ TEST(PipelineConfig, YamlRoundTripAndDumpListsEveryKey) {
   EXPECT_EQ(r.fusion.gate_chi2, 11.34);
   EXPECT_FALSE(r.classify_leaves);
   EXPECT_EQ(r.threads, 2);
+  EXPECT_EQ(r.fruit_flattening_rms, 0.05);
   EXPECT_EQ(io::pipelineConfigYaml(r), io::pipelineConfigYaml(c));
   const std::string dump = io::pipelineConfigYaml(PipelineConfig{});
   for (const char* key : {"sensor:", "sigma0_m:", "min_m:", "kind:", "gate_chi2:", "hand_eye_file:", "standoff_m:"})
@@ -921,6 +926,8 @@ TEST(PipelineConfig, BadYamlNamesKeyAndType) {
   expectError([] { io::readPipelineConfig(writeText("b.yaml", "%YAML:1.0\n---\nfusion: 3\n")); },
               "key 'fusion': expected a section");
   expectError([] { io::readPipelineConfig(scratchForTest("missing") + "/missing.yaml"); }, "missing.yaml");
+  expectError([] { io::readPipelineConfig(writeText("f.yaml", "%YAML:1.0\n---\nfruit_flattening_rms: 0.8\n")); },
+              "fruit_flattening_rms: must be in [0, 0.5]");
   PipelineConfig c;
   c.depth_noise.per_m2 = -0.01;
   expectError([&] { Pipeline p(c); }, "depth_noise.per_m2");

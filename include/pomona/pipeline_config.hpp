@@ -44,6 +44,10 @@ struct PipelineConfig {
   // (fit/spheroid_fit.hpp): the equatorial diameter and Fruit::polar_ratio. Up is the camera's -y,
   // or with a hand-eye result the base frame's +z (REP 103). Off by default (docs/benchmarks.md).
   bool fruit_spheroid = false;
+  // How far the fruit may be from a sphere: the rms of its flattening (1 - polar / equatorial
+  // radius), which the fits' sigmas carry (fit/sphere_fit.hpp, SphereFitOptions::flattening_rms;
+  // 0.087: Fuji-like apples, 0.85-1; 0 = the fruit is a sphere).
+  double fruit_flattening_rms = 0.087;
   RadiusRange radius;
   detect::DetectorConfig detector;
   double map_resolution_m = 0.01;  // obstacle octree voxel edge

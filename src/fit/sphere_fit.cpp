@@ -35,6 +35,9 @@ bool SphereFitOptions::IsValid(std::string* why) const {
   if (refine_rounds < 1 || max_solver_iterations < 1) return fail("refine_rounds and max_solver_iterations >= 1");
   if (min_points < 4) return fail("min_points must be >= 4");
   if (!(common_error_fraction >= 0)) return fail("common_error_fraction must be >= 0");
+  if (!(flattening_rms >= 0 && flattening_rms <= 0.5)) return fail("flattening_rms must be in [0, 0.5]");
+  if (!(flattening_axis.allFinite() && flattening_axis.norm() > 1e-9))
+    return fail("flattening_axis must be a finite non-zero vector");
   if (residual == SphereResidual::kOrthogonal && !(point_noise_m > 0 && point_noise_m < 0.1))
     return fail("point_noise_m must be in (0, 0.1) metres");
   return true;
@@ -384,12 +387,23 @@ class InlierResiduals : public ceres::CostFunction {
   }
   // J^T J of these residuals at x, the information the covariance inverts (what
   // ceres::Covariance would assemble, without its general sparse machinery: 4 parameters).
-  Eigen::Matrix4d information(const double* x) const {
+  // With axis, also J^T h into shape, h the residuals' response to a flattening about it: a
+  // surface moved inward by b (n.axis)^2 along its normal n (SphereFitOptions::flattening_rms)
+  // changes point k's residual as the radius would there, by -(n.axis)^2 b d/dr.
+  Eigen::Matrix4d information(const double* x, const Eigen::Vector3d* axis = nullptr,
+                              Eigen::Vector4d* shape = nullptr) const {
     Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
+    if (shape) shape->setZero();
+    const Eigen::Vector3d c(x[0], x[1], x[2]);
     for (size_t k = 0; k < used_.size(); ++k) {
       Eigen::Vector4d row;
       evaluateOne(k, x, row.data());
       H += row * row.transpose();
+      if (axis && shape) {
+        const Eigen::Vector3d d = P_.pts[static_cast<size_t>(used_[k])] - c;
+        const double n2 = d.squaredNorm(), along = d.dot(*axis);
+        if (n2 > 0) *shape -= row * (row[3] * along * along / n2);
+      }
     }
     return H;
   }
@@ -612,9 +626,10 @@ Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, const Spher
 // The covariance of the polished problem, scaled to the data and floored for error common to
 // the whole fruit (res.covariance and the sigmas); false when the problem is rank-deficient.
 // information: J^T J of the polished problem at its solution (every block: the inliers Ceres
-// saw and the radius prior); e: the inliers' whitened residuals; n_used: the points Ceres saw.
+// saw and the radius prior); e: the inliers' whitened residuals; n_used: the points Ceres saw;
+// shape: J^T h of a flattening (InlierResiduals::information), null when not modelled.
 bool addCovariance(const FitProblem& P, const Eigen::Matrix4d& information, size_t n_used, const std::vector<double>& e,
-                   const std::vector<Eigen::Vector2i>* pixels, SphereFitResult& res) {
+                   const std::vector<Eigen::Vector2i>* pixels, const Eigen::Vector4d* shape, SphereFitResult& res) {
   const SphereFitOptions& o = P.o;
   Eigen::Matrix4d C;
   if (!detail::pseudoInverse(information, &C)) return false;
@@ -637,6 +652,15 @@ bool addCovariance(const FitProblem& P, const Eigen::Matrix4d& information, size
   const double zc = std::max(res.sphere.center.z(), 0.0);
   const double floor_sigma = o.common_error_fraction * (P.along_ray ? o.depth_noise.sigma(zc) : o.point_noise_m);
   res.covariance.diagonal().array() += floor_sigma * floor_sigma;
+  // The fruit's unknown flattening (SphereFitOptions::flattening_rms): the least-squares
+  // response of (c, r) to the shape's change of the residuals, C J^T h per metre of it, times
+  // its rms at this radius. Not scaled by the noise: the shape error does not average out.
+  if (shape) {
+    const Eigen::Vector4d response = C * *shape;
+    const double f = o.flattening_rms * res.sphere.radius;
+    res.shape_spread = (f * f) * response * response.transpose();
+    res.covariance += res.shape_spread;
+  }
   res.setSigmasFromCovariance();
   return true;
 }
@@ -750,9 +774,12 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   res.rms_residual_m = std::sqrt(sq / res.n_inliers);
   res.robust_cost = robust_cost;
 
-  Eigen::Matrix4d information = residuals.information(xc);
+  const bool flattened = P.along_ray && o.flattening_rms > 0;
+  const Eigen::Vector3d axis = o.flattening_axis.normalized();
+  Eigen::Vector4d shape = Eigen::Vector4d::Zero();
+  Eigen::Matrix4d information = residuals.information(xc, flattened ? &axis : nullptr, &shape);
   if (o.prior_sigma_m > 0) information(3, 3) += 1.0 / (o.prior_sigma_m * o.prior_sigma_m);
-  if (!addCovariance(P, information, used.size(), e, pixels, res)) {
+  if (!addCovariance(P, information, used.size(), e, pixels, flattened ? &shape : nullptr, res)) {
     res.status = SphereFitStatus::degenerate;
     res.reason = "the points do not determine the sphere (rank-deficient covariance)";
     return;

@@ -45,6 +45,9 @@ std::vector<Field> fieldsOf(PipelineConfig& c) {
       {"fruit_spheroid", &c.fruit_spheroid,
        "fit each apple as a spheroid about the up axis (the camera's -y; the base's +z with a hand-eye "
        "result) where its points show one: equatorial diameter and polar_ratio (opt-in; docs/benchmarks.md)"},
+      {"fruit_flattening_rms", &c.fruit_flattening_rms,
+       "rms flattening of the fruit (1 - polar / equatorial radius) the fits' sigmas allow for "
+       "(0.087: apples 0.85-1; 0 = spheres)"},
       {"radius.min_m", &c.radius.min_m, "smallest plausible apple radius, metres (lift window, fit bounds)"},
       {"radius.max_m", &c.radius.max_m, "largest plausible apple radius, metres"},
       {"detector.kind", &d.kind, "builtin (the shipped model), colour (no weights) or onnx (detector.model)"},

@@ -58,6 +58,16 @@ struct SphereFitOptions {
   // bias): this share of sigma(z) at the centre is added to every axis and to the radius.
   // Chosen so that 3 sigma covers >= 95 % of errors in bench_localize (docs/benchmarks.md).
   double common_error_fraction = 0.3;
+  // Apples are not spheres: their polar radius is 0.85-1 times the equatorial one (Fuji and
+  // most dessert apples), the stem along flattening_axis (camera frame; up, the camera's -y,
+  // unless the arm says otherwise). A fruit flattened by f moves its surface inward by
+  // f r (n.axis)^2 along the normal n, and the sphere its points give is off by the fit's
+  // response to that change; flattening_rms (f's rms over the fruit, a fraction of the radius;
+  // 0.087 for f uniform in [0, 0.15]) propagates it into the covariance (kAlongRay only: a
+  // viewpoint-free cloud has no known up). The truth it measures against is the equatorial
+  // radius, what a caliper reads. 0 = off.
+  double flattening_rms = 0.087;
+  Eigen::Vector3d flattening_axis = -Eigen::Vector3d::UnitY();
   std::uint64_t seed = 1;  // RANSAC sampling (deterministic)
   bool IsValid(std::string* why) const;
 };
@@ -79,6 +89,9 @@ struct SphereFitResult {
   // The share of covariance a caller added for error of the model (localize.cpp's refits: the
   // spread between two readings); a refinement of this fit keeps it.
   Eigen::Matrix4d model_spread = Eigen::Matrix4d::Zero();
+  // The share of covariance the fruit's unknown flattening adds (SphereFitOptions::
+  // flattening_rms): an error every reading of the radius shares, the box's included.
+  Eigen::Matrix4d shape_spread = Eigen::Matrix4d::Zero();
   // center_sigma_m and radius_sigma_m from the covariance's diagonal, after it changed.
   void setSigmasFromCovariance() {
     center_sigma_m = covariance.diagonal().head<3>().cwiseSqrt();
