@@ -126,21 +126,31 @@ std::vector<int> heldKarp(const std::vector<PickTarget>& t, const std::vector<in
   std::vector<unsigned> need(static_cast<size_t>(m), 0);
   for (int k = 0; k < m; ++k)
     for (int p : item(t, item(idx, k)).pick_after) item(need, k) |= 1u << item(local, p);
-  auto d = [&](int a, int b) { return (item(t, item(idx, a)).position_m - item(t, item(idx, b)).position_m).norm(); };
+  // The distances once (the DP reads each 2^m times), the same arithmetic as per step.
+  std::vector<double> dist(static_cast<size_t>(m) * m);
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b)
+      dist[static_cast<size_t>(a) * m + b] =
+          (item(t, item(idx, a)).position_m - item(t, item(idx, b)).position_m).norm();
   const size_t full = size_t(1) << m;
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<double> dp(full * static_cast<size_t>(m), inf);
   std::vector<signed char> prev(full * static_cast<size_t>(m), -1);
   for (int k = 0; k < m; ++k)
     if (item(need, k) == 0) dp[(size_t(1) << k) * m + k] = (item(t, item(idx, k)).position_m - start).norm();
+  // Only a mask's own members can end its path (dp is infinite elsewhere), and only the others
+  // extend it: both walked as set bits, in increasing order as before.
   for (size_t mask = 1; mask < full; ++mask)
-    for (int j = 0; j < m; ++j) {
+    for (size_t js = mask; js; js &= js - 1) {
+      const int j = __builtin_ctzll(js);
       const double c = dp[mask * m + j];
       if (c == inf) continue;
-      for (int k = 0; k < m; ++k) {
-        if (mask & (size_t(1) << k) || (item(need, k) & ~mask)) continue;
+      const double* dj = &dist[static_cast<size_t>(j) * m];
+      for (size_t ks = ~mask & (full - 1); ks; ks &= ks - 1) {
+        const int k = __builtin_ctzll(ks);
+        if (need[static_cast<size_t>(k)] & ~mask) continue;
         const size_t nm = mask | (size_t(1) << k);
-        const double v = c + d(j, k);
+        const double v = c + dj[k];
         if (v < dp[nm * m + k]) dp[nm * m + k] = v, prev[nm * m + k] = static_cast<signed char>(j);
       }
     }
