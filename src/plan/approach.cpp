@@ -119,18 +119,50 @@ CorridorVoxels corridorVoxels(const FruitSphere& f, const std::vector<Eigen::Vec
   // direction in one pass over a few per-direction accumulators (the directions' components
   // side by side, so the compiler vectorises across them): no voxels-by-directions matrix.
   // Rigid and soft (leaf) voxels apart, so that the loops below carry no branch on the kind.
-  std::vector<size_t> kept[2];  // [0] rigid, [1] soft
-  for (size_t i = 0; i < voxels.size(); ++i)
-    if ((voxels[i] - f.center_m).squaredNorm() >= (f.radius_m + vr) * (f.radius_m + vr))
-      kept[!soft.empty() && soft[i]].push_back(i);
+  //
+  // Every corridor lies in the shell sector S of directions within cone_half_angle_rad of -axis
+  // between radii r and r + standoff, so a voxel's distance to S bounds its distance to each
+  // from below. A leaf voxel counts only within reach; a rigid one also gives each direction's
+  // clearance, its nearest. So the voxels near S go first, and a voxel farther from S than
+  // reach and than every direction's nearest found among them can change nothing: it is left
+  // out (the least and the count do not depend on the order: the same results).
   CorridorVoxels c;
   c.fruit = f;
-  c.directions = directions(coneAxis(f, cam, o), o);
+  const Eigen::Vector3d axis = coneAxis(f, cam, o);
+  c.directions = directions(axis, o);
+  const double a_lo = f.radius_m, a_hi = f.radius_m + o.standoff_m, reach2 = reach * reach;
+  const double cos_t = std::cos(o.cone_half_angle_rad), sin_t = std::sin(o.cone_half_angle_rad);
+  auto boundSquared = [&](const Eigen::Vector3d& q, double rho2) {  // squared distance from q to S
+    const double rho = std::sqrt(rho2);
+    if (!(rho > 0)) return a_lo * a_lo;
+    const double cos_a = -q.dot(axis) / rho;
+    if (cos_a >= cos_t) {  // inside the cone: the radial gap
+      const double gap = std::max({0.0, rho - a_hi, a_lo - rho});
+      return gap * gap;
+    }
+    // Beyond it: the nearest point lies on the cone's edge in the plane of q and the axis.
+    const double sin_a = std::sqrt(std::max(0.0, 1 - cos_a * cos_a));
+    const double cos_off = cos_a * cos_t + sin_a * sin_t;  // cos(angle from the edge)
+    const double t = std::clamp(rho * cos_off, a_lo, a_hi);
+    return std::max(0.0, rho2 + t * t - 2 * rho * t * cos_off);
+  };
+  std::vector<size_t> kept[2];                     // [0] rigid, [1] soft: near S
+  std::vector<std::pair<double, size_t>> farther;  // rigid voxels beyond reach of S, with their bound
+  for (size_t i = 0; i < voxels.size(); ++i) {
+    const Eigen::Vector3d q = voxels[i] - f.center_m;
+    const double q2 = q.squaredNorm();
+    if (q2 < (f.radius_m + vr) * (f.radius_m + vr)) continue;
+    const bool is_soft = !soft.empty() && soft[i];
+    const double b2 = boundSquared(q, q2);
+    if (b2 < reach2)
+      kept[is_soft].push_back(i);
+    else if (!is_soft)
+      farther.emplace_back(b2, i);
+  }
   const size_t n_dir = c.directions.size();
   std::vector<double> dx(n_dir), dy(n_dir), dz(n_dir), nearest2(n_dir), n_near(n_dir);
   for (size_t j = 0; j < n_dir; ++j)
     dx[j] = c.directions[j].x(), dy[j] = c.directions[j].y(), dz[j] = c.directions[j].z();
-  const double a_lo = f.radius_m, a_hi = f.radius_m + o.standoff_m, reach2 = reach * reach;
   c.n_rigid.assign(n_dir, 0);
   c.n_leaf.assign(n_dir, 0);
   c.rigid_clearance_m.assign(n_dir, 0.0);
@@ -139,6 +171,20 @@ CorridorVoxels corridorVoxels(const FruitSphere& f, const std::vector<Eigen::Vec
     std::fill(n_near.begin(), n_near.end(), 0.0);
     accumulateCorridors(voxels, kept[kind], f.center_m, dx.data(), dy.data(), dz.data(), n_dir, a_lo, a_hi, reach2,
                         nearest2.data(), n_near.data());
+    if (kind == 0 && !farther.empty()) {
+      // Nearest first, in rounds: each round's voxels may lower the nearest, which the next
+      // round's bound is tested against (a margin keeps rounding on the safe side).
+      std::sort(farther.begin(), farther.end());
+      std::vector<size_t> round;
+      for (size_t k = 0; k < farther.size();) {
+        const double worst = *std::max_element(nearest2.begin(), nearest2.end());
+        if (farther[k].first > worst * (1 + 1e-9) + 1e-12) break;
+        round.clear();
+        for (const size_t end = std::min(farther.size(), k + 64); k < end; ++k) round.push_back(farther[k].second);
+        accumulateCorridors(voxels, round, f.center_m, dx.data(), dy.data(), dz.data(), n_dir, a_lo, a_hi, reach2,
+                            nearest2.data(), n_near.data());
+      }
+    }
     for (size_t j = 0; j < n_dir; ++j) {
       if (kind == 0) {
         c.n_rigid[j] = static_cast<int>(n_near[j]);
