@@ -2,6 +2,8 @@
 // baselines, on hand-made and generated fruit sets.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
 #include <random>
 
 #include "pomona/error.hpp"
@@ -107,6 +109,51 @@ TEST(Approach, LeavesCostBranchesBlock) {
 
 // Issue 13: in a leafy tree (leaves clustered at the fruit), leaves no longer stop the picks
 // that branches do not; with every voxel rigid, as before, many are skipped.
+TEST(Approach, CorridorCountsAndClearancesMatchEveryVoxelChecked) {
+  // corridorVoxels leaves out voxels that cannot change a direction's count or nearest (their
+  // distance to the region every corridor lies in): its counts and clearances must be those of
+  // every voxel against every direction's segment, for sparse and dense voxels around the fruit,
+  // in front of it and behind, with wide and narrow cones.
+  for (unsigned seed = 0; seed < 12; ++seed) {
+    std::mt19937 g(seed);
+    std::uniform_real_distribution<double> u(-0.3, 0.3), w(0, 1);
+    const FruitSphere f{"a", {0.05 * u(g), 0.05 * u(g), 0.8}, 0.035 + 0.01 * w(g)};
+    ApproachOptions o;
+    o.cone_half_angle_rad = seed % 3 == 0 ? 0.2 : (seed % 3 == 1 ? 0.6 : 1.2);
+    const double voxel = 0.01;
+    std::vector<Eigen::Vector3d> voxels;
+    std::vector<bool> soft;
+    const int n = seed % 2 ? 40 : 3000;
+    for (int i = 0; i < n; ++i) {
+      voxels.push_back(f.center_m + Eigen::Vector3d(u(g), u(g), u(g)));
+      soft.push_back(w(g) < 0.5);
+    }
+    const CorridorVoxels c = corridorVoxels(f, voxels, voxel, Eigen::Vector3d::Zero(), o, soft);
+    const double vr = o.voxel_inflation * voxel, reach = vr + o.gripper_radius_m;
+    for (size_t j = 0; j < c.directions.size(); ++j) {
+      const Eigen::Vector3d& d = c.directions[j];
+      const Eigen::Vector3d surface = f.center_m - d * f.radius_m, pre = surface - d * o.standoff_m;
+      int rigid = 0, leaf = 0;
+      double nearest = std::numeric_limits<double>::infinity();
+      for (size_t i = 0; i < voxels.size(); ++i) {
+        if ((voxels[i] - f.center_m).norm() < f.radius_m + vr) continue;  // the fruit's own surface
+        const Eigen::Vector3d q = voxels[i] - pre, e = surface - pre;
+        const double t = std::clamp(q.dot(e) / e.squaredNorm(), 0.0, 1.0);
+        const double dist = (q - t * e).norm();
+        if (soft[i]) {
+          leaf += dist < reach;
+        } else {
+          rigid += dist < reach;
+          nearest = std::min(nearest, dist);
+        }
+      }
+      EXPECT_EQ(c.n_rigid[j], rigid) << "seed " << seed << " direction " << j;
+      EXPECT_EQ(c.n_leaf[j], leaf) << "seed " << seed << " direction " << j;
+      EXPECT_NEAR(c.rigid_clearance_m[j], nearest - reach, 1e-9) << "seed " << seed << " direction " << j;
+    }
+  }
+}
+
 TEST(Harvest, LeafyTreeIsPlannedThroughLeaves) {
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   sim::SceneOptions so;
