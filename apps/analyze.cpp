@@ -65,6 +65,7 @@ struct AnalyzeArgs {
   bool real_frame_defences = true;
   bool box_radius = true;
   bool spheroid = false;
+  double flattening_rms = PipelineConfig{}.fruit_flattening_rms;
   // --align-warmup: inputs the batch learns its box alignment over (0 = none). Off by default: the
   // warm-up runs before the batch splits over its jobs, and at 8 it took the 2-job batch of 20
   // frames from 1.82x to 1.53x one job's rate (issue 11 asks 1.7x).
@@ -168,6 +169,7 @@ PipelineConfig sharedSettings(const AnalyzeArgs& a) {
   config.real_frame_defences = a.real_frame_defences;
   config.box_radius = a.box_radius;
   config.fruit_spheroid = a.spheroid;
+  config.fruit_flattening_rms = a.flattening_rms;
   return config;
 }
 
@@ -550,6 +552,10 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_flag("--spheroid", a->spheroid,
                 "Fit each apple as a spheroid about the camera's up axis where its points show one: the equatorial "
                 "diameter and polar_ratio (opt-in; docs/benchmarks.md)");
+  cmd->add_option("--flattening-rms", a->flattening_rms,
+                  "How far the fruit may be from a sphere: the rms of 1 - polar / equatorial radius, which the "
+                  "sigmas allow for (default 0.087: apples 0.85-1 as tall as wide; 0: spheres)")
+      ->check(CLI::Range(0.0, 0.5));
   cmd->add_option(
          "--align-warmup", a->align_warmup,
          "Several inputs: learn the box alignment (colour-to-depth offset, box sizes) over the first N of "

@@ -246,6 +246,38 @@ TEST(Cli, AnalyzeSpheroidIsOptInAndItsResultsReadBack) {
   }
 }
 
+TEST(Cli, AnalyzeFlatteningRmsWidensOnlyTheSigmas) {
+  // --flattening-rms (SphereFitOptions::flattening_rms): the sigmas' allowance for fruit that
+  // are not spheres; 0 (spheres) gives the same centres and radii with sigmas no wider.
+  const std::string d415 = pomona::test::sourcePath("data/samples/d415_orchard");
+  const std::string dir = pomona::test::scratch("cli_flattening");
+  const std::string args = "analyze " + d415 + " --detections " + d415 + "/detections.json";
+  const CliRun apples = cli(args + " --out " + dir + "/apples.json");
+  const CliRun spheres = cli(args + " --flattening-rms 0 --out " + dir + "/spheres.json");
+  ASSERT_EQ(apples.code, 0) << apples.out;
+  ASSERT_EQ(spheres.code, 0) << spheres.out;
+  const auto a = pomona::io::readResultsJson(dir + "/apples.json"),
+             b = pomona::io::readResultsJson(dir + "/spheres.json");
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  ASSERT_EQ(a[0].fruits.size(), b[0].fruits.size());
+  int wider = 0;
+  for (size_t i = 0; i < a[0].fruits.size(); ++i) {
+    const pomona::Fruit &fa = a[0].fruits[i], &fb = b[0].fruits[i];
+    EXPECT_EQ(fa.status, fb.status) << i;
+    if (!fa.center_m || !fb.center_m) continue;
+    EXPECT_LT((*fa.center_m - *fb.center_m).norm(), 1e-9) << i;
+    EXPECT_NEAR(fa.radius_m, fb.radius_m, 1e-9) << i;
+    EXPECT_GE(fa.radius_sigma_m, fb.radius_sigma_m - 1e-6) << i;
+    wider +=
+        fa.center_sigma_m.z() > fb.center_sigma_m.z() + 1e-6 || fa.center_sigma_m.y() > fb.center_sigma_m.y() + 1e-6;
+  }
+  EXPECT_GT(wider, 0);
+  const CliRun bad = cli(args + " --flattening-rms 0.7 --out " + dir + "/bad.json");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.out.find("--flattening-rms"), std::string::npos) << bad.out;
+}
+
 TEST(Cli, AnalyzeManyInputsKeepsGoingPastABadOneAndIsTheSameOnTwoJobs) {
   // Issue 11: many inputs in one call; a corrupt file in the middle becomes an error entry
   // naming it, the others complete, the exit code is non-zero; 1 and 2 jobs agree byte for byte.
