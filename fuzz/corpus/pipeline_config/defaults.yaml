@@ -13,6 +13,16 @@ depth_noise:
    per_m2: 0.0025
 # tighten the model per frame by the noise measured in it (never widened) (default true)
 estimate_noise: true
+# estimate the colour-depth offset and box looseness from each frame's fits, and refit with aligned boxes (default true)
+align_boxes: true
+# refit fits without their points of another colour than the fruit (leaves against its rim), and spheres grown past the box's outline: look past no-depth bands beside a box, fit the box outline, seed from the box's angular size (issue 12; off: the plain fit) (default true)
+real_frame_defences: true
+# combine each fit's radius with the box's angular size at the fit's range where the fruit's outline touches both box sides of an axis (with real_frame_defences; off: the depth's radius alone) (default true)
+box_radius: true
+# fit each apple as a spheroid about the up axis (the camera's -y; the base's +z with a hand-eye result) where its points show one: equatorial diameter and polar_ratio (opt-in; docs/benchmarks.md) (default false)
+fruit_spheroid: false
+# rms flattening of the fruit (1 - polar / equatorial radius) the fits' sigmas allow for (0.087: apples 0.85-1; 0 = spheres) (default 0.087)
+fruit_flattening_rms: 0.087
 radius:
    # smallest plausible apple radius, metres (lift window, fit bounds) (default 0.025)
    min_m: 0.025
@@ -29,6 +39,10 @@ detector:
    nms: ""
    # network input side in pixels, a multiple of 32; 0 = the detector's own (default 0)
    input_size: 0
+   # images larger than the network's field: off, auto (one pass with the input grown to the tile scale when the model takes any size, else tiles) or on (overlapping tiles, one NMS) (default "auto")
+   tiling: "auto"
+   # tile side in image pixels; 0 = the detector's own (builtin 640, onnx its input side) (default 0)
+   tile_size: 0
    # score threshold in [0, 1]; negative = the detector's own (default -1.0)
    score: -1.0
    # NMS IoU threshold (onnx) (default 0.45)

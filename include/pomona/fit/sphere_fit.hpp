@@ -58,9 +58,9 @@ struct SphereFitOptions {
   // bias): this share of sigma(z) at the centre is added to every axis and to the radius.
   // Chosen so that 3 sigma covers >= 95 % of errors in bench_localize (docs/benchmarks.md).
   double common_error_fraction = 0.3;
-  // Apples are not spheres: their polar radius is 0.85-1 times the equatorial one (Fuji and
-  // most dessert apples), the stem along flattening_axis (camera frame; up, the camera's -y,
-  // unless the arm says otherwise). A fruit flattened by f moves its surface inward by
+  // Apples are not spheres: a Fuji-like apple's polar radius is about 0.85-1 times its
+  // equatorial one (the simulator's `oblate` range), the stem along flattening_axis (camera
+  // frame; up, the camera's -y, unless the arm says otherwise). A fruit flattened by f moves its surface inward by
   // f r (n.axis)^2 along the normal n, and the sphere its points give is off by the fit's
   // response to that change; flattening_rms (f's rms over the fruit, a fraction of the radius;
   // 0.087 for f uniform in [0, 0.15]) propagates it into the covariance (kAlongRay only: a
