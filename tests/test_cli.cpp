@@ -224,46 +224,57 @@ TEST(Cli, AnalyzeFillsClustersAndPickOrder) {
     EXPECT_NE(j.find(key), std::string::npos) << key;
 }
 
+namespace {
+
+// The d415 sample analysed with its detections twice, with extra flags a and then b; each run's
+// one frame of fruits read back from its results JSON (empty where a run failed: the caller's
+// size check fails). dir: the scratch directory holding a.json and b.json.
+struct TwoRuns {
+  std::string dir, args;  // args: the analyze command line without flags or --out
+  std::vector<pomona::Fruit> a, b;
+};
+TwoRuns analyzeSampleTwice(const std::string& name, const std::string& flags_a, const std::string& flags_b) {
+  TwoRuns t;
+  const std::string d415 = pomona::test::sourcePath("data/samples/d415_orchard");
+  t.dir = pomona::test::scratch(name);
+  t.args = "analyze " + d415 + " --detections " + d415 + "/detections.json";
+  for (int k = 0; k < 2; ++k) {
+    const std::string out = t.dir + (k ? "/b.json" : "/a.json");
+    const CliRun r = cli(t.args + " " + (k ? flags_b : flags_a) + " --out " + out);
+    EXPECT_EQ(r.code, 0) << r.out;
+    if (r.code != 0) continue;
+    const auto frames = pomona::io::readResultsJson(out);
+    EXPECT_EQ(frames.size(), 1u);
+    if (frames.size() == 1) (k ? t.b : t.a) = frames[0].fruits;
+  }
+  return t;
+}
+
+}  // namespace
+
 TEST(Cli, AnalyzeSpheroidIsOptInAndItsResultsReadBack) {
   // --spheroid (fit/spheroid_fit.hpp): the same fruits, fitted; a spheroid's shape fields, where
   // a fruit's points showed one, read back; without the flag no fruit carries them.
-  const std::string d415 = pomona::test::sourcePath("data/samples/d415_orchard");
-  const std::string dir = pomona::test::scratch("cli_spheroid");
-  const std::string args = "analyze " + d415 + " --detections " + d415 + "/detections.json";
-  const CliRun plain = cli(args + " --out " + dir + "/plain.json");
-  const CliRun shaped = cli(args + " --spheroid --out " + dir + "/shaped.json");
-  ASSERT_EQ(plain.code, 0) << plain.out;
-  ASSERT_EQ(shaped.code, 0) << shaped.out;
-  EXPECT_EQ(pomona::test::readBytes(dir + "/plain.json").find("polar_ratio"), std::string::npos);
-  const auto a = pomona::io::readResultsJson(dir + "/plain.json"), b = pomona::io::readResultsJson(dir + "/shaped.json");
-  ASSERT_EQ(a.size(), 1u);
-  ASSERT_EQ(b.size(), 1u);
-  ASSERT_EQ(a[0].fruits.size(), b[0].fruits.size());
-  for (size_t i = 0; i < a[0].fruits.size(); ++i) {
-    EXPECT_EQ(a[0].fruits[i].status, b[0].fruits[i].status) << i;
-    EXPECT_GT(b[0].fruits[i].polar_ratio, 0.59) << i;
-    EXPECT_LT(b[0].fruits[i].polar_ratio, 1.41) << i;
+  const TwoRuns t = analyzeSampleTwice("cli_spheroid", "", "--spheroid");
+  EXPECT_EQ(pomona::test::readBytes(t.dir + "/a.json").find("polar_ratio"), std::string::npos);
+  ASSERT_FALSE(t.a.empty());
+  ASSERT_EQ(t.a.size(), t.b.size());
+  for (size_t i = 0; i < t.a.size(); ++i) {
+    EXPECT_EQ(t.a[i].status, t.b[i].status) << i;
+    EXPECT_GT(t.b[i].polar_ratio, 0.59) << i;
+    EXPECT_LT(t.b[i].polar_ratio, 1.41) << i;
   }
 }
 
 TEST(Cli, AnalyzeFlatteningRmsWidensOnlyTheSigmas) {
   // --flattening-rms (SphereFitOptions::flattening_rms): the sigmas' allowance for fruit that
   // are not spheres; 0 (spheres) gives the same centres and radii with sigmas no wider.
-  const std::string d415 = pomona::test::sourcePath("data/samples/d415_orchard");
-  const std::string dir = pomona::test::scratch("cli_flattening");
-  const std::string args = "analyze " + d415 + " --detections " + d415 + "/detections.json";
-  const CliRun apples = cli(args + " --out " + dir + "/apples.json");
-  const CliRun spheres = cli(args + " --flattening-rms 0 --out " + dir + "/spheres.json");
-  ASSERT_EQ(apples.code, 0) << apples.out;
-  ASSERT_EQ(spheres.code, 0) << spheres.out;
-  const auto a = pomona::io::readResultsJson(dir + "/apples.json"),
-             b = pomona::io::readResultsJson(dir + "/spheres.json");
-  ASSERT_EQ(a.size(), 1u);
-  ASSERT_EQ(b.size(), 1u);
-  ASSERT_EQ(a[0].fruits.size(), b[0].fruits.size());
+  const TwoRuns t = analyzeSampleTwice("cli_flattening", "", "--flattening-rms 0");
+  ASSERT_FALSE(t.a.empty());
+  ASSERT_EQ(t.a.size(), t.b.size());
   int wider = 0;
-  for (size_t i = 0; i < a[0].fruits.size(); ++i) {
-    const pomona::Fruit &fa = a[0].fruits[i], &fb = b[0].fruits[i];
+  for (size_t i = 0; i < t.a.size(); ++i) {
+    const pomona::Fruit &fa = t.a[i], &fb = t.b[i];
     EXPECT_EQ(fa.status, fb.status) << i;
     if (!fa.center_m || !fb.center_m) continue;
     EXPECT_LT((*fa.center_m - *fb.center_m).norm(), 1e-9) << i;
@@ -273,7 +284,7 @@ TEST(Cli, AnalyzeFlatteningRmsWidensOnlyTheSigmas) {
         fa.center_sigma_m.z() > fb.center_sigma_m.z() + 1e-6 || fa.center_sigma_m.y() > fb.center_sigma_m.y() + 1e-6;
   }
   EXPECT_GT(wider, 0);
-  const CliRun bad = cli(args + " --flattening-rms 0.7 --out " + dir + "/bad.json");
+  const CliRun bad = cli(t.args + " --flattening-rms 0.7 --out " + t.dir + "/bad.json");
   EXPECT_NE(bad.code, 0);
   EXPECT_NE(bad.out.find("--flattening-rms"), std::string::npos) << bad.out;
 }
