@@ -107,8 +107,6 @@ TEST(Approach, LeavesCostBranchesBlock) {
   EXPECT_THROW(checkApproach(f, {}, leaf, 0.01, Eigen::Vector3d::Zero(), {}, {true}), Error);
 }
 
-// Issue 13: in a leafy tree (leaves clustered at the fruit), leaves no longer stop the picks
-// that branches do not; with every voxel rigid, as before, many are skipped.
 TEST(Approach, CorridorCountsAndClearancesMatchEveryVoxelChecked) {
   // corridorVoxels leaves out voxels that cannot change a direction's count or nearest (their
   // distance to the region every corridor lies in): its counts and clearances must be those of
@@ -154,6 +152,8 @@ TEST(Approach, CorridorCountsAndClearancesMatchEveryVoxelChecked) {
   }
 }
 
+// Issue 13: in a leafy tree (leaves clustered at the fruit), leaves no longer stop the picks
+// that branches do not; with every voxel rigid, as before, many are skipped.
 TEST(Harvest, LeafyTreeIsPlannedThroughLeaves) {
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   sim::SceneOptions so;

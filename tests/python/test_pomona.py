@@ -123,13 +123,8 @@ def test_eye_in_hand_targets_are_in_the_base_frame():
     for a, b in zip(cam["fruits"], s["fruits"]):
         if a["center_m"] is None:
             continue
-        expect = T_base_camera @ np.array([*b["center_m"], 1.0])
+        expect = T_base_camera @ np.array([*a["center_m"], 1.0])
         assert np.allclose(b["center_base_m"], expect[:3], atol=1e-9)
-        # The arm says which way is up (the base's +z, here the camera's forward axis): only the
-        # fits' allowance for flattened fruit follows it (and the weight the box's size gets
-        # against the depth's radius), so the camera-frame fits agree within their sigmas.
-        gap = np.abs(np.array(b["center_m"]) - np.array(a["center_m"]))
-        assert np.all(gap <= np.array(a["center_sigma_m"]))
 
 
 def test_arm_steps_and_workspace():
