@@ -132,3 +132,34 @@ TEST(NoiseEstimate, TightensAModelMeantForAnotherSensorAndNeverWidens) {
   bad.correlation_allowance = 0.5;
   EXPECT_THROW(cloud::estimateDepthNoise(*r.frame.cloud, kinect, bad), Error);
 }
+
+TEST(NoiseEstimate, SmoothDepthRoundedToMillimetresIsNotReadAsNoiseless) {
+  // A tilted wall 0.6-0.9 m away without noise, its depth rounded to 1 mm as a 16-bit depth image
+  // stores it: most second differences are exactly 0, yet each depth is off by up to half a
+  // millimetre (0.29 mm rms). The estimate keeps that, so the model is not pinned at min_scale.
+  const sim::CameraModel cam = sim::cameraModel("azure-kinect");
+  sim::SceneOptions o;
+  o.seed = 3;
+  const sim::Rendered r = sim::render(sim::generateScene(o, cam), cam, 3);
+  OrganizedCloud wall = *r.frame.cloud;
+  const Intrinsics& K = r.frame.intrinsics;
+  for (int y = 0; y < wall.height; ++y)
+    for (int x = 0; x < wall.width; ++x) {
+      const double z = 0.6 + 0.3 * x / wall.width;
+      wall.xyz[wall.index(x, y)] = (K.ray({double(x), double(y)}) * (std::round(z * 1000) / 1000)).cast<float>();
+    }
+  const DepthNoise kinect = sensorPreset("azure-kinect").noise;
+  const cloud::NoiseEstimate rounded = cloud::estimateDepthNoise(wall, kinect);
+  ASSERT_TRUE(rounded.estimated) << rounded.summary();
+  EXPECT_NEAR(rounded.quantum_m, 0.001, 1e-5) << rounded.summary();
+  const double z_mid = 0.75, floor_m = 0.001 / std::sqrt(12.0);
+  EXPECT_GE(rounded.noise.sigma(z_mid), 0.95 * 3 * floor_m) << rounded.summary();  // the allowance times the step's
+  EXPECT_GT(rounded.scale, 0.3) << rounded.summary();
+  // Not rounded (a float cloud, its step far finer): nothing to keep, the model tightened to its floor.
+  for (int y = 0; y < wall.height; ++y)
+    for (int x = 0; x < wall.width; ++x)
+      wall.xyz[wall.index(x, y)] = (K.ray({double(x), double(y)}) * (0.6 + 0.3 * x / wall.width)).cast<float>();
+  const cloud::NoiseEstimate exact = cloud::estimateDepthNoise(wall, kinect);
+  ASSERT_TRUE(exact.estimated) << exact.summary();
+  EXPECT_DOUBLE_EQ(exact.scale, cloud::NoiseEstimateOptions{}.min_scale) << exact.summary();
+}

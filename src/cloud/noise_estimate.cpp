@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <vector>
 
 #include "pomona/error.hpp"
@@ -27,9 +28,9 @@ std::string NoiseEstimate::summary() const {
     std::snprintf(buf, sizeof buf, "depth noise not estimated (%d smooth samples); model kept", samples);
   } else {
     std::snprintf(buf, sizeof buf,
-                  "depth noise from the frame: high-pass %.2f x model over %d samples; model scaled by %.2f (sigma at "
-                  "1 m %.2f mm)",
-                  ratio_hp, samples, scale, 1e3 * noise.sigma(1.0));
+                  "depth noise from the frame: high-pass %.2f x model over %d samples (depth step %.2f mm); model "
+                  "scaled by %.2f (sigma at 1 m %.2f mm)",
+                  ratio_hp, samples, 1e3 * quantum_m, scale, 1e3 * noise.sigma(1.0));
   }
   return buf;
 }
@@ -50,10 +51,18 @@ NoiseEstimate estimateDepthNoise(const OrganizedCloud& cloud, const DepthNoise& 
   auto z = [&](int x, int y) {
     return cloud.valid(cloud.index(x, y)) ? double(cloud.xyz[cloud.index(x, y)].z()) : 0.0;
   };
+  // The depth's own step (1 mm in a 16-bit depth image; a float cloud's is far finer): the
+  // smallest non-zero difference between neighbours seen. depths: the samples' centre depths.
+  double quantum = std::numeric_limits<double>::infinity();
+  std::vector<double> depths;
+  depths.reserve(ratio.capacity());
   auto take = [&](double a, double b, double c) {
     if (a <= 0 || b <= 0 || c <= 0) return;
     if (std::abs(a - b) > o.max_step_m || std::abs(c - b) > o.max_step_m) return;
+    for (const double step : {std::abs(a - b), std::abs(c - b)})
+      if (step > 0) quantum = std::min(quantum, step);
     ratio.push_back(std::abs(a - 2 * b + c) / (std::sqrt(6.0) * model.sigma(b)));
+    depths.push_back(b);
   };
   for (int y = 1; y + 1 < cloud.height; y += step)
     for (int x = 1; x + 1 < cloud.width; x += step) {
@@ -67,6 +76,14 @@ NoiseEstimate estimateDepthNoise(const OrganizedCloud& cloud, const DepthNoise& 
   // Median |d| of a normal variable is 0.6745 sigma: robust to edges and mixed pixels.
   std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
   est.ratio_hp = ratio[ratio.size() / 2] / 0.6745;
+  // Smooth depth rounded to its step leaves most second differences exactly 0, and the median
+  // then reads no noise at all; but a depth rounded to a step q is off by q / sqrt(12) rms
+  // however smooth the surface, so the estimate stays above that (at the samples' median depth).
+  if (std::isfinite(quantum)) {
+    std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+    est.quantum_m = quantum;
+    est.ratio_hp = std::max(est.ratio_hp, quantum / std::sqrt(12.0) / model.sigma(depths[depths.size() / 2]));
+  }
   est.estimated = true;
   est.scale = std::clamp(o.correlation_allowance * est.ratio_hp, o.min_scale, 1.0);
   est.noise = model.scaled(est.scale);

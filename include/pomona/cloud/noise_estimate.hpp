@@ -11,6 +11,9 @@
 // high-pass part understates the total: measured on Azure Kinect frames of apples, 0.67 mm
 // high-pass against ~2 mm about the true surface. The estimate may therefore only tighten the
 // model, by scale = clamp(correlation_allowance * sigma_hp / sigma_model, min_scale, 1).
+// Depth rounded to a step q (1 mm in a 16-bit depth image) is off by q / sqrt(12) rms however
+// smooth the surface, where most second differences are exactly 0: sigma_hp is kept above that,
+// q read from the frame (the smallest non-zero step between neighbours).
 #include <string>
 
 #include "pomona/depth_noise.hpp"
@@ -30,7 +33,8 @@ struct NoiseEstimateOptions {
 struct NoiseEstimate {
   bool estimated = false;       // false: too few smooth pixels; model left as it was
   int samples = 0;              // second differences used
-  double ratio_hp = 0;          // robust sigma_hp / sigma_model(z) (median over pixels)
+  double ratio_hp = 0;          // robust sigma_hp / sigma_model(z) (median over pixels), >= the step's
+  double quantum_m = 0;         // the depth's step seen (0: none), metres
   double scale = 1;             // applied to the model: <= 1
   DepthNoise noise;             // the model after tightening
   std::string summary() const;  // one line for logs
