@@ -98,40 +98,31 @@ VisibilityCheck::VisibilityCheck(const OrganizedCloud& cloud, const Intrinsics& 
   for (int c = std::max(0, c_lo); c <= std::min(cols_ - 1, c_hi); ++c) take(1, top, c, -1, 0), take(3, bottom, c, 1, 0);
 }
 
-namespace {
-
-// outlineSides and touchSides: the sides whose outline strip (its samples within half_span of
-// the side's length from its middle) shows something in front of the fruit at `at` (nearer than
-// its centre less half its radius, by noise_sigmas sigma(z) + hidden_margin_m) in under
-// occluded_share of them, or no depth at all (nothing near enough to hide the fruit there).
-unsigned unhiddenSides(const Sphere& at, const std::vector<float> (&strip_z)[4], const std::vector<float> (&along)[4],
-                       double half_span, double occluded_share, const VisibilityCheckOptions& o) {
+// In front of the fruit: nearer than its centre less half its radius, by noise_sigmas sigma(z)
+// + hidden_margin_m. No depth at all beside a side: nothing near enough to hide the fruit there.
+unsigned VisibilityCheck::unhiddenSides(const Sphere& at, double half_span, double occluded_share) const {
+  if (!(o_.edge_strip_px > 0) || cols_ == 0 || rows_ == 0) return 0u;  // no term, or no grid to judge by
   unsigned sides = 0;
   const double front = at.center.z() - 0.5 * at.radius;
   for (int k = 0; k < 4; ++k) {
     int nearer = 0, n = 0;
-    for (size_t i = 0; i < strip_z[k].size(); ++i) {
-      if (std::abs(along[k][i]) > half_span) continue;
-      const float z = strip_z[k][i];
+    for (size_t i = 0; i < strip_z_[k].size(); ++i) {
+      if (std::abs(strip_along_[k][i]) > half_span) continue;
+      const float z = strip_z_[k][i];
       ++n;
-      nearer += z < front - (o.noise_sigmas * o.depth_noise.sigma(z) + o.hidden_margin_m);
+      nearer += z < front - (o_.noise_sigmas * o_.depth_noise.sigma(z) + o_.hidden_margin_m);
     }
     if (n == 0 || nearer < occluded_share * n) sides |= 1u << k;
   }
-  return sides;
+  return sides & ~image_edge_sides_;
 }
 
-}  // namespace
-
 unsigned VisibilityCheck::outlineSides(const Sphere& at) const {
-  if (!(o_.edge_strip_px > 0) || cols_ == 0 || rows_ == 0) return 0u;  // no term, or no grid to judge by
-  const double whole_strip = std::numeric_limits<double>::infinity();
-  return unhiddenSides(at, strip_z_, strip_along_, whole_strip, o_.occluded_share, o_) & ~image_edge_sides_;
+  return unhiddenSides(at, std::numeric_limits<double>::infinity(), o_.occluded_share);  // the whole strip
 }
 
 unsigned VisibilityCheck::touchSides(const Sphere& at) const {
-  if (!(o_.edge_strip_px > 0) || cols_ == 0 || rows_ == 0) return 0u;
-  return unhiddenSides(at, strip_z_, strip_along_, o_.touch_span, o_.touch_occluded_share, o_) & ~image_edge_sides_;
+  return unhiddenSides(at, o_.touch_span, o_.touch_occluded_share);
 }
 
 void VisibilityCheck::outlineResiduals(const Sphere& s, unsigned sides, double out[4]) const {

@@ -172,6 +172,10 @@ class VisibilityCheck : public SphereHypothesisCheck {
   // no_depth_sides: honour band_search_px and no_depth_is_open (else both as off).
   Evidence evidence(const Sphere& sphere, bool no_depth_sides) const;
   bool admits(const Sphere& sphere, bool no_depth_sides) const;
+  // outlineSides and touchSides: the sides, off the image's edge, whose outline strip (its
+  // samples within half_span of the side's length from its middle) shows something in front of
+  // the fruit at `at` in under occluded_share of them, or no depth at all; none without a strip.
+  unsigned unhiddenSides(const Sphere& at, double half_span, double occluded_share) const;
   SilhouetteConstraint box_;
   VisibilityCheckOptions o_;
   std::vector<float> strip_z_[4];  // depths in the strip outside each side (outlineSides)
