@@ -3,7 +3,7 @@
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
-//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes|box-radius|flattening]
+//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes|box-radius|flattening|jackknife]
 //                  [--spheroid]
 //                  [--artefact NAME[+NAME...]]... [--artefact-range MIN MAX] [--warm-up K]
 //
@@ -119,9 +119,12 @@ std::vector<double> g_artefact_range = {0.4, 1.2};  // --artefact-range: the art
 // drifted: the colour pass on ok fits only | rescue: no colour rescue of failures | sizes: no
 // box sizes from the colour image | box-radius: the box's angular size kept out of the radius);
 // --spheroid adds the opt-in spheroid refinement. --ablate flattening: the sigmas allow for no
-// flattened fruit (SphereFitOptions::flattening_rms 0; not a defence: with --no-defences too).
+// flattened fruit (SphereFitOptions::flattening_rms 0; not a defence: with --no-defences too);
+// --ablate jackknife: the covariance from the noise model only (SphereFitOptions::
+// jackknife_sectors 0; with --no-defences too).
 void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_ablate == "flattening") lo->fit.flattening_rms = 0;
+  if (g_ablate == "jackknife") lo->fit.jackknife_sectors = 0;
   if (g_no_defences) {
     *lo = withoutRealFrameDefences(*lo);
     return;
@@ -310,9 +313,10 @@ int main(int argc, char** argv) {
   app.add_option(
          "--ablate", g_ablate,
          "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes, box-radius), "
-         "or flattening: no allowance for flattened fruit in the sigmas")
-      ->check(CLI::IsMember(
-          {"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes", "box-radius", "flattening"}));
+         "or flattening: no allowance for flattened fruit in the sigmas, or jackknife: the covariance from the noise "
+         "model only")
+      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes", "box-radius",
+                             "flattening", "jackknife"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact-range", g_artefact_range,
                  "The artefact rows' depth range MIN MAX, metres (half the scenes in each half; scored in it)")

@@ -455,10 +455,10 @@ namespace {
 // Camera-facing surface points of a spheroid (equatorial radius a, polar ratio rho, unit axis
 // u) on the pixel grid of K, depth noise sigma(z) of the default model along the rays.
 std::vector<Eigen::Vector3d> spheroidCapPoints(const Eigen::Vector3d& c, double a, double rho, const Eigen::Vector3d& u,
-                                               unsigned seed, std::vector<Eigen::Vector2i>* px) {
+                                               unsigned seed, std::vector<Eigen::Vector2i>* px,
+                                               const DepthNoise& noise = DepthNoise{}) {
   const Intrinsics K = test::testIntrinsics(640, 480, 600);
   const Box box = test::sphereBox(K, c, a);
-  const DepthNoise noise;
   std::mt19937 g(seed);
   std::normal_distribution<double> n(0, 1);
   const double k = 1 / rho - 1;
@@ -534,6 +534,7 @@ TEST(SphereFit, ItsSigmasAllowForFlattenedFruit) {
   auto coverage = [](double flattening_rms, int* spread_set) {
     fit::SphereFitOptions fo;
     fo.flattening_rms = flattening_rms;
+    fo.jackknife_sectors = 0;  // the allowance alone (the jackknife reads most of this shape error too)
     int covered = 0, total = 0;
     for (unsigned seed = 0; seed < 24; ++seed) {
       std::mt19937 g(300 + seed);
@@ -564,6 +565,76 @@ TEST(SphereFit, ItsSigmasAllowForFlattenedFruit) {
   EXPECT_LT(off, on - 0.1) << "on: " << on;
   EXPECT_EQ(with_spread, 24);
   EXPECT_EQ(without_spread, 0);
+}
+
+TEST(SphereFit, ItsSigmasReadErrorSharedByABandOfTheFruitFromTheData) {
+  // Round fruit, a ToF camera's noise, and a band across the fruit one radius wide whose depth
+  // reads 4-5.2 mm near together (error shared along a stripe: stereo matching streaks,
+  // multipath; the real Kinect frames' noise is correlated over 4-8 px): the sphere moves by
+  // what the band pulls, which neither the noise model nor the points' scatter shows (the
+  // design effect's tiles are smaller), and which no allowance for flattening covers. Leaving
+  // groups of the points out (jackknife_sectors) reads it from the data. Measured: 3 sigma
+  // covers 72 % of the 96 coordinates without it, 98 % with it; on the same caps without the
+  // band the jackknife leaves the sigmas as they were (median ratio 1.00).
+  struct Coverage {
+    double band = 0, clean_sigma_ratio = 0;
+  };
+  auto run = [](int sectors, const std::vector<double>& clean_sigmas, std::vector<double>* sigmas_out) {
+    fit::SphereFitOptions fo;
+    fo.depth_noise = sensorPreset("azure-kinect").noise;  // a ToF camera's: 2 mm at 1 m
+    fo.flattening_rms = 0;
+    fo.jackknife_sectors = sectors;
+    int covered = 0, total = 0;
+    for (unsigned seed = 0; seed < 24; ++seed) {
+      std::mt19937 g(700 + seed);
+      std::uniform_real_distribution<double> U(0, 1);
+      const double a = 0.035 + 0.01 * U(g), az = 6.283 * U(g), push = 0.004 + 0.0012 * U(g);
+      const Eigen::Vector3d c(-0.1 + 0.2 * U(g), -0.1 + 0.2 * U(g), 0.5 + 0.5 * U(g));
+      const Eigen::Vector3d across(std::cos(az), std::sin(az), 0);
+      std::vector<Eigen::Vector2i> px;
+      std::vector<Eigen::Vector3d> pts = spheroidCapPoints(c, a, 1.0, -Eigen::Vector3d::UnitY(), seed, &px, fo.depth_noise);
+      const fit::SphereFitResult clean = fit::fitSphere(pts, fo, &px);
+      EXPECT_EQ(clean.status, fit::SphereFitStatus::ok) << clean.reason;
+      sigmas_out->push_back(clean.center_sigma_m.norm());
+      for (Eigen::Vector3d& p : pts)
+        if (std::abs((p - c).dot(across)) < 0.5 * a) p -= push * p / p.z();  // nearer along its ray
+      const fit::SphereFitResult s = fit::fitSphere(pts, fo, &px);
+      EXPECT_EQ(s.status, fit::SphereFitStatus::ok) << s.reason;
+      if (s.status != fit::SphereFitStatus::ok) continue;
+      EXPECT_EQ(s.jackknife_variance.norm() > 0, sectors > 0);
+      for (int k = 0; k < 3; ++k) covered += std::abs(s.sphere.center[k] - c[k]) <= 3 * s.center_sigma_m[k], ++total;
+      covered += std::abs(s.sphere.radius - a) <= 3 * s.radius_sigma_m, ++total;
+    }
+    Coverage out;
+    out.band = double(covered) / total;
+    if (!clean_sigmas.empty()) {
+      std::vector<double> ratio;
+      for (size_t k = 0; k < clean_sigmas.size(); ++k) ratio.push_back((*sigmas_out)[k] / clean_sigmas[k]);
+      std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
+      out.clean_sigma_ratio = ratio[ratio.size() / 2];
+    }
+    return out;
+  };
+  std::vector<double> off_sigmas, on_sigmas;
+  const Coverage off = run(0, {}, &off_sigmas);
+  const Coverage on = run(fit::SphereFitOptions{}.jackknife_sectors, off_sigmas, &on_sigmas);
+  EXPECT_GE(on.band, 0.95) << "off: " << off.band;
+  EXPECT_LT(off.band, on.band - 0.15);
+  EXPECT_LE(on.clean_sigma_ratio, 1.5);
+}
+
+TEST(SphereFit, TheJackknifeIsChecked) {
+  fit::SphereFitOptions fo;
+  std::string why;
+  for (int bad : {-1, 1, 2, 25}) {
+    fo.jackknife_sectors = bad;
+    EXPECT_FALSE(fo.IsValid(&why)) << bad;
+    EXPECT_NE(why.find("jackknife_sectors"), std::string::npos) << why;
+  }
+  for (int good : {0, 3, 24}) {
+    fo.jackknife_sectors = good;
+    EXPECT_TRUE(fo.IsValid(&why)) << good << ": " << why;
+  }
 }
 
 TEST(SphereFit, TheFlatteningAllowanceIsCheckedAndFollowsItsAxis) {

@@ -36,6 +36,8 @@ bool SphereFitOptions::IsValid(std::string* why) const {
   if (min_points < 4) return fail("min_points must be >= 4");
   if (!(common_error_fraction >= 0)) return fail("common_error_fraction must be >= 0");
   if (!(flattening_rms >= 0 && flattening_rms <= 0.5)) return fail("flattening_rms must be in [0, 0.5]");
+  if (!(jackknife_sectors == 0 || (jackknife_sectors >= 3 && jackknife_sectors <= 24)))
+    return fail("jackknife_sectors must be 0 (off) or in 3..24");
   if (!(flattening_axis.allFinite() && flattening_axis.norm() > 1e-9))
     return fail("flattening_axis must be a finite non-zero vector");
   if (residual == SphereResidual::kOrthogonal && !(point_noise_m > 0 && point_noise_m < 0.1))
@@ -665,6 +667,81 @@ bool addCovariance(const FitProblem& P, const Eigen::Matrix4d& information, size
   return true;
 }
 
+// SphereFitOptions::jackknife_sectors: the variance of (cx, cy, cz, r) over the fit repeated
+// with each group of inliers left out (delete-a-group jackknife, (G - 1) / G times the sum of
+// squared deviations from the groups' mean), for three groupings (sectors about the centre,
+// the same turned by half a sector, rings); each entry the largest of the three. Each
+// repetition is one Gauss-Newton step from the solution x on the same problem less the group:
+// dx = -(H - H_g)^-1 (g - g_g), H and g summed over the used inliers (Huber-weighted, as the
+// polish saw them), the radius prior and the outline term, H_g and g_g over the group only.
+// A group whose removal leaves the problem rank-deficient is skipped.
+Eigen::Vector4d jackknifeVariance(const FitProblem& P, const std::vector<int>& used, const double* x,
+                                  const RadiusPrior* prior, const OutlineTerm* outline) {
+  const int sectors = P.o.jackknife_sectors;
+  constexpr int kRings = 3;
+  const int groups[3] = {sectors, sectors, kRings};
+  std::vector<Eigen::Matrix4d> Hg(static_cast<size_t>(2 * sectors + kRings), Eigen::Matrix4d::Zero());
+  std::vector<Eigen::Vector4d> gg(Hg.size(), Eigen::Vector4d::Zero());
+  std::vector<int> count(Hg.size(), 0);
+  Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d g = Eigen::Vector4d::Zero();
+  const Eigen::Vector3d c(x[0], x[1], x[2]);
+  constexpr double kPi = 3.14159265358979323846;
+  const double r2 = x[3] * x[3];
+  for (const int i : used) {
+    const Eigen::Vector3d d = P.pts[static_cast<size_t>(i)] - c;
+    const double turn = (std::atan2(d.y(), d.x()) + kPi) / (2 * kPi);  // 0..1 about the centre
+    const double rho2 = (d.x() * d.x() + d.y() * d.y()) / r2;        // 0 at the centre's ray
+    const double turned = turn + 0.5 / sectors < 1 ? turn + 0.5 / sectors : turn + 0.5 / sectors - 1;
+    const int group[3] = {std::min(sectors - 1, static_cast<int>(turn * sectors)),
+                          sectors + std::min(sectors - 1, static_cast<int>(turned * sectors)),
+                          2 * sectors + std::min(kRings - 1, static_cast<int>(rho2 * kRings))};
+    const double w = 1.0 / P.sigma[static_cast<size_t>(i)];
+    Eigen::Vector4d J;
+    double dpsi;
+    const double psi = detail::huberFolded(P.residual(x, i, J.data()) * w, P.o.huber_sigmas, &dpsi);
+    const Eigen::Vector4d row = dpsi * w * J;
+    const Eigen::Matrix4d h = row * row.transpose();
+    for (const int k : group) Hg[static_cast<size_t>(k)] += h, gg[static_cast<size_t>(k)] += psi * row, ++count[k];
+  }
+  for (int k = 0; k < sectors; ++k) H += Hg[static_cast<size_t>(k)], g += gg[static_cast<size_t>(k)];  // the sectors hold every point
+  if (prior) {
+    double r, J[4];
+    double* jp[1] = {J};
+    const double* params[1] = {x};
+    prior->Evaluate(params, &r, jp);
+    const Eigen::Map<const Eigen::Vector4d> row(J);
+    H += row * row.transpose(), g += r * row;
+  }
+  if (outline) {
+    Eigen::Vector4d r;
+    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> J;
+    outline->evaluate(x, r.data(), J.data());
+    H += J.transpose() * J, g += J.transpose() * r;
+  }
+  Eigen::Vector4d variance = Eigen::Vector4d::Zero();
+  for (int set = 0, first = 0; set < 3; first += groups[set], ++set) {
+    std::vector<Eigen::Vector4d> shifts;
+    for (int k = first; k < first + groups[set]; ++k) {
+      if (count[k] == 0) continue;
+      const Eigen::LDLT<Eigen::Matrix4d> ldlt(H - Hg[static_cast<size_t>(k)]);
+      if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || !(ldlt.vectorD().minCoeff() > 1e-12 * H.trace()))
+        continue;
+      const Eigen::Vector4d dx = ldlt.solve(-(g - gg[static_cast<size_t>(k)]));
+      if (dx.allFinite()) shifts.push_back(dx);
+    }
+    if (shifts.size() < 2) continue;
+    Eigen::Vector4d mean = Eigen::Vector4d::Zero();
+    for (const auto& s : shifts) mean += s;
+    mean /= static_cast<double>(shifts.size());
+    Eigen::Vector4d v = Eigen::Vector4d::Zero();
+    for (const auto& s : shifts) v += (s - mean).cwiseAbs2();
+    const double n = static_cast<double>(shifts.size());
+    variance = variance.cwiseMax(v * ((n - 1) / n));
+  }
+  return variance;
+}
+
 // Phase 3: Ceres polishes the sphere on the final inliers (strided), and the covariance of the
 // same problem gives the sigmas. Fills res (sphere, inliers, residuals, covariance, status).
 void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eigen::Vector4d& x,
@@ -797,6 +874,12 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
     return;
   }
   res.status = SphereFitStatus::ok;
+  if (o.jackknife_sectors > 0) {
+    res.jackknife_variance = jackknifeVariance(P, used, xc, o.prior_sigma_m > 0 ? &prior : nullptr,
+                                               outline.active() ? &outline : nullptr);
+    res.covariance.diagonal() = res.covariance.diagonal().cwiseMax(res.jackknife_variance);
+    res.setSigmasFromCovariance();
+  }
 }
 
 }  // namespace

@@ -68,6 +68,17 @@ struct SphereFitOptions {
   // radius, what a caliper reads. 0 = off.
   double flattening_rms = 0.087;
   Eigen::Vector3d flattening_axis = -Eigen::Vector3d::UnitY();
+  // The covariance read from the data as well as from the noise model: the polished fit is
+  // repeated, to first order (one Gauss-Newton step from its solution), with each of
+  // jackknife_sectors angular sectors of its inliers about the centre left out (twice, the
+  // second set turned by half a sector, so that no flank is always split), and with each of
+  // three rings (inner, middle, outer thirds of the radius squared) left out. The variance of
+  // each set's estimates (the delete-a-group jackknife) is what the noise model cannot show:
+  // error shared by a patch of the fruit (correlated noise larger than the design effect's
+  // tiles, mixed or missing depth along one side, canopy points on one flank, a flattened top).
+  // Every diagonal entry of the covariance is at least the largest of the three sets' (a
+  // ok fit only). 0 = off; otherwise 3..24.
+  int jackknife_sectors = 6;
   std::uint64_t seed = 1;  // RANSAC sampling (deterministic)
   bool IsValid(std::string* why) const;
 };
@@ -92,6 +103,9 @@ struct SphereFitResult {
   // The share of covariance the fruit's unknown flattening adds (SphereFitOptions::
   // flattening_rms): an error every reading of the radius shares, the box's included.
   Eigen::Matrix4d shape_spread = Eigen::Matrix4d::Zero();
+  // The jackknife's variance of (cx, cy, cz, r) (SphereFitOptions::jackknife_sectors), metres^2;
+  // the covariance's diagonal is at least this. Zero when off or not ok.
+  Eigen::Vector4d jackknife_variance = Eigen::Vector4d::Zero();
   // center_sigma_m and radius_sigma_m from the covariance's diagonal, after it changed.
   void setSigmasFromCovariance() {
     center_sigma_m = covariance.diagonal().head<3>().cwiseSqrt();
