@@ -3,7 +3,8 @@
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
-//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|rescue|sizes|box-radius|flattening|jackknife]
+//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|inner|rescue|sizes|box-radius|flattening|
+//                            jackknife]
 //                  [--spheroid]
 //                  [--artefact NAME[+NAME...]]... [--artefact-range MIN MAX] [--warm-up K]
 //
@@ -116,7 +117,8 @@ std::vector<double> g_artefact_range = {0.4, 1.2};  // --artefact-range: the art
 
 // The Pomona options of every row: the defaults (issue 12's defences on), without them
 // (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour |
-// drifted: the colour pass on ok fits only | rescue: no colour rescue of failures | sizes: no
+// drifted: the colour pass on ok fits only | inner: no refit of drifted fits on the inner half of
+// the box's fruit-coloured points | rescue: no colour rescue of failures | sizes: no
 // box sizes from the colour image | box-radius: the box's angular size kept out of the radius);
 // --spheroid adds the opt-in spheroid refinement. --ablate flattening: the sigmas allow for no
 // flattened fruit (SphereFitOptions::flattening_rms 0; not a defence: with --no-defences too);
@@ -135,6 +137,7 @@ void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_ablate == "colour") lo->colour.enabled = false;
   if (g_ablate == "drifted") lo->colour.refit_drifted = false;
   if (g_ablate == "rescue") lo->colour.rescue_failures = false;
+  if (g_ablate == "inner") lo->colour.inner_refit_share = 0;
   if (g_ablate == "sizes") lo->align.sizes_from_colour = false;
   if (g_ablate == "box-radius") lo->fuse_box_radius = false;
   lo->shape.enabled = g_spheroid;
@@ -312,11 +315,12 @@ int main(int argc, char** argv) {
                "Every Pomona row without issue 12's real-frame defences (withoutRealFrameDefences: the plain fit)");
   app.add_option(
          "--ablate", g_ablate,
-         "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, rescue, sizes, box-radius), "
+         "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, inner, rescue, sizes, "
+         "box-radius), "
          "or flattening: no allowance for flattened fruit in the sigmas, or jackknife: the covariance from the noise "
          "model only")
-      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "rescue", "sizes", "box-radius",
-                             "flattening", "jackknife"}));
+      ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "inner", "rescue", "sizes",
+                             "box-radius", "flattening", "jackknife"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact-range", g_artefact_range,
                  "The artefact rows' depth range MIN MAX, metres (half the scenes in each half; scored in it)")

@@ -287,6 +287,40 @@ std::optional<fit::SphereFitResult> rescueByColour(const OrganizedCloud& cloud, 
   return rescued;
 }
 
+// FruitColourOptions::inner_refit_share: a drifted fit (its hypothesis admitted, its refinement
+// refused by the checks) fitted again on the fruit-coloured points (unlikeSurround) inside the
+// ellipse of that share of the box's half-sizes, the others NaN, with the full checks `check`
+// from the seeds. At range the drift is as often inward as outward (issue 12, 1.0-1.6 m, Kinect:
+// RANSAC's 32.6 mm sphere 1.7 mm from the truth refined to 27.3 mm, 8.6 mm off; another grown
+// to 60 mm): the mixed depth at the outline bends the cap's edge away, the canopy pressed
+// against it bends it near; neither lies inside. Returns the fit where it is ok and the depth
+// can tell a fruit from a leaf at it (depthCanTell: far passive stereo's would pass on a leaf
+// in front), with *kept the points it used.
+std::optional<fit::SphereFitResult> refitInnerColour(const OrganizedCloud& cloud, const Box& box,
+                                                     const LiftedPoints& lifted, const std::vector<Sphere>& seeds,
+                                                     const fit::SphereHypothesisCheck& check, const LocalizeOptions& o,
+                                                     std::vector<Eigen::Vector3d>* kept) {
+  const std::vector<int> fruitlike =
+      cloud::unlikeSurround(cloud, box, o.box_alignment.offset_px, lifted.pixels, o.colour);
+  const Eigen::Vector2d c = box.center();
+  const double ax = o.colour.inner_refit_share * box.width() / 2, ay = o.colour.inner_refit_share * box.height() / 2;
+  std::vector<Eigen::Vector3d> inner(lifted.points.size(),
+                                     Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  int n = 0;
+  for (int i : fruitlike) {
+    const Eigen::Vector2i& px = lifted.pixels[static_cast<size_t>(i)];
+    const double u = (px.x() - c.x()) / ax, v = (px.y() - c.y()) / ay;
+    if (u * u + v * v > 1 || !lifted.points[static_cast<size_t>(i)].allFinite()) continue;
+    inner[static_cast<size_t>(i)] = lifted.points[static_cast<size_t>(i)];
+    ++n;
+  }
+  if (n < o.fit.min_points) return std::nullopt;
+  fit::SphereFitResult refit = fit::fitSphere(inner, o.fit, &lifted.pixels, &check, nullptr, &seeds);
+  if (refit.status != fit::SphereFitStatus::ok || !depthCanTell(refit.sphere, o.fit)) return std::nullopt;
+  *kept = std::move(inner);
+  return refit;
+}
+
 // LocalizeOptions::background_window_ratio: is sphere s, fitted on the window `own`, behind the
 // box's best-filled window `main` (its far end nearer than the sphere's front), which holds more
 // than `ratio` times as many points, at least half of them inside the sphere's image?
@@ -401,7 +435,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     if (w == 0 || (cand_ok && (!have_ok || cand.robust_cost < r.robust_cost)))
       r = std::move(cand), chosen = w, chosen_seeds = std::move(seeds);
   }
-  Sphere first_reading = r.sphere;    // pass 1's (or the rescue's): every refit's spread is measured from it
+  Sphere first_reading = r.sphere;  // pass 1's (or a refit's or the rescue's): every refit's spread is measured from it
   std::vector<Eigen::Vector3d> kept;  // all, the points of another colour NaN (empty: none set aside)
   // A drifted fit: RANSAC's sphere passed the checks, its refinement left them, grown into the
   // canopy pressed against the fruit by the points it took from it (issue 12: 15 of the 17
@@ -425,6 +459,17 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
       r = std::move(*rescued);
       first_reading = r.sphere;  // pass 1 read no fruit: the rescue is the first reading
       kept = std::move(only);
+    }
+  }
+  // Still drifted (neither the colour pass nor the rescue mended it): the inner half of the box's
+  // fruit colour.
+  if (o.colour.enabled && o.colour.inner_refit_share > 0 && r.status == fit::SphereFitStatus::inconsistent &&
+      r.hypothesis_admitted) {
+    std::vector<Eigen::Vector3d> inner;
+    if (auto refit = refitInnerColour(cloud, aligned.box_px, lifted, chosen_seeds, check, o, &inner)) {
+      r = std::move(*refit);
+      first_reading = r.sphere;  // pass 1 read no fruit: the refit is the first reading
+      kept = std::move(inner);
     }
   }
   // Pass 2, the defences (withRealFrameDefences): a fit (pass 1's, or the colour pass's) whose

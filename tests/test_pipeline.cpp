@@ -209,6 +209,7 @@ TEST(Localize, TheColourPassMendsAFitThatDriftedIntoTheCanopy) {
     LocalizeOptions lo;
     lo.fit.depth_noise = sensorPreset(camera).noise;
     lo.colour.rescue_failures = false;  // this mechanism alone (the rescue finds some of them too)
+    lo.colour.inner_refit_share = 0;    // ... and the inner refit, which comes first, too
     LocalizeOptions ok_only = lo;
     ok_only.colour.refit_drifted = false;
     std::vector<double> now_err, before_err;
@@ -229,6 +230,53 @@ TEST(Localize, TheColourPassMendsAFitThatDriftedIntoTheCanopy) {
   }
   EXPECT_GE(mended, 1);
   EXPECT_LE(3 * mended_far, mended);  // most within 12 mm
+}
+
+TEST(Localize, TheInnerRefitCentresFruitWhoseFitDriftedAtRange) {
+  // Every artefact at once, 1.0-1.6 m (the real Kinect set's range): RANSAC's sphere passes the
+  // image checks and its refinement leaves them, grown by the canopy pressed against the fruit or
+  // shrunk by the mixed depth at its outline. Where neither the colour pass nor the rescue mends
+  // it, it is refitted on the fruit-coloured points of the inner half of its box
+  // (FruitColourOptions::inner_refit_share) with the full checks. Against that off: failures fall
+  // on each camera, the newly centred fruit lie mostly within 12 mm of the truth and none on
+  // another surface (40 mm), the diameter MAE no worse than 1.1x. Measured (8 scenes each):
+  // failures 49 -> 41 of 143 RealSense, 31 -> 29 of 151 Kinect; the 12 centred 0.7-11.5 mm off;
+  // diameter MAE 7.2 -> 6.8 and 6.6 -> 6.4 mm (the frame's box alignment moves with the new fits).
+  int centred = 0, centred_far = 0;
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    LocalizeOptions off = lo;
+    off.colour.inner_refit_share = 0;
+    std::vector<double> now_err, before_err;
+    const Bias now = artefactScenes(camera, lo, 8, sim::realWorldArtefacts(), &now_err, 1.0, 1.6);
+    const Bias before = artefactScenes(camera, off, 8, sim::realWorldArtefacts(), &before_err, 1.0, 1.6);
+    ASSERT_EQ(now_err.size(), before_err.size());
+    EXPECT_LT(now.failed, before.failed) << camera;
+    for (size_t k = 0; k < now_err.size(); ++k) {
+      if (!(std::isnan(before_err[k]) && !std::isnan(now_err[k]))) continue;
+      ++centred;
+      centred_far += now_err[k] > 0.012;
+      EXPECT_LT(now_err[k], 0.040) << camera << " fruit " << k;
+      std::printf("%s: fruit %zu centred, %.1f mm off\n", camera.c_str(), k, 1000 * now_err[k]);
+    }
+    EXPECT_LT(now.diam_abs, 1.1 * before.diam_abs) << camera;
+    std::printf("%s: failures %d -> %d of %zu, diameter MAE %.1f -> %.1f mm\n", camera.c_str(), before.failed,
+                now.failed, now_err.size(), 1000 * before.diam_abs, 1000 * now.diam_abs);
+  }
+  EXPECT_LE(3 * centred_far, centred);  // most within 12 mm
+}
+
+TEST(Localize, TheInnerRefitShareIsChecked) {
+  LocalizeOptions lo;
+  std::string why;
+  for (double bad : {-0.1, 1.5, std::nan("")}) {
+    lo.colour.inner_refit_share = bad;
+    EXPECT_FALSE(lo.IsValid(&why)) << bad;
+    EXPECT_NE(why.find("inner_refit_share"), std::string::npos) << why;
+  }
+  lo.colour.inner_refit_share = 0;
+  EXPECT_TRUE(lo.IsValid(&why)) << why;
 }
 
 TEST(Localize, TheColourRescueFindsAFruitHalfHiddenBehindTheLeavesOfItsDepthWindow) {

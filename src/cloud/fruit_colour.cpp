@@ -25,6 +25,8 @@ bool FruitColourOptions::IsValid(std::string* why) const {
     return fail("colour.colour_noise_levels must be in (0, 50) grey levels");
   if (!(max_removed_share > 0 && max_removed_share <= 1)) return fail("colour.max_removed_share must be in (0, 1]");
   if (!(min_refit_share >= 0 && min_refit_share <= 1)) return fail("colour.min_refit_share must be in [0, 1]");
+  if (!(inner_refit_share >= 0 && inner_refit_share <= 1))
+    return fail("colour.inner_refit_share must be in [0, 1] (0: off)");
   return true;
 }
 
