@@ -592,7 +592,8 @@ TEST(SphereFit, ItsSigmasReadErrorSharedByABandOfTheFruitFromTheData) {
       const Eigen::Vector3d c(-0.1 + 0.2 * U(g), -0.1 + 0.2 * U(g), 0.5 + 0.5 * U(g));
       const Eigen::Vector3d across(std::cos(az), std::sin(az), 0);
       std::vector<Eigen::Vector2i> px;
-      std::vector<Eigen::Vector3d> pts = spheroidCapPoints(c, a, 1.0, -Eigen::Vector3d::UnitY(), seed, &px, fo.depth_noise);
+      std::vector<Eigen::Vector3d> pts =
+          spheroidCapPoints(c, a, 1.0, -Eigen::Vector3d::UnitY(), seed, &px, fo.depth_noise);
       const fit::SphereFitResult clean = fit::fitSphere(pts, fo, &px);
       EXPECT_EQ(clean.status, fit::SphereFitStatus::ok) << clean.reason;
       sigmas_out->push_back(clean.center_sigma_m.norm());

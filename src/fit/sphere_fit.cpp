@@ -691,7 +691,7 @@ Eigen::Vector4d jackknifeVariance(const FitProblem& P, const std::vector<int>& u
   for (const int i : used) {
     const Eigen::Vector3d d = P.pts[static_cast<size_t>(i)] - c;
     const double turn = (std::atan2(d.y(), d.x()) + kPi) / (2 * kPi);  // 0..1 about the centre
-    const double rho2 = (d.x() * d.x() + d.y() * d.y()) / r2;        // 0 at the centre's ray
+    const double rho2 = (d.x() * d.x() + d.y() * d.y()) / r2;          // 0 at the centre's ray
     const double turned = turn + 0.5 / sectors < 1 ? turn + 0.5 / sectors : turn + 0.5 / sectors - 1;
     const int group[3] = {std::min(sectors - 1, static_cast<int>(turn * sectors)),
                           sectors + std::min(sectors - 1, static_cast<int>(turned * sectors)),
@@ -704,7 +704,8 @@ Eigen::Vector4d jackknifeVariance(const FitProblem& P, const std::vector<int>& u
     const Eigen::Matrix4d h = row * row.transpose();
     for (const int k : group) Hg[static_cast<size_t>(k)] += h, gg[static_cast<size_t>(k)] += psi * row, ++count[k];
   }
-  for (int k = 0; k < sectors; ++k) H += Hg[static_cast<size_t>(k)], g += gg[static_cast<size_t>(k)];  // the sectors hold every point
+  for (int k = 0; k < sectors; ++k)
+    H += Hg[static_cast<size_t>(k)], g += gg[static_cast<size_t>(k)];  // the sectors hold every point
   if (prior) {
     double r, J[4];
     double* jp[1] = {J};
@@ -875,8 +876,8 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   }
   res.status = SphereFitStatus::ok;
   if (o.jackknife_sectors > 0) {
-    res.jackknife_variance = jackknifeVariance(P, used, xc, o.prior_sigma_m > 0 ? &prior : nullptr,
-                                               outline.active() ? &outline : nullptr);
+    res.jackknife_variance =
+        jackknifeVariance(P, used, xc, o.prior_sigma_m > 0 ? &prior : nullptr, outline.active() ? &outline : nullptr);
     res.covariance.diagonal() = res.covariance.diagonal().cwiseMax(res.jackknife_variance);
     res.setSigmasFromCovariance();
   }

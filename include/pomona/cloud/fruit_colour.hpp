@@ -55,12 +55,13 @@ struct FruitColourOptions {
   // hold (unlikeSurround), kept where ok and the depth can tell a fruit from a leaf. false:
   // failures stay.
   bool rescue_failures = true;
-  // localizeFruit fits a drifted fit (see refit_drifted) again on the points inside the ellipse
-  // of this share of the box's half-sizes about its centre (0.7: half its area) whose colour the
-  // surround does not hold (unlikeSurround), with the full image checks, from the silhouette
-  // seeds; kept where ok. Inside, away from the rim, lie neither the mixed depth at the outline
-  // nor the canopy pressed against the fruit that the drift took; the colour keeps out a leaf in
-  // front. 0 = off.
+  // localizeFruit fits a drifted fit (see refit_drifted) that neither the colour pass nor the
+  // rescue mended again on the points inside the ellipse of this share of the box's half-sizes
+  // about its centre (0.7: half its area) whose colour the surround does not hold
+  // (unlikeSurround), with the full image checks, from the silhouette seeds; kept where ok and
+  // the depth can tell a fruit from a leaf. Inside, away from the rim, lie neither the mixed
+  // depth at the outline nor the canopy pressed against the fruit that the drift took; the
+  // colour keeps out a leaf in front. 0 = off.
   double inner_refit_share = 0.7;
   bool IsValid(std::string* why) const;
 };

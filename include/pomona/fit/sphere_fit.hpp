@@ -76,8 +76,8 @@ struct SphereFitOptions {
   // each set's estimates (the delete-a-group jackknife) is what the noise model cannot show:
   // error shared by a patch of the fruit (correlated noise larger than the design effect's
   // tiles, mixed or missing depth along one side, canopy points on one flank, a flattened top).
-  // Every diagonal entry of the covariance is at least the largest of the three sets' (a
-  // ok fit only). 0 = off; otherwise 3..24.
+  // Every diagonal entry of the covariance is at least the largest of the three sets' (ok fits
+  // only). 0 = off; otherwise 3..24.
   int jackknife_sectors = 6;
   std::uint64_t seed = 1;  // RANSAC sampling (deterministic)
   bool IsValid(std::string* why) const;
