@@ -133,6 +133,22 @@ Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int sc
   return b;
 }
 
+// The fruit without a centre in `before` that have one in `now` (centre errors per fruit, NaN:
+// none), each expected within `limit` metres of the truth (farther: a sphere on another
+// surface) and printed; returns their count, and adds those beyond 12 mm to *far.
+int newlyCentred(const std::string& camera, const char* what, const std::vector<double>& before_err,
+                 const std::vector<double>& now_err, double limit, int* far) {
+  int n = 0;
+  for (size_t k = 0; k < now_err.size() && k < before_err.size(); ++k) {
+    if (!(std::isnan(before_err[k]) && !std::isnan(now_err[k]))) continue;
+    ++n;
+    *far += now_err[k] > 0.012;
+    EXPECT_LT(now_err[k], limit) << camera << " fruit " << k;
+    std::printf("%s: fruit %zu %s, %.1f mm off\n", camera.c_str(), k, what, 1000 * now_err[k]);
+  }
+  return n;
+}
+
 }  // namespace
 
 TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
@@ -209,7 +225,7 @@ TEST(Localize, TheColourPassMendsAFitThatDriftedIntoTheCanopy) {
     LocalizeOptions lo;
     lo.fit.depth_noise = sensorPreset(camera).noise;
     lo.colour.rescue_failures = false;  // this mechanism alone (the rescue finds some of them too)
-    lo.colour.inner_refit_share = 0;    // ... and the inner refit, which comes first, too
+    lo.colour.inner_refit_share = 0;    // ... and the inner refit (it takes what the colour pass leaves)
     LocalizeOptions ok_only = lo;
     ok_only.colour.refit_drifted = false;
     std::vector<double> now_err, before_err;
@@ -217,13 +233,7 @@ TEST(Localize, TheColourPassMendsAFitThatDriftedIntoTheCanopy) {
     const Bias before = artefactScenes(camera, ok_only, 12, sim::realWorldArtefacts(), &before_err);
     ASSERT_EQ(now_err.size(), before_err.size());
     EXPECT_LE(now.failed, before.failed) << camera;
-    for (size_t k = 0; k < now_err.size(); ++k) {
-      if (!(std::isnan(before_err[k]) && !std::isnan(now_err[k]))) continue;
-      ++mended;
-      mended_far += now_err[k] > 0.012;
-      EXPECT_LT(now_err[k], 0.060) << camera << " fruit " << k;
-      std::printf("%s: fruit %zu mended, %.1f mm off\n", camera.c_str(), k, 1000 * now_err[k]);
-    }
+    mended += newlyCentred(camera, "mended", before_err, now_err, 0.060, &mended_far);
     EXPECT_LT(now.diam_abs, 1.15 * before.diam_abs) << camera;
     std::printf("%s: failures %d -> %d, diameter MAE %.1f -> %.1f mm\n", camera.c_str(), before.failed, now.failed,
                 1000 * before.diam_abs, 1000 * now.diam_abs);
@@ -253,13 +263,7 @@ TEST(Localize, TheInnerRefitCentresFruitWhoseFitDriftedAtRange) {
     const Bias before = artefactScenes(camera, off, 8, sim::realWorldArtefacts(), &before_err, 1.0, 1.6);
     ASSERT_EQ(now_err.size(), before_err.size());
     EXPECT_LT(now.failed, before.failed) << camera;
-    for (size_t k = 0; k < now_err.size(); ++k) {
-      if (!(std::isnan(before_err[k]) && !std::isnan(now_err[k]))) continue;
-      ++centred;
-      centred_far += now_err[k] > 0.012;
-      EXPECT_LT(now_err[k], 0.040) << camera << " fruit " << k;
-      std::printf("%s: fruit %zu centred, %.1f mm off\n", camera.c_str(), k, 1000 * now_err[k]);
-    }
+    centred += newlyCentred(camera, "centred", before_err, now_err, 0.040, &centred_far);
     EXPECT_LT(now.diam_abs, 1.1 * before.diam_abs) << camera;
     std::printf("%s: failures %d -> %d of %zu, diameter MAE %.1f -> %.1f mm\n", camera.c_str(), before.failed,
                 now.failed, now_err.size(), 1000 * before.diam_abs, 1000 * now.diam_abs);
