@@ -264,11 +264,12 @@ std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedClou
 // their range; the fit is kept where it is ok and the depth can tell a fruit from a leaf at it.
 // Returns it, with *kept the points it used. The colour is read through the frame's offset
 // estimate: where that is off, leaf pixels beside the fruit read its colour (docs/benchmarks.md).
-std::optional<fit::SphereFitResult> rescueByColour(const OrganizedCloud& cloud, const Intrinsics& K, const Box& box,
-                                                   const LiftedPoints& lifted, const fit::SphereHypothesisCheck& check,
-                                                   const LocalizeOptions& o, std::vector<Eigen::Vector3d>* kept) {
-  const std::vector<int> fruitlike =
-      cloud::unlikeSurround(cloud, box, o.box_alignment.offset_px, lifted.pixels, o.colour);
+// fruitlike: the lifted points' indices unlikeSurround gives for the box (shared with the inner
+// refit below, which needs the same).
+std::optional<fit::SphereFitResult> rescueByColour(const Intrinsics& K, const Box& box, const LiftedPoints& lifted,
+                                                   const std::vector<int>& fruitlike,
+                                                   const fit::SphereHypothesisCheck& check, const LocalizeOptions& o,
+                                                   std::vector<Eigen::Vector3d>* kept) {
   if (static_cast<int>(fruitlike.size()) < o.fit.min_points) return std::nullopt;
   std::vector<Eigen::Vector3d> only(lifted.points.size(),
                                     Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
@@ -296,12 +297,11 @@ std::optional<fit::SphereFitResult> rescueByColour(const OrganizedCloud& cloud, 
 // against it bends it near; neither lies inside. Returns the fit where it is ok and the depth
 // can tell a fruit from a leaf at it (depthCanTell: far passive stereo's would pass on a leaf
 // in front), with *kept the points it used.
-std::optional<fit::SphereFitResult> refitInnerColour(const OrganizedCloud& cloud, const Box& box,
-                                                     const LiftedPoints& lifted, const std::vector<Sphere>& seeds,
+std::optional<fit::SphereFitResult> refitInnerColour(const Box& box, const LiftedPoints& lifted,
+                                                     const std::vector<int>& fruitlike,
+                                                     const std::vector<Sphere>& seeds,
                                                      const fit::SphereHypothesisCheck& check, const LocalizeOptions& o,
                                                      std::vector<Eigen::Vector3d>* kept) {
-  const std::vector<int> fruitlike =
-      cloud::unlikeSurround(cloud, box, o.box_alignment.offset_px, lifted.pixels, o.colour);
   const Eigen::Vector2d c = box.center();
   const double ax = o.colour.inner_refit_share * box.width() / 2, ay = o.colour.inner_refit_share * box.height() / 2;
   std::vector<Eigen::Vector3d> inner(lifted.points.size(),
@@ -453,9 +453,16 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
       kept = std::move(without);
     }
   }
+  // The points of the fruit's colour (unlikeSurround), read once for the rescue and the inner refit.
+  std::optional<std::vector<int>> fruitlike;
+  auto fruitColoured = [&]() -> const std::vector<int>& {
+    if (!fruitlike)
+      fruitlike = cloud::unlikeSurround(cloud, aligned.box_px, o.box_alignment.offset_px, all_px, o.colour);
+    return *fruitlike;
+  };
   if (o.colour.enabled && o.colour.rescue_failures && r.status != fit::SphereFitStatus::ok) {
     std::vector<Eigen::Vector3d> only;
-    if (auto rescued = rescueByColour(cloud, K, aligned.box_px, lifted, plain, o, &only)) {
+    if (auto rescued = rescueByColour(K, aligned.box_px, lifted, fruitColoured(), plain, o, &only)) {
       r = std::move(*rescued);
       first_reading = r.sphere;  // pass 1 read no fruit: the rescue is the first reading
       kept = std::move(only);
@@ -466,7 +473,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   if (o.colour.enabled && o.colour.inner_refit_share > 0 && r.status == fit::SphereFitStatus::inconsistent &&
       r.hypothesis_admitted) {
     std::vector<Eigen::Vector3d> inner;
-    if (auto refit = refitInnerColour(cloud, aligned.box_px, lifted, chosen_seeds, check, o, &inner)) {
+    if (auto refit = refitInnerColour(aligned.box_px, lifted, fruitColoured(), chosen_seeds, check, o, &inner)) {
       r = std::move(*refit);
       first_reading = r.sphere;  // pass 1 read no fruit: the refit is the first reading
       kept = std::move(inner);

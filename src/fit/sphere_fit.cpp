@@ -205,6 +205,14 @@ class OutlineTerm : public ceres::SizedCostFunction<4, 4> {
     evaluate(x[0], residual, jacobian && jacobian[0] ? jacobian[0] : nullptr);
     return true;
   }
+  // Its Gauss-Newton terms at x added to H (J^T J) and g (J^T r).
+  void addNormalEquations(const double* x, Eigen::Matrix4d& H, Eigen::Vector4d& g) const {
+    Eigen::Vector4d r;
+    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> J;
+    evaluate(x, r.data(), J.data());
+    H += J.transpose() * J;
+    g += J.transpose() * r;
+  }
   // Residuals at x and, when J is given, their 4x4 Jacobian (row-major).
   void evaluate(const double* x, double* r, double* J) const {
     value(x, r);
@@ -409,8 +417,8 @@ class InlierResiduals : public ceres::CostFunction {
     }
     return H;
   }
-
- private:
+  size_t size() const { return used_.size(); }
+  int point(size_t k) const { return used_[k]; }  // the k-th used point's index in P.pts
   // Residual psi_k of the k-th used point and, when row is given, its row of the Jacobian.
   double evaluateOne(size_t k, const double* x, double* row) const {
     const int i = used_[k];
@@ -424,6 +432,7 @@ class InlierResiduals : public ceres::CostFunction {
     return psi;
   }
 
+ private:
   const FitProblem& P_;
   std::vector<int> used_;
   double d_;
@@ -604,13 +613,7 @@ Eigen::Vector4d robustRefit(const FitProblem& P, const Sphere& best, const Spher
         H(3, 3) += w * w;
         g[3] += w * w * (x[3] - o.prior_radius_m);
       }
-      if (outline.active()) {
-        Eigen::Vector4d r;
-        Eigen::Matrix<double, 4, 4, Eigen::RowMajor> J;
-        outline.evaluate(x.data(), r.data(), J.data());
-        H += J.transpose() * J;
-        g += J.transpose() * r;
-      }
+      if (outline.active()) outline.addNormalEquations(x.data(), H, g);
       const Eigen::Vector4d dx = H.ldlt().solve(-g);
       if (!dx.allFinite()) break;
       x += dx;
@@ -672,10 +675,10 @@ bool addCovariance(const FitProblem& P, const Eigen::Matrix4d& information, size
 // squared deviations from the groups' mean), for three groupings (sectors about the centre,
 // the same turned by half a sector, rings); each entry the largest of the three. Each
 // repetition is one Gauss-Newton step from the solution x on the same problem less the group:
-// dx = -(H - H_g)^-1 (g - g_g), H and g summed over the used inliers (Huber-weighted, as the
-// polish saw them), the radius prior and the outline term, H_g and g_g over the group only.
+// dx = -(H - H_g)^-1 (g - g_g), H and g summed over the polish's own residuals (the used inliers,
+// Huber-weighted), the radius prior and the outline term, H_g and g_g over the group only.
 // A group whose removal leaves the problem rank-deficient is skipped.
-Eigen::Vector4d jackknifeVariance(const FitProblem& P, const std::vector<int>& used, const double* x,
+Eigen::Vector4d jackknifeVariance(const FitProblem& P, const InlierResiduals& points, const double* x,
                                   const RadiusPrior* prior, const OutlineTerm* outline) {
   const int sectors = P.o.jackknife_sectors;
   constexpr int kRings = 3;
@@ -688,21 +691,18 @@ Eigen::Vector4d jackknifeVariance(const FitProblem& P, const std::vector<int>& u
   const Eigen::Vector3d c(x[0], x[1], x[2]);
   constexpr double kPi = 3.14159265358979323846;
   const double r2 = x[3] * x[3];
-  for (const int i : used) {
-    const Eigen::Vector3d d = P.pts[static_cast<size_t>(i)] - c;
+  for (size_t k = 0; k < points.size(); ++k) {
+    const Eigen::Vector3d d = P.pts[static_cast<size_t>(points.point(k))] - c;
     const double turn = (std::atan2(d.y(), d.x()) + kPi) / (2 * kPi);  // 0..1 about the centre
     const double rho2 = (d.x() * d.x() + d.y() * d.y()) / r2;          // 0 at the centre's ray
     const double turned = turn + 0.5 / sectors < 1 ? turn + 0.5 / sectors : turn + 0.5 / sectors - 1;
     const int group[3] = {std::min(sectors - 1, static_cast<int>(turn * sectors)),
                           sectors + std::min(sectors - 1, static_cast<int>(turned * sectors)),
                           2 * sectors + std::min(kRings - 1, static_cast<int>(rho2 * kRings))};
-    const double w = 1.0 / P.sigma[static_cast<size_t>(i)];
-    Eigen::Vector4d J;
-    double dpsi;
-    const double psi = detail::huberFolded(P.residual(x, i, J.data()) * w, P.o.huber_sigmas, &dpsi);
-    const Eigen::Vector4d row = dpsi * w * J;
+    Eigen::Vector4d row;
+    const double psi = points.evaluateOne(k, x, row.data());
     const Eigen::Matrix4d h = row * row.transpose();
-    for (const int k : group) Hg[static_cast<size_t>(k)] += h, gg[static_cast<size_t>(k)] += psi * row, ++count[k];
+    for (const int q : group) Hg[static_cast<size_t>(q)] += h, gg[static_cast<size_t>(q)] += psi * row, ++count[q];
   }
   for (int k = 0; k < sectors; ++k)
     H += Hg[static_cast<size_t>(k)], g += gg[static_cast<size_t>(k)];  // the sectors hold every point
@@ -714,12 +714,7 @@ Eigen::Vector4d jackknifeVariance(const FitProblem& P, const std::vector<int>& u
     const Eigen::Map<const Eigen::Vector4d> row(J);
     H += row * row.transpose(), g += r * row;
   }
-  if (outline) {
-    Eigen::Vector4d r;
-    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> J;
-    outline->evaluate(x, r.data(), J.data());
-    H += J.transpose() * J, g += J.transpose() * r;
-  }
+  if (outline) outline->addNormalEquations(x, H, g);
   Eigen::Vector4d variance = Eigen::Vector4d::Zero();
   for (int set = 0, first = 0; set < 3; first += groups[set], ++set) {
     std::vector<Eigen::Vector4d> shifts;
@@ -876,8 +871,8 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   }
   res.status = SphereFitStatus::ok;
   if (o.jackknife_sectors > 0) {
-    res.jackknife_variance =
-        jackknifeVariance(P, used, xc, o.prior_sigma_m > 0 ? &prior : nullptr, outline.active() ? &outline : nullptr);
+    res.jackknife_variance = jackknifeVariance(P, residuals, xc, o.prior_sigma_m > 0 ? &prior : nullptr,
+                                               outline.active() ? &outline : nullptr);
     res.covariance.diagonal() = res.covariance.diagonal().cwiseMax(res.jackknife_variance);
     res.setSigmasFromCovariance();
   }
