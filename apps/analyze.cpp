@@ -64,6 +64,7 @@ struct AnalyzeArgs {
   bool no_noise_estimate = false;
   bool real_frame_defences = true;
   bool box_radius = true;
+  bool size_prior = true;
   bool spheroid = false;
   double flattening_rms = PipelineConfig{}.fruit_flattening_rms;
   // --align-warmup: inputs the batch learns its box alignment over (0 = none). Off by default: the
@@ -168,6 +169,7 @@ PipelineConfig sharedSettings(const AnalyzeArgs& a) {
   config.gripper_radius_m = a.gripper_radius;
   config.real_frame_defences = a.real_frame_defences;
   config.box_radius = a.box_radius;
+  config.size_prior = a.size_prior;
   config.fruit_spheroid = a.spheroid;
   config.fruit_flattening_rms = a.flattening_rms;
   return config;
@@ -549,6 +551,9 @@ void addAnalyze(CLI::App& app, Runner& run) {
   cmd->add_flag("--box-radius,!--no-box-radius", a->box_radius,
                 "Combine each fit's radius with the box's angular size where the fruit's outline touches both box "
                 "sides of an axis (on by default, with the defences); --no-box-radius: the depth's radius alone");
+  cmd->add_flag("--size-prior,!--no-size-prior", a->size_prior,
+                "Combine each fit's radius with the mean and spread of the frame's other fruit whose box read their "
+                "size (on by default, with --box-radius); --no-size-prior: each fruit's own readings alone");
   cmd->add_flag("--spheroid", a->spheroid,
                 "Fit each apple as a spheroid about the camera's up axis where its points show one: the equatorial "
                 "diameter and polar_ratio (opt-in; docs/benchmarks.md)");

@@ -119,7 +119,8 @@ std::vector<double> g_artefact_range = {0.4, 1.2};  // --artefact-range: the art
 // (--no-defences), or less one of them (--ablate outline | seeds | no-depth-sides | colour |
 // drifted: the colour pass on ok fits only | inner: no refit of drifted fits on the inner half of
 // the box's fruit-coloured points | rescue: no colour rescue of failures | sizes: no
-// box sizes from the colour image | box-radius: the box's angular size kept out of the radius);
+// box sizes from the colour image | box-radius: the box's angular size kept out of the radius |
+// size-prior: no prior from the frame's other fruit sizes);
 // --spheroid adds the opt-in spheroid refinement. --ablate flattening: the sigmas allow for no
 // flattened fruit (SphereFitOptions::flattening_rms 0; not a defence: with --no-defences too);
 // --ablate jackknife: the covariance from the noise model only (SphereFitOptions::
@@ -140,6 +141,7 @@ void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_ablate == "inner") lo->colour.inner_refit_share = 0;
   if (g_ablate == "sizes") lo->align.sizes_from_colour = false;
   if (g_ablate == "box-radius") lo->fuse_box_radius = false;
+  if (g_ablate == "size-prior") lo->size_prior.enabled = false;
   lo->shape.enabled = g_spheroid;
   if (g_ablate == "no-depth-sides") lo->visibility.band_search_px = 0, lo->visibility.no_depth_is_open = false;
 }
@@ -229,13 +231,14 @@ std::vector<Stats> artefactRow(const std::string& cam_name, const sim::Artefacts
           const Box true_px = projectedBox(K, {t.center_m, t.radius_m});
           std::fprintf(stderr,
                        "%s seed %llu %s z %.2f occ %.2f r %.1f %s dr %.1f err %.1f %.1f %.1f box %.1f %.1f fit %.1f "
-                       "%.1f truth %.1f %.1f var %d sig %.1f %.1f %.1f\n",
+                       "%.1f truth %.1f %.1f var %d sig %.1f %.1f %.1f rd %.1f rb %.1f sb %.1f\n",
                        cam_name.c_str(), static_cast<unsigned long long>(scene_seed), t.id.c_str(), t.center_m.z(),
                        1 - t.visible_fraction, 1e3 * t.radius_m, toString(f.status).c_str(),
                        1e3 * (f.radius_m - t.radius_m), e.x(), e.y(), e.z(), dets[i].box_px.width(),
                        dets[i].box_px.height(), fit_px.width(), fit_px.height(), true_px.width(), true_px.height(),
                        static_cast<int>(t.variety), 1e3 * f.center_sigma_m.x(), 1e3 * f.center_sigma_m.y(),
-                       1e3 * f.center_sigma_m.z());
+                       1e3 * f.center_sigma_m.z(), 1e3 * (f.depth_radius_m - t.radius_m),
+                       1e3 * (f.box_radius_m - t.radius_m), 1e3 * f.box_radius_sigma_m);
         }
       }
       ++m;
@@ -316,11 +319,11 @@ int main(int argc, char** argv) {
   app.add_option(
          "--ablate", g_ablate,
          "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, inner, rescue, sizes, "
-         "box-radius), "
+         "box-radius, size-prior), "
          "or flattening: no allowance for flattened fruit in the sigmas, or jackknife: the covariance from the noise "
          "model only")
       ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "inner", "rescue", "sizes",
-                             "box-radius", "flattening", "jackknife"}));
+                             "box-radius", "size-prior", "flattening", "jackknife"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact-range", g_artefact_range,
                  "The artefact rows' depth range MIN MAX, metres (half the scenes in each half; scored in it)")

@@ -5,7 +5,7 @@
 // against the single-frame error of the same apples, duplicates, merged apples), including
 // trees whose apples touch in pairs. Prints markdown.
 //
-//   bench_pipeline [--frames N] [--apples N] [--sequences N] [--views N]
+//   bench_pipeline [--frames N] [--apples N] [--sequences N] [--views N] [--no-defences] [--no-size-prior]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -49,12 +49,14 @@ struct Latency {
 // all 20 of the tree) instead of the detector, for what "after detection" costs on a full
 // 20-apple frame.
 bool g_no_defences = false;  // --no-defences: real_frame_defences off (issue 12's plain fit)
+bool g_no_size_prior = false;  // --no-size-prior: PipelineConfig::size_prior off
 
 Latency runLatency(int width, int threads, int frames, int apples, bool given_boxes) {
   const sim::CameraModel cam = d415At(width);
   cv::setNumThreads(threads);  // the detector's (OpenCV DNN) pool, which the pipeline's tasks share
   PipelineConfig c;
   c.real_frame_defences = !g_no_defences;
+  c.size_prior = !g_no_size_prior;
   c.threads = threads;
   c.fusion.enabled = false;                     // independent frames: every frame plans all of its apples
   if (given_boxes) c.detector.kind = "colour";  // not run: no model to load
@@ -132,6 +134,7 @@ void fusionSection(int sequences, int views) {
       mv.seed = so.seed;
       PipelineConfig pc;
       pc.real_frame_defences = !g_no_defences;
+      pc.size_prior = !g_no_size_prior;
       total.add(test::evaluateFusion(so, mv, "realsense-d415", pc));
     }
     std::printf("| %s | %d | %.2f | %.2f | %.2f | %d | %d (%.1f %%) | %d | %d | %d |\n",
@@ -155,6 +158,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1000));
   app.add_option("--views", views, "Views per sequence")->capture_default_str()->check(CLI::Range(2, 50));
   app.add_flag("--no-defences", g_no_defences, "real_frame_defences off (issue 12's plain fit), for comparison");
+  app.add_flag("--no-size-prior", g_no_size_prior, "size_prior off (each fruit's own readings alone), for comparison");
   CLI11_PARSE(app, argc, argv);
   latencySection(frames, apples);
   fusionSection(sequences, views);

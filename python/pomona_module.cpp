@@ -121,6 +121,10 @@ py::dict fruitDict(const Fruit& f, int fused_id) {
   d["depth_radius_m"] = f.depth_radius_m;  // the depth fit's own radius; the box's reading (0: none)
   d["box_radius_m"] = f.box_radius_m;
   d["box_radius_sigma_m"] = f.box_radius_sigma_m;
+  d["measured_radius_m"] = f.measured_radius_m;  // before the frame's size prior; its mean and sigma (0: none)
+  d["measured_radius_sigma_m"] = f.measured_radius_sigma_m;
+  d["size_prior_m"] = f.size_prior_m;
+  d["size_prior_sigma_m"] = f.size_prior_sigma_m;
   d["polar_ratio"] = f.polar_ratio;
   d["polar_ratio_sigma"] = f.polar_ratio_sigma;
   d["visible_fraction"] = f.visible_fraction;
@@ -236,6 +240,7 @@ PYBIND11_MODULE(pomona, m) {
       .def_readwrite("align_boxes", &PipelineConfig::align_boxes)
       .def_readwrite("real_frame_defences", &PipelineConfig::real_frame_defences)
       .def_readwrite("box_radius", &PipelineConfig::box_radius)
+      .def_readwrite("size_prior", &PipelineConfig::size_prior)
       .def_readwrite("fruit_flattening_rms", &PipelineConfig::fruit_flattening_rms)
       .def_readwrite("fruit_spheroid", &PipelineConfig::fruit_spheroid)
       .def_property(

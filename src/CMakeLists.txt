@@ -62,6 +62,7 @@ add_library(pomona SHARED
   plan/pick_planner.cpp
   plan/cartesian_arm.cpp
   localize.cpp
+  size_prior.cpp
   box_alignment.cpp
   harvest.cpp
   fusion/fruit_tracker.cpp
@@ -80,7 +81,7 @@ if(POMONA_BUILD_FUZZ)
   # cost 40 % of fuzz_pipeline's time (perf). Edge coverage stays on; the readers keep tracing.
   set_source_files_properties(cloud/organized_cloud.cpp cloud/lift.cpp cloud/fruit_colour.cpp cloud/box_looseness.cpp cloud/noise_estimate.cpp
     fit/sphere_fit.cpp fit/sphere_checks.cpp cluster/kdtree.cpp cluster/dbscan.cpp map/obstacle_map.cpp
-    plan/approach.cpp plan/pick_planner.cpp localize.cpp box_alignment.cpp harvest.cpp geometry.cpp depth_noise.cpp types.cpp
+    plan/approach.cpp plan/pick_planner.cpp localize.cpp size_prior.cpp box_alignment.cpp harvest.cpp geometry.cpp depth_noise.cpp types.cpp
     PROPERTIES COMPILE_OPTIONS -fno-sanitize-coverage=trace-cmp)
 endif()
 add_library(pomona::pomona ALIAS pomona)

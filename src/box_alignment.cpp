@@ -65,9 +65,10 @@ BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrin
   std::vector<double> dx, dy, rw, rh;
   for (const Fruit& f : fruits) {
     if (f.status != FruitStatus::ok || !f.center_m) continue;
-    // The depth's own sphere (LocalizeOptions::fuse_box_radius moved it towards the box, and only
-    // ever a sphere): the box's reading must not vouch for itself.
-    const bool box_joined = f.box_radius_sigma_m > 0 && f.depth_radius_m > 0;
+    // The depth's own sphere (LocalizeOptions::fuse_box_radius moved it towards the box, the size
+    // prior towards the frame's other fruit; only ever a sphere): the box's reading must not
+    // vouch for itself.
+    const bool box_joined = (f.box_radius_sigma_m > 0 || f.size_prior_sigma_m > 0) && f.depth_radius_m > 0;
     const Box img = box_joined
                         ? projectedBox(K, {*f.center_m - (f.radius_m - f.depth_radius_m) * f.center_m->normalized(),
                                            f.depth_radius_m})

@@ -38,6 +38,10 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = w;
     return false;
   }
+  if (!size_prior.IsValid(&w)) {
+    if (why) *why = w;
+    return false;
+  }
   if (!(box_radius_max_ratio >= 1 && box_radius_max_ratio < 1e6)) {
     if (why) *why = "box_radius_max_ratio must be >= 1";
     return false;
@@ -63,6 +67,7 @@ LocalizeOptions withRealFrameDefences(LocalizeOptions o) {
   o.visibility.skip_edge_pixels = d.skip_edge_pixels;
   o.silhouette_seeds = true;
   o.fuse_box_radius = true;
+  o.size_prior.enabled = true;
   o.colour.enabled = true;
   return o;
 }
@@ -74,6 +79,7 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
   o.visibility.skip_edge_pixels = false;
   o.silhouette_seeds = false;
   o.fuse_box_radius = false;
+  o.size_prior.enabled = false;
   o.colour.enabled = false;  // the colour pass, its rescue and the box sizes from colour
   o.shape.enabled = false;
   return o;
@@ -518,6 +524,10 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     // The fruit's flattening moves both readings alike (SphereFitOptions::flattening_rms): they
     // are weighed without it, and it joins the combined radius's variance after.
     const double shape_var = r.shape_spread(3, 3), depth_var = r.covariance(3, 3) - shape_var;
+    // The depth's reading without the flattening, the jackknife's floor kept (the covariance is
+    // the larger of the model's, flattening included, and the jackknife's).
+    const double reading_var = std::max(depth_var, r.jackknife_variance(3));
+    f.radius_reading_sigma_m = reading_var > 0 ? std::sqrt(reading_var) : 0;
     if (o.fuse_box_radius && !o.shape.enabled && depth_var > 0) {
       const RadiusReading box = boxRadiusReading(K, aligned.box_px, r.sphere, check.touchSides(r.sphere), vo);
       const double ratio = box.radius_m / r.sphere.radius;
@@ -535,9 +545,12 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
           f.radius_sigma_m = std::sqrt(1 / (wd + wb) + shape_var);
           f.box_radius_m = box.radius_m;
           f.box_radius_sigma_m = box.sigma_m;
+          if (reading_var > 0) f.radius_reading_sigma_m = 1 / std::sqrt(1 / reading_var + wb);
         }
       }
     }
+    f.measured_radius_m = f.radius_m;
+    f.measured_radius_sigma_m = f.radius_sigma_m;
     f.n_points = r.n_inliers;
     f.visible_fraction =
         visibleFraction({*f.center_m, f.radius_m}, K, static_cast<size_t>(r.n_inliers) * pts.stride * pts.stride);
@@ -562,6 +575,7 @@ std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics
     used.box_alignment = o.box_alignment.followedBy(residual).limitedTo(o.align, K);
     fruits = pass(used);
   }
+  applyFrameSizePrior(&fruits, o.size_prior);
   if (alignment_out) *alignment_out = used.box_alignment;
   return fruits;
 }

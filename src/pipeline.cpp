@@ -82,15 +82,20 @@ std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsic
   return localizeAligned(cloud, K, dets, o, pass, alignment_out);
 }
 
+// The frame's own readings (before the frame's size prior, which each view would count again).
 fusion::FruitObservation observationOf(const Fruit& f, const Pose& T_world_camera) {
   fusion::FruitObservation o;
-  o.center_m = T_world_camera * *f.center_m;
+  const bool prior = f.size_prior_sigma_m > 0 && f.measured_radius_m > 0;
+  const Eigen::Vector3d measured =
+      prior ? Eigen::Vector3d(*f.center_m - (f.radius_m - f.measured_radius_m) * f.center_m->normalized())
+            : *f.center_m;
+  o.center_m = T_world_camera * measured;
   const Eigen::Matrix3d R = T_world_camera.linear();
   const Eigen::Vector3d var = f.center_sigma_m.cwiseProduct(f.center_sigma_m).cwiseMax(1e-12);
   o.covariance_m2 = R * var.asDiagonal() * R.transpose();
   o.covariance_m2 = (o.covariance_m2 + o.covariance_m2.transpose()) / 2;
-  o.radius_m = f.radius_m;
-  o.radius_sigma_m = f.radius_sigma_m;
+  o.radius_m = prior ? f.measured_radius_m : f.radius_m;
+  o.radius_sigma_m = prior ? f.measured_radius_sigma_m : f.radius_sigma_m;
   return o;
 }
 

@@ -38,6 +38,7 @@ LocalizeOptions PipelineConfig::localizeOptions(const DepthNoise& noise) const {
   o.align.enabled = align_boxes;
   o = real_frame_defences ? withRealFrameDefences(o) : withoutRealFrameDefences(o);
   o.fuse_box_radius = real_frame_defences && box_radius;
+  o.size_prior.enabled = o.fuse_box_radius && size_prior;
   o.shape.enabled = fruit_spheroid;
   o.fit.flattening_rms = fruit_flattening_rms;
   return o;

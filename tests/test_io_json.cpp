@@ -215,6 +215,39 @@ TEST(ResultsJson, TheBoxsReadingOfTheRadiusRoundTripsAndABadOneIsNamed) {
   EXPECT_NE(rt.why.find("fruits[0].box_radius_sigma_m"), std::string::npos) << rt.why;
 }
 
+TEST(ResultsJson, TheSizePriorRoundTripsAndABadOneIsNamed) {
+  // Where the frame's size prior joined the radius (size_prior.hpp) the fruit carries the radius
+  // before it, its sigma and the prior, and its depth radius even without the box's reading (the
+  // centre moved along its ray by the difference); a fruit without one reads back with its
+  // radius as measured.
+  const std::string dir = test::scratch("json_size_prior");
+  io::FrameResult fr;
+  fr.camera.fx = 600, fr.camera.width = 640, fr.camera.height = 480;
+  Fruit shrunk;
+  shrunk.id = "a0";
+  shrunk.status = FruitStatus::ok;
+  shrunk.center_m = Eigen::Vector3d(0, 0, 1.4);
+  shrunk.radius_m = 0.038, shrunk.radius_sigma_m = 0.002, shrunk.depth_radius_m = 0.046;
+  shrunk.measured_radius_m = 0.046, shrunk.measured_radius_sigma_m = 0.009;
+  shrunk.size_prior_m = 0.037, shrunk.size_prior_sigma_m = 0.0021;
+  Fruit plain = shrunk;
+  plain.id = "a1", plain.depth_radius_m = plain.measured_radius_m = plain.radius_m;
+  plain.measured_radius_sigma_m = plain.radius_sigma_m, plain.size_prior_m = plain.size_prior_sigma_m = 0;
+  fr.fruits = {shrunk, plain};
+  const RoundTrip rt = roundTripThenBreak(dir, fr, "\"size_prior_sigma_m\": 0.0021", "\"size_prior_sigma_m\": -1");
+  EXPECT_DOUBLE_EQ(rt.json["frames"][0]["fruits"][0]["depth_radius_m"].get<double>(), 0.046);
+  EXPECT_FALSE(rt.json["frames"][0]["fruits"][1].contains("measured_radius_m"));
+  const Fruit& back = rt.back[0].fruits[0];
+  EXPECT_DOUBLE_EQ(back.measured_radius_m, 0.046);
+  EXPECT_DOUBLE_EQ(back.measured_radius_sigma_m, 0.009);
+  EXPECT_DOUBLE_EQ(back.size_prior_m, 0.037);
+  EXPECT_DOUBLE_EQ(back.size_prior_sigma_m, 0.0021);
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[1].measured_radius_m, 0.038);
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[1].measured_radius_sigma_m, 0.002);
+  EXPECT_DOUBLE_EQ(rt.back[0].fruits[1].size_prior_sigma_m, 0.0);
+  EXPECT_NE(rt.why.find("fruits[0].size_prior_sigma_m"), std::string::npos) << rt.why;
+}
+
 TEST(ResultsJson, StreamedWriterWritesTheSameBytes) {
   // A batch streams its results frame by frame (ResultsJsonWriter); the file must be the one
   // writeResultsJson writes from all the frames at once, with and without a shard, empty too.

@@ -12,6 +12,7 @@
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/fit/sphere_fit.hpp"
 #include "pomona/fit/spheroid_fit.hpp"
+#include "pomona/size_prior.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona {
@@ -44,6 +45,10 @@ struct LocalizeOptions {
   // spheroid refinement (shape.enabled), whose box term already holds its axes.
   bool fuse_box_radius = true;
   double box_radius_max_ratio = 1.5;
+  // After the last pass, each fit's radius joins the frame's other sized fruit as a prior
+  // (size_prior.hpp: empirical Bayes, the prior's mean and spread read from the frame; a fit
+  // the depth and box read well barely moves). Needs the box's readings (fuse_box_radius).
+  SizePriorOptions size_prior;
   // Points whose colour is not the fruit's (a leaf against its rim) are kept out of the fit
   // where the colour image tells them apart (cloud/fruit_colour.hpp); false: the colour image is
   // not used at all (nor for the box sizes, align.sizes_from_colour).

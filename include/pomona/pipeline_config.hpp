@@ -40,6 +40,11 @@ struct PipelineConfig {
   // sides of an axis (localize.hpp, fuse_box_radius; part of the defences: off with them). Off:
   // the radius is the depth fit's alone (boxes from a detector whose sizes are not the fruit's).
   bool box_radius = true;
+  // Each fit's radius joins the frame's other sized fruit as a prior (size_prior.hpp; needs
+  // box_radius): a partly hidden, far fruit takes most of its size from the tree's others.
+  // Off: each fruit's size is its own readings' alone (a frame of mixed cultivars, or size
+  // grading where the spread of sizes matters more than each fruit's error).
+  bool size_prior = true;
   // Opt-in: each apple fitted as a spheroid about the up axis where its points show one
   // (fit/spheroid_fit.hpp): the equatorial diameter and Fruit::polar_ratio. Up is the camera's -y,
   // or with a hand-eye result the base frame's +z (REP 103). Off by default (docs/benchmarks.md).

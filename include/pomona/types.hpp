@@ -137,6 +137,19 @@ struct Fruit {
   // radius_m. The fused centre lies (radius_m - depth_radius_m) farther along its ray.
   double depth_radius_m = 0;
   double box_radius_m = 0, box_radius_sigma_m = 0;
+  // The frame's size prior (size_prior.hpp, LocalizeOptions::size_prior) when it joined the
+  // radius: the mean and spread of the other sized fruits' radii (sigma 0: none joined), and the
+  // radius before it and its sigma (the depth's and the box's; radius_m and radius_sigma_m where
+  // it did not join).
+  // The centre moved along its ray by radius_m - measured_radius_m; fusion over frames fuses
+  // each frame's measured readings (the prior would count once per view).
+  double measured_radius_m = 0, measured_radius_sigma_m = 0;
+  double size_prior_m = 0, size_prior_sigma_m = 0;
+  // The sigma of the fruit's own readings of its radius (the depth's, with the box's where it
+  // joined), without the error the fruit's unknown flattening adds (SphereFitOptions::
+  // flattening_rms), which every reading of a size shares, the frame's other fruit too: what the
+  // size prior weighs the fruit by. 0 = not known. Not serialised.
+  double radius_reading_sigma_m = 0;
   // The fruit's shape (fit/spheroid_fit.hpp): polar / equatorial radius about its stem-calyx
   // axis (1 = a sphere; radius_m is the equatorial radius), and its sigma (0 = not estimated).
   double polar_ratio = 1;

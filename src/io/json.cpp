@@ -123,10 +123,16 @@ json fruitJson(const Fruit& f) {
     j["diameter_mm"] = 2000.0 * f.radius_m;
     j["center_sigma_m"] = vec3(f.center_sigma_m);
     j["radius_sigma_m"] = f.radius_sigma_m;
+    if (f.box_radius_sigma_m > 0 || f.size_prior_sigma_m > 0) j["depth_radius_m"] = f.depth_radius_m;
     if (f.box_radius_sigma_m > 0) {  // the box's angular size joined the radius (localize.hpp)
-      j["depth_radius_m"] = f.depth_radius_m;
       j["box_radius_m"] = f.box_radius_m;
       j["box_radius_sigma_m"] = f.box_radius_sigma_m;
+    }
+    if (f.size_prior_sigma_m > 0) {  // the frame's size prior joined it (size_prior.hpp)
+      j["measured_radius_m"] = f.measured_radius_m;
+      j["measured_radius_sigma_m"] = f.measured_radius_sigma_m;
+      j["size_prior_m"] = f.size_prior_m;
+      j["size_prior_sigma_m"] = f.size_prior_sigma_m;
     }
     if (f.polar_ratio_sigma > 0) {  // the spheroid refinement's shape (fit/spheroid_fit.hpp)
       j["polar_ratio"] = f.polar_ratio;
@@ -328,10 +334,15 @@ Fruit parseFruit(const Ctx& cf, const json& jf) {
   if (auto s = optVec3(cf, jf, "center_sigma_m")) f.center_sigma_m = *s;
   f.radius_m = optNumber(cf, jf, "radius_m", 0.0);
   f.radius_sigma_m = optNumber(cf, jf, "radius_sigma_m", 0.0);
-  // The box's reading of the radius (absent: none joined it, the radius is the depth's own).
+  // The box's reading of the radius and the frame's size prior (absent: none joined it, the
+  // radius is the depth's own).
   for (auto [key, field, fallback] :
        {std::tuple{"depth_radius_m", &f.depth_radius_m, f.radius_m}, std::tuple{"box_radius_m", &f.box_radius_m, 0.0},
-        std::tuple{"box_radius_sigma_m", &f.box_radius_sigma_m, 0.0}}) {
+        std::tuple{"box_radius_sigma_m", &f.box_radius_sigma_m, 0.0},
+        std::tuple{"measured_radius_m", &f.measured_radius_m, f.radius_m},
+        std::tuple{"measured_radius_sigma_m", &f.measured_radius_sigma_m, f.radius_sigma_m},
+        std::tuple{"size_prior_m", &f.size_prior_m, 0.0},
+        std::tuple{"size_prior_sigma_m", &f.size_prior_sigma_m, 0.0}}) {
     *field = optNumber(cf, jf, key, fallback);
     if (!(*field >= 0)) Ctx{cf.file, cf.where + "." + key}.fail("expected a number >= 0");
   }

@@ -42,6 +42,9 @@ std::vector<Field> fieldsOf(PipelineConfig& c) {
       {"box_radius", &c.box_radius,
        "combine each fit's radius with the box's angular size at the fit's range where the fruit's outline "
        "touches both box sides of an axis (with real_frame_defences; off: the depth's radius alone)"},
+      {"size_prior", &c.size_prior,
+       "combine each fit's radius with the mean and spread of the frame's other fruit whose box read their "
+       "size (with box_radius; off: each fruit's own readings alone, e.g. for size grading)"},
       {"fruit_spheroid", &c.fruit_spheroid,
        "fit each apple as a spheroid about the up axis (the camera's -y; the base's +z with a hand-eye "
        "result) where its points show one: equatorial diameter and polar_ratio (opt-in; docs/benchmarks.md)"},
