@@ -40,6 +40,10 @@ bool SizePriorOptions::IsValid(std::string* why) const {
     if (why) *why = "size_prior.min_spread_fraction must be in (0, 1), got " + std::to_string(min_spread_fraction);
     return false;
   }
+  if (!(std::isfinite(max_move_sigmas) && max_move_sigmas >= 0)) {
+    if (why) *why = "size_prior.max_move_sigmas must be >= 0 (0 = no limit), got " + std::to_string(max_move_sigmas);
+    return false;
+  }
   if (!(std::isfinite(min_reading_scale) && min_reading_scale > 0 && min_reading_scale <= 1)) {
     if (why) *why = "size_prior.min_reading_scale must be in (0, 1], got " + std::to_string(min_reading_scale);
     return false;
@@ -107,7 +111,11 @@ void applyFrameSizePrior(std::vector<Fruit>* fruits, const SizePriorOptions& o) 
     const double own_var = ownVariance(f) * p.reading_scale * p.reading_scale;
     if (!(p.sigma_m > 0) || !(own_var > 0)) continue;
     const double wf = 1 / own_var, wp = 1 / (p.sigma_m * p.sigma_m);
-    const double r = (wf * f.radius_m + wp * p.radius_m) / (wf + wp);
+    double r = (wf * f.radius_m + wp * p.radius_m) / (wf + wp);
+    if (o.max_move_sigmas > 0) {
+      const double most = o.max_move_sigmas * std::sqrt(own_var);
+      r = std::clamp(r, f.radius_m - most, f.radius_m + most);
+    }
     // The front stays where the depth read it: the centre moves along its ray by the change.
     // Its sigmas stay the fit's (with the move added to them, 3-sigma coverage was the same
     // within a point at 0.4-1.6 m with every artefact of the simulator: docs/benchmarks.md).

@@ -105,6 +105,22 @@ TEST(SizePrior, ReadingsBetterThanTheirSigmasScaleThemDown) {
   EXPECT_EQ(readingScale(few, {}), 1) << "too few sized fruit to tell";
 }
 
+TEST(SizePrior, NoFruitMovesByMoreThanItsOwnSigma) {
+  // Efron and Morris's limited translation (SizePriorOptions::max_move_sigmas): a sphere 25 mm
+  // larger than the others, read to 5 mm, moves 5 mm (without the limit: 22 mm).
+  std::vector<Fruit> fruits;
+  const double sigma = 0.002, z = std::sqrt(0.4549) * std::sqrt(2.0) * sigma;  // readingScale 1
+  for (int k = 0; k < 5; ++k) fruits.push_back(sizedFruit(0.01 * k, 0.036 + 0.001 * k, sigma, k % 2 ? z : -z));
+  fruits.push_back(unsizedFruit(0.063, 0.005));
+  std::vector<Fruit> unlimited = fruits;
+  applyFrameSizePrior(&fruits, {});
+  EXPECT_NEAR(fruits.back().radius_m, 0.058, 1e-9);
+  SizePriorOptions o;
+  o.max_move_sigmas = 0;
+  applyFrameSizePrior(&unlimited, o);
+  EXPECT_NEAR(unlimited.back().radius_m, 0.0412, 0.0001);
+}
+
 TEST(SizePrior, TooFewSizedFruitOrOffChangesNothing) {
   std::vector<Fruit> fruits;
   for (int k = 0; k < 4; ++k) fruits.push_back(sizedFruit(0.01 * k, 0.036 + 0.001 * k, 0.002));
@@ -131,6 +147,10 @@ TEST(SizePrior, OptionsAreChecked) {
   o.min_spread_fraction = 0;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("size_prior.min_spread_fraction"), std::string::npos) << why;
+  o = {};
+  o.max_move_sigmas = -1;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("size_prior.max_move_sigmas"), std::string::npos) << why;
   o = {};
   o.min_reading_scale = std::nan("");
   EXPECT_FALSE(o.IsValid(&why));

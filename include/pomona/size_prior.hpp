@@ -32,6 +32,11 @@ struct SizePriorOptions {
   // the fits' sigmas allow for artefacts a clean frame does not have, and a prior weighed
   // against such a sigma would pull a well-measured fruit towards the others.
   double min_reading_scale = 0.1;
+  // No radius moves by more than this many of its own (scaled) sigmas: Efron and Morris's
+  // limited translation (JASA 1972), which keeps most of the prior's gain over the frame while a
+  // fruit far from the others (an unusually large apple, or a sphere fitted to something else)
+  // keeps its own reading within that much. 0 = no limit.
+  double max_move_sigmas = 1.0;
   bool IsValid(std::string* why) const;
 };
 
