@@ -68,8 +68,8 @@ BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrin
     // The depth's own sphere (LocalizeOptions::fuse_box_radius moved it towards the box, the size
     // prior towards the frame's other fruit; only ever a sphere): the box's reading must not
     // vouch for itself.
-    const bool box_joined = (f.box_radius_sigma_m > 0 || f.size_prior_sigma_m > 0) && f.depth_radius_m > 0;
-    const Box img = box_joined
+    const bool moved = (f.box_radius_sigma_m > 0 || f.size_prior_sigma_m > 0) && f.depth_radius_m > 0;
+    const Box img = moved
                         ? projectedBox(K, {*f.center_m - (f.radius_m - f.depth_radius_m) * f.center_m->normalized(),
                                            f.depth_radius_m})
                         : fruitImageBox(K, f);

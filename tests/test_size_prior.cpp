@@ -67,7 +67,7 @@ TEST(SizePrior, APoorlyMeasuredFruitMovesMostOfTheWayAndKeepsItsFront) {
   const double sigma = 0.002, z = std::sqrt(0.4549) * std::sqrt(2.0) * sigma;
   for (int k = 0; k < 5; ++k) fruits.push_back(sizedFruit(0.01 * k, 0.036 + 0.001 * k, sigma, k % 2 ? z : -z));
   EXPECT_NEAR(readingScale(fruits, {}), 1.0, 1e-9);
-  fruits.push_back(unsizedFruit(0.050, 0.012));  // 12 mm against a prior of 38 +- 1.4 -> 2.0 mm
+  fruits.push_back(unsizedFruit(0.050, 0.012));  // 12 mm against a prior of 38 +- 1.9 (5 % floor)
   const Fruit before = fruits[5];
   applyFrameSizePrior(&fruits, {});
   const Fruit& f = fruits[5];
@@ -206,7 +206,7 @@ Mae diameterMae(const std::vector<std::string>& artefacts, double lo, double hi,
 }
 
 TEST(SizePrior, SizesPartlyHiddenFarFruitFromTheFramesOthers) {
-  // Every artefact at 1.0-1.6 m (issue 12's Kinect range): 6.2 -> 5.0-5.3 mm over 40 frames
+  // Every artefact at 1.0-1.6 m (issue 12's Kinect range): 6.2-6.4 -> 5.2-5.5 mm over 40 frames
   // (docs/benchmarks.md); here 4 frames.
   const Mae m = diameterMae({"all"}, 1.0, 1.6, 4);
   ASSERT_GT(m.n, 40);

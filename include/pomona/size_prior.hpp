@@ -7,11 +7,13 @@
 // and had a diameter MAE of 12 mm, biased +7 mm (a sphere grown into the hidden side). The
 // apples of one tree in one frame are of one cultivar and stage; the fruit whose radius both
 // the depth and the box read (Fruit::box_radius_sigma_m > 0) say how big they are. Each fruit's
-// radius is combined with the mean of the *other* sized fruit by inverse variance: its own
-// radius_sigma_m against their spread (the standard deviation of their radii, measurement
-// error included, so the prior is never tighter than the frame shows). A well-measured fruit
-// barely moves; a poorly measured one moves most of the way. The centre moves along its ray by
-// the change, the front staying where the depth read it (as for the box's reading).
+// radius is combined with the mean of the *other* sized fruit by inverse variance: the sigma of
+// its own readings (Fruit::radius_reading_sigma_m, scaled by readingScale) against their spread
+// (the standard deviation of their radii, measurement error included, so the prior is never
+// tighter than the frame shows), the move limited to that sigma (max_move_sigmas). A
+// well-measured fruit barely moves; a poorly measured one moves most of the way. The centre
+// moves along its ray by the change, the front staying where the depth read it (as for the
+// box's reading). docs/benchmarks.md measures it.
 #include <string>
 #include <vector>
 
