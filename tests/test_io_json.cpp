@@ -164,18 +164,29 @@ RoundTrip roundTripThenBreak(const std::string& dir, const io::FrameResult& fr, 
   return rt;
 }
 
+// A 640x480 frame's result, and an ok fruit of it at depth z (the fields the round trips vary
+// are set by each test).
+io::FrameResult vgaResult() {
+  io::FrameResult fr;
+  fr.camera.fx = 600, fr.camera.width = 640, fr.camera.height = 480;
+  return fr;
+}
+Fruit okFruit(const std::string& id, double z) {
+  Fruit f;
+  f.id = id;
+  f.status = FruitStatus::ok;
+  f.center_m = Eigen::Vector3d(0, 0, z);
+  return f;
+}
+
 }  // namespace
 
 TEST(ResultsJson, ASpheroidsShapeRoundTripsAndABadOneIsNamed) {
   // The opt-in spheroid's shape (fit/spheroid_fit.hpp) is written for the fruits it refined
   // (polar ratio, its sigma and the height) and read back; a sphere carries none of it.
   const std::string dir = test::scratch("json_shape");
-  io::FrameResult fr;
-  fr.camera.fx = 600, fr.camera.width = 640, fr.camera.height = 480;
-  Fruit flat;
-  flat.id = "a0";
-  flat.status = FruitStatus::ok;
-  flat.center_m = Eigen::Vector3d(0, 0, 0.8);
+  io::FrameResult fr = vgaResult();
+  Fruit flat = okFruit("a0", 0.8);
   flat.radius_m = 0.04;
   flat.polar_ratio = 0.9, flat.polar_ratio_sigma = 0.012;
   Fruit round = flat;
@@ -195,12 +206,8 @@ TEST(ResultsJson, TheBoxsReadingOfTheRadiusRoundTripsAndABadOneIsNamed) {
   // carries the depth's own radius and the box's reading; a fruit without one carries neither
   // and reads back with its radius as the depth's.
   const std::string dir = test::scratch("json_box_radius");
-  io::FrameResult fr;
-  fr.camera.fx = 600, fr.camera.width = 640, fr.camera.height = 480;
-  Fruit fused;
-  fused.id = "a0";
-  fused.status = FruitStatus::ok;
-  fused.center_m = Eigen::Vector3d(0, 0, 1.4);
+  io::FrameResult fr = vgaResult();
+  Fruit fused = okFruit("a0", 1.4);
   fused.radius_m = 0.036, fused.depth_radius_m = 0.04, fused.box_radius_m = 0.034, fused.box_radius_sigma_m = 0.003;
   Fruit plain = fused;
   plain.id = "a1", plain.depth_radius_m = plain.radius_m, plain.box_radius_m = plain.box_radius_sigma_m = 0;
@@ -221,12 +228,8 @@ TEST(ResultsJson, TheSizePriorRoundTripsAndABadOneIsNamed) {
   // centre moved along its ray by the difference); a fruit without one reads back with its
   // radius as measured.
   const std::string dir = test::scratch("json_size_prior");
-  io::FrameResult fr;
-  fr.camera.fx = 600, fr.camera.width = 640, fr.camera.height = 480;
-  Fruit shrunk;
-  shrunk.id = "a0";
-  shrunk.status = FruitStatus::ok;
-  shrunk.center_m = Eigen::Vector3d(0, 0, 1.4);
+  io::FrameResult fr = vgaResult();
+  Fruit shrunk = okFruit("a0", 1.4);
   shrunk.radius_m = 0.038, shrunk.radius_sigma_m = 0.002, shrunk.depth_radius_m = 0.046;
   shrunk.measured_radius_m = 0.046, shrunk.measured_radius_sigma_m = 0.009;
   shrunk.size_prior_m = 0.037, shrunk.size_prior_sigma_m = 0.0021;

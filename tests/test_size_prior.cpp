@@ -138,23 +138,18 @@ TEST(SizePrior, TooFewSizedFruitOrOffChangesNothing) {
 
 TEST(SizePrior, OptionsAreChecked) {
   std::string why;
-  SizePriorOptions o;
-  EXPECT_TRUE(o.IsValid(&why));
-  o.min_sized = 1;
-  EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("size_prior.min_sized"), std::string::npos) << why;
-  o = {};
-  o.min_spread_fraction = 0;
-  EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("size_prior.min_spread_fraction"), std::string::npos) << why;
-  o = {};
-  o.max_move_sigmas = -1;
-  EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("size_prior.max_move_sigmas"), std::string::npos) << why;
-  o = {};
-  o.min_reading_scale = std::nan("");
-  EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("size_prior.min_reading_scale"), std::string::npos) << why;
+  EXPECT_TRUE(SizePriorOptions{}.IsValid(&why)) << why;
+  // Each bad value is refused, its field named.
+  auto refused = [&](void (*spoil)(SizePriorOptions&), const std::string& field) {
+    SizePriorOptions o;
+    spoil(o);
+    EXPECT_FALSE(o.IsValid(&why)) << field;
+    EXPECT_NE(why.find("size_prior." + field), std::string::npos) << why;
+  };
+  refused([](SizePriorOptions& o) { o.min_sized = 1; }, "min_sized");
+  refused([](SizePriorOptions& o) { o.min_spread_fraction = 0; }, "min_spread_fraction");
+  refused([](SizePriorOptions& o) { o.max_move_sigmas = -1; }, "max_move_sigmas");
+  refused([](SizePriorOptions& o) { o.min_reading_scale = std::nan(""); }, "min_reading_scale");
   LocalizeOptions lo;
   lo.size_prior.min_sized = 0;
   EXPECT_FALSE(lo.IsValid(&why));
