@@ -60,6 +60,14 @@ def test_process_numpy_frame_gives_fruits_and_targets():
         # The depth fit's own radius, and the box's reading where it joined (sigma 0: none).
         assert 0.025 <= x["depth_radius_m"] <= 0.065
         assert (x["box_radius_sigma_m"] > 0) == (x["box_radius_m"] > 0)
+        # The frame's size prior, where it joined: the radius lies between the fruit's own
+        # reading and the prior's mean; elsewhere it is the reading.
+        if x["size_prior_sigma_m"] > 0:
+            lo, hi = sorted((x["measured_radius_m"], x["size_prior_m"]))
+            assert lo - 1e-12 <= x["radius_m"] <= hi + 1e-12
+        else:
+            assert x["measured_radius_m"] == x["radius_m"]
+    assert any(x["size_prior_sigma_m"] > 0 for x in located)
     assert s["targets"], s["skipped"]
     t = s["targets"][0]
     T = t["T_world_target"]
