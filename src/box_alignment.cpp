@@ -69,10 +69,8 @@ BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrin
     // prior towards the frame's other fruit; only ever a sphere): the box's reading must not
     // vouch for itself.
     const bool moved = (f.box_radius_sigma_m > 0 || f.size_prior_sigma_m > 0) && f.depth_radius_m > 0;
-    const Box img = moved
-                        ? projectedBox(K, {*f.center_m - (f.radius_m - f.depth_radius_m) * f.center_m->normalized(),
-                                           f.depth_radius_m})
-                        : fruitImageBox(K, f);
+    const Box img =
+        moved ? projectedBox(K, withFrontKept({*f.center_m, f.radius_m}, f.depth_radius_m)) : fruitImageBox(K, f);
     const Box box = applied.apply(f.detection.box_px);
     if (!(img.area() > 0 && box.area() > 0)) continue;
     // Boxes touching the image border are cut short by it.

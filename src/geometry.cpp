@@ -12,6 +12,10 @@ Eigen::Vector2d spheroidHalfExtentsXY(double a, double rho, const Eigen::Vector3
           std::sqrt(a2 * (1 - u.y() * u.y()) + c2 * u.y() * u.y())};
 }
 
+Sphere withFrontKept(const Sphere& s, double radius) {
+  return {s.center + (radius - s.radius) * s.center.normalized(), radius};
+}
+
 Box projectedBox(const Intrinsics& K, const Sphere& s) {
   // Tangent directions in one plane: the sphere projects to a disc of radius r centred at
   // (a, z); the tangent lines through the origin make angles atan2(a, z) -/+ asin(r / |(a, z)|).

@@ -9,6 +9,7 @@
 #include "pomona/cloud/fruit_colour.hpp"
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/error.hpp"
+#include "pomona/geometry.hpp"
 
 namespace pomona {
 
@@ -535,7 +536,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
         const double wd = 1 / depth_var, wb = 1 / (box.sigma_m * box.sigma_m);
         const double fused = (wd * r.sphere.radius + wb * box.radius_m) / (wd + wb);
         if (fused >= o.fit.min_radius_m && fused <= o.fit.max_radius_m) {
-          f.center_m = r.sphere.center + (fused - r.sphere.radius) * r.sphere.center.normalized();
+          f.center_m = withFrontKept(r.sphere, fused).center;
           // The depth's covariance knows nothing of the box: as for a refit (spreadOver), the
           // centre's spread is measured from the first reading, the fit's own covariance kept.
           const Eigen::Vector3d spread = *f.center_m - first_reading.center;

@@ -11,6 +11,7 @@
 #include "pomona/detect/detector_config.hpp"
 #include "pomona/error.hpp"
 #include "pomona/fusion/fruit_tracker.hpp"
+#include "pomona/geometry.hpp"
 #include "pomona/harvest.hpp"
 #include "pomona/io/calib_io.hpp"
 #include "pomona/localize.hpp"
@@ -87,8 +88,7 @@ fusion::FruitObservation observationOf(const Fruit& f, const Pose& T_world_camer
   fusion::FruitObservation o;
   const bool prior = f.size_prior_sigma_m > 0 && f.measured_radius_m > 0;
   const Eigen::Vector3d measured =
-      prior ? Eigen::Vector3d(*f.center_m - (f.radius_m - f.measured_radius_m) * f.center_m->normalized())
-            : *f.center_m;
+      prior ? withFrontKept({*f.center_m, f.radius_m}, f.measured_radius_m).center : *f.center_m;
   o.center_m = T_world_camera * measured;
   const Eigen::Matrix3d R = T_world_camera.linear();
   const Eigen::Vector3d var = f.center_sigma_m.cwiseProduct(f.center_sigma_m).cwiseMax(1e-12);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pomona/geometry.hpp"
 #include "util/robust_stats.hpp"
 
 namespace pomona {
@@ -119,7 +120,7 @@ void applyFrameSizePrior(std::vector<Fruit>* fruits, const SizePriorOptions& o) 
     // The front stays where the depth read it: the centre moves along its ray by the change.
     // Its sigmas stay the fit's (with the move added to them, 3-sigma coverage was the same
     // within a point at 0.4-1.6 m with every artefact of the simulator: docs/benchmarks.md).
-    *f.center_m += (r - f.radius_m) * f.center_m->normalized();
+    f.center_m = withFrontKept({*f.center_m, f.radius_m}, r).center;
     f.measured_radius_m = f.radius_m;
     f.measured_radius_sigma_m = f.radius_sigma_m;
     f.radius_m = r;

@@ -21,6 +21,12 @@ struct Sphere {
 // inside the sphere or it is behind the camera.
 Box projectedBox(const Intrinsics& K, const Sphere& sphere);
 
+// The sphere of the given radius whose front along its centre's ray (centre - radius * ray) is
+// s's: the centre moves along that ray by the change. A radius read by other means than the
+// depth (the box's angular size, the frame's size prior) keeps the front where the depth read
+// it; the depth's own sphere comes back with the depth's radius.
+Sphere withFrontKept(const Sphere& s, double radius);
+
 // Half-extents along the camera's x and y of a spheroid of revolution (equatorial radius a,
 // polar radius rho a about the unit axis u, camera frame): its support along each,
 // sqrt(a^2 (1 - u_k^2) + (rho a)^2 u_k^2). The spheroid's image box is about that of the sphere
