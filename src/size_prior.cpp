@@ -81,7 +81,6 @@ std::vector<SizePrior> frameSizePriors(const std::vector<Fruit>& fruits, const S
     const double d = f.radius_m - ref;
     s1 += d, s2 += d * d, ++n;
   }
-  const double scale = readingScale(fruits, o);
   for (size_t i = 0; i < fruits.size(); ++i) {
     const Fruit& f = fruits[i];
     if (!fitted(f)) continue;
@@ -98,7 +97,6 @@ std::vector<SizePrior> frameSizePriors(const std::vector<Fruit>& fruits, const S
     p.radius_m = ref + mean;
     p.sigma_m = std::max(std::sqrt(var), o.min_spread_fraction * p.radius_m);
     p.n_sized = m;
-    p.reading_scale = scale;
   }
   return out;
 }
@@ -106,10 +104,11 @@ std::vector<SizePrior> frameSizePriors(const std::vector<Fruit>& fruits, const S
 void applyFrameSizePrior(std::vector<Fruit>* fruits, const SizePriorOptions& o) {
   if (!o.enabled || !fruits) return;
   const std::vector<SizePrior> priors = frameSizePriors(*fruits, o);
+  const double scale = readingScale(*fruits, o);  // one for the frame, read before any fruit moves
   for (size_t i = 0; i < fruits->size(); ++i) {
     Fruit& f = (*fruits)[i];
     const SizePrior& p = priors[i];
-    const double own_var = ownVariance(f) * p.reading_scale * p.reading_scale;
+    const double own_var = ownVariance(f) * scale * scale;
     if (!(p.sigma_m > 0) || !(own_var > 0)) continue;
     const double wf = 1 / own_var, wp = 1 / (p.sigma_m * p.sigma_m);
     double r = (wf * f.radius_m + wp * p.radius_m) / (wf + wp);

@@ -46,7 +46,6 @@ struct SizePriorOptions {
 struct SizePrior {
   double radius_m = 0, sigma_m = 0;
   int n_sized = 0;
-  double reading_scale = 1;  // readingScale of the frame
 };
 
 // How far the frame's sized fruit's depth and box readings of their radius disagree, in units
