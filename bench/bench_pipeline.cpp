@@ -66,7 +66,10 @@ Latency runLatency(int width, int threads, int frames, int apples, bool given_bo
     sim::SceneOptions so;
     so.seed = 100 + static_cast<std::uint64_t>(k);
     so.n_apples = apples;
-    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    // A RealSense frame is colour and aligned depth: the pipeline builds its cloud (the renderer
+    // made one, which a camera would not).
+    r.frame.cloud.reset();
     const std::vector<Detection2D> boxes = given_boxes ? sim::truthDetections(r.truth) : std::vector<Detection2D>{};
     p.reset();  // the map holds this frame only
     const Scene s = given_boxes ? p.process(r.frame, boxes) : p.process(r.frame);

@@ -22,6 +22,7 @@ target_link_libraries(test_io_pcd PRIVATE ${PCL_LIBRARIES})
 pomona_test(test_io_json)
 pomona_test(test_io_safe_output)
 pomona_test(test_cloud)
+target_include_directories(test_cloud PRIVATE ${PROJECT_SOURCE_DIR}/src)  # util/robust_stats.hpp
 pomona_test(test_sim)
 pomona_test(test_lift)
 pomona_test(test_fruit_colour)

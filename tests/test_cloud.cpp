@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
 
 #include "pomona/cloud/noise_estimate.hpp"
 #include "pomona/cloud/organized_cloud.hpp"
@@ -10,6 +13,7 @@
 #include "pomona/io/rgbd_frame.hpp"
 #include "pomona/sim/render.hpp"
 #include "test_util.hpp"
+#include "util/robust_stats.hpp"
 
 using namespace pomona;
 
@@ -72,6 +76,55 @@ TEST(OrganizedCloud, SizeMismatchAndBadIntrinsics) {
   EXPECT_THROW(cloud::cloudFromDepth(f.depth, f.color, K), Error);
 }
 
+TEST(OrganizedCloud, ImagesHoldingFewerPixelsThanTheirSizeAreRefused) {
+  const Frame& f = scene().frame;
+  DepthImage short_depth = f.depth;
+  short_depth.raw.resize(short_depth.raw.size() - 1);
+  try {
+    cloud::cloudFromDepth(short_depth, f.color, f.intrinsics);
+    FAIL() << "a depth image one value short was read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("307199 depth values"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("needs 307200"), std::string::npos) << e.what();
+  }
+  ColorImage short_colour = f.color;
+  short_colour.bgr.resize(10);
+  EXPECT_THROW(cloud::cloudFromDepth(f.depth, short_colour, f.intrinsics), Error);
+}
+
+TEST(OrderStatistic, EqualsNthElementOnEveryKindOfSample) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  auto reference = [](std::vector<double> v, size_t k) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    return v[k];
+  };
+  std::vector<std::vector<double>> samples;
+  for (const size_t n : {1, 2, 7, 8191, 8192, 30760, 100001}) {
+    std::vector<double> v(n);
+    for (double& x : v) x = std::abs(normal(rng));
+    samples.push_back(v);
+    for (double& x : v) x = std::round(3 * x) / 3;  // a few values, many ties
+    samples.push_back(v);
+    std::sort(v.begin(), v.end());
+    samples.push_back(v);
+    std::reverse(v.begin(), v.end());
+    samples.push_back(v);
+    samples.push_back(std::vector<double>(n, 0.25));
+    // The strided subsample sees only the smallest values: the bracket misses, the answer must not.
+    std::vector<double> fooled(n, 1.0);
+    for (size_t i = 0; i < n; i += std::max<size_t>(1, n / 512)) fooled[i] = 0;
+    samples.push_back(fooled);
+  }
+  for (const auto& v : samples)
+    for (const double q : {0.0, 0.1, 0.5, 0.9, 1.0}) {
+      const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
+      const std::vector<double> before = v;
+      EXPECT_EQ(util::orderStatistic(v, k), reference(v, k)) << "n " << v.size() << " k " << k;
+      EXPECT_EQ(v, before);  // the sample is left as it was
+    }
+}
+
 TEST(IntrinsicsRecovery, FailsClearlyOnNonPinholeGrids) {
   OrganizedCloud c = *scene().frame.cloud;
   // Reordered rows: still a valid cloud, no longer a pinhole grid.
@@ -131,6 +184,46 @@ TEST(NoiseEstimate, TightensAModelMeantForAnotherSensorAndNeverWidens) {
   cloud::NoiseEstimateOptions bad;
   bad.correlation_allowance = 0.5;
   EXPECT_THROW(cloud::estimateDepthNoise(*r.frame.cloud, kinect, bad), Error);
+}
+
+TEST(NoiseEstimate, IsTheMedianOfTheSampleGridsSecondDifferences) {
+  // The estimate written plainly (the grid, the edge and validity tests, the medians by
+  // std::nth_element) against the library's branch-free pass and selection: the same numbers.
+  const sim::CameraModel cam = sim::cameraModel("azure-kinect");
+  sim::SceneOptions o;
+  o.seed = 5;
+  const sim::Rendered r = sim::render(sim::generateScene(o, cam), cam, 5);
+  const OrganizedCloud& c = *r.frame.cloud;
+  const DepthNoise model = sensorPreset("azure-kinect").noise.scaled(3);  // estimated, not clamped
+  const cloud::NoiseEstimateOptions opt;
+  const int step = static_cast<int>(std::ceil(std::sqrt(double(c.width - 2) * (c.height - 2) / opt.max_samples)));
+  std::vector<double> ratio, depth;
+  double quantum = std::numeric_limits<double>::infinity();
+  auto z = [&](int x, int y) { return c.valid(c.index(x, y)) ? double(c.xyz[c.index(x, y)].z()) : 0.0; };
+  for (int y = 1; y + 1 < c.height; y += step)
+    for (int x = 1; x + 1 < c.width; x += step)
+      for (const auto& [a, b] : {std::pair{z(x - 1, y), z(x + 1, y)}, std::pair{z(x, y - 1), z(x, y + 1)}}) {
+        const double m = z(x, y);
+        if (a <= 0 || b <= 0 || m <= 0 || std::abs(a - m) > opt.max_step_m || std::abs(b - m) > opt.max_step_m)
+          continue;
+        if (a != m) quantum = std::min(quantum, std::abs(a - m));
+        if (b != m) quantum = std::min(quantum, std::abs(b - m));
+        ratio.push_back(std::abs(a - 2 * m + b) / (std::sqrt(6.0) * model.sigma(m)));
+        depth.push_back(m);
+      }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  const double ratio_hp = std::max(median(ratio) / 0.6745, quantum / std::sqrt(12.0) / model.sigma(median(depth)));
+  const cloud::NoiseEstimate est = cloud::estimateDepthNoise(c, model, opt);
+  ASSERT_TRUE(est.estimated) << est.summary();
+  EXPECT_EQ(est.samples, static_cast<int>(ratio.size()));
+  EXPECT_GT(est.samples, 10000);
+  EXPECT_EQ(est.quantum_m, quantum);
+  EXPECT_EQ(est.ratio_hp, ratio_hp);
+  EXPECT_LT(est.scale, 1.0) << est.summary();
+  EXPECT_EQ(est.scale, std::clamp(opt.correlation_allowance * ratio_hp, opt.min_scale, 1.0));
 }
 
 TEST(NoiseEstimate, SmoothDepthRoundedToMillimetresIsNotReadAsNoiseless) {

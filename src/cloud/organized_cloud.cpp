@@ -19,19 +19,32 @@ OrganizedCloud cloudFromDepth(const DepthImage& depth, const ColorImage& color, 
     throw Error("cloudFromDepth: colour is " + std::to_string(color.width) + "x" + std::to_string(color.height) +
                 " but depth is " + std::to_string(depth.width) + "x" + std::to_string(depth.height));
   if (!(depth.scale_m > 0)) throw Error("cloudFromDepth: depth scale must be positive");
+  const size_t pixels = static_cast<size_t>(depth.width) * static_cast<size_t>(depth.height);
+  if (depth.raw.size() != pixels || color.bgr.size() != 3 * pixels)
+    throw Error("cloudFromDepth: the images hold " + std::to_string(depth.raw.size()) + " depth values and " +
+                std::to_string(color.bgr.size()) + " colour bytes; a " + std::to_string(depth.width) + "x" +
+                std::to_string(depth.height) + " frame needs " + std::to_string(pixels) + " and " +
+                std::to_string(3 * pixels));
   OrganizedCloud c;
   c.width = depth.width;
   c.height = depth.height;
-  c.xyz.resize(static_cast<size_t>(c.width) * c.height);
-  c.bgr.resize(c.xyz.size());
+  c.xyz.resize(pixels);
+  c.bgr.resize(pixels);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const bool distorted = K.hasDistortion();
+  // Each column's and row's ray factor once, not two divisions per pixel (most of the loop's
+  // cost): the same float values the per-pixel expression gave.
+  std::vector<float> fx(static_cast<size_t>(c.width)), fy(static_cast<size_t>(c.height));
+  for (int x = 0; x < c.width; ++x) fx[static_cast<size_t>(x)] = static_cast<float>((x - K.cx) / K.fx);
+  for (int y = 0; y < c.height; ++y) fy[static_cast<size_t>(y)] = static_cast<float>((y - K.cy) / K.fy);
   for (int y = 0; y < c.height; ++y) {
-    for (int x = 0; x < c.width; ++x) {
-      const size_t i = c.index(x, y);
-      const std::uint8_t* p = color.at(x, y);
+    const size_t row = c.index(0, y);
+    const std::uint8_t* p = color.at(0, y);
+    const std::uint16_t* d = &depth.raw[row];
+    for (int x = 0; x < c.width; ++x, p += 3) {
+      const size_t i = row + static_cast<size_t>(x);
       c.bgr[i] = {p[0], p[1], p[2]};
-      const std::uint16_t raw = depth.at(x, y);
+      const std::uint16_t raw = d[x];
       if (raw == 0) {
         c.xyz[i] = Eigen::Vector3f(nan, nan, nan);
         continue;
@@ -41,8 +54,7 @@ OrganizedCloud cloudFromDepth(const DepthImage& depth, const ColorImage& color, 
       if (distorted) {
         c.xyz[i] = K.unproject({x, y}, z).cast<float>();
       } else {
-        c.xyz[i] =
-            Eigen::Vector3f(static_cast<float>((x - K.cx) / K.fx) * z, static_cast<float>((y - K.cy) / K.fy) * z, z);
+        c.xyz[i] = Eigen::Vector3f(fx[static_cast<size_t>(x)] * z, fy[static_cast<size_t>(y)] * z, z);
       }
     }
   }
