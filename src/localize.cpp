@@ -47,6 +47,10 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = "box_radius_max_ratio must be >= 1";
     return false;
   }
+  if (!(grow_to_admit_sigmas >= 0 && grow_to_admit_sigmas <= 10)) {
+    if (why) *why = "grow_to_admit_sigmas must be in 0..10 (0 = off)";
+    return false;
+  }
   if (!(background_window_ratio >= 0 && background_window_ratio < 1e6)) {
     if (why) *why = "background_window_ratio must be >= 0 (0 = off)";
     return false;
@@ -68,6 +72,7 @@ LocalizeOptions withRealFrameDefences(LocalizeOptions o) {
   o.visibility.skip_edge_pixels = d.skip_edge_pixels;
   o.silhouette_seeds = true;
   o.fuse_box_radius = true;
+  o.grow_to_admit_sigmas = LocalizeOptions{}.grow_to_admit_sigmas;
   o.size_prior.enabled = true;
   o.colour.enabled = true;
   return o;
@@ -80,6 +85,7 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
   o.visibility.skip_edge_pixels = false;
   o.silhouette_seeds = false;
   o.fuse_box_radius = false;
+  o.grow_to_admit_sigmas = 0;
   o.size_prior.enabled = false;
   o.colour.enabled = false;  // the colour pass, its rescue and the box sizes from colour
   o.shape.enabled = false;
@@ -259,6 +265,21 @@ std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedClou
   return refit;
 }
 
+// LocalizeOptions::grow_to_admit_sigmas: a fit the checks refused, though a hypothesis passed
+// them, grown within its own sigma until they admit it (fit::growToAdmit); true when it was.
+// Only where the depth can tell a fruit from a leaf (depthCanTell, as for the rescue): in wider
+// bands the sigma is wide too, and a growth by it reads the box more than the fruit (RealSense at
+// 1.0-1.6 m, 8 scenes: without this test 6 more fits and a diameter MAE of 5.3 -> 5.9 mm; with
+// it 1 more fit and 5.7 mm, the frame's alignment and size prior moving with it).
+bool grownWhereRefused(const fit::SphereHypothesisCheck& check, const LocalizeOptions& o, fit::SphereFitResult& r) {
+  if (!(o.grow_to_admit_sigmas > 0) || r.status != fit::SphereFitStatus::inconsistent || !r.hypothesis_admitted ||
+      !depthCanTell(r.sphere, o.fit))
+    return false;
+  fit::SphereFitOptions grow = o.fit;
+  grow.grow_to_admit_sigmas = o.grow_to_admit_sigmas;
+  return fit::growToAdmit(check, grow, r);
+}
+
 // The colour rescue (FruitColourOptions::rescue_failures): a fit that failed (no sphere on the
 // lifted points passes the image checks, the one that did grew out of them or to a radius
 // bound, too few points agree with it) where the box holds points whose colour the surround
@@ -290,6 +311,7 @@ std::optional<fit::SphereFitResult> rescueByColour(const Intrinsics& K, const Bo
   }
   const std::vector<Sphere> seeds = depthTellableSeeds(silhouetteSeeds(K, box, pts, px), o.fit);
   fit::SphereFitResult rescued = fit::fitSphere(only, o.fit, &lifted.pixels, &check, &fruitlike, &seeds);
+  grownWhereRefused(check, o, rescued);
   if (rescued.status != fit::SphereFitStatus::ok || !depthCanTell(rescued.sphere, o.fit)) return std::nullopt;
   *kept = std::move(only);
   return rescued;
@@ -323,6 +345,7 @@ std::optional<fit::SphereFitResult> refitInnerColour(const Box& box, const Lifte
   }
   if (n < o.fit.min_points) return std::nullopt;
   fit::SphereFitResult refit = fit::fitSphere(inner, o.fit, &lifted.pixels, &check, nullptr, &seeds);
+  grownWhereRefused(check, o, refit);
   if (refit.status != fit::SphereFitStatus::ok || !depthCanTell(refit.sphere, o.fit)) return std::nullopt;
   *kept = std::move(inner);
   return refit;
@@ -486,6 +509,9 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
       kept = std::move(inner);
     }
   }
+  // Still refused, though a hypothesis passed (no refit above mended it): perhaps only too small
+  // for the checks (LocalizeOptions::grow_to_admit_sigmas), grown within its own sigma.
+  if (grownWhereRefused(plain, o, r)) first_reading = r.sphere;
   // Pass 2, the defences (withRealFrameDefences): a fit (pass 1's, or the colour pass's) whose
   // image overshoots a box side that is the fruit's outline, or that the no-depth sides refute,
   // is a sphere grown into the canopy where the no-depth band at the outline hid its overshoot

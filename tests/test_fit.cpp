@@ -2,6 +2,7 @@
 // spheroid refinement for oblate fruit and the papers' baselines on exact geometry.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "pomona/fit/baselines.hpp"
@@ -179,6 +180,55 @@ TEST(SphereFit, AnInconsistentFitSaysWhetherAHypothesisPassedTheChecks) {
   EXPECT_TRUE(drifted.hypothesis_admitted);
   EXPECT_NEAR(drifted.sphere.radius, 0.04, 0.002);  // the refined sphere is kept for the caller
   EXPECT_NE(drifted.reason.find("refined sphere"), std::string::npos) << drifted.reason;
+}
+
+TEST(SphereFit, ARefusedFitTooSmallForTheChecksIsGrownWithinItsSigmaFrontKept) {
+  // A 40 mm fit refused by checks that want 41 mm: grown in quarter-sigma steps, its front (the
+  // point nearest the camera) kept, to the first admitted size; with a limit the growth cannot
+  // reach, or no limit, it stays refused and untouched.
+  const Eigen::Vector3d c(0.02, -0.01, 0.9);
+  std::vector<Eigen::Vector2i> px;
+  const auto pts = capPoints(c, 0.04, 0.002, 4, 1.0, &px);
+  const AtLeast needs(0.041);
+  fit::SphereFitResult refused = fit::fitSphere(pts, {}, &px, &needs);
+  ASSERT_EQ(refused.status, fit::SphereFitStatus::inconsistent) << refused.reason;
+  ASSERT_GT(refused.radius_sigma_m, 0);
+  const double sigma = refused.radius_sigma_m;
+  const int steps = static_cast<int>(std::ceil((0.041 - refused.sphere.radius) / (0.25 * sigma)));
+  fit::SphereFitOptions o;
+  o.grow_to_admit_sigmas = 0;
+  fit::SphereFitResult r = refused;
+  EXPECT_FALSE(fit::growToAdmit(needs, o, r));  // off
+  EXPECT_EQ(r.status, fit::SphereFitStatus::inconsistent);
+  o.grow_to_admit_sigmas = 0.25 * (steps - 1);  // one step short
+  EXPECT_FALSE(fit::growToAdmit(needs, o, r));
+  EXPECT_EQ(r.sphere.radius, refused.sphere.radius);
+  EXPECT_EQ(r.covariance, refused.covariance);
+  o.grow_to_admit_sigmas = 0.25 * steps + 1;
+  ASSERT_TRUE(fit::growToAdmit(needs, o, r));
+  EXPECT_EQ(r.status, fit::SphereFitStatus::ok);
+  EXPECT_TRUE(r.reason.empty());
+  EXPECT_NEAR(r.sphere.radius, refused.sphere.radius + 0.25 * steps * sigma, 1e-12);
+  EXPECT_GE(r.sphere.radius, 0.041);
+  const auto front = [](const Sphere& s) -> Eigen::Vector3d { return s.center - s.radius * s.center.normalized(); };
+  EXPECT_LT((front(r.sphere) - front(refused.sphere)).norm(), 1e-12);
+  // The move joins the covariance on every axis and the radius, as model spread.
+  const double moved = (r.sphere.center - refused.sphere.center).norm();
+  EXPECT_GT(moved, 0);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(r.model_spread(k, k) - refused.model_spread(k, k), moved * moved, 1e-15);
+  EXPECT_NEAR(r.covariance(3, 3) - refused.covariance(3, 3), std::pow(r.sphere.radius - refused.sphere.radius, 2),
+              1e-15);
+  EXPECT_GT(r.center_sigma_m.minCoeff(), moved);
+  // Never past the radius bound.
+  fit::SphereFitResult capped = refused;
+  o.max_radius_m = 0.0405;
+  EXPECT_FALSE(fit::growToAdmit(needs, o, capped));
+  EXPECT_EQ(capped.status, fit::SphereFitStatus::inconsistent);
+  o = {};
+  o.grow_to_admit_sigmas = 11;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("grow_to_admit_sigmas"), std::string::npos) << why;
 }
 
 TEST(SphereFit, DeterministicForTheSameSeed) {

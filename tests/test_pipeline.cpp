@@ -226,6 +226,7 @@ TEST(Localize, TheColourPassMendsAFitThatDriftedIntoTheCanopy) {
     lo.fit.depth_noise = sensorPreset(camera).noise;
     lo.colour.rescue_failures = false;  // this mechanism alone (the rescue finds some of them too)
     lo.colour.inner_refit_share = 0;    // ... and the inner refit (it takes what the colour pass leaves)
+    lo.grow_to_admit_sigmas = 0;        // ... and the growth of fits too small for the checks (likewise)
     LocalizeOptions ok_only = lo;
     ok_only.colour.refit_drifted = false;
     std::vector<double> now_err, before_err;
@@ -269,6 +270,45 @@ TEST(Localize, TheInnerRefitCentresFruitWhoseFitDriftedAtRange) {
                 now.failed, now_err.size(), 1000 * before.diam_abs, 1000 * now.diam_abs);
   }
   EXPECT_LE(3 * centred_far, centred);  // most within 12 mm
+}
+
+TEST(Localize, AFitTooSmallForItsBoxAtRangeIsGrownWithinItsSigma) {
+  // Every artefact at once, 1.0-1.6 m: the depth of a far fruit's middle (the no-depth band eats
+  // its outline) reads the curvature of a flattened fruit, tighter than its equator, and the box
+  // test refuses the fit (25-27 mm for fruit of 30-33 mm). Grown with its front kept within its
+  // radius sigma (LocalizeOptions::grow_to_admit_sigmas), it is a fit. Against that off: fewer
+  // failures on each camera, no diameter MAE worse than 1.1x, the newly centred fruit mostly
+  // within 12 mm and none on another surface (40 mm). Measured (8 scenes each, the sensors'
+  // presets): failures 41 -> 40 of 143 RealSense (only where the depth can tell a fruit from a
+  // leaf: Kinect's band is far narrower), 29 -> 21 of 151 Kinect, the 9 newly centred 1.1-9.5 mm
+  // off; diameter MAE 5.3 -> 5.7 and 5.5 -> 5.0 mm (the frame's box alignment and size prior
+  // move with the new fits).
+  int centred = 0, centred_far = 0;
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    LocalizeOptions off = lo;
+    off.grow_to_admit_sigmas = 0;
+    std::vector<double> now_err, before_err;
+    const Bias now = artefactScenes(camera, lo, 8, sim::realWorldArtefacts(), &now_err, 1.0, 1.6);
+    const Bias before = artefactScenes(camera, off, 8, sim::realWorldArtefacts(), &before_err, 1.0, 1.6);
+    ASSERT_EQ(now_err.size(), before_err.size());
+    EXPECT_LT(now.failed, before.failed) << camera;
+    centred += newlyCentred(camera, "grown", before_err, now_err, 0.040, &centred_far);
+    EXPECT_LT(now.diam_abs, 1.1 * before.diam_abs) << camera;
+    std::printf("%s: failures %d -> %d of %zu, diameter MAE %.1f -> %.1f mm\n", camera.c_str(), before.failed,
+                now.failed, now_err.size(), 1000 * before.diam_abs, 1000 * now.diam_abs);
+  }
+  EXPECT_GT(centred, 0);
+  EXPECT_LE(3 * centred_far, centred);  // most within 12 mm
+  // The option is checked; withoutRealFrameDefences turns it off.
+  LocalizeOptions bad;
+  std::string why;
+  bad.grow_to_admit_sigmas = -1;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("grow_to_admit_sigmas"), std::string::npos) << why;
+  EXPECT_EQ(withoutRealFrameDefences(LocalizeOptions{}).grow_to_admit_sigmas, 0);
+  EXPECT_GT(withRealFrameDefences(withoutRealFrameDefences(LocalizeOptions{})).grow_to_admit_sigmas, 0);
 }
 
 TEST(Localize, TheInnerRefitShareIsChecked) {

@@ -45,6 +45,18 @@ struct LocalizeOptions {
   // spheroid refinement (shape.enabled), whose box term already holds its axes.
   bool fuse_box_radius = true;
   double box_radius_max_ratio = 1.5;
+  // A fit the image checks refuse, though a RANSAC hypothesis passed them, may only be too
+  // small for its box: the depth of a fruit's middle reads its curvature, which a flattened
+  // fruit has tighter than its equator, and at range the no-depth band at the outline leaves
+  // only the middle (issue 12: at 1.0-1.6 m with every artefact, a sixth of the Kinect
+  // failures: fits 2-10 mm off, 25-27 mm for fruit of 30-33 mm, refused by the box test). Such
+  // a fit is grown with its front kept, to at most this many of its radius sigmas (the
+  // flattening allowance included: a growth the fit itself says its radius may be off by), and
+  // the first size the checks admit is the fit (fit::growToAdmit; its move joins its covariance
+  // on every axis). Tried last, where the colour refits and the rescue left the fit refused, and
+  // inside the rescue and the inner refit; never on a fit the checks admit, nor on a window
+  // behind the box's best-filled one. 0 = off.
+  double grow_to_admit_sigmas = 2.0;
   // After the last pass, each fit's radius joins the frame's other sized fruit as a prior
   // (size_prior.hpp: empirical Bayes, the prior's mean and spread read from the frame; a fit
   // the depth and box read well barely moves). Needs the box's readings (fuse_box_radius).

@@ -10,6 +10,7 @@
 #include <Eigen/Dense>
 
 #include "fit/fit_statistics.hpp"
+#include "pomona/geometry.hpp"
 #include "pomona/error.hpp"
 #include "util/rng.hpp"
 
@@ -36,6 +37,8 @@ bool SphereFitOptions::IsValid(std::string* why) const {
   if (min_points < 4) return fail("min_points must be >= 4");
   if (!(common_error_fraction >= 0)) return fail("common_error_fraction must be >= 0");
   if (!(flattening_rms >= 0 && flattening_rms <= 0.5)) return fail("flattening_rms must be in [0, 0.5]");
+  if (!(grow_to_admit_sigmas >= 0 && grow_to_admit_sigmas <= 10))
+    return fail("grow_to_admit_sigmas must be in 0..10 (0 = off)");
   if (!(jackknife_sectors == 0 || (jackknife_sectors >= 3 && jackknife_sectors <= 24)))
     return fail("jackknife_sectors must be 0 (off) or in 3..24");
   if (!(flattening_axis.allFinite() && flattening_axis.norm() > 1e-9))
@@ -879,6 +882,30 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
 }
 
 }  // namespace
+
+bool growToAdmit(const SphereHypothesisCheck& check, const SphereFitOptions& o, SphereFitResult& res) {
+  const double sigma = res.radius_sigma_m;
+  if (!(o.grow_to_admit_sigmas > 0) || !(sigma > 0) || !res.sphere.center.allFinite()) return false;
+  for (int step = 1; step <= static_cast<int>(4 * o.grow_to_admit_sigmas); ++step) {
+    const double radius = res.sphere.radius + 0.25 * step * sigma;
+    if (radius >= o.max_radius_m) return false;
+    const Sphere grown = withFrontKept(res.sphere, radius);
+    if (!check.admits(grown)) continue;
+    // The move joins every axis, not only the ray's: whatever made the fit too small for the
+    // image (a flattened fruit's curvature, mixed depth at the outline) may have moved it
+    // sideways too, by no less (measured: a zed2 fruit 72 % hidden, 10.9 mm off across the ray).
+    const double c2 = (grown.center - res.sphere.center).squaredNorm(), r2 = std::pow(radius - res.sphere.radius, 2);
+    const Eigen::Vector4d spread(c2, c2, c2, r2);
+    res.model_spread.diagonal() += spread;
+    res.covariance.diagonal() += spread;
+    res.setSigmasFromCovariance();
+    res.sphere = grown;
+    res.status = SphereFitStatus::ok;
+    res.reason.clear();
+    return true;
+  }
+  return false;
+}
 
 // The phases: hypothesis (RANSAC + algebraic refit), robust refit (IRLS with inlier
 // re-selection), Ceres polish with the covariance.
