@@ -280,8 +280,8 @@ TEST(Localize, AFitTooSmallForItsBoxAtRangeIsGrownWithinItsSigma) {
   // failures on each camera, no diameter MAE worse than 1.1x, the newly centred fruit mostly
   // within 12 mm and none on another surface (40 mm). Measured (8 scenes each, the sensors'
   // presets): failures 41 -> 40 of 143 RealSense (only where the depth can tell a fruit from a
-  // leaf: Kinect's band is far narrower), 29 -> 21 of 151 Kinect, the 9 newly centred 1.1-9.5 mm
-  // off; diameter MAE 5.3 -> 5.7 and 5.5 -> 5.0 mm (the frame's box alignment and size prior
+  // leaf: Kinect's band is far narrower), 29 -> 22 of 151 Kinect, the 9 newly centred 1.1-9.4 mm
+  // off; diameter MAE 5.3 -> 5.3 and 5.5 -> 4.9 mm (the frame's box alignment and size prior
   // move with the new fits).
   int centred = 0, centred_far = 0;
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {

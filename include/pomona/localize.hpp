@@ -54,8 +54,8 @@ struct LocalizeOptions {
   // flattening allowance included: a growth the fit itself says its radius may be off by), and
   // the first size the checks admit is the fit (fit::growToAdmit; its move joins its covariance
   // on every axis). Tried last, where the colour refits and the rescue left the fit refused, and
-  // inside the rescue and the inner refit; never on a fit the checks admit, nor on a window
-  // behind the box's best-filled one. 0 = off.
+  // inside the inner refit; never on a fit the checks admit, nor on a window behind the box's
+  // best-filled one, nor where the depth cannot tell a fruit from a leaf. 0 = off.
   double grow_to_admit_sigmas = 2.0;
   // After the last pass, each fit's radius joins the frame's other sized fruit as a prior
   // (size_prior.hpp: empirical Bayes, the prior's mean and spread read from the frame; a fit
