@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <random>
 #include <thread>
@@ -149,6 +150,30 @@ int newlyCentred(const std::string& camera, const char* what, const std::vector<
   return n;
 }
 
+// The defaults against them with one step off (switch_off), on 8 scenes per camera with every
+// artefact at 1.0-1.6 m (the real Kinect set's range), the sensors' presets: fewer failures on
+// each camera, the diameter MAE within 1.1x, the newly centred fruit within 40 mm (none on
+// another surface); returns how many were newly centred, *far those more than 12 mm off.
+int defaultsAgainstOneOffAtRange(const char* what, const std::function<void(LocalizeOptions&)>& switch_off, int* far) {
+  int centred = 0;
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    LocalizeOptions off = lo;
+    switch_off(off);
+    std::vector<double> now_err, before_err;
+    const Bias now = artefactScenes(camera, lo, 8, sim::realWorldArtefacts(), &now_err, 1.0, 1.6);
+    const Bias before = artefactScenes(camera, off, 8, sim::realWorldArtefacts(), &before_err, 1.0, 1.6);
+    EXPECT_EQ(now_err.size(), before_err.size());
+    EXPECT_LT(now.failed, before.failed) << camera;
+    centred += newlyCentred(camera, what, before_err, now_err, 0.040, far);
+    EXPECT_LT(now.diam_abs, 1.1 * before.diam_abs) << camera;
+    std::printf("%s: failures %d -> %d of %zu, diameter MAE %.1f -> %.1f mm\n", camera.c_str(), before.failed,
+                now.failed, now_err.size(), 1000 * before.diam_abs, 1000 * now.diam_abs);
+  }
+  return centred;
+}
+
 }  // namespace
 
 TEST(Localize, RealFrameArtefactsTogetherDoNotGrowTheFit) {
@@ -253,22 +278,11 @@ TEST(Localize, TheInnerRefitCentresFruitWhoseFitDriftedAtRange) {
   // another surface (40 mm), the diameter MAE no worse than 1.1x. Measured (8 scenes each):
   // failures 49 -> 41 of 143 RealSense, 31 -> 29 of 151 Kinect; the 12 centred 0.7-11.5 mm off;
   // diameter MAE 7.2 -> 6.8 and 6.6 -> 6.4 mm (the frame's box alignment moves with the new fits).
-  int centred = 0, centred_far = 0;
-  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
-    LocalizeOptions lo;
-    lo.fit.depth_noise = sensorPreset(camera).noise;
-    LocalizeOptions off = lo;
-    off.colour.inner_refit_share = 0;
-    std::vector<double> now_err, before_err;
-    const Bias now = artefactScenes(camera, lo, 8, sim::realWorldArtefacts(), &now_err, 1.0, 1.6);
-    const Bias before = artefactScenes(camera, off, 8, sim::realWorldArtefacts(), &before_err, 1.0, 1.6);
-    ASSERT_EQ(now_err.size(), before_err.size());
-    EXPECT_LT(now.failed, before.failed) << camera;
-    centred += newlyCentred(camera, "centred", before_err, now_err, 0.040, &centred_far);
-    EXPECT_LT(now.diam_abs, 1.1 * before.diam_abs) << camera;
-    std::printf("%s: failures %d -> %d of %zu, diameter MAE %.1f -> %.1f mm\n", camera.c_str(), before.failed,
-                now.failed, now_err.size(), 1000 * before.diam_abs, 1000 * now.diam_abs);
-  }
+  // With the growth of fits too small for their box (twentieth session): 48 -> 40 and 25 -> 22,
+  // MAE 5.4 -> 5.3 and 5.4 -> 4.9 mm.
+  int centred_far = 0;
+  const int centred = defaultsAgainstOneOffAtRange(
+      "centred", [](LocalizeOptions& off) { off.colour.inner_refit_share = 0; }, &centred_far);
   EXPECT_LE(3 * centred_far, centred);  // most within 12 mm
 }
 
@@ -283,22 +297,9 @@ TEST(Localize, AFitTooSmallForItsBoxAtRangeIsGrownWithinItsSigma) {
   // leaf: Kinect's band is far narrower), 29 -> 22 of 151 Kinect, the 9 newly centred 1.1-9.4 mm
   // off; diameter MAE 5.3 -> 5.3 and 5.5 -> 4.9 mm (the frame's box alignment and size prior
   // move with the new fits).
-  int centred = 0, centred_far = 0;
-  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
-    LocalizeOptions lo;
-    lo.fit.depth_noise = sensorPreset(camera).noise;
-    LocalizeOptions off = lo;
-    off.grow_to_admit_sigmas = 0;
-    std::vector<double> now_err, before_err;
-    const Bias now = artefactScenes(camera, lo, 8, sim::realWorldArtefacts(), &now_err, 1.0, 1.6);
-    const Bias before = artefactScenes(camera, off, 8, sim::realWorldArtefacts(), &before_err, 1.0, 1.6);
-    ASSERT_EQ(now_err.size(), before_err.size());
-    EXPECT_LT(now.failed, before.failed) << camera;
-    centred += newlyCentred(camera, "grown", before_err, now_err, 0.040, &centred_far);
-    EXPECT_LT(now.diam_abs, 1.1 * before.diam_abs) << camera;
-    std::printf("%s: failures %d -> %d of %zu, diameter MAE %.1f -> %.1f mm\n", camera.c_str(), before.failed,
-                now.failed, now_err.size(), 1000 * before.diam_abs, 1000 * now.diam_abs);
-  }
+  int centred_far = 0;
+  const int centred = defaultsAgainstOneOffAtRange(
+      "grown", [](LocalizeOptions& off) { off.grow_to_admit_sigmas = 0; }, &centred_far);
   EXPECT_GT(centred, 0);
   EXPECT_LE(3 * centred_far, centred);  // most within 12 mm
   // The option is checked; withoutRealFrameDefences turns it off.
