@@ -267,13 +267,13 @@ std::optional<fit::SphereFitResult> refitWithoutOtherColours(const OrganizedClou
 
 // LocalizeOptions::grow_to_admit_sigmas: a fit the checks refused, though a hypothesis passed
 // them, grown within its own sigma until they admit it (fit::growToAdmit); true when it was.
-// Not inside the colour rescue, whose fits on the fruit-coloured points alone are looser (grown
-// there too, the rescue test's 8 RealSense scenes under the sanitizers' arithmetic: 8 more fits,
-// diameter MAE 3.7 -> 4.4 mm).
 // Only where the depth can tell a fruit from a leaf (depthCanTell, as for the rescue): in wider
 // bands the sigma is wide too, and a growth by it reads the box more than the fruit (RealSense at
 // 1.0-1.6 m, 8 scenes, measured with the growth inside the rescue as well: without this test 6
-// more fits and a diameter MAE of 5.3 -> 5.9 mm; with it 1 more fit and 5.7 mm).
+// more fits and a diameter MAE of 5.3 -> 5.9 mm; with it 1 more fit and 5.7 mm). Not called
+// inside the colour rescue, whose fits on the fruit-coloured points alone are looser (grown there
+// too, the rescue test's 8 RealSense scenes under the sanitizers' arithmetic: 8 more fits,
+// diameter MAE 3.7 -> 4.4 mm).
 bool grownWhereRefused(const fit::SphereHypothesisCheck& check, const LocalizeOptions& o, fit::SphereFitResult& r) {
   if (!(o.grow_to_admit_sigmas > 0) || r.status != fit::SphereFitStatus::inconsistent || !r.hypothesis_admitted ||
       !depthCanTell(r.sphere, o.fit))
