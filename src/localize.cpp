@@ -278,9 +278,7 @@ bool grownWhereRefused(const fit::SphereHypothesisCheck& check, const LocalizeOp
   if (!(o.grow_to_admit_sigmas > 0) || r.status != fit::SphereFitStatus::inconsistent || !r.hypothesis_admitted ||
       !depthCanTell(r.sphere, o.fit))
     return false;
-  fit::SphereFitOptions grow = o.fit;
-  grow.grow_to_admit_sigmas = o.grow_to_admit_sigmas;
-  return fit::growToAdmit(check, grow, r);
+  return fit::growToAdmit(check, o.grow_to_admit_sigmas, o.fit.max_radius_m, r);
 }
 
 // The colour rescue (FruitColourOptions::rescue_failures): a fit that failed (no sphere on the

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "pomona/error.hpp"
 #include "pomona/fit/baselines.hpp"
 #include "pomona/fit/sphere_checks.hpp"
 #include "pomona/fit/sphere_fit.hpp"
@@ -195,17 +196,14 @@ TEST(SphereFit, ARefusedFitTooSmallForTheChecksIsGrownWithinItsSigmaFrontKept) {
   ASSERT_GT(refused.radius_sigma_m, 0);
   const double sigma = refused.radius_sigma_m;
   const int steps = static_cast<int>(std::ceil((0.041 - refused.sphere.radius) / (0.25 * sigma)));
-  fit::SphereFitOptions o;
-  o.grow_to_admit_sigmas = 0;
+  const double max_r = fit::SphereFitOptions{}.max_radius_m;
   fit::SphereFitResult r = refused;
-  EXPECT_FALSE(fit::growToAdmit(needs, o, r));  // off
+  EXPECT_FALSE(fit::growToAdmit(needs, 0, max_r, r));  // off
   EXPECT_EQ(r.status, fit::SphereFitStatus::inconsistent);
-  o.grow_to_admit_sigmas = 0.25 * (steps - 1);  // one step short
-  EXPECT_FALSE(fit::growToAdmit(needs, o, r));
+  EXPECT_FALSE(fit::growToAdmit(needs, 0.25 * (steps - 1), max_r, r));  // one step short
   EXPECT_EQ(r.sphere.radius, refused.sphere.radius);
   EXPECT_EQ(r.covariance, refused.covariance);
-  o.grow_to_admit_sigmas = 0.25 * steps + 1;
-  ASSERT_TRUE(fit::growToAdmit(needs, o, r));
+  ASSERT_TRUE(fit::growToAdmit(needs, 0.25 * steps + 1, max_r, r));
   EXPECT_EQ(r.status, fit::SphereFitStatus::ok);
   EXPECT_TRUE(r.reason.empty());
   EXPECT_NEAR(r.sphere.radius, refused.sphere.radius + 0.25 * steps * sigma, 1e-12);
@@ -221,14 +219,16 @@ TEST(SphereFit, ARefusedFitTooSmallForTheChecksIsGrownWithinItsSigmaFrontKept) {
   EXPECT_GT(r.center_sigma_m.minCoeff(), moved);
   // Never past the radius bound.
   fit::SphereFitResult capped = refused;
-  o.max_radius_m = 0.0405;
-  EXPECT_FALSE(fit::growToAdmit(needs, o, capped));
+  EXPECT_FALSE(fit::growToAdmit(needs, 0.25 * steps + 1, 0.0405, capped));
   EXPECT_EQ(capped.status, fit::SphereFitStatus::inconsistent);
-  o = {};
-  o.grow_to_admit_sigmas = 11;
-  std::string why;
-  EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("grow_to_admit_sigmas"), std::string::npos) << why;
+  // The limit is checked.
+  try {
+    fit::growToAdmit(needs, 11, max_r, capped);
+    FAIL() << "a limit of 11 sigmas was taken";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("max_sigmas"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(fit::growToAdmit(needs, 1, 0, capped), Error);
 }
 
 TEST(SphereFit, DeterministicForTheSameSeed) {

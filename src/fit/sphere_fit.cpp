@@ -37,8 +37,6 @@ bool SphereFitOptions::IsValid(std::string* why) const {
   if (min_points < 4) return fail("min_points must be >= 4");
   if (!(common_error_fraction >= 0)) return fail("common_error_fraction must be >= 0");
   if (!(flattening_rms >= 0 && flattening_rms <= 0.5)) return fail("flattening_rms must be in [0, 0.5]");
-  if (!(grow_to_admit_sigmas >= 0 && grow_to_admit_sigmas <= 10))
-    return fail("grow_to_admit_sigmas must be in 0..10 (0 = off)");
   if (!(jackknife_sectors == 0 || (jackknife_sectors >= 3 && jackknife_sectors <= 24)))
     return fail("jackknife_sectors must be 0 (off) or in 3..24");
   if (!(flattening_axis.allFinite() && flattening_axis.norm() > 1e-9))
@@ -883,12 +881,15 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
 
 }  // namespace
 
-bool growToAdmit(const SphereHypothesisCheck& check, const SphereFitOptions& o, SphereFitResult& res) {
+bool growToAdmit(const SphereHypothesisCheck& check, double max_sigmas, double max_radius_m, SphereFitResult& res) {
+  if (!(max_sigmas >= 0 && max_sigmas <= 10))
+    throw Error("growToAdmit: max_sigmas must be in 0..10 (0 = off), got " + std::to_string(max_sigmas));
+  if (!(max_radius_m > 0)) throw Error("growToAdmit: max_radius_m must be positive");
   const double sigma = res.radius_sigma_m;
-  if (!(o.grow_to_admit_sigmas > 0) || !(sigma > 0) || !res.sphere.center.allFinite()) return false;
-  for (int step = 1; step <= static_cast<int>(4 * o.grow_to_admit_sigmas); ++step) {
+  if (!(max_sigmas > 0) || !(sigma > 0) || !res.sphere.center.allFinite()) return false;
+  for (int step = 1; step <= static_cast<int>(4 * max_sigmas); ++step) {
     const double radius = res.sphere.radius + 0.25 * step * sigma;
-    if (radius >= o.max_radius_m) return false;
+    if (radius >= max_radius_m) return false;
     const Sphere grown = withFrontKept(res.sphere, radius);
     if (!check.admits(grown)) continue;
     // The move joins every axis, not only the ray's: whatever made the fit too small for the

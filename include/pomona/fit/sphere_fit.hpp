@@ -67,9 +67,6 @@ struct SphereFitOptions {
   // viewpoint-free cloud has no known up). The truth it measures against is the equatorial
   // radius, what a caliper reads. 0 = off.
   double flattening_rms = 0.087;
-  // growToAdmit's limit: at most this many of the fit's radius sigmas (0 = it does nothing;
-  // fitSphere itself never grows a fit).
-  double grow_to_admit_sigmas = 0;
   Eigen::Vector3d flattening_axis = -Eigen::Vector3d::UnitY();
   // The covariance read from the data as well as from the noise model: the polished fit is
   // repeated, to first order (one Gauss-Newton step from its solution), with each of
@@ -156,9 +153,10 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& points, const Sphe
 // fruit's middle reads its curvature, which a flattened fruit has tighter than its equator
 // (LocalizeOptions::grow_to_admit_sigmas). The sphere is grown with its front kept (the
 // camera-frame depth reads the front best; the camera at the origin), in steps of a quarter of
-// its radius sigma, to at most options.grow_to_admit_sigmas of it and below max_radius_m; the
-// first size the check admits becomes the fit (status ok), its move added to the covariance
-// and to model_spread. False, fit untouched, when none is admitted or the fit has no sigma.
-bool growToAdmit(const SphereHypothesisCheck& check, const SphereFitOptions& options, SphereFitResult& fit);
+// its radius sigma, to at most max_sigmas of it and below max_radius_m; the first size the check
+// admits becomes the fit (status ok), its move added to the covariance and to model_spread.
+// False, fit untouched, when none is admitted, max_sigmas is 0 or the fit has no sigma. Throws
+// pomona::Error unless max_sigmas is in 0..10 and max_radius_m positive.
+bool growToAdmit(const SphereHypothesisCheck& check, double max_sigmas, double max_radius_m, SphereFitResult& fit);
 
 }  // namespace pomona::fit
