@@ -3,8 +3,8 @@
 // as detections, per camera model, distance bin and occlusion bin. Prints markdown.
 //
 //   bench_localize [--scenes N] [--apples N] [--seed S] [--artefact-scenes N] [--dump] [--no-defences]
-//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|inner|rescue|sizes|box-radius|flattening|
-//                            jackknife]
+//                  [--ablate outline|seeds|no-depth-sides|colour|drifted|inner|rescue|sizes|box-radius|box-sigma|
+//                            size-prior|grow|flattening|jackknife]
 //                  [--spheroid]
 //                  [--artefact NAME[+NAME...]]... [--artefact-range MIN MAX] [--warm-up K]
 //
@@ -142,6 +142,7 @@ void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_ablate == "inner") lo->colour.inner_refit_share = 0;
   if (g_ablate == "sizes") lo->align.sizes_from_colour = false;
   if (g_ablate == "box-radius") lo->fuse_box_radius = false;
+  if (g_ablate == "box-sigma") lo->box_sigma_from_colour = false;
   if (g_ablate == "size-prior") lo->size_prior.enabled = false;
   lo->shape.enabled = g_spheroid;
   if (g_ablate == "no-depth-sides") lo->visibility.band_search_px = 0, lo->visibility.no_depth_is_open = false;
@@ -320,11 +321,11 @@ int main(int argc, char** argv) {
   app.add_option(
          "--ablate", g_ablate,
          "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, inner, rescue, sizes, "
-         "box-radius, size-prior, grow), "
+         "box-radius, box-sigma, size-prior, grow), "
          "or flattening: no allowance for flattened fruit in the sigmas, or jackknife: the covariance from the noise "
          "model only")
       ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "inner", "rescue", "sizes",
-                             "box-radius", "size-prior", "grow", "flattening", "jackknife"}));
+                             "box-radius", "box-sigma", "size-prior", "grow", "flattening", "jackknife"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact-range", g_artefact_range,
                  "The artefact rows' depth range MIN MAX, metres (half the scenes in each half; scored in it)")

@@ -47,6 +47,10 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = "box_radius_max_ratio must be >= 1";
     return false;
   }
+  if (!(box_reading_sigma_x >= 0 && box_reading_sigma_x < 1 && box_reading_sigma_y >= 0 && box_reading_sigma_y < 1)) {
+    if (why) *why = "box_reading_sigma_x and _y must be in [0, 1) (a fraction of the box's size; 0 = the edge model)";
+    return false;
+  }
   if (!(grow_to_admit_sigmas >= 0 && grow_to_admit_sigmas <= 10)) {
     if (why) *why = "grow_to_admit_sigmas must be in 0..10 (0 = off)";
     return false;
@@ -72,6 +76,7 @@ LocalizeOptions withRealFrameDefences(LocalizeOptions o) {
   o.visibility.skip_edge_pixels = d.skip_edge_pixels;
   o.silhouette_seeds = true;
   o.fuse_box_radius = true;
+  o.box_sigma_from_colour = true;
   o.grow_to_admit_sigmas = LocalizeOptions{}.grow_to_admit_sigmas;
   o.size_prior.enabled = true;
   o.colour.enabled = true;
@@ -85,6 +90,7 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
   o.visibility.skip_edge_pixels = false;
   o.silhouette_seeds = false;
   o.fuse_box_radius = false;
+  o.box_sigma_from_colour = false;
   o.grow_to_admit_sigmas = 0;
   o.size_prior.enabled = false;
   o.colour.enabled = false;  // the colour pass, its rescue and the box sizes from colour
@@ -371,34 +377,65 @@ bool behindTheBoxSurface(const Intrinsics& K, const Sphere& s, const cloud::Surf
   return 2 * inside >= main.pixels.size();
 }
 
-// LocalizeOptions::fuse_box_radius: the radius the box reads for sphere s, from its half-angle
-// on each axis whose two sides the fruit's outline touches (sides: VisibilityCheck::touchSides
-// bits), at the sphere's front range d, which the depth measures directly (radiusAtFrontRange,
-// as silhouetteSeeds). Each side's error is the
-// box edge's (edge_sigma_fraction of the size plus edge_sigma_px, 1 sigma), so an axis of w px
-// reads its width to sqrt(2) that; dr/r = dw/w / (1 - sin(theta)). The axes' readings combined
-// by inverse variance; nothing (sigma 0) without a usable axis.
+// LocalizeOptions::fuse_box_radius: the radius the box reads for sphere s on each axis whose
+// two sides the fruit's outline touches (sides: VisibilityCheck::touchSides bits): the sphere
+// on s's centre ray with its front kept at s's range d (the depth measures it directly) whose
+// image box (projectedBox) is as wide (as tall) as the box, its sides read in undistorted
+// pixels at their midpoints. Solved exactly, not from the box's half-angle: off the optical
+// axis the image of a sphere is an ellipse wider than its angular size says, and the half-angle
+// reading of a wide-angle camera's edge fruit was 0.6 mm too large in radius (Azure Kinect,
+// fruit beyond 17 degrees off axis, docs/benchmarks.md). Each side's error is the box edge's
+// (edge_sigma_fraction of the size plus edge_sigma_px, 1 sigma), so an axis of w px reads its
+// width to sqrt(2) that; or, where the frame measured it (rel_x, rel_y > 0:
+// LocalizeOptions::box_reading_sigma_*), that fraction of the width, never under half a pixel
+// per side; the radius's sigma is the width's over dw/dr there. The axes' readings combined by
+// inverse variance; nothing (sigma 0) without a usable axis.
 struct RadiusReading {
   double radius_m = 0, sigma_m = 0;
 };
 RadiusReading boxRadiusReading(const Intrinsics& K, const Box& box, const Sphere& s, unsigned sides,
-                               const fit::VisibilityCheckOptions& vo) {
+                               const fit::VisibilityCheckOptions& vo, double rel_x, double rel_y) {
   RadiusReading out;
   const double d = s.center.norm() - s.radius;
   if (!(d > 0) || !(box.area() > 0)) return out;
+  const Eigen::Vector3d u = s.center.normalized();
+  const Eigen::Vector2d c = box.center();
+  auto undistorted = [&](double x, double y) {
+    const Eigen::Vector3d v = K.ray({x, y});
+    return Eigen::Vector2d(K.fx * v.x() / v.z() + K.cx, K.fy * v.y() / v.z() + K.cy);
+  };
+  // The image size along the axis of the sphere of radius r with its front at d (0: none).
+  auto imageSize = [&](double r, bool x_axis) {
+    const Box b = projectedBox(K, {u * (d + r), r});
+    return x_axis ? b.width() : b.height();
+  };
   double info = 0, weighted = 0;
-  auto read = [&](bool usable, double half_angle, double size_px) {
+  auto read = [&](bool usable, bool x_axis, double half_angle, double measured) {
+    if (!usable) return;
+    const double size_px = x_axis ? (undistorted(box.x1, c.y()) - undistorted(box.x0, c.y())).x()
+                                  : (undistorted(c.x(), box.y1) - undistorted(c.x(), box.y0)).y();
     const double sin_t = std::sin(half_angle);
-    if (!usable || !(sin_t > 0 && sin_t < 0.9) || !(size_px > 0)) return;
-    const double r = radiusAtFrontRange(d, sin_t);
-    const double rel = std::sqrt(2.0) * (vo.edge_sigma_fraction * size_px + vo.edge_sigma_px) / size_px;
-    const double sigma = r * rel / (1 - sin_t);
+    if (!(sin_t > 0 && sin_t < 0.9) || !(size_px > 0)) return;
+    // Newton on the image size from the half-angle reading (within a few percent of it).
+    double r = radiusAtFrontRange(d, sin_t), slope = 0;
+    for (int it = 0; it < 6; ++it) {
+      const double h = 1e-6 + 1e-4 * r, w = imageSize(r, x_axis);
+      slope = (imageSize(r + h, x_axis) - imageSize(r - h, x_axis)) / (2 * h);
+      if (!(w > 0) || !(slope > 0)) return;
+      const double step = (w - size_px) / slope;
+      r = std::max(0.5 * r, r - step);
+      if (std::abs(step) < 1e-7) break;
+    }
+    const double rel = measured > 0 ? std::max(measured, std::sqrt(2.0) * 0.5 / size_px)
+                                    : std::sqrt(2.0) * (vo.edge_sigma_fraction * size_px + vo.edge_sigma_px) / size_px;
+    const double sigma = rel * size_px / slope;
+    if (!(r > 0) || !(sigma > 0) || !std::isfinite(r + sigma)) return;
     info += 1 / (sigma * sigma);
     weighted += r / (sigma * sigma);
   };
   const Eigen::Vector2d half = boxHalfAngles(K, box);
-  read((sides & 5u) == 5u, half.x(), box.width());
-  read((sides & 10u) == 10u, half.y(), box.height());
+  read((sides & 5u) == 5u, true, half.x(), rel_x);
+  read((sides & 10u) == 10u, false, half.y(), rel_y);
   if (info > 0) out.radius_m = weighted / info, out.sigma_m = 1 / std::sqrt(info);
   return out;
 }
@@ -556,7 +593,8 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     const double reading_var = std::max(depth_var, r.jackknife_variance(3));
     f.radius_reading_sigma_m = reading_var > 0 ? std::sqrt(reading_var) : 0;
     if (o.fuse_box_radius && !o.shape.enabled && depth_var > 0) {
-      const RadiusReading box = boxRadiusReading(K, aligned.box_px, r.sphere, check.touchSides(r.sphere), vo);
+      const RadiusReading box = boxRadiusReading(K, aligned.box_px, r.sphere, check.touchSides(r.sphere), vo,
+                                                 o.box_reading_sigma_x, o.box_reading_sigma_y);
       const double ratio = box.radius_m / r.sphere.radius;
       if (box.sigma_m > 0 && ratio <= o.box_radius_max_ratio && ratio * o.box_radius_max_ratio >= 1) {
         const double wd = 1 / depth_var, wb = 1 / (box.sigma_m * box.sigma_m);
@@ -594,7 +632,11 @@ std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics
                                    const std::vector<Detection2D>& dets, const LocalizeOptions& options,
                                    const LocalizePass& pass, BoxAlignment* alignment_out) {
   LocalizeOptions o = options;
-  o.box_alignment = sizedFromColour(cloud, dets, options);
+  cloud::BoxLooseness looseness;
+  o.box_alignment = sizedFromColour(cloud, dets, options, &looseness);
+  if (o.box_sigma_from_colour && looseness.n_boxes > 0)
+    o.box_reading_sigma_x = std::min(looseness.width_reading_sigma, 0.99),
+    o.box_reading_sigma_y = std::min(looseness.height_reading_sigma, 0.99);
   std::vector<Fruit> fruits = pass(o);
   LocalizeOptions used = o;
   const BoxAlignment residual = estimateBoxAlignment(fruits, K, o.box_alignment, o.align);
@@ -608,7 +650,7 @@ std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics
 }
 
 BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Detection2D>& dets,
-                             const LocalizeOptions& o) {
+                             const LocalizeOptions& o, cloud::BoxLooseness* looseness_out) {
   BoxAlignment a = o.box_alignment;
   if (!o.align.enabled || !o.align.sizes_from_colour || !o.colour.enabled || dets.empty()) return a;
   std::vector<Box> boxes;
@@ -619,6 +661,7 @@ BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Dete
     boxes.push_back(size_only.apply(d.box_px));
   }
   const cloud::BoxLooseness loose = cloud::estimateBoxLooseness(cloud, boxes, o.colour, o.align);
+  if (looseness_out) *looseness_out = loose;
   a.width_ratio *= loose.width_ratio;
   a.height_ratio *= loose.height_ratio;
   a.width_ratio = std::min(a.width_ratio, o.align.max_size_ratio);

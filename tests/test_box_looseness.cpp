@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <functional>
+#include <random>
 
 #include "pomona/cloud/box_looseness.hpp"
 #include "scene_util.hpp"
@@ -87,6 +88,38 @@ TEST(BoxLooseness, ReadsHowLooseTheBoxesAreAndNothingWhereTheyFit) {
   const cloud::BoxLooseness tight = cloud::estimateBoxLooseness(c, boxes(discs, -0.1, -0.1), colour, align);
   EXPECT_EQ(tight.width_ratio, 1.0);
   EXPECT_EQ(tight.height_ratio, 1.0);
+}
+
+TEST(BoxLooseness, SaysHowWellOneBoxReadsItsFruitsSize) {
+  // BoxLooseness::width_reading_sigma: the scatter of the boxes about the frame's ratio and
+  // what the ratio left, as a fraction of the fruit's size. Boxes on the outline read it to a
+  // few percent (the outline's mixed pixel, about 1 px of 80-92); jittered edges read worse, by
+  // about their own scatter; no estimate, no sigma.
+  const std::vector<Disc> discs = grid();
+  const OrganizedCloud c = orchard(discs, kRed);
+  const cloud::FruitColourOptions colour;
+  const BoxAlignmentOptions align;
+  const cloud::BoxLooseness exact = cloud::estimateBoxLooseness(c, boxes(discs, 0, 0), colour, align);
+  EXPECT_GT(exact.width_reading_sigma, 0);
+  EXPECT_LT(exact.width_reading_sigma, 0.03);
+  EXPECT_LT(exact.height_reading_sigma, 0.03);
+  const cloud::BoxLooseness loose = cloud::estimateBoxLooseness(c, boxes(discs, 0.06, 0.12), colour, align);
+  EXPECT_LT(loose.width_reading_sigma, 0.03) << "the applied ratio leaves little";
+  EXPECT_LT(loose.height_reading_sigma, 0.03);
+  // Each edge moved by up to 6 px (uniform: sd 3.5 px, a width's 4.9 px, about 6 % of 85 px).
+  std::vector<Box> jittered = boxes(discs, 0.06, 0.12);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-6, 6);
+  for (Box& b : jittered) b.x0 += u(rng), b.x1 += u(rng), b.y0 += u(rng), b.y1 += u(rng);
+  const cloud::BoxLooseness rough = cloud::estimateBoxLooseness(c, jittered, colour, align);
+  ASSERT_GE(rough.n_boxes, 8);
+  EXPECT_GT(rough.width_reading_sigma, 2 * exact.width_reading_sigma);
+  EXPECT_GT(rough.width_reading_sigma, 0.03);
+  EXPECT_LT(rough.width_reading_sigma, 0.2);
+  EXPECT_GT(rough.height_reading_sigma, 0.03);
+  const std::vector<Box> all = boxes(discs, 0.06, 0.12);
+  const std::vector<Box> few(all.begin(), all.begin() + 3);
+  EXPECT_EQ(cloud::estimateBoxLooseness(c, few, colour, align).width_reading_sigma, 0);
 }
 
 TEST(BoxLooseness, ALeafOverOneSideOfSomeFruitDoesNotMakeTheBoxesLookLooser) {

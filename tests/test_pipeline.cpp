@@ -484,6 +484,76 @@ TEST(Localize, TheBoxIsReadOnlyOnAxesWhoseSidesAreTheFruitsOutline) {
   EXPECT_NEAR(f.box_radius_m, r, 0.03 * r);
 }
 
+TEST(Localize, TheBoxReadsTheRadiusOfAFruitFarOffAWideAngleCamerasAxis) {
+  // A wide-angle camera (f = 320 at 640x480, 90 degrees across) and a ball in the image's
+  // corner, 34 degrees off axis. The image of a sphere off the axis is an ellipse wider than
+  // its angular size: read from the box's half-angle, this exact box said 37.6 mm for 37.0
+  // (+1.6 %); solved through the sphere's projected box it reads the radius.
+  const Intrinsics K = test::testIntrinsics(640, 480, 320);
+  const double r = 0.037;
+  for (const Eigen::Vector3d& c : {Eigen::Vector3d(0.45, 0.3, 0.8), Eigen::Vector3d(-0.4, -0.28, 0.75)}) {
+    test::AnalyticScene scene;
+    scene.balls = {{c, r}};
+    scene.background_z = 2.0;
+    const OrganizedCloud cloud = scene.render(K, 0.0005, 3);
+    LocalizeOptions lo;
+    lo.fit.depth_noise = {0.0005, 0.0, 0.0};
+    Detection2D d;
+    d.box_px = projectedBox(K, {c, r});  // the sphere's exact image box (test::sphereBox is the on-axis one's)
+    const Fruit f = localizeFruits(cloud, K, {d}, lo)[0];
+    ASSERT_TRUE(f.center_m) << toString(f.status);
+    ASSERT_GT(f.box_radius_sigma_m, 0);
+    EXPECT_NEAR(f.box_radius_m, r, 0.006 * r) << c.transpose();
+    EXPECT_NEAR(f.radius_m, r, 0.01 * r) << c.transpose();
+  }
+}
+
+TEST(Localize, TheFramesOwnBoxesSayHowWellTheyReadTheFruitsSize) {
+  // LocalizeOptions::box_sigma_from_colour: the box's reading of the radius weighed by the
+  // frame's boxes' scatter against their fruit's colour (cloud::BoxLooseness), not the edge
+  // model for loose, jittered annotations. Boxes drawn on the fruit's outline read its size
+  // far better than that model says; where the no-depth bands at depth edges leave the depth
+  // only the middle of the fruit (issue 12's real Kinect frames), the box should carry the
+  // radius (measured here: diameter MAE 2.0 -> 1.2 mm).
+  const sim::Artefacts bands = sim::artefactsByNames({"silhouette_bands"});
+  LocalizeOptions on;
+  on.fit.depth_noise = sensorPreset("azure-kinect").noise;
+  LocalizeOptions off = on;
+  off.box_sigma_from_colour = false;
+  const Bias banded_on = artefactScenes("azure-kinect", on, 4, bands);
+  const Bias banded_off = artefactScenes("azure-kinect", off, 4, bands);
+  ASSERT_GE(banded_on.n, 60);
+  EXPECT_EQ(banded_on.failed, banded_off.failed);
+  EXPECT_LT(banded_on.diam_abs, 0.8 * banded_off.diam_abs);
+  // Clean frames: no worse.
+  const Bias clean_on = artefactScenes("azure-kinect", on, 4, sim::Artefacts{});
+  const Bias clean_off = artefactScenes("azure-kinect", off, 4, sim::Artefacts{});
+  EXPECT_LT(clean_on.diam_abs, clean_off.diam_abs + 0.0002);
+  std::printf("silhouette bands: diameter MAE %.2f -> %.2f mm; clean %.2f -> %.2f mm\n", 1000 * banded_off.diam_abs,
+              1000 * banded_on.diam_abs, 1000 * clean_off.diam_abs, 1000 * clean_on.diam_abs);
+  // The reading's sigma follows the frame: smaller than the edge model's on boxes that fit.
+  const sim::CameraModel cam = sim::cameraModel("azure-kinect");
+  sim::SceneOptions so;
+  so.seed = 1003, so.n_apples = 20, so.max_occlusion = 0.6;
+  const sim::Rendered scene = sim::render(sim::generateScene(so, cam), cam, so.seed);
+  std::vector<Detection2D> dets;
+  for (const auto& t : scene.truth) {
+    if (t.visible_px < 20) continue;
+    Detection2D d;
+    d.box_px = t.box_px;
+    dets.push_back(d);
+  }
+  const std::vector<Fruit> a = localizeFruits(*scene.frame.cloud, scene.frame.intrinsics, dets, on);
+  const std::vector<Fruit> b = localizeFruits(*scene.frame.cloud, scene.frame.intrinsics, dets, off);
+  int both = 0;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a[i].box_radius_sigma_m > 0 && b[i].box_radius_sigma_m > 0) {
+      ++both;
+      EXPECT_LT(a[i].box_radius_sigma_m, 0.7 * b[i].box_radius_sigma_m) << i;
+    }
+  EXPECT_GE(both, 5);
+}
+
 TEST(Localize, SilhouetteSeedsFitFruitWhoseCapTheDepthBandsShrink) {
   // No-depth bands along every depth edge (leaf over fruit, fruit over sky) shrink a partly
   // hidden fruit's visible cap; the true sphere passes every check, but RANSAC's minimal

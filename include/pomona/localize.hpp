@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "pomona/box_alignment.hpp"
+#include "pomona/cloud/box_looseness.hpp"
 #include "pomona/cloud/fruit_colour.hpp"
 #include "pomona/cloud/lift.hpp"
 #include "pomona/fit/sphere_checks.hpp"
@@ -45,6 +46,16 @@ struct LocalizeOptions {
   // spheroid refinement (shape.enabled), whose box term already holds its axes.
   bool fuse_box_radius = true;
   double box_radius_max_ratio = 1.5;
+  // The box's reading of the radius is only as good as the frame's boxes: the edge model
+  // (visibility.edge_sigma_*) allows for loose, jittered annotations, and tight boxes read the
+  // size far better than it says (issue 12's simulator: 0.1 of its sigma on boxes drawn on the
+  // fruit's outline, 0.85 with every artefact). With box_sigma_from_colour, localizeAligned
+  // measures it in each frame from the boxes' scatter against their fruit's colour
+  // (cloud::BoxLooseness::width_reading_sigma: the fraction of the box's width and height one
+  // box reads its fruit's image to) and sets box_reading_sigma_x / _y to it; 0 there (no
+  // estimate: too few boxes, no colour contrast) keeps the edge model.
+  bool box_sigma_from_colour = true;
+  double box_reading_sigma_x = 0, box_reading_sigma_y = 0;
   // A fit the image checks refuse, though a RANSAC hypothesis passed them, may only be too
   // small for its box: the depth of a fruit's middle reads its curvature, which a flattened
   // fruit has tighter than its equator, and at range the no-depth band at the outline leaves
@@ -95,9 +106,10 @@ std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics
 // options.box_alignment with the detections' looseness read from the colour image composed in
 // (cloud/box_looseness.hpp: the boxes as options.box_alignment sizes them), where align.enabled,
 // align.sizes_from_colour and colour.enabled (the colour image in use); as given otherwise or
-// without an estimate. localizeAligned's first pass starts from it.
+// without an estimate. localizeAligned's first pass starts from it. looseness_out (optional):
+// the estimate itself (n_boxes 0 where none was made).
 BoxAlignment sizedFromColour(const OrganizedCloud& cloud, const std::vector<Detection2D>& detections,
-                             const LocalizeOptions& options);
+                             const LocalizeOptions& options, cloud::BoxLooseness* looseness_out = nullptr);
 
 // Issue 12's defences against real-frame artefacts, on by default: the first depth past a
 // no-depth band beside a box side (and no depth there at all counted as open), the box outline

@@ -96,6 +96,22 @@ BoxLooseness estimateBoxLooseness(const OrganizedCloud& cloud, const std::vector
   out.width_ratio = significant(rw);
   out.height_ratio = significant(rh);
   out.n_boxes = static_cast<int>(rw.size());
+  // One box's reading after the frame's ratio: its own scatter about the median and what the
+  // ratio left (the median's standard error; the median itself where it was not applied). Read
+  // from a handful of boxes, a MAD-based scale is itself uncertain (relative sd 1.167 / sqrt(n)
+  // for normal data): both scatter terms are taken at their upper 90 % bound, 1 + 1.28 of that.
+  auto readingSigma = [](const std::vector<double>& v, double applied) {
+    const double m = util::median(v), se = util::medianStandardError(v, m);
+    std::vector<double> dev(v.size());
+    for (size_t i = 0; i < v.size(); ++i) dev[i] = std::abs(v[i] - m);
+    const double upper = 1 + 1.28 * 1.167 / std::sqrt(static_cast<double>(v.size()));
+    // Relative to the fruit's size: box i reads r_i / applied of it.
+    const double spread = upper * 1.4826 * util::median(dev) / applied, common = upper * se / applied,
+                 left = m / applied - 1;
+    return std::sqrt(spread * spread + common * common + left * left);
+  };
+  out.width_reading_sigma = readingSigma(rw, out.width_ratio);
+  out.height_reading_sigma = readingSigma(rh, out.height_ratio);
   return out;
 }
 

@@ -25,6 +25,12 @@ namespace pomona::cloud {
 struct BoxLooseness {
   double width_ratio = 1, height_ratio = 1;  // box size / fruit image size, >= 1 (1: no estimate)
   int n_boxes = 0;                           // boxes it was read from (0: none)
+  // How well one box of this frame, resized by the ratio above, reads its fruit's image size,
+  // as a fraction of that size (1 sigma; 0: no estimate): the boxes' own scatter about the
+  // frame's ratio (1.4826 MAD of the per-box ratios, the colour's edge pixel included, so it
+  // errs large) and the ratio's remaining error shared by every box (the median's standard
+  // error; where the ratio stayed 1 as not standing out, the median's distance from 1 too).
+  double width_reading_sigma = 0, height_reading_sigma = 0;
 };
 
 // boxes in the colour image's pixels (as detected, or resized about their centres by a carried
