@@ -514,7 +514,7 @@ TEST(Localize, TheFramesOwnBoxesSayHowWellTheyReadTheFruitsSize) {
   // model for loose, jittered annotations. Boxes drawn on the fruit's outline read its size
   // far better than that model says; where the no-depth bands at depth edges leave the depth
   // only the middle of the fruit (issue 12's real Kinect frames), the box should carry the
-  // radius (measured here: diameter MAE 2.0 -> 1.2 mm).
+  // radius (measured here: diameter MAE 2.0 -> 1.1 mm).
   const sim::Artefacts bands = sim::artefactsByNames({"silhouette_bands"});
   LocalizeOptions on;
   on.fit.depth_noise = sensorPreset("azure-kinect").noise;
