@@ -88,38 +88,33 @@ TEST(BoxLooseness, ReadsHowLooseTheBoxesAreAndNothingWhereTheyFit) {
   const cloud::BoxLooseness tight = cloud::estimateBoxLooseness(c, boxes(discs, -0.1, -0.1), colour, align);
   EXPECT_EQ(tight.width_ratio, 1.0);
   EXPECT_EQ(tight.height_ratio, 1.0);
+  // How well one box reads its fruit's size (BoxLooseness::*_reading_sigma, a fraction of it):
+  // boxes on the outline, or loose by a ratio the frame reads and applies, to a few percent (the
+  // outline's mixed pixel is about 1 px of 80-92).
+  for (const cloud::BoxLooseness* l : {&exact, &loose}) {
+    EXPECT_GT(l->width_reading_sigma, 0);
+    EXPECT_LT(l->width_reading_sigma, 0.03);
+    EXPECT_GT(l->height_reading_sigma, 0);
+    EXPECT_LT(l->height_reading_sigma, 0.03);
+  }
 }
 
-TEST(BoxLooseness, SaysHowWellOneBoxReadsItsFruitsSize) {
-  // BoxLooseness::width_reading_sigma: the scatter of the boxes about the frame's ratio and
-  // what the ratio left, as a fraction of the fruit's size. Boxes on the outline read it to a
-  // few percent (the outline's mixed pixel, about 1 px of 80-92); jittered edges read worse, by
-  // about their own scatter; no estimate, no sigma.
+TEST(BoxLooseness, JitteredBoxesReadTheirFruitsSizeWorse) {
+  // Each edge moved by up to 6 px (uniform: sd 3.5 px, a width's 4.9 px, about 6 % of 85 px):
+  // one box then reads its fruit's size about that much worse than boxes on the outline do.
   const std::vector<Disc> discs = grid();
   const OrganizedCloud c = orchard(discs, kRed);
-  const cloud::FruitColourOptions colour;
-  const BoxAlignmentOptions align;
-  const cloud::BoxLooseness exact = cloud::estimateBoxLooseness(c, boxes(discs, 0, 0), colour, align);
-  EXPECT_GT(exact.width_reading_sigma, 0);
-  EXPECT_LT(exact.width_reading_sigma, 0.03);
-  EXPECT_LT(exact.height_reading_sigma, 0.03);
-  const cloud::BoxLooseness loose = cloud::estimateBoxLooseness(c, boxes(discs, 0.06, 0.12), colour, align);
-  EXPECT_LT(loose.width_reading_sigma, 0.03) << "the applied ratio leaves little";
-  EXPECT_LT(loose.height_reading_sigma, 0.03);
-  // Each edge moved by up to 6 px (uniform: sd 3.5 px, a width's 4.9 px, about 6 % of 85 px).
   std::vector<Box> jittered = boxes(discs, 0.06, 0.12);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-6, 6);
   for (Box& b : jittered) b.x0 += u(rng), b.x1 += u(rng), b.y0 += u(rng), b.y1 += u(rng);
-  const cloud::BoxLooseness rough = cloud::estimateBoxLooseness(c, jittered, colour, align);
+  const cloud::BoxLooseness rough =
+      cloud::estimateBoxLooseness(c, jittered, cloud::FruitColourOptions{}, BoxAlignmentOptions{});
   ASSERT_GE(rough.n_boxes, 8);
-  EXPECT_GT(rough.width_reading_sigma, 2 * exact.width_reading_sigma);
   EXPECT_GT(rough.width_reading_sigma, 0.03);
   EXPECT_LT(rough.width_reading_sigma, 0.2);
   EXPECT_GT(rough.height_reading_sigma, 0.03);
-  const std::vector<Box> all = boxes(discs, 0.06, 0.12);
-  const std::vector<Box> few(all.begin(), all.begin() + 3);
-  EXPECT_EQ(cloud::estimateBoxLooseness(c, few, colour, align).width_reading_sigma, 0);
+  EXPECT_LT(rough.height_reading_sigma, 0.2);
 }
 
 TEST(BoxLooseness, ALeafOverOneSideOfSomeFruitDoesNotMakeTheBoxesLookLooser) {
@@ -160,7 +155,10 @@ TEST(BoxLooseness, NoEstimateWithoutColourContrastColourOrEnoughBoxes) {
   const OrganizedCloud c = orchard(discs, kRed);
   const std::vector<Box> all = boxes(discs, 0.06, 0.12);
   const std::vector<Box> few(all.begin(), all.begin() + 3);
-  EXPECT_EQ(cloud::estimateBoxLooseness(c, few, colour, align).n_boxes, 0);
+  const cloud::BoxLooseness none = cloud::estimateBoxLooseness(c, few, colour, align);
+  EXPECT_EQ(none.n_boxes, 0);
+  EXPECT_EQ(none.width_reading_sigma, 0);  // no estimate: no reading sigma (the edge model stays)
+  EXPECT_EQ(none.height_reading_sigma, 0);
   const std::vector<Box> bad{{-20, -20, 40, 40},   {100, 100, 105, 105}, {0, 0, 0, 0},
                              {300, 200, 250, 150}, {1e9, 1e9, 2e9, 2e9}, {std::nan(""), 0, 10, 10}};
   EXPECT_EQ(cloud::estimateBoxLooseness(c, bad, colour, align).n_boxes, 0);
