@@ -97,6 +97,10 @@ TEST(BoxLooseness, ReadsHowLooseTheBoxesAreAndNothingWhereTheyFit) {
     EXPECT_GT(l->height_reading_sigma, 0);
     EXPECT_LT(l->height_reading_sigma, 0.03);
   }
+  // Boxes a tenth smaller than their fruit, never grown: each reads it a tenth short, and the
+  // sigma says so.
+  EXPECT_GT(tight.width_reading_sigma, 0.08);
+  EXPECT_GT(tight.height_reading_sigma, 0.08);
 }
 
 TEST(BoxLooseness, JitteredBoxesReadTheirFruitsSizeWorse) {
