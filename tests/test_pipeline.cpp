@@ -370,12 +370,12 @@ TEST(Localize, TheColourRescueFindsAFruitHalfHiddenBehindTheLeavesOfItsDepthWind
 
 TEST(Localize, TheOptInSpheroidReadsAnOblateFruitsEquatorialDiameter) {
   // Oblate fruit (height / width 0.85-1, stem up within 25 degrees): a sphere on the visible cap
-  // reads the diameter short (measured on these scenes: RealSense -2.2 mm, Kinect -2.3 mm); the
+  // reads the diameter short (measured on these scenes: RealSense -2.3 mm, Kinect -2.4 mm); the
   // spheroid about the camera's up axis, where the cap shows one at 3 sigma towards both poles,
-  // takes a third to a half of that away (-1.5, -1.3 mm; MAE 2.6 -> 2.1 and 1.9 mm: fruit near
-  // round and caps hidden on one side keep the sphere; the sanitizer build, whose arithmetic
-  // takes other RANSAC paths: -2.0 -> -1.5 and -1.8 -> -0.9 mm). Spheres stay spheres: on round
-  // fruit the error grows by at most a fifth (measured 0.77 -> 0.77 and 0.47 -> 0.47 mm).
+  // takes a third to a half of that away (-1.5, -1.3 mm; MAE 2.6 -> 2.1 and 2.7 -> 1.9 mm: fruit
+  // near round and caps hidden on one side keep the sphere; the sanitizer build, whose arithmetic
+  // takes other RANSAC paths: -2.1 -> -1.5 and -1.9 -> -1.0 mm). Spheres stay spheres: on round
+  // fruit the error grows by at most a fifth (measured 0.73 -> 0.77 and 0.46 -> 0.47 mm).
   const sim::Artefacts oblate = sim::artefactsByName("oblate"), round = sim::artefactsByName("none");
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
     LocalizeOptions sphere;
@@ -385,6 +385,10 @@ TEST(Localize, TheOptInSpheroidReadsAnOblateFruitsEquatorialDiameter) {
     // sphere it is measured against is the one without it (with it, the sanitizer build's RealSense
     // sphere read these scenes at MAE 2.46 mm against the spheroid's 2.22, not the 0.9x asked).
     sphere.size_prior.enabled = false;
+    // Nor the box sigma the frame measures (box_sigma_from_colour): the spheroid's own box term
+    // weighs the box by the edge model, and so does the sphere it is measured against (with the
+    // frame's sigma the sanitizer build's round Kinect spheres read 0.32 mm against its 0.40).
+    sphere.box_sigma_from_colour = false;
     LocalizeOptions spheroid = sphere;
     spheroid.shape.enabled = true;
     const Bias before = artefactScenes(camera, sphere, 6, oblate), now = artefactScenes(camera, spheroid, 6, oblate);
