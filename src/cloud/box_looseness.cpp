@@ -97,7 +97,7 @@ BoxLooseness estimateBoxLooseness(const OrganizedCloud& cloud, const std::vector
   out.height_ratio = significant(rh);
   out.n_boxes = static_cast<int>(rw.size());
   // One box's reading after the frame's ratio: its own scatter about the median and what the
-  // ratio left (the median's standard error; the median itself where it was not applied). Read
+  // ratio left (the median's standard error; the part of the median it did not apply). Read
   // from a handful of boxes, a MAD-based scale is itself uncertain (relative sd 1.167 / sqrt(n)
   // for normal data): both scatter terms are taken at their upper 90 % bound, 1 + 1.28 of that.
   auto readingSigma = [](const std::vector<double>& v, double applied) {

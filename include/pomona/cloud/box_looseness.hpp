@@ -29,7 +29,8 @@ struct BoxLooseness {
   // as a fraction of that size (1 sigma; 0: no estimate): the boxes' own scatter about the
   // frame's ratio (1.4826 MAD of the per-box ratios, the colour's edge pixel included, so it
   // errs large) and the ratio's remaining error shared by every box (the median's standard
-  // error; where the ratio stayed 1 as not standing out, the median's distance from 1 too).
+  // error, and the part of the median the ratio did not apply: all of it where the ratio stayed 1
+  // as not standing out or below 1, the excess where it was capped at align.max_size_ratio).
   double width_reading_sigma = 0, height_reading_sigma = 0;
 };
 
