@@ -87,31 +87,26 @@ BoxLooseness estimateBoxLooseness(const OrganizedCloud& cloud, const std::vector
     rh.push_back(b.height() / fh);
   }
   if (static_cast<int>(rw.size()) < align.min_fits) return out;
-  // As BoxAlignment's estimates: the median where it stands out of the boxes' scatter (its
-  // standard error 1.253 * 1.4826 MAD / sqrt(n)), boxes only ever shrunk to the fruit.
-  auto significant = [&](const std::vector<double>& v) {
-    const double m = util::median(v);
-    return m - 1 > align.significance * util::medianStandardError(v, m) ? std::min(m, align.max_size_ratio) : 1.0;
-  };
-  out.width_ratio = significant(rw);
-  out.height_ratio = significant(rh);
   out.n_boxes = static_cast<int>(rw.size());
-  // One box's reading after the frame's ratio: its own scatter about the median and what the
-  // ratio left (the median's standard error; the part of the median it did not apply). Read
-  // from a handful of boxes, a MAD-based scale is itself uncertain (relative sd 1.167 / sqrt(n)
-  // for normal data): both scatter terms are taken at their upper 90 % bound, 1 + 1.28 of that.
-  auto readingSigma = [](const std::vector<double>& v, double applied) {
-    const double m = util::median(v), se = util::medianStandardError(v, m);
-    std::vector<double> dev(v.size());
-    for (size_t i = 0; i < v.size(); ++i) dev[i] = std::abs(v[i] - m);
+  // Per axis, read once: the median of the per-box ratios and their MAD about it.
+  //  - The ratio, as BoxAlignment's estimates: the median where it stands out of the boxes'
+  //    scatter (its standard error 1.253 * 1.4826 MAD / sqrt(n)), boxes only ever shrunk.
+  //  - One box's reading after that ratio: its own scatter about the median and what the ratio
+  //    left (the median's standard error; the part of the median it did not apply). Read from a
+  //    handful of boxes, a MAD-based scale is itself uncertain (relative sd 1.167 / sqrt(n) for
+  //    normal data): both scatter terms are taken at their upper 90 % bound, 1 + 1.28 of that.
+  auto axis = [&](const std::vector<double>& v, double* ratio, double* reading_sigma) {
+    const double m = util::median(v), mad = util::medianAbsoluteDeviation(v, m);
+    const double se = util::medianStandardError(mad, v.size());
+    const double applied = m - 1 > align.significance * se ? std::min(m, align.max_size_ratio) : 1.0;
     const double upper = 1 + 1.28 * 1.167 / std::sqrt(static_cast<double>(v.size()));
     // Relative to the fruit's size: box i reads r_i / applied of it.
-    const double spread = upper * 1.4826 * util::median(dev) / applied, common = upper * se / applied,
-                 left = m / applied - 1;
-    return std::sqrt(spread * spread + common * common + left * left);
+    const double spread = upper * 1.4826 * mad / applied, common = upper * se / applied, left = m / applied - 1;
+    *ratio = applied;
+    *reading_sigma = std::sqrt(spread * spread + common * common + left * left);
   };
-  out.width_reading_sigma = readingSigma(rw, out.width_ratio);
-  out.height_reading_sigma = readingSigma(rh, out.height_ratio);
+  axis(rw, &out.width_ratio, &out.width_reading_sigma);
+  axis(rh, &out.height_ratio, &out.height_reading_sigma);
   return out;
 }
 

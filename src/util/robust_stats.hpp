@@ -61,11 +61,19 @@ inline double median(std::vector<double> v) {
   return (hi + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m))) / 2;
 }
 
-// 1.253 * 1.4826 MAD / sqrt(n): a normal sample's median standard error, its sigma from the MAD.
-inline double medianStandardError(const std::vector<double>& v, double m) {
+// The median absolute deviation of v about m (its median; v non-empty).
+inline double medianAbsoluteDeviation(const std::vector<double>& v, double m) {
   std::vector<double> dev(v.size());
   for (size_t i = 0; i < v.size(); ++i) dev[i] = std::abs(v[i] - m);
-  return 1.253 * 1.4826 * median(dev) / std::sqrt(static_cast<double>(v.size()));
+  return median(std::move(dev));
+}
+
+// 1.253 * 1.4826 MAD / sqrt(n): a normal sample's median standard error, its sigma from the MAD.
+inline double medianStandardError(double mad, size_t n) {
+  return 1.253 * 1.4826 * mad / std::sqrt(static_cast<double>(n));
+}
+inline double medianStandardError(const std::vector<double>& v, double m) {
+  return medianStandardError(medianAbsoluteDeviation(v, m), v.size());
 }
 
 }  // namespace pomona::util
