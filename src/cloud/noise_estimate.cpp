@@ -53,7 +53,7 @@ NoiseEstimate estimateDepthNoise(const OrganizedCloud& cloud, const DepthNoise& 
   const float kInfF = std::numeric_limits<float>::infinity();
   auto z = [&](int x, int y) {
     const float v = cloud.xyz[cloud.index(x, y)].z();
-    return (v > 0) & (v < kInfF) ? double(v) : 0.0;
+    return ((v > 0) & (v < kInfF)) ? double(v) : 0.0;
   };
   // The depth's own step (1 mm in a 16-bit depth image; a float cloud's is far finer): the
   // smallest non-zero difference between neighbours seen. second: each sample's |second
