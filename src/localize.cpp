@@ -596,7 +596,10 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
       const RadiusReading box = boxRadiusReading(K, aligned.box_px, r.sphere, check.touchSides(r.sphere), vo,
                                                  o.box_reading_sigma_x, o.box_reading_sigma_y);
       const double ratio = box.radius_m / r.sphere.radius;
-      if (box.sigma_m > 0 && ratio <= o.box_radius_max_ratio && ratio * o.box_radius_max_ratio >= 1) {
+      // Only a box much larger than the fit is refused (two fruit in one box). A smaller one read
+      // on axes whose sides are the fruit's own outline (touchSides: a box cut short by a leaf is
+      // not read there) is the likelier reading: the depth's sphere grew into the canopy.
+      if (box.sigma_m > 0 && ratio <= o.box_radius_max_ratio) {
         const double wd = 1 / depth_var, wb = 1 / (box.sigma_m * box.sigma_m);
         const double fused = (wd * r.sphere.radius + wb * box.radius_m) / (wd + wb);
         if (fused >= o.fit.min_radius_m && fused <= o.fit.max_radius_m) {

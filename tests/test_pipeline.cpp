@@ -488,6 +488,53 @@ TEST(Localize, TheBoxIsReadOnlyOnAxesWhoseSidesAreTheFruitsOutline) {
   EXPECT_NEAR(f.box_radius_m, r, 0.03 * r);
 }
 
+TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) {
+  // At 1.0-1.6 m with every artefact a sphere fitted to a fruit's small cap grows into the leaves
+  // pressed against its rim: its image half again as wide as a box whose sides are the fruit's own
+  // outline (touchSides). Until the twenty-second session such a box was not read (its reading
+  // under 1 / 1.5 of the depth's) and those fits kept the depth's size, tens of millimetres off
+  // (docs/benchmarks.md). Read, it carries their size by its weight.
+  int n = 0;
+  double depth_abs = 0, fused_abs = 0;
+  for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
+    const sim::CameraModel cam = sim::cameraModel(camera);
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    for (int k = 0; k < 20; ++k) {
+      sim::SceneOptions so;
+      so.seed = 1000 + static_cast<std::uint64_t>(k);
+      so.n_apples = 20;
+      so.min_distance_m = k % 2 ? 1.3 : 1.0, so.max_distance_m = k % 2 ? 1.6 : 1.3;
+      so.max_occlusion = 0.6;
+      so.artefacts = sim::realWorldArtefacts();
+      const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+      std::vector<Detection2D> dets;
+      std::vector<const sim::AppleTruth*> truth;
+      for (const auto& t : r.truth)
+        if (t.visible_px >= 20) {
+          Detection2D d;
+          d.box_px = t.box_px;
+          dets.push_back(d), truth.push_back(&t);
+        }
+      const std::vector<Fruit> fruits = localizeFruits(*r.frame.cloud, r.frame.intrinsics, dets, lo);
+      for (size_t i = 0; i < fruits.size(); ++i) {
+        const Fruit& f = fruits[i];
+        if (!f.center_m || !(f.box_radius_sigma_m > 0) || !(1.5 * f.box_radius_m < f.depth_radius_m)) continue;
+        ++n;
+        const double r_true = truth[i]->radius_m;
+        // The fused radius lies between the two readings, the box's the nearer by its weight.
+        EXPECT_LT(f.radius_m, f.depth_radius_m) << camera << " seed " << so.seed;
+        EXPECT_GT(f.radius_m, f.box_radius_m - 1e-9) << camera << " seed " << so.seed;
+        depth_abs += std::abs(f.depth_radius_m - r_true), fused_abs += std::abs(f.measured_radius_m - r_true);
+      }
+    }
+  }
+  ASSERT_GE(n, 3) << "the scenes hold fits half again as large as their box, read";
+  EXPECT_LT(fused_abs, 0.5 * depth_abs);
+  std::printf("%d fits half again their box's size: radius MAE %.1f (depth) -> %.1f mm (with the box)\n", n,
+              1000 * depth_abs / n, 1000 * fused_abs / n);
+}
+
 TEST(Localize, TheBoxReadsTheRadiusOfAFruitFarOffAWideAngleCamerasAxis) {
   // A wide-angle camera (f = 320 at 640x480, 90 degrees across) and a ball in the image's
   // corner, 34 degrees off axis. The image of a sphere off the axis is an ellipse wider than

@@ -41,8 +41,11 @@ struct LocalizeOptions {
   // fit's by inverse variance, the centre moved along its ray so the front stays where the depth
   // put it. Where the visible cap is small and noisy (issue 12: a 5 px band on a 14 px fruit at
   // 1.5 m) the depth alone reads the radius to about 10 mm; near, its sigma is far under the
-  // box's and the box barely moves it. A box more than box_radius_max_ratio times larger or
-  // smaller than the fit (two fruit in one box, a box cut short) is not read. Off with the
+  // box's and the box barely moves it. A box more than box_radius_max_ratio times larger than
+  // the fit (two fruit in one box) is not read; a smaller one is, however much smaller: its
+  // axes' sides are the fruit's outline (a box cut short by a leaf is not read on that axis),
+  // and the depth's sphere that far larger had grown into the canopy (issue 12 at 1.0-1.6 m:
+  // refused below 1 / 1.5 until the twenty-second session, docs/benchmarks.md). Off with the
   // spheroid refinement (shape.enabled), whose box term already holds its axes.
   bool fuse_box_radius = true;
   double box_radius_max_ratio = 1.5;
