@@ -443,7 +443,7 @@ RadiusReading boxRadiusReading(const Intrinsics& K, const Box& box, const Sphere
 }  // namespace
 
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& det, const LocalizeOptions& o,
-                    cloud::FruitPoints* points_out, fit::SphereFitResult* fit_out) {
+                    cloud::FruitPoints* points_out, fit::SphereFitResult* fit_out, const Sphere* hint) {
   Fruit f;
   f.detection = det;
   f.id = det.id;
@@ -491,7 +491,8 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     const auto& sp = pts.surfaces[w];
     std::vector<Sphere> seeds;
     if (o.silhouette_seeds) seeds = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
-    const std::vector<Sphere> tellable = depthTellableSeeds(seeds, o.fit);
+    std::vector<Sphere> tellable = depthTellableSeeds(seeds, o.fit);
+    if (hint && hint->center.allFinite() && std::isfinite(hint->radius) && hint->radius > 0) tellable.push_back(*hint);
     fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &plain, &window_idx[w], &tellable);
     if (cand.status == fit::SphereFitStatus::ok && w > 0 && o.background_window_ratio > 0 &&
         behindTheBoxSurface(K, cand.sphere, pts.surfaces[0], sp, o.background_window_ratio)) {
@@ -631,6 +632,12 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   return f;
 }
 
+std::optional<Sphere> depthSphere(const Fruit& f) {
+  if (!f.center_m || !(f.radius_m > 0)) return std::nullopt;
+  const Sphere fused{*f.center_m, f.radius_m};
+  return f.depth_radius_m > 0 ? withFrontKept(fused, f.depth_radius_m) : fused;
+}
+
 std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics& K,
                                    const std::vector<Detection2D>& dets, const LocalizeOptions& options,
                                    const LocalizePass& pass, BoxAlignment* alignment_out) {
@@ -640,12 +647,13 @@ std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics
   if (o.box_sigma_from_colour && looseness.n_boxes > 0)
     o.box_reading_sigma_x = std::min(looseness.width_reading_sigma, 0.99),
     o.box_reading_sigma_y = std::min(looseness.height_reading_sigma, 0.99);
-  std::vector<Fruit> fruits = pass(o);
+  std::vector<Fruit> fruits = pass(o, nullptr);
   LocalizeOptions used = o;
   const BoxAlignment residual = estimateBoxAlignment(fruits, K, o.box_alignment, o.align);
   if (worthRealigning(residual, o.align)) {
     used.box_alignment = o.box_alignment.followedBy(residual).limitedTo(o.align, K);
-    fruits = pass(used);
+    const std::vector<Fruit> first = std::move(fruits);
+    fruits = pass(used, &first);
   }
   applyFrameSizePrior(&fruits, o.size_prior);
   if (alignment_out) *alignment_out = used.box_alignment;
@@ -681,11 +689,12 @@ std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics&
   if (cloud.width != K.width || cloud.height != K.height)
     throw Error("cloud is " + std::to_string(cloud.width) + "x" + std::to_string(cloud.height) +
                 " but intrinsics are " + std::to_string(K.width) + "x" + std::to_string(K.height));
-  auto pass = [&](const LocalizeOptions& lo) {
+  auto pass = [&](const LocalizeOptions& lo, const std::vector<Fruit>* previous) {
     std::vector<Fruit> out;
     out.reserve(dets.size());
     for (size_t i = 0; i < dets.size(); ++i) {
-      out.push_back(localizeFruit(cloud, K, dets[i], lo));
+      const std::optional<Sphere> hint = previous ? depthSphere((*previous)[i]) : std::nullopt;
+      out.push_back(localizeFruit(cloud, K, dets[i], lo, nullptr, nullptr, hint ? &*hint : nullptr));
       if (out.back().id.empty()) out.back().id = "d" + std::to_string(i);
     }
     return out;

@@ -61,7 +61,7 @@ std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsic
   if (n == 1) return localizeFruits(cloud, K, dets, o, alignment_out);
   // The checks localizeFruits makes, once, before any thread starts.
   localizeFruits(cloud, K, {}, o);
-  auto pass = [&](const LocalizeOptions& lo) {
+  auto pass = [&](const LocalizeOptions& lo, const std::vector<Fruit>* previous) {
     std::vector<Fruit> out(dets.size());
     std::vector<std::exception_ptr> errors(dets.size());
     cv::parallel_for_(
@@ -69,7 +69,10 @@ std::vector<Fruit> localizeParallel(const OrganizedCloud& cloud, const Intrinsic
         [&](const cv::Range& r) {
           for (int i = r.start; i < r.end; ++i) {
             try {
-              out[static_cast<size_t>(i)] = localizeFruit(cloud, K, dets[static_cast<size_t>(i)], lo);
+              const std::optional<Sphere> hint =
+                  previous ? depthSphere((*previous)[static_cast<size_t>(i)]) : std::nullopt;
+              out[static_cast<size_t>(i)] =
+                  localizeFruit(cloud, K, dets[static_cast<size_t>(i)], lo, nullptr, nullptr, hint ? &*hint : nullptr);
             } catch (...) {
               errors[static_cast<size_t>(i)] = std::current_exception();
             }

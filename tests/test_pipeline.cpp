@@ -332,13 +332,15 @@ TEST(Localize, TheColourRescueFindsAFruitHalfHiddenBehindTheLeavesOfItsDepthWind
   // No-depth bands at every depth edge leave a fruit half hidden by leaves a quarter of its
   // pixels' depth; the leaves in its depth window outnumber its points and RANSAC finds no sphere
   // the checks admit ("inconsistent"). The rescue fits the points whose colour the surround does
-  // not hold. Against it off, on bench_localize's `silhouette_bands` and `all` scenes: fewer
-  // failures on each camera, rescued fruit mostly within 15 mm of the truth and none on another
-  // surface (40 mm), the diameter MAE no worse than 1.15x. Measured: silhouette_bands 7 -> 3
-  // RealSense, 5 -> 1 Kinect; all 11 -> 5 and 10 -> 6; rescued 0.3-12.2 mm off but one, 23.6 mm
-  // (Kinect, every artefact: a fit grown 21 mm on a fruit's points and the canopy's beside it);
-  // the MAE within 0.2 mm.
-  int rescued = 0, rescued_far = 0;
+  // not hold. Against it off, on bench_localize's `silhouette_bands` and `all` scenes: no more
+  // failures on any camera and fewer over all, rescued fruit mostly within 15 mm of the truth and
+  // none on another surface (40 mm), the diameter MAE no worse than 1.15x. Measured when it
+  // landed: silhouette_bands 7 -> 3 RealSense, 5 -> 1 Kinect; all 11 -> 5 and 10 -> 6; rescued
+  // 0.3-12.2 mm off but one, 23.6 mm (Kinect, every artefact: a fit grown 21 mm on a fruit's points
+  // and the canopy's beside it); the MAE within 0.2 mm. Since the second pass takes the first's
+  // fits as hints (twenty-second session) it finds most of the Kinect's itself: 6 -> 3, 2 -> 0;
+  // 6 -> 3, 2 -> 2.
+  int rescued = 0, rescued_far = 0, failed_now = 0, failed_before = 0;
   for (const std::string camera : {"realsense-d415", "azure-kinect"}) {
     for (const char* artefact : {"silhouette_bands", "all"}) {
       LocalizeOptions lo;
@@ -351,7 +353,8 @@ TEST(Localize, TheColourRescueFindsAFruitHalfHiddenBehindTheLeavesOfItsDepthWind
       const Bias now = artefactScenes(camera, lo, 8, a, &now_err);
       const Bias before = artefactScenes(camera, off, 8, a, &before_err);
       ASSERT_EQ(now_err.size(), before_err.size());
-      EXPECT_LT(now.failed, before.failed) << camera << " " << artefact;
+      EXPECT_LE(now.failed, before.failed) << camera << " " << artefact;
+      failed_now += now.failed, failed_before += before.failed;
       for (size_t k = 0; k < now_err.size(); ++k) {
         if (!(std::isnan(before_err[k]) && !std::isnan(now_err[k]))) continue;
         ++rescued;
@@ -364,6 +367,7 @@ TEST(Localize, TheColourRescueFindsAFruitHalfHiddenBehindTheLeavesOfItsDepthWind
                   now.failed, 1000 * before.diam_abs, 1000 * now.diam_abs);
     }
   }
+  EXPECT_LT(failed_now, failed_before);
   EXPECT_GE(rescued, 4);
   EXPECT_LE(5 * rescued_far, rescued);  // mostly within 15 mm
 }
@@ -533,6 +537,88 @@ TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) 
   EXPECT_LT(fused_abs, 0.5 * depth_abs);
   std::printf("%d fits half again their box's size: radius MAE %.1f (depth) -> %.1f mm (with the box)\n", n,
               1000 * depth_abs / n, 1000 * fused_abs / n);
+}
+
+TEST(Localize, AHintIsOneMoreHypothesisKeptOnlyWhereItFitsBest) {
+  // One ball 1.2 m away before a wall: the right hint gives the fit RANSAC finds; a hint on the
+  // wall behind, sized to the box there, is not taken (a box's checks and its points decide).
+  const Intrinsics K = test::testIntrinsics(640, 480, 560);
+  const Eigen::Vector3d c(0.04, 0.03, 1.2);
+  const double r = 0.036;
+  test::AnalyticScene scene;
+  scene.balls = {{c, r}};
+  scene.background_z = 2.4;
+  const OrganizedCloud cloud = scene.render(K, 0.002, 3);
+  Detection2D d;
+  d.box_px = test::sphereBox(K, c, r);
+  LocalizeOptions lo;
+  lo.fit.depth_noise = {0.002, 0.0, 0.0};
+  const Fruit plain = localizeFruit(cloud, K, d, lo);
+  ASSERT_TRUE(plain.center_m) << toString(plain.status);
+  const Sphere right{c, r}, wall{c * (2.4 / c.z()), r * (2.4 / c.z())};
+  const Fruit hinted = localizeFruit(cloud, K, d, lo, nullptr, nullptr, &right);
+  ASSERT_TRUE(hinted.center_m);
+  EXPECT_LT((*hinted.center_m - c).norm(), 0.002);
+  const Fruit misled = localizeFruit(cloud, K, d, lo, nullptr, nullptr, &wall);
+  ASSERT_TRUE(misled.center_m) << toString(misled.status);
+  EXPECT_LT((*misled.center_m - c).norm(), 0.002) << "the hint on the wall took the fit";
+  EXPECT_NEAR(misled.radius_m, plain.radius_m, 1e-4);
+  // A hint that is no sphere is ignored.
+  const Sphere nan{Eigen::Vector3d::Constant(std::nan("")), r};
+  const Fruit ignored = localizeFruit(cloud, K, d, lo, nullptr, nullptr, &nan);
+  ASSERT_TRUE(ignored.center_m);
+  EXPECT_NEAR((*ignored.center_m - *plain.center_m).norm(), 0, 1e-12);
+}
+
+TEST(Localize, ASecondPassKeepsTheFruitTheFirstFoundWhenItsBoxMoves) {
+  // Tight boxes drawn on a misregistered colour image (issue 12's artefacts but the loose boxes),
+  // Azure Kinect at 1.3-1.6 m: the first pass fits a fruit 27 % hidden whose own depth the bands,
+  // dropouts and sun have thinned; the second, its box moved 5.7 px by the frame's alignment,
+  // fitted the ground behind it (a sphere sized to the box there, 1.2 m off, status ok) until it
+  // was given the first pass's sphere as a hint. Without the hints (a pass that ignores them) the
+  // same scenes hold that fit.
+  const std::string camera = "azure-kinect";
+  const sim::CameraModel cam = sim::cameraModel(camera);
+  sim::Artefacts tight = sim::realWorldArtefacts();
+  tight.box_grow_x = tight.box_grow_y = tight.box_jitter_px = 0;
+  double worst_now = 0, worst_unhinted = 0;
+  for (std::uint64_t seed : {1001, 1003, 1005}) {
+    sim::SceneOptions so;
+    so.seed = seed;
+    so.n_apples = 20;
+    so.min_distance_m = 1.3, so.max_distance_m = 1.6;
+    so.max_occlusion = 0.6;
+    so.artefacts = tight;
+    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    std::vector<Detection2D> dets;
+    std::vector<const sim::AppleTruth*> truth;
+    for (const auto& t : r.truth)
+      if (t.visible_px >= 20) {
+        Detection2D d;
+        d.box_px = t.box_px;
+        dets.push_back(d), truth.push_back(&t);
+      }
+    const OrganizedCloud& cloud = *r.frame.cloud;
+    const Intrinsics& K = r.frame.intrinsics;
+    LocalizeOptions lo;
+    lo.fit.depth_noise = sensorPreset(camera).noise;
+    const std::vector<Fruit> now = localizeFruits(cloud, K, dets, lo);
+    const std::vector<Fruit> unhinted = localizeAligned(cloud, K, dets, lo, [&](const LocalizeOptions& o, const std::vector<Fruit>*) {
+      std::vector<Fruit> out;
+      for (const Detection2D& d : dets) out.push_back(localizeFruit(cloud, K, d, o));
+      return out;
+    });
+    for (size_t i = 0; i < dets.size(); ++i) {
+      if (1 - truth[i]->visible_fraction > 0.6) continue;
+      if (now[i].center_m) worst_now = std::max(worst_now, (*now[i].center_m - truth[i]->center_m).norm());
+      if (unhinted[i].center_m)
+        worst_unhinted = std::max(worst_unhinted, (*unhinted[i].center_m - truth[i]->center_m).norm());
+    }
+  }
+  EXPECT_GT(worst_unhinted, 0.5) << "the scenes no longer hold the background fit";
+  EXPECT_LT(worst_now, 0.1);
+  std::printf("worst centre error of a fruit up to 60 %% hidden: %.0f mm without the hints, %.0f mm with them\n",
+              1000 * worst_unhinted, 1000 * worst_now);
 }
 
 TEST(Localize, TheBoxReadsTheRadiusOfAFruitFarOffAWideAngleCamerasAxis) {

@@ -3,6 +3,7 @@
 // A robot controller usually calls Pipeline (pipeline.hpp), which runs this per frame.
 // Stages (each readable on its own): lift (cloud/lift.hpp) -> sphere fit (fit/sphere_fit.hpp).
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -100,8 +101,12 @@ std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics&
 // The two passes of localizeFruits for callers that run the fits themselves (in parallel, say):
 // size the detections' boxes from the colour image (sizedFromColour), fit every detection with
 // that alignment, estimate the residual alignment from those fits, and when it is worth it
-// (worthRealigning) fit again with the two composed. pass fits `detections` in order.
-using LocalizePass = std::function<std::vector<Fruit>(const LocalizeOptions&)>;
+// (worthRealigning) fit again with the two composed. pass fits `detections` in order; previous
+// is null in the first pass and the first pass's fruits (in order) in the second, whose depth
+// spheres (depthSphere) it gives localizeFruit as hints: a fruit the first pass fitted is not
+// lost only because its box moved by a few pixels (issue 12: at 1.0-1.6 m with every artefact, 3 %
+// of the first pass's fits failed in the second, docs/benchmarks.md).
+using LocalizePass = std::function<std::vector<Fruit>(const LocalizeOptions&, const std::vector<Fruit>* previous)>;
 std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics& K,
                                    const std::vector<Detection2D>& detections, const LocalizeOptions& options,
                                    const LocalizePass& pass, BoxAlignment* alignment_out = nullptr);
@@ -136,10 +141,16 @@ LocalizeOptions withRealFrameDefences(LocalizeOptions options);
 LocalizeOptions withoutRealFrameDefences(LocalizeOptions options);
 
 // A single detection, its box aligned by options.box_alignment; also returns the lifted points
-// and the fit for inspection.
+// and the fit for inspection. hint (optional, camera frame): a sphere the fruit is expected near
+// (an earlier pass's fit of it, say), one more hypothesis in each depth window's RANSAC: it
+// becomes the fit only where the image checks admit it and it fits the points best.
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& detection,
                     const LocalizeOptions& options, cloud::FruitPoints* points = nullptr,
-                    fit::SphereFitResult* fit = nullptr);
+                    fit::SphereFitResult* fit = nullptr, const Sphere* hint = nullptr);
+
+// The sphere a fitted fruit's depth read, before the box's reading and the frame's size prior
+// moved its radius (the front kept, as they keep it); nothing for a fruit without a centre.
+std::optional<Sphere> depthSphere(const Fruit& fruit);
 
 // Share of the fitted sphere's projected disc (inside the image) covered by inlier pixels.
 double visibleFraction(const Sphere& sphere, const Intrinsics& K, size_t n_inlier_pixels);
