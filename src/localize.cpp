@@ -648,6 +648,9 @@ std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics
     o.box_reading_sigma_x = std::min(looseness.width_reading_sigma, 0.99),
     o.box_reading_sigma_y = std::min(looseness.height_reading_sigma, 0.99);
   std::vector<Fruit> fruits = pass(o, nullptr);
+  if (fruits.size() != dets.size())
+    throw Error("localizeAligned: the pass returned " + std::to_string(fruits.size()) + " fruits for " +
+                std::to_string(dets.size()) + " detections (one per detection, in order)");
   LocalizeOptions used = o;
   const BoxAlignment residual = estimateBoxAlignment(fruits, K, o.box_alignment, o.align);
   if (worthRealigning(residual, o.align)) {

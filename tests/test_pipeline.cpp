@@ -570,6 +570,22 @@ TEST(Localize, AHintIsOneMoreHypothesisKeptOnlyWhereItFitsBest) {
   EXPECT_NEAR((*ignored.center_m - *plain.center_m).norm(), 0, 1e-12);
 }
 
+TEST(Localize, APassThatDoesNotFitEveryDetectionIsNamed) {
+  const Intrinsics K = test::testIntrinsics(640, 480, 560);
+  test::AnalyticScene scene;
+  scene.balls = {{Eigen::Vector3d(0.0, 0.0, 1.0), 0.035}};
+  const OrganizedCloud cloud = scene.render(K, 0.001, 1);
+  Detection2D d;
+  d.box_px = test::sphereBox(K, scene.balls[0].c, scene.balls[0].r);
+  try {
+    localizeAligned(cloud, K, {d, d}, LocalizeOptions{},
+                    [](const LocalizeOptions&, const std::vector<Fruit>*) { return std::vector<Fruit>(1); });
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("1 fruits for 2 detections"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Localize, ASecondPassKeepsTheFruitTheFirstFoundWhenItsBoxMoves) {
   // Tight boxes drawn on a misregistered colour image (issue 12's artefacts but the loose boxes),
   // Azure Kinect at 1.3-1.6 m: the first pass fits a fruit 27 % hidden whose own depth the bands,
@@ -603,11 +619,12 @@ TEST(Localize, ASecondPassKeepsTheFruitTheFirstFoundWhenItsBoxMoves) {
     LocalizeOptions lo;
     lo.fit.depth_noise = sensorPreset(camera).noise;
     const std::vector<Fruit> now = localizeFruits(cloud, K, dets, lo);
-    const std::vector<Fruit> unhinted = localizeAligned(cloud, K, dets, lo, [&](const LocalizeOptions& o, const std::vector<Fruit>*) {
-      std::vector<Fruit> out;
-      for (const Detection2D& d : dets) out.push_back(localizeFruit(cloud, K, d, o));
-      return out;
-    });
+    const std::vector<Fruit> unhinted =
+        localizeAligned(cloud, K, dets, lo, [&](const LocalizeOptions& o, const std::vector<Fruit>*) {
+          std::vector<Fruit> out;
+          for (const Detection2D& d : dets) out.push_back(localizeFruit(cloud, K, d, o));
+          return out;
+        });
     for (size_t i = 0; i < dets.size(); ++i) {
       if (1 - truth[i]->visible_fraction > 0.6) continue;
       if (now[i].center_m) worst_now = std::max(worst_now, (*now[i].center_m - truth[i]->center_m).norm());
