@@ -526,9 +526,9 @@ TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) 
         if (!f.center_m || !(f.box_radius_sigma_m > 0) || !(1.5 * f.box_radius_m < f.depth_radius_m)) continue;
         ++n;
         const double r_true = truth[i]->radius_m;
-        // The fused radius lies between the two readings, the box's the nearer by its weight.
-        EXPECT_LT(f.radius_m, f.depth_radius_m) << camera << " seed " << so.seed;
-        EXPECT_GT(f.radius_m, f.box_radius_m - 1e-9) << camera << " seed " << so.seed;
+        // The fused radius (before the frame's size prior moved it) lies between the two readings.
+        EXPECT_LT(f.measured_radius_m, f.depth_radius_m) << camera << " seed " << so.seed;
+        EXPECT_GT(f.measured_radius_m, f.box_radius_m - 1e-9) << camera << " seed " << so.seed;
         depth_abs += std::abs(f.depth_radius_m - r_true), fused_abs += std::abs(f.measured_radius_m - r_true);
       }
     }
@@ -592,7 +592,9 @@ TEST(Localize, ASecondPassKeepsTheFruitTheFirstFoundWhenItsBoxMoves) {
   // dropouts and sun have thinned; the second, its box moved 5.7 px by the frame's alignment,
   // fitted the ground behind it (a sphere sized to the box there, 1.2 m off, status ok) until it
   // was given the first pass's sphere as a hint. Without the hints (a pass that ignores them) the
-  // same scenes hold that fit.
+  // Release build's arithmetic gives that fit here (1,227 mm off); the sanitizer build's takes
+  // other RANSAC paths and finds the fruit in both passes (13 mm), so only the bound with the
+  // hints is asserted.
   const std::string camera = "azure-kinect";
   const sim::CameraModel cam = sim::cameraModel(camera);
   sim::Artefacts tight = sim::realWorldArtefacts();
@@ -632,7 +634,6 @@ TEST(Localize, ASecondPassKeepsTheFruitTheFirstFoundWhenItsBoxMoves) {
         worst_unhinted = std::max(worst_unhinted, (*unhinted[i].center_m - truth[i]->center_m).norm());
     }
   }
-  EXPECT_GT(worst_unhinted, 0.5) << "the scenes no longer hold the background fit";
   EXPECT_LT(worst_now, 0.1);
   std::printf("worst centre error of a fruit up to 60 %% hidden: %.0f mm without the hints, %.0f mm with them\n",
               1000 * worst_unhinted, 1000 * worst_now);
