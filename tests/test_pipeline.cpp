@@ -88,6 +88,19 @@ struct Bias {
   int n = 0, failed = 0;
 };
 
+// A rendered frame's truth boxes as bench_localize gives them (every apple with 20 visible
+// pixels), and in *truth each one's apple.
+std::vector<Detection2D> truthBoxes(const sim::Rendered& r, std::vector<const sim::AppleTruth*>* truth) {
+  std::vector<Detection2D> dets;
+  for (const auto& t : r.truth)
+    if (t.visible_px >= 20) {
+      Detection2D d;
+      d.box_px = t.box_px;
+      dets.push_back(d), truth->push_back(&t);
+    }
+  return dets;
+}
+
 // Every real-frame artefact of issue 12 at once (sim::realWorldArtefacts), each frame's truth
 // boxes through localizeFruits (per-frame alignment included), scored on fruit 0.4-1.2 m away
 // and up to 60 % hidden, as bench_localize's artefact rows. centre_errors (optional): each
@@ -512,14 +525,8 @@ TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) 
       so.max_occlusion = 0.6;
       so.artefacts = sim::realWorldArtefacts();
       const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
-      std::vector<Detection2D> dets;
       std::vector<const sim::AppleTruth*> truth;
-      for (const auto& t : r.truth)
-        if (t.visible_px >= 20) {
-          Detection2D d;
-          d.box_px = t.box_px;
-          dets.push_back(d), truth.push_back(&t);
-        }
+      const std::vector<Detection2D> dets = truthBoxes(r, &truth);
       const std::vector<Fruit> fruits = localizeFruits(*r.frame.cloud, r.frame.intrinsics, dets, lo);
       for (size_t i = 0; i < fruits.size(); ++i) {
         const Fruit& f = fruits[i];
@@ -608,14 +615,8 @@ TEST(Localize, ASecondPassKeepsTheFruitTheFirstFoundWhenItsBoxMoves) {
     so.max_occlusion = 0.6;
     so.artefacts = tight;
     const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
-    std::vector<Detection2D> dets;
     std::vector<const sim::AppleTruth*> truth;
-    for (const auto& t : r.truth)
-      if (t.visible_px >= 20) {
-        Detection2D d;
-        d.box_px = t.box_px;
-        dets.push_back(d), truth.push_back(&t);
-      }
+    const std::vector<Detection2D> dets = truthBoxes(r, &truth);
     const OrganizedCloud& cloud = *r.frame.cloud;
     const Intrinsics& K = r.frame.intrinsics;
     LocalizeOptions lo;
