@@ -58,6 +58,12 @@ Box fruitImageBox(const Intrinsics& K, const Fruit& f) {
   return {across_x.x0, across_y.y0, across_x.x1, across_y.y1};
 }
 
+std::optional<Sphere> depthSphere(const Fruit& f) {
+  if (!f.center_m || !(f.radius_m > 0)) return std::nullopt;
+  const Sphere fused{*f.center_m, f.radius_m};
+  return f.depth_radius_m > 0 ? withFrontKept(fused, f.depth_radius_m) : fused;
+}
+
 BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrinsics& K, const BoxAlignment& applied,
                                   const BoxAlignmentOptions& o) {
   BoxAlignment est;
@@ -69,8 +75,8 @@ BoxAlignment estimateBoxAlignment(const std::vector<Fruit>& fruits, const Intrin
     // prior towards the frame's other fruit; only ever a sphere): the box's reading must not
     // vouch for itself.
     const bool moved = (f.box_radius_sigma_m > 0 || f.size_prior_sigma_m > 0) && f.depth_radius_m > 0;
-    const Box img =
-        moved ? projectedBox(K, withFrontKept({*f.center_m, f.radius_m}, f.depth_radius_m)) : fruitImageBox(K, f);
+    const std::optional<Sphere> own = moved ? depthSphere(f) : std::nullopt;
+    const Box img = own ? projectedBox(K, *own) : fruitImageBox(K, f);
     const Box box = applied.apply(f.detection.box_px);
     if (!(img.area() > 0 && box.area() > 0)) continue;
     // Boxes touching the image border are cut short by it.

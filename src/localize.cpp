@@ -485,6 +485,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   fit::SphereFitResult r;
   size_t chosen = 0;
   std::vector<Sphere> chosen_seeds;  // the chosen window's silhouette seeds, all of them (pass 2)
+  const bool use_hint = hint && hint->center.allFinite() && std::isfinite(hint->radius) && hint->radius > 0;
   for (size_t w = 0; w < window_idx.size(); ++w) {
     const bool have_ok = w > 0 && r.status == fit::SphereFitStatus::ok;
     if (have_ok && static_cast<int>(window_idx[w].size()) * 2 < r.n_inliers) break;  // cannot win
@@ -492,7 +493,7 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     std::vector<Sphere> seeds;
     if (o.silhouette_seeds) seeds = silhouetteSeeds(K, aligned.box_px, sp.points, sp.pixels);
     std::vector<Sphere> tellable = depthTellableSeeds(seeds, o.fit);
-    if (hint && hint->center.allFinite() && std::isfinite(hint->radius) && hint->radius > 0) tellable.push_back(*hint);
+    if (use_hint) tellable.push_back(*hint);
     fit::SphereFitResult cand = fit::fitSphere(all, o.fit, &all_px, &plain, &window_idx[w], &tellable);
     if (cand.status == fit::SphereFitStatus::ok && w > 0 && o.background_window_ratio > 0 &&
         behindTheBoxSurface(K, cand.sphere, pts.surfaces[0], sp, o.background_window_ratio)) {
@@ -630,12 +631,6 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
   if (points_out) *points_out = std::move(pts);
   if (fit_out) *fit_out = std::move(r);
   return f;
-}
-
-std::optional<Sphere> depthSphere(const Fruit& f) {
-  if (!f.center_m || !(f.radius_m > 0)) return std::nullopt;
-  const Sphere fused{*f.center_m, f.radius_m};
-  return f.depth_radius_m > 0 ? withFrontKept(fused, f.depth_radius_m) : fused;
 }
 
 std::vector<Fruit> localizeAligned(const OrganizedCloud& cloud, const Intrinsics& K,

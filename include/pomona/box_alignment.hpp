@@ -6,9 +6,11 @@
 // sphere grown into that canopy fits it (issue 12). Neither is known in advance for a camera or
 // a detector, so both are estimated per frame from the fits the boxes did not cut short: the
 // offset between each fitted sphere's image and its box, and the ratio of their sizes.
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "pomona/geometry.hpp"
 #include "pomona/types.hpp"
 
 namespace pomona {
@@ -52,6 +54,10 @@ struct BoxAlignmentOptions {
 // The image box of a fitted fruit: its sphere's (projectedBox), or a spheroid's (polar_ratio
 // != 1) from its extents across the image's x and y; empty without a centre.
 Box fruitImageBox(const Intrinsics& K, const Fruit& f);
+
+// The sphere a fitted fruit's depth read, before the box's reading and the frame's size prior
+// moved its radius (the front kept, as they keep it); nothing for a fruit without a centre.
+std::optional<Sphere> depthSphere(const Fruit& fruit);
 
 // From fruits fitted with boxes already aligned by `applied` (identity: as detected): the
 // residual alignment (median offset and size ratio over the usable fits), or identity with

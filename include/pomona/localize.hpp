@@ -103,7 +103,7 @@ std::vector<Fruit> localizeFruits(const OrganizedCloud& cloud, const Intrinsics&
 // that alignment, estimate the residual alignment from those fits, and when it is worth it
 // (worthRealigning) fit again with the two composed. pass fits `detections` in order; previous
 // is null in the first pass and the first pass's fruits (in order) in the second, whose depth
-// spheres (depthSphere) it gives localizeFruit as hints: a fruit the first pass fitted is not
+// spheres (depthSphere, box_alignment.hpp) it gives localizeFruit as hints: a fruit the first pass fitted is not
 // lost only because its box moved by a few pixels (issue 12: at 1.0-1.6 m with every artefact, 3 %
 // of the first pass's fits failed in the second, docs/benchmarks.md).
 using LocalizePass = std::function<std::vector<Fruit>(const LocalizeOptions&, const std::vector<Fruit>* previous)>;
@@ -147,10 +147,6 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions options);
 Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Detection2D& detection,
                     const LocalizeOptions& options, cloud::FruitPoints* points = nullptr,
                     fit::SphereFitResult* fit = nullptr, const Sphere* hint = nullptr);
-
-// The sphere a fitted fruit's depth read, before the box's reading and the frame's size prior
-// moved its radius (the front kept, as they keep it); nothing for a fruit without a centre.
-std::optional<Sphere> depthSphere(const Fruit& fruit);
 
 // Share of the fitted sphere's projected disc (inside the image) covered by inlier pixels.
 double visibleFraction(const Sphere& sphere, const Intrinsics& K, size_t n_inlier_pixels);
