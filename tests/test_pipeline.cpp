@@ -119,16 +119,10 @@ Bias artefactScenes(const std::string& camera, const LocalizeOptions& lo, int sc
     so.max_occlusion = 0.6;
     so.artefacts = artefacts;
     const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
-    std::vector<Detection2D> dets;
     std::vector<const sim::AppleTruth*> scored;
-    for (const auto& t : r.truth) {
-      if (t.visible_px < 20) continue;
-      Detection2D d;
-      d.box_px = t.box_px;
-      dets.push_back(d);
-      const bool in = 1 - t.visible_fraction <= 0.6 && t.center_m.z() >= zmin && t.center_m.z() <= zmax;
-      scored.push_back(in ? &t : nullptr);
-    }
+    const std::vector<Detection2D> dets = truthBoxes(r, &scored);
+    for (const sim::AppleTruth*& t : scored)  // scored: those in range and up to 60 % hidden
+      if (!(1 - t->visible_fraction <= 0.6 && t->center_m.z() >= zmin && t->center_m.z() <= zmax)) t = nullptr;
     const std::vector<Fruit> fruits = localizeFruits(*r.frame.cloud, r.frame.intrinsics, dets, lo);
     for (size_t i = 0; i < dets.size(); ++i) {
       if (!scored[i]) continue;
