@@ -120,7 +120,8 @@ std::vector<double> g_artefact_range = {0.4, 1.2};  // --artefact-range: the art
 // drifted: the colour pass on ok fits only | inner: no refit of drifted fits on the inner half of
 // the box's fruit-coloured points | rescue: no colour rescue of failures | sizes: no
 // box sizes from the colour image | box-radius: the box's angular size kept out of the radius |
-// size-prior: no prior from the frame's other fruit sizes; grow: no fit grown until the checks admit it);
+// size-prior: no prior from the frame's other fruit sizes; grow: no fit grown until the checks admit it;
+// shrink: no refuted fit shrunk until they admit it);
 // --spheroid adds the opt-in spheroid refinement. --ablate flattening: the sigmas allow for no
 // flattened fruit (SphereFitOptions::flattening_rms 0; not a defence: with --no-defences too);
 // --ablate jackknife: the covariance from the noise model only (SphereFitOptions::
@@ -139,6 +140,7 @@ void applyDefenceFlags(LocalizeOptions* lo) {
   if (g_ablate == "drifted") lo->colour.refit_drifted = false;
   if (g_ablate == "rescue") lo->colour.rescue_failures = false;
   if (g_ablate == "grow") lo->grow_to_admit_sigmas = 0;
+  if (g_ablate == "shrink") lo->shrink_to_admit_share = 0;
   if (g_ablate == "inner") lo->colour.inner_refit_share = 0;
   if (g_ablate == "sizes") lo->align.sizes_from_colour = false;
   if (g_ablate == "box-radius") lo->fuse_box_radius = false;
@@ -321,11 +323,11 @@ int main(int argc, char** argv) {
   app.add_option(
          "--ablate", g_ablate,
          "One of the defences off (outline, seeds, no-depth-sides, colour, drifted, inner, rescue, sizes, "
-         "box-radius, box-sigma, size-prior, grow), "
+         "box-radius, box-sigma, size-prior, grow, shrink), "
          "or flattening: no allowance for flattened fruit in the sigmas, or jackknife: the covariance from the noise "
          "model only")
       ->check(CLI::IsMember({"outline", "seeds", "no-depth-sides", "colour", "drifted", "inner", "rescue", "sizes",
-                             "box-radius", "box-sigma", "size-prior", "grow", "flattening", "jackknife"}));
+                             "box-radius", "box-sigma", "size-prior", "grow", "shrink", "flattening", "jackknife"}));
   app.add_flag("--spheroid", g_spheroid, "Every Pomona row with the opt-in spheroid refinement (LocalizeOptions::shape)");
   app.add_option("--artefact-range", g_artefact_range,
                  "The artefact rows' depth range MIN MAX, metres (half the scenes in each half; scored in it)")

@@ -55,6 +55,10 @@ bool LocalizeOptions::IsValid(std::string* why) const {
     if (why) *why = "grow_to_admit_sigmas must be in 0..10 (0 = off)";
     return false;
   }
+  if (!(shrink_to_admit_share >= 0 && shrink_to_admit_share < 1)) {
+    if (why) *why = "shrink_to_admit_share must be in [0, 1) (0 = off)";
+    return false;
+  }
   if (!(background_window_ratio >= 0 && background_window_ratio < 1e6)) {
     if (why) *why = "background_window_ratio must be >= 0 (0 = off)";
     return false;
@@ -78,6 +82,7 @@ LocalizeOptions withRealFrameDefences(LocalizeOptions o) {
   o.fuse_box_radius = true;
   o.box_sigma_from_colour = true;
   o.grow_to_admit_sigmas = LocalizeOptions{}.grow_to_admit_sigmas;
+  o.shrink_to_admit_share = LocalizeOptions{}.shrink_to_admit_share;
   o.size_prior.enabled = true;
   o.colour.enabled = true;
   return o;
@@ -92,6 +97,7 @@ LocalizeOptions withoutRealFrameDefences(LocalizeOptions o) {
   o.fuse_box_radius = false;
   o.box_sigma_from_colour = false;
   o.grow_to_admit_sigmas = 0;
+  o.shrink_to_admit_share = 0;
   o.size_prior.enabled = false;
   o.colour.enabled = false;  // the colour pass, its rescue and the box sizes from colour
   o.shape.enabled = false;
@@ -566,12 +572,16 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
     double over[4];
     check.outlineResiduals(r.sphere, check.outlineSides(r.sphere), over);
     const double worst = std::max({over[0], over[1], over[2], over[3]});
-    if (worst > kSuspectOvershootSigmas || !check.admits(r.sphere)) {
+    const bool refuted = !check.admits(r.sphere);
+    if (worst > kSuspectOvershootSigmas || refuted) {
       std::vector<Sphere> start = std::move(chosen_seeds);
       start.push_back(r.sphere);
       fit::SphereFitResult refined =
           fit::fitSphere(kept.empty() ? all : kept, o.fit, &all_px, &check, &window_idx[chosen], &start);
-      if (refined.status == fit::SphereFitStatus::ok) r = spreadOver(std::move(refined), first_reading);
+      if (refined.status == fit::SphereFitStatus::ok)
+        r = spreadOver(std::move(refined), first_reading);
+      else if (refuted && o.shrink_to_admit_share > 0)  // LocalizeOptions::shrink_to_admit_share
+        fit::shrinkToAdmit(check, o.shrink_to_admit_share, o.fit.min_radius_m, r);
     }
   }
   // The fruit's shape: the final ok fit refined to a spheroid about its axis, on the points it

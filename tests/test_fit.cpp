@@ -159,6 +159,11 @@ struct AtLeast : fit::SphereHypothesisCheck {
   bool admits(const Sphere& s) const override { return s.radius >= min_radius; }
   double min_radius;
 };
+struct AtMost : fit::SphereHypothesisCheck {
+  explicit AtMost(double r) : max_radius(r) {}
+  bool admits(const Sphere& s) const override { return s.radius <= max_radius; }
+  double max_radius;
+};
 }  // namespace
 
 TEST(SphereFit, AnInconsistentFitSaysWhetherAHypothesisPassedTheChecks) {
@@ -229,6 +234,55 @@ TEST(SphereFit, ARefusedFitTooSmallForTheChecksIsGrownWithinItsSigmaFrontKept) {
     EXPECT_NE(std::string(e.what()).find("max_sigmas"), std::string::npos) << e.what();
   }
   EXPECT_THROW(fit::growToAdmit(needs, 1, 0, capped), Error);
+}
+
+TEST(SphereFit, ARefusedFitTooLargeForTheChecksIsShrunkFrontKeptToTheLargestAdmittedSize) {
+  // A 40 mm fit that checks wanting at most 33 mm refuse: shrunk in 2 % steps of its radius, its
+  // front kept, to the first (largest) admitted size; not past min_share of its radius nor
+  // min_radius_m, and untouched where no size is admitted.
+  const Eigen::Vector3d c(0.02, -0.01, 0.9);
+  std::vector<Eigen::Vector2i> px;
+  const auto pts = capPoints(c, 0.04, 0.002, 4, 1.0, &px);
+  const fit::SphereFitResult fitted = fit::fitSphere(pts, {}, &px);
+  ASSERT_EQ(fitted.status, fit::SphereFitStatus::ok) << fitted.reason;
+  fit::SphereFitResult refused = fitted;
+  refused.status = fit::SphereFitStatus::inconsistent;  // as a check that refuses it leaves it
+  const double r0 = refused.sphere.radius;
+  const AtMost needs(0.033);
+  const int steps = static_cast<int>(std::ceil((1 - 0.033 / r0) / 0.02 - 1e-9));
+  fit::SphereFitResult r = refused;
+  ASSERT_TRUE(fit::shrinkToAdmit(needs, 0.5, 0.015, r));
+  EXPECT_EQ(r.status, fit::SphereFitStatus::ok);
+  EXPECT_NEAR(r.sphere.radius, r0 * (1 - 0.02 * steps), 1e-12);
+  EXPECT_LE(r.sphere.radius, 0.033);
+  EXPECT_GT(r.sphere.radius, 0.033 - 0.02 * r0) << "the largest size admitted, not a smaller one";
+  const auto front = [](const Sphere& s) -> Eigen::Vector3d { return s.center - s.radius * s.center.normalized(); };
+  EXPECT_LT((front(r.sphere) - front(refused.sphere)).norm(), 1e-12);
+  const double moved = (r.sphere.center - refused.sphere.center).norm();
+  EXPECT_GT(moved, 0);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(r.model_spread(k, k) - refused.model_spread(k, k), moved * moved, 1e-15);
+  EXPECT_NEAR(r.covariance(3, 3) - refused.covariance(3, 3), std::pow(r.sphere.radius - refused.sphere.radius, 2),
+              1e-15);
+  EXPECT_GT(r.center_sigma_m.minCoeff(), moved);
+  // Not past min_share of the radius, nor min_radius_m: refused and untouched.
+  for (const auto& [share, min_r] : {std::pair{0.9, 0.015}, std::pair{0.5, 0.034}}) {
+    fit::SphereFitResult kept = refused;
+    EXPECT_FALSE(fit::shrinkToAdmit(needs, share, min_r, kept)) << share << " " << min_r;
+    EXPECT_EQ(kept.status, fit::SphereFitStatus::inconsistent);
+    EXPECT_EQ(kept.sphere.radius, r0);
+    EXPECT_EQ(kept.covariance, refused.covariance);
+  }
+  // A fit without a sphere is left as it is; the limits are checked.
+  fit::SphereFitResult none = refused;
+  none.sphere.center.setConstant(std::nan(""));
+  EXPECT_FALSE(fit::shrinkToAdmit(needs, 0.5, 0.015, none));
+  try {
+    fit::shrinkToAdmit(needs, 1.0, 0.015, none);
+    FAIL() << "a min_share of 1 was taken";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("min_share"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(fit::shrinkToAdmit(needs, 0.5, 0, none), Error);
 }
 
 TEST(SphereFit, DeterministicForTheSameSeed) {

@@ -540,6 +540,64 @@ TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) 
               1000 * depth_abs / n, 1000 * fused_abs / n);
 }
 
+TEST(Localize, AFitTheFullChecksRefuteIsShrunkToTheLargestSizeTheyAdmit) {
+  // At 1.0-1.6 m with every artefact, pass 1's checks (the no-depth sides left out) admit spheres
+  // grown into the canopy pressed against the fruit, which the full checks refute; where pass 2's
+  // refit failed too, such a fit stayed ok at its grown size (the twenty-second session: 18 of 670
+  // Kinect fits, diameter bias +27.5 mm). Now it is shrunk, its front kept, until they admit it.
+  // Each fruit is fitted alone with the frame's alignment, with the shrink and without it.
+  const std::string camera = "azure-kinect";
+  const sim::CameraModel cam = sim::cameraModel(camera);
+  LocalizeOptions on;
+  on.fit.depth_noise = sensorPreset(camera).noise;
+  LocalizeOptions off = on;
+  off.shrink_to_admit_share = 0;
+  int n = 0, n_ok = 0;
+  double before_abs = 0, after_abs = 0, depth_before_abs = 0, depth_after_abs = 0;
+  for (int k = 0; k < 20; ++k) {
+    sim::SceneOptions so;
+    so.seed = 1000 + static_cast<std::uint64_t>(k);
+    so.n_apples = 20;
+    so.min_distance_m = k % 2 ? 1.3 : 1.0, so.max_distance_m = k % 2 ? 1.6 : 1.3;
+    so.max_occlusion = 0.6;
+    so.artefacts = sim::realWorldArtefacts();
+    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    const OrganizedCloud& cloud = *r.frame.cloud;
+    const Intrinsics& K = r.frame.intrinsics;
+    std::vector<const sim::AppleTruth*> truth;
+    const std::vector<Detection2D> dets = truthBoxes(r, &truth);
+    BoxAlignment aligned;
+    localizeFruits(cloud, K, dets, on, &aligned);
+    LocalizeOptions a = on, b = off;
+    a.box_alignment = b.box_alignment = aligned;
+    for (size_t i = 0; i < dets.size(); ++i) {
+      fit::SphereFitResult shrunk_fit;
+      const Fruit shrunk = localizeFruit(cloud, K, dets[i], a, nullptr, &shrunk_fit),
+                  kept = localizeFruit(cloud, K, dets[i], b);
+      ASSERT_EQ(shrunk.status, kept.status) << "seed " << so.seed << " fruit " << i << ": the shrink changes no status";
+      if (!kept.center_m) continue;
+      ++n_ok;
+      if (shrunk.depth_radius_m == kept.depth_radius_m) continue;
+      ++n;
+      EXPECT_LT(shrunk.depth_radius_m, kept.depth_radius_m) << "seed " << so.seed << " fruit " << i;
+      // The move is in the depth's sigma (the box's reading may narrow the fused one).
+      EXPECT_GE(shrunk_fit.radius_sigma_m, kept.depth_radius_m - shrunk.depth_radius_m);
+      const double r_true = truth[i]->radius_m;
+      depth_before_abs += std::abs(kept.depth_radius_m - r_true);
+      depth_after_abs += std::abs(shrunk.depth_radius_m - r_true);
+      before_abs += std::abs(kept.measured_radius_m - r_true);
+      after_abs += std::abs(shrunk.measured_radius_m - r_true);
+    }
+  }
+  ASSERT_GE(n, 5) << "the scenes hold fits the full checks refute";
+  EXPECT_LT(n, n_ok / 10) << "only a few fits are refuted";
+  EXPECT_LT(depth_after_abs, 0.6 * depth_before_abs);
+  EXPECT_LT(after_abs, 0.7 * before_abs);
+  std::printf("%d of %d fits shrunk: depth's radius MAE %.1f -> %.1f mm, the fit's (box joined) %.1f -> %.1f mm\n", n,
+              n_ok, 1000 * depth_before_abs / n, 1000 * depth_after_abs / n, 1000 * before_abs / n,
+              1000 * after_abs / n);
+}
+
 TEST(Localize, AHintIsOneMoreHypothesisKeptOnlyWhereItFitsBest) {
   // One ball 1.2 m away before a wall: the right hint gives the fit RANSAC finds; a hint on the
   // wall behind, sized to the box there, is not taken (a box's checks and its points decide).

@@ -72,6 +72,16 @@ struct LocalizeOptions {
   // inside the inner refit; never on a fit the checks admit, nor on a window behind the box's
   // best-filled one, nor where the depth cannot tell a fruit from a leaf. 0 = off.
   double grow_to_admit_sigmas = 2.0;
+  // Pass 2 (the defences) refits a fit the full checks refuse; where that refit fails too, the
+  // fit stayed ok until the twenty-third session, though the checks refute it: a sphere grown into
+  // the canopy pressed against the fruit, whose overshoot of the fruit's outline the no-depth
+  // band there hid from pass 1 (issue 12: at 1.0-1.6 m with every artefact, 18 of 670 Kinect
+  // fits, every one too large, diameter bias +27.5 mm; docs/benchmarks.md). Such a fit is shrunk
+  // with its front kept to the largest size the full checks admit, down to this share of its
+  // radius (fit::shrinkToAdmit; its move joins its covariance on every axis); where none is
+  // admitted it stays as it was (made a failure instead, 2.4 % more of the Kinect fits failed).
+  // 0 = off.
+  double shrink_to_admit_share = 0.5;
   // After the last pass, each fit's radius joins the frame's other sized fruit as a prior
   // (size_prior.hpp: empirical Bayes, the prior's mean and spread read from the frame; a fit
   // the depth and box read well barely moves). Needs the box's readings (fuse_box_radius).

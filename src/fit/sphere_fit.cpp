@@ -908,6 +908,32 @@ bool growToAdmit(const SphereHypothesisCheck& check, double max_sigmas, double m
   return false;
 }
 
+bool shrinkToAdmit(const SphereHypothesisCheck& check, double min_share, double min_radius_m, SphereFitResult& res) {
+  if (!(min_share > 0 && min_share < 1))
+    throw Error("shrinkToAdmit: min_share must be in (0, 1), got " + std::to_string(min_share));
+  if (!(min_radius_m > 0)) throw Error("shrinkToAdmit: min_radius_m must be positive");
+  const Sphere from = res.sphere;
+  if (!from.center.allFinite() || !(from.radius > 0) || !std::isfinite(from.radius)) return false;
+  constexpr double kStep = 0.02;  // of the radius
+  for (int step = 1; 1 - kStep * step >= min_share - 1e-12; ++step) {
+    const double radius = from.radius * (1 - kStep * step);
+    if (radius < min_radius_m) return false;
+    const Sphere shrunk = withFrontKept(from, radius);
+    if (!check.admits(shrunk)) continue;
+    // As growToAdmit: the move joins every axis.
+    const double c2 = (shrunk.center - from.center).squaredNorm(), r2 = std::pow(radius - from.radius, 2);
+    const Eigen::Vector4d spread(c2, c2, c2, r2);
+    res.model_spread.diagonal() += spread;
+    res.covariance.diagonal() += spread;
+    res.setSigmasFromCovariance();
+    res.sphere = shrunk;
+    res.status = SphereFitStatus::ok;
+    res.reason.clear();
+    return true;
+  }
+  return false;
+}
+
 // The phases: hypothesis (RANSAC + algebraic refit), robust refit (IRLS with inlier
 // re-selection), Ceres polish with the covariance.
 SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& pts, const SphereFitOptions& o,

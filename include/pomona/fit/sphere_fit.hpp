@@ -159,4 +159,15 @@ SphereFitResult fitSphere(const std::vector<Eigen::Vector3d>& points, const Sphe
 // pomona::Error unless max_sigmas is in 0..10 and max_radius_m positive.
 bool growToAdmit(const SphereHypothesisCheck& check, double max_sigmas, double max_radius_m, SphereFitResult& fit);
 
+// A fit the check refuses may instead be too large for it: a sphere grown into the canopy pressed
+// against the fruit, whose overshoot of the fruit's outline an earlier, plainer check could not
+// see (the band without depth at the outline hid it: localize.hpp's second pass). It is shrunk
+// with its front kept, in steps of 2 % of its radius (not of its sigma: the growth is an error
+// of the model, which the points' noise does not show), to no less than min_share of its radius
+// nor min_radius_m; the first size the check admits, the largest, becomes the fit (status ok),
+// its move added to the covariance and to model_spread as growToAdmit's. False, fit untouched,
+// when none is admitted or the fit has no finite sphere. Throws pomona::Error unless min_share is
+// in (0, 1) and min_radius_m positive.
+bool shrinkToAdmit(const SphereHypothesisCheck& check, double min_share, double min_radius_m, SphereFitResult& fit);
+
 }  // namespace pomona::fit
