@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "pomona/error.hpp"
+#include "pomona/fit/sphere_checks.hpp"
 #include "pomona/geometry.hpp"
 #include "pomona/localize.hpp"
 #include "pomona/sim/render.hpp"
@@ -544,8 +545,9 @@ TEST(Localize, AFitTheFullChecksRefuteIsShrunkToTheLargestSizeTheyAdmit) {
   // At 1.0-1.6 m with every artefact, pass 1's checks (the no-depth sides left out) admit spheres
   // grown into the canopy pressed against the fruit, which the full checks refute; where pass 2's
   // refit failed too, such a fit stayed ok at its grown size (the twenty-second session: 18 of 670
-  // Kinect fits, diameter bias +27.5 mm). Now it is shrunk, its front kept, until they admit it.
-  // Each fruit is fitted alone with the frame's alignment, with the shrink and without it.
+  // Kinect fits, diameter bias +27.5 mm). Now, where depth seen past the box's sides refutes it,
+  // it is shrunk, its front kept, until the full checks admit it. Each fruit is fitted alone with
+  // the frame's alignment, with the shrink and without it.
   const std::string camera = "azure-kinect";
   const sim::CameraModel cam = sim::cameraModel(camera);
   LocalizeOptions on;
@@ -589,13 +591,52 @@ TEST(Localize, AFitTheFullChecksRefuteIsShrunkToTheLargestSizeTheyAdmit) {
       after_abs += std::abs(shrunk.measured_radius_m - r_true);
     }
   }
-  ASSERT_GE(n, 5) << "the scenes hold fits the full checks refute";
+  ASSERT_GE(n, 3) << "the scenes hold fits the full checks refute";
   EXPECT_LT(n, n_ok / 10) << "only a few fits are refuted";
   EXPECT_LT(depth_after_abs, 0.6 * depth_before_abs);
   EXPECT_LT(after_abs, 0.7 * before_abs);
   std::printf("%d of %d fits shrunk: depth's radius MAE %.1f -> %.1f mm, the fit's (box joined) %.1f -> %.1f mm\n", n,
               n_ok, 1000 * depth_before_abs / n, 1000 * depth_after_abs / n, 1000 * before_abs / n,
               1000 * after_abs / n);
+}
+
+TEST(Localize, AFruitWhoseSideAnOccluderTooNearForDepthHidesIsNotShrunk) {
+  // A RealSense fruit at 0.41 m, a third hidden by a leaf inside the D415's 0.3 m least range:
+  // past the box's left side the leaf has no depth, which the full checks take as open, so they
+  // refute even the true sphere. Its fit is right, and the shrink must not move it: no depth past
+  // a side is no evidence that the fruit ends there.
+  const sim::CameraModel cam = sim::cameraModel("realsense-d415");
+  sim::SceneOptions so;
+  so.seed = 1015;
+  so.n_apples = 20;
+  so.min_distance_m = 0.4, so.max_distance_m = 0.8;
+  so.max_occlusion = 0.8;
+  const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+  const OrganizedCloud& cloud = *r.frame.cloud;
+  const Intrinsics& K = r.frame.intrinsics;
+  const sim::AppleTruth* truth = nullptr;
+  for (const auto& t : r.truth)
+    if (t.id == "a11") truth = &t;
+  ASSERT_NE(truth, nullptr);
+  Detection2D d;
+  d.box_px = truth->box_px;
+  LocalizeOptions on;
+  on.fit.depth_noise = sensorPreset("realsense-d415").noise;
+  LocalizeOptions off = on;
+  off.shrink_to_admit_share = 0;
+  cloud::FruitPoints pts;
+  const Fruit f = localizeFruit(cloud, K, d, on, &pts), kept = localizeFruit(cloud, K, d, off);
+  ASSERT_TRUE(f.center_m) << toString(f.status);
+  // The case in point: the full checks refute the true sphere.
+  double nearest = std::numeric_limits<double>::infinity();
+  for (const auto& sp : pts.surfaces) nearest = std::min(nearest, sp.near_m);
+  fit::VisibilityCheckOptions vo = on.visibility;
+  vo.depth_noise = on.fit.depth_noise;
+  const fit::VisibilityCheck full(cloud, K, pts.box_clipped, nearest, on.fit.max_radius_m, vo);
+  ASSERT_FALSE(full.admits({truth->center_m, truth->radius_m})) << "the scene no longer shows the case";
+  EXPECT_NEAR(f.radius_m, truth->radius_m, 0.001);
+  EXPECT_LT((*f.center_m - truth->center_m).norm(), 0.002);
+  EXPECT_EQ(f.radius_m, kept.radius_m);
 }
 
 TEST(Localize, AHintIsOneMoreHypothesisKeptOnlyWhereItFitsBest) {
