@@ -76,11 +76,13 @@ struct LocalizeOptions {
   // fit stayed ok until the twenty-third session, though the checks refute it: a sphere grown into
   // the canopy pressed against the fruit, whose overshoot of the fruit's outline the no-depth
   // band there hid from pass 1 (issue 12: at 1.0-1.6 m with every artefact, 18 of 670 Kinect
-  // fits, every one too large, diameter bias +27.5 mm; docs/benchmarks.md). Such a fit is shrunk
-  // with its front kept to the largest size the full checks admit, down to this share of its
-  // radius (fit::shrinkToAdmit; its move joins its covariance on every axis); where none is
-  // admitted it stays as it was (made a failure instead, 2.4 % more of the Kinect fits failed).
-  // 0 = off.
+  // fits, every one too large, diameter bias +27.5 mm; docs/benchmarks.md). Where depth seen
+  // past the box's sides refutes it too (a side without depth is no evidence: an occluder nearer
+  // than the sensor's least range has none), such a fit is shrunk with its front kept to the
+  // largest size the full checks admit, down to this share of its radius (fit::shrinkToAdmit;
+  // its move joins its covariance on every axis); where none is admitted it stays as it was
+  // (made a failure instead, 1.3-1.6 % more of those Kinect fruit failed, 10.9 % on one seed of
+  // three: the real set asks for a centre for 90 %). 0 = off.
   double shrink_to_admit_share = 0.5;
   // After the last pass, each fit's radius joins the frame's other sized fruit as a prior
   // (size_prior.hpp: empirical Bayes, the prior's mean and spread read from the frame; a fit
