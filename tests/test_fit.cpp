@@ -164,6 +164,17 @@ struct AtMost : fit::SphereHypothesisCheck {
   bool admits(const Sphere& s) const override { return s.radius <= max_radius; }
   double max_radius;
 };
+// growToAdmit and shrinkToAdmit: r is `from` resized with its front (the point nearest the
+// camera) kept, its move joined to the covariance on every axis and the radius, as model spread.
+void expectResizedFrontKept(const fit::SphereFitResult& r, const fit::SphereFitResult& from) {
+  const auto front = [](const Sphere& s) -> Eigen::Vector3d { return s.center - s.radius * s.center.normalized(); };
+  EXPECT_LT((front(r.sphere) - front(from.sphere)).norm(), 1e-12);
+  const double moved = (r.sphere.center - from.sphere.center).norm();
+  EXPECT_GT(moved, 0);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(r.model_spread(k, k) - from.model_spread(k, k), moved * moved, 1e-15);
+  EXPECT_NEAR(r.covariance(3, 3) - from.covariance(3, 3), std::pow(r.sphere.radius - from.sphere.radius, 2), 1e-15);
+  EXPECT_GT(r.center_sigma_m.minCoeff(), moved);
+}
 }  // namespace
 
 TEST(SphereFit, AnInconsistentFitSaysWhetherAHypothesisPassedTheChecks) {
@@ -213,15 +224,7 @@ TEST(SphereFit, ARefusedFitTooSmallForTheChecksIsGrownWithinItsSigmaFrontKept) {
   EXPECT_TRUE(r.reason.empty());
   EXPECT_NEAR(r.sphere.radius, refused.sphere.radius + 0.25 * steps * sigma, 1e-12);
   EXPECT_GE(r.sphere.radius, 0.041);
-  const auto front = [](const Sphere& s) -> Eigen::Vector3d { return s.center - s.radius * s.center.normalized(); };
-  EXPECT_LT((front(r.sphere) - front(refused.sphere)).norm(), 1e-12);
-  // The move joins the covariance on every axis and the radius, as model spread.
-  const double moved = (r.sphere.center - refused.sphere.center).norm();
-  EXPECT_GT(moved, 0);
-  for (int k = 0; k < 3; ++k) EXPECT_NEAR(r.model_spread(k, k) - refused.model_spread(k, k), moved * moved, 1e-15);
-  EXPECT_NEAR(r.covariance(3, 3) - refused.covariance(3, 3), std::pow(r.sphere.radius - refused.sphere.radius, 2),
-              1e-15);
-  EXPECT_GT(r.center_sigma_m.minCoeff(), moved);
+  expectResizedFrontKept(r, refused);
   // Never past the radius bound.
   fit::SphereFitResult capped = refused;
   EXPECT_FALSE(fit::growToAdmit(needs, 0.25 * steps + 1, 0.0405, capped));
@@ -256,14 +259,7 @@ TEST(SphereFit, ARefusedFitTooLargeForTheChecksIsShrunkFrontKeptToTheLargestAdmi
   EXPECT_NEAR(r.sphere.radius, r0 * (1 - 0.02 * steps), 1e-12);
   EXPECT_LE(r.sphere.radius, 0.033);
   EXPECT_GT(r.sphere.radius, 0.033 - 0.02 * r0) << "the largest size admitted, not a smaller one";
-  const auto front = [](const Sphere& s) -> Eigen::Vector3d { return s.center - s.radius * s.center.normalized(); };
-  EXPECT_LT((front(r.sphere) - front(refused.sphere)).norm(), 1e-12);
-  const double moved = (r.sphere.center - refused.sphere.center).norm();
-  EXPECT_GT(moved, 0);
-  for (int k = 0; k < 3; ++k) EXPECT_NEAR(r.model_spread(k, k) - refused.model_spread(k, k), moved * moved, 1e-15);
-  EXPECT_NEAR(r.covariance(3, 3) - refused.covariance(3, 3), std::pow(r.sphere.radius - refused.sphere.radius, 2),
-              1e-15);
-  EXPECT_GT(r.center_sigma_m.minCoeff(), moved);
+  expectResizedFrontKept(r, refused);
   // Not past min_share of the radius, nor min_radius_m: refused and untouched.
   for (const auto& [share, min_r] : {std::pair{0.9, 0.015}, std::pair{0.5, 0.034}}) {
     fit::SphereFitResult kept = refused;

@@ -500,6 +500,18 @@ TEST(Localize, TheBoxIsReadOnlyOnAxesWhoseSidesAreTheFruitsOutline) {
   EXPECT_NEAR(f.box_radius_m, r, 0.03 * r);
 }
 
+// Scene k of bench_localize's artefact rows at the real set's range (--artefact-range 1.0 1.6):
+// every artefact, 20 apples up to 60 % hidden, the even scenes at 1.0-1.3 m, the odd at 1.3-1.6 m.
+sim::Rendered farArtefactScene(const sim::CameraModel& cam, int k, std::uint64_t seed) {
+  sim::SceneOptions so;
+  so.seed = seed;
+  so.n_apples = 20;
+  so.min_distance_m = k % 2 ? 1.3 : 1.0, so.max_distance_m = k % 2 ? 1.6 : 1.3;
+  so.max_occlusion = 0.6;
+  so.artefacts = sim::realWorldArtefacts();
+  return sim::render(sim::generateScene(so, cam), cam, so.seed);
+}
+
 TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) {
   // At 1.0-1.6 m with every artefact a sphere fitted to a fruit's small cap grows into the leaves
   // pressed against its rim: its image half again as wide as a box whose sides are the fruit's own
@@ -513,13 +525,8 @@ TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) 
     LocalizeOptions lo;
     lo.fit.depth_noise = sensorPreset(camera).noise;
     for (int k = 0; k < 20; ++k) {
-      sim::SceneOptions so;
-      so.seed = 1000 + static_cast<std::uint64_t>(k);
-      so.n_apples = 20;
-      so.min_distance_m = k % 2 ? 1.3 : 1.0, so.max_distance_m = k % 2 ? 1.6 : 1.3;
-      so.max_occlusion = 0.6;
-      so.artefacts = sim::realWorldArtefacts();
-      const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+      const std::uint64_t seed = 1000 + static_cast<std::uint64_t>(k);
+      const sim::Rendered r = farArtefactScene(cam, k, seed);
       std::vector<const sim::AppleTruth*> truth;
       const std::vector<Detection2D> dets = truthBoxes(r, &truth);
       const std::vector<Fruit> fruits = localizeFruits(*r.frame.cloud, r.frame.intrinsics, dets, lo);
@@ -529,8 +536,8 @@ TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) 
         ++n;
         const double r_true = truth[i]->radius_m;
         // The fused radius (before the frame's size prior moved it) lies between the two readings.
-        EXPECT_LT(f.measured_radius_m, f.depth_radius_m) << camera << " seed " << so.seed;
-        EXPECT_GT(f.measured_radius_m, f.box_radius_m - 1e-9) << camera << " seed " << so.seed;
+        EXPECT_LT(f.measured_radius_m, f.depth_radius_m) << camera << " seed " << seed;
+        EXPECT_GT(f.measured_radius_m, f.box_radius_m - 1e-9) << camera << " seed " << seed;
         depth_abs += std::abs(f.depth_radius_m - r_true), fused_abs += std::abs(f.measured_radius_m - r_true);
       }
     }
@@ -557,13 +564,8 @@ TEST(Localize, AFitTheFullChecksRefuteIsShrunkToTheLargestSizeTheyAdmit) {
   int n = 0, n_ok = 0;
   double before_abs = 0, after_abs = 0, depth_before_abs = 0, depth_after_abs = 0;
   for (int k = 0; k < 20; ++k) {
-    sim::SceneOptions so;
-    so.seed = 1000 + static_cast<std::uint64_t>(k);
-    so.n_apples = 20;
-    so.min_distance_m = k % 2 ? 1.3 : 1.0, so.max_distance_m = k % 2 ? 1.6 : 1.3;
-    so.max_occlusion = 0.6;
-    so.artefacts = sim::realWorldArtefacts();
-    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    const std::uint64_t seed = 1000 + static_cast<std::uint64_t>(k);
+    const sim::Rendered r = farArtefactScene(cam, k, seed);
     const OrganizedCloud& cloud = *r.frame.cloud;
     const Intrinsics& K = r.frame.intrinsics;
     std::vector<const sim::AppleTruth*> truth;
@@ -576,12 +578,12 @@ TEST(Localize, AFitTheFullChecksRefuteIsShrunkToTheLargestSizeTheyAdmit) {
       fit::SphereFitResult shrunk_fit;
       const Fruit shrunk = localizeFruit(cloud, K, dets[i], a, nullptr, &shrunk_fit),
                   kept = localizeFruit(cloud, K, dets[i], b);
-      ASSERT_EQ(shrunk.status, kept.status) << "seed " << so.seed << " fruit " << i << ": the shrink changes no status";
+      ASSERT_EQ(shrunk.status, kept.status) << "seed " << seed << " fruit " << i << ": the shrink changes no status";
       if (!kept.center_m) continue;
       ++n_ok;
       if (shrunk.depth_radius_m == kept.depth_radius_m) continue;
       ++n;
-      EXPECT_LT(shrunk.depth_radius_m, kept.depth_radius_m) << "seed " << so.seed << " fruit " << i;
+      EXPECT_LT(shrunk.depth_radius_m, kept.depth_radius_m) << "seed " << seed << " fruit " << i;
       // The move is in the depth's sigma (the box's reading may narrow the fused one).
       EXPECT_GE(shrunk_fit.radius_sigma_m, kept.depth_radius_m - shrunk.depth_radius_m);
       const double r_true = truth[i]->radius_m;

@@ -879,6 +879,22 @@ void ceresPolish(const FitProblem& P, const std::vector<int>& inliers, const Eig
   }
 }
 
+// growToAdmit and shrinkToAdmit: the fit becomes `to` (status ok), the move joining the model
+// spread and the covariance on every axis, not only the ray's: whatever made the fit the wrong
+// size for the image (a flattened fruit's curvature, mixed depth at the outline, the canopy it
+// grew into) may have moved it sideways too, by no less (measured: a zed2 fruit 72 % hidden,
+// 10.9 mm off across the ray).
+void resizedTo(const Sphere& to, SphereFitResult& res) {
+  const double c2 = (to.center - res.sphere.center).squaredNorm(), r2 = std::pow(to.radius - res.sphere.radius, 2);
+  const Eigen::Vector4d spread(c2, c2, c2, r2);
+  res.model_spread.diagonal() += spread;
+  res.covariance.diagonal() += spread;
+  res.setSigmasFromCovariance();
+  res.sphere = to;
+  res.status = SphereFitStatus::ok;
+  res.reason.clear();
+}
+
 }  // namespace
 
 bool growToAdmit(const SphereHypothesisCheck& check, double max_sigmas, double max_radius_m, SphereFitResult& res) {
@@ -892,17 +908,7 @@ bool growToAdmit(const SphereHypothesisCheck& check, double max_sigmas, double m
     if (radius >= max_radius_m) return false;
     const Sphere grown = withFrontKept(res.sphere, radius);
     if (!check.admits(grown)) continue;
-    // The move joins every axis, not only the ray's: whatever made the fit too small for the
-    // image (a flattened fruit's curvature, mixed depth at the outline) may have moved it
-    // sideways too, by no less (measured: a zed2 fruit 72 % hidden, 10.9 mm off across the ray).
-    const double c2 = (grown.center - res.sphere.center).squaredNorm(), r2 = std::pow(radius - res.sphere.radius, 2);
-    const Eigen::Vector4d spread(c2, c2, c2, r2);
-    res.model_spread.diagonal() += spread;
-    res.covariance.diagonal() += spread;
-    res.setSigmasFromCovariance();
-    res.sphere = grown;
-    res.status = SphereFitStatus::ok;
-    res.reason.clear();
+    resizedTo(grown, res);
     return true;
   }
   return false;
@@ -920,15 +926,7 @@ bool shrinkToAdmit(const SphereHypothesisCheck& check, double min_share, double 
     if (radius < min_radius_m) return false;
     const Sphere shrunk = withFrontKept(from, radius);
     if (!check.admits(shrunk)) continue;
-    // As growToAdmit: the move joins every axis.
-    const double c2 = (shrunk.center - from.center).squaredNorm(), r2 = std::pow(radius - from.radius, 2);
-    const Eigen::Vector4d spread(c2, c2, c2, r2);
-    res.model_spread.diagonal() += spread;
-    res.covariance.diagonal() += spread;
-    res.setSigmasFromCovariance();
-    res.sphere = shrunk;
-    res.status = SphereFitStatus::ok;
-    res.reason.clear();
+    resizedTo(shrunk, res);
     return true;
   }
   return false;
