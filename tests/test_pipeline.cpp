@@ -500,16 +500,22 @@ TEST(Localize, TheBoxIsReadOnlyOnAxesWhoseSidesAreTheFruitsOutline) {
   EXPECT_NEAR(f.box_radius_m, r, 0.03 * r);
 }
 
-// Scene k of bench_localize's artefact rows at the real set's range (--artefact-range 1.0 1.6):
-// every artefact, 20 apples up to 60 % hidden, the even scenes at 1.0-1.3 m, the odd at 1.3-1.6 m.
-sim::Rendered farArtefactScene(const sim::CameraModel& cam, int k, std::uint64_t seed) {
+// A scene of bench_localize's artefact rows: every artefact, 20 apples up to 60 % hidden, between
+// min_m and max_m away.
+sim::Rendered artefactScene(const sim::CameraModel& cam, std::uint64_t seed, double min_m, double max_m) {
   sim::SceneOptions so;
   so.seed = seed;
   so.n_apples = 20;
-  so.min_distance_m = k % 2 ? 1.3 : 1.0, so.max_distance_m = k % 2 ? 1.6 : 1.3;
+  so.min_distance_m = min_m, so.max_distance_m = max_m;
   so.max_occlusion = 0.6;
   so.artefacts = sim::realWorldArtefacts();
   return sim::render(sim::generateScene(so, cam), cam, so.seed);
+}
+
+// Scene k of the rows at the real set's range (--artefact-range 1.0 1.6): the even scenes at
+// 1.0-1.3 m, the odd at 1.3-1.6 m.
+sim::Rendered farArtefactScene(const sim::CameraModel& cam, int k, std::uint64_t seed) {
+  return k % 2 ? artefactScene(cam, seed, 1.3, 1.6) : artefactScene(cam, seed, 1.0, 1.3);
 }
 
 TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) {
@@ -830,13 +836,7 @@ TEST(Localize, ARefitFruitsSigmaCoversTheMoveFromItsFirstReading) {
   const sim::CameraModel cam = sim::cameraModel("realsense-d415");
   int moved = 0, covered = 0;
   for (std::uint64_t seed : {1000u, 1001u, 1002u, 1003u}) {
-    sim::SceneOptions so;
-    so.seed = seed;
-    so.n_apples = 20;
-    so.min_distance_m = seed % 2 ? 0.8 : 0.4, so.max_distance_m = seed % 2 ? 1.2 : 0.8;
-    so.max_occlusion = 0.6;
-    so.artefacts = sim::realWorldArtefacts();
-    const sim::Rendered r = sim::render(sim::generateScene(so, cam), cam, so.seed);
+    const sim::Rendered r = seed % 2 ? artefactScene(cam, seed, 0.8, 1.2) : artefactScene(cam, seed, 0.4, 0.8);
     LocalizeOptions lo;
     lo.fit.depth_noise = sensorPreset("realsense-d415").noise;
     for (const auto& t : r.truth) {
