@@ -557,8 +557,8 @@ TEST(Localize, ABoxMuchSmallerThanASphereGrownIntoTheCanopyStillReadsTheRadius) 
 TEST(Localize, AFitTheFullChecksRefuteIsShrunkToTheLargestSizeTheyAdmit) {
   // At 1.0-1.6 m with every artefact, pass 1's checks (the no-depth sides left out) admit spheres
   // grown into the canopy pressed against the fruit, which the full checks refute; where pass 2's
-  // refit failed too, such a fit stayed ok at its grown size (the twenty-second session: 18 of 670
-  // Kinect fits, diameter bias +27.5 mm). Now, where depth seen past the box's sides refutes it,
+  // refit failed too, such a fit stayed ok at its grown size (the twenty-second session: 47 of 666
+  // ok Kinect fits, those without a box reading +27.5 mm). Now, where depth seen past the box's sides refutes it,
   // it is shrunk, its front kept, until the full checks admit it. Each fruit is fitted alone with
   // the frame's alignment, with the shrink and without it.
   const std::string camera = "azure-kinect";

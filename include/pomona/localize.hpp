@@ -75,8 +75,9 @@ struct LocalizeOptions {
   // Pass 2 (the defences) refits a fit the full checks refuse; where that refit fails too, the
   // fit stayed ok until the twenty-third session, though the checks refute it: a sphere grown into
   // the canopy pressed against the fruit, whose overshoot of the fruit's outline the no-depth
-  // band there hid from pass 1 (issue 12: at 1.0-1.6 m with every artefact, 18 of 670 Kinect
-  // fits, every one too large, diameter bias +27.5 mm; docs/benchmarks.md). Where depth seen
+  // band there hid from pass 1 (issue 12: at 1.0-1.6 m with every artefact, 47 of 666 ok Kinect
+  // fits, each refitted alone; the 18 without a box reading every one too large, diameter bias
+  // +27.5 mm; docs/benchmarks.md). Where depth seen
   // past the box's sides refutes it too (a side without depth is no evidence: an occluder nearer
   // than the sensor's least range has none), such a fit is shrunk with its front kept to the
   // largest size the full checks admit, down to this share of its radius (fit::shrinkToAdmit;
