@@ -383,21 +383,6 @@ bool behindTheBoxSurface(const Intrinsics& K, const Sphere& s, const cloud::Surf
   return 2 * inside >= main.pixels.size();
 }
 
-// LocalizeOptions::shrink_to_admit_share: does depth seen past the box's sides refute sphere s?
-// The full checks take a side sample without depth there nor within band_search_px outwards as
-// open (sky, rows beyond the sensor's range), but an occluder nearer than the sensor's least
-// range has no depth either: a RealSense fruit at 0.41 m, a third hidden by a leaf inside the
-// D415's 0.3 m, was refuted at its true size (the clean tables, docs/benchmarks.md). Only where
-// the checks refute s with such samples counted hidden, and a depth searched for twice as far
-// outwards (past the band at the outline, as far again), is it shrunk.
-bool refutedBySeenDepth(const OrganizedCloud& cloud, const Intrinsics& K, const cloud::FruitPoints& pts, double nearest,
-                        const LocalizeOptions& o, const fit::VisibilityCheckOptions& vo, const Sphere& s) {
-  fit::VisibilityCheckOptions seen = vo;
-  seen.no_depth_is_open = false;
-  seen.band_search_px = 2 * vo.band_search_px;
-  return !fit::VisibilityCheck(cloud, K, pts.box_clipped, nearest, o.fit.max_radius_m, seen).admits(s);
-}
-
 // LocalizeOptions::fuse_box_radius: the radius the box reads for sphere s on each axis whose
 // two sides the fruit's outline touches (sides: VisibilityCheck::touchSides bits): the sphere
 // on s's centre ray with its front kept at s's range d (the depth measures it directly) whose
@@ -595,8 +580,9 @@ Fruit localizeFruit(const OrganizedCloud& cloud, const Intrinsics& K, const Dete
           fit::fitSphere(kept.empty() ? all : kept, o.fit, &all_px, &check, &window_idx[chosen], &start);
       if (refined.status == fit::SphereFitStatus::ok)
         r = spreadOver(std::move(refined), first_reading);
-      else if (refuted && o.shrink_to_admit_share > 0 && refutedBySeenDepth(cloud, K, pts, nearest, o, vo, r.sphere))
-        fit::shrinkToAdmit(check, o.shrink_to_admit_share, o.fit.min_radius_m, r);
+      else if (refuted && o.shrink_to_admit_share > 0 && !check.admitsOnSeenDepth(r.sphere))
+        fit::shrinkToAdmit(check, o.shrink_to_admit_share, o.fit.min_radius_m,
+                           r);  // LocalizeOptions::shrink_to_admit_share
     }
   }
   // The fruit's shape: the final ok fit refined to a spheroid about its axis, on the points it

@@ -151,9 +151,9 @@ bool VisibilityCheck::onDepthEdge(int x, int y) const {
   return false;
 }
 
-float VisibilityCheck::depthOutwards(int row, int col, int side) const {
+float VisibilityCheck::depthOutwards(int row, int col, int side, double band_px) const {
   static constexpr int kStep[4][2] = {{-1, 0}, {0, -1}, {1, 0}, {0, 1}};  // (col, row) away from the box per side
-  const int cells = static_cast<int>(std::ceil(o_.band_search_px / step_px_));
+  const int cells = static_cast<int>(std::ceil(band_px / step_px_));
   for (int k = 1; k <= cells; ++k) {
     const int c = col + k * kStep[side][0], r = row + k * kStep[side][1];
     if (c < 0 || r < 0 || c >= cols_ || r >= rows_) break;
@@ -163,7 +163,8 @@ float VisibilityCheck::depthOutwards(int row, int col, int side) const {
   return 0;
 }
 
-VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s, bool no_depth_sides) const {
+VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s, double band_search_px,
+                                                    bool no_depth_is_open) const {
   Evidence ev;
   const double d2 = s.center.squaredNorm() - s.radius * s.radius;
   if (!(d2 > 0)) {
@@ -197,8 +198,6 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s, bool no_dep
   // (negative: the row misses it).
   auto chord = [](double semi_x, double t) { return t * t <= 1 ? semi_x * std::sqrt(1 - t * t) : -1.0; };
   const bool distorted = !rays_.empty();
-  const double band_search_px = no_depth_sides ? o_.band_search_px : 0.0;
-  const bool no_depth_is_open = no_depth_sides && o_.no_depth_is_open;
   const bool look_past_no_depth = band_search_px > 0 || no_depth_is_open;
   for (int r = static_cast<int>(r0d); r <= static_cast<int>(r1d); ++r) {
     const double py = grid_y0_ + r * step_px_;
@@ -237,7 +236,7 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s, bool no_dep
         // None at all: nothing within range there (sky, a far background), so nothing hides
         // the sphere, as an occluder near enough to hide it would have shown depth.
         if (side < 0) continue;
-        pz = band_search_px > 0 ? depthOutwards(r, col, side) : 0.0f;
+        pz = band_search_px > 0 ? depthOutwards(r, col, side, band_search_px) : 0.0f;
         if (pz <= 0) {
           if (no_depth_is_open) ++ev.side_tested[side];
           continue;
@@ -272,13 +271,15 @@ VisibilityCheck::Evidence VisibilityCheck::evidence(const Sphere& s, bool no_dep
   return ev;
 }
 
-bool VisibilityCheck::admits(const Sphere& s) const { return admits(s, true); }
+bool VisibilityCheck::admits(const Sphere& s) const { return admits(s, o_.band_search_px, o_.no_depth_is_open); }
 
-bool VisibilityCheck::admitsIgnoringNoDepthSides(const Sphere& s) const { return admits(s, false); }
+bool VisibilityCheck::admitsIgnoringNoDepthSides(const Sphere& s) const { return admits(s, 0.0, false); }
 
-bool VisibilityCheck::admits(const Sphere& s, bool no_depth_sides) const {
+bool VisibilityCheck::admitsOnSeenDepth(const Sphere& s) const { return admits(s, 2 * o_.band_search_px, false); }
+
+bool VisibilityCheck::admits(const Sphere& s, double band_search_px, bool no_depth_is_open) const {
   if (!box_.admits(s)) return false;
-  const Evidence ev = evidence(s, no_depth_sides);
+  const Evidence ev = evidence(s, band_search_px, no_depth_is_open);
   return ev.seeThrough() <= o_.max_see_through && ev.outsideBox() <= o_.max_outside_box &&
          ev.refutedSides(o_.side_min_samples, o_.side_min_hidden) == 0;
 }

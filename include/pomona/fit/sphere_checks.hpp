@@ -131,6 +131,12 @@ class VisibilityCheck : public SphereHypothesisCheck {
   // admits() as with band_search_px 0 and no_depth_is_open off, from the same grid: the plain
   // check, with the no-depth sides' refutations left out (localizeFruit's first pass).
   bool admitsIgnoringNoDepthSides(const Sphere& sphere) const;
+  // admits() as with no_depth_is_open off and band_search_px doubled (past the band at the
+  // outline, as far again), from the same grid: only depth seen past the box's sides refutes.
+  // A side without depth is open to admits(), but an occluder nearer than the sensor's least
+  // range has none either (localize.hpp's shrink_to_admit_share: a RealSense fruit at 0.41 m, a
+  // third hidden by a leaf inside the D415's 0.3 m, was refuted by admits() at its true size).
+  bool admitsOnSeenDepth(const Sphere& sphere) const;
   struct Evidence {
     int tested = 0;                     // sampled pixels inside the inner disc
     int behind = 0;                     // ... clearly behind the sphere's front
@@ -146,7 +152,7 @@ class VisibilityCheck : public SphereHypothesisCheck {
     double seeThrough() const { return tested ? double(behind) / tested : 0.0; }
     double outsideBox() const { return on_surface ? double(outside_box) / on_surface : 0.0; }
   };
-  Evidence evidence(const Sphere& sphere) const { return evidence(sphere, true); }
+  Evidence evidence(const Sphere& sphere) const { return evidence(sphere, o_.band_search_px, o_.no_depth_is_open); }
   unsigned outlineSides(const Sphere& at) const override;
   void outlineResiduals(const Sphere& sphere, unsigned sides, double out[4]) const override;
   // The sides the fruit's own outline touches, for the box's reading of its size (localize.hpp,
@@ -164,14 +170,16 @@ class VisibilityCheck : public SphereHypothesisCheck {
   int grid_x0_ = 0, grid_y0_ = 0, cols_ = 0, rows_ = 0;
   double step_px_ = 1;  // sample grid step
   // The first depth found from grid cell (row, col) outwards past the given side (0 left, 1 top,
-  // 2 right, 3 bottom) within band_search_px; 0 when none.
-  float depthOutwards(int row, int col, int side) const;
+  // 2 right, 3 bottom) within band_px; 0 when none.
+  float depthOutwards(int row, int col, int side, double band_px) const;
   // Is pixel (x, y) on a depth edge (VisibilityCheckOptions::skip_edge_pixels)?
   bool onDepthEdge(int x, int y) const;
   const OrganizedCloud* cloud_;  // the cloud outlives the check (read for skip_edge_pixels)
-  // no_depth_sides: honour band_search_px and no_depth_is_open (else both as off).
-  Evidence evidence(const Sphere& sphere, bool no_depth_sides) const;
-  bool admits(const Sphere& sphere, bool no_depth_sides) const;
+  // With a side sample without depth read through the first depth within band_search_px
+  // outwards (0: none), and counted open where there is none (no_depth_is_open; else hidden):
+  // the options' own for admits(), other settings for the variants above.
+  Evidence evidence(const Sphere& sphere, double band_search_px, bool no_depth_is_open) const;
+  bool admits(const Sphere& sphere, double band_search_px, bool no_depth_is_open) const;
   // outlineSides and touchSides: the sides, off the image's edge, whose outline strip (its
   // samples within half_span of the side's length from its middle) shows something in front of
   // the fruit at `at` in under occluded_share of them, or no depth at all; none without a strip.
