@@ -449,7 +449,20 @@ TEST(VisibilityCheck, ANoDepthBandAtTheOutlineDoesNotHideAGrownSphere) {
     EXPECT_TRUE(blind_check.admits(big)) << "beyond " << beyond;
     EXPECT_TRUE(check.admitsIgnoringNoDepthSides(big)) << "beyond " << beyond;
     EXPECT_TRUE(check.admitsIgnoringNoDepthSides({c, r})) << "beyond " << beyond;
+    // On seen depth only: the canopy past the band refutes the grown sphere, no depth at all
+    // does not (an occluder nearer than the sensor's least range has none either).
+    EXPECT_EQ(check.admitsOnSeenDepth(big), std::isnan(beyond)) << "beyond " << beyond;
+    EXPECT_TRUE(check.admitsOnSeenDepth({c, r})) << "beyond " << beyond;
   }
+  // A 12 px band: the full checks' 8 px search finds nothing past it and takes the side as open;
+  // the seen-depth test searches twice as far, finds the canopy and refutes on it.
+  const OrganizedCloud wide = fruitWithOutlineBand(K, c, r, 0.8f, 12);
+  const fit::VisibilityCheck check(wide, K, box, 0.76, 0.065, seeing);
+  EXPECT_FALSE(check.admits(big));
+  EXPECT_FALSE(check.admitsOnSeenDepth(big));
+  EXPECT_TRUE(check.admitsOnSeenDepth({c, r}));
+  const OrganizedCloud sky = fruitWithOutlineBand(K, c, r, std::nanf(""), 12);
+  EXPECT_TRUE(fit::VisibilityCheck(sky, K, box, 0.76, 0.065, seeing).admitsOnSeenDepth(big));
 }
 
 TEST(VisibilityCheck, TheMixedRingAtTheEndOfAnOutlineBandIsNotSeenThrough) {
